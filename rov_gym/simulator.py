@@ -1,0 +1,274 @@
+"""Fast fixed-step integration of the PoseiBoT model.
+
+The equations are those of :mod:`rov_gym.dynamics` (eqs. 1-5, with currents
+through the relative velocity), written out component by component so that a
+step costs a few hundred float operations and no small-matrix numpy calls: at
+this size the Python overhead of numpy, not arithmetic, dominates. The same
+source serves one vehicle (Python floats, ``math.sin``) and a batch of vehicles
+(numpy arrays, ``numpy.sin``): :func:`make_derivative` is given the ``sin`` and
+``cos`` to use. ``tests/test_simulator.py`` checks it against the matrix form.
+
+Time stepping (:class:`Integrator`): classical RK4 with ``substeps`` steps per
+control period. The thruster lag ``dT/dt = (T_cmd - T) / t_T`` has the exact
+solution ``T(t) = T_cmd + (T_0 - T_cmd) exp(-t / t_T)`` while the command is held,
+and since ``tau = L T`` is linear in ``T`` the generalized force at every RK4
+stage is evaluated exactly from it rather than integrated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from rov_gym.vehicle import VehicleParams
+
+State = list  # 12 entries: x y z phi theta psi u v w p q r
+Derivative = Callable[..., tuple]
+
+
+def make_derivative(
+    params: VehicleParams, sin: Callable = math.sin, cos: Callable = math.cos
+) -> Derivative:
+    """Return ``f(s, tau, cur) -> s_dot`` for the model of ``params``.
+
+    ``s`` is a 12-sequence (floats or equal-shape arrays), ``tau`` a 6-sequence
+    of generalized forces (N, N m) in the body frame, and ``cur`` an earth-frame
+    current ``(V_N, V_E, V_D)`` in m/s or ``None`` for still water.
+    """
+    m = float(params.mass)
+    xa, ya, za, ka, ma, na = (-float(v) for v in params.added_mass)
+    j_arr = np.asarray(params.inertia) + np.diag([ka, ma, na])
+    # plain floats: numpy scalars make every operation several times slower
+    j = j_arr.tolist()
+    j11, j12, j13 = j[0]
+    j21, j22, j23 = j[1]
+    j31, j32, j33 = j[2]
+    ri = np.linalg.inv(j_arr).tolist()
+    r11, r12, r13 = ri[0]
+    r21, r22, r23 = ri[1]
+    r31, r32, r33 = ri[2]
+    im1, im2, im3 = 1.0 / (m + xa), 1.0 / (m + ya), 1.0 / (m + za)
+    dl1, dl2, dl3, dl4, dl5, dl6 = params.linear_damping
+    dq1, dq2, dq3, dq4, dq5, dq6 = params.quadratic_damping
+    wmb = float(params.weight - params.buoyancy)
+    bu = float(params.buoyancy)
+    xbb, ybb, zbb = (c * bu for c in params.center_of_buoyancy)
+    zy, xz, yx = za - ya, xa - za, ya - xa
+
+    def derivative(
+        s: Sequence,
+        tau: Sequence,
+        cur: Sequence | None,
+        # constants bound as defaults: local-variable lookups are the fastest in CPython
+        sin=sin, cos=cos, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
+        j11=j11, j12=j12, j13=j13, j21=j21, j22=j22, j23=j23, j31=j31, j32=j32, j33=j33,
+        r11=r11, r12=r12, r13=r13, r21=r21, r22=r22, r23=r23, r31=r31, r32=r32, r33=r33,
+        im1=im1, im2=im2, im3=im3, dl1=dl1, dl2=dl2, dl3=dl3, dl4=dl4, dl5=dl5, dl6=dl6,
+        dq1=dq1, dq2=dq2, dq3=dq3, dq4=dq4, dq5=dq5, dq6=dq6,
+        wmb=wmb, xbb=xbb, ybb=ybb, zbb=zbb,
+    ) -> tuple:  # fmt: skip
+        _, _, _, phi, theta, psi, u, v, w, p, q, r = s
+        cf = cos(phi)
+        sf = sin(phi)
+        ct = cos(theta)
+        st = sin(theta)
+        cp = cos(psi)
+        sp = sin(psi)
+        # eq. (1): eta_dot = J(eta) nu, J_1 = R_zyx, J_2 = T(Theta)
+        stcf = st * cf
+        stsf = st * sf
+        a11 = cp * ct
+        a12 = cp * stsf - sp * cf
+        a13 = sp * sf + cp * stcf
+        a21 = sp * ct
+        a22 = cp * cf + sp * stsf
+        a23 = sp * stcf - cp * sf
+        a32 = ct * sf
+        a33 = ct * cf
+        qs = q * sf + r * cf
+        ict = 1.0 / ct
+        if cur is None:
+            ur = u
+            vr = v
+            wr = w
+        else:  # nu_c = R^T v_c: the earth-frame current in the body frame
+            cn, ce, cd = cur
+            ur = u - (a11 * cn + a21 * ce - st * cd)
+            vr = v - (a12 * cn + a22 * ce + a32 * cd)
+            wr = w - (a13 * cn + a23 * ce + a33 * cd)
+        # C_RB(nu) nu + C_A(nu_r) nu_r, eq. (5), origin at the CG, diagonal M_A
+        k1 = m * u + xa * ur
+        k2 = m * v + ya * vr
+        k3 = m * w + za * wr
+        h1 = j11 * p + j12 * q + j13 * r
+        h2 = j21 * p + j22 * q + j23 * r
+        h3 = j31 * p + j32 * q + j33 * r
+        # tau - C nu - D(nu_r) nu_r - g(eta), eq. (3)
+        f4 = (
+            tau[3]
+            - q * h3
+            + r * h2
+            - zy * vr * wr
+            - (dl4 + dq4 * abs(p)) * p
+            - ybb * a33
+            + zbb * a32
+        )
+        f5 = (
+            tau[4]
+            - r * h1
+            + p * h3
+            - xz * ur * wr
+            - (dl5 + dq5 * abs(q)) * q
+            + zbb * st
+            + xbb * a33
+        )
+        f6 = (
+            tau[5]
+            - p * h2
+            + q * h1
+            - yx * ur * vr
+            - (dl6 + dq6 * abs(r)) * r
+            - xbb * a32
+            - ybb * st
+        )
+        return (
+            a11 * u + a12 * v + a13 * w,
+            a21 * u + a22 * v + a23 * w,
+            a32 * v + a33 * w - st * u,
+            p + qs * st * ict,
+            q * cf - r * sf,
+            qs * ict,
+            (tau[0] - q * k3 + r * k2 - (dl1 + dq1 * abs(ur)) * ur - wmb * st) * im1,
+            (tau[1] - r * k1 + p * k3 - (dl2 + dq2 * abs(vr)) * vr + wmb * a32) * im2,
+            (tau[2] - p * k2 + q * k1 - (dl3 + dq3 * abs(wr)) * wr + wmb * a33) * im3,
+            r11 * f4 + r12 * f5 + r13 * f6,
+            r21 * f4 + r22 * f5 + r23 * f6,
+            r31 * f4 + r32 * f5 + r33 * f6,
+        )
+
+    return derivative
+
+
+def _make_thrust_map(params: VehicleParams) -> Callable[[Sequence], tuple]:
+    """Return ``T -> tau = L T`` (N, N m) for four thrusts (N), unrolled over L's entries."""
+    rows = params.thrust_map.tolist()
+    (l11, l12, l13, l14), (l21, l22, l23, l24), (l31, l32, l33, l34) = rows[:3]
+    (l41, l42, l43, l44), (l51, l52, l53, l54), (l61, l62, l63, l64) = rows[3:]
+
+    def thrust_map(thrust: Sequence) -> tuple:
+        t1, t2, t3, t4 = thrust
+        return (
+            l11 * t1 + l12 * t2 + l13 * t3 + l14 * t4,
+            l21 * t1 + l22 * t2 + l23 * t3 + l24 * t4,
+            l31 * t1 + l32 * t2 + l33 * t3 + l34 * t4,
+            l41 * t1 + l42 * t2 + l43 * t3 + l44 * t4,
+            l51 * t1 + l52 * t2 + l53 * t3 + l54 * t4,
+            l61 * t1 + l62 * t2 + l63 * t3 + l64 * t4,
+        )
+
+    return thrust_map
+
+
+def _axpy(a: Sequence, h: float, b: Sequence) -> tuple:
+    """a + h b for 12-sequences, unrolled (a comprehension costs twice as much)."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = a
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = b
+    return (
+        a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5,
+        a6 + h * b6, a7 + h * b7, a8 + h * b8, a9 + h * b9, a10 + h * b10, a11 + h * b11,
+    )  # fmt: skip
+
+
+def _axpy6(a: Sequence, h: float, b: Sequence) -> tuple:
+    """a + h b for 6-sequences (generalized forces)."""
+    a0, a1, a2, a3, a4, a5 = a
+    b0, b1, b2, b3, b4, b5 = b
+    return (a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5)
+
+
+def _rk4_sum(
+    s: Sequence, h6: float, k1: Sequence, k2: Sequence, k3: Sequence, k4: Sequence
+) -> tuple:
+    """s + h/6 (k1 + 2 (k2 + k3) + k4), the classical RK4 update."""
+    k = [a + 2.0 * (b + c) + d for a, b, c, d in zip(k1, k2, k3, k4, strict=False)]
+    return _axpy(s, h6, k)
+
+
+class Integrator:
+    """RK4 over one control period with exact first-order thruster lag.
+
+    Parameters
+    ----------
+    params:
+        The plant.
+    control_period:
+        Time (s) the thrust command is held.
+    substeps:
+        RK4 steps per control period (the physics step is ``control_period / substeps``).
+    sin, cos:
+        Elementwise functions: ``math`` for one vehicle, ``numpy`` for a batch.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams,
+        control_period: float,
+        substeps: int,
+        sin: Callable = math.sin,
+        cos: Callable = math.cos,
+    ) -> None:
+        self.params = params
+        self.control_period = float(control_period)
+        self.substeps = int(substeps)
+        self.h = self.control_period / self.substeps
+        self._sin, self._cos = sin, cos
+        self.f = make_derivative(params, sin, cos)
+        tc = params.thruster_time_constant
+        # exp(-t / t_T) at each RK4 stage time (start, half, end of each substep)
+        times = [(i * self.h, (i + 0.5) * self.h, (i + 1) * self.h) for i in range(self.substeps)]
+        self._decay = [
+            tuple(math.exp(-t / tc) if tc > 0.0 else 0.0 for t in stage) for stage in times
+        ]
+        self._decay_end = math.exp(-self.control_period / tc) if tc > 0.0 else 0.0
+        self.generalized_force = _make_thrust_map(params)
+
+    def __reduce__(self) -> tuple:
+        # the derivative is a closure: rebuild it from the parameters when unpickled
+        return (type(self), (self.params, self.control_period, self.substeps, self._sin, self._cos))
+
+    def thrust_after(self, thrust0: Sequence, command: Sequence) -> list:
+        """Produced thrust at the end of the period, from ``thrust0`` under a held ``command``."""
+        e = self._decay_end
+        c0, c1, c2, c3 = command
+        t0, t1, t2, t3 = thrust0
+        return [c0 + (t0 - c0) * e, c1 + (t1 - c1) * e, c2 + (t2 - c2) * e, c3 + (t3 - c3) * e]
+
+    def step(
+        self,
+        s: Sequence,
+        thrust0: Sequence,
+        command: Sequence,
+        current: Sequence | None = None,
+    ) -> tuple:
+        """Advance the 12-state ``s`` by one control period; returns the new state.
+
+        ``thrust0`` is the produced thrust at the start of the period and
+        ``command`` the held command (N, four each); ``current`` an earth-frame
+        current (m/s) or ``None``.
+        """
+        f = self.f
+        h = self.h
+        hh = 0.5 * h
+        h6 = h / 6.0
+        tau_c = self.generalized_force(command)
+        dtau = self.generalized_force([a - b for a, b in zip(thrust0, command, strict=False)])
+        for e0, e1, e2 in self._decay:
+            tau1 = _axpy6(tau_c, e1, dtau)
+            k1 = f(s, _axpy6(tau_c, e0, dtau), current)
+            k2 = f(_axpy(s, hh, k1), tau1, current)
+            k3 = f(_axpy(s, hh, k2), tau1, current)
+            k4 = f(_axpy(s, h, k3), _axpy6(tau_c, e2, dtau), current)
+            s = _rk4_sum(s, h6, k1, k2, k3, k4)
+        return s

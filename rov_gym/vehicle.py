@@ -1,0 +1,247 @@
+"""PoseiBoT's physical parameters as one frozen dataclass.
+
+Values the paper gives are used exactly (mass, inertia tensor I_G, thruster
+positions of Table I, the thrust directions behind the appendix's map L, and
+the added mass that reproduces the appendix's M_r). Values the paper leaves
+open are documented defaults, each with its reason, in the field docstrings
+below and in ``docs/model.md``; every one can be overridden, for example
+``gym.make("PoseiBoT-Depth-v0", vehicle={"buoyancy": 840.0})``.
+
+Frames and signs follow SNAME / Fossen: the body frame sits at the centre of
+gravity (CG), x_b forward, y_b starboard, z_b down; depth ``z`` grows downward.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from rov_gym.added_mass import Spheroid, fit_spheroid, spheroid_added_mass
+from rov_gym.errors import ParameterError, check_range
+
+#: Inertia tensor about the CG (kg m^2), the paper's appendix, as printed.
+PAPER_INERTIA = (
+    (2.835, -1.81e-3, -2.47e-1),
+    (-1.81e-3, 8.122, -3.16e-3),
+    (-2.47e-1, -3.16e-3, 6.117),
+)
+#: Thruster positions relative to the CG (m), Table I, rows T1..T4.
+PAPER_THRUSTER_POSITIONS = (
+    (-0.0288, -0.3126, 0.0016),
+    (0.0197, 0.3339, -0.0061),
+    (-0.4673, 0.0373, 0.0579),
+    (0.4621, -0.0381, 0.0471),
+)
+#: Thrust directions in the body frame: T1, T2 push along x_b, T3, T4 along z_b (Fig. 4).
+THRUSTER_DIRECTIONS = ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0))
+#: The thrust map printed in the appendix, tau = L T (rows X Y Z K M N).
+PAPER_L = (
+    (1.0, 1.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0, 0.0),
+    (0.0, 0.0, 1.0, 1.0),
+    (0.0, 0.0, 0.0373, -0.0381),
+    (0.0016, -0.0061, 0.4673, -0.4621),
+    (0.3126, -0.3339, 0.0, 0.0),
+)
+
+RHO_FRESH_WATER = 1000.0  # kg/m^3: the paper's tests are in a pool
+GRAVITY = 9.81  # m/s^2
+
+#: The spheroid that reproduces the appendix's M_r in fresh water (a ~ 0.343 m, b ~ 0.244 m).
+PAPER_SPHEROID: Spheroid = fit_spheroid(rho=RHO_FRESH_WATER)
+_ADDED = spheroid_added_mass(PAPER_SPHEROID)
+
+# Drag of the spheroid with a bluff-body coefficient Cd = 1 (open-frame ROV):
+# quadratic term 1/2 rho Cd A on the projected areas; rotational terms by strip
+# theory over a constant width 2b (surge) or length 2a (roll).
+_CD = 1.0
+_A, _B = PAPER_SPHEROID.a, PAPER_SPHEROID.b
+_QUAD = (
+    0.5 * RHO_FRESH_WATER * _CD * math.pi * _B * _B,  # X_u|u|, frontal area pi b^2
+    0.5 * RHO_FRESH_WATER * _CD * math.pi * _A * _B,  # Y_v|v|, side area pi a b
+    0.5 * RHO_FRESH_WATER * _CD * math.pi * _A * _B,  # Z_w|w|, plan area pi a b
+    0.5 * RHO_FRESH_WATER * _CD * _A * _B**4,  # K_p|p|
+    0.5 * RHO_FRESH_WATER * _CD * _B * _A**4,  # M_q|q|
+    0.5 * RHO_FRESH_WATER * _CD * _B * _A**4,  # N_r|r|
+)
+_BG = 0.02  # m, metacentric height (centre of buoyancy above the CG)
+_WEIGHT = 85.0 * GRAVITY
+_ZETA_ROT = 0.3  # damping ratio of the small roll and pitch oscillations
+_K_ROT = _WEIGHT * _BG
+_LIN = (
+    0.1 * _QUAD[0],  # linear = quadratic at 0.1 m/s, the task's cruise speed
+    0.1 * _QUAD[1],
+    0.1 * _QUAD[2],
+    2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[0][0] - _ADDED[3])),
+    2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[1][1] - _ADDED[4])),
+    2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[1][1] - _ADDED[4])),
+)
+
+
+def _tuple(value: Any, shape: tuple[int, ...], name: str) -> tuple:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return tuple(map(tuple, arr.tolist())) if arr.ndim == 2 else tuple(arr.tolist())
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical parameters of the PoseiBoT plant (SI units throughout).
+
+    Sequences may be given as lists (for example from JSON); they are stored
+    as tuples so that the dataclass stays hashable and immutable.
+    """
+
+    mass: float = 85.0
+    """Vehicle mass m (kg). Paper, Sec. IV: "about 85 kg"."""
+
+    inertia: tuple = PAPER_INERTIA
+    """Inertia tensor I_G about the CG (kg m^2), 3x3, the appendix's matrix."""
+
+    added_mass: tuple = _ADDED
+    """Added-mass derivatives (X_udot, Y_vdot, Z_wdot, K_pdot, M_qdot, N_rdot), kg and
+    kg m^2, all <= 0. Default: the prolate spheroid that gives the appendix's M_r
+    (m - X_udot = 113.0572, m - Z_wdot = 136.5692), see :mod:`rov_gym.added_mass`."""
+
+    rho: float = RHO_FRESH_WATER
+    """Water density (kg/m^3). Default fresh water: the paper's tests are in a pool."""
+
+    gravity: float = GRAVITY
+    """Gravitational acceleration (m/s^2)."""
+
+    buoyancy: float = RHO_FRESH_WATER * GRAVITY * PAPER_SPHEROID.volume
+    """Buoyancy B (N). Not given by the paper. Default: the weight of water displaced
+    by the same spheroid that reproduces M_r (85.44 kg), i.e. about 4.3 N more than
+    the weight: slightly positive, as ROVs are trimmed so that they surface when
+    power fails."""
+
+    center_of_buoyancy: tuple = (0.0, 0.0, -_BG)
+    """Centre of buoyancy r_B relative to the CG in the body frame (m). Not given by
+    the paper. Default 2 cm above the CG (z_b points down): a typical metacentric
+    height for a small open-frame ROV, giving a pitch restoring stiffness W*BG of
+    about 17 N m/rad."""
+
+    linear_damping: tuple = _LIN
+    """Linear damping (X_u, Y_v, Z_w, K_p, M_q, N_r) as positive magnitudes (N s/m,
+    N m s). Not given by the paper (it neglects damping in its prediction model). Default:
+    translational terms equal to the quadratic drag at 0.1 m/s, the task's cruise
+    speed; rotational terms give the small roll and pitch oscillations about the
+    restoring moment a damping ratio of 0.3."""
+
+    quadratic_damping: tuple = _QUAD
+    """Quadratic damping (X_u|u|, ..., N_r|r|) as positive magnitudes (N s^2/m^2,
+    N m s^2). Default: drag 1/2 rho Cd A of the M_r spheroid with Cd = 1 on its
+    projected areas, and strip theory for the rotations."""
+
+    thruster_positions: tuple = PAPER_THRUSTER_POSITIONS
+    """Thruster positions r_i relative to the CG (m), 4x3, Table I."""
+
+    thruster_directions: tuple = THRUSTER_DIRECTIONS
+    """Unit thrust directions d_i in the body frame, 4x3 (Fig. 4 and the appendix's L)."""
+
+    thrust_limit: float = 100.0
+    """Largest thrust magnitude per thruster (N). Not given by the paper. Table V's
+    pool RMS values reach 88 N, so the thrusters deliver at least that; 100 N is
+    the round figure above it."""
+
+    thruster_time_constant: float = 0.1
+    """Time constant of the first-order lag from commanded to produced thrust (s);
+    0 disables the lag. Not given by the paper; 0.1 s is the spin-up time of a
+    small brushless ROV thruster."""
+
+    def __post_init__(self) -> None:
+        check_range("mass", self.mass, low=0.0, low_inclusive=False, unit="kg")
+        check_range("rho", self.rho, low=0.0, low_inclusive=False, unit="kg/m^3")
+        check_range("gravity", self.gravity, low=0.0, low_inclusive=False, unit="m/s^2")
+        check_range("buoyancy", self.buoyancy, low=0.0, unit="N")
+        check_range("thrust_limit", self.thrust_limit, low=0.0, low_inclusive=False, unit="N")
+        check_range("thruster_time_constant", self.thruster_time_constant, low=0.0, unit="s")
+        for name, shape in (
+            ("inertia", (3, 3)),
+            ("added_mass", (6,)),
+            ("center_of_buoyancy", (3,)),
+            ("linear_damping", (6,)),
+            ("quadratic_damping", (6,)),
+            ("thruster_positions", (4, 3)),
+            ("thruster_directions", (4, 3)),
+        ):
+            object.__setattr__(self, name, _tuple(getattr(self, name), shape, name))
+        inertia = np.asarray(self.inertia)
+        if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0.0:
+            raise ParameterError(f"inertia must be symmetric positive definite, got {self.inertia}")
+        if max(self.added_mass) > 0.0:
+            raise ParameterError(
+                f"added_mass derivatives must all be <= 0 (SNAME sign), got {self.added_mass}"
+            )
+        for name in ("linear_damping", "quadratic_damping"):
+            if min(getattr(self, name)) < 0.0:
+                raise ParameterError(
+                    f"{name} must hold non-negative magnitudes, got {getattr(self, name)}"
+                )
+        norms = np.linalg.norm(np.asarray(self.thruster_directions), axis=1)
+        if not np.allclose(norms, 1.0):
+            raise ParameterError(f"thruster_directions must be unit vectors, norms {norms}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any] | VehicleParams | None) -> VehicleParams:
+        """Build from a mapping of field overrides (unknown keys are an error)."""
+        if values is None:
+            return cls()
+        if isinstance(values, cls):
+            return values
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise TypeError(f"unrecognized vehicle parameters: {unknown}; known: {sorted(known)}")
+        return cls(**dict(values))
+
+    def replace(self, **changes: Any) -> VehicleParams:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    @property
+    def weight(self) -> float:
+        """Weight W = m g (N)."""
+        return self.mass * self.gravity
+
+    @cached_property
+    def thrust_map(self) -> np.ndarray:
+        """The 6x4 map L with tau = L T: column i is [d_i; r_i x d_i] (appendix)."""
+        r = np.asarray(self.thruster_positions)
+        d = np.asarray(self.thruster_directions)
+        return np.vstack([d.T, np.cross(r, d).T])
+
+    @cached_property
+    def rigid_body_mass(self) -> np.ndarray:
+        """M_RB (6x6) with the body origin at the CG: diag(m I_3, I_G)."""
+        m = np.zeros((6, 6))
+        m[:3, :3] = self.mass * np.eye(3)
+        m[3:, 3:] = np.asarray(self.inertia)
+        return m
+
+    @cached_property
+    def added_mass_matrix(self) -> np.ndarray:
+        """M_A = -diag(X_udot, ..., N_rdot) (6x6), positive semi-definite."""
+        return -np.diag(self.added_mass)
+
+    @cached_property
+    def mass_matrix(self) -> np.ndarray:
+        """M = M_RB + M_A (eq. 4)."""
+        return self.rigid_body_mass + self.added_mass_matrix
+
+    @cached_property
+    def mass_matrix_inverse(self) -> np.ndarray:
+        """M^-1."""
+        return np.linalg.inv(self.mass_matrix)
+
+
+#: The nominal plant.
+DEFAULT_VEHICLE = VehicleParams()

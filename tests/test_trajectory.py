@@ -1,0 +1,30 @@
+"""The LSPB reference."""
+
+import numpy as np
+import pytest
+
+from rov_gym.errors import ParameterError
+from rov_gym.trajectory import LSPB
+
+
+def test_lspb_endpoints_continuity_and_cruise():
+    traj = LSPB(start_depth=1.0, end_depth=3.0, start_time=2.0, duration=20.0, blend_time=5.0)
+    t = np.linspace(0, 30, 30001)
+    z, zd, zdd = traj(t)
+    assert z[0] == 1.0 and z[-1] == pytest.approx(3.0)
+    assert np.max(np.abs(np.diff(z))) < 1e-3  # continuous position
+    assert np.max(np.abs(np.diff(zd))) < 1e-3  # continuous velocity
+    assert zd.max() == pytest.approx(traj.cruise_velocity) == pytest.approx(2.0 / 15.0)
+    np.testing.assert_allclose(np.gradient(z, t)[100:-100], zd[100:-100], atol=2e-3)
+    assert set(np.round(np.unique(zdd), 9)) <= {0.0, round(2 / 15 / 5, 9), -round(2 / 15 / 5, 9)}
+
+
+def test_lspb_rising_profile():
+    z, zd, _ = LSPB(start_depth=3.0, end_depth=1.0)(np.array([0.0, 25.0, 100.0]))
+    assert z[0] == 3.0 and z[2] == pytest.approx(1.0) and zd[1] < 0
+
+
+@pytest.mark.parametrize("blend", [0.0, -1.0, 20.01])
+def test_impossible_blend_is_a_clear_error(blend):
+    with pytest.raises(ParameterError, match="blend_time"):
+        LSPB(duration=40.0, blend_time=blend)
