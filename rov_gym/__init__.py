@@ -31,4 +31,8 @@ __version__ = "0.1.0"
 ENV_ID = "PoseiBoT-Depth-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="rov_gym.env:PoseiBoTDepthEnv")
+    register(
+        id=ENV_ID,
+        entry_point="rov_gym.env:PoseiBoTDepthEnv",
+        vector_entry_point="rov_gym.vector:PoseiBoTDepthVectorEnv",
+    )

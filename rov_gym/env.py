@@ -14,13 +14,14 @@ from rov_gym.errors import ParameterError, check_range
 from rov_gym.sensors import DepthSensorArray, SensorParams
 from rov_gym.simulator import Integrator
 from rov_gym.trajectory import LSPB
-from rov_gym.vehicle import VehicleParams
+from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, check_factors, perturb
 
 #: Names of the observation entries before the action and the reference preview.
 INSTRUMENT_NAMES = ("depth", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r")
 ACTION_MODES = {"vertical": (2, 3), "all": (0, 1, 2, 3)}
 _DEG = 180.0 / math.pi
 _BLOCK = 64  # steps of random draws taken from np_random at once
+CURRENT_KEYS = ("velocity", "gauss_markov_std", "gauss_markov_time")
 
 
 def _wrap(angle: float) -> float:
@@ -110,11 +111,34 @@ class PoseiBoTDepthEnv(gym.Env):
     - ``initial_depth_spread`` (m), ``initial_angle_spread`` (deg).
     - ``pool_depth`` (m, default 5: the paper's pool).
 
+    Robustness options (each default leaves the nominal task unchanged):
+
+    - ``current``: ``{"velocity": [V_N, V_E, V_D], "gauss_markov_std": s, "gauss_markov_time": T}``.
+      An earth-frame water current (m/s) acting through the relative velocity
+      ``nu_r = nu - nu_c`` on added-mass Coriolis and damping (Fossen 2011, ch. 10):
+      a constant part ``velocity`` plus, per component, a first-order Gauss-Markov
+      process ``b_dot = -b / T + w`` with stationary standard deviation ``s`` (m/s) and
+      correlation time ``T`` (s), sampled from its stationary law at reset and updated
+      exactly at each control step (held within it). Defaults: zero and no variation.
+    - ``mismatch``: plant factors ``{"added_mass", "damping", "buoyancy",
+      "center_of_buoyancy", "thrust_gain"}`` in (0, 10]: the simulated plant has these
+      parameters scaled, while ``env.vehicle`` (what controllers read as their model)
+      stays nominal. Default: none.
+    - ``randomize``: relative spreads in [0, 1) for the same keys: at every reset each
+      factor is drawn uniformly from ``[1 - s, 1 + s]`` (from ``np_random``) and
+      multiplies the ``mismatch`` factor (domain randomization). Default: none.
+    - ``actuation_delay``: time (s, a multiple of ``control_period``, shorter than the
+      episode) from an action to the thrusters receiving it; a slow controller's
+      measurement-to-actuation delay. Default 0.
+
+    The simulated plant of the current episode is ``env.plant``; ``info["plant_factors"]``
+    (at reset) lists the factors applied.
+
     ## Version History
     - v0: initial version.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -132,6 +156,10 @@ class PoseiBoTDepthEnv(gym.Env):
         initial_depth_spread: float = 0.05,
         initial_angle_spread: float = 1.0,
         pool_depth: float = 5.0,
+        current: Mapping[str, Any] | None = None,
+        mismatch: Mapping[str, float] | None = None,
+        randomize: Mapping[str, float] | None = None,
+        actuation_delay: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
         self.vehicle = VehicleParams.from_mapping(vehicle)
@@ -184,6 +212,24 @@ class PoseiBoTDepthEnv(gym.Env):
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
         self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.control_period))}
+        self._renderer = None
+        self.current = self._check_current(current)
+        self.mismatch = check_factors("mismatch", mismatch or {}, 0.0, 10.0, False, True)
+        self.randomize = check_factors("randomize", randomize or {}, 0.0, 1.0, True, False)
+        self.actuation_delay = check_range("actuation_delay", actuation_delay, low=0.0, unit="s")
+        delay_steps = self.actuation_delay / self.control_period
+        if abs(delay_steps - round(delay_steps)) > 1e-9 * max(1.0, delay_steps):
+            raise ParameterError(
+                f"actuation_delay must be a multiple of control_period ({self.control_period} s), "
+                f"got {actuation_delay!r}"
+            )
+        if self.actuation_delay >= self.episode_duration:
+            raise ParameterError(
+                f"actuation_delay must be shorter than episode_duration ({self.episode_duration} s), "
+                f"got {actuation_delay!r}"
+            )
+        self._delay_steps = int(round(delay_steps))
         self.substeps = int(substeps)
         self.action_mode = action_mode
         self.preview_steps = int(preview_steps)
@@ -209,7 +255,19 @@ class PoseiBoTDepthEnv(gym.Env):
             low.astype(np.float32), high.astype(np.float32), (n_obs,), np.float32
         )
 
-        self._integrator = Integrator(self.vehicle, self.control_period, self.substeps)
+        self.plant = perturb(self.vehicle, self.mismatch)
+        self._integrator = Integrator(self.plant, self.control_period, self.substeps)
+        self._plant_factors = dict.fromkeys(MISMATCH_FIELDS, 1.0) | self.mismatch
+        cm = self.current or {}
+        self._gm_std = cm.get("gauss_markov_std", 0.0)
+        self._gm_decay = (
+            math.exp(-self.control_period / cm["gauss_markov_time"]) if self._gm_std > 0.0 else 0.0
+        )
+        self._gm_drive = self._gm_std * math.sqrt(1.0 - self._gm_decay**2)
+        self._gm = [0.0, 0.0, 0.0]
+        self._current_now: tuple | None = None
+        self._queue: list = []
+        self._n_normals = 13 + (3 if self._gm_std > 0.0 else 0)
         self._depth_sensors = DepthSensorArray(self.sensor)
         self._thrust_limit = float(self.vehicle.thrust_limit)
         self._termination_penalty = self.depth_weight * 1.0
@@ -223,16 +281,79 @@ class PoseiBoTDepthEnv(gym.Env):
         self._thrust = [0.0, 0.0, 0.0, 0.0]
         self._k = 0
 
+    @staticmethod
+    def _check_current(current: Mapping[str, Any] | None) -> dict | None:
+        if current is None:
+            return None
+        if not isinstance(current, Mapping):
+            raise ParameterError(
+                f"current must be a mapping with keys {CURRENT_KEYS}, got {current!r}"
+            )
+        unknown = sorted(set(current) - set(CURRENT_KEYS))
+        if unknown:
+            raise ParameterError(
+                f"current has unknown keys {unknown}; allowed: {list(CURRENT_KEYS)}"
+            )
+        velocity = np.asarray(current.get("velocity", (0.0, 0.0, 0.0)), dtype=float)
+        if (
+            velocity.shape != (3,)
+            or not np.all(np.isfinite(velocity))
+            or np.abs(velocity).max() > 5
+        ):
+            raise ParameterError(
+                "current.velocity must be 3 finite earth-frame components [V_N, V_E, V_D] "
+                f"within +-5 m/s, got {current.get('velocity')!r}"
+            )
+        std = check_range(
+            "current.gauss_markov_std",
+            current.get("gauss_markov_std", 0.0),
+            low=0.0,
+            high=5.0,
+            unit="m/s",
+        )
+        time = check_range(
+            "current.gauss_markov_time",
+            current.get("gauss_markov_time", 60.0),
+            low=0.0,
+            low_inclusive=False,
+            unit="s",
+        )
+        return {
+            "velocity": tuple(velocity.tolist()),
+            "gauss_markov_std": std,
+            "gauss_markov_time": time,
+        }
+
+    def render(self) -> np.ndarray | None:
+        """Draw the current state (see :mod:`rov_gym.render`); needs ``rov-gym[render]``."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human' "
+                'to gym.make("PoseiBoT-Depth-v0", render_mode=...)'
+            )
+            return None
+        if self._renderer is None:
+            from rov_gym.render import Renderer  # optional dependency, imported on first use
+
+            self._renderer = Renderer(self)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
     # ------------------------------------------------------------------ helpers
     def _draws(self) -> tuple[list, list | None]:
-        """The step's random draws: 13 standard normals, and 8 uniforms if sensors are faulty.
+        """The step's random draws: 13 standard normals (16 with a varying current), and 8
+        uniforms if sensors are faulty.
 
         Drawn from ``np_random`` in blocks of ``_BLOCK`` steps, which is cheaper than
         a call per step and keeps the stream a pure function of the seed.
         """
         if self._draw_i >= _BLOCK:
             rng = self.np_random
-            self._normals = rng.standard_normal((_BLOCK, 13)).tolist()
+            self._normals = rng.standard_normal((_BLOCK, self._n_normals)).tolist()
             self._uniforms = (
                 rng.random((_BLOCK, 8)).tolist() if self._depth_sensors.faulty else None
             )
@@ -244,6 +365,14 @@ class PoseiBoTDepthEnv(gym.Env):
     def _observe(self, state: tuple, last_action: list) -> np.ndarray:
         s = self.sensor
         noise, uniform = self._draws()
+        if self._gm_std > 0.0:  # advance the current's Gauss-Markov part to the next step
+            g, d, e = self._gm, self._gm_decay, self._gm_drive
+            self._gm = [
+                d * g[0] + e * noise[13],
+                d * g[1] + e * noise[14],
+                d * g[2] + e * noise[15],
+            ]
+            self._set_current()
         phi, theta = state[3], state[4]
         depth = self._depth_sensors.read(state[2], phi, theta, noise, uniform)
         sa, sr, sv = s.attitude_noise_std, s.rate_noise_std, s.velocity_noise_std
@@ -273,7 +402,7 @@ class PoseiBoTDepthEnv(gym.Env):
             "depth_ref": self._ref_list[self._k],
             "pitch": s[4],
             "state": np.array(s),
-            "thrust": np.array(self._thrust),
+            "thrust": np.array(self._thrust) * self.plant.thrust_gain,
             "action_clipped": clipped,
         }
 
@@ -289,10 +418,31 @@ class PoseiBoTDepthEnv(gym.Env):
         self._state = (0.0, 0.0, z0, ang * u[1], ang * u[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._thrust = [0.0, 0.0, 0.0, 0.0]
         self._k = 0
+        if self.randomize:
+            keys = sorted(self.randomize)  # a fixed order: the draws don't depend on dict order
+            draws = rng.uniform(-1.0, 1.0, len(keys)).tolist()
+            factors = dict(self.mismatch)
+            for key, d in zip(keys, draws):
+                factors[key] = factors.get(key, 1.0) * (1.0 + self.randomize[key] * d)
+            self.plant = perturb(self.vehicle, factors)
+            self._integrator = Integrator(self.plant, self.control_period, self.substeps)
+            self._plant_factors = dict.fromkeys(MISMATCH_FIELDS, 1.0) | factors
+        if self.current is not None:
+            self._gm = rng.standard_normal(3).tolist() if self._gm_std > 0.0 else [0.0] * 3
+            self._gm = [self._gm_std * g for g in self._gm]
+            self._set_current()
+        self._queue = [[0.0, 0.0, 0.0, 0.0] for _ in range(self._delay_steps)]
         self._depth_sensors.reset(z0, self._state[3], self._state[4])
         self._draw_i = _BLOCK  # draw a fresh block at the first observation
         self._last_action = [0.0] * len(self._active)
-        return self._observe(self._state, self._last_action), self._info()
+        info = self._info()
+        info["plant_factors"] = dict(self._plant_factors)
+        return self._observe(self._state, self._last_action), info
+
+    def _set_current(self) -> None:
+        v = self.current["velocity"]
+        g = self._gm
+        self._current_now = (v[0] + g[0], v[1] + g[1], v[2] + g[2])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64)
@@ -315,8 +465,11 @@ class PoseiBoTDepthEnv(gym.Env):
                 clipped = True
             command[i] = v * limit
         self._last_action = values
+        if self._delay_steps:
+            self._queue.append(command)
+            command = self._queue.pop(0)
 
-        state = self._integrator.step(self._state, self._thrust, command)
+        state = self._integrator.step(self._state, self._thrust, command, self._current_now)
         self._thrust = self._integrator.thrust_after(self._thrust, command)
         self._k += 1
         z, theta = state[2], state[4]

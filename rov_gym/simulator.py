@@ -152,8 +152,8 @@ def make_derivative(
 
 
 def _make_thrust_map(params: VehicleParams) -> Callable[[Sequence], tuple]:
-    """Return ``T -> tau = L T`` (N, N m) for four thrusts (N), unrolled over L's entries."""
-    rows = params.thrust_map.tolist()
+    """Return ``T -> tau = g L T`` (N, N m) for four thrusts (N), ``g`` the thrust gain."""
+    rows = (params.thrust_map * params.thrust_gain).tolist()
     (l11, l12, l13, l14), (l21, l22, l23, l24), (l31, l32, l33, l34) = rows[:3]
     (l41, l42, l43, l44), (l51, l52, l53, l54), (l61, l62, l63, l64) = rows[3:]
 

@@ -157,7 +157,12 @@ class VehicleParams:
     0 disables the lag. Not given by the paper; 0.1 s is the spin-up time of a
     small brushless ROV thruster."""
 
+    thrust_gain: float = 1.0
+    """Ratio of produced to commanded thrust (1): 1 for the nominal thrusters; a
+    model-mismatch scenario sets it to model worn or fouled propellers."""
+
     def __post_init__(self) -> None:
+        check_range("thrust_gain", self.thrust_gain, low=0.0, low_inclusive=False, high=10.0)
         check_range("mass", self.mass, low=0.0, low_inclusive=False, unit="kg")
         check_range("rho", self.rho, low=0.0, low_inclusive=False, unit="kg/m^3")
         check_range("gravity", self.gravity, low=0.0, low_inclusive=False, unit="m/s^2")
@@ -241,6 +246,61 @@ class VehicleParams:
     def mass_matrix_inverse(self) -> np.ndarray:
         """M^-1."""
         return np.linalg.inv(self.mass_matrix)
+
+
+#: Plant parameters that a model-mismatch factor scales, and the fields each one scales.
+MISMATCH_FIELDS = {
+    "added_mass": ("added_mass",),
+    "damping": ("linear_damping", "quadratic_damping"),
+    "buoyancy": ("buoyancy",),
+    "center_of_buoyancy": ("center_of_buoyancy",),
+    "thrust_gain": ("thrust_gain",),
+}
+
+
+def check_factors(
+    option: str,
+    factors: Mapping[str, Any],
+    low: float,
+    high: float,
+    low_inclusive: bool,
+    high_inclusive: bool,
+) -> dict:
+    """Validate a mapping of MISMATCH_FIELDS keys to numbers within bounds; name bad entries."""
+    if not isinstance(factors, Mapping):
+        raise ParameterError(f"{option} must be a mapping of {sorted(MISMATCH_FIELDS)} to numbers")
+    unknown = sorted(set(factors) - set(MISMATCH_FIELDS))
+    if unknown:
+        raise ParameterError(
+            f"{option} has unknown keys {unknown}; allowed: {sorted(MISMATCH_FIELDS)}"
+        )
+    return {
+        k: check_range(
+            f"{option}.{k}",
+            v,
+            low=low,
+            high=high,
+            low_inclusive=low_inclusive,
+            high_inclusive=high_inclusive,
+        )
+        for k, v in factors.items()
+    }
+
+
+def perturb(params: VehicleParams, factors: Mapping[str, float]) -> VehicleParams:
+    """The plant with the fields of each :data:`MISMATCH_FIELDS` key scaled by its factor.
+
+    A factor of exactly 1 leaves the parameters bit-identical.
+    """
+    changes: dict[str, Any] = {}
+    for key, factor in factors.items():
+        for name in MISMATCH_FIELDS[key]:
+            value = changes.get(name, getattr(params, name))
+            if isinstance(value, tuple):
+                changes[name] = tuple(v * factor for v in value)
+            else:
+                changes[name] = value * factor
+    return replace(params, **changes) if changes else params
 
 
 #: The nominal plant.
