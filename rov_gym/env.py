@@ -24,6 +24,10 @@ _BLOCK = 64  # steps of random draws taken from np_random at once
 CURRENT_KEYS = ("velocity", "gauss_markov_std", "gauss_markov_time")
 
 
+def _clip(value: float, low: float, high: float) -> float:
+    return value if low <= value <= high else (low if value < low else high)
+
+
 def _wrap(angle: float) -> float:
     """An angle (rad) wrapped to [-pi, pi), as an AHRS reports it."""
     return angle if -math.pi <= angle < math.pi else (angle + math.pi) % (2.0 * math.pi) - math.pi
@@ -250,7 +254,6 @@ class PoseiBoTDepthEnv(gym.Env):
         high = np.array(bound + [self.pool_depth] * (self.preview_steps + 1))
         low = -high
         low[0], low[self._ref_slice] = -1.0, 0.0
-        self._obs_low, self._obs_high = low, high
         self.observation_space = spaces.Box(
             low.astype(np.float32), high.astype(np.float32), (n_obs,), np.float32
         )
@@ -270,13 +273,13 @@ class PoseiBoTDepthEnv(gym.Env):
         self._n_normals = 13 + (3 if self._gm_std > 0.0 else 0)
         self._depth_sensors = DepthSensorArray(self.sensor)
         self._thrust_limit = float(self.vehicle.thrust_limit)
+        self._thrust_gain = float(self.plant.thrust_gain)
         self._termination_penalty = self.depth_weight * 1.0
         self._nonfinite_cost = (
             self.depth_weight * self.pool_depth**2
             + self.pitch_weight * 180.0**2
             + self.thrust_weight * 4 * self._thrust_limit**2
         )
-        self._obs = np.zeros(n_obs)
         self._state: tuple = (0.0,) * 12
         self._thrust = [0.0, 0.0, 0.0, 0.0]
         self._k = 0
@@ -376,23 +379,22 @@ class PoseiBoTDepthEnv(gym.Env):
         phi, theta = state[3], state[4]
         depth = self._depth_sensors.read(state[2], phi, theta, noise, uniform)
         sa, sr, sv = s.attitude_noise_std, s.rate_noise_std, s.velocity_noise_std
-        obs = self._obs
-        obs[:10] = (
-            depth,
+        # instruments saturate at the space's bounds (reached only far outside the task)
+        values = [
+            _clip(depth, -1.0, 6.0),
             _wrap(phi + sa * noise[4]),
             _wrap(theta + s.pitch_bias + sa * noise[5]),
             _wrap(state[5] + sa * noise[6]),
-            state[6] + sv * noise[7],
-            state[7] + sv * noise[8],
-            state[8] + sv * noise[9],
-            state[9] + sr * noise[10],
-            state[10] + sr * noise[11],
-            state[11] + sr * noise[12],
-        )
-        obs[10 : self._ref_slice.start] = last_action
-        obs[self._ref_slice] = self.reference[self._k : self._k + self.preview_steps + 1]
-        # instruments saturate at the space's bounds (only reached far outside the task)
-        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+            _clip(state[6] + sv * noise[7], -5.0, 5.0),
+            _clip(state[7] + sv * noise[8], -5.0, 5.0),
+            _clip(state[8] + sv * noise[9], -5.0, 5.0),
+            _clip(state[9] + sr * noise[10], -10.0, 10.0),
+            _clip(state[10] + sr * noise[11], -10.0, 10.0),
+            _clip(state[11] + sr * noise[12], -10.0, 10.0),
+        ]
+        values += last_action
+        values += self._ref_list[self._k : self._k + self.preview_steps + 1]
+        return np.array(values, dtype=np.float32)
 
     def _info(self, clipped: bool = False) -> dict[str, Any]:
         s = self._state
@@ -402,7 +404,7 @@ class PoseiBoTDepthEnv(gym.Env):
             "depth_ref": self._ref_list[self._k],
             "pitch": s[4],
             "state": np.array(s),
-            "thrust": np.array(self._thrust) * self.plant.thrust_gain,
+            "thrust": np.array(self._thrust) * self._thrust_gain,
             "action_clipped": clipped,
         }
 
@@ -426,6 +428,7 @@ class PoseiBoTDepthEnv(gym.Env):
                 factors[key] = factors.get(key, 1.0) * (1.0 + self.randomize[key] * d)
             self.plant = perturb(self.vehicle, factors)
             self._integrator = Integrator(self.plant, self.control_period, self.substeps)
+            self._thrust_gain = float(self.plant.thrust_gain)
             self._plant_factors = dict.fromkeys(MISMATCH_FIELDS, 1.0) | factors
         if self.current is not None:
             self._gm = rng.standard_normal(3).tolist() if self._gm_std > 0.0 else [0.0] * 3
