@@ -1,0 +1,416 @@
+"""Leaderboard output: the terminal and Markdown tables, CSV, JSON and plots, written atomically.
+
+Every file goes to a temporary file in the destination folder first and is then
+moved over the old one with :func:`os.replace`, so that a crash or Ctrl-C
+leaves either the previous file or the new one, never a half-written one. The
+numbers are rounded and formatted the same way every time, so that a rerun
+with the same arguments gives byte-identical files except for the timing
+columns (``step_us``), which are wall-clock measurements.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from eval.metrics import METRICS, TIMING_METRICS, Summary
+from eval.runner import Leaderboard
+from eval.scenarios import PAPER_CONTROLLER_NAMES
+
+#: Output formats ``--format`` takes.
+FORMATS = ("md", "csv", "json", "plots")
+#: Significant digits kept in JSON and CSV.
+DIGITS = 10
+
+#: (metric, column title) of the tables, in order.
+COLUMNS = (
+    ("cost", "task cost"),
+    ("mse_z", "MSE z (m²)"),
+    ("mse_pitch", "MSE pitch (deg²)"),
+    ("rms_t3", "RMS T3 (N)"),
+    ("rms_t4", "RMS T4 (N)"),
+    ("max_abs_ez", "max abs e_z (m)"),
+    ("saturation", "saturated"),
+    ("step_us", "step (µs)"),
+)
+_PAPER_TITLES = {
+    "mse_z": "MSE z (m²)",
+    "mse_pitch": "MSE pitch (deg²)",
+    "rms_t3": "RMS T3 (N)",
+    "rms_t4": "RMS T4 (N)",
+    "rms_vertical": "RMS T3-T4 (N)",
+}
+RANKING = (
+    "ranked by task cost: the mean per-step cost the reward is built from, "
+    "depth_weight e_z² + pitch_weight θ² (deg) + thrust_weight ΣT² (N), "
+    "early terminations charged as the env charges them"
+)
+
+
+# ------------------------------------------------------------------------ atomic writes
+def atomic_write(
+    path: str | os.PathLike, write: Callable[[IO], None], binary: bool = False
+) -> None:
+    """Write ``path`` atomically: ``write(f)`` fills a temporary file that then replaces it.
+
+    The temporary file is in the same folder (so :func:`os.replace` is atomic),
+    flushed and synced before the replace, and removed if ``write`` raises
+    (including ``KeyboardInterrupt``); the previous ``path`` is then untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        mode = "wb" if binary else "w"
+        kwargs = {} if binary else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **kwargs) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    atomic_write(path, lambda f: f.write(text))
+
+
+# ---------------------------------------------------------------------------- numbers
+def _round(x: Any) -> Any:
+    """``x`` rounded to :data:`DIGITS` significant digits; non-finite floats become None."""
+    if isinstance(x, bool) or x is None:
+        return x
+    if isinstance(x, int):
+        return x
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return None
+        return float(f"{x:.{DIGITS}g}")
+    if isinstance(x, dict):
+        return {k: _round(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_round(v) for v in x]
+    return x
+
+
+def fmt(x: float | None, digits: int = 4) -> str:
+    """A number with ``digits`` significant digits, or ``n/a``."""
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return f"{x:.{digits}g}"
+
+
+def fmt_ci(mean: float, ci: tuple[float, float] | None, percent: bool = False) -> str:
+    """``mean ± half-width`` of a symmetric t interval (half-width to 2 digits)."""
+    scale = 100.0 if percent else 1.0
+    unit = " %" if percent else ""
+    if ci is None:
+        return fmt(mean * scale) + unit
+    half = 0.5 * (ci[1] - ci[0]) * scale
+    return f"{fmt(mean * scale)} ± {fmt(half, 2)}{unit}"
+
+
+def _cell(s: Summary, metric: str) -> str:
+    return fmt_ci(s.means[metric], s.ci95[metric], percent=metric == "saturation")
+
+
+# ---------------------------------------------------------------------------- tables
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    """A Markdown table padded so that it also reads as a plain-text table."""
+    widths = [
+        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)
+    ]
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
+
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(header), sep, *(line(r) for r in rows)])
+
+
+def scenario_table(board: Leaderboard, scenario: str) -> str:
+    """The ranked table of one scenario: every metric with its 95 % interval."""
+    header = ["rank", "agent", *(title for _, title in COLUMNS), "early"]
+    rows = []
+    for rank, s in enumerate(board.ranked(scenario), start=1):
+        rows.append(
+            [
+                str(rank),
+                s.agent,
+                *(_cell(s, m) for m, _ in COLUMNS),
+                f"{s.early_terminations}/{s.episodes}",
+            ]
+        )
+    return markdown_table(header, rows)
+
+
+def paper_table(board: Leaderboard, scenario: Any) -> str | None:
+    """Our figures beside the paper's (Tables II-III or IV-V), or None without paper figures."""
+    figures = scenario.paper_figures
+    if not figures:
+        return None
+    ours = {s.agent: s for s in board.ranked(scenario.name)}
+    metrics = [m for m in _PAPER_TITLES if any(m in f for f in figures.values())]
+    header = ["controller"]
+    for m in metrics:
+        header += [f"{_PAPER_TITLES[m]} ours", "paper"]
+    rows = []
+    for agent, fig in figures.items():
+        row = [f"{PAPER_CONTROLLER_NAMES.get(agent, agent)} ({agent})"]
+        for m in metrics:
+            row.append(_cell(ours[agent], m) if agent in ours else "not scored")
+            row.append(fmt(fig.get(m)))
+        rows.append(row)
+    text = markdown_table(header, rows)
+    if "pd" in figures and "mpc-pd" in figures:
+        parts = []
+        for m in metrics:
+            paper = _change(figures["pd"].get(m), figures["mpc-pd"].get(m))
+            our = None
+            if "pd" in ours and "mpc-pd" in ours:
+                our = _change(ours["pd"].means[m], ours["mpc-pd"].means[m])
+            parts.append(f"{_PAPER_TITLES[m]}: ours {_pct(our)}, paper {_pct(paper)}")
+        text += "\n\nChange from PD to MPC+PD: " + "; ".join(parts) + "."
+    return text
+
+
+def _change(before: float | None, after: float | None) -> float | None:
+    if before is None or after is None or before == 0:
+        return None
+    return (after - before) / before
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:+.0f} %"
+
+
+def seeds_text(seeds: list[int]) -> str:
+    """``0-9`` for a run of consecutive seeds, else the list."""
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
+
+
+def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
+    """The whole leaderboard as Markdown (also what the terminal shows)."""
+    names = ", ".join(sc.label for sc in board.scenarios)
+    out = [] if terminal else ["# PoseiBoT-Depth-v0 leaderboard", ""]
+    out.append(
+        f"Suite `{board.suite}`: {names}; seeds {seeds_text(board.seeds)} "
+        f"({len(board.seeds)} episodes per agent and scenario). Agents {RANKING}. "
+        "Each cell is the mean over seeds ± the half-width of its 95 % t interval."
+    )
+    for sc in board.scenarios:
+        out += ["", f"## {sc.label}" if not terminal else f"Scenario {sc.label}", ""]
+        if not terminal:
+            out += [sc.description, ""]
+        out.append(scenario_table(board, sc.name))
+        side = paper_table(board, sc)
+        if side is not None:
+            title = f"Beside the paper ({sc.paper_tables})"
+            out += ["", f"### {title}" if not terminal else title + ":", "", side]
+    if board.not_scored:
+        out += ["", "Not scored:" if terminal else "## Not scored", ""]
+        out += [f"- {name}: {why}" for name, why in board.not_scored.items()]
+    if board.failures:
+        out += ["", "Failed episodes:" if terminal else "## Failed episodes", ""]
+        out += [f"- {msg}" for msg in board.failures]
+    return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------- data files
+def json_document(board: Leaderboard) -> dict:
+    """The JSON document: suite, seeds, scenarios and one row per agent and scenario."""
+    rows = []
+    for sc in board.scenarios:
+        for rank, s in enumerate(board.ranked(sc.name), start=1):
+            row = s.row()
+            row["rank"] = rank
+            rows.append(row)
+    return _round(
+        {
+            "env": "PoseiBoT-Depth-v0",
+            "suite": board.suite,
+            "seeds": list(board.seeds),
+            "ranking": RANKING,
+            "timing_keys": [k for m in TIMING_METRICS for k in (m, f"{m}_ci95")],
+            "scenarios": [
+                {
+                    "name": sc.name,
+                    "version": sc.version,
+                    "description": sc.description,
+                    "env_kwargs": sc.env_kwargs,
+                    "paper_tables": sc.paper_tables or None,
+                    "paper_figures": sc.paper_figures,
+                }
+                for sc in board.scenarios
+            ],
+            "rows": rows,
+            "not_scored": dict(board.not_scored),
+            "failures": list(board.failures),
+        }
+    )
+
+
+def csv_text(board: Leaderboard) -> str:
+    """One CSV line per agent and scenario: each metric's mean and its interval bounds."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    head = ["scenario", "scenario_version", "rank", "agent", "episodes", "early_terminations"]
+    for m in METRICS:
+        head += [m, f"{m}_ci95_lo", f"{m}_ci95_hi"]
+    w.writerow(head)
+    for row in json_document(board)["rows"]:
+        line = [row[k] for k in head[:6]]
+        for m in METRICS:
+            ci = row[f"{m}_ci95"]
+            line += [row[m], *(ci if ci is not None else ["", ""])]
+        w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v for v in line])
+    return buf.getvalue()
+
+
+def write_json(path: str | os.PathLike, board: Leaderboard) -> None:
+    """``leaderboard.json``, atomically."""
+    doc = json_document(board)
+
+    def dump(f: IO) -> None:
+        json.dump(doc, f, indent=2, ensure_ascii=False, allow_nan=False)
+        f.write("\n")
+
+    atomic_write(path, dump)
+
+
+def write_outputs(
+    board: Leaderboard, out_dir: str | os.PathLike, formats: tuple = FORMATS
+) -> list[Path]:
+    """Write the chosen formats into ``out_dir``; returns the files written."""
+    out = Path(out_dir)
+    written = []
+    if "md" in formats:
+        atomic_write_text(out / "leaderboard.md", render_markdown(board))
+        written.append(out / "leaderboard.md")
+    if "csv" in formats:
+        atomic_write_text(out / "leaderboard.csv", csv_text(board))
+        written.append(out / "leaderboard.csv")
+    if "json" in formats:
+        write_json(out / "leaderboard.json", board)
+        written.append(out / "leaderboard.json")
+    if "plots" in formats:
+        written += write_plots(board, out)
+    return written
+
+
+# ---------------------------------------------------------------------------- plots
+def _save_figure(fig: Any, path: Path) -> None:
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
+
+
+def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
+    """Per scenario: depth against time on the first seed (like the paper's Figs. 5 and 6)
+    and the error-effort plane (depth MSE against vertical thruster RMS, with intervals)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    written = []
+    for sc in board.scenarios:
+        ranked = board.ranked(sc.name)
+        traces = [
+            (s.agent, board.traces[(s.agent, sc.name)])
+            for s in ranked
+            if (s.agent, sc.name) in board.traces
+        ]
+        if traces:
+            fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
+            ref = traces[0][1]
+            for ax in (full, zoom):
+                ax.plot(ref.time, ref.depth_ref, "k--", lw=1.5, label="reference")
+                for agent, tr in traces:
+                    ax.plot(tr.time, tr.depth, lw=1.0, label=agent)
+                ax.invert_yaxis()
+                ax.set_xlabel("time (s)")
+                ax.set_ylabel("depth z (m)")
+                ax.grid(alpha=0.3)
+            zoom.set_xlim(14.0, 34.0)
+            _zoom_ylim(zoom, traces, 14.0, 34.0)
+            full.set_title(f"{sc.label}: depth, seed {board.seeds[0]}")
+            zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
+            full.legend(fontsize=8, ncol=2)
+            fig.tight_layout()
+            path = out / f"depth_{sc.name}.png"
+            _save_figure(fig, path)
+            plt.close(fig)
+            written.append(path)
+        if ranked:
+            fig, ax = plt.subplots(figsize=(7, 5))
+            for s in ranked:
+                x, y = s.means["rms_vertical"], s.means["mse_z"]
+                xe = _err(x, s.ci95["rms_vertical"])
+                ye = _err(y, s.ci95["mse_z"])
+                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent)
+                ax.annotate(s.agent, (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+            for agent, fig_vals in (sc.paper_figures or {}).items():
+                px = _paper_rms(fig_vals)
+                if px is not None and "mse_z" in fig_vals:
+                    label = f"paper {PAPER_CONTROLLER_NAMES.get(agent, agent)}"
+                    ax.plot([px], [fig_vals["mse_z"]], "kx", ms=8)
+                    ax.annotate(
+                        label,
+                        (px, fig_vals["mse_z"]),
+                        textcoords="offset points",
+                        xytext=(5, -10),
+                        fontsize=8,
+                    )
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("RMS of T3 and T4 (N)")
+            ax.set_ylabel("depth MSE (m²)")
+            ax.set_title(f"{sc.label}: error against effort (95 % intervals)")
+            ax.grid(alpha=0.3, which="both")
+            fig.tight_layout()
+            path = out / f"error_effort_{sc.name}.png"
+            _save_figure(fig, path)
+            plt.close(fig)
+            written.append(path)
+    return written
+
+
+def _err(mean: float, ci: tuple[float, float] | None) -> list | None:
+    if ci is None:
+        return None
+    return [[max(mean - ci[0], 0.0)], [max(ci[1] - mean, 0.0)]]
+
+
+def _paper_rms(fig: dict) -> float | None:
+    if "rms_vertical" in fig:
+        return fig["rms_vertical"]
+    if "rms_t3" in fig and "rms_t4" in fig:
+        return math.sqrt(0.5 * (fig["rms_t3"] ** 2 + fig["rms_t4"] ** 2))
+    return None
+
+
+def _zoom_ylim(ax: Any, traces: list, t0: float, t1: float) -> None:
+    values = []
+    for _, tr in traces:
+        for t, z, r in zip(tr.time, tr.depth, tr.depth_ref, strict=False):
+            if t0 <= t <= t1:
+                values += [z, r]
+    if values:
+        lo, hi = min(values), max(values)
+        pad = 0.05 * (hi - lo) + 1e-3
+        ax.set_ylim(hi + pad, lo - pad)  # depth grows downward

@@ -1,0 +1,465 @@
+"""Run agents on scenarios over seeds, in one process or several, with identical results.
+
+Each episode is a pure function of (agent, scenario, seed): a fresh env of the
+scenario is reset with the seed, a classical agent is built afresh for it and a
+learned agent (stateless at ``deterministic=True``) is reset, and PyTorch runs
+on one thread in every process. So the order in which workers pick episodes
+cannot change a number, and ``workers=1`` and ``workers=K`` give the same
+leaderboard.
+
+Agents are named by built-in names (:data:`BUILTIN_AGENTS`) or by the path of
+an agent directory written by ``rov-train``. A directory is read by
+``train.agent_io.load_agent``, which never executes code from it; a malformed
+or tampered directory is refused with its error and the other agents are still
+scored. A shipped agent whose directory is missing is reported as unavailable.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eval.metrics import EpisodeMetrics, Summary, episode_metrics, summarize
+from eval.scenarios import Scenario
+
+#: Classical agents built by ``baselines.make_agent``.
+CLASSICAL_AGENTS = ("pd", "mpc", "mpc-pd", "penalty-mpc")
+#: Learned agents shipped in ``eval/agents/<name>``.
+SHIPPED_AGENTS = ("ppo", "sac", "td3")
+#: Every built-in agent name, in the order the default leaderboard lists them.
+BUILTIN_AGENTS = CLASSICAL_AGENTS + SHIPPED_AGENTS
+#: Where the shipped agents live.
+SHIPPED_DIR = Path(__file__).resolve().parent / "agents"
+
+
+class UnknownAgentError(ValueError):
+    """An agent name that is neither built in nor an existing directory."""
+
+
+class AgentUnavailable(RuntimeError):
+    """An agent that cannot be built here (a missing shipped agent or package)."""
+
+
+class AgentRefused(ValueError):
+    """An agent directory that is malformed or tampered with."""
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """How to build one agent in any process.
+
+    ``kind`` is ``"classical"`` (``baselines.make_agent(name, env)``), ``"dir"``
+    (``train.agent_io.load_agent(path)``) or ``"factory"`` (``factory(env)``, a
+    picklable callable: custom and stand-in agents).
+    """
+
+    name: str
+    kind: str
+    path: str | None = None
+    factory: Callable[[Any], Any] | None = None
+
+
+def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
+    """Agent specs for built-in names and agent-directory paths, in order, without repeats.
+
+    Raises
+    ------
+    UnknownAgentError
+        For a name that is neither built in nor an existing directory; the
+        message lists the built-in names.
+    """
+    specs: dict[str, AgentSpec] = {}
+    for raw in names:
+        name = raw.strip()
+        if not name:
+            continue
+        if name in CLASSICAL_AGENTS:
+            spec = AgentSpec(name, "classical")
+        elif name in SHIPPED_AGENTS:
+            spec = AgentSpec(name, "dir", str(SHIPPED_DIR / name))
+        elif os.sep in name or "/" in name or Path(name).is_dir():
+            path = Path(name)
+            if not path.is_dir():
+                raise UnknownAgentError(
+                    f"agent directory {name!r} does not exist (or is not a directory); "
+                    f"built-in agents: {', '.join(BUILTIN_AGENTS)}"
+                )
+            spec = AgentSpec(_dir_label(path, specs), "dir", str(path))
+        else:
+            raise UnknownAgentError(
+                f"unknown agent {name!r}; built-in agents: {', '.join(BUILTIN_AGENTS)}, "
+                "or give the path of an agent directory written by rov-train"
+            )
+        specs.setdefault(spec.name, spec)
+    return list(specs.values())
+
+
+def _dir_label(path: Path, taken: dict) -> str:
+    """A short name for an agent directory: its folder name, or its path on a clash."""
+    label = path.resolve().name or str(path)
+    return label if label not in taken and label not in BUILTIN_AGENTS else str(path)
+
+
+def _load_dir_agent(path: str) -> Any:
+    """``train.agent_io.load_agent(path)`` with its failures sorted into refused or unavailable."""
+    if not Path(path).is_dir():
+        raise AgentUnavailable(f"agent directory {path} not found")
+    try:
+        from train.agent_io import load_agent
+    except ImportError as e:
+        raise AgentUnavailable(f"train.agent_io is not available ({e})") from e
+    try:
+        from train.agent_io import AgentFormatError
+    except ImportError:  # pragma: no cover - agent_io always defines it
+        AgentFormatError = ValueError  # noqa: N806
+    try:
+        return load_agent(path)
+    except AgentFormatError as e:
+        raise AgentRefused(str(e)) from e
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise AgentRefused(f"{path}: {type(e).__name__}: {e}") from e
+
+
+def check_agent(spec: AgentSpec) -> None:
+    """Raise :class:`AgentUnavailable` or :class:`AgentRefused` if ``spec`` cannot be built.
+
+    Directories are loaded (and so validated) once; classical agents need the
+    ``baselines`` package.
+    """
+    if spec.kind == "dir":
+        _cache_agent(spec)
+    elif spec.kind == "classical":
+        try:
+            from baselines import make_agent  # noqa: F401
+        except ImportError as e:
+            raise AgentUnavailable(f"baselines.make_agent is not available ({e})") from e
+
+
+# ------------------------------------------------------------------------- episodes
+_LOADED: dict[str, Any] = {}  # learned agents loaded in this process, by path
+
+
+def _cache_agent(spec: AgentSpec) -> Any:
+    if spec.path not in _LOADED:
+        _LOADED[spec.path] = _load_dir_agent(spec.path)
+        _single_thread()
+    return _LOADED[spec.path]
+
+
+def _single_thread() -> None:
+    """One PyTorch thread: the same arithmetic in every process, and no oversubscription."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
+
+
+def build_agent(spec: AgentSpec, env: Any) -> Any:
+    """The agent of ``spec`` for ``env`` (a fresh one, except cached learned agents)."""
+    if spec.kind == "classical":
+        try:
+            from baselines import make_agent
+        except ImportError as e:
+            raise AgentUnavailable(f"baselines.make_agent is not available ({e})") from e
+        return make_agent(spec.name, env)
+    if spec.kind == "dir":
+        return _cache_agent(spec)
+    if spec.kind == "factory":
+        return spec.factory(env)
+    raise ValueError(f"unknown agent kind {spec.kind!r}")
+
+
+@dataclass
+class Trace:
+    """Time series of one episode, for the plots."""
+
+    time: list
+    depth: list
+    depth_ref: list
+    thrust_t3: list
+    thrust_t4: list
+
+
+@dataclass
+class EpisodeOutcome:
+    """One episode's result: its metrics, or the error that stopped it."""
+
+    agent: str
+    scenario: str
+    seed: int
+    metrics: EpisodeMetrics | None = None
+    error: str | None = None
+    trace: Trace | None = None
+    snapshots: list | None = None
+
+
+def run_episode(
+    agent: Any,
+    env: Any,
+    seed: int,
+    *,
+    record_trace: bool = False,
+    snapshot: Callable[[Any], Any] | None = None,
+) -> tuple[EpisodeMetrics, Trace | None, list | None]:
+    """Run one episode of ``agent`` on ``env`` from ``env.reset(seed=seed)``.
+
+    Parameters
+    ----------
+    agent : Agent
+        Anything with ``predict(obs, state, episode_start, deterministic) -> (action, state)``
+        and ``reset()``.
+    env : PoseiBoTDepthEnv
+        The scenario's env (or a wrapper of it).
+    seed : int
+        The episode's seed.
+    record_trace : bool
+        Also return the depth and thrust time series.
+    snapshot : callable, optional
+        Called with ``env.unwrapped`` after the reset and after every step; the
+        results are returned (video frames).
+
+    Returns
+    -------
+    metrics, trace or None, snapshots or None
+    """
+    base = env.unwrapped
+    shape = env.action_space.shape
+    obs, info = env.reset(seed=int(seed))
+    agent.reset()
+    state = None
+    start = np.array([True])
+    depth, ref, pitch, thrust, actions, seconds, times = [], [], [], [], [], [], []
+    snaps = [snapshot(base)] if snapshot is not None else None
+    trace0 = (info["time"], info["depth"], info["depth_ref"], info["thrust"])
+    terminated, reason = False, None
+    clock = time.perf_counter
+    while True:
+        t0 = clock()
+        action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
+        seconds.append(clock() - t0)
+        start = np.array([False])
+        action = np.asarray(action, dtype=np.float32).reshape(shape)
+        obs, _, terminated, truncated, info = env.step(action)
+        actions.append(action.tolist())
+        depth.append(info["depth"])
+        ref.append(info["depth_ref"])
+        pitch.append(info["pitch"])
+        thrust.append(np.asarray(info["thrust"], dtype=float).tolist())
+        times.append(info["time"])
+        if snaps is not None:
+            snaps.append(snapshot(base))
+        if terminated or truncated:
+            reason = info.get("termination_reason")
+            break
+    metrics = episode_metrics(
+        seed=seed,
+        depth=depth,
+        depth_ref=ref,
+        pitch=pitch,
+        thrust=thrust,
+        actions=actions,
+        step_seconds=seconds,
+        n_steps=base.n_steps,
+        depth_weight=base.depth_weight,
+        pitch_weight=base.pitch_weight,
+        thrust_weight=base.thrust_weight,
+        terminated=terminated,
+        termination_reason=reason,
+    )
+    trace = None
+    if record_trace:
+        t3 = [trace0[3][2]] + [t[2] for t in thrust]
+        t4 = [trace0[3][3]] + [t[3] for t in thrust]
+        trace = Trace([trace0[0]] + times, [trace0[1]] + depth, [trace0[2]] + ref, t3, t4)
+    return metrics, trace, snaps
+
+
+@dataclass(frozen=True)
+class _Task:
+    spec: AgentSpec
+    scenario: Scenario
+    seed: int
+    record_trace: bool
+    record_video: bool
+
+
+def _video_snapshot() -> Callable[[Any], Any] | None:
+    try:
+        from eval.video import Snapshot
+    except ImportError:
+        return None
+    return Snapshot.from_env
+
+
+def _run_task(task: _Task) -> EpisodeOutcome:
+    out = EpisodeOutcome(task.spec.name, task.scenario.name, task.seed)
+    try:
+        env = task.scenario.make_env()
+        agent = build_agent(task.spec, env)
+        _single_thread()
+        snapshot = _video_snapshot() if task.record_video else None
+        out.metrics, out.trace, out.snapshots = run_episode(
+            agent, env, task.seed, record_trace=task.record_trace, snapshot=snapshot
+        )
+    except Exception as e:  # one agent's failure must not stop the leaderboard
+        out.error = f"{type(e).__name__}: {e}"
+    return out
+
+
+def _init_worker() -> None:
+    _single_thread()
+
+
+# ----------------------------------------------------------------------- leaderboard
+@dataclass
+class Leaderboard:
+    """Everything a leaderboard run produced, ready for :mod:`eval.report`.
+
+    ``summaries`` hold one entry per scored agent and scenario, ranked within
+    each scenario by mean task cost; ``not_scored`` maps an agent name to why
+    it was left out (``unavailable: ...`` or ``refused: ...``); ``failures``
+    lists episodes that raised; ``traces`` the first seed's time series per
+    (agent, scenario).
+    """
+
+    suite: str
+    scenarios: list
+    seeds: list
+    agents: list
+    summaries: list = field(default_factory=list)
+    not_scored: dict = field(default_factory=dict)
+    failures: list = field(default_factory=list)
+    traces: dict = field(default_factory=dict)
+    snapshots: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def ranked(self, scenario: str) -> list[Summary]:
+        """The summaries of one scenario, best (lowest task cost) first."""
+        return [s for s in self.summaries if s.scenario == scenario]
+
+
+def run_leaderboard(
+    agents: Sequence[AgentSpec],
+    scenarios: Sequence[Scenario],
+    seeds: Sequence[int],
+    *,
+    workers: int = 1,
+    progress: bool = True,
+    suite: str = "custom",
+    video: bool = False,
+) -> Leaderboard:
+    """Score every agent on every scenario over ``seeds``.
+
+    Parameters
+    ----------
+    agents : sequence of AgentSpec
+        From :func:`resolve_agents`, or ``AgentSpec(name, "factory", factory=...)``.
+    scenarios : sequence of Scenario
+    seeds : sequence of int
+        Episode seeds; each (agent, scenario, seed) is one episode.
+    workers : int
+        Processes to run episodes in (1: this process). Results do not depend on it.
+    progress : bool
+        Show a progress bar over episodes (on stderr).
+    suite : str
+        The suite's name, printed with the results.
+    video : bool
+        Also collect snapshots of the first seed's episodes (for ``eval.video``).
+
+    Returns
+    -------
+    Leaderboard
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("at least one seed is needed")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct, got {seeds}")
+    t_start = time.perf_counter()
+    board = Leaderboard(suite, list(scenarios), seeds, [a.name for a in agents])
+    usable = []
+    for spec in agents:
+        try:
+            check_agent(spec)
+        except AgentRefused as e:
+            board.not_scored[spec.name] = f"refused: {e}"
+        except AgentUnavailable as e:
+            board.not_scored[spec.name] = f"unavailable: {e}"
+        else:
+            usable.append(spec)
+    for sc in scenarios:
+        missing = sc.missing_options()
+        if missing:
+            raise ValueError(
+                f"scenario {sc.name!r} needs env option(s) {', '.join(missing)}, which the "
+                "installed rov_gym does not accept yet"
+            )
+    tasks = [
+        _Task(spec, sc, seed, seed == seeds[0], video and seed == seeds[0])
+        for sc in scenarios
+        for spec in usable
+        for seed in seeds
+    ]
+    outcomes = _execute(tasks, workers, progress)
+    by_key: dict[tuple[str, str], list[EpisodeMetrics]] = {}
+    errors: dict[tuple[str, str], list[str]] = {}
+    for out in outcomes:
+        key = (out.agent, out.scenario)
+        if out.error is not None:
+            errors.setdefault(key, []).append(f"seed {out.seed}: {out.error}")
+            continue
+        by_key.setdefault(key, []).append(out.metrics)
+        if out.trace is not None:
+            board.traces[key] = out.trace
+        if out.snapshots is not None:
+            board.snapshots[key] = out.snapshots
+    for key, msgs in sorted(errors.items()):
+        board.failures.append(f"{key[0]} on {key[1]}: {msgs[0]}" + _more(len(msgs)))
+    for sc in scenarios:
+        rows = [
+            summarize(spec.name, sc.name, sc.version, by_key[(spec.name, sc.name)])
+            for spec in usable
+            if (spec.name, sc.name) in by_key and (spec.name, sc.name) not in errors
+        ]
+        rows.sort(key=lambda s: (s.means["cost"], s.agent))
+        board.summaries.extend(rows)
+    board.wall_s = time.perf_counter() - t_start
+    return board
+
+
+def _more(n: int) -> str:
+    return f" (and {n - 1} more episode(s))" if n > 1 else ""
+
+
+def _execute(tasks: list[_Task], workers: int, progress: bool) -> list[EpisodeOutcome]:
+    """Run the tasks, in this process or a spawn pool, in any order; results sorted."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(tasks), desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
+    results = []
+    try:
+        if workers == 1 or len(tasks) <= 1:
+            _init_worker()
+            for task in tasks:
+                results.append(_run_task(task))
+                bar.update()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
+                for out in pool.imap_unordered(_run_task, tasks, chunksize=1):
+                    results.append(out)
+                    bar.update()
+    finally:
+        bar.close()
+    order = {(t.spec.name, t.scenario.name, t.seed): i for i, t in enumerate(tasks)}
+    results.sort(key=lambda o: order[(o.agent, o.scenario, o.seed)])
+    return results
