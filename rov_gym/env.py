@@ -404,7 +404,11 @@ class PoseiBoTDepthEnv(gym.Env):
             "depth_ref": self._ref_list[self._k],
             "pitch": s[4],
             "state": np.array(s),
-            "thrust": np.array(self._thrust) * self._thrust_gain,
+            "thrust": np.array(
+                self._thrust
+                if self._thrust_gain == 1.0
+                else [t * self._thrust_gain for t in self._thrust]
+            ),
             "action_clipped": clipped,
         }
 
@@ -459,7 +463,7 @@ class PoseiBoTDepthEnv(gym.Env):
         clipped = False
         command = [0.0, 0.0, 0.0, 0.0]
         limit = self._thrust_limit
-        for j, (i, v) in enumerate(zip(self._active, values, strict=False)):
+        for j, (i, v) in enumerate(zip(self._active, values)):
             if not -1.0 <= v <= 1.0:
                 if not math.isfinite(v):
                     raise ValueError(f"action must be finite, got {values}")

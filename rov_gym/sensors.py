@@ -140,7 +140,7 @@ def sensor_depths(
 
 def fuse_depth(readings: Sequence[float], offsets: Sequence[float]) -> float:
     """CG depth from four readings: remove mounting offsets, average the two middle values."""
-    d = sorted(r - o for r, o in zip(readings, offsets, strict=False))
+    d = sorted(r - o for r, o in zip(readings, offsets))
     return 0.5 * (d[1] + d[2])
 
 
@@ -183,7 +183,7 @@ class DepthSensorArray:
         ct, st = math.cos(theta), math.sin(theta)
         a, b, c = -st, ct * sf, ct * cf
         readings = []
-        for (x, y, zz), n in zip(self._positions, noise, strict=False):
+        for (x, y, zz), n in zip(self._positions, noise):
             readings.append(quantise(z + a * x + b * y + c * zz + bias + sd * n, res, top))
         if self.faulty:
             drop, bad = p.dropout_rate, p.dropout_rate + p.corrupt_rate

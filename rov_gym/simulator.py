@@ -37,6 +37,24 @@ def make_derivative(
     of generalized forces (N, N m) in the body frame, and ``cur`` an earth-frame
     current ``(V_N, V_E, V_D)`` in m/s or ``None`` for still water.
     """
+    stage = make_stage_derivative(params, sin, cos)
+    zero12, zero6 = (0.0,) * 12, (0.0,) * 6
+
+    def derivative(s: Sequence, tau: Sequence, cur: Sequence | None) -> tuple:
+        return stage(s, zero12, 0.0, tau, zero6, 0.0, cur)
+
+    return derivative
+
+
+def make_stage_derivative(
+    params: VehicleParams, sin: Callable = math.sin, cos: Callable = math.cos
+) -> Callable[..., tuple]:
+    """Return ``g(s, k, h, tau_c, dtau, e, cur) = f(s + h k, tau_c + e dtau, cur)``.
+
+    The RK4 stages evaluate the derivative at ``s + h k`` under the thrust of
+    that instant; doing the combination inside one call saves the Python
+    overhead of building the intermediate tuples. ``f`` is :func:`make_derivative`'s.
+    """
     m = float(params.mass)
     xa, ya, za, ka, ma, na = (-float(v) for v in params.added_mass)
     j_arr = np.asarray(params.inertia) + np.diag([ka, ma, na])
@@ -57,9 +75,13 @@ def make_derivative(
     xbb, ybb, zbb = (c * bu for c in params.center_of_buoyancy)
     zy, xz, yx = za - ya, xa - za, ya - xa
 
-    def derivative(
+    def stage(
         s: Sequence,
-        tau: Sequence,
+        k: Sequence,
+        h: float,
+        tc: Sequence,
+        dt: Sequence,
+        e: float,
         cur: Sequence | None,
         # constants bound as defaults: local-variable lookups are the fastest in CPython
         sin=sin, cos=cos, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
@@ -70,6 +92,18 @@ def make_derivative(
         wmb=wmb, xbb=xbb, ybb=ybb, zbb=zbb,
     ) -> tuple:  # fmt: skip
         _, _, _, phi, theta, psi, u, v, w, p, q, r = s
+        _, _, _, kphi, ktheta, kpsi, ku, kv, kw, kp, kq, kr = k
+        phi += h * kphi
+        theta += h * ktheta
+        psi += h * kpsi
+        u += h * ku
+        v += h * kv
+        w += h * kw
+        p += h * kp
+        q += h * kq
+        r += h * kr
+        tc0, tc1, tc2, tc3, tc4, tc5 = tc
+        dt0, dt1, dt2, dt3, dt4, dt5 = dt
         cf = cos(phi)
         sf = sin(phi)
         ct = cos(theta)
@@ -107,7 +141,7 @@ def make_derivative(
         h3 = j31 * p + j32 * q + j33 * r
         # tau - C nu - D(nu_r) nu_r - g(eta), eq. (3)
         f4 = (
-            tau[3]
+            (tc3 + e * dt3)
             - q * h3
             + r * h2
             - zy * vr * wr
@@ -116,7 +150,7 @@ def make_derivative(
             + zbb * a32
         )
         f5 = (
-            tau[4]
+            (tc4 + e * dt4)
             - r * h1
             + p * h3
             - xz * ur * wr
@@ -125,7 +159,7 @@ def make_derivative(
             + xbb * a33
         )
         f6 = (
-            tau[5]
+            (tc5 + e * dt5)
             - p * h2
             + q * h1
             - yx * ur * vr
@@ -140,15 +174,15 @@ def make_derivative(
             p + qs * st * ict,
             q * cf - r * sf,
             qs * ict,
-            (tau[0] - q * k3 + r * k2 - (dl1 + dq1 * abs(ur)) * ur - wmb * st) * im1,
-            (tau[1] - r * k1 + p * k3 - (dl2 + dq2 * abs(vr)) * vr + wmb * a32) * im2,
-            (tau[2] - p * k2 + q * k1 - (dl3 + dq3 * abs(wr)) * wr + wmb * a33) * im3,
+            ((tc0 + e * dt0) - q * k3 + r * k2 - (dl1 + dq1 * abs(ur)) * ur - wmb * st) * im1,
+            ((tc1 + e * dt1) - r * k1 + p * k3 - (dl2 + dq2 * abs(vr)) * vr + wmb * a32) * im2,
+            ((tc2 + e * dt2) - p * k2 + q * k1 - (dl3 + dq3 * abs(wr)) * wr + wmb * a33) * im3,
             r11 * f4 + r12 * f5 + r13 * f6,
             r21 * f4 + r22 * f5 + r23 * f6,
             r31 * f4 + r32 * f5 + r33 * f6,
         )
 
-    return derivative
+    return stage
 
 
 def _make_thrust_map(params: VehicleParams) -> Callable[[Sequence], tuple]:
@@ -181,19 +215,14 @@ def _axpy(a: Sequence, h: float, b: Sequence) -> tuple:
     )  # fmt: skip
 
 
-def _axpy6(a: Sequence, h: float, b: Sequence) -> tuple:
-    """a + h b for 6-sequences (generalized forces)."""
-    a0, a1, a2, a3, a4, a5 = a
-    b0, b1, b2, b3, b4, b5 = b
-    return (a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5)
+_ZERO12 = (0.0,) * 12
 
 
 def _rk4_sum(
     s: Sequence, h6: float, k1: Sequence, k2: Sequence, k3: Sequence, k4: Sequence
 ) -> tuple:
     """s + h/6 (k1 + 2 (k2 + k3) + k4), the classical RK4 update."""
-    k = [a + 2.0 * (b + c) + d for a, b, c, d in zip(k1, k2, k3, k4, strict=False)]
-    return _axpy(s, h6, k)
+    return tuple([a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)])
 
 
 class Integrator:
@@ -225,6 +254,7 @@ class Integrator:
         self.h = self.control_period / self.substeps
         self._sin, self._cos = sin, cos
         self.f = make_derivative(params, sin, cos)
+        self._stage = make_stage_derivative(params, sin, cos)
         tc = params.thruster_time_constant
         # exp(-t / t_T) at each RK4 stage time (start, half, end of each substep)
         times = [(i * self.h, (i + 0.5) * self.h, (i + 1) * self.h) for i in range(self.substeps)]
@@ -258,17 +288,17 @@ class Integrator:
         ``command`` the held command (N, four each); ``current`` an earth-frame
         current (m/s) or ``None``.
         """
-        f = self.f
+        g = self._stage
         h = self.h
         hh = 0.5 * h
         h6 = h / 6.0
-        tau_c = self.generalized_force(command)
-        dtau = self.generalized_force([a - b for a, b in zip(thrust0, command, strict=False)])
+        tc = self.generalized_force(command)
+        dt = self.generalized_force([a - b for a, b in zip(thrust0, command)])
+        zero = _ZERO12
         for e0, e1, e2 in self._decay:
-            tau1 = _axpy6(tau_c, e1, dtau)
-            k1 = f(s, _axpy6(tau_c, e0, dtau), current)
-            k2 = f(_axpy(s, hh, k1), tau1, current)
-            k3 = f(_axpy(s, hh, k2), tau1, current)
-            k4 = f(_axpy(s, h, k3), _axpy6(tau_c, e2, dtau), current)
+            k1 = g(s, zero, 0.0, tc, dt, e0, current)
+            k2 = g(s, k1, hh, tc, dt, e1, current)
+            k3 = g(s, k2, hh, tc, dt, e1, current)
+            k4 = g(s, k3, h, tc, dt, e2, current)
             s = _rk4_sum(s, h6, k1, k2, k3, k4)
         return s

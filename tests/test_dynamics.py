@@ -126,7 +126,7 @@ def test_one_substep_is_accurate_against_fine_integration():
     s1 = s2 = (0.0, 0.0, 1.0, 0.02, -0.03, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     t = [0.0] * 4
     rng = np.random.default_rng(0)
-    for k in range(600):
+    for _ in range(600):
         cmd = [0.0, 0.0, *(rng.uniform(-30, 30, 2).tolist())]
         s1, s2 = coarse.step(s1, t, cmd), fine.step(s2, t, cmd)
         t = coarse.thrust_after(t, cmd)

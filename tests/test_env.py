@@ -98,12 +98,13 @@ def test_truncates_at_episode_end():
 def test_terminates_on_surfacing_with_reason_and_penalty():
     env = PoseiBoTDepthEnv()
     env.reset(seed=0)
-    for k in range(600):
-        _, r, term, trunc, info = env.step(np.array([-1.0, -1.0]))  # full thrust upward
-        if term:
-            break
+    steps = 0
+    term = False
+    while not term and steps < 600:
+        _, r, term, _, info = env.step(np.array([-1.0, -1.0]))  # full thrust upward
+        steps += 1
     assert term and info["termination_reason"] == "surfaced"
-    assert r < -100.0 * (env.n_steps - (k + 1))
+    assert r < -100.0 * (env.n_steps - steps)
 
 
 @pytest.mark.parametrize("action", [[0.1], [0.1, 0.2, 0.3], [[0.1, 0.2]]])
