@@ -1,0 +1,203 @@
+"""The agent shape every controller of the project shares, and its running statistics.
+
+An agent is anything with stable-baselines3's ``predict`` and a ``reset``; the
+evaluation, the leaderboard and the reproduction scripts need nothing else, so a
+PD, an MPC and a trained policy are scored by the same code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """What every agent offers (classical or learned).
+
+    ``predict`` takes one observation of the env (1-D float array) and returns the
+    action (float32 array in the env's action space) and a recurrent state (``None``
+    for the classical agents), exactly like stable-baselines3's ``predict``.
+    ``episode_start`` (True at the first step of an episode) resets the agent's
+    memory as :meth:`reset` does. Agents act on the observation only, never on the
+    true state in the env's ``info``.
+    """
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...
+
+    def reset(self) -> None: ...
+
+
+@dataclass
+class AgentStats(Mapping):
+    """Counts and solve times of a controller since construction (or :meth:`clear`).
+
+    Read like a dict (``stats["fallbacks"]``, ``dict(stats)``); the solve-time
+    figures are derived from the recorded per-step times (seconds).
+    """
+
+    steps: int = 0
+    """Calls of ``predict``."""
+    solves: int = 0
+    """Optimisation problems (QP or linear solve) attempted."""
+    failures: int = 0
+    """Solves that failed or returned an inaccurate or constraint-violating result."""
+    fallbacks_shifted: int = 0
+    """Steps that applied the previous plan shifted by one step after a failure."""
+    fallbacks_pd: int = 0
+    """Steps that applied the PD fallback (no usable previous plan)."""
+    clipped: int = 0
+    """Steps whose command had to be clipped to the thrust limits (a constraint violation
+    of the optimiser's output, or the sum of MPC and PD exceeding the limits)."""
+    max_violation: float = 0.0
+    """Largest amount (N) by which a command exceeded a thrust limit before clipping."""
+    solve_times: list = field(default_factory=list)
+    """Wall time (s) of each solve, including building its data."""
+
+    @property
+    def fallbacks(self) -> int:
+        """All fallback steps (shifted plan or PD)."""
+        return self.fallbacks_shifted + self.fallbacks_pd
+
+    def _summary(self) -> dict[str, Any]:
+        t = np.asarray(self.solve_times, dtype=float)
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "solve_times"}
+        out["fallbacks"] = self.fallbacks
+        out["solve_time_total"] = float(t.sum()) if t.size else 0.0
+        out["solve_time_median"] = float(np.median(t)) if t.size else math.nan
+        out["solve_time_p99"] = float(np.percentile(t, 99)) if t.size else math.nan
+        return out
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "solve_times":
+            return list(self.solve_times)
+        summary = self._summary()
+        if key not in summary:
+            raise KeyError(f"{key!r}; known: {sorted(summary) + ['solve_times']}")
+        return summary[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._summary())
+
+    def __len__(self) -> int:
+        return len(self._summary())
+
+    def as_dict(self) -> dict[str, Any]:
+        """The counts and solve-time figures as plain JSON-serializable values."""
+        return self._summary()
+
+    def clear(self) -> None:
+        """Zero every count and forget the solve times."""
+        for f in fields(self):
+            setattr(self, f.name, [] if f.name == "solve_times" else type(getattr(self, f.name))())
+
+
+def single_observation(observation: Any, expected: int) -> np.ndarray:
+    """The observation as a 1-D float64 array of length ``expected``, or a clear error.
+
+    A 2-D batch of exactly one observation is accepted as well; the classical agents
+    keep per-episode memory (derivative, integral, thrust estimate), so larger batches
+    are refused rather than silently mixed.
+    """
+    obs = np.asarray(observation, dtype=np.float64)
+    if obs.ndim == 2 and obs.shape[0] == 1:
+        obs = obs[0]
+    if obs.ndim != 1 or obs.shape[0] != expected:
+        raise ValueError(
+            f"observation must have shape ({expected},) (or (1, {expected})) for this env, "
+            f"got shape {obs.shape}; the classical agents take one observation at a time"
+        )
+    if not np.all(np.isfinite(obs)):
+        raise ValueError(f"observation must be finite, got {obs.tolist()}")
+    return obs
+
+
+def starts_episode(episode_start: Any) -> bool:
+    """Whether stable-baselines3's ``episode_start`` flag (bool or 1-element array) is set."""
+    if episode_start is None:
+        return False
+    return bool(np.any(np.asarray(episode_start)))
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """What an agent may read from the env at construction: configuration, never state.
+
+    Built by :meth:`from_env` from ``env.unwrapped``; everything else an agent uses
+    comes from the observations.
+    """
+
+    vehicle: Any
+    """The nominal :class:`~rov_gym.vehicle.VehicleParams` (the agent's model)."""
+    control_period: float
+    """Seconds between two actions."""
+    thrust_limit: float
+    """Largest thrust per thruster (N); action 1 asks for this."""
+    action_mode: str
+    """``"vertical"`` (actions for T3, T4) or ``"all"`` (T1..T4)."""
+    preview_steps: int
+    """Future reference points in the observation."""
+    n_act: int
+    """Action size."""
+    n_obs: int
+    """Observation size."""
+    active: tuple
+    """Indices (into T1..T4) of the thrusters the actions command."""
+
+    @classmethod
+    def from_env(cls, env: Any) -> EnvConfig:
+        """Read the configuration of ``env`` (a PoseiBoT-Depth env, wrapped or not)."""
+        u = getattr(env, "unwrapped", env)
+        missing = [
+            a
+            for a in ("vehicle", "control_period", "action_mode", "preview_steps")
+            if not hasattr(u, a)
+        ]
+        if missing:
+            raise TypeError(
+                f"the classical agents need a PoseiBoT-Depth env; {type(u).__name__} lacks "
+                f"{missing}"
+            )
+        modes = {"vertical": (2, 3), "all": (0, 1, 2, 3)}
+        if u.action_mode not in modes:
+            raise ValueError(f"action_mode must be one of {sorted(modes)}, got {u.action_mode!r}")
+        active = modes[u.action_mode]
+        n_act = len(active)
+        return cls(
+            vehicle=u.vehicle,
+            control_period=float(u.control_period),
+            thrust_limit=float(u.vehicle.thrust_limit),
+            action_mode=u.action_mode,
+            preview_steps=int(u.preview_steps),
+            n_act=n_act,
+            n_obs=10 + n_act + int(u.preview_steps) + 1,
+            active=active,
+        )
+
+    def reference(self, obs: np.ndarray, n: int) -> np.ndarray:
+        """Reference depths now and at the next ``n`` steps (m), held at the last preview value."""
+        ref = obs[10 + self.n_act :]
+        if n + 1 <= ref.size:
+            return ref[: n + 1].copy()
+        return np.concatenate([ref, np.full(n + 1 - ref.size, ref[-1])])
+
+    def previous_command(self, obs: np.ndarray) -> np.ndarray:
+        """The previous action as thrusts T1..T4 (N) (unused thrusters 0)."""
+        out = np.zeros(4)
+        out[list(self.active)] = obs[10 : 10 + self.n_act] * self.thrust_limit
+        return out
+
+    def action(self, thrust: np.ndarray) -> np.ndarray:
+        """Thrusts T1..T4 (N) as the env's normalized float32 action, clipped to [-1, 1]."""
+        a = np.clip(np.asarray(thrust)[list(self.active)] / self.thrust_limit, -1.0, 1.0)
+        return a.astype(np.float32)

@@ -1,0 +1,172 @@
+"""The paper's baseline: PD on depth, with its separate PI pitch loop added to T3 and T4.
+
+Depth law (deviation form about the hover trim ``tau0``, the paper's ``u = tau - tau0``):
+
+.. math::  Z = Z_0 + K_p\\, e_k + K_d\\, \\dot e_k, \\qquad e_k = z_{ref,k} - \\hat z_k,
+
+where ``Z_0`` is the heave force that cancels the nominal net buoyancy and
+``\\dot e_k`` is, by default, the backward difference ``(e_k - e_{k-1}) / dt`` of
+the measured error (a PD on the depth sensor, as a PD without a velocity sensor is
+built; ``derivative="velocity"`` uses the reference rate from the preview and the
+measured heave rate instead). The heave force is split over T3 and T4 so that it
+makes no pitch moment (:func:`~baselines.linearize.heave_allocation`).
+
+Pitch (paper, Sec. V): "A PI controller was implemented to eliminate a small
+inclination in the Pitch ... its output was added to the thruster forces T3 and
+T4." Here ``M = K_p^\\theta (0 - \\hat\\theta) + K_i^\\theta \\int (0 - \\hat\\theta) dt``,
+split over T3 and T4 with no heave force, its output limited to ``pitch_limit``
+N per thruster with conditional integration (no wind-up).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from baselines.base import AgentStats, EnvConfig, single_observation, starts_episode
+from baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
+
+#: PD defaults: the paper-protocol calibration (docs/calibration.md).
+DEFAULT_KP = 40.0
+DEFAULT_KD = 150.0
+#: Pitch PI defaults (N m/rad, N m/(rad s)): about twice the restoring stiffness W*BG.
+DEFAULT_PITCH_KP = 30.0
+DEFAULT_PITCH_KI = 10.0
+DERIVATIVES = ("difference", "velocity")
+
+
+def vertical_rate(obs: np.ndarray) -> float:
+    """Earth-frame depth rate (m/s) from the observed attitude and body velocities (eq. 1)."""
+    phi, theta = obs[1], obs[2]
+    return -math.sin(theta) * obs[4] + math.cos(theta) * (
+        math.sin(phi) * obs[5] + math.cos(phi) * obs[6]
+    )
+
+
+class PitchPI:
+    """The paper's PI pitch loop, as thrust increments for T1..T4 (N)."""
+
+    def __init__(
+        self, config: EnvConfig, kp: float, ki: float, limit: float, setpoint: float = 0.0
+    ) -> None:
+        self.kp, self.ki, self.limit, self.setpoint = float(kp), float(ki), float(limit), setpoint
+        self.dt = config.control_period
+        self._split = np.zeros(4)
+        self._split[[2, 3]] = pitch_allocation(config.vehicle)
+        self._moment_limit = self.limit / float(np.max(np.abs(self._split)))
+        self.integral = 0.0
+
+    def reset(self) -> None:
+        self.integral = 0.0
+
+    def __call__(self, theta: float) -> np.ndarray:
+        """Thrust increments (N) for the measured pitch ``theta`` (rad)."""
+        e = self.setpoint - theta
+        m = self.kp * e + self.ki * (self.integral + e * self.dt)
+        if abs(m) < self._moment_limit:
+            self.integral += e * self.dt  # integrate only while unsaturated (anti-wind-up)
+        else:
+            m = math.copysign(self._moment_limit, m)
+        return m * self._split
+
+
+class DepthPD:
+    """The depth PD as a heave-force deviation from trim (N), with its per-episode memory."""
+
+    def __init__(self, config: EnvConfig, kp: float, kd: float, derivative: str) -> None:
+        if derivative not in DERIVATIVES:
+            raise ValueError(f"derivative must be one of {DERIVATIVES}, got {derivative!r}")
+        for name, v in (("kp", kp), ("kd", kd)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        self.kp, self.kd, self.derivative = float(kp), float(kd), derivative
+        self.config = config
+        self.dt = config.control_period
+        self._previous_error: float | None = None
+
+    def reset(self) -> None:
+        self._previous_error = None
+
+    def __call__(self, obs: np.ndarray, ref: np.ndarray) -> float:
+        """Heave force deviation (N) for observation ``obs`` and reference ``ref`` (now, next...)."""
+        e = ref[0] - obs[0]
+        if self.derivative == "difference":
+            de = 0.0 if self._previous_error is None else (e - self._previous_error) / self.dt
+        else:
+            de = (
+                (ref[1] - ref[0]) / self.dt - vertical_rate(obs)
+                if ref.size > 1
+                else -vertical_rate(obs)
+            )
+        self._previous_error = e
+        return self.kp * e + self.kd * de
+
+
+class PDAgent:
+    """PD depth control plus the PI pitch loop (the paper's baseline controller).
+
+    Parameters
+    ----------
+    env:
+        A PoseiBoT-Depth env; its vehicle, control period, action mode and thrust
+        limit are read at construction.
+    kp, kd:
+        Depth gains (N/m, N s/m). Defaults: the paper-protocol calibration.
+    derivative:
+        ``"difference"`` (backward difference of the measured error) or ``"velocity"``.
+    pitch_kp, pitch_ki:
+        Pitch PI gains (N m/rad, N m/(rad s)); 0 and 0 switch the loop off.
+    pitch_limit:
+        Largest thrust (N) the pitch loop adds to a thruster.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        kp: float = DEFAULT_KP,
+        kd: float = DEFAULT_KD,
+        derivative: str = "difference",
+        pitch_kp: float = DEFAULT_PITCH_KP,
+        pitch_ki: float = DEFAULT_PITCH_KI,
+        pitch_limit: float = 5.0,
+    ) -> None:
+        self.config = EnvConfig.from_env(env)
+        self.pd = DepthPD(self.config, kp, kd, derivative)
+        self.pitch = PitchPI(self.config, pitch_kp, pitch_ki, pitch_limit)
+        self.trim = trim_thrust(self.config.vehicle)
+        self._heave = np.zeros(4)
+        self._heave[[2, 3]] = heave_allocation(self.config.vehicle)
+        self.stats = AgentStats()
+        self.last_info: dict[str, Any] = {}
+
+    def reset(self) -> None:
+        """Forget the derivative's previous error and the pitch integral (episode start)."""
+        self.pd.reset()
+        self.pitch.reset()
+
+    def thrust(self, obs: np.ndarray) -> np.ndarray:
+        """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
+        ref = self.config.reference(obs, 1)
+        return self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[2])
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The action for one observation (stable-baselines3 signature); ``state`` is unused."""
+        if starts_episode(episode_start):
+            self.reset()
+        obs = single_observation(observation, self.config.n_obs)
+        thrust = self.thrust(obs)
+        self.stats.steps += 1
+        excess = float(np.max(np.abs(thrust)) - self.config.thrust_limit)
+        if excess > 0.0:
+            self.stats.clipped += 1
+            self.stats.max_violation = max(self.stats.max_violation, excess)
+        self.last_info = {"thrust_command": thrust, "fallback": None}
+        return self.config.action(thrust), state
