@@ -45,11 +45,15 @@ from rov_gym.vehicle import PAPER_SPHEROID, PAPER_THRUSTER_POSITIONS, THRUSTER_D
 
 __all__ = [
     "DEFAULT_SIZE",
+    "RENDER_MODES",
+    "VEHICLE_COLOR",
     "Layout",
     "Renderer",
     "Snapshot",
-    "VEHICLE_COLOR",
+    "arrow_length",
     "draw_frame",
+    "frame_layout",
+    "horizon_steps",
     "trail_of",
 ]
 
@@ -80,7 +84,7 @@ _OUTLINE = (70, 46, 0)
 _FRAME = (64, 68, 78)
 _THRUSTER = (34, 36, 44)
 _THRUST = (110, 250, 150)
-_THRUST_GUIDE = (120, 150, 176)
+_THRUST_GUIDE = (104, 136, 164)
 _COMMAND = (255, 255, 255)
 _WARN = (255, 96, 84)
 
@@ -88,9 +92,22 @@ _WARN = (255, 96, 84)
 _HULL = (PAPER_SPHEROID.a, PAPER_SPHEROID.b * 0.62)
 #: Largest arrow (thrust_limit) as a length in metres at the vehicle's scale.
 _ARROW_M = 0.8
+
+
+def arrow_length(thrust: float, thrust_limit: float) -> float:
+    """Signed length of a thrust arrow as a fraction of the full one (at ``thrust_limit``).
+
+    The length grows with the square root of ``|thrust| / thrust_limit``: holding
+    depth takes a few newtons of a 100 N thruster, which a linear scale would draw
+    as a dot, while full thrust still reaches the full length.
+    """
+    f = min(abs(thrust) / thrust_limit, 1.0)
+    return math.copysign(math.sqrt(f), thrust) if f > 0.0 else 0.0
+
+
 #: T1 and T2 sit port and starboard at the same x and z: one hides the other in a side
 #: view, so they are drawn this far (m) above and below their true height.
-_SURGE_OFFSET = 0.07
+_SURGE_OFFSET = 0.045
 
 
 def _pil() -> tuple[Any, Any, Any]:
@@ -228,7 +245,7 @@ class Snapshot:
         active, last = getattr(base, "_active", None), getattr(base, "_last_action", None)
         if active is not None and last is not None:
             command = [0.0, 0.0, 0.0, 0.0]
-            for i, a in zip(active, last, strict=False):
+            for i, a in zip(active, last):
                 command[i] = float(a) * limit
         status = ""
         if info is not None and info.get("termination_reason"):
@@ -260,13 +277,19 @@ def trail_of(snapshots: Sequence[Snapshot]) -> list[tuple[float, float]]:
 
 
 # ----------------------------------------------------------------------------- layout
+#: Frames are drawn at this many times their size and then reduced, which smooths
+#: the lines Pillow draws without antialiasing.
+SUPERSAMPLE = 2
+
+
 @dataclass(frozen=True)
 class Layout:
     """Where things go in a frame of ``width x height`` pixels.
 
-    Depth maps to rows linearly (:meth:`y`), the surface at ``surface_y`` and the
-    floor at ``floor_y``; time relative to now maps to columns (:meth:`x`), now at
-    ``now_x``. The vehicle is drawn with ``px_per_m`` in both directions.
+    Depth maps to rows linearly (:meth:`y`): the surface at ``surface_y``, the
+    floor at ``floor_y``. Time relative to now maps to columns (:meth:`x`): now
+    at ``now_x``, ``horizon`` seconds on either side. The vehicle is drawn with
+    ``px_per_m`` in both directions, to the same scale as the depths.
     """
 
     width: int
@@ -274,7 +297,9 @@ class Layout:
     pool_depth: float
     horizon: float
     """Seconds shown on each side of the vehicle."""
-    font_size: int = 13
+    unit: int = 1
+    """Pixels per pixel of the final frame (``SUPERSAMPLE`` while drawing)."""
+    font_size: int = field(init=False)
     header: int = field(init=False)
     surface_y: int = field(init=False)
     floor_y: int = field(init=False)
@@ -284,24 +309,25 @@ class Layout:
     px_per_s: float = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.width < 240 or self.height < 200:
-            raise ValueError(
-                f"frame size must be at least 240 x 200 pixels, got {self.width} x {self.height}"
-            )
-        line = self.font_size + 4
-        header = 3 * line + 10
-        surface = header + max(10, self.height // 30)
-        floor = self.height - max(14, self.height // 22)
-        scale_x = 4 * self.font_size
+        u = self.unit
+        w, h = self.width // u, self.height // u
+        if w < 240 or h < 200:
+            raise ValueError(f"frame size must be at least 240 x 200 pixels, got {w} x {h}")
+        font = max(10, min(14, w // 46)) * u
+        header = 3 * (font + 4 * u) + 8 * u
+        surface = header + max(10, h // 30) * u
+        floor = self.height - max(14, h // 22) * u
+        scale_x = 3 * font
         now_x = scale_x + 0.46 * (self.width - scale_x)
         for name, v in (
+            ("font_size", font),
             ("header", header),
             ("surface_y", surface),
             ("floor_y", floor),
             ("scale_x", scale_x),
             ("now_x", now_x),
             ("px_per_m", (floor - surface) / self.pool_depth),
-            ("px_per_s", (self.width - 10 - now_x) / self.horizon),
+            ("px_per_s", (self.width - 12 * u - now_x) / self.horizon),
         ):
             object.__setattr__(self, name, v)
 
@@ -312,6 +338,28 @@ class Layout:
     def x(self, dt: float) -> float:
         """Column (px) of a time ``dt`` (s) relative to now."""
         return self.now_x + dt * self.px_per_s
+
+    def reduced(self) -> Layout:
+        """The same layout in final-frame pixels (``unit = 1``)."""
+        if self.unit == 1:
+            return self
+        return Layout(
+            self.width // self.unit, self.height // self.unit, self.pool_depth, self.horizon
+        )
+
+
+def frame_layout(snapshot: Snapshot, size: tuple[int, int] = DEFAULT_SIZE) -> Layout:
+    """The layout :func:`draw_frame` uses for ``snapshot`` at ``size``, in final-frame pixels."""
+    return _layout(snapshot, size, 1)
+
+
+def _layout(s: Snapshot, size: tuple[int, int], unit: int) -> Layout:
+    try:
+        width, height = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height) in pixels, got {size!r}") from None
+    horizon = horizon_steps(len(s.reference) - 1, s.control_period) * s.control_period
+    return Layout(width * unit, height * unit, s.pool_depth, horizon, unit)
 
 
 # ---------------------------------------------------------------------------- drawing
@@ -333,44 +381,45 @@ def _mix(a: tuple, b: tuple, t: float) -> tuple:
     return tuple(int(round(x + (y - x) * t)) for x, y in zip(a, b, strict=True))
 
 
+def _water(lay: Layout, depth: float) -> tuple:
+    return _mix(_WATER_TOP, _WATER_BOTTOM, min(max(depth / lay.pool_depth, 0.0), 1.0))
+
+
 def _background(lay: Layout) -> Any:
     """The static part of a frame (air, water, floor, depth scale), drawn once per layout."""
     key = ("bg", lay)
     if key in _CACHE:
         return _CACHE[key]
     Image, ImageDraw, _ = _pil()
-    w, h = lay.width, lay.height
-    col = np.empty((h, 3), dtype=np.float64)
+    w, h, u = lay.width, lay.height, lay.unit
     rows = np.arange(h)
     t = np.clip((rows - lay.surface_y) / max(1.0, lay.floor_y - lay.surface_y), 0.0, 1.0)
-    col[:] = np.array(_WATER_TOP) + (np.array(_WATER_BOTTOM) - np.array(_WATER_TOP)) * t[:, None]
+    top, bottom = np.array(_WATER_TOP, float), np.array(_WATER_BOTTOM, float)
+    col = top + (bottom - top) * t[:, None]
     col[rows < lay.surface_y] = _AIR
     col[rows >= lay.floor_y] = _FLOOR
     img = Image.fromarray(np.repeat(col.round().astype(np.uint8)[:, None, :], w, axis=1), "RGB")
     d = ImageDraw.Draw(img)
-    font = _font(lay.font_size - 1)
-    # depth grid and scale
+    font = _font(lay.font_size - u)
     d.rectangle([0, lay.header, lay.scale_x - 1, h], fill=_SCALE_BG)
     step = 0.5 if lay.pool_depth <= 8 else 1.0
-    n = int(math.floor(lay.pool_depth / step + 1e-9))
-    for i in range(n + 1):
+    for i in range(int(math.floor(lay.pool_depth / step + 1e-9)) + 1):
         z = i * step
         y = round(lay.y(z))
         major = abs(z - round(z)) < 1e-9
         if 0 < z < lay.pool_depth and major:
-            shade = _mix(_mix(_WATER_TOP, _WATER_BOTTOM, z / lay.pool_depth), _GRID, 0.16)
-            d.line([lay.scale_x, y, w, y], fill=shade, width=1)
-        d.line([lay.scale_x - (9 if major else 5), y, lay.scale_x - 1, y], fill=_SCALE_TEXT)
+            d.line([lay.scale_x, y, w, y], fill=_mix(_water(lay, z), _GRID, 0.14), width=u)
+        tick = (8 if major else 4) * u
+        d.line([lay.scale_x - tick, y, lay.scale_x - 1, y], fill=_SCALE_TEXT, width=u)
         if major:
-            d.text((lay.scale_x - 12, y), f"{z:g}", font=font, fill=_SCALE_TEXT, anchor="rm")
-    d.text((4, lay.header + 3), "m", font=font, fill=_HEADER_DIM)
-    # surface and floor
-    d.line([lay.scale_x, lay.surface_y, w, lay.surface_y], fill=(236, 246, 252), width=2)
-    d.line([lay.scale_x, lay.floor_y, w, lay.floor_y], fill=_FLOOR_EDGE, width=2)
-    # 'now' column
+            d.text((lay.scale_x - 11 * u, y), f"{z:g}", font=font, fill=_SCALE_TEXT, anchor="rm")
+    d.text((lay.scale_x // 2, h - 3 * u), "m", font=font, fill=_HEADER_DIM, anchor="md")
+    d.line([lay.scale_x, lay.surface_y, w, lay.surface_y], fill=(240, 248, 252), width=2 * u)
+    d.line([lay.scale_x, lay.floor_y, w, lay.floor_y], fill=_FLOOR_EDGE, width=2 * u)
+    # the 'now' column, where the vehicle and the current reference are
     now = round(lay.now_x)
-    for y in range(lay.surface_y + 4, lay.floor_y - 2, 8):
-        d.line([now, y, now, y + 3], fill=_mix(_WATER_TOP, _GRID, 0.35))
+    for y in range(lay.surface_y + 4 * u, lay.floor_y - 2 * u, 8 * u):
+        d.line([now, y, now, y + 3 * u], fill=_mix(_water(lay, 1.0), _GRID, 0.3), width=u)
     _CACHE[key] = img
     return img
 
@@ -384,13 +433,14 @@ def _rotate(pts: Iterable[tuple[float, float]], pitch: float) -> list[tuple[floa
     return [(xb * c + zb * s, -xb * s + zb * c) for xb, zb in pts]
 
 
-def _arrow(d: Any, x0: float, y0: float, dx: float, dy: float, color: tuple, width: int) -> None:
+def _arrow(
+    d: Any, x0: float, y0: float, dx: float, dy: float, color: tuple, width: int, u: int
+) -> None:
     length = math.hypot(dx, dy)
-    if length < 1.0:
-        d.ellipse([x0 - 2, y0 - 2, x0 + 2, y0 + 2], fill=color)
+    if length < 1.5 * u:
         return
     ux, uy = dx / length, dy / length
-    head = min(9.0, 0.6 * length)
+    head = min(10.0 * u, 0.6 * length)
     bx, by = x0 + dx - ux * head, y0 + dy - uy * head
     d.line([x0, y0, bx, by], fill=color, width=width)
     px, py = -uy * head * 0.55, ux * head * 0.55
@@ -413,11 +463,11 @@ def draw_frame(
         The vehicle and task at the frame's time.
     trail : sequence of (time, depth)
         Earlier depths of the vehicle (s, m), drawn as a line to the left of it;
-        points outside the frame's time window are ignored.
+        points outside the frame's time window are left out.
     size : (width, height)
         Frame size in pixels (at least 240 x 200).
     label : str, optional
-        A name shown in the header (for example the agent's).
+        A name shown in the header (for example the agent's), in ``color``.
     color : RGB tuple
         Body colour of the vehicle (default :data:`VEHICLE_COLOR`).
 
@@ -430,147 +480,164 @@ def draw_frame(
         raise TypeError(
             f"snapshot must be a rov_gym.render.Snapshot, got {type(snapshot).__name__}"
         )
-    try:
-        width, height = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height) in pixels, got {size!r}") from None
-    _, ImageDraw, _ = _pil()
+    color = tuple(int(c) for c in color)
+    if len(color) != 3 or not all(0 <= c <= 255 for c in color):
+        raise ValueError(f"color must be an (r, g, b) tuple of 0..255, got {color!r}")
+    Image, ImageDraw, _ = _pil()
     s = snapshot
-    dt = s.control_period
-    n_prev = len(s.reference) - 1
-    horizon = horizon_steps(n_prev, dt) * dt
-    lay = Layout(width, height, s.pool_depth, horizon, font_size=max(10, min(14, width // 46)))
+    lay = _layout(s, size, SUPERSAMPLE)
+    u = lay.unit
     img = _background(lay).copy()
     d = ImageDraw.Draw(img)
-    left = lay.scale_x + 1
+    dt = s.control_period
+    left = lay.scale_x + u
 
-    def clip_pts(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        return [(x, y) for x, y in pts if left <= x <= width]
+    def visible(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        return [(x, y) for x, y in pts if left <= x <= lay.width]
 
-    # reference: the past faintly, the preview (what the agent observes) brightly
-    past = [
-        (lay.x(-(len(s.reference_past) - i) * dt), lay.y(z)) for i, z in enumerate(s.reference_past)
-    ]
-    past = clip_pts(past + [(lay.now_x, lay.y(s.reference[0]))])
+    # the reference: its past faintly, its preview (what the agent observes) brightly
+    n_past = len(s.reference_past)
+    past = [(lay.x(-(n_past - i) * dt), lay.y(z)) for i, z in enumerate(s.reference_past)]
+    past = visible(past + [(lay.now_x, lay.y(s.reference[0]))])
     if len(past) > 1:
-        d.line(past, fill=_REF_PAST, width=2)
-    preview = clip_pts([(lay.x(i * dt), lay.y(z)) for i, z in enumerate(s.reference)])
+        d.line(past, fill=_REF_PAST, width=u, joint="curve")
+    preview = visible([(lay.x(i * dt), lay.y(z)) for i, z in enumerate(s.reference)])
     if len(preview) > 1:
-        d.line(preview, fill=_REF_PREVIEW, width=2)
+        d.line(preview, fill=_REF_PREVIEW, width=2 * u, joint="curve")
+    r = 2.2 * u
     for x, y in preview[1:]:
-        d.ellipse([x - 2, y - 2, x + 2, y + 2], fill=_REF_PREVIEW)
+        d.ellipse([x - r, y - r, x + r, y + r], fill=_REF_PREVIEW)
     # the vehicle's own recent depths
-    pts = clip_pts([(lay.x(t - s.time), lay.y(z)) for t, z in trail if t <= s.time])
+    pts = visible([(lay.x(t - s.time), lay.y(z)) for t, z in trail if t < s.time])
     if pts:
-        pts.append((lay.now_x, lay.y(s.depth)))
-        d.line(pts, fill=_TRAIL, width=2)
+        d.line(pts + [(lay.now_x, lay.y(s.depth))], fill=_TRAIL, width=2 * u, joint="curve")
 
     _draw_vehicle(d, lay, s, color)
 
-    # the reference point now: a ring the CG should sit in
-    rx, ry = lay.now_x, lay.y(s.reference[0])
-    d.ellipse([rx - 6, ry - 6, rx + 6, ry + 6], outline=_REF_PREVIEW, width=2)
+    # the reference point now: the ring the CG should sit in
+    rx, ry, r = lay.now_x, lay.y(s.reference[0]), 6.5 * u
+    d.ellipse([rx - r, ry - r, rx + r, ry + r], outline=_REF_PREVIEW, width=2 * u)
 
     _draw_header(d, lay, s, label, color)
     if s.status:
-        big = _font(2 * lay.font_size)
         cy = (lay.surface_y + lay.floor_y) / 2
         d.text(
-            (width / 2, cy),
+            (lay.width / 2, cy),
             s.status,
-            font=big,
+            font=_font(2 * lay.font_size),
             fill=_WARN,
             anchor="mm",
-            stroke_width=2,
+            stroke_width=2 * u,
             stroke_fill=_HEADER_BG,
         )
-    return np.asarray(img, dtype=np.uint8)
+    out = img.reduce(u) if u > 1 else img
+    return np.asarray(out, dtype=np.uint8)
 
 
 def _draw_vehicle(d: Any, lay: Layout, s: Snapshot, color: tuple) -> None:
-    ppm = lay.px_per_m
+    """The hull, frame and thrusters at the true depth and pitch, with the thrust arrows."""
+    u, ppm = lay.unit, lay.px_per_m
     cx = lay.now_x
-    cy = lay.y(
-        min(max(s.depth, -1.0), s.pool_depth + 1.0)
-    )  # keep a vehicle that left the pool near it
+    # a vehicle that has left the pool is drawn just outside it
+    cy = lay.y(min(max(s.depth, -1.0), s.pool_depth + 1.0))
     th = s.pitch
 
     def world(pts: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
         return [(cx + x * ppm, cy + z * ppm) for x, z in _rotate(pts, th)]
 
+    def box(xb: float, zb: float, hx: float, hz: float) -> list[tuple[float, float]]:
+        return world(
+            [(xb - hx, zb - hz), (xb + hx, zb - hz), (xb + hx, zb + hz), (xb - hx, zb + hz)]
+        )
+
     pos = s.thruster_positions
-    frame_z = max(pos[2][2], pos[3][2])
-    # open frame: skid under the hull from the aft to the fore vertical thruster
-    skid = world([(pos[2][0], frame_z + 0.03), (pos[3][0], frame_z + 0.03)])
-    d.line(skid, fill=_FRAME, width=max(2, round(0.04 * ppm)))
+    skid_z = max(pos[2][2], pos[3][2]) + 0.05
+    # open frame: a skid under the hull between the vertical thrusters, and their struts
+    d.line(world([(pos[2][0], skid_z), (pos[3][0], skid_z)]), fill=_FRAME, width=3 * u)
     for i in (2, 3):
-        d.line(world([(pos[i][0], pos[i][2]), (pos[i][0], frame_z + 0.03)]), fill=_FRAME, width=2)
-    # hull: the ellipse of the added-mass spheroid, flattened to an ROV's profile
+        d.line(world([(pos[i][0], 0.0), (pos[i][0], skid_z)]), fill=_FRAME, width=2 * u)
+    # hull: the profile of the added-mass spheroid, flattened like an ROV's
     a, b = _HULL
-    hull = world([(a * math.cos(u), b * math.sin(u)) for u in np.linspace(0, 2 * math.pi, 40)])
-    d.polygon(hull, fill=color, outline=_OUTLINE, width=2)
-    # camera dome at the nose shows which way is forward
-    dome = world(
-        [
-            (a * 0.82 + 0.07 * math.cos(u), -0.02 + 0.07 * math.sin(u))
-            for u in np.linspace(-1.3, 1.3, 12)
-        ]
+    ring = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
+    d.polygon(
+        world([(a * math.cos(v), b * math.sin(v)) for v in ring]),
+        fill=color,
+        outline=_OUTLINE,
+        width=2 * u,
     )
-    d.line(dome, fill=_OUTLINE, width=2)
-    # thrusters and their thrust: produced as arrows (full length at the limit), command as ticks
+    # camera dome at the nose: shows which way is forward
+    arc = np.linspace(-1.2, 1.2, 14)
+    d.line(
+        world([(a + 0.045 * math.cos(v) - 0.02, 0.05 * math.sin(v)) for v in arc]),
+        fill=_OUTLINE,
+        width=2 * u,
+    )
+    # thrusters: ducts at Table I's positions; produced thrust as arrows, command as ticks
     arrow_px = _ARROW_M * ppm
     lim = s.thrust_limit
     for i in range(4):
         xb, zb = pos[i][0], pos[i][2]
-        if i < 2:
-            zb = (-_SURGE_OFFSET if i == 0 else _SURGE_OFFSET) + 0.0
+        vertical = i >= 2
+        if vertical:
+            d.polygon(box(xb, zb, 0.065, 0.035), fill=_THRUSTER)
+        else:
+            # T1 (port) hides behind T2 (starboard, towards the viewer): one duct for both,
+            # and their arrows just above and below it so that both stay visible
+            if i == 1:
+                d.polygon(box(0.5 * (pos[0][0] + xb), 0.0, 0.05, 0.03), fill=_THRUSTER)
+            zb = -_SURGE_OFFSET if i == 0 else _SURGE_OFFSET
         ((tx, ty),) = world([(xb, zb)])
-        dirx, dirz = THRUSTER_DIRECTIONS[i][0], THRUSTER_DIRECTIONS[i][2]
-        ((ux, uz),) = _rotate([(dirx, dirz)], th)
-        if i >= 2:
-            # the span the arrow can take, faint, so that its scale reads at a glance
-            g0 = (tx - ux * arrow_px, ty - uz * arrow_px)
-            g1 = (tx + ux * arrow_px, ty + uz * arrow_px)
-            d.line([g0, g1], fill=_THRUST_GUIDE, width=1)
-            for gx, gy in (g0, g1):
-                d.line([gx - uz * 4, gy + ux * 4, gx + uz * 4, gy - ux * 4], fill=_THRUST_GUIDE)
-        f = max(-1.0, min(1.0, s.thrust[i] / lim))
-        _arrow(d, tx, ty, ux * f * arrow_px, uz * f * arrow_px, _THRUST, 3)
+        ((ux, uy),) = _rotate([(THRUSTER_DIRECTIONS[i][0], THRUSTER_DIRECTIONS[i][2])], th)
+        if vertical:  # the arrow's span, faint: ticks at the limit and at a tenth of it
+            g0 = (tx - ux * arrow_px, ty - uy * arrow_px)
+            g1 = (tx + ux * arrow_px, ty + uy * arrow_px)
+            d.line([g0, g1], fill=_THRUST_GUIDE, width=u)
+            for sign in (-1.0, 1.0):
+                for frac, m in ((1.0, 4 * u), (arrow_length(0.1, 1.0), 2 * u)):
+                    gx = tx + sign * ux * frac * arrow_px
+                    gy = ty + sign * uy * frac * arrow_px
+                    d.line(
+                        [gx - uy * m, gy + ux * m, gx + uy * m, gy - ux * m],
+                        fill=_THRUST_GUIDE,
+                        width=u,
+                    )
+        f = arrow_length(s.thrust[i], lim) * arrow_px
+        _arrow(d, tx, ty, ux * f, uy * f, _THRUST, 3 * u, u)
         if s.command is not None and (s.command[i] != 0.0 or s.thrust[i] != 0.0):
-            c = max(-1.0, min(1.0, s.command[i] / lim)) * arrow_px
-            mx, my = tx + ux * c, ty + uz * c
-            d.line([mx - uz * 6, my + ux * 6, mx + uz * 6, my - ux * 6], fill=_COMMAND, width=2)
-        r = 0.045 * lay.px_per_m
-        d.rectangle([tx - r, ty - r * 0.8, tx + r, ty + r * 0.8], fill=_THRUSTER)
+            c = arrow_length(s.command[i], lim) * arrow_px
+            mx, my, m = tx + ux * c, ty + uy * c, 6 * u
+            d.line([mx - uy * m, my + ux * m, mx + uy * m, my - ux * m], fill=_COMMAND, width=2 * u)
     # the CG, the point whose depth is tracked
-    d.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=_OUTLINE)
+    r = 3 * u
+    d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=_OUTLINE)
 
 
 def _draw_header(d: Any, lay: Layout, s: Snapshot, label: str | None, color: tuple) -> None:
+    u = lay.unit
     d.rectangle([0, 0, lay.width, lay.header - 1], fill=_HEADER_BG)
     font = _font(lay.font_size)
-    line = lay.font_size + 4
-    x0, y0 = 8, 5
+    line = lay.font_size + 4 * u
+    x0, y0 = 8 * u, 5 * u
     x = x0
     if label:
         d.text((x, y0), label, font=font, fill=color)
-        x += d.textlength(label, font=font) + 14
+        x += d.textlength(label, font=font) + 14 * u
     d.text((x, y0), f"t {s.time:5.1f} s", font=font, fill=_HEADER_TEXT)
-    err_cm = 100.0 * s.depth_error
     d.text(
         (x0, y0 + line),
-        f"depth {s.depth:5.2f} m   ref {s.depth_ref:5.2f} m   error {err_cm:+6.1f} cm   "
-        f"pitch {math.degrees(s.pitch):+5.1f}\N{DEGREE SIGN}",
+        f"depth {s.depth:5.2f} m   ref {s.depth_ref:5.2f} m   error {100.0 * s.depth_error:+6.1f} cm"
+        f"   pitch {math.degrees(s.pitch):+5.1f}\N{DEGREE SIGN}",
         font=font,
         fill=_HEADER_TEXT,
     )
-    d.text((x0, y0 + 2 * line), "thrust", font=font, fill=_HEADER_DIM)
-    x = x0 + d.textlength("thrust ", font=font) + 4
+    y = y0 + 2 * line
+    d.text((x0, y), "thrust", font=font, fill=_HEADER_DIM)
+    x = x0 + d.textlength("thrust", font=font) + 12 * u
     for i, t in enumerate(s.thrust):
         txt = f"T{i + 1} {t:+6.1f}"
-        d.text((x, y0 + 2 * line), txt, font=font, fill=_THRUST if abs(t) > 0.05 else _HEADER_DIM)
-        x += d.textlength(txt, font=font) + 10
-    d.text((x, y0 + 2 * line), f"N  (limit {s.thrust_limit:g})", font=font, fill=_HEADER_DIM)
+        d.text((x, y), txt, font=font, fill=_THRUST if abs(t) >= 0.05 else _HEADER_DIM)
+        x += d.textlength(txt, font=font) + 10 * u
+    d.text((x, y), f"N  (limit {s.thrust_limit:g})", font=font, fill=_HEADER_DIM)
 
 
 # ---------------------------------------------------------------------------- renderer
