@@ -1,0 +1,239 @@
+"""Hyperparameters in the RL Baselines3 Zoo layout: one YAML file per algorithm, keyed by env id.
+
+Each ``train/<algo>.yaml`` maps an environment id to a dictionary whose keys are the
+algorithm's constructor arguments plus the Zoo's extra keys (:data:`EXTRA_KEYS`).
+``policy_kwargs`` and ``normalize`` may be a dict or a string such as
+``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``; strings are read by a small
+literal parser (:func:`parse_literal`), never ``eval``. A learning rate may be a number
+or ``"lin_<number>"`` (linear decay to zero over the run, as in the Zoo).
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+from collections.abc import Mapping, Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ALGOS = ("ppo", "sac", "td3")
+CONFIG_DIR = Path(__file__).resolve().parent
+#: Keys of the Zoo layout that are not constructor arguments of the algorithm.
+EXTRA_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std")
+#: Constructor arguments the training script sets itself.
+_RESERVED = (
+    "self",
+    "policy",
+    "env",
+    "tensorboard_log",
+    "verbose",
+    "seed",
+    "device",
+    "_init_setup_model",
+    "action_noise",
+    "replay_buffer_class",
+    "rollout_buffer_class",
+)
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+_ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
+
+
+class HyperparameterError(ValueError):
+    """A hyperparameter is unknown or has a value it cannot take."""
+
+
+def algorithm_class(algo: str) -> type:
+    """The stable-baselines3 class for ``algo`` (``"ppo"``, ``"sac"`` or ``"td3"``)."""
+    from stable_baselines3 import PPO, SAC, TD3
+
+    classes = {"ppo": PPO, "sac": SAC, "td3": TD3}
+    if algo not in classes:
+        raise HyperparameterError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    return classes[algo]
+
+
+def allowed_keys(algo: str) -> list[str]:
+    """Every hyperparameter key ``algo`` accepts: its constructor's arguments and the Zoo extras."""
+    params = inspect.signature(algorithm_class(algo).__init__).parameters
+    return sorted(set(params) - set(_RESERVED)) + list(EXTRA_KEYS)
+
+
+def parse_literal(text: str) -> Any:
+    """Read a Python-literal string such as ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``.
+
+    Allowed: numbers, strings, booleans, None, lists, tuples, dicts, ``dict(key=value)``
+    calls and the activation names ``nn.<Name>`` / ``th.nn.<Name>`` / ``torch.nn.<Name>``
+    (kept as the string ``"<Name>"``). Anything else raises :class:`HyperparameterError`.
+    """
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as e:
+        raise HyperparameterError(f"cannot parse {text!r}: {e.msg}") from e
+
+    def visit(node: ast.AST) -> Any:
+        if isinstance(node, ast.Constant):
+            return node.value
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            value = visit(node.operand)
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
+                raise HyperparameterError(f"cannot negate {value!r} in {text!r}")
+            return -value if isinstance(node.op, ast.USub) else value
+        if isinstance(node, (ast.List, ast.Tuple)):
+            return [visit(e) for e in node.elts]
+        if isinstance(node, ast.Dict):
+            return {visit(k): visit(v) for k, v in zip(node.keys, node.values, strict=True)}
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id == "dict"
+        ):
+            if node.args:
+                raise HyperparameterError(f"dict(...) takes keyword arguments only in {text!r}")
+            return {kw.arg: visit(kw.value) for kw in node.keywords}
+        if isinstance(node, ast.Attribute):
+            dotted = ast.unparse(node)
+            prefix, _, name = dotted.rpartition(".")
+            if prefix in ("nn", "th.nn", "torch.nn") and name in _ACTIVATIONS:
+                return name
+            raise HyperparameterError(
+                f"{dotted!r} is not allowed in {text!r}; activations may be nn.<Name> with "
+                f"Name one of {list(_ACTIVATIONS)}"
+            )
+        raise HyperparameterError(
+            f"{ast.unparse(node)!r} is not allowed in {text!r} (only literals, dict(...) and nn.<Name>)"
+        )
+
+    return visit(tree.body)
+
+
+def load_defaults(algo: str, env_id: str, config_file: str | Path | None = None) -> dict:
+    """The hyperparameters of ``train/<algo>.yaml`` (or ``config_file``) for ``env_id``."""
+    algorithm_class(algo)  # validates algo
+    path = Path(config_file) if config_file else CONFIG_DIR / f"{algo}.yaml"
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise HyperparameterError(f"cannot read hyperparameter file {path}: {e}") from e
+    except yaml.YAMLError as e:
+        raise HyperparameterError(f"{path} is not valid YAML: {e}") from e
+    if not isinstance(data, dict) or env_id not in data:
+        known = sorted(data) if isinstance(data, dict) else []
+        raise HyperparameterError(f"{path} has no entry for env {env_id!r} (entries: {known})")
+    entry = data[env_id]
+    if not isinstance(entry, dict):
+        raise HyperparameterError(f"{path}: entry {env_id!r} must be a mapping")
+    return dict(entry)
+
+
+def parse_overrides(items: Sequence[str]) -> dict:
+    """``["key=value", ...]`` from the command line; values are read as YAML scalars/lists."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise HyperparameterError(f"--hyperparams entries must be key=value, got {item!r}")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as e:
+            raise HyperparameterError(f"cannot parse the value of {key!r}: {value!r} ({e})") from e
+    return out
+
+
+def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
+    """Check keys and the values this module interprets; return a normalized copy.
+
+    ``policy_kwargs`` and ``normalize`` become dicts, activation names stay strings.
+    """
+    allowed = allowed_keys(algo)
+    unknown = sorted(set(hyperparams) - set(allowed))
+    if unknown:
+        raise HyperparameterError(
+            f"unknown hyperparameter(s) {unknown} for {algo}; allowed: {sorted(allowed)}"
+        )
+    hp = dict(hyperparams)
+    for key in ("policy_kwargs", "normalize"):
+        if isinstance(hp.get(key), str):
+            hp[key] = parse_literal(hp[key])
+    pk = hp.get("policy_kwargs", {})
+    if pk is None:
+        pk = {}
+    if not isinstance(pk, dict):
+        raise HyperparameterError(f"policy_kwargs must be a dict, got {pk!r}")
+    act = pk.get("activation_fn")
+    if act is not None:
+        name = str(act).rpartition(".")[2]
+        if name not in _ACTIVATIONS:
+            raise HyperparameterError(f"activation_fn {act!r} is not one of {list(_ACTIVATIONS)}")
+        pk = {**pk, "activation_fn": name}
+    hp["policy_kwargs"] = pk
+    norm = hp.get("normalize", False)
+    if isinstance(norm, dict):
+        bad = sorted(set(norm) - set(NORMALIZE_KEYS))
+        if bad:
+            raise HyperparameterError(
+                f"normalize has unknown keys {bad}; allowed: {list(NORMALIZE_KEYS)}"
+            )
+    elif not isinstance(norm, bool):
+        raise HyperparameterError(f"normalize must be true, false or a dict, got {norm!r}")
+    hp["normalize"] = norm
+    n_envs = hp.get("n_envs", 1)
+    if not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1:
+        raise HyperparameterError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    hp["n_envs"] = n_envs
+    if hp.get("policy", "MlpPolicy") != "MlpPolicy":
+        raise HyperparameterError(f"policy must be 'MlpPolicy', got {hp['policy']!r}")
+    noise = hp.get("noise_type")
+    if noise is not None and noise not in NOISE_TYPES:
+        raise HyperparameterError(f"noise_type must be one of {list(NOISE_TYPES)}, got {noise!r}")
+    if noise is not None and not _positive_number(hp.get("noise_std")):
+        raise HyperparameterError(
+            f"noise_std must be a positive number when noise_type is set, got {hp.get('noise_std')!r}"
+        )
+    for key in ("learning_rate", "clip_range"):
+        if key in hp:
+            schedule_value(key, hp[key])  # raises on a bad value
+    return hp
+
+
+def _positive_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+
+
+def _linear(initial: float, progress_remaining: float) -> float:
+    return progress_remaining * initial
+
+
+def schedule_value(key: str, value: Any) -> Any:
+    """A number, or a linear schedule for ``"lin_<number>"`` (SB3 schedules take progress_remaining)."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            initial = float(value[4:])
+        except ValueError as e:
+            raise HyperparameterError(f"{key}: cannot read {value!r} as lin_<number>") from e
+        if not initial > 0:
+            raise HyperparameterError(f"{key}: {value!r} must start from a positive number")
+        return partial(_linear, initial)
+    if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    if not _positive_number(value):
+        raise HyperparameterError(
+            f"{key} must be a positive number or 'lin_<number>', got {value!r}"
+        )
+    return float(value)
+
+
+def policy_kwargs_for_sb3(policy_kwargs: Mapping[str, Any]) -> dict:
+    """``policy_kwargs`` with the activation name turned into its ``torch.nn`` class."""
+    import torch.nn as nn
+
+    out = dict(policy_kwargs)
+    if "activation_fn" in out:
+        out["activation_fn"] = getattr(nn, out["activation_fn"])
+    return out

@@ -1,0 +1,17 @@
+# PPO hyperparameters per environment, in the RL Baselines3 Zoo layout.
+PoseiBoT-Depth-v0:
+  n_timesteps: 2000000
+  policy: MlpPolicy
+  n_envs: 8
+  normalize: true
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.0, ortho_init=True)"

@@ -1,0 +1,502 @@
+"""Training runs: build the vectorized env and the SB3 model, evaluate, checkpoint, save agents.
+
+A run writes into its output folder::
+
+    OUT/
+      config.json            what was asked for (algo, env, kwargs, hyperparameters, seed, timesteps)
+      best/                  agent directory of the best evaluation so far (train.agent_io)
+      final/                 agent directory at the end of the run
+      checkpoints/step_<n>/  resumable training state, plain data only (see save_checkpoint)
+      checkpoints/latest.json
+      evaluations.json       every periodic evaluation on the held-out seeds
+      learning_curve.png     the evaluations plotted (train.plotting)
+      tb/                    TensorBoard logs
+
+Checkpoints hold the full policy weights (safetensors), the optimizer states (a torch
+file read back with ``weights_only=True``), the replay buffer of SAC and TD3 (``.npz``
+read with ``allow_pickle=False``), the VecNormalize statistics and the counters (JSON),
+so that resuming never unpickles anything either.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from train import hyperparams as hpmod
+from train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
+
+#: Seeds of the periodic evaluations: apart from the leaderboard's test seeds (1000-1009).
+EVAL_SEEDS = (900, 901, 902, 903, 904)
+_DEG = 180.0 / math.pi
+
+
+class TrainingError(ValueError):
+    """A training run cannot start with the settings given."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs; ``hyperparams`` are merged and validated already."""
+
+    algo: str
+    env_id: str
+    seed: int
+    timesteps: int
+    out: Path
+    env_kwargs: dict = field(default_factory=dict)
+    hyperparams: dict = field(default_factory=dict)
+    eval_freq: int = 10_000
+    eval_seeds: tuple = EVAL_SEEDS
+    checkpoint_freq: int = 50_000
+    progress_bar: bool = True
+    tensorboard: bool = True
+    plot: bool = True
+    n_threads: int = 1
+    device: str = "cpu"
+    verbose: int = 0
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["out"] = str(self.out)
+        d["eval_seeds"] = list(self.eval_seeds)
+        return d
+
+
+# ----------------------------------------------------------------------- evaluation
+def evaluate(
+    predict: Callable[[np.ndarray], np.ndarray],
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    seeds: Sequence[int],
+) -> dict:
+    """Run one deterministic episode per seed and return the task figures.
+
+    Parameters
+    ----------
+    predict
+        Maps one raw observation to one action.
+    env_id, env_kwargs
+        The environment to build with ``gym.make``.
+    seeds
+        One episode per seed (``env.reset(seed=s)``).
+
+    Returns
+    -------
+    dict
+        ``mean_return``, ``depth_mse`` (m^2, true depth from ``info``), ``pitch_mse``
+        (deg^2, true pitch), ``thrust_rms`` (N, RMS over time of the produced thrust of
+        the thrusters the action drives), ``terminations`` (count), each averaged over
+        episodes, and ``episodes`` with the per-seed figures.
+    """
+    import rov_gym  # noqa: F401  (registers the env)
+
+    env = gym.make(env_id, **dict(env_kwargs))
+    active = getattr(env.unwrapped, "_active", None)
+    episodes = []
+    try:
+        for s in seeds:
+            obs, info = env.reset(seed=int(s))
+            total, sq_depth, sq_pitch, sq_thrust, n = 0.0, 0.0, 0.0, 0.0, 0
+            terminated = truncated = False
+            while not (terminated or truncated):
+                obs, reward, terminated, truncated, info = env.step(predict(obs))
+                total += reward
+                sq_depth += (info["depth"] - info["depth_ref"]) ** 2
+                sq_pitch += (info["pitch"] * _DEG) ** 2
+                thrust = np.asarray(info["thrust"])
+                thrust = thrust[list(active)] if active is not None else thrust
+                sq_thrust += float(np.mean(thrust**2))
+                n += 1
+            episodes.append(
+                {
+                    "seed": int(s),
+                    "return": total,
+                    "depth_mse": sq_depth / n,
+                    "pitch_mse": sq_pitch / n,
+                    "thrust_rms": math.sqrt(sq_thrust / n),
+                    "steps": n,
+                    "terminated": bool(terminated),
+                }
+            )
+    finally:
+        env.close()
+    keys = ("return", "depth_mse", "pitch_mse", "thrust_rms")
+    out = {
+        ("mean_return" if k == "return" else k): float(np.mean([e[k] for e in episodes]))
+        for k in keys
+    }
+    out["terminations"] = int(sum(e["terminated"] for e in episodes))
+    out["episodes"] = episodes
+    return out
+
+
+# ----------------------------------------------------------------------- construction
+def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import rov_gym  # noqa: F401
+
+    def factory() -> gym.Env:
+        return Monitor(gym.make(config.env_id, **config.env_kwargs))
+
+    # the env steps at tens of thousands of steps/s: subprocesses would cost more than they save
+    vec = DummyVecEnv([factory] * n_envs)
+    vec.seed(config.seed)
+    return vec
+
+
+def _normalize_kwargs(hp: Mapping[str, Any]) -> dict | None:
+    norm = hp.get("normalize", False)
+    if norm is False:
+        return None
+    kwargs = {"norm_obs": True, "norm_reward": True}
+    if isinstance(norm, dict):
+        kwargs.update(norm)
+    kwargs["gamma"] = float(hp.get("gamma", 0.99))
+    return kwargs
+
+
+def _algo_kwargs(config: TrainConfig, env: Any) -> dict:
+    hp = dict(config.hyperparams)
+    kwargs = {k: v for k, v in hp.items() if k not in hpmod.EXTRA_KEYS}
+    kwargs["policy_kwargs"] = hpmod.policy_kwargs_for_sb3(hp.get("policy_kwargs", {}))
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            kwargs[key] = hpmod.schedule_value(key, kwargs[key])
+    if "train_freq" in kwargs and isinstance(kwargs["train_freq"], list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    noise = hp.get("noise_type")
+    if noise is not None:
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+        n_act = env.action_space.shape[0]
+        cls = NormalActionNoise if noise == "normal" else OrnsteinUhlenbeckActionNoise
+        kwargs["action_noise"] = cls(np.zeros(n_act), hp["noise_std"] * np.ones(n_act))
+    return kwargs
+
+
+def build(config: TrainConfig) -> tuple[Any, Any, Any]:
+    """The model, its (possibly VecNormalize-wrapped) training env and the VecNormalize or None."""
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(config.n_threads)
+    hp = config.hyperparams
+    env = _make_vec_env(config, hp.get("n_envs", 1))
+    vec_normalize = None
+    norm = _normalize_kwargs(hp)
+    if norm is not None:
+        env = vec_normalize = VecNormalize(env, **norm)
+    cls = hpmod.algorithm_class(config.algo)
+    tb = str(config.out / "tb") if config.tensorboard else None
+    model = cls(
+        "MlpPolicy",
+        env,
+        seed=config.seed,
+        device=config.device,
+        tensorboard_log=tb,
+        verbose=config.verbose,
+        **_algo_kwargs(config, env),
+    )
+    return model, env, vec_normalize
+
+
+def _predictor(model: Any, vec_normalize: Any | None) -> Callable[[np.ndarray], np.ndarray]:
+    def predict(obs: np.ndarray) -> np.ndarray:
+        if vec_normalize is not None:
+            obs = vec_normalize.normalize_obs(obs)
+        return model.predict(obs, deterministic=True)[0]
+
+    return predict
+
+
+# ----------------------------------------------------------------------- checkpoints
+def _optimizers(algo: str, model: Any) -> dict:
+    if algo == "ppo":
+        return {"policy": model.policy.optimizer}
+    opts = {"actor": model.actor.optimizer, "critic": model.critic.optimizer}
+    if algo == "sac" and getattr(model, "ent_coef_optimizer", None) is not None:
+        opts["ent_coef"] = model.ent_coef_optimizer
+    return opts
+
+
+def _vecnorm_state(vec_normalize: Any | None) -> dict | None:
+    if vec_normalize is None:
+        return None
+    from train.agent_io import normalization_to_json
+
+    state = normalization_to_json(vec_normalize)
+    state["returns"] = np.asarray(vec_normalize.returns, dtype=np.float64).tolist()
+    return state
+
+
+def save_checkpoint(
+    path: Path, config: TrainConfig, model: Any, vec_normalize: Any | None, wall_time: float
+) -> Path:
+    """Write the resumable training state to ``path`` (plain data only) and return it."""
+    import torch
+    from safetensors.torch import save as save_tensors
+
+    path.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
+    atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
+    extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
+    if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
+        extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
+    tmp = path / ".optimizers.pt.tmp"
+    torch.save(extra, tmp)
+    os.replace(tmp, path / "optimizers.pt")
+    buffer = getattr(model, "replay_buffer", None)
+    if buffer is not None:
+        arrays = {
+            name: getattr(buffer, name)
+            for name in ("observations", "actions", "rewards", "dones", "timeouts")
+        }
+        if not buffer.optimize_memory_usage:
+            arrays["next_observations"] = buffer.next_observations
+        arrays["pos_full"] = np.array([buffer.pos, int(buffer.full)], dtype=np.int64)
+        tmp = path / ".replay_buffer.npz.tmp"
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path / "replay_buffer.npz")
+    counters = {
+        "num_timesteps": int(model.num_timesteps),
+        "n_updates": int(getattr(model, "_n_updates", 0)),
+        "episode_num": int(getattr(model, "_episode_num", 0)),
+        "wall_time": float(wall_time),
+        "vec_normalize": _vecnorm_state(vec_normalize),
+        "config": config.to_json(),
+    }
+    atomic_write_json(path / "state.json", counters)
+    atomic_write_json(
+        path.parent / "latest.json", {"checkpoint": path.name, "num_timesteps": model.num_timesteps}
+    )
+    return path
+
+
+def find_checkpoint(path: Path) -> Path:
+    """The checkpoint folder for ``--resume PATH``: a run folder (its latest) or a checkpoint."""
+    path = Path(path)
+    if (path / "state.json").is_file():
+        return path
+    latest = path / "checkpoints" / "latest.json"
+    if not latest.is_file():
+        raise TrainingError(
+            f"--resume {path}: no checkpoint there (expected {latest} or a checkpoint folder "
+            "with state.json)"
+        )
+    try:
+        name = json.loads(latest.read_text())["checkpoint"]
+    except (ValueError, KeyError, TypeError) as e:
+        raise TrainingError(f"--resume {path}: {latest} is malformed ({e})") from e
+    ckpt = latest.parent / str(name)
+    if ckpt.parent != latest.parent or not (ckpt / "state.json").is_file():
+        raise TrainingError(f"--resume {path}: {latest} names a missing checkpoint {name!r}")
+    return ckpt
+
+
+def read_checkpoint_config(ckpt: Path) -> dict:
+    """The saved ``state.json`` of a checkpoint folder."""
+    try:
+        return json.loads((ckpt / "state.json").read_text())
+    except (OSError, ValueError) as e:
+        raise TrainingError(f"--resume: cannot read {ckpt / 'state.json'} ({e})") from e
+
+
+def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str) -> dict:
+    """Restore weights, optimizers, replay buffer, normalization and counters into ``model``."""
+    import torch
+    from safetensors.torch import load as load_tensors
+
+    state = read_checkpoint_config(ckpt)
+    model.policy.load_state_dict(load_tensors((ckpt / "policy.safetensors").read_bytes()))
+    extra = torch.load(ckpt / "optimizers.pt", map_location="cpu", weights_only=True)
+    for name, opt in _optimizers(algo, model).items():
+        opt.load_state_dict(extra[name])
+    if "log_ent_coef" in extra:
+        with torch.no_grad():
+            model.log_ent_coef.copy_(extra["log_ent_coef"])
+    buffer = getattr(model, "replay_buffer", None)
+    if buffer is not None and (ckpt / "replay_buffer.npz").is_file():
+        with np.load(ckpt / "replay_buffer.npz", allow_pickle=False) as data:
+            for name in data.files:
+                if name == "pos_full":
+                    buffer.pos, buffer.full = int(data[name][0]), bool(data[name][1])
+                else:
+                    getattr(buffer, name)[...] = data[name]
+    vn = state.get("vec_normalize")
+    if vec_normalize is not None and vn is not None:
+        vec_normalize.obs_rms.mean = np.array(vn["obs_mean"])
+        vec_normalize.obs_rms.var = np.array(vn["obs_var"])
+        vec_normalize.obs_rms.count = vn["obs_count"]
+        vec_normalize.ret_rms.mean = np.array(vn["ret_mean"])
+        vec_normalize.ret_rms.var = np.array(vn["ret_var"])
+        vec_normalize.ret_rms.count = vn["ret_count"]
+        vec_normalize.returns = np.array(vn["returns"])
+    model.num_timesteps = state["num_timesteps"]
+    model._n_updates = state["n_updates"]
+    model._episode_num = state["episode_num"]
+    return state
+
+
+# ----------------------------------------------------------------------- callbacks
+def _make_callback(
+    config: TrainConfig,
+    vec_normalize: Any | None,
+    history: list,
+    best: dict,
+    wall: dict,
+) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EvalCheckpoint(BaseCallback):
+        """Periodic evaluation on held-out seeds (best agent kept) and periodic checkpoints."""
+
+        def _init_callback(self) -> None:
+            self._next_eval = (self.num_timesteps // config.eval_freq + 1) * config.eval_freq
+            self._next_ckpt = (
+                self.num_timesteps // config.checkpoint_freq + 1
+            ) * config.checkpoint_freq
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self._next_eval:
+                self._next_eval += config.eval_freq
+                run_evaluation(self.model)
+            if self.num_timesteps >= self._next_ckpt:
+                self._next_ckpt += config.checkpoint_freq
+                checkpoint(self.model)
+            return True
+
+    def run_evaluation(model: Any) -> dict:
+        figures = evaluate(
+            _predictor(model, vec_normalize), config.env_id, config.env_kwargs, config.eval_seeds
+        )
+        row = {k: v for k, v in figures.items() if k != "episodes"}
+        row["timesteps"] = int(model.num_timesteps)
+        row["wall_time"] = wall["offset"] + time.perf_counter() - wall["start"]
+        history.append(row)
+        atomic_write_json(config.out / "evaluations.json", history)
+        for key in ("mean_return", "depth_mse", "pitch_mse", "thrust_rms"):
+            model.logger.record(f"eval/{key}", row[key])
+        if best.get("mean_return") is None or row["mean_return"] > best["mean_return"]:
+            best.update(row)
+            _save(model, config.out / "best", row)
+        return row
+
+    def checkpoint(model: Any) -> None:
+        wall_time = wall["offset"] + time.perf_counter() - wall["start"]
+        save_checkpoint(
+            config.out / "checkpoints" / f"step_{model.num_timesteps}",
+            config,
+            model,
+            vec_normalize,
+            wall_time,
+        )
+
+    def _save(model: Any, where: Path, row: dict) -> None:
+        save_agent(
+            where,
+            algo=config.algo,
+            model=model,
+            vec_normalize=vec_normalize,
+            env_id=config.env_id,
+            env_kwargs=config.env_kwargs,
+            hyperparameters=config.hyperparams,
+            seed=config.seed,
+            timesteps=int(model.num_timesteps),
+            extra_metadata={
+                "evaluation": {**row, "seeds": list(config.eval_seeds)},
+                "training": {
+                    "budget_timesteps": config.timesteps,
+                    "wall_time_s": row["wall_time"],
+                    "n_threads": config.n_threads,
+                    "device": config.device,
+                },
+            },
+        )
+
+    cb = EvalCheckpoint()
+    cb.run_evaluation = run_evaluation
+    cb.save_agent_to = _save
+    cb.checkpoint = checkpoint
+    return cb
+
+
+# ----------------------------------------------------------------------- the run
+def prepare_output(out: Path) -> None:
+    """Create ``out`` and check that it is writable, or raise TrainingError."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise TrainingError(f"output folder {out} is not writable ({e.strerror or e})") from e
+
+
+def run(
+    config: TrainConfig,
+    resume_from: Path | None = None,
+    extra_callbacks: Sequence[Any] = (),
+) -> Any:
+    """Train as ``config`` says (continuing from the checkpoint ``resume_from`` if given).
+
+    Returns the trained SB3 model; the run's files are in ``config.out`` (module docstring).
+    """
+    from stable_baselines3.common.callbacks import CallbackList
+
+    prepare_output(config.out)
+    atomic_write_json(config.out / "config.json", config.to_json())
+    model, env, vec_normalize = build(config)
+    history: list = []
+    wall = {"start": time.perf_counter(), "offset": 0.0}
+    if resume_from is not None:
+        state = load_checkpoint(resume_from, model, vec_normalize, config.algo)
+        wall["offset"] = state.get("wall_time", 0.0)
+        evals = config.out / "evaluations.json"
+        if evals.is_file():
+            history = [
+                r for r in json.loads(evals.read_text()) if r["timesteps"] <= model.num_timesteps
+            ]
+    best: dict = {}
+    if history:
+        best.update(max(history, key=lambda r: r["mean_return"]))
+    done = int(model.num_timesteps)
+    remaining = config.timesteps - done
+    if remaining <= 0:
+        raise TrainingError(
+            f"the checkpoint is at {done} timesteps, which already reaches --timesteps "
+            f"{config.timesteps}; ask for more"
+        )
+    callback = _make_callback(config, vec_normalize, history, best, wall)
+    model.learn(
+        total_timesteps=remaining,
+        callback=CallbackList([callback, *extra_callbacks]),
+        reset_num_timesteps=resume_from is None,
+        progress_bar=config.progress_bar,
+        tb_log_name=config.algo,
+    )
+    row = callback.run_evaluation(model)
+    callback.save_agent_to(model, config.out / "final", row)
+    callback.checkpoint(model)
+    env.close()
+    if config.plot:
+        from train.plotting import plot_learning_curve
+
+        plot_learning_curve(
+            history,
+            config.out / "learning_curve.png",
+            title=f"{config.algo.upper()} on {config.env_id}",
+        )
+    return model
