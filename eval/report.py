@@ -28,6 +28,8 @@ from eval.scenarios import PAPER_CONTROLLER_NAMES
 FORMATS = ("md", "csv", "json", "plots")
 #: Significant digits kept in JSON and CSV.
 DIGITS = 10
+#: Width of a timing column in the tables, fixed so that the clock changes no other byte.
+TIMING_WIDTH = 14
 
 #: (metric, column title) of the tables, in order.
 COLUMNS = (
@@ -128,11 +130,17 @@ def _cell(s: Summary, metric: str) -> str:
 
 
 # ---------------------------------------------------------------------------- tables
-def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    """A Markdown table padded so that it also reads as a plain-text table."""
-    widths = [
-        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)
-    ]
+def markdown_table(header: list[str], rows: list[list[str]], fixed: dict | None = None) -> str:
+    """A Markdown table padded so that it also reads as a plain-text table.
+
+    ``fixed`` maps column indices to a width that does not depend on the cells (for
+    timing columns, so that the other columns' bytes do not change with the clock).
+    """
+    fixed = fixed or {}
+    widths = []
+    for i, h in enumerate(header):
+        cells = [len(r[i]) for r in rows]
+        widths.append(max([len(h), fixed[i]] if i in fixed else [len(h), *cells]))
 
     def line(cells: list[str]) -> str:
         return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
@@ -154,7 +162,8 @@ def scenario_table(board: Leaderboard, scenario: str) -> str:
                 f"{s.early_terminations}/{s.episodes}",
             ]
         )
-    return markdown_table(header, rows)
+    timing = {i + 2: TIMING_WIDTH for i, (m, _) in enumerate(COLUMNS) if m in TIMING_METRICS}
+    return markdown_table(header, rows, fixed=timing)
 
 
 def paper_table(board: Leaderboard, scenario: Any) -> str | None:

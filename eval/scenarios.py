@@ -254,7 +254,7 @@ def _mismatch() -> Scenario:
 POOL = {
     "sensor": {"depth_noise_std": 0.03, "dropout_rate": 0.10, "corrupt_rate": 0.05},
     "control_period": 0.2,
-    "actuation_delay": 0.1,
+    "actuation_delay": 0.2,
     "mismatch": {"added_mass": 1.3, "damping": 1.5, "thrust_gain": 0.9},
 }
 
@@ -267,8 +267,8 @@ def _pool() -> Scenario:
             "The conditions the paper names for its pool test (Sec. V, Fig. 7, Tables IV "
             "and V): communication errors between microprocessor and pressure sensors "
             "(10 % stale and 5 % corrupted readings per sensor and step, 3 cm noise), a "
-            "controller slow against the vehicle (5 Hz control and 0.1 s from measurement "
-            "to actuation) and a plant that its linear model misses (added mass x1.3, "
+            "controller slow against the vehicle (5 Hz control, and one control period, "
+            "0.2 s, from measurement to actuation) and a plant that its linear model misses (added mass x1.3, "
             "damping x1.5, thrusters at 90 % of the command)."
         ),
         env_kwargs=merge_kwargs(paper_env_kwargs(), POOL),

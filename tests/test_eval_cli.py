@@ -1,0 +1,100 @@
+"""rov-leaderboard's command line: names, seeds, formats and an end-to-end run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from eval.cli import EXIT_USAGE, main, parse_seeds
+from eval.runner import BUILTIN_AGENTS, UnknownAgentError, resolve_agents
+from eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
+
+
+def test_unknown_agent_lists_the_known_ones(capsys):
+    assert main(["--agents", "pd,dqn", "--no-progress"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "unknown agent 'dqn'" in err
+    for name in BUILTIN_AGENTS:
+        assert name in err
+    with pytest.raises(UnknownAgentError, match="built-in agents: pd, mpc, mpc-pd"):
+        resolve_agents(["ddpg"])
+    with pytest.raises(UnknownAgentError, match="does not exist"):
+        resolve_agents(["./no/such/agent-dir"])
+
+
+def test_unknown_scenario_lists_the_known_ones(capsys):
+    assert main(["--scenarios", "ocean", "--no-progress"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "unknown scenario 'ocean'" in err
+    for name in list(SCENARIOS) + list(SUITES):
+        assert name in err
+    with pytest.raises(UnknownScenarioError, match="known scenarios: paper, noisy-sensor"):
+        get_scenario("calm")
+
+
+@pytest.mark.parametrize(
+    "text, seeds",
+    [("3", [0, 1, 2]), ("4,9,2", [4, 9, 2]), ("7,", [7]), ("5:8", [5, 6, 7])],
+)
+def test_parse_seeds(text, seeds):
+    assert parse_seeds(text) == seeds
+
+
+@pytest.mark.parametrize("text", ["0", "-2", "a", "1,1", "3:3", "-1,2"])
+def test_bad_seeds_are_refused(text, capsys):
+    with pytest.raises(ValueError, match="--seeds"):
+        parse_seeds(text)
+    assert main([f"--seeds={text}", "--no-progress"]) == EXIT_USAGE
+    assert "--seeds" in capsys.readouterr().err
+
+
+def test_bad_format_and_workers(capsys):
+    assert main(["--format", "md,xls", "--no-progress"]) == EXIT_USAGE
+    assert "xls" in capsys.readouterr().err
+    assert main(["--workers", "0", "--no-progress"]) == EXIT_USAGE
+    assert "--workers" in capsys.readouterr().err
+
+
+def test_list_names_everything(capsys):
+    assert main(["--list"]) == 0
+    out = capsys.readouterr().out
+    for name in list(SCENARIOS) + list(BUILTIN_AGENTS):
+        assert name in out
+
+
+def test_scenarios_are_versioned_and_documented():
+    for name in SCENARIOS:
+        sc = SCENARIOS[name]
+        assert sc.name == name and isinstance(sc.version, int) and sc.version >= 1
+        assert len(sc.description) > 40
+    assert get_scenario("pool").paper_figures["mpc-pd"]["rms_t4"] == 75.3926
+    assert get_scenario("paper").paper_figures["pd"]["mse_z"] == 0.0066
+
+
+def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
+    baselines = pytest.importorskip("baselines")
+    if not hasattr(baselines, "make_agent"):
+        pytest.skip("baselines.make_agent is not there yet")
+
+    rc = main(
+        [
+            "--agents",
+            "pd",
+            "--scenarios",
+            "paper",
+            "--seeds",
+            "2",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+            "--format",
+            "md,json",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "Suite `paper`" in out and "Tables II and III" in out
+    doc = json.loads((tmp_path / "leaderboard.json").read_text("utf-8"))
+    assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["leaderboard.json", "leaderboard.md"]
