@@ -172,6 +172,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "installed rov_gym does not accept yet"
             )
 
+    if args.video is not None:
+        try:
+            import eval.video  # noqa: F401
+        except ImportError as e:
+            return usage(f"--video needs the render extra (pip install 'rov-gym[render]'): {e}")
     t0 = time.perf_counter()
     board = run_leaderboard(
         agents,

@@ -423,3 +423,37 @@ def _zoom_ylim(ax: Any, traces: list, t0: float, t1: float) -> None:
         lo, hi = min(values), max(values)
         pad = 0.05 * (hi - lo) + 1e-3
         ax.set_ylim(hi + pad, lo - pad)  # depth grows downward
+
+
+# ---------------------------------------------------------------------------- videos
+def _file_name(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip("._") or "agent"
+
+
+def write_videos(board: Leaderboard, out_dir: str | os.PathLike, stride: int = 2) -> list[Path]:
+    """Per scenario: a GIF of each agent's first-seed episode and one side-by-side GIF.
+
+    Drawn by :mod:`eval.video` from the snapshots the run collected
+    (``run_leaderboard(..., video=True)``), every ``stride``-th step, in real time.
+    The side-by-side clip holds the best-ranked agents, as many as it has colours for.
+    """
+    from eval.video import AGENT_COLORS, write_episode_video, write_side_by_side
+
+    out = Path(out_dir)
+    written = []
+    for sc in board.scenarios:
+        recorded = {
+            s.agent: board.snapshots[(s.agent, sc.name)][::stride]
+            for s in board.ranked(sc.name)
+            if (s.agent, sc.name) in board.snapshots
+        }
+        if not recorded:
+            continue
+        fps = 1.0 / (next(iter(recorded.values()))[0].control_period * stride)
+        (out / sc.name).mkdir(parents=True, exist_ok=True)
+        for agent, snaps in recorded.items():
+            path = out / sc.name / f"{_file_name(agent)}.gif"
+            written.append(write_episode_video(snaps, path, fps, label=f"{agent} - {sc.label}"))
+        best = dict(list(recorded.items())[: len(AGENT_COLORS)])
+        written.append(write_side_by_side(best, out / sc.name / "side_by_side.gif", fps))
+    return [Path(p) for p in written]

@@ -222,8 +222,8 @@ def run_episode(
     record_trace : bool
         Also return the depth and thrust time series.
     snapshot : callable, optional
-        Called with ``env.unwrapped`` after the reset and after every step; the
-        results are returned (video frames).
+        Called as ``snapshot(env)`` after the reset and ``snapshot(env, info)`` after
+        every step (``eval.video.Snapshot.from_env``); the results are returned.
 
     Returns
     -------
@@ -236,7 +236,7 @@ def run_episode(
     state = None
     start = np.array([True])
     depth, ref, pitch, thrust, actions, seconds, times = [], [], [], [], [], [], []
-    snaps = [snapshot(base)] if snapshot is not None else None
+    snaps = [snapshot(env)] if snapshot is not None else None
     trace0 = (info["time"], info["depth"], info["depth_ref"], info["thrust"])
     terminated, reason = False, None
     clock = time.perf_counter
@@ -254,7 +254,7 @@ def run_episode(
         thrust.append(np.asarray(info["thrust"], dtype=float).tolist())
         times.append(info["time"])
         if snaps is not None:
-            snaps.append(snapshot(base))
+            snaps.append(snapshot(env, info))
         if terminated or truncated:
             reason = info.get("termination_reason")
             break
@@ -290,11 +290,9 @@ class _Task:
     record_video: bool
 
 
-def _video_snapshot() -> Callable[[Any], Any] | None:
-    try:
-        from eval.video import Snapshot
-    except ImportError:
-        return None
+def _video_snapshot() -> Callable[..., Any]:
+    from eval.video import Snapshot  # needs rov-gym[render]
+
     return Snapshot.from_env
 
 

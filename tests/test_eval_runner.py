@@ -216,3 +216,17 @@ def test_paper_side_by_side_prints_the_paper_figures():
     ours = board.ranked("paper")[0]
     assert report.fmt(ours.means["mse_z"]) in text
     assert "Change from PD to MPC+PD" in text
+
+
+def test_videos_of_the_first_seed(tmp_path):
+    pytest.importorskip("eval.video")
+    pytest.importorskip("PIL")
+    sc = get_scenario("paper").with_overrides(episode_duration=1.0)
+    board = run_leaderboard(AGENTS, [sc], [4, 5], progress=False, video=True)
+    assert set(board.snapshots) == {("soft", "paper"), ("stiff", "paper")}
+    assert len(board.snapshots[("soft", "paper")]) == 11  # reset and 10 steps
+    files = report.write_videos(board, tmp_path)
+    names = sorted(p.relative_to(tmp_path).as_posix() for p in files)
+    assert names == ["paper/side_by_side.gif", "paper/soft.gif", "paper/stiff.gif"]
+    for p in files:
+        assert p.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
