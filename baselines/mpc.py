@@ -181,6 +181,8 @@ class CondensedMPC:
         # constraints (eq. 10): box on U, rows for Delta U and Y
         self.lb = np.tile(np.asarray(input_lower, float), nc)
         self.ub = np.tile(np.asarray(input_upper, float), nc)
+        self.diff, self.e_prev, self.rate_limit = diff, e_prev, rate_limit
+        self.output_bounds: list[tuple[np.ndarray, np.ndarray, float, float]] = []
         g_rows, self._h_const, self._h_prev, self._h_state = [], [], [], []
         if rate_limit is not None:
             if not (rate_limit > 0.0 and math.isfinite(rate_limit)):
@@ -197,6 +199,7 @@ class CondensedMPC:
                 )
             k = model.output_names.index(name)
             rows = slice(k, npp * ny, ny)
+            self.output_bounds.append((self.gamma_y[rows], self.phi_y[rows], float(lo), float(hi)))
             for sign, bound in ((1.0, hi), (-1.0, -lo)):
                 if math.isfinite(bound):
                     g_rows.append(sign * self.gamma_y[rows])
@@ -425,8 +428,10 @@ class MPCAgent:
         ru = np.outer(heave, self._input_split)
         return ry.ravel(), ru.ravel()
 
-    def _solve(self, q: np.ndarray, h: np.ndarray | None) -> tuple[np.ndarray | None, str]:
-        """Solve the QP; returns (plan or None, status)."""
+    def _solve(
+        self, q: np.ndarray, h: np.ndarray | None, s0: np.ndarray, u_prev: np.ndarray
+    ) -> tuple[np.ndarray | None, str]:
+        """Solve the step's QP for state ``s0`` and last input ``u_prev``: (plan or None, status)."""
         qp = self.qp
         init = None
         if self._warm and self._plan is not None:
@@ -467,7 +472,7 @@ class MPCAgent:
         u_prev = self._pinv_alloc @ (cfg.previous_command(obs) - self.trim)
         q = qp.linear_term(s0, ry, ru, u_prev)
         h = qp.rhs(s0, u_prev)
-        plan, status = self._solve(q, h)
+        plan, status = self._solve(q, h, s0, u_prev)
         elapsed = time.perf_counter() - t0
         self.stats.solves += 1
         self.stats.solve_times.append(elapsed)

@@ -28,9 +28,11 @@ import numpy as np
 from baselines.base import AgentStats, EnvConfig, single_observation, starts_episode
 from baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
-#: PD defaults: the paper-protocol calibration (docs/calibration.md).
-DEFAULT_KP = 40.0
-DEFAULT_KD = 150.0
+#: PD defaults: the paper-protocol calibration (docs/calibration.md,
+#: ``python -m baselines.paper_protocol --calibrate``): K_p for the paper's depth MSE,
+#: K_d = 2 sqrt(K_p (m - Z_wdot)) critically damped on the appendix's heave mass.
+DEFAULT_KP = 20.9
+DEFAULT_KD = 106.85
 #: Pitch PI defaults (N m/rad, N m/(rad s)): about twice the restoring stiffness W*BG.
 DEFAULT_PITCH_KP = 30.0
 DEFAULT_PITCH_KI = 10.0

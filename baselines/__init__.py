@@ -1,0 +1,61 @@
+"""Classical agents for PoseiBoT-Depth-v0: PD, constrained MPC, penalty MPC and MPC+PD.
+
+Every agent has stable-baselines3's ``predict(observation, state, episode_start,
+deterministic) -> (action, state)``, a ``reset()`` and ``stats``; it reads the env's
+configuration at construction and then acts on observations only::
+
+    import gymnasium as gym
+    import rov_gym  # noqa: F401
+    from baselines import make_agent
+
+    env = gym.make("PoseiBoT-Depth-v0")
+    agent = make_agent("mpc-pd", env, solver="daqp")
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from baselines.base import Agent, AgentStats
+
+#: The names :func:`make_agent` knows.
+AGENT_NAMES = ("pd", "mpc", "mpc-pd", "penalty-mpc")
+
+__all__ = ["AGENT_NAMES", "Agent", "AgentStats", "make_agent"]
+
+
+def make_agent(name: str, env: Any, **overrides: Any) -> Agent:
+    """Build the classical agent ``name`` for ``env``; keyword overrides go to its constructor.
+
+    Parameters
+    ----------
+    name:
+        One of :data:`AGENT_NAMES`.
+    env:
+        A PoseiBoT-Depth env (wrapped or not); its configuration is read now.
+    **overrides:
+        Constructor arguments, e.g. ``kp=60`` for ``"pd"``, ``solver="daqp"`` for the MPCs.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``name``.
+    TypeError
+        For an argument the agent does not take.
+    """
+    if name == "pd":
+        from baselines.pd import PDAgent as cls
+    elif name == "mpc":
+        from baselines.mpc import MPCAgent as cls
+    elif name == "mpc-pd":
+        from baselines.mpc_pd import MPCPDAgent as cls
+    elif name == "penalty-mpc":
+        from baselines.penalty_mpc import PenaltyMPCAgent as cls
+    else:
+        raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}")
+    try:
+        return cls(env, **overrides)
+    except TypeError as exc:
+        if "unexpected keyword" in str(exc):
+            raise TypeError(f"unrecognized keywords for agent {name!r}: {exc}") from None
+        raise
