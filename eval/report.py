@@ -367,12 +367,19 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
             written.append(path)
         if ranked:
             fig, ax = plt.subplots(figsize=(7, 5))
-            for s in ranked:
+            for i, s in enumerate(ranked):
                 x, y = s.means["rms_vertical"], s.means["mse_z"]
                 xe = _err(x, s.ci95["rms_vertical"])
                 ye = _err(y, s.ci95["mse_z"])
                 ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent)
-                ax.annotate(s.agent, (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+                # staggered labels: agents with nearly equal figures stay readable
+                ax.annotate(
+                    s.agent,
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(6, 4 - 10 * (i % 3)),
+                    fontsize=8,
+                )
             for agent, fig_vals in (sc.paper_figures or {}).items():
                 px = _paper_rms(fig_vals)
                 if px is not None and "mse_z" in fig_vals:
