@@ -45,6 +45,7 @@ from rov_gym.vehicle import PAPER_SPHEROID, PAPER_THRUSTER_POSITIONS, THRUSTER_D
 
 __all__ = [
     "DEFAULT_SIZE",
+    "FRAME_COLORS",
     "RENDER_MODES",
     "VEHICLE_COLOR",
     "Layout",
@@ -87,6 +88,27 @@ _THRUST = (110, 250, 150)
 _THRUST_GUIDE = (104, 136, 164)
 _COMMAND = (255, 255, 255)
 _WARN = (255, 96, 84)
+#: Every flat colour a frame is drawn with (for video palettes).
+FRAME_COLORS = (
+    VEHICLE_COLOR,
+    _HEADER_BG,
+    _HEADER_TEXT,
+    _HEADER_DIM,
+    _AIR,
+    _FLOOR,
+    _FLOOR_EDGE,
+    _SCALE_BG,
+    _SCALE_TEXT,
+    _REF_PREVIEW,
+    _REF_PAST,
+    _TRAIL,
+    _OUTLINE,
+    _FRAME,
+    _THRUSTER,
+    _THRUST,
+    _THRUST_GUIDE,
+    _WARN,
+)
 
 #: Body half-length and half-height (m) drawn for the hull: the M_r spheroid of rov_gym.vehicle.
 _HULL = (PAPER_SPHEROID.a, PAPER_SPHEROID.b * 0.62)
