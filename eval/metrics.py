@@ -9,8 +9,12 @@ Per episode (steps ``k = 1 .. n`` after each ``env.step``, ``n`` the steps run):
 - ``mse_z`` (m^2): mean of ``(z_k - z_ref,k)^2``, the true CG depth against the reference
   (Tables II and IV).
 - ``mse_pitch`` (deg^2): mean of ``theta_k^2`` in degrees (Table IV).
-- ``rms_t3``, ``rms_t4`` (N): RMS of the produced thrust of T3 and T4 (Table V);
-  ``rms_vertical`` (N): RMS over both, ``sqrt(mean (T3^2 + T4^2) / 2)`` (Table III's "T3-T4").
+- ``rms_t3``, ``rms_t4`` (N): RMS of the produced thrust of T3 and T4 (Table V).
+- ``rms_trim`` (N): RMS over T3 and T4 of the produced thrust's deviation from the hover
+  trim ``T_0`` of the nominal model, ``sqrt(mean ((T3 - T3_0)^2 + (T4 - T4_0)^2) / 2)``:
+  the paper's ``u = tau - tau0``, so Table III's "T3-T4" figure (the trim is the thrust
+  that holds the level vehicle at rest, :func:`hover_trim`; the paper's neutrally buoyant
+  model has none, ours is 4.3 N buoyant, about 2.15 N per thruster).
 - ``max_abs_ez`` (m): largest ``|z_k - z_ref,k|``.
 - ``saturation``: fraction of steps at which at least one commanded thruster was at its
   limit (``|action| >= 0.999`` after the env's clipping to [-1, 1]).
@@ -27,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +42,7 @@ METRICS = (
     "mse_pitch",
     "rms_t3",
     "rms_t4",
-    "rms_vertical",
+    "rms_trim",
     "max_abs_ez",
     "saturation",
     "step_us",
@@ -126,6 +131,24 @@ def mean_ci95(values: Sequence[float]) -> tuple[float, tuple[float, float] | Non
     return mean, (mean - half, mean + half)
 
 
+def hover_trim(vehicle: Any) -> np.ndarray:
+    """Thrusts T1..T4 (N) that hold the level vehicle at rest with T3 and T4: ``tau_0 = g(eta_0)``.
+
+    Eq. (3) at rest: the vertical thrusters cancel the net buoyancy ``B - W`` in heave
+    and leave no pitch moment (least squares over the heave and pitch rows of the
+    thrust map ``L``). The leaderboard takes it from the nominal model
+    (``env.vehicle``), the one the controllers know.
+    """
+    from rov_gym.dynamics import restoring_forces
+
+    g = restoring_forces(vehicle, np.zeros(6))
+    rows = [2, 4]  # heave Z and pitch M
+    lmap = np.asarray(vehicle.thrust_map)[:, 2:4]
+    out = np.zeros(4)
+    out[2:4] = np.linalg.lstsq(lmap[rows], g[rows], rcond=None)[0]
+    return out
+
+
 @dataclass(frozen=True)
 class EpisodeMetrics:
     """The metrics of one episode (module docstring for definitions and units)."""
@@ -137,7 +160,7 @@ class EpisodeMetrics:
     mse_pitch: float
     rms_t3: float
     rms_t4: float
-    rms_vertical: float
+    rms_trim: float
     max_abs_ez: float
     saturation: float
     terminated: bool
@@ -164,6 +187,7 @@ def episode_metrics(
     thrust_weight: float,
     terminated: bool = False,
     termination_reason: str | None = None,
+    trim: Sequence[float] | None = None,
 ) -> EpisodeMetrics:
     """Metrics of one episode from what was recorded after each step.
 
@@ -189,6 +213,8 @@ def episode_metrics(
         Whether the episode ended early.
     termination_reason : str or None
         ``info["termination_reason"]`` of the last step.
+    trim : sequence of 4 float, optional
+        Hover trim thrusts T1..T4 (N) that ``rms_trim`` is taken about (default zero).
     """
     z = np.asarray(depth, dtype=float)
     n = z.size
@@ -198,6 +224,7 @@ def episode_metrics(
     th = np.asarray(pitch, dtype=float) * _DEG
     t = np.asarray(thrust, dtype=float).reshape(n, 4)
     a = np.clip(np.asarray(actions, dtype=float).reshape(n, -1), -1.0, 1.0)
+    t0 = np.zeros(4) if trim is None else np.asarray(trim, dtype=float).reshape(4)
     if not (e.size == th.size == len(step_seconds) == n):
         raise ValueError("depth, depth_ref, pitch and step_seconds must have the same length")
     e2, th2, t2 = e * e, th * th, t * t
@@ -212,7 +239,7 @@ def episode_metrics(
         mse_pitch=float(th2.mean()),
         rms_t3=math.sqrt(float(t2[:, 2].mean())),
         rms_t4=math.sqrt(float(t2[:, 3].mean())),
-        rms_vertical=math.sqrt(float(t2[:, 2:4].mean())),
+        rms_trim=math.sqrt(float(((t[:, 2:4] - t0[2:4]) ** 2).mean())),
         max_abs_ez=float(np.abs(e).max()),
         saturation=float((np.abs(a).max(axis=1) >= SATURATION_LEVEL).mean()),
         terminated=bool(terminated),

@@ -47,7 +47,7 @@ _PAPER_TITLES = {
     "mse_pitch": "MSE pitch (deg²)",
     "rms_t3": "RMS T3 (N)",
     "rms_t4": "RMS T4 (N)",
-    "rms_vertical": "RMS T3-T4 (N)",
+    "rms_trim": "RMS T3-T4 about trim (N)",
 }
 RANKING = (
     "ranked by task cost: the mean per-step cost the reward is built from, "
@@ -329,7 +329,8 @@ def _save_figure(fig: Any, path: Path) -> None:
 
 def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
     """Per scenario: depth against time on the first seed (like the paper's Figs. 5 and 6)
-    and the error-effort plane (depth MSE against vertical thruster RMS, with intervals)."""
+    and the error-effort plane (depth MSE against the RMS of T3 and T4 about the hover trim,
+    with intervals)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -368,8 +369,8 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
         if ranked:
             fig, ax = plt.subplots(figsize=(7, 5))
             for i, s in enumerate(ranked):
-                x, y = s.means["rms_vertical"], s.means["mse_z"]
-                xe = _err(x, s.ci95["rms_vertical"])
+                x, y = s.means["rms_trim"], s.means["mse_z"]
+                xe = _err(x, s.ci95["rms_trim"])
                 ye = _err(y, s.ci95["mse_z"])
                 ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent)
                 # staggered labels: agents with nearly equal figures stay readable
@@ -394,7 +395,7 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                     )
             ax.set_xscale("log")
             ax.set_yscale("log")
-            ax.set_xlabel("RMS of T3 and T4 (N)")
+            ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
             ax.set_ylabel("depth MSE (m²)")
             ax.set_title(f"{sc.label}: error against effort (95 % intervals)")
             ax.grid(alpha=0.3, which="both")
@@ -413,8 +414,10 @@ def _err(mean: float, ci: tuple[float, float] | None) -> list | None:
 
 
 def _paper_rms(fig: dict) -> float | None:
-    if "rms_vertical" in fig:
-        return fig["rms_vertical"]
+    # Table V's pool figures are RMS of the thrust itself, not about the trim: the 2 N
+    # trim is negligible beside 72-88 N, so they are placed on the same axis.
+    if "rms_trim" in fig:
+        return fig["rms_trim"]
     if "rms_t3" in fig and "rms_t4" in fig:
         return math.sqrt(0.5 * (fig["rms_t3"] ** 2 + fig["rms_t4"] ** 2))
     return None

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from eval.metrics import EpisodeMetrics, Summary, episode_metrics, summarize
+from eval.metrics import EpisodeMetrics, Summary, episode_metrics, hover_trim, summarize
 from eval.scenarios import Scenario
 
 #: Classical agents built by ``baselines.make_agent``.
@@ -272,6 +272,7 @@ def run_episode(
         thrust_weight=base.thrust_weight,
         terminated=terminated,
         termination_reason=reason,
+        trim=hover_trim(base.vehicle),
     )
     trace = None
     if record_trace:

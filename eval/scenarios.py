@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 #: The paper's figures for its simulation test (Tables II and III). Table III gives one
-#: RMS value for "T3-T4", compared with the leaderboard's ``rms_vertical``.
+#: RMS value for "T3-T4", of ``u = tau - tau0``: compared with the leaderboard's
+#: ``rms_trim``. ``baselines.paper_protocol.PAPER_TABLES`` is preferred where it exists.
 PAPER_SIMULATION_FIGURES: dict[str, dict[str, float]] = {
-    "pd": {"mse_z": 0.0066, "rms_vertical": 4.1139},
-    "mpc-pd": {"mse_z": 0.0040, "rms_vertical": 0.9578},
+    "pd": {"mse_z": 0.0066, "rms_trim": 4.1139},
+    "mpc-pd": {"mse_z": 0.0040, "rms_trim": 0.9578},
 }
 
 #: The paper's figures for its pool test (Tables IV and V). Table IV prints the pitch MSE
@@ -164,6 +165,28 @@ def paper_env_kwargs() -> dict:
     return copy.deepcopy(dict(PAPER_ENV_KWARGS))
 
 
+def paper_simulation_figures() -> dict[str, dict[str, float]]:
+    """Tables II and III in the leaderboard's names.
+
+    From ``baselines.paper_protocol.PAPER_TABLES`` (rows ``"PD"``, ``"MPC+PD"``, keys
+    ``mse_z``, ``rms_t3_t4``) where it exists, so that the figures the classical agents
+    are calibrated on and the ones printed are the same; else
+    :data:`PAPER_SIMULATION_FIGURES`.
+    """
+    try:
+        from baselines.paper_protocol import PAPER_TABLES
+    except ImportError:
+        return copy.deepcopy(PAPER_SIMULATION_FIGURES)
+    names = {"PD": "pd", "MPC+PD": "mpc-pd"}
+    keys = {"mse_z": "mse_z", "rms_t3_t4": "rms_trim"}
+    out = {
+        names[row]: {keys[k]: float(v) for k, v in figs.items() if k in keys}
+        for row, figs in PAPER_TABLES.items()
+        if row in names
+    }
+    return out or copy.deepcopy(PAPER_SIMULATION_FIGURES)
+
+
 # ----------------------------------------------------------------------------- scenarios
 def _paper() -> Scenario:
     return Scenario(
@@ -174,7 +197,7 @@ def _paper() -> Scenario:
             "depth reference from 0.5 m to 3.5 m, nominal plant and sensors, 10 Hz control."
         ),
         env_kwargs=paper_env_kwargs(),
-        paper_figures=copy.deepcopy(PAPER_SIMULATION_FIGURES),
+        paper_figures=paper_simulation_figures(),
         paper_tables="Tables II and III",
     )
 

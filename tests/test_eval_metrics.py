@@ -25,13 +25,15 @@ def test_hand_made_episode():
         depth_weight=100.0,
         pitch_weight=0.04,
         thrust_weight=0.01,
+        trim=[0.0, 0.0, 1.0, 2.0],
     )
     e2 = [0.01, 0.04, 0.01]
     assert m.mse_z == pytest.approx(np.mean(e2))
     assert m.mse_pitch == pytest.approx((4.0 + 1.0 + 0.0) / 3)
     assert m.rms_t3 == pytest.approx(math.sqrt((9 + 9 + 0) / 3))
     assert m.rms_t4 == pytest.approx(math.sqrt((16 + 0 + 16) / 3))
-    assert m.rms_vertical == pytest.approx(math.sqrt((9 + 16 + 9 + 0 + 0 + 16) / 6))
+    # about the trim (1, 2): T3 - 1 = 2, -4, -1 and T4 - 2 = 2, -2, 2
+    assert m.rms_trim == pytest.approx(math.sqrt((4 + 16 + 1 + 4 + 4 + 4) / 6))
     assert m.max_abs_ez == pytest.approx(0.2)
     # steps 1 (1.0) and 2 (-1.5 clipped) saturate; 0.998 is below the 0.999 level
     assert m.saturation == pytest.approx(2 / 3)
@@ -138,3 +140,22 @@ def test_summary_row_has_the_issue_keys():
     for m in METRICS:
         lo, hi = row[f"{m}_ci95"]
         assert lo <= row[m] <= hi
+
+
+def test_hover_trim_holds_the_vehicle():
+    import rov_gym
+    from eval.metrics import hover_trim
+    from rov_gym.dynamics import restoring_forces
+
+    v = rov_gym.DEFAULT_VEHICLE
+    t0 = hover_trim(v)
+    tau = v.thrust_map @ t0
+    g = restoring_forces(v, np.zeros(6))
+    assert tau[2] == pytest.approx(g[2]) and tau[4] == pytest.approx(g[4], abs=1e-9)
+    assert t0[0] == t0[1] == 0.0
+    assert t0[2] + t0[3] == pytest.approx(v.buoyancy - v.weight)  # 4.3 N buoyant: push down
+    try:
+        from baselines.linearize import trim_thrust
+    except ImportError:
+        return
+    np.testing.assert_allclose(t0, trim_thrust(v), atol=1e-9)
