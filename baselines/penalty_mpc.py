@@ -44,7 +44,7 @@ class PenaltyMPCAgent(MPCAgent):
 
     name = "penalty-mpc"
 
-    def __init__(self, env: Any, penalty_weight: float = 10.0, **kwargs: Any) -> None:
+    def __init__(self, env: Any, penalty_weight: float = 1.0e3, **kwargs: Any) -> None:
         if "solver" in kwargs:
             raise TypeError("penalty-mpc has no QP solver to choose: each step is a linear solve")
         if not (math.isfinite(penalty_weight) and penalty_weight >= 0.0):
