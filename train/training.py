@@ -78,6 +78,7 @@ def evaluate(
     env_id: str,
     env_kwargs: Mapping[str, Any],
     seeds: Sequence[int],
+    reset: Callable[[], None] | None = None,
 ) -> dict:
     """Run one deterministic episode per seed and return the task figures.
 
@@ -89,6 +90,8 @@ def evaluate(
         The environment to build with ``gym.make``.
     seeds
         One episode per seed (``env.reset(seed=s)``).
+    reset
+        Called at the start of every episode (an agent's ``reset``).
 
     Returns
     -------
@@ -106,6 +109,8 @@ def evaluate(
     try:
         for s in seeds:
             obs, info = env.reset(seed=int(s))
+            if reset is not None:
+                reset()
             total, sq_depth, sq_pitch, sq_thrust, n = 0.0, 0.0, 0.0, 0.0, 0
             terminated = truncated = False
             while not (terminated or truncated):
@@ -370,13 +375,19 @@ def _make_callback(
             ) * config.checkpoint_freq
 
         def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            # after the algorithm's update for the data collected so far, so that a
+            # checkpoint holds the weights that belong to its step count
             if self.num_timesteps >= self._next_eval:
-                self._next_eval += config.eval_freq
+                self._next_eval = (self.num_timesteps // config.eval_freq + 1) * config.eval_freq
                 run_evaluation(self.model)
             if self.num_timesteps >= self._next_ckpt:
-                self._next_ckpt += config.checkpoint_freq
+                self._next_ckpt = (
+                    self.num_timesteps // config.checkpoint_freq + 1
+                ) * config.checkpoint_freq
                 checkpoint(self.model)
-            return True
 
     def run_evaluation(model: Any) -> dict:
         figures = evaluate(
@@ -434,6 +445,22 @@ def _make_callback(
 
 
 # ----------------------------------------------------------------------- the run
+def record_run_totals(agent_dir: Path, timesteps: int, wall_time: float) -> None:
+    """Add the whole run's step count and wall time to an agent's ``metadata.json``.
+
+    The agent itself may come from an earlier evaluation (``best``); its own
+    ``timesteps`` stay the steps it was trained for.
+    """
+    from train.agent_io import METADATA_FILE
+
+    path = Path(agent_dir) / METADATA_FILE
+    metadata = json.loads(path.read_text())
+    training = metadata.setdefault("training", {})
+    training["run_timesteps"] = int(timesteps)
+    training["run_wall_time_s"] = float(wall_time)
+    atomic_write_json(path, metadata)
+
+
 def prepare_output(out: Path) -> None:
     """Create ``out`` and check that it is writable, or raise TrainingError."""
     try:
@@ -487,9 +514,15 @@ def run(
         progress_bar=config.progress_bar,
         tb_log_name=config.algo,
     )
-    row = callback.run_evaluation(model)
+    if history and history[-1]["timesteps"] == model.num_timesteps:
+        row = history[-1]
+    else:
+        row = callback.run_evaluation(model)
     callback.save_agent_to(model, config.out / "final", row)
     callback.checkpoint(model)
+    total_wall = wall["offset"] + time.perf_counter() - wall["start"]
+    for name in ("best", "final"):
+        record_run_totals(config.out / name, int(model.num_timesteps), total_wall)
     env.close()
     if config.plot:
         from train.plotting import plot_learning_curve

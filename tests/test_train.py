@@ -1,0 +1,254 @@
+"""Training CLI: smoke runs of PPO, SAC and TD3, safe reload, resume, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("safetensors")
+
+import rov_gym  # noqa: E402, F401
+from train import cli  # noqa: E402
+from train import hyperparams as hpmod  # noqa: E402
+from train.agent_io import load_agent  # noqa: E402
+from train.training import TrainConfig, run  # noqa: E402
+
+ENV_ID = "PoseiBoT-Depth-v0"
+TINY = {
+    "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 32, "n_epochs": 2},
+    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000},
+    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000},
+}
+
+
+def tiny_config(algo: str, out: Path, timesteps: int = 256, **overrides) -> TrainConfig:
+    hp = hpmod.load_defaults(algo, ENV_ID)
+    hp.update(TINY[algo])
+    hp["policy_kwargs"] = "dict(net_arch=[16])"
+    hp.update(overrides)
+    return TrainConfig(
+        algo=algo,
+        env_id=ENV_ID,
+        seed=3,
+        timesteps=timesteps,
+        out=out,
+        hyperparams=hpmod.validate(algo, hp),
+        eval_freq=10**9,
+        eval_seeds=(900,),
+        checkpoint_freq=10**9,
+        progress_bar=False,
+        tensorboard=False,
+        plot=False,
+    )
+
+
+def observations(n: int = 40) -> np.ndarray:
+    """Observations along a random-action rollout (varied, inside the observation space)."""
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=11)
+    rng = np.random.default_rng(0)
+    out = []
+    for _ in range(n):
+        out.append(obs)
+        obs, *_ = env.step(rng.uniform(-0.3, 0.3, 2).astype(np.float32))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_train_save_reload_same_actions(algo, tmp_path):
+    model = run(tiny_config(algo, tmp_path / algo))
+    assert model.num_timesteps >= 256
+    vec_normalize = model.get_vec_normalize_env()
+    agent = load_agent(tmp_path / algo / "final")
+    assert agent.metadata["algo"] == algo
+    assert agent.metadata["timesteps"] == model.num_timesteps
+    assert agent.metadata["hyperparameters"]["policy_kwargs"]["net_arch"] == [16]
+    obs = observations()
+    expected = np.array(
+        [model.predict(vec_normalize.normalize_obs(o), deterministic=True)[0] for o in obs]
+    )
+    got = np.array([agent.predict(o)[0] for o in obs])
+    assert got.dtype == np.float32 and got.shape == (len(obs), 2)
+    np.testing.assert_array_equal(got, expected.astype(np.float32))
+    batch, _ = agent.predict(obs)
+    np.testing.assert_allclose(batch, got, atol=1e-6)
+    assert np.all(np.abs(got) <= 1.0)
+    # the observation normalization is really applied: without it the actions change
+    raw = np.array([model.predict(o, deterministic=True)[0] for o in obs])
+    assert not np.allclose(raw, expected)
+
+
+def test_resume_continues_step_count_and_learning_rate_schedule(tmp_path):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RecordLR(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.rows = []
+
+        def _on_step(self):
+            return True
+
+        def _on_rollout_start(self):
+            lr = self.model.policy.optimizer.param_groups[0]["lr"]
+            self.rows.append((self.num_timesteps, lr))
+
+    overrides = {"n_envs": 1, "learning_rate": "lin_1e-3", "n_epochs": 1}
+    full_cfg = tiny_config("ppo", tmp_path / "full", timesteps=512, **overrides)
+    full_cfg.checkpoint_freq = 256
+    full_rec = RecordLR()
+    run(full_cfg, extra_callbacks=[full_rec])
+    ckpt = tmp_path / "full" / "checkpoints" / "step_256"
+    assert (ckpt / "state.json").is_file()
+
+    args = cli.build_parser().parse_args(
+        ["--resume", str(ckpt), "--out", str(tmp_path / "resumed"), "--no-progress"]
+        + ["--no-tensorboard", "--no-plot"]
+    )
+    config, found = cli.config_from_args(args)
+    assert found == ckpt and config.timesteps == 512 and config.algo == "ppo"
+    rec = RecordLR()
+    model = run(config, resume_from=found, extra_callbacks=[rec])
+    assert model.num_timesteps == 512
+    assert rec.rows[0][0] == 256
+    full = dict(full_rec.rows)
+    resumed = dict(rec.rows)
+    # same step counts after 256 and the same learning rates at them: the schedule goes on
+    assert sorted(resumed) == [t for t in sorted(full) if t >= 256]
+    for t, lr in resumed.items():
+        assert lr == pytest.approx(full[t], rel=1e-12)
+        assert lr == pytest.approx(1e-3 * (1 - t / 512), rel=1e-9)
+    # a fresh run of the remaining 256 steps would start again from the initial rate
+    assert resumed[320] < 1e-3 * (1 - 64 / 256)
+    agent = load_agent(tmp_path / "resumed" / "final")
+    assert agent.metadata["timesteps"] == 512
+
+
+def _main_exit(argv, capsys) -> tuple[int, str]:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    return exc.value.code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--algo", "a2c"], "invalid choice"),
+        (["--algo", "ppo", "--hyperparams", "learning_rte=0.1"], "learning_rte"),
+        (["--algo", "ppo", "--timesteps", "0"], "positive integer"),
+        (["--algo", "ppo", "--timesteps", "-5"], "positive integer"),
+        (["--algo", "sac", "--env-kwargs", "{preview_steps: 3"], "not valid JSON"),
+        (["--algo", "sac", "--env-kwargs", '{"preview_steps": -1}'], "preview_steps"),
+        (["--algo", "td3", "--hyperparams", "policy_kwargs=__import__('os')"], "not allowed"),
+        (["--algo", "td3", "--hyperparams", "noise_type=pink"], "noise_type"),
+        (["--algo", "ppo", "--hyperparams", "learning_rate=fast"], "learning_rate"),
+        (["--algo", "ppo", "--env", "NoSuchEnv-v9"], "NoSuchEnv-v9"),
+        (["--algo", "ppo", "--scenario", "no-such-scenario"], "no-such-scenario"),
+    ],
+)
+def test_bad_input_exits_2_before_training(argv, needle, tmp_path, capsys, monkeypatch):
+    import train.training
+
+    def no_training(*a, **k):
+        raise AssertionError("training started")
+
+    monkeypatch.setattr(train.training, "run", no_training)
+    out = tmp_path / "out"
+    code, err = _main_exit([*argv, "--out", str(out)], capsys)
+    assert code == 2
+    assert needle in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_unwritable_output_folder(tmp_path, capsys, monkeypatch):
+    import train.training
+
+    monkeypatch.setattr(train.training, "run", lambda *a, **k: pytest.fail("training started"))
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    code, err = _main_exit(["--algo", "ppo", "--out", str(blocker / "run")], capsys)
+    assert code == 2
+    assert "not writable" in err and str(blocker) in err
+
+
+def test_resume_without_checkpoint_is_an_error(tmp_path, capsys):
+    code, err = _main_exit(["--resume", str(tmp_path)], capsys)
+    assert code == 2 and "no checkpoint" in err
+
+
+def test_parse_literal_reads_zoo_strings_and_refuses_code():
+    value = hpmod.parse_literal("dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.ReLU)")
+    assert value == {"net_arch": {"pi": [64, 64], "vf": [32]}, "activation_fn": "ReLU"}
+    assert hpmod.parse_literal("{'norm_obs': True, 'clip_obs': -1e1}") == {
+        "norm_obs": True,
+        "clip_obs": -10.0,
+    }
+    for bad in ("os.system('x')", "nn.Module", "[x for x in y]", "open('f')"):
+        with pytest.raises(hpmod.HyperparameterError):
+            hpmod.parse_literal(bad)
+
+
+def test_linear_schedule_and_yaml_defaults():
+    for algo in hpmod.ALGOS:
+        hp = hpmod.validate(algo, hpmod.load_defaults(algo, ENV_ID))
+        assert hp["normalize"] is True and isinstance(hp["policy_kwargs"], dict)
+    lin = hpmod.schedule_value("learning_rate", "lin_3e-4")
+    assert lin(1.0) == pytest.approx(3e-4) and lin(0.25) == pytest.approx(7.5e-5)
+    assert hpmod.schedule_value("learning_rate", "1e-3") == 1e-3
+
+
+def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
+    out = tmp_path / "run"
+    argv = ["--algo", "td3", "--seed", "2", "--timesteps", "192", "--out", str(out)]
+    argv += [
+        "--eval-freq",
+        "96",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "96",
+        "--no-progress",
+    ]
+    argv += [
+        "--hyperparams",
+        "learning_starts=64",
+        "batch_size=16",
+        "policy_kwargs={net_arch: [8]}",
+    ]
+    assert cli.main(argv) == 0
+    evaluations = json.loads((out / "evaluations.json").read_text())
+    assert [r["timesteps"] for r in evaluations] == [96, 192]
+    best = load_agent(out / "best")
+    by_step = {r["timesteps"]: r["mean_return"] for r in evaluations}
+    assert by_step[best.metadata["timesteps"]] == max(by_step.values())
+    assert best.metadata["training"]["run_timesteps"] == 192
+    assert best.metadata["training"]["run_wall_time_s"] > 0
+    assert json.loads((out / "checkpoints" / "latest.json").read_text())["num_timesteps"] == 192
+    assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list((out / "tb").rglob("events.out.tfevents*"))
+
+
+def test_scenario_supplies_env_kwargs(tmp_path):
+    scenarios = pytest.importorskip("eval.scenarios")
+    name = next(n for n in ("current", "noisy-sensor", "paper") if n in scenarios.SCENARIOS)
+    args = cli.build_parser().parse_args(
+        [
+            "--algo",
+            "sac",
+            "--scenario",
+            name,
+            "--out",
+            str(tmp_path),
+            "--env-kwargs",
+            '{"preview_steps": 5}',
+        ]
+    )
+    config, _ = cli.config_from_args(args)
+    expected = dict(scenarios.get_scenario(name).env_kwargs)
+    expected["preview_steps"] = 5
+    assert config.env_kwargs == expected
