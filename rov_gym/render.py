@@ -88,6 +88,8 @@ _THRUST = (110, 250, 150)
 _THRUST_GUIDE = (104, 136, 164)
 _COMMAND = (255, 255, 255)
 _WARN = (255, 96, 84)
+_CG_LIGHT = (250, 250, 250)
+_LEGEND_BG = (12, 30, 56)
 #: Every flat colour a frame is drawn with (for video palettes).
 FRAME_COLORS = (
     VEHICLE_COLOR,
@@ -108,6 +110,8 @@ FRAME_COLORS = (
     _THRUST,
     _THRUST_GUIDE,
     _WARN,
+    _CG_LIGHT,
+    _LEGEND_BG,
 )
 
 #: Body half-length and half-height (m) drawn for the hull: the M_r spheroid of rov_gym.vehicle.
@@ -476,6 +480,7 @@ def draw_frame(
     size: tuple[int, int] = DEFAULT_SIZE,
     label: str | None = None,
     color: tuple[int, int, int] = VEHICLE_COLOR,
+    legend: bool | None = None,
 ) -> np.ndarray:
     """Draw one frame of the pool, the vehicle, its reference and its thrust.
 
@@ -492,6 +497,9 @@ def draw_frame(
         A name shown in the header (for example the agent's), in ``color``.
     color : RGB tuple
         Body colour of the vehicle (default :data:`VEHICLE_COLOR`).
+    legend : bool, optional
+        Draw the key to the symbols in the lower right corner (default: when the
+        frame is at least 560 px wide).
 
     Returns
     -------
@@ -540,6 +548,9 @@ def draw_frame(
     rx, ry, r = lay.now_x, lay.y(s.reference[0]), 6.5 * u
     d.ellipse([rx - r, ry - r, rx + r, ry + r], outline=_REF_PREVIEW, width=2 * u)
 
+    if legend if legend is not None else lay.width >= 560 * u:
+        tile, corner = _legend_tile(lay, len(s.reference) - 1)
+        img.paste(tile, corner)
     _draw_header(d, lay, s, label, color)
     if s.status:
         cy = (lay.surface_y + lay.floor_y) / 2
@@ -603,10 +614,8 @@ def _draw_vehicle(d: Any, lay: Layout, s: Snapshot, color: tuple) -> None:
         if vertical:
             d.polygon(box(xb, zb, 0.065, 0.035), fill=_THRUSTER)
         else:
-            # T1 (port) hides behind T2 (starboard, towards the viewer): one duct for both,
-            # and their arrows just above and below it so that both stay visible
-            if i == 1:
-                d.polygon(box(0.5 * (pos[0][0] + xb), 0.0, 0.05, 0.03), fill=_THRUSTER)
+            # T1 (port) and T2 (starboard) sit at the CG's height, one behind the other in
+            # a side view: their ducts are left out, their arrows drawn just above and below
             zb = -_SURGE_OFFSET if i == 0 else _SURGE_OFFSET
         ((tx, ty),) = world([(xb, zb)])
         ((ux, uy),) = _rotate([(THRUSTER_DIRECTIONS[i][0], THRUSTER_DIRECTIONS[i][2])], th)
@@ -629,9 +638,76 @@ def _draw_vehicle(d: Any, lay: Layout, s: Snapshot, color: tuple) -> None:
             c = arrow_length(s.command[i], lim) * arrow_px
             mx, my, m = tx + ux * c, ty + uy * c, 6 * u
             d.line([mx - uy * m, my + ux * m, mx + uy * m, my - ux * m], fill=_COMMAND, width=2 * u)
-    # the CG, the point whose depth is tracked
-    r = 3 * u
-    d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=_OUTLINE)
+    _cg_mark(d, cx, cy, 4.5 * u, th)
+
+
+def _cg_mark(d: Any, cx: float, cy: float, r: float, pitch: float = 0.0) -> None:
+    """The centre-of-gravity symbol (quartered circle): the point whose depth is tracked."""
+    box = [cx - r, cy - r, cx + r, cy + r]
+    d.ellipse(box, fill=_CG_LIGHT)
+    rot = -math.degrees(pitch)
+    d.pieslice(box, rot, rot + 90, fill=_OUTLINE)
+    d.pieslice(box, rot + 180, rot + 270, fill=_OUTLINE)
+    d.ellipse(box, outline=_OUTLINE, width=max(1, round(r / 4)))
+
+
+def _r1(value: float) -> float:
+    """Rounded to 0.1 without a negative zero (so that -0.04 prints as +0.0)."""
+    return round(value, 1) + 0.0
+
+
+def _legend_tile(lay: Layout, n_prev: int) -> tuple[Any, tuple[int, int]]:
+    """The key to the symbols, drawn once per layout, and where it goes."""
+    key = ("legend", lay, n_prev)
+    if key not in _CACHE:
+        _, ImageDraw, _ = _pil()
+        canvas = _background(lay).copy()
+        box = _draw_legend(ImageDraw.Draw(canvas), lay, n_prev)
+        _CACHE[key] = (canvas.crop(box), box[:2])
+    return _CACHE[key]
+
+
+def _draw_legend(d: Any, lay: Layout, n_prev: int) -> tuple[int, int, int, int]:
+    u = lay.unit
+    font = _font(lay.font_size - 2 * u)
+    rows = (
+        ("preview", f"reference, next {n_prev} steps"),
+        ("past", "reference, past"),
+        ("trail", "depth, past"),
+        ("ring", "reference now"),
+        ("cg", "centre of gravity"),
+        ("arrow", "thrust (length ~ sqrt, full at limit)"),
+        ("tick", "thrust command"),
+    )
+    line = lay.font_size + 2 * u
+    width = 30 * u + max(d.textlength(t, font=font) for _, t in rows) + 10 * u
+    height = len(rows) * line + 8 * u
+    x1, y1 = lay.width - 8 * u, lay.floor_y - 8 * u
+    x0, y0 = int(x1 - width), int(y1 - height)
+    d.rounded_rectangle([x0, y0, x1, y1], radius=5 * u, fill=_LEGEND_BG)
+    for i, (kind, text) in enumerate(rows):
+        y = y0 + 4 * u + (i + 0.5) * line
+        a, b = x0 + 8 * u, x0 + 26 * u
+        m = (a + b) / 2
+        if kind == "preview":
+            d.line([a, y, b, y], fill=_REF_PREVIEW, width=2 * u)
+            for x in (a + 3 * u, m, b - 3 * u):
+                d.ellipse([x - 2 * u, y - 2 * u, x + 2 * u, y + 2 * u], fill=_REF_PREVIEW)
+        elif kind == "past":
+            d.line([a, y, b, y], fill=_REF_PAST, width=u)
+        elif kind == "trail":
+            d.line([a, y, b, y], fill=_TRAIL, width=2 * u)
+        elif kind == "ring":
+            r = 5 * u
+            d.ellipse([m - r, y - r, m + r, y + r], outline=_REF_PREVIEW, width=2 * u)
+        elif kind == "cg":
+            _cg_mark(d, m, y, 4.5 * u)
+        elif kind == "arrow":
+            _arrow(d, a, y, b - a, 0.0, _THRUST, 3 * u, u)
+        else:
+            d.line([m, y - 6 * u, m, y + 6 * u], fill=_COMMAND, width=2 * u)
+        d.text((x0 + 32 * u, y), text, font=font, fill=_HEADER_TEXT, anchor="lm")
+    return x0, y0, x1 + 1, y1 + 1
 
 
 def _draw_header(d: Any, lay: Layout, s: Snapshot, label: str | None, color: tuple) -> None:
@@ -645,10 +721,11 @@ def _draw_header(d: Any, lay: Layout, s: Snapshot, label: str | None, color: tup
         d.text((x, y0), label, font=font, fill=color)
         x += d.textlength(label, font=font) + 14 * u
     d.text((x, y0), f"t {s.time:5.1f} s", font=font, fill=_HEADER_TEXT)
+    err_cm, pitch_deg = _r1(100.0 * s.depth_error), _r1(math.degrees(s.pitch))
     d.text(
         (x0, y0 + line),
-        f"depth {s.depth:5.2f} m   ref {s.depth_ref:5.2f} m   error {100.0 * s.depth_error:+6.1f} cm"
-        f"   pitch {math.degrees(s.pitch):+5.1f}\N{DEGREE SIGN}",
+        f"depth {s.depth:5.2f} m   ref {s.depth_ref:5.2f} m   error {err_cm:+6.1f} cm"
+        f"   pitch {pitch_deg:+5.1f}\N{DEGREE SIGN}",
         font=font,
         fill=_HEADER_TEXT,
     )
@@ -656,7 +733,7 @@ def _draw_header(d: Any, lay: Layout, s: Snapshot, label: str | None, color: tup
     d.text((x0, y), "thrust", font=font, fill=_HEADER_DIM)
     x = x0 + d.textlength("thrust", font=font) + 12 * u
     for i, t in enumerate(s.thrust):
-        txt = f"T{i + 1} {t:+6.1f}"
+        txt = f"T{i + 1} {_r1(t):+6.1f}"
         d.text((x, y), txt, font=font, fill=_THRUST if abs(t) >= 0.05 else _HEADER_DIM)
         x += d.textlength(txt, font=font) + 10 * u
     d.text((x, y), f"N  (limit {s.thrust_limit:g})", font=font, fill=_HEADER_DIM)
