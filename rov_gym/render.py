@@ -390,6 +390,15 @@ def _layout(s: Snapshot, size: tuple[int, int], unit: int) -> Layout:
 
 # ---------------------------------------------------------------------------- drawing
 _CACHE: dict[tuple, Any] = {}
+_CACHE_SIZE = 24  # fonts, backgrounds and legends of a few frame sizes
+
+
+def _remember(key: tuple, value: Any) -> Any:
+    """Keep ``value`` in the drawing cache, dropping the oldest entry when it is full."""
+    while len(_CACHE) >= _CACHE_SIZE:
+        del _CACHE[next(iter(_CACHE))]
+    _CACHE[key] = value
+    return value
 
 
 def _font(size: int) -> Any:
@@ -397,9 +406,9 @@ def _font(size: int) -> Any:
     if key not in _CACHE:
         _, _, ImageFont = _pil()
         try:
-            _CACHE[key] = ImageFont.load_default(size=size)
+            _remember(key, ImageFont.load_default(size=size))
         except (TypeError, AttributeError):  # Pillow < 10.1 has only the bitmap font
-            _CACHE[key] = ImageFont.load_default()
+            _remember(key, ImageFont.load_default())
     return _CACHE[key]
 
 
@@ -446,7 +455,7 @@ def _background(lay: Layout) -> Any:
     now = round(lay.now_x)
     for y in range(lay.surface_y + 4 * u, lay.floor_y - 2 * u, 8 * u):
         d.line([now, y, now, y + 3 * u], fill=_mix(_water(lay, 1.0), _GRID, 0.3), width=u)
-    _CACHE[key] = img
+    _remember(key, img)
     return img
 
 
@@ -663,7 +672,7 @@ def _legend_tile(lay: Layout, n_prev: int) -> tuple[Any, tuple[int, int]]:
         _, ImageDraw, _ = _pil()
         canvas = _background(lay).copy()
         box = _draw_legend(ImageDraw.Draw(canvas), lay, n_prev)
-        _CACHE[key] = (canvas.crop(box), box[:2])
+        _remember(key, (canvas.crop(box), box[:2]))
     return _CACHE[key]
 
 

@@ -377,3 +377,31 @@ def _has_pyav():
     except ImportError:
         return False
     return True
+
+
+def test_human_mode_window_shows_each_frame_at_render_fps(monkeypatch):
+    """The window code run on a non-interactive backend that is made to pass as interactive."""
+    import time
+
+    import matplotlib
+
+    import rov_gym.render as render
+
+    matplotlib.use("agg")
+    monkeypatch.setattr(render, "_interactive", lambda backend: True)
+    env = gym.make("PoseiBoT-Depth-v0", render_mode="human", control_period=0.05)
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*non-interactive.*")
+        assert env.render() is None  # opens the window
+        start = time.perf_counter()
+        for _ in range(4):
+            env.step(np.array([0.5, 0.5], np.float32))
+            assert env.render() is None
+        elapsed = time.perf_counter() - start
+    window = env.unwrapped._renderer._window
+    shown = np.asarray(window._image.get_array())
+    assert np.array_equal(shown, env.unwrapped._renderer.frame())
+    assert elapsed >= 4 * 0.05 * 0.9  # paced to render_fps = 20
+    env.close()
+    assert env.unwrapped._renderer is None
