@@ -7,6 +7,7 @@ prints the table. See ``rov-leaderboard --help`` and docs/leaderboard.md.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -15,6 +16,8 @@ from pathlib import Path
 from eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+#: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -92,8 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--workers",
         type=int,
-        default=1,
-        help="parallel processes for episodes; results are identical for any number (default 1)",
+        default=DEFAULT_WORKERS,
+        help="parallel processes for episodes; results are identical for any number "
+        f"(default {DEFAULT_WORKERS}: the CPU count, at most 2)",
     )
     p.add_argument("--out", type=Path, help="folder for leaderboard.md/.csv/.json and the plots")
     p.add_argument(

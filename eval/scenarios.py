@@ -386,18 +386,18 @@ class Suite:
 SUITES: dict[str, Suite] = {
     "default": Suite(
         "default",
-        ("paper", "pool"),
+        ("paper", "noisy-sensor", "current", "mismatch", "pool"),
         10,
-        "the paper's simulation test and its pool conditions, 10 seeds each",
+        "the paper's simulation test and the four robustness scenarios, 10 seeds each",
     ),
     "paper": Suite("paper", ("paper",), 10, "the paper's simulation test, 10 seeds"),
     "robustness": Suite(
         "robustness",
-        ("paper", "noisy-sensor", "current", "mismatch", "pool"),
+        ("noisy-sensor", "current", "mismatch", "pool"),
         10,
-        "the paper test and every robustness scenario, 10 seeds each",
+        "the four robustness scenarios, 10 seeds each",
     ),
-    "all": Suite("all", tuple(_BUILDERS), 10, "every scenario, 10 seeds each"),
+    "all": Suite("all", tuple(_BUILDERS), 10, "every scenario (also randomized), 10 seeds each"),
 }
 
 
