@@ -98,3 +98,35 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
     doc = json.loads((tmp_path / "leaderboard.json").read_text("utf-8"))
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["leaderboard.json", "leaderboard.md"]
+
+
+def test_paper_scenario_is_the_paper_protocol():
+    protocol = pytest.importorskip("baselines.paper_protocol")
+    sc = get_scenario("paper")
+    assert sc.env_kwargs == protocol.PAPER_ENV_KWARGS
+    assert sc.paper_figures["mpc-pd"]["rms_trim"] == protocol.PAPER_TABLES["MPC+PD"]["rms_t3_t4"]
+
+
+def test_each_robustness_scenario_changes_what_it_says():
+    paper = get_scenario("paper").make_env()
+    noisy = get_scenario("noisy-sensor").make_env()
+    assert (
+        noisy.sensor.dropout_rate > 0
+        and noisy.sensor.depth_noise_std > paper.sensor.depth_noise_std
+    )
+    assert noisy.plant == paper.plant and noisy.control_period == paper.control_period
+    current = get_scenario("current").make_env()
+    assert current.current["velocity"][2] > 0 and current.sensor == paper.sensor
+    mismatch = get_scenario("mismatch").make_env()
+    assert mismatch.vehicle == paper.vehicle  # the controllers' model stays nominal
+    assert mismatch.plant.thrust_gain == pytest.approx(0.85)
+    pool = get_scenario("pool").make_env()
+    assert (pool.control_period, pool.actuation_delay) == (0.2, 0.2)
+    assert pool.sensor.corrupt_rate > 0 and pool.plant.added_mass != paper.plant.added_mass
+    randomized = get_scenario("randomized").make_env()
+    _, a = randomized.reset(seed=1)
+    _, b = randomized.reset(seed=2)
+    assert a["plant_factors"] != b["plant_factors"]
+    # every scenario keeps the paper's reference
+    for env in (noisy, current, mismatch, randomized):
+        assert env.trajectory == paper.trajectory
