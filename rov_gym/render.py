@@ -24,8 +24,11 @@ reference depth for the next ``preview_steps`` control steps runs to the right o
 the vehicle (what the agent sees in its observation), the reference and the
 vehicle's depth of the last seconds trail to the left. Each thruster's produced
 thrust is an arrow from the thruster along the force it exerts on the vehicle,
-full length at ``thrust_limit``; a white tick marks the commanded thrust. The
-header gives the time, depth, reference, depth error, pitch and the four thrusts.
+full length at ``thrust_limit`` and growing with the square root of
+``|T| / thrust_limit`` in between (:func:`arrow_length`); a white tick marks the
+commanded thrust. The header gives the time, depth, reference, depth error,
+pitch and the four thrusts; frames at least 560 px wide carry a key to the
+symbols in their lower right corner.
 """
 
 from __future__ import annotations
