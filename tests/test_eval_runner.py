@@ -230,3 +230,41 @@ def test_videos_of_the_first_seed(tmp_path):
     assert names == ["paper/side_by_side.gif", "paper/soft.gif", "paper/stiff.gif"]
     for p in files:
         assert p.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+
+
+def test_a_saved_learned_agent_is_scored_identically_by_one_and_two_workers(tmp_path):
+    """An agent directory written by train.agent_io (an untrained tiny PPO) goes through the
+    same path as the shipped agents, in this process and in spawned workers."""
+    agent_io = pytest.importorskip("train.agent_io")
+    sb3 = pytest.importorskip("stable_baselines3")
+    import torch
+
+    torch.set_num_threads(1)
+    env = tiny().make_env()
+    model = sb3.PPO(
+        "MlpPolicy",
+        env,
+        n_steps=64,
+        batch_size=32,
+        seed=0,
+        policy_kwargs={"net_arch": [8]},
+        device="cpu",
+    )
+    path = agent_io.save_agent(
+        tmp_path / "tiny-ppo",
+        algo="ppo",
+        model=model,
+        vec_normalize=None,
+        env_id="PoseiBoT-Depth-v0",
+        env_kwargs={},
+        hyperparameters={},
+        seed=0,
+        timesteps=0,
+    )
+    specs = resolve_agents([str(path)]) + AGENTS[:1]
+    assert specs[0].name == "tiny-ppo" and specs[0].kind == "dir"
+    one = run_leaderboard(specs, [tiny()], [0, 1], workers=1, progress=False)
+    two = run_leaderboard(specs, [tiny()], [0, 1], workers=2, progress=False)
+    assert {s.agent for s in one.summaries} == {"tiny-ppo", "soft"}
+    assert not one.not_scored and not one.failures
+    assert without_timing(report.json_document(one)) == without_timing(report.json_document(two))
