@@ -63,6 +63,8 @@ from baselines.linearize import (
 from baselines.pd import DEFAULT_PITCH_KI, DEFAULT_PITCH_KP, DepthPD, PitchPI, vertical_rate
 
 MODELS = ("heave", "depth-pitch")
+#: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
+INTERFACES = ("qpsolvers", "direct")
 #: qpsolvers backends that use an initial guess (their qpsolvers interface documents warm starts).
 WARM_START_SOLVERS = frozenset(
     {"cvxopt", "daqp", "highs", "hpipm", "kvxopt", "mosek", "osqp", "proxqp", "pyqpmad",
@@ -269,6 +271,9 @@ class MPCAgent:
         The paper's PI pitch loop (used with ``model="heave"``).
     solver_options:
         Keyword options passed to the solver through qpsolvers.
+    interface:
+        ``"qpsolvers"`` (default) or ``"direct"``: DAQP's own ``daqp.solve`` on the same
+        dense QP, skipping qpsolvers' per-call conversions (``solver="daqp"`` only).
     """
 
     name = "mpc"
@@ -297,8 +302,14 @@ class MPCAgent:
         pitch_ki: float = DEFAULT_PITCH_KI,
         pitch_limit: float = 5.0,
         solver_options: dict[str, Any] | None = None,
+        interface: str = "qpsolvers",
     ) -> None:
         self.config = cfg = EnvConfig.from_env(env)
+        if interface not in INTERFACES:
+            raise ValueError(f"interface must be one of {INTERFACES}, got {interface!r}")
+        if interface == "direct" and solver != "daqp":
+            raise ValueError(f"interface='direct' exists for solver 'daqp' only, got {solver!r}")
+        self.interface = interface
         if solver not in qpsolvers.available_solvers:
             raise ValueError(
                 f"solver {solver!r} is not installed for qpsolvers; available: "
@@ -354,6 +365,7 @@ class MPCAgent:
             rate_limit,
             output_bounds,
         )
+        self.tolerance = 1e-5  # constraint check of a solution, relative to the bounds
         self._prepare_solver_data()
         self.pd = (
             None if pd_gains is None else DepthPD(cfg, pd_gains[0], pd_gains[1], pd_derivative)
@@ -369,6 +381,7 @@ class MPCAgent:
         self._heave_split[[2, 3]] = heave_allocation(cfg.vehicle)
         # the input reference r_u: a heave force as the model's inputs
         self._input_split = self._pinv_alloc @ self._heave_split
+        self._reference_maps()
         self._decay = (
             math.exp(-cfg.control_period / cfg.vehicle.thruster_time_constant)
             if cfg.vehicle.thruster_time_constant > 0.0
@@ -376,17 +389,29 @@ class MPCAgent:
         )
         self.stats = AgentStats()
         self.last_info: dict[str, Any] = {}
-        self.tolerance = 1e-5
         self.reset()
 
     # ----------------------------------------------------------------- set-up
     def _prepare_solver_data(self) -> None:
         qp = self.qp
-        self._sparse = self.solver in qpsolvers.sparse_solvers
+        self._sparse = self.solver in qpsolvers.sparse_solvers and self.interface != "direct"
         self._warm = self.solver in WARM_START_SOLVERS
+        self._tol = self.tolerance * (1.0 + float(np.max(np.abs(qp.ub), initial=1.0)))
+        if self.interface == "direct":
+            from ctypes import c_int
+
+            m = 0 if qp.g is None else qp.g.shape[0]
+            self._daqp_a = np.zeros((0, qp.n_var)) if qp.g is None else np.ascontiguousarray(qp.g)
+            self._daqp_upper = qp.ub.copy()
+            self._daqp_lower = np.concatenate([qp.lb, np.full(m, -1e30)])
+            self._daqp_sense = np.zeros(qp.n_var + m, dtype=c_int)
         if self._sparse:
+            # the box as rows of G once, so that qpsolvers stacks nothing per step
+            eye = sp.identity(qp.n_var, format="csc")
+            rows = ([] if qp.g is None else [sp.csc_matrix(qp.g)]) + [eye, -eye]
             self._p = sp.csc_matrix(qp.p)
-            self._g = None if qp.g is None else sp.csc_matrix(qp.g)
+            self._g = sp.vstack(rows, format="csc")
+            self._h_box = np.concatenate([qp.ub, -qp.lb])
         else:
             self._p, self._g = qp.p, qp.g
 
@@ -415,18 +440,28 @@ class MPCAgent:
         )
 
     def references(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``R_y`` (outputs over N_P) and ``R_u`` (inputs over N_C) from the preview."""
-        cfg, qp = self.config, self.qp
-        dt = cfg.control_period
-        ref = cfg.reference(obs, qp.np + 1)
-        rate = np.gradient(ref, dt)
-        acc = np.gradient(rate, dt)
-        ry = np.zeros((qp.np, qp.ny))
-        ry[:, 0] = ref[1 : qp.np + 1]
-        ry[:, 1] = rate[1 : qp.np + 1]
-        heave = self.model.heave_mass * acc[: qp.nc]  # force that follows the reference
-        ru = np.outer(heave, self._input_split)
-        return ry.ravel(), ru.ravel()
+        """``R_y`` (outputs over N_P) and ``R_u`` (inputs over N_C) from the preview.
+
+        The reference rate and acceleration are central differences of the preview
+        (one-sided at its ends), and ``r_u`` is the heave force ``(m - Z_wdot) z_ref''``
+        that accelerates the vehicle along the reference, as the model's inputs.
+        """
+        ref = self.config.reference(obs, self.qp.np + 1)
+        return self._ref_to_y @ ref, self._ref_to_u @ ref
+
+    def _reference_maps(self) -> None:
+        """Linear maps from the preview (N_P + 2 values) to R_y and R_u, built once."""
+        qp, dt = self.qp, self.config.control_period
+        n = qp.np + 2
+        grad = np.gradient(np.eye(n), dt, axis=0)  # rate = grad @ ref, as np.gradient does
+        to_y = np.zeros((qp.np, qp.ny, n))
+        to_y[:, 0, :] = np.eye(n)[1 : qp.np + 1]
+        to_y[:, 1, :] = grad[1 : qp.np + 1]
+        heave = self.model.heave_mass * (grad @ grad)[: qp.nc]
+        self._ref_to_y = to_y.reshape(qp.np * qp.ny, n)
+        self._ref_to_u = np.einsum("in,j->ijn", heave, self._input_split).reshape(-1, n)
+        # the condensed cost's linear term then needs one product with the preview
+        self._h_ref = qp.h_y @ self._ref_to_y + qp.h_r @ self._ref_to_u
 
     def _solve(
         self, q: np.ndarray, h: np.ndarray | None, s0: np.ndarray, u_prev: np.ndarray
@@ -436,28 +471,50 @@ class MPCAgent:
         init = None
         if self._warm and self._plan is not None:
             init = np.concatenate([self._plan[qp.nu :], self._plan[-qp.nu :]])
-        problem = qpsolvers.Problem(self._p, q, self._g, h, lb=qp.lb, ub=qp.ub)
+        if self.interface == "direct":
+            problem = None
+        elif self._sparse:
+            h_all = self._h_box if h is None else np.concatenate([h, self._h_box])
+            problem = qpsolvers.Problem(self._p, q, self._g, h_all)
+        else:
+            problem = qpsolvers.Problem(self._p, q, self._g, h, lb=qp.lb, ub=qp.ub)
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                sol = qpsolvers.solve_problem(
-                    problem, self.solver, initvals=init, **self.solver_options
-                )
+            if self.interface == "direct":
+                x, found = self._solve_daqp_direct(q, h, init)
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    sol = qpsolvers.solve_problem(
+                        problem, self.solver, initvals=init, **self.solver_options
+                    )
+                x, found = sol.x, sol.found
         except Exception as exc:  # a solver's own failure must not end the episode
             return None, f"error: {type(exc).__name__}: {exc}"
-        x = sol.x
-        if not sol.found or x is None:
+        if not found or x is None:
             return None, "not solved"
         x = np.asarray(x, dtype=float)
         if x.shape != (qp.n_var,) or not np.all(np.isfinite(x)):
             return None, "non-finite result"
-        tol = self.tolerance * (1.0 + float(np.max(np.abs(qp.ub[np.isfinite(qp.ub)]), initial=1.0)))
+        tol = self._tol
         viol = max(float(np.max(qp.lb - x)), float(np.max(x - qp.ub)))
         if h is not None:
             viol = max(viol, float(np.max(qp.g @ x - h)))
         if viol > tol:
             return None, f"constraint violated by {viol:.3g}"
         return x, "solved"
+
+    def _solve_daqp_direct(
+        self, q: np.ndarray, h: np.ndarray | None, init: np.ndarray | None
+    ) -> tuple[np.ndarray, bool]:
+        """DAQP's own interface on the dense condensed QP (bounds first, then the rows of G)."""
+        import daqp
+
+        upper = self._daqp_upper if h is None else np.concatenate([self.qp.ub, h])
+        x, _, flag, _ = daqp.solve(
+            self.qp.p, q, self._daqp_a, upper, self._daqp_lower, self._daqp_sense,
+            primal_start=init, **self.solver_options,
+        )  # fmt: skip
+        return x, flag > 0
 
     def thrust(self, obs: np.ndarray) -> np.ndarray:
         """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
@@ -468,9 +525,9 @@ class MPCAgent:
         )
         t0 = time.perf_counter()
         s0 = self._state(obs)
-        ry, ru = self.references(obs)
         u_prev = self._pinv_alloc @ (cfg.previous_command(obs) - self.trim)
-        q = qp.linear_term(s0, ry, ru, u_prev)
+        # q = H_s s0 - H_y R_y - H_r R_u - H_p u_prev with R_y, R_u linear in the preview
+        q = qp.h_s @ s0 - self._h_ref @ cfg.reference(obs, qp.np + 1) - qp.h_p @ u_prev
         h = qp.rhs(s0, u_prev)
         plan, status = self._solve(q, h, s0, u_prev)
         elapsed = time.perf_counter() - t0

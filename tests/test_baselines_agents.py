@@ -36,6 +36,8 @@ def test_make_agent_names_and_errors() -> None:
         make_agent("mpc", env, solver="no-such-solver")
     with pytest.raises(ValueError, match="control_horizon"):
         make_agent("mpc", env, control_horizon=50)
+    with pytest.raises(ValueError, match="'daqp' only"):
+        make_agent("mpc", env, solver="clarabel", interface="direct")
 
 
 @pytest.mark.parametrize("name", AGENT_NAMES)
@@ -50,8 +52,8 @@ def test_constant_set_point_is_held_within_10_cm(name: str) -> None:
 def test_hard_mpc_never_exceeds_thrust_limits_while_penalty_mpc_does() -> None:
     env = gym.make("PoseiBoT-Depth-v0", trajectory=VIOLENT_DIVE, episode_duration=6.0)
     limit = env.unwrapped.vehicle.thrust_limit
-    for solver in ("clarabel", "daqp"):
-        agent = make_agent("mpc", env, solver=solver)
+    for solver, interface in (("clarabel", "qpsolvers"), ("daqp", "qpsolvers"), ("daqp", "direct")):
+        agent = make_agent("mpc", env, solver=solver, interface=interface)
         obs, _ = env.reset(seed=0)
         agent.reset()
         peak = 0.0
@@ -133,6 +135,21 @@ def test_observation_checks_batches_and_action_mode_all() -> None:
             agent.predict(obs[:-1])
         with pytest.raises(ValueError, match="finite"):
             agent.predict(np.full_like(obs, np.nan))
+
+
+def test_every_solver_path_gives_the_same_plan() -> None:
+    env = gym.make("PoseiBoT-Depth-v0", episode_duration=4.0)
+    configs = [{"solver": s} for s in ("clarabel", "daqp", "osqp")] + [
+        {"solver": "daqp", "interface": "direct"}
+    ]
+    agents = [make_agent("mpc", env, **c) for c in configs]
+    obs, _ = env.reset(seed=4)
+    for k in range(40):
+        actions = [a.predict(obs, episode_start=k == 0)[0] for a in agents]
+        for other in actions[1:]:
+            np.testing.assert_allclose(other, actions[0], atol=2e-4)
+        obs, *_ = env.step(actions[0])
+    assert all(a.stats["failures"] == 0 and a.stats["solves"] == 40 for a in agents)
 
 
 def test_penalty_mpc_is_the_same_controller_when_no_limit_is_near() -> None:
