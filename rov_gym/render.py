@@ -257,12 +257,18 @@ class Snapshot:
             index and configuration. Nothing of the environment is changed.
         info : dict, optional
             The ``info`` of the last step; its ``"termination_reason"``, if any,
-            becomes the snapshot's ``status``.
+            becomes the snapshot's ``status``. Without it, a depth outside the
+            pool gives the status ``"surfaced"`` or ``"hit the floor"``.
         past_steps : int, optional
             How many earlier reference points to keep (default: as many as the
             frame shows, see :func:`horizon_steps`).
         """
-        base = env.unwrapped
+        base = getattr(env, "unwrapped", env)
+        if not all(hasattr(base, a) for a in ("_state", "_thrust", "_k", "reference", "vehicle")):
+            raise TypeError(
+                "Snapshot.from_env needs a PoseiBoT-Depth-v0 env (rov_gym.PoseiBoTDepthEnv), "
+                f"got {type(base).__name__}"
+            )
         k = int(base._k)
         state = base._state
         reference = base.reference
@@ -279,6 +285,10 @@ class Snapshot:
         status = ""
         if info is not None and info.get("termination_reason"):
             status = str(info["termination_reason"])
+        elif state[2] <= 0.0:  # the env's termination rules, for a render without info
+            status = "surfaced"
+        elif state[2] >= base.pool_depth:
+            status = "hit the floor"
         return cls(
             time=k * dt,
             depth=state[2],

@@ -405,3 +405,15 @@ def test_human_mode_window_shows_each_frame_at_render_fps(monkeypatch):
     assert elapsed >= 4 * 0.05 * 0.9  # paced to render_fps = 20
     env.close()
     assert env.unwrapped._renderer is None
+
+
+@pytest.mark.parametrize(
+    ("depth", "status"), [(-0.2, "surfaced"), (5.3, "hit the floor"), (2.0, "")]
+)
+def test_render_without_info_says_when_the_vehicle_left_the_pool(depth, status):
+    env = make()
+    env.reset(seed=0)
+    with_state(env, depth=depth)
+    assert Snapshot.from_env(env).status == status
+    red = color_pixels(env.render(), (255, 96, 84))[0].size
+    assert (red > 50) if status else (red == 0)
