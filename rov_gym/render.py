@@ -378,14 +378,6 @@ class Layout:
         """Column (px) of a time ``dt`` (s) relative to now."""
         return self.now_x + dt * self.px_per_s
 
-    def reduced(self) -> Layout:
-        """The same layout in final-frame pixels (``unit = 1``)."""
-        if self.unit == 1:
-            return self
-        return Layout(
-            self.width // self.unit, self.height // self.unit, self.pool_depth, self.horizon
-        )
-
 
 def frame_layout(snapshot: Snapshot, size: tuple[int, int] = DEFAULT_SIZE) -> Layout:
     """The layout :func:`draw_frame` uses for ``snapshot`` at ``size``, in final-frame pixels."""
