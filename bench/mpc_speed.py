@@ -161,6 +161,12 @@ def main(argv: list[str] | None = None) -> int:
             times, worst = fn(agent.qp, qps, *extra)
             med, p99 = _us(times)
             print(f"{'  direct ' + solver + ': ' + label:<44}{med:>9.1f}{p99:>9.1f}{worst:>15.2g}")
+    agent = make_agent("mpc", env, solver="daqp", interface="direct", **kw)
+    for s in seeds:
+        run_episode(agent, env, s)
+    med, p99 = _us(agent.stats.solve_times)
+    flag = f"{agent.stats['failures']} failures" if agent.stats["failures"] else "0 (checked)"
+    print(f"{'agent, interface=direct (daqp.solve)':<44}{med:>9.1f}{p99:>9.1f}{flag:>15}")
     pen = make_agent("penalty-mpc", env, **kw)
     for s in seeds:
         run_episode(pen, env, s)
@@ -169,12 +175,19 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\nViolent dive (0.5 m to 4.5 m in 2 s): commands beyond the 100 N limit")
     dive = gym.make("PoseiBoT-Depth-v0", trajectory=VIOLENT_DIVE, episode_duration=10.0)
-    for name, extra in (("mpc", {"solver": "daqp"}), ("penalty-mpc", {})):
+    for name, extra in (
+        ("mpc", {"solver": "clarabel"}),
+        ("mpc", {"solver": "daqp", "interface": "direct"}),
+        ("penalty-mpc", {}),
+    ):
         agent = make_agent(name, dive, **extra)
         ep = run_episode(agent, dive, 0)
+        med, _ = _us(agent.stats.solve_times)
+        label = f"{name} {extra.get('solver', '')} {extra.get('interface', '')}".strip()
         print(
-            f"  {name:<12} steps over the limit {agent.stats['clipped']:>3}, "
-            f"largest excess {agent.stats['max_violation']:6.1f} N, depth MSE {ep.mse_z:.3f} m^2"
+            f"  {label:<24} steps over the limit {agent.stats['clipped']:>3}, largest excess "
+            f"{agent.stats['max_violation']:5.1f} N, depth MSE {ep.mse_z:.3f} m^2, "
+            f"median solve {med:.0f} us"
         )
     return 0
 
