@@ -231,6 +231,14 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
         if side is not None:
             title = f"Beside the paper ({sc.paper_tables})"
             out += ["", f"### {title}" if not terminal else title + ":", "", side]
+    learned = {n: i for n, i in board.agent_info.items() if i.get("kind") == "dir"}
+    if learned:
+        out += ["", "Learned agents:" if terminal else "## Learned agents", ""]
+        out += [
+            f"- {name}: {info.get('algo') or '?'} from {info.get('path')}, trained on "
+            f"{info.get('trained_on') or 'unrecorded env kwargs'}"
+            for name, info in learned.items()
+        ]
     if board.not_scored:
         out += ["", "Not scored:" if terminal else "## Not scored", ""]
         out += [f"- {name}: {why}" for name, why in board.not_scored.items()]
@@ -268,6 +276,7 @@ def json_document(board: Leaderboard) -> dict:
                 for sc in board.scenarios
             ],
             "rows": rows,
+            "agents": {name: dict(info) for name, info in board.agent_info.items()},
             "not_scored": dict(board.not_scored),
             "failures": list(board.failures),
         }

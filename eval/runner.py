@@ -128,19 +128,65 @@ def _load_dir_agent(path: str) -> Any:
         raise AgentRefused(f"{path}: {type(e).__name__}: {e}") from e
 
 
-def check_agent(spec: AgentSpec) -> None:
-    """Raise :class:`AgentUnavailable` or :class:`AgentRefused` if ``spec`` cannot be built.
+def check_agent(spec: AgentSpec) -> dict:
+    """What the leaderboard says about ``spec``; raises if it cannot be built.
 
     Directories are loaded (and so validated) once; classical agents need the
     ``baselines`` package.
+
+    Returns
+    -------
+    dict
+        ``kind``, and for directories ``path``, ``algo`` and ``trained_on``: the
+        scenario whose env kwargs the agent was trained with (``metadata.json``), or
+        ``"other env kwargs"``.
+
+    Raises
+    ------
+    AgentUnavailable, AgentRefused
     """
+    info: dict = {"kind": spec.kind}
     if spec.kind == "dir":
-        _cache_agent(spec)
+        agent = _cache_agent(spec)
+        meta = getattr(agent, "metadata", None) or {}
+        info["path"] = _display_path(spec.path)
+        info["algo"] = meta.get("algo")
+        info["trained_on"] = trained_on(meta.get("env_kwargs"))
     elif spec.kind == "classical":
         try:
             from baselines import make_agent  # noqa: F401
         except ImportError as e:
             raise AgentUnavailable(f"baselines.make_agent is not available ({e})") from e
+    return info
+
+
+def _display_path(path: str) -> str:
+    """A shipped agent's path relative to the project (the same on every machine)."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(SHIPPED_DIR.parent.parent).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def trained_on(env_kwargs: Any) -> str | None:
+    """The scenario (``name vN``) whose env kwargs equal ``env_kwargs``, else a description."""
+    import json
+
+    from eval.scenarios import SCENARIOS
+
+    if env_kwargs is None:
+        return None
+
+    def canon(x: Any) -> str:
+        return json.dumps(x, sort_keys=True, default=str)
+
+    key = canon(env_kwargs)
+    for name in SCENARIOS:
+        sc = SCENARIOS[name]
+        if canon(sc.env_kwargs) == key:
+            return sc.label
+    return "env defaults" if not env_kwargs else "other env kwargs"
 
 
 # ------------------------------------------------------------------------- episodes
@@ -323,7 +369,8 @@ class Leaderboard:
 
     ``summaries`` hold one entry per scored agent and scenario, ranked within
     each scenario by mean task cost; ``not_scored`` maps an agent name to why
-    it was left out (``unavailable: ...`` or ``refused: ...``); ``failures``
+    it was left out (``unavailable: ...`` or ``refused: ...``); ``agent_info``
+    what :func:`check_agent` says of the others; ``failures``
     lists episodes that raised; ``traces`` the first seed's time series per
     (agent, scenario).
     """
@@ -334,6 +381,7 @@ class Leaderboard:
     agents: list
     summaries: list = field(default_factory=list)
     not_scored: dict = field(default_factory=dict)
+    agent_info: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
     traces: dict = field(default_factory=dict)
     snapshots: dict = field(default_factory=dict)
@@ -388,7 +436,7 @@ def run_leaderboard(
     usable = []
     for spec in agents:
         try:
-            check_agent(spec)
+            board.agent_info[spec.name] = check_agent(spec)
         except AgentRefused as e:
             board.not_scored[spec.name] = f"refused: {e}"
         except AgentUnavailable as e:

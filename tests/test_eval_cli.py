@@ -130,3 +130,13 @@ def test_each_robustness_scenario_changes_what_it_says():
     # every scenario keeps the paper's reference
     for env in (noisy, current, mismatch, randomized):
         assert env.trajectory == paper.trajectory
+
+
+def test_trained_on_names_the_scenario():
+    from eval.runner import trained_on
+
+    assert trained_on(json.loads(json.dumps(get_scenario("randomized").env_kwargs))) == (
+        "randomized v1"
+    )
+    assert trained_on({"episode_duration": 7.0}) == "other env kwargs"
+    assert trained_on(None) is None

@@ -267,4 +267,7 @@ def test_a_saved_learned_agent_is_scored_identically_by_one_and_two_workers(tmp_
     two = run_leaderboard(specs, [tiny()], [0, 1], workers=2, progress=False)
     assert {s.agent for s in one.summaries} == {"tiny-ppo", "soft"}
     assert not one.not_scored and not one.failures
+    info = one.agent_info["tiny-ppo"]
+    assert info["algo"] == "ppo" and info["trained_on"] == "env defaults"
+    assert "tiny-ppo: ppo from" in report.render_markdown(one)
     assert without_timing(report.json_document(one)) == without_timing(report.json_document(two))
