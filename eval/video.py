@@ -29,7 +29,14 @@ from typing import Any
 import numpy as np
 from gymnasium import error
 
-from rov_gym.render import (
+try:  # fail at import, so that a command line can check for the extra up front
+    import PIL  # noqa: F401
+except ImportError as e:
+    raise ImportError(
+        'eval.video draws with Pillow, which is not installed: run `pip install "rov-gym[render]"`'
+    ) from e
+
+from rov_gym.render import (  # noqa: E402
     DEFAULT_SIZE,
     FRAME_COLORS,
     VEHICLE_COLOR,
@@ -40,6 +47,7 @@ from rov_gym.render import (
 
 __all__ = [
     "AGENT_COLORS",
+    "Snapshot",
     "VIDEO_SUFFIXES",
     "record_episode",
     "render_episode",

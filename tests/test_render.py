@@ -417,3 +417,16 @@ def test_render_without_info_says_when_the_vehicle_left_the_pool(depth, status):
     assert Snapshot.from_env(env).status == status
     red = color_pixels(env.render(), (255, 96, 84))[0].size
     assert (red > 50) if status else (red == 0)
+
+
+def test_clip_module_without_pillow_fails_at_import_naming_the_extra():
+    code = (
+        "import sys\n"
+        "sys.modules['PIL'] = None\n"
+        "try:\n"
+        "    import eval.video\n"
+        "except ImportError as e:\n"
+        "    print(e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert 'pip install "rov-gym[render]"' in out.stdout
