@@ -15,7 +15,7 @@ from pathlib import Path
 
 from eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -182,15 +182,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ImportError as e:
             return usage(f"--video needs the render extra (pip install 'rov-gym[render]'): {e}")
     t0 = time.perf_counter()
-    board = run_leaderboard(
-        agents,
-        scenarios,
-        seeds,
-        workers=args.workers,
-        progress=not args.no_progress,
-        suite=suite,
-        video=args.video is not None,
-    )
+    try:
+        board = run_leaderboard(
+            agents,
+            scenarios,
+            seeds,
+            workers=args.workers,
+            progress=not args.no_progress,
+            suite=suite,
+            video=args.video is not None,
+        )
+    except KeyboardInterrupt:
+        print("rov-leaderboard: interrupted; no file was written or changed", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(render_markdown(board, terminal=True), end="")
     if args.out is not None:
         for path in write_outputs(board, args.out, formats):
