@@ -64,57 +64,65 @@ _FACTOR_KEYS = tuple(MISMATCH_FIELDS)  # order of info["plant_factors"]
 class _PlantConstants:
     """Model constants of :func:`rov_gym.simulator.make_derivative` for M plants at once.
 
-    Each attribute has a trailing axis of length M (1 for one shared plant), so that
-    it broadcasts against ``(rows, N)`` state arrays. The arithmetic that builds each
-    constant is the one ``make_derivative`` and ``_make_thrust_map`` apply to one plant.
+    Built from factor arrays of length M with the arithmetic ``perturb``,
+    ``make_derivative`` and ``_make_thrust_map`` apply to one plant, so that each
+    constant is the same number. Attributes are (M,) arrays; :meth:`scalars` turns a
+    table of one plant into Python floats (the fast operand for numpy rows).
     """
 
-    def __init__(self, vehicle: VehicleParams, factors: Mapping[str, np.ndarray]) -> None:
-        one = np.ones(len(next(iter(factors.values()))))
-        f = {k: np.asarray(factors.get(k, one), dtype=float) for k in _FACTOR_KEYS}
-        m = float(vehicle.mass)
-        am = np.asarray(vehicle.added_mass)[:, None] * f["added_mass"]  # perturb: v * factor
-        neg = -am  # xa, ya, za, ka, ma, na
-        xa, ya, za = neg[0], neg[1], neg[2]
-        j_arr = np.zeros((am.shape[1], 3, 3))
+    NAMES = (
+        ("xa", "ya", "za", "zy", "xz", "yx", "im1", "im2", "im3", "wmb", "xbb", "ybb", "zbb")
+        + tuple(f"j{i}{k}" for i in (1, 2, 3) for k in (1, 2, 3))
+        + tuple(f"r{i}{k}" for i in (1, 2, 3) for k in (1, 2, 3))
+        + tuple(f"dl{i}" for i in range(1, 7))
+        + tuple(f"dq{i}" for i in range(1, 7))
+        + ("gain",)
+    )
+
+    def __init__(self, vehicle: VehicleParams, factors: Mapping[str, np.ndarray], m: int) -> None:
+        one = np.ones(m)
+        f = {k: np.asarray(factors.get(k, one), dtype=float) * one for k in _FACTOR_KEYS}
+        self.mass = mass = float(vehicle.mass)
+        neg = -(np.asarray(vehicle.added_mass)[:, None] * f["added_mass"])  # -(v * factor)
+        self.xa, self.ya, self.za = neg[0], neg[1], neg[2]
+        diag = np.zeros((m, 3, 3))
         for i in range(3):
-            j_arr[:, i, i] = neg[3 + i]
-        j_arr = np.asarray(vehicle.inertia)[None] + j_arr  # inertia + diag([ka, ma, na])
-        self.ma = np.stack([xa, ya, za])  # (3, M)
-        self.mass = m
-        self.j = np.moveaxis(j_arr, 0, -1)  # (3, 3, M)
-        self.r = np.moveaxis(np.linalg.inv(j_arr), 0, -1)
-        self.im = np.stack([1.0 / (m + xa), 1.0 / (m + ya), 1.0 / (m + za)])
-        self.dl = np.asarray(vehicle.linear_damping)[:, None] * f["damping"]  # (6, M)
-        self.dq = np.asarray(vehicle.quadratic_damping)[:, None] * f["damping"]
+            diag[:, i, i] = neg[3 + i]
+        j_arr = np.asarray(vehicle.inertia)[None] + diag  # inertia + diag([ka, ma, na])
+        inv = np.linalg.inv(j_arr)
+        for i in range(3):
+            for k in range(3):
+                setattr(self, f"j{i + 1}{k + 1}", j_arr[:, i, k].copy())
+                setattr(self, f"r{i + 1}{k + 1}", inv[:, i, k].copy())
+        self.im1, self.im2, self.im3 = (1.0 / (mass + x) for x in (self.xa, self.ya, self.za))
+        for i in range(6):
+            setattr(self, f"dl{i + 1}", vehicle.linear_damping[i] * f["damping"])
+            setattr(self, f"dq{i + 1}", vehicle.quadratic_damping[i] * f["damping"])
         bu = vehicle.buoyancy * f["buoyancy"]
-        self.wmb = vehicle.weight - bu  # (M,)
-        cob = np.asarray(vehicle.center_of_buoyancy)[:, None] * f["center_of_buoyancy"]
-        xbb, ybb, zbb = cob[0] * bu, cob[1] * bu, cob[2] * bu
-        # zy, xz, yx of the Coriolis-like added-mass terms
-        self.cyc = np.stack([za - ya, xa - za, ya - xa])
-        # restoring moments as sums of signed products with A[6:9] = [-st, a32, a33]
-        self.rest1 = np.stack([-ybb, -zbb, -xbb])  # times [a33, -st, a32]
-        self.rest2 = np.stack([zbb, xbb, ybb])  # times [a32, a33, -st]
-        self.gain = vehicle.thrust_gain * f["thrust_gain"]  # (M,)
+        self.wmb = vehicle.weight - bu
+        cob = [c * f["center_of_buoyancy"] for c in vehicle.center_of_buoyancy]
+        self.xbb, self.ybb, self.zbb = cob[0] * bu, cob[1] * bu, cob[2] * bu
+        self.zy, self.xz, self.yx = self.za - self.ya, self.xa - self.za, self.ya - self.xa
+        self.gain = vehicle.thrust_gain * f["thrust_gain"]
         for g in self.gain.tolist():
             check_range("thrust_gain", g, low=0.0, low_inclusive=False, high=10.0)
-        self.lmap = np.asarray(vehicle.thrust_map)[:, :, None] * self.gain  # (6, 4, M)
+        lm = np.asarray(vehicle.thrust_map)
+        self.lmap = [[lm[i, k] * self.gain for k in range(4)] for i in range(6)]
 
-    FIELDS = ("ma", "j", "r", "im", "dl", "dq", "wmb", "cyc", "rest1", "rest2", "gain", "lmap")
-
-    def broadcast(self, n: int) -> None:
-        """Give every per-plant constant a trailing axis of length ``n`` (writable copies)."""
-        for name in self.FIELDS:
-            value = getattr(self, name)
-            setattr(
-                self, name, np.ascontiguousarray(np.broadcast_to(value, (*value.shape[:-1], n)))
-            )
+    def scalars(self) -> _PlantConstants:
+        """This table of one plant with every constant a Python float."""
+        for name in self.NAMES:
+            setattr(self, name, float(getattr(self, name)[0]))
+        self.lmap = [[float(v[0]) for v in row] for row in self.lmap]
+        return self
 
     def assign(self, other: _PlantConstants, idx: np.ndarray) -> None:
-        """Put the M plants of ``other`` in the columns ``idx`` of this table."""
-        for name in self.FIELDS:
-            getattr(self, name)[..., idx] = getattr(other, name)
+        """Put the plants of ``other`` in the entries ``idx`` of this (N,) table."""
+        for name in self.NAMES:
+            getattr(self, name)[idx] = getattr(other, name)
+        for row, orow in zip(self.lmap, other.lmap, strict=True):
+            for v, ov in zip(row, orow, strict=True):
+                v[idx] = ov
 
 
 class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
@@ -227,9 +235,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         high = np.array(bound + [self.pool_depth] * p1)
         low = -high
         low[0], low[10 + n_act :] = -1.0, 0.0
-        self._obs_low, self._obs_high = low[:, None], high[:, None]
+        self._obs_low, self._obs_high = low[:10, None], high[:10, None]  # instruments
         # reference windows: row k is what the observation shows at step k
-        self._ref_windows = np.lib.stride_tricks.sliding_window_view(self.reference, p1)
+        windows = np.lib.stride_tricks.sliding_window_view(self.reference, p1)
+        self._ref_windows32 = windows.astype(np.float32)
         self._thrust_limit = float(self.vehicle.thrust_limit)
         self._termination_penalty = self.depth_weight * 1.0
         self._nonfinite_cost = (
@@ -255,10 +264,13 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         for j, key in enumerate(_FACTOR_KEYS):
             self._factors[j] = self.mismatch.get(key, 1.0)
         self._rand_keys = sorted(self.randomize)
-        base = {k: np.array([v]) for k, v in self.mismatch.items()} or {"thrust_gain": np.ones(1)}
-        self._pc = _PlantConstants(self.vehicle, base)
-        if self._rand_keys:
-            self._pc.broadcast(n)
+        m = n if self._rand_keys else 1
+        base = {k: np.full(m, v) for k, v in self.mismatch.items()}
+        self._pc = _PlantConstants(self.vehicle, base, m)
+        if not self._rand_keys:
+            self._pc.scalars()
+        lmap = np.asarray(self.vehicle.thrust_map)
+        self._force_terms = [[k for k in self._active if lmap[i, k] != 0.0] for i in range(6)]
 
         # current
         self._has_current = self.current is not None
@@ -274,8 +286,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
 
         # sensors
         s = self.sensor
-        pos = np.asarray(s.depth_positions)
-        self._sx, self._sy, self._sz = pos[:, 0:1], pos[:, 1:2], pos[:, 2:3]  # (4, 1)
         self._faulty = s.dropout_rate > 0.0 or s.corrupt_rate > 0.0
         self._n_normals = 13 + (3 if self._gm_std > 0.0 else 0)
         self._pitch_bias = np.array([0.0, s.pitch_bias, 0.0])[:, None]
@@ -290,14 +300,16 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._last_readings = np.zeros((4, n))
         self._queue = np.zeros((self._delay_steps, 4, n))
         self._queue_at = 0
-        self._normals = np.zeros((n, _BLOCK, self._n_normals))
-        self._uniforms = np.zeros((n, _BLOCK, 8)) if self._faulty else None
+        # random draws, (step in block, draw, sub-env): one step's draws are contiguous rows
+        self._block_shape = (_BLOCK, self._n_normals)
+        self._normals = np.zeros((_BLOCK, self._n_normals, n))
+        self._uniforms = np.zeros((_BLOCK, 8, n)) if self._faulty else None
         self._obs = np.zeros((n, n_obs), dtype=np.float32)
         self._done = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
-        self._rows3 = np.zeros((8, n))  # derivative workspace: stcf stsf cf sf ct st cp sp
-        self._rot = np.zeros((9, n))  # rotation matrix J_1, row-major, row 3 = [-st a32 a33]
-        self._quad = np.zeros((2, 4, n))
+        self._trig = np.zeros((2, 3, n))  # cos, sin of phi, theta, psi
+        self._k_buffers = [np.zeros((12, n)) for _ in range(5)]  # RK4 k1..k4, stage state
+        self._obs64 = np.zeros((10, n))  # instrument readings before the float32 cast
         self._needs_reset = True
 
     # ------------------------------------------------------------------ seeding
@@ -320,90 +332,97 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return rng
 
     # ------------------------------------------------------------------ physics
-    def _derivative(self, s: np.ndarray, tau: np.ndarray, cur: np.ndarray | None) -> np.ndarray:
-        """d/dt of the (12, N) state ``s`` under (6, N) forces ``tau`` (eqs. 1 and 3).
+    def _derivative(
+        self, s: np.ndarray, tau: Sequence, cur: np.ndarray | None, out: np.ndarray
+    ) -> np.ndarray:
+        """d/dt of the (12, N) state ``s`` under forces ``tau`` (6 rows), into ``out``.
 
-        The batched form of :func:`rov_gym.simulator.make_derivative`, with the same
-        per-element order of operations.
+        Eqs. (1) and (3) as :func:`rov_gym.simulator.make_derivative` writes them, one
+        numpy row per state entry and the same order of operations per element (rows of
+        structurally zero force are the scalar 0.0). Contiguous rows and scalar
+        constants keep every numpy call on its fast path.
         """
         c = self._pc
-        w = self._rows3
-        a = self._rot
-        q8 = self._quad.reshape(8, -1)
-        np.cos(s[3:6], out=w[2:7:2])  # cf ct cp
-        np.sin(s[3:6], out=w[3:8:2])  # sf st sp
-        ct, st = w[4], w[5]
-        np.multiply(st, w[2:4], out=w[0:2])  # stcf, stsf
-        np.multiply(ct, w[3:1:-1], out=a[7:9])  # a32 = ct sf, a33 = ct cf
-        np.multiply(w[6:8], ct, out=a[0:4:3])  # a11 = cp ct, a21 = sp ct
-        np.multiply(w[6:8, None], w[None, 0:4], out=self._quad)  # [cp, sp] x [stcf stsf cf sf]
-        np.add(q8[0:3:2], q8[7:4:-2], out=a[2:5:2])  # a13 = cp stcf + sp sf, a22 = cp cf + sp stsf
-        np.subtract(
-            q8[1:5:3], q8[6:2:-3], out=a[1:6:4]
-        )  # a12 = cp stsf - sp cf, a23 = sp stcf - cp sf
-        np.negative(st, out=a[6])
-        a3 = a.reshape(3, 3, -1)
-        out = np.empty_like(s)
-        lin = s[6:9]
-        ang = s[9:12]
-        # eq. (1): position rates J_1 nu_1; row 3 sums (a32 v + a33 w) - st u
-        prod = (a3 * lin[None]).reshape(9, -1)
-        np.add(prod[0:4:3], prod[1:5:3], out=out[0:2])
-        out[0:2] += prod[2:6:3]
-        np.add(prod[7], prod[8], out=out[2])
-        out[2] += prod[6]
-        if cur is None:
-            nur = lin
-        else:  # nu_c = J_1^T v_c
-            nuc = a3[0] * cur[0]
-            nuc += a3[1] * cur[1]
-            nuc += a3[2] * cur[2]
-            nur = lin - nuc
-        k = c.mass * lin
-        k += c.ma * nur
-        h = c.j[:, 0] * ang[0]
-        h += c.j[:, 1] * ang[1]
-        h += c.j[:, 2] * ang[2]
-        ang_a = ang[[1, 2, 0]]  # q r p
-        ang_b = ang[[2, 0, 1]]  # r p q
-        # eq. (3), rotational rows: tau - C nu - D nu - g
-        f = tau[3:6] - ang_a * h[[2, 0, 1]]
-        f += ang_b * h[[1, 2, 0]]
-        t3 = c.cyc * nur[[1, 0, 0]]
-        t3 *= nur[[2, 2, 1]]
-        f -= t3
-        f -= (c.dl[3:6] + c.dq[3:6] * np.abs(ang)) * ang
-        f += c.rest1 * a[[8, 6, 7]]
-        f += c.rest2 * a[[7, 8, 6]]
-        rf = c.r[:, 0] * f[0]
-        rf += c.r[:, 1] * f[1]
-        rf += c.r[:, 2] * f[2]
-        out[9:12] = rf
-        # eq. (3), translational rows
-        g = tau[0:3] - ang_a * k[[2, 0, 1]]
-        g += ang_b * k[[1, 2, 0]]
-        g -= (c.dl[0:3] + c.dq[0:3] * np.abs(nur)) * nur
-        g += c.wmb * a[6:9]
-        np.multiply(g, c.im, out=out[6:9])
-        # eq. (1): Euler angle rates J_2 nu_2
-        p, qq, r = ang[0], ang[1], ang[2]
-        qf = qq * w[3:1:-1]  # q sf, q cf
-        rf2 = r * w[2:4]  # r cf, r sf
-        qs = qf[0] + rf2[0]
+        trig = self._trig
+        np.cos(s[3:6], out=trig[0])
+        np.sin(s[3:6], out=trig[1])
+        cf, ct, cp = trig[0]
+        sf, st, sp = trig[1]
+        u, v, w, p, q, r = s[6], s[7], s[8], s[9], s[10], s[11]
+        stcf = st * cf
+        stsf = st * sf
+        a11 = cp * ct
+        a12 = cp * stsf - sp * cf
+        a13 = sp * sf + cp * stcf
+        a21 = sp * ct
+        a22 = cp * cf + sp * stsf
+        a23 = sp * stcf - cp * sf
+        a32 = ct * sf
+        a33 = ct * cf
+        qs = q * sf + r * cf
         ict = 1.0 / ct
-        np.multiply(qs, ict, out=out[5])
-        np.multiply(qs * st, ict, out=out[3])
-        out[3] += p
-        np.subtract(qf[1], rf2[1], out=out[4])
+        if cur is None:
+            ur, vr, wr = u, v, w
+        else:  # nu_c = J_1^T v_c
+            cn, ce, cd = cur[0], cur[1], cur[2]
+            ur = u - (a11 * cn + a21 * ce - st * cd)
+            vr = v - (a12 * cn + a22 * ce + a32 * cd)
+            wr = w - (a13 * cn + a23 * ce + a33 * cd)
+        m, xa, ya, za = c.mass, c.xa, c.ya, c.za
+        k1 = m * u + xa * ur
+        k2 = m * v + ya * vr
+        k3 = m * w + za * wr
+        h1 = c.j11 * p + c.j12 * q + c.j13 * r
+        h2 = c.j21 * p + c.j22 * q + c.j23 * r
+        h3 = c.j31 * p + c.j32 * q + c.j33 * r
+        xbb, ybb, zbb = c.xbb, c.ybb, c.zbb
+        f4 = (
+            tau[3] - q * h3 + r * h2 - c.zy * vr * wr - (c.dl4 + c.dq4 * np.abs(p)) * p
+            - ybb * a33 + zbb * a32
+        )  # fmt: skip
+        f5 = (
+            tau[4] - r * h1 + p * h3 - c.xz * ur * wr - (c.dl5 + c.dq5 * np.abs(q)) * q
+            + zbb * st + xbb * a33
+        )  # fmt: skip
+        f6 = (
+            tau[5] - p * h2 + q * h1 - c.yx * ur * vr - (c.dl6 + c.dq6 * np.abs(r)) * r
+            - xbb * a32 - ybb * st
+        )  # fmt: skip
+        wmb = c.wmb
+        add, mul, sub = np.add, np.multiply, np.subtract
+        add(a11 * u + a12 * v, a13 * w, out=out[0])
+        add(a21 * u + a22 * v, a23 * w, out=out[1])
+        sub(a32 * v + a33 * w, st * u, out=out[2])
+        add(p, qs * st * ict, out=out[3])
+        sub(q * cf, r * sf, out=out[4])
+        mul(qs, ict, out=out[5])
+        g = tau[0] - q * k3 + r * k2 - (c.dl1 + c.dq1 * np.abs(ur)) * ur - wmb * st
+        mul(g, c.im1, out=out[6])
+        g = tau[1] - r * k1 + p * k3 - (c.dl2 + c.dq2 * np.abs(vr)) * vr + wmb * a32
+        mul(g, c.im2, out=out[7])
+        g = tau[2] - p * k2 + q * k1 - (c.dl3 + c.dq3 * np.abs(wr)) * wr + wmb * a33
+        mul(g, c.im3, out=out[8])
+        add(c.r11 * f4 + c.r12 * f5, c.r13 * f6, out=out[9])
+        add(c.r21 * f4 + c.r22 * f5, c.r23 * f6, out=out[10])
+        add(c.r31 * f4 + c.r32 * f5, c.r33 * f6, out=out[11])
         return out
 
-    def _force(self, thrust: np.ndarray) -> np.ndarray:
-        """tau = g L T (6, N) for (4, N) thrusts, summed in the order of ``_make_thrust_map``."""
+    def _force(self, thrust: np.ndarray) -> list:
+        """tau = g L T for (4, N) thrusts, summed in ``_make_thrust_map``'s order.
+
+        Terms with a zero entry of L or an unused thruster (exactly 0 N) are left
+        out: they add exact zeros, so the sums are the same numbers.
+        """
         lm = self._pc.lmap
-        tau = lm[:, 0] * thrust[0]
-        tau += lm[:, 1] * thrust[1]
-        tau += lm[:, 2] * thrust[2]
-        tau += lm[:, 3] * thrust[3]
+        tau: list = []
+        for row, cols in enumerate(self._force_terms):
+            if not cols:
+                tau.append(0.0)
+                continue
+            t = lm[row][cols[0]] * thrust[cols[0]]
+            for col in cols[1:]:
+                t += lm[row][col] * thrust[col]
+            tau.append(t)
         return tau
 
     def _integrate(self, s: np.ndarray, thrust0: np.ndarray, command: np.ndarray) -> np.ndarray:
@@ -413,14 +432,28 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         h = self._h
         hh = 0.5 * h
         h6 = h / 6.0
+        k1, k2, k3, k4, stage = self._k_buffers
         tau_c = self._force(command)
         dtau = self._force(thrust0 - command)
+
+        def taus(e: float) -> list:
+            return [
+                tc if isinstance(tc, float) else tc + e * dt
+                for tc, dt in zip(tau_c, dtau, strict=True)
+            ]
+
         for e0, e1, e2 in self._decay:
-            tau1 = tau_c + e1 * dtau
-            k1 = f(s, tau_c + e0 * dtau, cur)
-            k2 = f(s + hh * k1, tau1, cur)
-            k3 = f(s + hh * k2, tau1, cur)
-            k4 = f(s + h * k3, tau_c + e2 * dtau, cur)
+            tau1 = taus(e1)
+            f(s, taus(e0), cur, k1)
+            np.multiply(k1, hh, out=stage)
+            stage += s
+            f(stage, tau1, cur, k2)
+            np.multiply(k2, hh, out=stage)
+            stage += s
+            f(stage, tau1, cur, k3)
+            np.multiply(k3, h, out=stage)
+            stage += s
+            f(stage, taus(e2), cur, k4)
             k2 += k3
             k2 *= 2.0
             k2 += k1
@@ -432,11 +465,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     # ------------------------------------------------------------------ sensors
     def _refill(self, idx: np.ndarray) -> None:
         """Draw the next block of random numbers for the sub-envs ``idx`` (``env._draws``)."""
+        normals, uniforms, shape = self._normals, self._uniforms, self._block_shape
         for i in idx.tolist():
             rng = self._rng(i)
-            rng.standard_normal(out=self._normals[i])
-            if self._faulty:
-                rng.random(out=self._uniforms[i])
+            normals[:, :, i] = rng.standard_normal(shape)
+            if uniforms is not None:
+                uniforms[:, :, i] = rng.random((_BLOCK, 8))
 
     def _observe(self, idx: np.ndarray | slice) -> None:
         """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``)."""
@@ -447,7 +481,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         fresh = j == 0
         if fresh.any():
             self._refill(rows[fresh])
-        noise = self._normals[rows, j].T  # (n_normals, M)
+        j0 = int(j[0])
+        same = bool((j == j0).all())
+        if same and isinstance(idx, slice):
+            noise = self._normals[j0]  # (n_normals, N), no copy
+        else:
+            noise = self._normals[j, :, rows].T
         if self._gm_std > 0.0:
             g = self._gm_decay * self._gm[:, idx]
             g += self._gm_drive * noise[13:16]
@@ -455,52 +494,70 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             self._cur[:, idx] = self._cur_velocity + g
         state = self._state[:, idx]
         m = state.shape[1]
-        trig = np.empty((2, 2, m))
-        np.cos(state[3:5], out=trig[0])  # cf ct
-        np.sin(state[3:5], out=trig[1])  # sf st
-        cf, ct, sf, st = trig[0, 0], trig[0, 1], trig[1, 0], trig[1, 1]
+        z = state[2]
+        cf, sf = np.cos(state[3]), np.sin(state[3])
+        ct, st = np.cos(state[4]), np.sin(state[4])
         # sensors.DepthSensorArray.read: four readings, faults, median-of-four fusion
-        d = state[2] + (-st) * self._sx
-        d += (ct * sf) * self._sy
-        d += (ct * cf) * self._sz
-        d += s.depth_bias
-        d += s.depth_noise_std * noise[0:4]
+        a, b, c = -st, ct * sf, ct * cf
+        sd, bias = s.depth_noise_std, s.depth_bias
+        d = np.empty((4, m))
+        for i, (x, y, zz) in enumerate(s.depth_positions):
+            np.add(z + a * x + b * y + c * zz + bias, sd * noise[i], out=d[i])
         top, res = s.max_depth, s.depth_resolution
-        d = self._quantise(d, res, top)
+        self._quantise(d, res, top)
         if self._faulty:
-            u = self._uniforms[rows, j].T  # (8, M)
+            u = self._uniforms[j0] if same and isinstance(idx, slice) else self._uniforms[j, :, rows].T
             drop, bad = s.dropout_rate, s.dropout_rate + s.corrupt_rate
             corrupt = self._quantise(u[4:8] * top, res, top)
-            d = np.where(
-                u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d)
-            )
+            d = np.where(u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d))
         self._last_readings[:, idx] = d
-        d -= self._sz
-        lo = np.minimum(d[0::2], d[1::2])
-        hi = np.maximum(d[0::2], d[1::2])
-        obs = np.empty((self._n_obs, m))
-        np.add(np.maximum(lo[0], lo[1]), np.minimum(hi[0], hi[1]), out=obs[0])
+        for i, (_, _, zz) in enumerate(s.depth_positions):
+            d[i] -= zz
+        lo = np.maximum(np.minimum(d[0], d[1]), np.minimum(d[2], d[3]))
+        hi = np.minimum(np.maximum(d[0], d[1]), np.maximum(d[2], d[3]))
+        obs = self._obs64[:, :m] if m == self.num_envs else np.empty((10, m))
+        np.add(lo, hi, out=obs[0])
         obs[0] *= 0.5
         # attitude (wrapped to [-pi, pi)), velocities, rates
-        ang = state[3:6] + self._pitch_bias
-        ang += s.attitude_noise_std * noise[4:7]
+        sa, sv, sr = s.attitude_noise_std, s.velocity_noise_std, s.rate_noise_std
+        np.add(state[3], sa * noise[4], out=obs[1])
+        if s.pitch_bias:
+            np.add(state[4] + s.pitch_bias, sa * noise[5], out=obs[2])
+        else:
+            np.add(state[4], sa * noise[5], out=obs[2])
+        np.add(state[5], sa * noise[6], out=obs[3])
+        ang = obs[1:4]
         inside = (ang >= -math.pi) & (ang < math.pi)
-        wrapped = ang + math.pi
-        wrapped %= _TWO_PI
-        wrapped -= math.pi
-        obs[1:4] = np.where(inside, ang, wrapped)
-        np.add(state[6:9], s.velocity_noise_std * noise[7:10], out=obs[4:7])
-        np.add(state[9:12], s.rate_noise_std * noise[10:13], out=obs[7:10])
-        n_act = self._n_act
-        obs[10 : 10 + n_act] = self._last_action[:, idx]
-        obs[10 + n_act :] = self._ref_windows[k].T
+        if not inside.all():
+            wrapped = ang + math.pi
+            wrapped %= _TWO_PI
+            wrapped -= math.pi
+            ang[...] = np.where(inside, ang, wrapped)
+        for i in range(3):
+            np.add(state[6 + i], sv * noise[7 + i], out=obs[4 + i])
+            np.add(state[9 + i], sr * noise[10 + i], out=obs[7 + i])
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
-        self._obs[idx] = obs.T
+        out = self._obs
+        n_act = self._n_act
+        if isinstance(idx, slice):
+            out[:, :10] = obs.T
+            out[:, 10 : 10 + n_act] = self._last_action.T
+            if same:
+                out[:, 10 + n_act :] = self._ref_windows32[int(k[0])]
+            else:
+                out[:, 10 + n_act :] = self._ref_windows32[k]
+        else:
+            block = np.empty((m, self._n_obs), dtype=np.float32)
+            block[:, :10] = obs.T
+            block[:, 10 : 10 + n_act] = self._last_action[:, idx].T
+            block[:, 10 + n_act :] = self._ref_windows32[k]
+            out[idx] = block
 
     @staticmethod
     def _quantise(v: np.ndarray, resolution: float, top: float) -> np.ndarray:
-        """sensors.quantise over an array: saturate to [0, top], round to the resolution."""
-        v = np.clip(v, 0.0, top)
+        """sensors.quantise in place over an array: saturate to [0, top], round to the resolution."""
+        np.maximum(v, 0.0, out=v)
+        np.minimum(v, top, out=v)
         if resolution > 0.0:
             v /= resolution
             v += 0.5
@@ -537,7 +594,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             factors = {k: np.full(m, self.mismatch[k]) for k in self.mismatch}
             for row, key in enumerate(self._rand_keys):
                 factors[key] = factors.get(key, 1.0) * (1.0 + self.randomize[key] * rand[row])
-            self._pc.assign(_PlantConstants(self.vehicle, factors), idx)
+            self._pc.assign(_PlantConstants(self.vehicle, factors, m), idx)
             for j, key in enumerate(_FACTOR_KEYS):
                 if key in factors:
                     self._factors[j, idx] = factors[key]
@@ -548,9 +605,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         # sensors' memory: the noise-free quantised readings of the starting pose
         cf, sf = np.cos(s[3]), np.sin(s[3])
         ct, st = np.cos(s[4]), np.sin(s[4])
-        d = s[2] + (-st) * self._sx
-        d += (ct * sf) * self._sy
-        d += (ct * cf) * self._sz
+        a, b, c = -st, ct * sf, ct * cf
+        d = np.empty((4, m))
+        for i, (x, y, zz) in enumerate(self.sensor.depth_positions):
+            np.add(s[2] + a * x + b * y, c * zz, out=d[i])
         self._last_readings[:, idx] = self._quantise(
             d, self.sensor.depth_resolution, self.sensor.max_depth
         )
