@@ -419,6 +419,7 @@ class MPCAgent:
         """Start of an episode: forget the plan, the thrust estimate and the loops' memory."""
         self._plan: np.ndarray | None = None
         self._plan_age = 0
+        self._u_last: np.ndarray | None = None
         self._produced = np.zeros(4)  # the env starts with zero thrust
         if self.pd is not None:
             self.pd.reset()
@@ -525,7 +526,13 @@ class MPCAgent:
         )
         t0 = time.perf_counter()
         s0 = self._state(obs)
-        u_prev = self._pinv_alloc @ (cfg.previous_command(obs) - self.trim)
+        # Delta u (eq. 9) is the move of the MPC's own input: the loops added after it
+        # (PD, PI) are not the MPC's moves; the observed previous command is used only when
+        # the MPC has no previous input of its own (episode start, after a PD fallback)
+        if self._u_last is None:
+            u_prev = self._pinv_alloc @ (cfg.previous_command(obs) - self.trim)
+        else:
+            u_prev = self._u_last
         # q = H_s s0 - H_y R_y - H_r R_u - H_p u_prev with R_y, R_u linear in the preview
         q = qp.h_s @ s0 - self._h_ref @ cfg.reference(obs, qp.np + 1) - qp.h_p @ u_prev
         h = qp.rhs(s0, u_prev)
@@ -549,8 +556,10 @@ class MPCAgent:
                 fallback = "pd"
                 self.stats.fallbacks_pd += 1
         if fallback == "pd":
+            self._u_last = None
             thrust = self._fallback_pd.thrust(obs)
         else:
+            self._u_last = np.array(u)
             thrust = self.trim + self.model.allocation @ u
             if self.pd is not None:
                 ref = cfg.reference(obs, 1)

@@ -42,13 +42,18 @@ from baselines.paper_protocol import (
 )
 
 #: The PD sweep: K_p (N/m), K_d critically damped.
-PD_SWEEP = (5.0, 10.0, 20.9, 40.0, 80.0, 160.0, 320.0)
+PD_SWEEP = (5.0, 10.0, 15.0, 20.9, 30.0, 40.0, 60.0, 80.0, 160.0, 320.0)
 #: The MPC+PD sweep: the MPC's depth weight Q_z (1/m^2).
-MPC_PD_SWEEP = (1.0e1, 1.0e2, 1.0e3, 1.0e4, 1.0e5, 1.0e6)
+MPC_PD_SWEEP = (1.0e1, 1.0e2, 3.0e2, 1.0e3, 3.0e3, 1.0e4, 3.0e4, 1.0e5, 1.0e6)
 
 
 def _improvement(ours: dict[str, float], base: dict[str, float], key: str) -> float:
     return 1.0 - ours[key] / base[key]
+
+
+def _change(improvement: float) -> str:
+    """A relative improvement as words: ``0.4`` -> "40 % lower", ``-0.1`` -> "10 % higher"."""
+    return f"{100 * abs(improvement):.0f} % {'lower' if improvement >= 0 else 'higher'}"
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
@@ -138,8 +143,9 @@ def format_tables(paper: dict[str, Any], fair: dict[str, Any], n_seeds: int) -> 
         )
     imp, pimp = paper["improvement"], PAPER_IMPROVEMENTS
     lines.append(
-        f"MPC+PD vs PD: MSE {100 * imp['mse_z']:+.0f} % lower (paper {100 * pimp['mse_z']:.0f} %), "
-        f"RMS {100 * imp['rms_t3_t4']:+.0f} % lower (paper {100 * pimp['rms_t3_t4']:.0f} %)"
+        f"MPC+PD against PD: MSE {_change(imp['mse_z'])} (paper's tables {_change(pimp['mse_z'])}, "
+        f"its text 40 % lower), RMS {_change(imp['rms_t3_t4'])} (paper's tables "
+        f"{_change(pimp['rms_t3_t4'])}, its text 76 % lower)"
     )
     t = fair["tuned"]
     lines += [
@@ -156,8 +162,8 @@ def format_tables(paper: dict[str, Any], fair: dict[str, Any], n_seeds: int) -> 
         )
     fi = fair["improvement"]
     lines.append(
-        f"MPC+PD vs PD: MSE {100 * fi['mse_z']:+.0f} %, RMS {100 * fi['rms_t3_t4']:+.0f} %, "
-        f"task cost {100 * fi['cost']:+.0f} % lower"
+        f"MPC+PD against PD: MSE {_change(fi['mse_z'])}, RMS {_change(fi['rms_t3_t4'])}, "
+        f"task cost {_change(fi['cost'])}"
     )
     return "\n".join(lines)
 
