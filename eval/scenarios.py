@@ -194,7 +194,9 @@ def _paper() -> Scenario:
         version=1,
         description=(
             "The paper's simulation test (Sec. V, Figs. 5-6, Tables II and III): the LSPB "
-            "depth reference from 0.5 m to 3.5 m, nominal plant and sensors, 10 Hz control."
+            "depth reference from 0.5 m to 3.5 m, the nominal plant, 10 Hz control, and the "
+            "pressure-sensor noise that baselines.paper_protocol calibrates so that the PD "
+            "reproduces the paper's PD row."
         ),
         env_kwargs=paper_env_kwargs(),
         paper_figures=paper_simulation_figures(),
@@ -202,9 +204,9 @@ def _paper() -> Scenario:
     )
 
 
-#: Sensor faults of ``noisy-sensor``: noise 2.5 times the nominal on each pressure sensor,
-#: a 2 cm calibration drift, 5 % stale and 2 % corrupted readings per sensor and step,
-#: 0.5 deg of AHRS noise and a 0.5 deg IMU misalignment in pitch.
+#: Sensor faults of ``noisy-sensor``: 5 cm of noise on each pressure sensor (about 3x the
+#: paper scenario's 1.7 cm), a 2 cm calibration drift, 5 % stale and 2 % corrupted readings
+#: per sensor and step, 0.5 deg of AHRS noise and a 0.5 deg IMU misalignment in pitch.
 NOISY_SENSOR = {
     "depth_noise_std": 0.05,
     "depth_bias": 0.02,
@@ -220,8 +222,8 @@ def _noisy_sensor() -> Scenario:
         name="noisy-sensor",
         version=1,
         description=(
-            "The paper test with degraded instruments: pressure noise 5 cm per sensor (2.5x "
-            "nominal), 2 cm depth bias, 5 % stale and 2 % corrupted pressure readings per "
+            "The paper test with degraded instruments: pressure noise 5 cm per sensor (about "
+            "3x the paper scenario's), 2 cm depth bias, 5 % stale and 2 % corrupted pressure readings per "
             "sensor and step (the median-of-four fusion rejects one bad sensor, not two), "
             "0.5 deg attitude noise and a 0.5 deg pitch bias."
         ),
@@ -291,8 +293,8 @@ def _pool() -> Scenario:
             "and V): communication errors between microprocessor and pressure sensors "
             "(10 % stale and 5 % corrupted readings per sensor and step, 3 cm noise), a "
             "controller slow against the vehicle (5 Hz control, and one control period, "
-            "0.2 s, from measurement to actuation) and a plant that its linear model misses (added mass x1.3, "
-            "damping x1.5, thrusters at 90 % of the command)."
+            "0.2 s, from measurement to actuation) and a plant that its linear model misses "
+            "(added mass x1.3, damping x1.5, thrusters at 90 % of the command)."
         ),
         env_kwargs=merge_kwargs(paper_env_kwargs(), POOL),
         paper_figures=copy.deepcopy(PAPER_POOL_FIGURES),
