@@ -24,6 +24,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -525,11 +526,14 @@ def run(
         record_run_totals(config.out / name, int(model.num_timesteps), total_wall)
     env.close()
     if config.plot:
-        from train.plotting import plot_learning_curve
+        try:
+            from train.plotting import plot_learning_curve
 
-        plot_learning_curve(
-            history,
-            config.out / "learning_curve.png",
-            title=f"{config.algo.upper()} on {config.env_id}",
-        )
+            plot_learning_curve(
+                history,
+                config.out / "learning_curve.png",
+                title=f"{config.algo.upper()} on {config.env_id}",
+            )
+        except ImportError as e:  # matplotlib is the optional "plot" extra
+            warnings.warn(f"no learning curve: matplotlib is not installed ({e})", stacklevel=2)
     return model
