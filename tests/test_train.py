@@ -252,3 +252,10 @@ def test_scenario_supplies_env_kwargs(tmp_path):
     expected = dict(scenarios.get_scenario(name).env_kwargs)
     expected["preview_steps"] = 5
     assert config.env_kwargs == expected
+
+
+def test_resume_to_no_more_steps_is_an_error(tmp_path, capsys):
+    cfg = tiny_config("ppo", tmp_path / "run", timesteps=128, n_envs=1)
+    run(cfg)
+    code, err = _main_exit(["--resume", str(tmp_path / "run"), "--timesteps", "100"], capsys)
+    assert code == 2 and "already reaches" in err

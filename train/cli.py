@@ -84,16 +84,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", type=Path, default=None, help="run folder or checkpoint to continue")
     p.add_argument(
-        "--eval-freq", type=_positive_int, default=10_000, help="steps between evaluations"
+        "--eval-freq", type=_positive_int, default=None, help="steps between evaluations (10000)"
     )
     p.add_argument(
         "--eval-episodes",
         type=_positive_int,
-        default=5,
-        help="held-out seeds per evaluation (900+)",
+        default=None,
+        help="held-out seeds per evaluation, from 900 (5)",
     )
     p.add_argument(
-        "--checkpoint-freq", type=_positive_int, default=50_000, help="steps between checkpoints"
+        "--checkpoint-freq",
+        type=_positive_int,
+        default=None,
+        help="steps between checkpoints (50000)",
     )
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
@@ -170,6 +173,12 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
             else Path(args.resume if ckpt != args.resume else ckpt.parent.parent)
         )
         timesteps = args.timesteps or saved["timesteps"]
+        done = read_checkpoint_config(ckpt)["num_timesteps"]
+        if timesteps <= done:
+            raise TrainingError(
+                f"--resume: the checkpoint is at {done} timesteps, which already reaches "
+                f"--timesteps {timesteps}; ask for more"
+            )
     else:
         if args.algo is None:
             raise TrainingError("--algo is required (one of ppo, sac, td3)")
@@ -197,9 +206,13 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         out=Path(out),
         env_kwargs=env_kwargs,
         hyperparams=hp,
-        eval_freq=args.eval_freq if args.resume is None else saved.get("eval_freq", args.eval_freq),
-        eval_seeds=tuple(range(900, 900 + args.eval_episodes)),
-        checkpoint_freq=args.checkpoint_freq,
+        eval_freq=_pick(args.eval_freq, saved.get("eval_freq"), 10_000),
+        eval_seeds=tuple(
+            range(900, 900 + args.eval_episodes)
+            if args.eval_episodes
+            else saved.get("eval_seeds", range(900, 905))
+        ),
+        checkpoint_freq=_pick(args.checkpoint_freq, saved.get("checkpoint_freq"), 50_000),
         progress_bar=not args.no_progress,
         tensorboard=not args.no_tensorboard,
         plot=not args.no_plot,
@@ -208,6 +221,10 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         verbose=args.verbose,
     )
     return config, ckpt
+
+
+def _pick(given: int | None, saved: int | None, default: int) -> int:
+    return given if given is not None else saved if saved is not None else default
 
 
 def main(argv: Sequence[str] | None = None) -> int:
