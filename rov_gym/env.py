@@ -444,7 +444,10 @@ class PoseiBoTDepthEnv(gym.Env):
         self._last_action = [0.0] * len(self._active)
         info = self._info()
         info["plant_factors"] = dict(self._plant_factors)
-        return self._observe(self._state, self._last_action), info
+        obs = self._observe(self._state, self._last_action)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
 
     def _set_current(self) -> None:
         v = self.current["velocity"]
@@ -507,4 +510,6 @@ class PoseiBoTDepthEnv(gym.Env):
         info = self._info(clipped)
         if terminated:
             info["termination_reason"] = reason
+        if self.render_mode == "human":
+            self.render()
         return obs, float(reward), terminated, truncated, info

@@ -438,7 +438,7 @@ def _background(lay: Layout) -> Any:
     col = top + (bottom - top) * t[:, None]
     col[rows < lay.surface_y] = _AIR
     col[rows >= lay.floor_y] = _FLOOR
-    img = Image.fromarray(np.repeat(col.round().astype(np.uint8)[:, None, :], w, axis=1), "RGB")
+    img = Image.fromarray(np.repeat(col.round().astype(np.uint8)[:, None, :], w, axis=1))
     d = ImageDraw.Draw(img)
     font = _font(lay.font_size - u)
     d.rectangle([0, lay.header, lay.scale_x - 1, h], fill=_SCALE_BG)
