@@ -559,7 +559,8 @@ class MPCAgent:
             self._u_last = None
             thrust = self._fallback_pd.thrust(obs)
         else:
-            self._u_last = np.array(u)
+            # the input as the actuators can apply it (a penalty plan may ask for more)
+            self._u_last = np.clip(u, qp.lb[: qp.nu], qp.ub[: qp.nu])
             thrust = self.trim + self.model.allocation @ u
             if self.pd is not None:
                 ref = cfg.reference(obs, 1)
