@@ -483,15 +483,28 @@ def run_leaderboard(
     return board
 
 
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _more(n: int) -> str:
     return f" (and {n - 1} more episode(s))" if n > 1 else ""
 
 
 def _execute(tasks: list[_Task], workers: int, progress: bool) -> list[EpisodeOutcome]:
     """Run the tasks, in this process or a spawn pool, in any order; results sorted."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(tasks), desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm comes with the rl extra; without it there is no bar
+        bar: Any = _NoBar()
+    else:
+        bar = tqdm(
+            total=len(tasks), desc="episodes", unit="ep", disable=not progress, file=sys.stderr
+        )
     results = []
     try:
         if workers == 1 or len(tasks) <= 1:
