@@ -300,10 +300,9 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._last_readings = np.zeros((4, n))
         self._queue = np.zeros((self._delay_steps, 4, n))
         self._queue_at = 0
-        # random draws, (step in block, draw, sub-env): one step's draws are contiguous rows
-        self._block_shape = (_BLOCK, self._n_normals)
-        self._normals = np.zeros((_BLOCK, self._n_normals, n))
-        self._uniforms = np.zeros((_BLOCK, 8, n)) if self._faulty else None
+        # random draws, (sub-env, step in block, draw): a refill writes one contiguous block
+        self._normals = np.zeros((n, _BLOCK, self._n_normals))
+        self._uniforms = np.zeros((n, _BLOCK, 8)) if self._faulty else None
         self._obs = np.zeros((n, n_obs), dtype=np.float32)
         self._done = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
@@ -465,12 +464,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     # ------------------------------------------------------------------ sensors
     def _refill(self, idx: np.ndarray) -> None:
         """Draw the next block of random numbers for the sub-envs ``idx`` (``env._draws``)."""
-        normals, uniforms, shape = self._normals, self._uniforms, self._block_shape
+        normals, uniforms = self._normals, self._uniforms
         for i in idx.tolist():
             rng = self._rng(i)
-            normals[:, :, i] = rng.standard_normal(shape)
+            rng.standard_normal(out=normals[i])
             if uniforms is not None:
-                uniforms[:, :, i] = rng.random((_BLOCK, 8))
+                rng.random(out=uniforms[i])
 
     def _observe(self, idx: np.ndarray | slice) -> None:
         """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``)."""
@@ -481,12 +480,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         fresh = j == 0
         if fresh.any():
             self._refill(rows[fresh])
-        j0 = int(j[0])
-        same = bool((j == j0).all())
-        if same and isinstance(idx, slice):
-            noise = self._normals[j0]  # (n_normals, N), no copy
-        else:
-            noise = self._normals[j, :, rows].T
+        # this step's draws of each sub-env, as contiguous rows (draw, sub-env)
+        noise = np.ascontiguousarray(self._normals[rows, j].T)
         if self._gm_std > 0.0:
             g = self._gm_decay * self._gm[:, idx]
             g += self._gm_drive * noise[13:16]
@@ -506,7 +501,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         top, res = s.max_depth, s.depth_resolution
         self._quantise(d, res, top)
         if self._faulty:
-            u = self._uniforms[j0] if same and isinstance(idx, slice) else self._uniforms[j, :, rows].T
+            u = np.ascontiguousarray(self._uniforms[rows, j].T)
             drop, bad = s.dropout_rate, s.dropout_rate + s.corrupt_rate
             corrupt = self._quantise(u[4:8] * top, res, top)
             d = np.where(u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d))
@@ -542,10 +537,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         if isinstance(idx, slice):
             out[:, :10] = obs.T
             out[:, 10 : 10 + n_act] = self._last_action.T
-            if same:
-                out[:, 10 + n_act :] = self._ref_windows32[int(k[0])]
-            else:
-                out[:, 10 + n_act :] = self._ref_windows32[k]
+            out[:, 10 + n_act :] = self._ref_windows32[k]
         else:
             block = np.empty((m, self._n_obs), dtype=np.float32)
             block[:, :10] = obs.T
