@@ -60,7 +60,14 @@ from baselines.linearize import (
     trim_thrust,
     with_thruster_lag,
 )
-from baselines.pd import DEFAULT_PITCH_KI, DEFAULT_PITCH_KP, DepthPD, PitchPI, vertical_rate
+from baselines.pd import (
+    DEFAULT_PITCH_KI,
+    DEFAULT_PITCH_KP,
+    DepthPD,
+    PDAgent,
+    PitchPI,
+    vertical_rate,
+)
 
 MODELS = ("heave", "depth-pitch")
 #: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
@@ -371,8 +378,6 @@ class MPCAgent:
             None if pd_gains is None else DepthPD(cfg, pd_gains[0], pd_gains[1], pd_derivative)
         )
         self.pitch = PitchPI(cfg, pitch_kp, pitch_ki, pitch_limit) if model == "heave" else None
-        from baselines.pd import PDAgent
-
         self._fallback_pd = PDAgent(
             env, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
         )

@@ -54,10 +54,9 @@ class PenaltyMPCAgent(MPCAgent):
 
     def _prepare_solver_data(self) -> None:
         qp, p = self.qp, self.penalty_weight
-        n = qp.n_var
         hess = qp.p.copy()
-        # each penalty (F U + f0 - c)^2 p / l^2 adds 2 p / l^2 F'F to the Hessian of 1/2 U'PU
-        self._terms: list[tuple[np.ndarray, str, Any]] = []
+        # each penalty p ((F U + f0 - t) / l)^2 adds 2 p / l^2 F'F to the Hessian of 1/2 U'PU
+        # and 2 p / l^2 F'(f0 - t) to the linear term
         centre = 0.5 * (qp.lb + qp.ub)
         half = 0.5 * (qp.ub - qp.lb)
         w = 2.0 * p / half**2
@@ -81,8 +80,7 @@ class PenaltyMPCAgent(MPCAgent):
             self._outputs.append(
                 (wo * f_u.T @ f_s, wo * f_u.T @ np.full(f_u.shape[0], 0.5 * (lo + hi)))
             )
-        self._factor = scipy.linalg.cho_factor(0.5 * (hess + hess.T))
-        assert hess.shape == (n, n)
+        self._factor = scipy.linalg.cho_factor(0.5 * (hess + hess.T))  # once: J_C's Hessian
 
     def _solve(
         self, q: np.ndarray, h: np.ndarray | None, s0: np.ndarray, u_prev: np.ndarray

@@ -163,3 +163,37 @@ def test_penalty_mpc_is_the_same_controller_when_no_limit_is_near() -> None:
         np.testing.assert_allclose(a_soft, a_hard, atol=1e-4)
         obs, *_ = env.step(a_hard)
     assert soft.stats["solves"] == 100 and soft.stats["failures"] == 0
+
+
+def _moves(agent, env, steps: int = 80) -> np.ndarray:
+    obs, _ = env.reset(seed=5)
+    agent.reset()
+    inputs = []
+    for _ in range(steps):
+        action, _ = agent.predict(obs)
+        inputs.append(agent.last_info["plan"][: agent.qp.nu].copy())
+        obs, *_ = env.step(action)
+    return np.abs(np.diff(np.array(inputs), axis=0))
+
+
+def test_rate_and_output_constraints_hard_and_as_penalties() -> None:
+    env = gym.make("PoseiBoT-Depth-v0", trajectory=VIOLENT_DIVE, episode_duration=8.0)
+    free = _moves(make_agent("mpc", env, solver="daqp"), env)
+    hard = _moves(make_agent("mpc", env, solver="daqp", rate_limit=2.0), env)
+    assert free.max() > 10.0  # the dive asks for fast moves ...
+    assert hard.max() <= 2.0 + 1e-6  # ... which the rate constraint (eq. 10) forbids
+    soft = _moves(make_agent("penalty-mpc", env, rate_limit=2.0, penalty_weight=1e5), env)
+    loose = _moves(make_agent("penalty-mpc", env, rate_limit=2.0, penalty_weight=1e-3), env)
+    assert soft.max() < 0.5 * loose.max()  # a heavier penalty shrinks the moves
+    # a depth bound on the prediction keeps the dive above 3 m
+    env = gym.make("PoseiBoT-Depth-v0", trajectory=VIOLENT_DIVE, episode_duration=8.0)
+    bounded = make_agent("mpc", env, solver="daqp", output_bounds={"z": (0.1, 3.0)})
+    episode = run_episode(bounded, env, seed=0)
+    assert episode.depth.max() < 3.1 and episode.depth.max() > 2.5
+    # the model's missing drag lets the vehicle pass 3 m by centimetres: those steps' QPs are
+    # infeasible (hard output bounds), and each is a recorded fallback, not an exception
+    assert bounded.stats["failures"] == bounded.stats["fallbacks"]
+    with pytest.raises(ValueError, match="two-sided finite"):
+        make_agent("penalty-mpc", env, output_bounds={"z": (-np.inf, 3.0)})
+    with pytest.raises(ValueError, match="not an output"):
+        make_agent("mpc", env, output_bounds={"x": (0.0, 1.0)})
