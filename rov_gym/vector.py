@@ -59,6 +59,10 @@ from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, perturb
 _DEG = 180.0 / math.pi
 _TWO_PI = 2.0 * math.pi
 _FACTOR_KEYS = tuple(MISMATCH_FIELDS)  # order of info["plant_factors"]
+BACKENDS = ("auto", "numpy", "scalar")
+#: Below this many sub-envs, ``backend="auto"`` steps them one by one in Python floats:
+#: a numpy call on a tiny array costs more than the scalar arithmetic it replaces.
+SCALAR_BELOW = 16
 
 
 class _PlantConstants:
@@ -168,6 +172,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         *,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
+        backend: str = "auto",
         **kwargs: Any,
     ) -> None:
         if (
@@ -176,13 +181,16 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             or num_envs < 1
         ):
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        modes = {m.value.lower(): m for m in AutoresetMode}
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
+            mode = modes.get(str(autoreset_mode).replace("_", "").lower())
+        if mode is None:
             raise ParameterError(
                 f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
-                f"got {autoreset_mode!r}"
-            ) from None
+                f"(or 'next_step', 'same_step', 'disabled'), got {autoreset_mode!r}"
+            )
         if max_episode_steps is not None and (
             not isinstance(max_episode_steps, (int, np.integer))
             or isinstance(max_episode_steps, bool)
@@ -191,10 +199,21 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             raise ParameterError(
                 f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}"
             )
-        # The single env validates every argument and is the template of each sub-env
-        # (and the canvas that render() draws sub-envs on).
+        if backend not in BACKENDS:
+            raise ParameterError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        # The single env validates every argument and is the template of each sub-env.
+        self._kwargs = dict(kwargs)
         self._template = env = PoseiBoTDepthEnv(**kwargs)
         n = self.num_envs = int(num_envs)
+        if backend == "auto":
+            backend = "scalar" if n < SCALAR_BELOW else "numpy"
+        self.backend = backend
+        self._envs = (
+            [env] + [PoseiBoTDepthEnv(**kwargs) for _ in range(n - 1)]
+            if backend == "scalar"
+            else None
+        )
+        self._mirrors: dict[int, PoseiBoTDepthEnv] = {}
         self.autoreset_mode = mode
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.metadata = {**env.metadata, "autoreset_mode": mode}
@@ -315,11 +334,15 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     @property
     def np_random(self) -> tuple[np.random.Generator, ...]:
         """The sub-envs' generators (created unseeded on first use, as ``gym.Env`` does)."""
+        if self._envs is not None:
+            return tuple(env.np_random for env in self._envs)
         return tuple(self._rng(i) for i in range(self.num_envs))
 
     @property
     def np_random_seed(self) -> tuple[int | None, ...]:
         """The seed each sub-env's generator was made from (-1 if unknown)."""
+        if self._envs is not None:
+            return tuple(env.np_random_seed for env in self._envs)
         self.np_random  # noqa: B018  (makes the missing generators)
         return tuple(self._seeds)
 
@@ -504,7 +527,9 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             u = np.ascontiguousarray(self._uniforms[rows, j].T)
             drop, bad = s.dropout_rate, s.dropout_rate + s.corrupt_rate
             corrupt = self._quantise(u[4:8] * top, res, top)
-            d = np.where(u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d))
+            d = np.where(
+                u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d)
+            )
         self._last_readings[:, idx] = d
         for i, (_, _, zz) in enumerate(s.depth_positions):
             d[i] -= zz
@@ -639,9 +664,18 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             idx = np.flatnonzero(mask)
             if seeds is not None:
                 seeds = [seeds[i] for i in idx.tolist()]
-        self._reset_envs(idx, seeds)
         self._done[idx] = False
         self._needs_reset = False
+        if self._envs is not None:
+            info: dict[str, Any] = {}
+            for col, i in enumerate(idx.tolist()):
+                self._obs[i], env_info = self._envs[i].reset(
+                    seed=None if seeds is None else seeds[col]
+                )
+                self._k[i] = 0
+                info = self._add_info(info, env_info, i)
+            return self._obs.copy(), info
+        self._reset_envs(idx, seeds)
         reset_mask = np.zeros(n, dtype=bool)
         reset_mask[idx] = True
         info = self._info(
@@ -680,6 +714,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                     f"actions must be finite, got {a[bad].tolist()} for sub-envs {bad.tolist()}"
                 )
             a = np.where(finite, a, 0.0)  # ignored rows of sub-envs being reset
+        if self._envs is not None:
+            return self._step_scalar(a, resetting)
         values = np.clip(a, -1.0, 1.0)
         clipped = (values != a).any(axis=1)
         values = values.T  # (n_act, N)
@@ -775,6 +811,38 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             info["final_info"], info["_final_info"] = final[1], done.copy()
         return self._obs.copy(), reward, terminated, truncated, info
 
+    def _step_scalar(
+        self, actions: np.ndarray, resetting: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """The scalar backend: each sub-env steps in Python floats, as ``SyncVectorEnv``."""
+        n = self.num_envs
+        reward = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        limit = self.max_episode_steps
+        info: dict[str, Any] = {}
+        k = self._k
+        for i, env in enumerate(self._envs):
+            if resetting[i]:
+                self._obs[i], env_info = env.reset()
+                k[i] = 0
+            else:
+                obs, r, te, tr, env_info = env.step(actions[i])
+                k[i] += 1
+                if limit is not None and k[i] >= limit:
+                    tr = True
+                reward[i], terminated[i], truncated[i] = r, te, tr
+                if same_step and (te or tr):
+                    info = self._add_info(info, {"final_obs": obs, "final_info": env_info}, i)
+                    obs, env_info = env.reset()
+                    k[i] = 0
+                self._obs[i] = obs
+            info = self._add_info(info, env_info, i)
+        if not same_step:
+            self._done = terminated | truncated
+        return self._obs.copy(), reward, terminated, truncated, info
+
     # --------------------------------------------------------------------- info
     def _info(
         self,
@@ -828,23 +896,27 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     # ------------------------------------------------------------------ extras
     def plant(self, i: int) -> VehicleParams:
         """The simulated plant of sub-env ``i`` in its current episode (``env.plant``)."""
+        if self._envs is not None:
+            return self._envs[i].plant
         factors = {key: float(self._factors[j, i]) for j, key in enumerate(_FACTOR_KEYS)}
-        return perturb(
-            self.vehicle,
-            {k: v for k, v in factors.items() if k in self.mismatch or k in self.randomize},
-        )
+        used = set(self.mismatch) | set(self.randomize)
+        return perturb(self.vehicle, {k: v for k, v in factors.items() if k in used})
 
     def render(self) -> tuple[Any, ...] | None:
-        """Frames of every sub-env, drawn by the single env's renderer (``render_mode``)."""
+        """A frame of every sub-env (``render_mode="rgb_array"``), drawn as the single env draws."""
         if self.render_mode is None:
             gym.logger.warn(
                 "render() called without a render_mode; pass render_mode='rgb_array' or 'human' "
                 'to gym.make_vec("PoseiBoT-Depth-v0", render_mode=...)'
             )
             return None
-        env = self._template
+        if self._envs is not None:
+            return tuple(env.render() for env in self._envs)
         frames = []
         for i in range(self.num_envs):
+            env = self._mirrors.get(i)
+            if env is None:  # a single env that shows sub-env i (its renderer keeps a trail)
+                env = self._mirrors[i] = PoseiBoTDepthEnv(**self._kwargs)
             env._state = tuple(self._state[:, i].tolist())
             env._thrust = self._thrust[:, i].tolist()
             env._k = int(self._k[i])
@@ -854,4 +926,5 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
-        self._template.close()
+        for env in [self._template, *(self._envs or ()), *self._mirrors.values()]:
+            env.close()

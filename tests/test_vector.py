@@ -1,0 +1,236 @@
+"""The batched PoseiBoT-Depth-v0 (rov_gym.vector) against the single env and SyncVectorEnv."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import rov_gym  # noqa: F401  (registers the env)
+from rov_gym import PoseiBoTDepthEnv
+from rov_gym.vector import PoseiBoTDepthVectorEnv
+
+SCENARIOS = {
+    "nominal": {},
+    "sensor faults": {"sensor": {"dropout_rate": 0.2, "corrupt_rate": 0.1, "pitch_bias": 0.01}},
+    "gauss-markov current": {
+        "current": {
+            "velocity": [0.1, -0.05, 0.02],
+            "gauss_markov_std": 0.05,
+            "gauss_markov_time": 5,
+        }
+    },
+    "constant current": {"current": {"velocity": [0.0, 0.2, 0.0]}},
+    "mismatch": {
+        "mismatch": {
+            "added_mass": 1.3,
+            "damping": 0.7,
+            "buoyancy": 1.01,
+            "center_of_buoyancy": 1.5,
+            "thrust_gain": 0.8,
+        }
+    },
+    "randomize": {
+        "randomize": {"added_mass": 0.3, "damping": 0.3, "buoyancy": 0.01, "thrust_gain": 0.2},
+        "mismatch": {"damping": 1.2},
+    },
+    "actuation delay": {"actuation_delay": 0.3},
+    "all thrusters, substeps": {"action_mode": "all", "substeps": 2, "preview_steps": 3},
+}
+
+
+def assert_info_equal(batched: dict, single: dict, i: int) -> None:
+    """Sub-env i of a batched info holds exactly the single env's info."""
+    for key, value in single.items():
+        assert batched["_" + key][i], key
+        if isinstance(value, dict):
+            assert_info_equal(batched[key], value, i)
+        else:
+            assert np.array_equal(batched[key][i], value), (key, batched[key][i], value)
+    for key in batched:
+        if not key.startswith("_") and batched["_" + key][i]:
+            assert key in single, f"extra info key {key!r} for sub-env {i}"
+
+
+def actions(t: int, n: int, n_act: int, rng: np.random.Generator) -> np.ndarray:
+    """Random commands, some out of range; every 3rd sub-env at full upward thrust from
+    step 5 on, which surfaces it (termination, then autoreset)."""
+    a = rng.uniform(-1.2, 1.2, (n, n_act))
+    if t >= 5:
+        a[::3] = -1.0
+    return a.astype(np.float32)
+
+
+def run_against_single(kwargs: dict, n: int, seed: int, steps: int, backend: str) -> int:
+    """Step the batch and n single envs side by side (next-step autoreset); return resets."""
+    venv = PoseiBoTDepthVectorEnv(n, backend=backend, **kwargs)
+    envs = [PoseiBoTDepthEnv(**kwargs) for _ in range(n)]
+    obs, info = venv.reset(seed=seed)
+    for i, env in enumerate(envs):
+        o, inf = env.reset(seed=seed + i)
+        assert np.array_equal(obs[i], o)
+        assert_info_equal(info, inf, i)
+    rng = np.random.default_rng(seed)
+    done = np.zeros(n, dtype=bool)
+    resets = 0
+    for t in range(steps):
+        a = actions(t, n, venv.single_action_space.shape[0], rng)
+        obs, reward, term, trunc, info = venv.step(a)
+        for i, env in enumerate(envs):
+            if done[i]:
+                o, inf = env.reset()
+                r, te, tr = 0.0, False, False
+                resets += 1
+            else:
+                o, r, te, tr, inf = env.step(a[i])
+            assert np.array_equal(obs[i], o), (t, i, obs[i] - o)
+            assert reward[i] == r and term[i] == te and trunc[i] == tr, (t, i)
+            assert_info_equal(info, inf, i)
+            done[i] = te or tr
+    return resets
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_batched_equals_single_env(scenario):
+    resets = run_against_single(SCENARIOS[scenario], n=5, seed=11, steps=70, backend="numpy")
+    assert resets >= 3  # the surfacing sub-envs came back through autoreset
+
+
+@pytest.mark.parametrize("seed", [0, 1234])
+def test_batched_equals_single_env_over_episodes(seed):
+    # short episodes: truncations and terminations, sub-envs out of phase, a new draw
+    # block every 64 observations
+    kwargs = {"episode_duration": 3.0, "sensor": {"dropout_rate": 0.3}}
+    assert run_against_single(kwargs, n=4, seed=seed, steps=160, backend="numpy") >= 8
+
+
+def test_scalar_backend_equals_single_env():
+    kwargs = SCENARIOS["randomize"] | SCENARIOS["sensor faults"]
+    assert run_against_single(kwargs, n=3, seed=5, steps=40, backend="scalar") >= 1
+
+
+def assert_same_infos(a: dict, b: dict) -> None:
+    assert set(a) == set(b), set(a) ^ set(b)
+    for key, value in b.items():
+        if isinstance(value, dict):
+            assert_same_infos(a[key], value)
+        elif key == "final_obs":
+            for x, y in zip(a[key], value):
+                assert (x is None and y is None) or np.array_equal(x, y)
+        else:
+            assert np.array_equal(a[key], value), key
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP])
+def test_autoreset_modes_match_sync_vector_env(mode):
+    kwargs = {"episode_duration": 2.0, "sensor": {"corrupt_rate": 0.1}}
+    n = 4
+    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, backend="numpy", **kwargs)
+    sync = SyncVectorEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * n, autoreset_mode=mode)
+    assert venv.metadata["autoreset_mode"] == mode
+    (o1, i1), (o2, i2) = venv.reset(seed=3), sync.reset(seed=3)
+    assert np.array_equal(o1, o2)
+    assert_same_infos(i1, i2)
+    rng = np.random.default_rng(0)
+    finals = 0
+    for t in range(50):
+        a = actions(t, n, 2, rng)
+        r1, r2 = venv.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            assert np.array_equal(x, y), t
+        assert_same_infos(r1[4], r2[4])
+        finals += int("final_obs" in r2[4])
+    assert mode == AutoresetMode.NEXT_STEP or finals >= 2
+
+
+def test_disabled_autoreset_and_reset_mask():
+    n = 3
+    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode="disabled", episode_duration=0.5)
+    sync = SyncVectorEnv(
+        [lambda: PoseiBoTDepthEnv(episode_duration=0.5)] * n, autoreset_mode=AutoresetMode.DISABLED
+    )
+    venv.reset(seed=1), sync.reset(seed=1)
+    a = np.zeros((n, 2), dtype=np.float32)
+    for _ in range(5):
+        r1, r2 = venv.step(a), sync.step(a)
+    assert r1[3].all() and np.array_equal(r1[0], r2[0])
+    with pytest.raises(RuntimeError, match="reset_mask"):
+        venv.step(a)
+    mask = np.array([True, False, True])
+    (o1, i1), (o2, i2) = (
+        venv.reset(options={"reset_mask": mask}),
+        sync.reset(options={"reset_mask": mask.copy()}),
+    )
+    assert np.array_equal(o1, o2)
+    assert_same_infos(i1, i2)
+
+
+def test_make_vec_returns_the_batched_env_and_seeds_like_sync():
+    envs = gym.make_vec("PoseiBoT-Depth-v0", num_envs=20, vectorization_mode="vector_entry_point")
+    assert isinstance(envs.unwrapped, PoseiBoTDepthVectorEnv) and envs.backend == "numpy"
+    assert isinstance(gym.make_vec("PoseiBoT-Depth-v0", 2).unwrapped, PoseiBoTDepthVectorEnv)
+    sync = gym.make_vec("PoseiBoT-Depth-v0", num_envs=20, vectorization_mode="sync")
+    (o1, _), (o2, _) = envs.reset(seed=[7] * 20), sync.reset(seed=[7] * 20)
+    assert np.array_equal(o1, o2) and np.array_equal(o1[0], o1[19])  # list seeds per sub-env
+    (o1, _), (o2, _) = envs.reset(seed=9), sync.reset(seed=9)
+    assert np.array_equal(o1, o2) and len(set(o1[:, 0].tolist())) == 20
+
+
+def test_kwargs_reach_every_sub_env_and_are_validated():
+    envs = gym.make_vec("PoseiBoT-Depth-v0", num_envs=2, action_mode="all", preview_steps=4)
+    assert envs.single_action_space.shape == (4,)
+    assert envs.observation_space.shape == (2, 10 + 4 + 5)
+    with pytest.raises(rov_gym.ParameterError, match="preview_steps"):
+        PoseiBoTDepthVectorEnv(2, preview_steps=-1)
+    with pytest.raises(rov_gym.ParameterError, match="num_envs"):
+        PoseiBoTDepthVectorEnv(0)
+    with pytest.raises(rov_gym.ParameterError, match="autoreset_mode"):
+        PoseiBoTDepthVectorEnv(2, autoreset_mode="sometimes")
+
+
+@pytest.mark.parametrize("backend", ["numpy", "scalar"])
+def test_bad_actions_raise_value_error(backend):
+    venv = PoseiBoTDepthVectorEnv(3, backend=backend)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
+        venv.step(np.zeros((3, 4)))
+    with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
+        venv.step(np.zeros(2))
+    bad = np.zeros((3, 2))
+    bad[1, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(bad)
+    obs, *_, info = venv.step(np.array([[2.0, 0.0], [0.0, 0.0], [0.0, -3.0]]))
+    assert info["action_clipped"].tolist() == [True, False, True]
+    assert obs[0, 10] == 1.0 and obs[2, 11] == -1.0
+
+
+def test_spaces_contain_what_the_env_returns():
+    venv = PoseiBoTDepthVectorEnv(8, sensor={"corrupt_rate": 0.2})
+    obs, _ = venv.reset(seed=0)
+    assert venv.observation_space.contains(obs)
+    for _ in range(30):
+        obs, reward, term, trunc, _ = venv.step(venv.action_space.sample())
+        assert venv.observation_space.contains(obs)
+        assert reward.dtype == np.float64 and term.dtype == np.bool_ and trunc.dtype == np.bool_
+    with pytest.raises(gym.error.ResetNeeded):
+        PoseiBoTDepthVectorEnv(2).step(np.zeros((2, 2)))
+
+
+def test_max_episode_steps_truncates_like_time_limit():
+    venv = PoseiBoTDepthVectorEnv(2, max_episode_steps=7)
+    single = gym.make("PoseiBoT-Depth-v0", max_episode_steps=7)
+    venv.reset(seed=0), single.reset(seed=0)
+    for _ in range(7):
+        _, _, _, trunc, _ = venv.step(np.zeros((2, 2)))
+        _, _, _, tr, _ = single.step(np.zeros(2, dtype=np.float32))
+    assert trunc.all() and tr
+
+
+def test_plants_follow_randomization():
+    venv = PoseiBoTDepthVectorEnv(3, randomize={"thrust_gain": 0.5})
+    _, info = venv.reset(seed=2)
+    for i in range(3):
+        env = PoseiBoTDepthEnv(randomize={"thrust_gain": 0.5})
+        env.reset(seed=2 + i)
+        assert venv.plant(i) == env.plant
+        assert info["plant_factors"]["thrust_gain"][i] == env.plant.thrust_gain
