@@ -105,9 +105,10 @@ class AgentStats(Mapping):
 def single_observation(observation: Any, expected: int) -> np.ndarray:
     """The observation as a 1-D float64 array of length ``expected``, or a clear error.
 
-    A 2-D batch of exactly one observation is accepted as well; the classical agents
-    keep per-episode memory (derivative, integral, thrust estimate), so larger batches
-    are refused rather than silently mixed.
+    A 2-D batch of exactly one observation (a one-env VecEnv) is accepted as well, and the
+    agents then return a batch of one action; the classical agents keep per-episode memory
+    (derivative, integral, thrust estimate), so larger batches are refused rather than
+    silently mixed.
     """
     obs = np.asarray(observation, dtype=np.float64)
     if obs.ndim == 2 and obs.shape[0] == 1:

@@ -600,4 +600,6 @@ class MPCAgent:
         if excess > 0.0:
             self.stats.clipped += 1
             self.stats.max_violation = max(self.stats.max_violation, excess)
-        return self.config.action(thrust), state
+        action = self.config.action(thrust)
+        # a (1, n) batch (a one-env VecEnv) gets a (1, n_act) batch back, as stable-baselines3 does
+        return (action[None] if np.ndim(observation) == 2 else action), state

@@ -171,4 +171,6 @@ class PDAgent:
             self.stats.clipped += 1
             self.stats.max_violation = max(self.stats.max_violation, excess)
         self.last_info = {"thrust_command": thrust, "fallback": None}
-        return self.config.action(thrust), state
+        action = self.config.action(thrust)
+        # a (1, n) batch (a one-env VecEnv) gets a (1, n_act) batch back, as stable-baselines3 does
+        return (action[None] if np.ndim(observation) == 2 else action), state

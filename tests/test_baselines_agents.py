@@ -130,7 +130,7 @@ def test_observation_checks_batches_and_action_mode_all() -> None:
         assert action.shape == (4,) and action[0] == 0.0 and action[1] == 0.0
         agent.reset()
         batch, _ = agent.predict(obs[None, :])
-        np.testing.assert_array_equal(batch, action)
+        np.testing.assert_array_equal(batch, action[None])
         with pytest.raises(ValueError, match=r"observation must have shape \(35,\)"):
             agent.predict(obs[:-1])
         with pytest.raises(ValueError, match="finite"):
@@ -163,6 +163,19 @@ def test_penalty_mpc_is_the_same_controller_when_no_limit_is_near() -> None:
         np.testing.assert_allclose(a_soft, a_hard, atol=1e-4)
         obs, *_ = env.step(a_hard)
     assert soft.stats["solves"] == 100 and soft.stats["failures"] == 0
+
+
+def test_stable_baselines3_evaluate_policy_scores_an_agent() -> None:
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+
+    quiet = {"depth_noise_std": 0.0, "attitude_noise_std": 0.0, "rate_noise_std": 0.0,
+             "velocity_noise_std": 0.0}  # fmt: skip
+    kwargs = dict(sensor=quiet, initial_depth_spread=0.0, initial_angle_spread=0.0)
+    env = Monitor(gym.make("PoseiBoT-Depth-v0", episode_duration=5.0, **kwargs))
+    mean, _ = evaluate_policy(make_agent("mpc", env, solver="daqp"), env, n_eval_episodes=1)
+    ours = run_episode(make_agent("mpc", env, solver="daqp"), env, seed=0)  # noise-free: any seed
+    assert mean == pytest.approx(-ours.cost * len(ours.time), rel=1e-6)  # Monitor rounds
 
 
 def _moves(agent, env, steps: int = 80) -> np.ndarray:
