@@ -234,3 +234,56 @@ def test_plants_follow_randomization():
         env.reset(seed=2 + i)
         assert venv.plant(i) == env.plant
         assert info["plant_factors"]["thrust_gain"][i] == env.plant.thrust_gain
+
+
+def test_sb3_adapter_matches_batched_env_and_dummy_vec_env():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+
+    kwargs = {"episode_duration": 1.5, "sensor": {"dropout_rate": 0.1}}
+    ours = PoseiBoTSB3VecEnv(3, **kwargs)
+    dummy = DummyVecEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * 3)
+    batched = PoseiBoTDepthVectorEnv(3, autoreset_mode="same_step", **kwargs)
+    ours.seed(4), dummy.seed(4)
+    o1, o2, (o3, _) = ours.reset(), dummy.reset(), batched.reset(seed=4)
+    assert np.array_equal(o1, o2) and np.array_equal(o1, o3)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(40):
+        a = actions(t, 3, 2, rng)
+        ours.step_async(a), dummy.step_async(a)
+        (obs1, r1, d1, i1), (obs2, r2, d2, i2) = ours.step_wait(), dummy.step_wait()
+        obs3, r3, *_ = batched.step(a)
+        assert np.array_equal(obs1, obs2) and np.array_equal(obs1, obs3)
+        assert np.array_equal(r1, r2) and np.array_equal(d1, d2) and r1.dtype == r2.dtype
+        for x, y in zip(i1, i2):
+            assert set(x) == set(y)
+            for key in y:
+                assert np.array_equal(x[key], y[key]), key
+        ends += int(d1.sum())
+    assert ends >= 6  # surfacings and time limits, with terminal observations compared
+
+
+def test_sb3_ppo_learns_on_the_adapter():
+    import torch
+    from stable_baselines3 import PPO
+
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+
+    torch.set_num_threads(1)
+    env = PoseiBoTSB3VecEnv(4, full_info=False)
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=32,
+        batch_size=64,
+        n_epochs=1,
+        seed=0,
+        policy_kwargs={"net_arch": [16]},
+        device="cpu",
+    )
+    model.learn(256)
+    assert model.num_timesteps == 256
+    action, _ = model.predict(env.reset(), deterministic=True)
+    assert action.shape == (4, 2)
