@@ -59,7 +59,8 @@ class PoseiBoTSB3VecEnv(VecEnv):
         If True (default), every step's ``infos[i]`` holds the single env's info
         (time, depth, depth_ref, pitch, state, thrust, action_clipped, ...). If
         False, only what SB3 needs (``terminal_observation``,
-        ``TimeLimit.truncated``, ``termination_reason``): cheaper for large N.
+        ``TimeLimit.truncated``, ``termination_reason``): cheaper for large N. The
+        scalar backend (small N) always gives the full info, at no extra cost.
     **kwargs:
         Every keyword argument of :class:`~rov_gym.env.PoseiBoTDepthEnv` (and
         ``backend`` of :class:`~rov_gym.vector.PoseiBoTDepthVectorEnv`).
@@ -88,8 +89,20 @@ class PoseiBoTSB3VecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
-        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
-        self._actions = None
+        actions, self._actions = self._actions, None
+        if self.venv.backend == "scalar":  # the sub-envs' own info dicts, as DummyVecEnv
+            obs, reward, terminated, truncated, infos, finals = self.venv.step(
+                actions, raw_infos=True
+            )
+            for i, info in enumerate(infos):
+                if i in finals:
+                    self.reset_infos[i] = info
+                    final_obs, info = finals[i]
+                    infos[i] = info
+                    info["terminal_observation"] = final_obs
+                info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            return obs, reward.astype(np.float32), terminated | truncated, infos
+        obs, reward, terminated, truncated, info = self.venv.step(actions)
         done = terminated | truncated
         time_limit = (truncated & ~terminated).tolist()
         if self.full_info:

@@ -685,9 +685,13 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
 
     # --------------------------------------------------------------------- step
     def step(
-        self, actions: Any
+        self, actions: Any, *, raw_infos: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Step every sub-env; see the class notes for actions and autoreset."""
+        """Step every sub-env; see the class notes for actions and autoreset.
+
+        ``raw_infos=True`` (scalar backend only, for :mod:`rov_gym.sb3_vec`) returns the
+        sub-envs' own info dicts and a dict of final (obs, info) instead of the vector info.
+        """
         if self._needs_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
         n = self.num_envs
@@ -715,6 +719,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 )
             a = np.where(finite, a, 0.0)  # ignored rows of sub-envs being reset
         if self._envs is not None:
+            if raw_infos:
+                return self._step_scalar_raw(a, resetting)
             return self._step_scalar(a, resetting)
         values = np.clip(a, -1.0, 1.0)
         clipped = (values != a).any(axis=1)
@@ -815,13 +821,30 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self, actions: np.ndarray, resetting: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """The scalar backend: each sub-env steps in Python floats, as ``SyncVectorEnv``."""
+        obs, reward, terminated, truncated, infos, finals = self._step_scalar_raw(
+            actions, resetting
+        )
+        info: dict[str, Any] = {}
+        for i, env_info in enumerate(infos):
+            if i in finals:
+                final_obs, final_info = finals[i]
+                info = self._add_info(info, {"final_obs": final_obs, "final_info": final_info}, i)
+            info = self._add_info(info, env_info, i)
+        return obs, reward, terminated, truncated, info
+
+    def _step_scalar_raw(
+        self, actions: np.ndarray, resetting: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict], dict[int, tuple]]:
+        """Step the scalar backend; infos as a list of the sub-envs' own dicts, and for
+        sub-envs reset in this step (same-step autoreset) their final (obs, info)."""
         n = self.num_envs
         reward = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
         limit = self.max_episode_steps
-        info: dict[str, Any] = {}
+        infos: list[dict] = []
+        finals: dict[int, tuple] = {}
         k = self._k
         for i, env in enumerate(self._envs):
             if resetting[i]:
@@ -834,14 +857,14 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                     tr = True
                 reward[i], terminated[i], truncated[i] = r, te, tr
                 if same_step and (te or tr):
-                    info = self._add_info(info, {"final_obs": obs, "final_info": env_info}, i)
+                    finals[i] = obs, env_info
                     obs, env_info = env.reset()
                     k[i] = 0
                 self._obs[i] = obs
-            info = self._add_info(info, env_info, i)
+            infos.append(env_info)
         if not same_step:
             self._done = terminated | truncated
-        return self._obs.copy(), reward, terminated, truncated, info
+        return self._obs.copy(), reward, terminated, truncated, infos, finals
 
     # --------------------------------------------------------------------- info
     def _info(

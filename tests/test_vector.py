@@ -236,13 +236,14 @@ def test_plants_follow_randomization():
         assert info["plant_factors"]["thrust_gain"][i] == env.plant.thrust_gain
 
 
-def test_sb3_adapter_matches_batched_env_and_dummy_vec_env():
+@pytest.mark.parametrize("backend", ["numpy", "scalar"])
+def test_sb3_adapter_matches_batched_env_and_dummy_vec_env(backend):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
 
     kwargs = {"episode_duration": 1.5, "sensor": {"dropout_rate": 0.1}}
-    ours = PoseiBoTSB3VecEnv(3, **kwargs)
+    ours = PoseiBoTSB3VecEnv(3, backend=backend, **kwargs)
     dummy = DummyVecEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * 3)
     batched = PoseiBoTDepthVectorEnv(3, autoreset_mode="same_step", **kwargs)
     ours.seed(4), dummy.seed(4)

@@ -1,0 +1,365 @@
+"""The speed suite of rov-gym: every figure beside its reference, measured in the same run.
+
+Run ``python bench/run_all.py`` (``--help`` for options; ``--quick`` for a short check).
+It prints, and writes as JSON (default ``bench/results.json``):
+
+- single env steps/s through ``gym.make`` against Pendulum-v1 (``bench/env_speed.py``);
+- batched env-steps/s (:mod:`rov_gym.vector`) at N = 1, 64, 1024 against
+  ``SyncVectorEnv`` of the single env at the same N;
+- resident memory of the batched env at N = 1024 (a fresh process: RSS after the
+  imports, then after construction and 1000 steps);
+- MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
+- the wall time of the default leaderboard (``rov-leaderboard``);
+- PPO training steps/s on our env (SB3 adapter, and ``DummyVecEnv``) against PPO on
+  Pendulum-v1 through ``DummyVecEnv``, the same settings and one torch thread.
+
+Throughput figures are the best of alternating rounds (the least disturbed by other
+load on a shared machine); the ratios are what the targets of issue 7 are stated in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import rov_gym  # noqa: F401  (registers the env)
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from env_speed import steps_per_second  # noqa: E402  (bench/ is not a package)
+
+ENV_ID = "PoseiBoT-Depth-v0"
+SECTIONS = ("single", "vector", "memory", "mpc", "leaderboard", "ppo")
+TARGETS = {
+    "single_ratio": 0.5,
+    "vector_steps_per_s_1024": 1_000_000,
+    "vector_speedup_1024": 20.0,
+    "memory_mb_1024": 50.0,
+    "ppo_ratio": 0.9,
+}
+
+
+def _verdict(value: float, target: float, below: bool = False) -> str:
+    ok = value <= target if below else value >= target
+    return f"(target {'<=' if below else '>='} {target:g}: {'met' if ok else 'NOT met'})"
+
+
+def _action_batches(n: int, n_act: int, count: int = 16, seed: int = 0) -> np.ndarray:
+    """A fixed cycle of random action batches (drawn once, outside the timed loop)."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-0.3, 0.3, (count, n, n_act)).astype(np.float32)
+
+
+def vector_rate(envs: gym.vector.VectorEnv, steps: int, batches: np.ndarray) -> float:
+    """Env-steps per second of a vector env under a cycle of action batches."""
+    envs.reset(seed=0)
+    for b in batches[:2]:  # warm up caches and lazy allocations
+        envs.step(b)
+    t = time.perf_counter()
+    for i in range(steps):
+        envs.step(batches[i % len(batches)])
+    return steps * envs.num_envs / (time.perf_counter() - t)
+
+
+# ------------------------------------------------------------------------- sections
+def bench_single(rounds: int, steps: int) -> dict[str, Any]:
+    ours, pendulum = gym.make(ENV_ID), gym.make("Pendulum-v1")
+    best = {ENV_ID: 0.0, "Pendulum-v1": 0.0}
+    for _ in range(rounds):
+        best[ENV_ID] = max(best[ENV_ID], steps_per_second(ours, steps))
+        best["Pendulum-v1"] = max(best["Pendulum-v1"], steps_per_second(pendulum, steps))
+    ratio = best[ENV_ID] / best["Pendulum-v1"]
+    print(
+        f"single env (gym.make)        {best[ENV_ID]:>11.0f} steps/s   Pendulum-v1 "
+        f"{best['Pendulum-v1']:>9.0f} steps/s   ratio {ratio:.2f} "
+        f"{_verdict(ratio, TARGETS['single_ratio'])}"
+    )
+    return {"steps_per_s": best, "ratio": ratio, "target_ratio": TARGETS["single_ratio"]}
+
+
+def bench_vector(rounds: int, budget_s: float, sizes: list[int]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for n in sizes:
+        batched = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
+        sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
+        batches = _action_batches(n, batched.single_action_space.shape[0])
+        # size each measurement to about budget_s from a short probe
+        probe = {
+            "batched": vector_rate(batched, 3, batches),
+            "sync": vector_rate(sync, 2, batches),
+        }
+        steps = {k: max(3, int(budget_s * v / n)) for k, v in probe.items()}
+        best = {"batched": 0.0, "sync": 0.0}
+        for _ in range(rounds):
+            best["batched"] = max(best["batched"], vector_rate(batched, steps["batched"], batches))
+            best["sync"] = max(best["sync"], vector_rate(sync, steps["sync"], batches))
+        speedup = best["batched"] / best["sync"]
+        row = {
+            "num_envs": n,
+            "backend": batched.unwrapped.backend,
+            "batched_env_steps_per_s": best["batched"],
+            "sync_env_steps_per_s": best["sync"],
+            "speedup": speedup,
+        }
+        note = ""
+        if n == 1024:
+            note = (
+                f" {_verdict(best['batched'], TARGETS['vector_steps_per_s_1024'])[:-1]}; "
+                f"speedup {_verdict(speedup, TARGETS['vector_speedup_1024'])[1:]}"
+            )
+        print(
+            f"batched env N={n:<5} ({row['backend']:>6}) {best['batched']:>11.0f} env-steps/s   "
+            f"SyncVectorEnv {best['sync']:>9.0f}   x{speedup:.1f}{note}"
+        )
+        out[str(n)] = row
+        batched.close()
+        sync.close()
+    return out
+
+
+_MEMORY_CHILD = r"""
+import json, os, sys
+import numpy as np
+import gymnasium as gym
+import rov_gym
+from rov_gym.vector import PoseiBoTDepthVectorEnv
+
+def rss_mb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+def hwm_mb():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+before, hwm_before = rss_mb(), hwm_mb()
+env = PoseiBoTDepthVectorEnv(n)
+env.reset(seed=0)
+a = np.zeros((n, env.single_action_space.shape[0]), dtype=np.float32)
+for _ in range(steps):
+    env.step(a)
+print(json.dumps({"rss_after_imports_mb": before, "rss_after_mb": rss_mb(),
+                  "peak_before_mb": hwm_before, "peak_after_mb": hwm_mb()}))
+"""
+
+
+def bench_memory(n: int = 1024, steps: int = 1000) -> dict[str, Any]:
+    """RSS of the batched env in a fresh process, beyond the interpreter and its imports."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _MEMORY_CHILD, str(n), str(steps)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    m = json.loads(proc.stdout.strip().splitlines()[-1])
+    m["num_envs"], m["steps"] = n, steps
+    m["rss_delta_mb"] = m["rss_after_mb"] - m["rss_after_imports_mb"]
+    m["peak_delta_mb"] = m["peak_after_mb"] - m["peak_before_mb"]
+    print(
+        f"memory, batched env N={n}     {m['rss_delta_mb']:>8.1f} MB resident beyond the "
+        f"interpreter and imports ({m['rss_after_imports_mb']:.0f} MB) after {steps} steps, "
+        f"peak +{m['peak_delta_mb']:.1f} MB {_verdict(m['rss_delta_mb'], TARGETS['memory_mb_1024'], below=True)}"
+    )
+    return m
+
+
+_ROW = re.compile(
+    r"^(?P<label>\S.{0,43}?)\s+(?P<median>\d+\.\d)\s+(?P<p99>\d+\.\d)\s+(?P<flag>.+)$"
+)
+
+
+def bench_mpc(episodes: int, timeout: float) -> dict[str, Any]:
+    script = HERE / "mpc_speed.py"
+    if not script.exists():
+        print("MPC per-step time            not available (bench/mpc_speed.py is missing)")
+        return {"available": False}
+    try:
+        proc = subprocess.run(
+            [sys.executable, str(script), "--episodes", str(episodes)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
+    except subprocess.TimeoutExpired:
+        print(f"MPC per-step time            not available (timed out after {timeout:.0f} s)")
+        return {"available": False, "reason": "timeout"}
+    if proc.returncode != 0:
+        print("MPC per-step time            not available (bench/mpc_speed.py failed)")
+        return {"available": False, "reason": proc.stderr[-2000:]}
+    rows = {}
+    for line in proc.stdout.splitlines():
+        if not line.strip():
+            if rows:
+                break  # the table ends at the first blank line after it
+            continue
+        match = _ROW.match(line.rstrip())
+        if match:
+            rows[match["label"].strip()] = {
+                "median_us": float(match["median"]),
+                "p99_us": float(match["p99"]),
+                "check": match["flag"].strip(),
+            }
+    print("MPC per-step solve time (us, median / p99), bench/mpc_speed.py:")
+    for label, row in rows.items():
+        print(f"  {label:<44}{row['median_us']:>9.1f}{row['p99_us']:>9.1f}")
+    return {"available": True, "episodes": episodes, "rows": rows, "output": proc.stdout}
+
+
+def bench_leaderboard(timeout: float) -> dict[str, Any]:
+    exe = shutil.which("rov-leaderboard")
+    if exe is None:
+        print("default leaderboard          not available (no rov-leaderboard console script)")
+        return {"available": False}
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        try:
+            proc = subprocess.run(
+                [exe, "--no-progress", "--out", tmp],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+            )
+        except subprocess.TimeoutExpired:
+            print(f"default leaderboard          not available (over {timeout:.0f} s)")
+            return {"available": False, "reason": "timeout", "timeout_s": timeout}
+        wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        print(f"default leaderboard          not available (exit {proc.returncode})")
+        return {"available": False, "reason": proc.stderr[-2000:]}
+    print(f"default leaderboard          {wall:>8.1f} s wall (rov-leaderboard, default options)")
+    return {"available": True, "wall_s": wall}
+
+
+_PPO_CHILD = r"""
+import json, sys, time
+import torch
+torch.set_num_threads(1)
+import gymnasium as gym
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+import rov_gym
+from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+
+which, steps, n_envs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+if which == "ours-adapter":
+    env = PoseiBoTSB3VecEnv(n_envs)
+elif which == "ours-dummy":
+    env = DummyVecEnv([lambda: gym.make("PoseiBoT-Depth-v0")] * n_envs)
+else:
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * n_envs)
+env = VecMonitor(env)
+model = PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=10, seed=0, device="cpu")
+t = time.perf_counter()
+model.learn(steps)
+wall = time.perf_counter() - t
+print(json.dumps({"steps": model.num_timesteps, "wall_s": wall}))
+"""
+
+
+def bench_ppo(rounds: int, steps: int, n_envs: int) -> dict[str, Any]:
+    """PPO learn() steps/s, each run in a fresh process (one torch thread)."""
+    best = {"ours-adapter": 0.0, "ours-dummy": 0.0, "pendulum-dummy": 0.0}
+    for _ in range(rounds):
+        for which in best:
+            proc = subprocess.run(
+                [sys.executable, "-c", _PPO_CHILD, which, str(steps), str(n_envs)],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            best[which] = max(best[which], r["steps"] / r["wall_s"])
+    ratio = best["ours-adapter"] / best["pendulum-dummy"]
+    ratio_dummy = best["ours-dummy"] / best["pendulum-dummy"]
+    print(
+        f"PPO ({steps} steps, {n_envs} envs)     ours (SB3 adapter) {best['ours-adapter']:>7.0f} "
+        f"steps/s, ours (DummyVecEnv) {best['ours-dummy']:>7.0f}, Pendulum-v1 (DummyVecEnv) "
+        f"{best['pendulum-dummy']:>7.0f}   ratio {ratio:.2f} (DummyVecEnv {ratio_dummy:.2f}) "
+        f"{_verdict(ratio, TARGETS['ppo_ratio'])}"
+    )
+    return {
+        "steps": steps,
+        "n_envs": n_envs,
+        "settings": "MlpPolicy, n_steps=512, batch_size=64, n_epochs=10, VecMonitor, 1 torch thread",
+        "steps_per_s": best,
+        "ratio": ratio,
+        "ratio_dummy_vec_env": ratio_dummy,
+        "target_ratio": TARGETS["ppo_ratio"],
+    }
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write atomically: a temporary file in the same folder, then os.replace."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2, default=float)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", default=str(HERE / "results.json"), help="result file")
+    parser.add_argument(
+        "--only", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="sections to run"
+    )
+    parser.add_argument("--skip", nargs="+", choices=SECTIONS, default=[], help="sections to skip")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per figure")
+    parser.add_argument("--quick", action="store_true", help="short runs, to check the script")
+    parser.add_argument("--ppo-steps", type=int, default=4096)
+    parser.add_argument("--leaderboard-timeout", type=float, default=3600.0, help="s")
+    args = parser.parse_args(argv)
+    sections = [s for s in args.only if s not in args.skip]
+    quick = args.quick
+    rounds = 1 if quick else args.rounds
+    results: dict[str, Any] = {
+        "machine": {
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "gymnasium": gym.__version__,
+            "cpu_count": os.cpu_count(),
+            "load_average_at_start": os.getloadavg(),
+            "platform": platform.platform(),
+        },
+        "targets": TARGETS,
+    }
+    t0 = time.perf_counter()
+    if "single" in sections:
+        results["single"] = bench_single(rounds, 2000 if quick else 20000)
+    if "vector" in sections:
+        results["vector"] = bench_vector(rounds, 0.2 if quick else 1.5, [1, 64, 1024])
+    if "memory" in sections:
+        results["memory"] = bench_memory(1024, 100 if quick else 1000)
+    if "mpc" in sections:
+        results["mpc"] = bench_mpc(1, 120 if quick else 1800)
+    if "leaderboard" in sections:
+        results["leaderboard"] = bench_leaderboard(60 if quick else args.leaderboard_timeout)
+    if "ppo" in sections:
+        results["ppo"] = bench_ppo(rounds, 1024 if quick else args.ppo_steps, 4)
+    results["machine"]["load_average_at_end"] = os.getloadavg()
+    results["total_wall_s"] = time.perf_counter() - t0
+    write_json(Path(args.json), results)
+    print(f"results written to {args.json} ({results['total_wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
