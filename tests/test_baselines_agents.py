@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -36,14 +38,23 @@ def test_make_agent_names_and_errors() -> None:
         make_agent("mpc", env, solver="no-such-solver")
     with pytest.raises(ValueError, match="control_horizon"):
         make_agent("mpc", env, control_horizon=50)
+    stats = make_agent("mpc", env, solver="daqp").stats
+    stats.solves, stats.solve_times = 3, [1e-4, 2e-4, 3e-4]
+    assert stats["solve_time_median"] == pytest.approx(2e-4)
+    assert json.loads(json.dumps(stats.as_dict()))["solves"] == 3
+    stats.clear()
+    assert stats["solves"] == 0 and stats["solve_times"] == []
     with pytest.raises(ValueError, match="'daqp' only"):
         make_agent("mpc", env, solver="clarabel", interface="direct")
 
 
-@pytest.mark.parametrize("name", AGENT_NAMES)
-def test_constant_set_point_is_held_within_10_cm(name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "extra"),
+    [(n, {}) for n in AGENT_NAMES] + [("mpc", {"model": "depth-pitch", "solver": "daqp"})],
+)
+def test_constant_set_point_is_held_within_10_cm(name: str, extra: dict) -> None:
     env = gym.make("PoseiBoT-Depth-v0", trajectory=SET_POINT, episode_duration=20.0)
-    episode = run_episode(make_agent(name, env, **_fast(name)), env, seed=3)
+    episode = run_episode(make_agent(name, env, **{**_fast(name), **extra}), env, seed=3)
     assert not episode.terminated
     assert np.max(np.abs(episode.depth - 2.0)) < 0.1
     assert np.max(np.abs(np.degrees(episode.pitch))) < 2.0
