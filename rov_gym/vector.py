@@ -494,13 +494,19 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             if uniforms is not None:
                 rng.random(out=uniforms[i])
 
-    def _observe(self, idx: np.ndarray | slice) -> None:
-        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``)."""
+    def _observe(self, idx: np.ndarray | slice, skip: np.ndarray | None = None) -> None:
+        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``).
+
+        Sub-envs marked in ``skip`` (about to be reset) draw nothing from their
+        generators; what is computed for them is overwritten by their reset.
+        """
         s = self.sensor
         k = self._k[idx]
         j = k % _BLOCK
         rows = self._all[idx]
         fresh = j == 0
+        if skip is not None:
+            fresh &= ~skip
         if fresh.any():
             self._refill(rows[fresh])
         # this step's draws of each sub-env, as contiguous rows (draw, sub-env)
@@ -559,6 +565,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         out = self._obs
         n_act = self._n_act
+        if skip is not None:  # a finished sub-env stepped past the episode is overwritten
+            k = np.minimum(k, self.n_steps)
         if isinstance(idx, slice):
             out[:, :10] = obs.T
             out[:, 10 : 10 + n_act] = self._last_action.T
@@ -751,7 +759,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             new[:, nonfinite] = old[:, nonfinite]  # keep the last finite state
         self._state = new
         z, theta = new[2], new[4]
-        err = z - self.reference[k]
+        # (sub-envs being reset stepped once past their end: their numbers are discarded)
+        err = z - self.reference[np.minimum(k, self.n_steps)]
         th = theta * _DEG
         t2 = thrust[0] * thrust[0]
         t2 += thrust[1] * thrust[1]
@@ -772,12 +781,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         if self.max_episode_steps is not None:
             truncated |= k >= self.max_episode_steps
 
-        if resetting.any():
-            stepped = np.flatnonzero(~resetting)
-            if len(stepped):
-                self._observe(stepped)
-        else:
-            self._observe(slice(None))
+        self._observe(slice(None), resetting if resetting.any() else None)
         reasons = None
         if terminated.any():
             reasons = np.full(n, None, dtype=object)

@@ -99,7 +99,7 @@ def test_batched_equals_single_env(scenario):
 def test_batched_equals_single_env_over_episodes(seed):
     # short episodes: truncations and terminations, sub-envs out of phase, a new draw
     # block every 64 observations
-    kwargs = {"episode_duration": 3.0, "sensor": {"dropout_rate": 0.3}}
+    kwargs = {"episode_duration": 3.0, "sensor": {"dropout_rate": 0.3}, "preview_steps": 0}
     assert run_against_single(kwargs, n=4, seed=seed, steps=160, backend="numpy") >= 8
 
 
