@@ -494,19 +494,13 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             if uniforms is not None:
                 rng.random(out=uniforms[i])
 
-    def _observe(self, idx: np.ndarray | slice, skip: np.ndarray | None = None) -> None:
-        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``).
-
-        Sub-envs marked in ``skip`` (about to be reset) draw nothing from their
-        generators; what is computed for them is overwritten by their reset.
-        """
+    def _observe(self, idx: np.ndarray | slice) -> None:
+        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``)."""
         s = self.sensor
         k = self._k[idx]
         j = k % _BLOCK
         rows = self._all[idx]
         fresh = j == 0
-        if skip is not None:
-            fresh &= ~skip
         if fresh.any():
             self._refill(rows[fresh])
         # this step's draws of each sub-env, as contiguous rows (draw, sub-env)
@@ -565,8 +559,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         out = self._obs
         n_act = self._n_act
-        if skip is not None:  # a finished sub-env stepped past the episode is overwritten
-            k = np.minimum(k, self.n_steps)
         if isinstance(idx, slice):
             out[:, :10] = obs.T
             out[:, 10 : 10 + n_act] = self._last_action.T
@@ -591,8 +583,13 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return v
 
     # -------------------------------------------------------------------- reset
-    def _reset_envs(self, idx: np.ndarray, seeds: Sequence[int | None] | None) -> None:
-        """Reset the sub-envs ``idx`` (``env.reset``), drawing from each one's generator."""
+    def _reset_envs(
+        self, idx: np.ndarray, seeds: Sequence[int | None] | None, observe: bool = True
+    ) -> None:
+        """Reset the sub-envs ``idx`` (``env.reset``), drawing from each one's generator.
+
+        With ``observe=False`` the caller observes them later (in its own full pass).
+        """
         m = len(idx)
         u = np.empty((3, m))
         rand = np.empty((len(self._rand_keys), m))
@@ -638,7 +635,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             d, self.sensor.depth_resolution, self.sensor.max_depth
         )
         self._last_action[:, idx] = 0.0
-        self._observe(idx)
+        if observe:
+            self._observe(idx)
 
     def reset(
         self,
@@ -781,7 +779,9 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         if self.max_episode_steps is not None:
             truncated |= k >= self.max_episode_steps
 
-        self._observe(slice(None), resetting if resetting.any() else None)
+        if resetting.any():  # next-step autoreset: their first observation in the same pass
+            self._reset_envs(np.flatnonzero(resetting), None, observe=False)
+        self._observe(slice(None))
         reasons = None
         if terminated.any():
             reasons = np.full(n, None, dtype=object)
@@ -793,7 +793,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         if mode == AutoresetMode.NEXT_STEP:
             if resetting.any():
                 ridx = np.flatnonzero(resetting)
-                self._reset_envs(ridx, None)
                 reward[ridx] = 0.0
                 terminated[ridx] = False
                 truncated[ridx] = False
