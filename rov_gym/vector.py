@@ -326,6 +326,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._done = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
         self._trig = np.zeros((2, 3, n))  # cos, sin of phi, theta, psi
+        self._trig_obs = np.zeros((2, 3, n))  # the same, of the state last observed
+        self._trig_valid = False
+        # each sensor's |x|, |y|, |z| and signs: products shared between sensors
+        self._sensor_plan = [
+            tuple((abs(v), v < 0.0) for v in pos) for pos in self.sensor.depth_positions
+        ]
         self._k_buffers = [np.zeros((12, n)) for _ in range(5)]  # RK4 k1..k4, stage state
         self._obs64 = np.zeros((10, n))  # instrument readings before the float32 cast
         self._needs_reset = True
@@ -355,7 +361,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
 
     # ------------------------------------------------------------------ physics
     def _derivative(
-        self, s: np.ndarray, tau: Sequence, cur: np.ndarray | None, out: np.ndarray
+        self,
+        s: np.ndarray,
+        tau: Sequence,
+        cur: np.ndarray | None,
+        out: np.ndarray,
+        trig: np.ndarray | None = None,
     ) -> np.ndarray:
         """d/dt of the (12, N) state ``s`` under forces ``tau`` (6 rows), into ``out``.
 
@@ -365,9 +376,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         constants keep every numpy call on its fast path.
         """
         c = self._pc
-        trig = self._trig
-        np.cos(s[3:6], out=trig[0])
-        np.sin(s[3:6], out=trig[1])
+        if trig is None:  # else cos and sin of s[3:6], already computed
+            trig = self._trig
+            np.cos(s[3:6], out=trig[0])
+            np.sin(s[3:6], out=trig[1])
         cf, ct, cp = trig[0]
         sf, st, sp = trig[1]
         u, v, w, p, q, r = s[6], s[7], s[8], s[9], s[10], s[11]
@@ -464,9 +476,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 for tc, dt in zip(tau_c, dtau, strict=True)
             ]
 
+        trig = self._trig_obs if self._trig_valid else None  # of s, from the last observation
+        self._trig_valid = False
         for e0, e1, e2 in self._decay:
             tau1 = taus(e1)
-            f(s, taus(e0), cur, k1)
+            f(s, taus(e0), cur, k1, trig)
+            trig = None
             np.multiply(k1, hh, out=stage)
             stage += s
             f(stage, tau1, cur, k2)
@@ -513,14 +528,39 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         state = self._state[:, idx]
         m = state.shape[1]
         z = state[2]
-        cf, sf = np.cos(state[3]), np.sin(state[3])
-        ct, st = np.cos(state[4]), np.sin(state[4])
+        # cos and sin of the attitude, kept for the next step's first RK4 stage
+        if isinstance(idx, slice):
+            trig = self._trig_obs
+            np.cos(state[3:6], out=trig[0])
+            np.sin(state[3:6], out=trig[1])
+            self._trig_valid = True
+        else:
+            trig = np.empty((2, 3, m))
+            np.cos(state[3:6], out=trig[0])
+            np.sin(state[3:6], out=trig[1])
+            self._trig_obs[:, :, idx] = trig
+        cf, ct, sf, st = trig[0, 0], trig[0, 1], trig[1, 0], trig[1, 1]
         # sensors.DepthSensorArray.read: four readings, faults, median-of-four fusion
-        a, b, c = -st, ct * sf, ct * cf
+        coefficients = (-st, ct * sf, ct * cf)  # a, b, c
         sd, bias = s.depth_noise_std, s.depth_bias
         d = np.empty((4, m))
-        for i, (x, y, zz) in enumerate(s.depth_positions):
-            np.add(z + a * x + b * y + c * zz + bias, sd * noise[i], out=d[i])
+        products: dict = {}
+        for i, sensor in enumerate(self._sensor_plan):
+            t = z
+            for axis, (size, negative) in enumerate(sensor):
+                # a * x for x = -|x| is -(a |x|) exactly: one product per distinct |x|
+                p = products.get((axis, size))
+                if p is None:
+                    p = products[axis, size] = coefficients[axis] * size
+                if axis == 0:
+                    t = z - p if negative else z + p
+                elif negative:
+                    t -= p
+                else:
+                    t += p
+            if bias:
+                t += bias
+            np.add(t, sd * noise[i], out=d[i])
         top, res = s.max_depth, s.depth_resolution
         self._quantise(d, res, top)
         if self._faulty:
@@ -531,8 +571,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 u[0:4] < drop, self._last_readings[:, idx], np.where(u[0:4] < bad, corrupt, d)
             )
         self._last_readings[:, idx] = d
-        for i, (_, _, zz) in enumerate(s.depth_positions):
-            d[i] -= zz
+        offsets = [p[2] for p in s.depth_positions]
+        if len(set(offsets)) == 1:
+            d -= offsets[0]
+        else:
+            for i, zz in enumerate(offsets):
+                d[i] -= zz
         lo = np.maximum(np.minimum(d[0], d[1]), np.minimum(d[2], d[3]))
         hi = np.minimum(np.maximum(d[0], d[1]), np.maximum(d[2], d[3]))
         obs = self._obs64[:, :m] if m == self.num_envs else np.empty((10, m))
