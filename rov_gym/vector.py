@@ -482,14 +482,15 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             tau1 = taus(e1)
             f(s, taus(e0), cur, k1, trig)
             trig = None
-            np.multiply(k1, hh, out=stage)
-            stage += s
+            # stage states: the derivative reads rows 3-11 only (attitude and velocities)
+            np.multiply(k1[3:], hh, out=stage[3:])
+            stage[3:] += s[3:]
             f(stage, tau1, cur, k2)
-            np.multiply(k2, hh, out=stage)
-            stage += s
+            np.multiply(k2[3:], hh, out=stage[3:])
+            stage[3:] += s[3:]
             f(stage, tau1, cur, k3)
-            np.multiply(k3, h, out=stage)
-            stage += s
+            np.multiply(k3[3:], h, out=stage[3:])
+            stage[3:] += s[3:]
             f(stage, taus(e2), cur, k4)
             k2 += k3
             k2 *= 2.0
@@ -793,10 +794,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         thrust += command
         self._k += 1
         k = self._k
-        total = new[0].copy()
-        for row in new[1:]:
-            total += row  # sequential, as sum() of the single env
-        nonfinite = ~np.isfinite(total)
+        # the single env's test: sum(state) not finite (rows added one after another)
+        nonfinite = ~np.isfinite(np.add.reduce(new, axis=0))
         if nonfinite.any():
             new[:, nonfinite] = old[:, nonfinite]  # keep the last finite state
         self._state = new
