@@ -35,6 +35,7 @@ SCENARIOS = {
     },
     "actuation delay": {"actuation_delay": 0.3},
     "all thrusters, substeps": {"action_mode": "all", "substeps": 2, "preview_steps": 3},
+    "non-finite state": {"vehicle": {"thrust_limit": 1e150}, "action_mode": "all"},
 }
 
 
