@@ -111,7 +111,7 @@ def _dir_label(path: Path, taken: dict) -> str:
 def _load_dir_agent(path: str) -> Any:
     """``train.agent_io.load_agent(path)`` with its failures sorted into refused or unavailable."""
     if not Path(path).is_dir():
-        raise AgentUnavailable(f"agent directory {path} not found")
+        raise AgentUnavailable(f"agent directory {_display_path(path)} not found")
     try:
         from train.agent_io import load_agent
     except ImportError as e:
