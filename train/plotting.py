@@ -13,9 +13,9 @@ def plot_learning_curve(
     history: Sequence[Mapping[str, Any]],
     path: str | os.PathLike,
     title: str = "",
-    baselines: Mapping[str, float] | None = None,
+    baselines: Mapping[str, Mapping[str, float]] | None = None,
 ) -> Path:
-    """Plot mean evaluation return and depth MSE against timesteps and write ``path`` (PNG).
+    """Plot the negated mean evaluation return and the depth MSE against timesteps and write ``path`` (PNG).
 
     Parameters
     ----------
@@ -26,7 +26,8 @@ def plot_learning_curve(
     title
         Figure title.
     baselines
-        Optional depth MSE (m^2) of other agents, drawn as horizontal lines.
+        Optional figures of other agents on the same seeds, by name
+        (``{"PD": {"mean_return": ..., "depth_mse": ...}}``), drawn as horizontal lines.
     """
     import matplotlib
 
@@ -36,19 +37,25 @@ def plot_learning_curve(
     path = Path(path)
     steps = [r["timesteps"] for r in history]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
-    ax1.plot(steps, [r["mean_return"] for r in history], marker="o", ms=3)
-    ax1.set_ylabel("mean evaluation return")
-    ax1.set_yscale("symlog")
-    ax1.grid(True, alpha=0.3)
+    styles = ("--", ":", "-.")
+    # returns are costs here (always negative): their magnitude on a log axis reads best
+    ax1.plot(steps, [-r["mean_return"] for r in history], marker="o", ms=3, label="agent")
     ax2.plot(steps, [r["depth_mse"] for r in history], marker="o", ms=3, label="agent")
-    for name, value in (baselines or {}).items():
-        ax2.axhline(value, linestyle="--", linewidth=1, label=name, color="gray")
+    for i, (name, figures) in enumerate((baselines or {}).items()):
+        style = {"linestyle": styles[i % len(styles)], "linewidth": 1, "color": "gray"}
+        if "mean_return" in figures:
+            ax1.axhline(-figures["mean_return"], label=name, **style)
+        if "depth_mse" in figures:
+            ax2.axhline(figures["depth_mse"], label=name, **style)
+    ax1.set_ylabel("-(mean evaluation return)")
+    ax1.set_yscale("log")
+    ax1.grid(True, alpha=0.3)
     ax2.set_yscale("log")
     ax2.set_ylabel("depth MSE (m$^2$)")
     ax2.set_xlabel("environment steps")
     ax2.grid(True, alpha=0.3)
     if baselines:
-        ax2.legend()
+        ax2.legend(fontsize="small")
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -56,6 +63,7 @@ def plot_learning_curve(
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600
         os.replace(tmp, path)
     finally:
         plt.close(fig)
