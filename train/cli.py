@@ -173,6 +173,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
             else Path(args.resume if ckpt != args.resume else ckpt.parent.parent)
         )
         timesteps = args.timesteps or saved["timesteps"]
+        hp["n_timesteps"] = timesteps
         done = read_checkpoint_config(ckpt)["num_timesteps"]
         if timesteps <= done:
             raise TrainingError(
@@ -196,6 +197,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         timesteps = args.timesteps or hp.get("n_timesteps")
         if not isinstance(timesteps, int) or timesteps <= 0:
             raise TrainingError(f"timesteps must be a positive integer, got {timesteps!r}")
+        hp["n_timesteps"] = timesteps  # what the run is asked for, recorded with the agent
         out = args.out
         _check_env(env_id, env_kwargs)
     config = TrainConfig(
