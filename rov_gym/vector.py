@@ -254,7 +254,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         high = np.array(bound + [self.pool_depth] * p1)
         low = -high
         low[0], low[10 + n_act :] = -1.0, 0.0
-        self._obs_low, self._obs_high = low[:10, None], high[:10, None]  # instruments
+        # saturation of the instruments (rows of the reading block, bounds)
+        self._saturation = [
+            (slice(0, 1), float(low[0]), float(high[0])),
+            (slice(4, 7), float(low[4]), float(high[4])),
+            (slice(7, 10), float(low[7]), float(high[7])),
+        ]
         # reference windows: row k is what the observation shows at step k
         windows = np.lib.stride_tricks.sliding_window_view(self.reference, p1)
         self._ref_windows32 = windows.astype(np.float32)
@@ -601,13 +606,20 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         for i in range(3):
             np.add(state[6 + i], sv * noise[7 + i], out=obs[4 + i])
             np.add(state[9 + i], sr * noise[10 + i], out=obs[7 + i])
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        # instruments saturate at the space's bounds (wrapped angles are within theirs)
+        for rows_, low, high in self._saturation:
+            np.maximum(obs[rows_], low, out=obs[rows_])
+            np.minimum(obs[rows_], high, out=obs[rows_])
         out = self._obs
         n_act = self._n_act
         if isinstance(idx, slice):
             out[:, :10] = obs.T
             out[:, 10 : 10 + n_act] = self._last_action.T
-            out[:, 10 + n_act :] = self._ref_windows32[k]
+            k0 = int(k[0])
+            if (k == k0).all():  # sub-envs in step: one row of the preview for all
+                out[:, 10 + n_act :] = self._ref_windows32[k0]
+            else:
+                out[:, 10 + n_act :] = self._ref_windows32[k]
         else:
             block = np.empty((m, self._n_obs), dtype=np.float32)
             block[:, :10] = obs.T

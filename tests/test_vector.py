@@ -35,6 +35,11 @@ SCENARIOS = {
     },
     "actuation delay": {"actuation_delay": 0.3},
     "all thrusters, substeps": {"action_mode": "all", "substeps": 2, "preview_steps": 3},
+    "saturated depth reading": {
+        "pool_depth": 8.0,
+        "sensor": {"max_depth": 8.0},
+        "trajectory": {"start_depth": 6.5, "end_depth": 7.0},
+    },
     "non-finite state": {"vehicle": {"thrust_limit": 1e150}, "action_mode": "all"},
 }
 
