@@ -5,7 +5,8 @@ It prints, and writes as JSON (default ``bench/results.json``):
 
 - single env steps/s through ``gym.make`` against Pendulum-v1 (``bench/env_speed.py``);
 - batched env-steps/s (:mod:`rov_gym.vector`) at N = 1, 64, 1024 against
-  ``SyncVectorEnv`` of the single env at the same N;
+  ``SyncVectorEnv`` of the single env at the same N, under the fixed zero action of
+  ``bench/env_speed.py``, and at N = 1024 under random commands (frequent autoresets);
 - resident memory of the batched env at N = 1024 (a fresh process: RSS after the
   imports, then after construction and 1000 steps);
 - MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
@@ -57,10 +58,11 @@ def _verdict(value: float, target: float, below: bool = False) -> str:
     return f"(target {'<=' if below else '>='} {target:g}: {'met' if ok else 'NOT met'})"
 
 
-def _action_batches(n: int, n_act: int, count: int = 16, seed: int = 0) -> np.ndarray:
-    """A fixed cycle of random action batches (drawn once, outside the timed loop)."""
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-0.3, 0.3, (count, n, n_act)).astype(np.float32)
+def _action_batches(n: int, n_act: int, spread: float, count: int = 16) -> np.ndarray:
+    """A fixed cycle of action batches, uniform in [-spread, spread] (drawn once, outside
+    the timed loop); spread 0 is the fixed zero action of ``bench/env_speed.py``."""
+    rng = np.random.default_rng(0)
+    return rng.uniform(-spread, spread, (count, n, n_act)).astype(np.float32)
 
 
 def vector_rate(envs: gym.vector.VectorEnv, steps: int, batches: np.ndarray) -> float:
@@ -90,12 +92,15 @@ def bench_single(rounds: int, steps: int) -> dict[str, Any]:
     return {"steps_per_s": best, "ratio": ratio, "target_ratio": TARGETS["single_ratio"]}
 
 
-def bench_vector(rounds: int, budget_s: float, sizes: list[int]) -> dict[str, Any]:
+def bench_vector(
+    rounds: int, budget_s: float, sizes: list[int], spread: float = 0.0
+) -> dict[str, Any]:
+    """Batched env against SyncVectorEnv at each N, the same actions for both."""
     out: dict[str, Any] = {}
     for n in sizes:
         batched = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
         sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
-        batches = _action_batches(n, batched.single_action_space.shape[0])
+        batches = _action_batches(n, batched.single_action_space.shape[0], spread)
         # size each measurement to about budget_s from a short probe
         probe = {
             "batched": vector_rate(batched, 3, batches),
@@ -109,19 +114,21 @@ def bench_vector(rounds: int, budget_s: float, sizes: list[int]) -> dict[str, An
         speedup = best["batched"] / best["sync"]
         row = {
             "num_envs": n,
+            "actions": "zero" if spread == 0.0 else f"uniform in +-{spread}",
             "backend": batched.unwrapped.backend,
             "batched_env_steps_per_s": best["batched"],
             "sync_env_steps_per_s": best["sync"],
             "speedup": speedup,
         }
         note = ""
-        if n == 1024:
+        if n == 1024 and spread == 0.0:
             note = (
                 f" {_verdict(best['batched'], TARGETS['vector_steps_per_s_1024'])[:-1]}; "
                 f"speedup {_verdict(speedup, TARGETS['vector_speedup_1024'])[1:]}"
             )
+        label = f"N={n}" + ("" if spread == 0.0 else f", actions +-{spread}")
         print(
-            f"batched env N={n:<5} ({row['backend']:>6}) {best['batched']:>11.0f} env-steps/s   "
+            f"batched env {label:<17} ({row['backend']}) {best['batched']:>9.0f} env-steps/s   "
             f"SyncVectorEnv {best['sync']:>9.0f}   x{speedup:.1f}{note}"
         )
         out[str(n)] = row
@@ -345,7 +352,10 @@ def main(argv: list[str] | None = None) -> int:
     if "single" in sections:
         results["single"] = bench_single(rounds, 2000 if quick else 20000)
     if "vector" in sections:
-        results["vector"] = bench_vector(rounds, 0.2 if quick else 1.5, [1, 64, 1024])
+        budget = 0.2 if quick else 1.5
+        results["vector"] = bench_vector(rounds, budget, [1, 64, 1024])
+        # random commands: vehicles leave the pool often, autoresets every step
+        results["vector_random_actions"] = bench_vector(rounds, budget, [1024], spread=0.3)
     if "memory" in sections:
         results["memory"] = bench_memory(1024, 100 if quick else 1000)
     if "mpc" in sections:
