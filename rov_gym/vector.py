@@ -147,6 +147,11 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         Optional step limit as ``gym.make(..., max_episode_steps=...)`` adds with
         ``TimeLimit`` (truncation after that many steps); ``None``: the env's own
         ``episode_duration`` alone.
+    backend:
+        ``"numpy"``: all sub-envs as numpy rows over the batch; ``"scalar"``: one after
+        another in Python floats (the single env's own code); ``"auto"`` (default):
+        ``"scalar"`` below :data:`SCALAR_BELOW` sub-envs, where numpy's per-call cost
+        outweighs the arithmetic, else ``"numpy"``. Both give the same numbers.
     **kwargs:
         Every keyword argument of :class:`~rov_gym.env.PoseiBoTDepthEnv`
         (``render_mode`` included), validated by it.

@@ -294,3 +294,21 @@ def test_sb3_ppo_learns_on_the_adapter():
     assert model.num_timesteps == 256
     action, _ = model.predict(env.reset(), deterministic=True)
     assert action.shape == (4, 2)
+
+
+def test_render_draws_each_sub_env_as_the_single_env():
+    pytest.importorskip("PIL")
+    venv = PoseiBoTDepthVectorEnv(2, backend="numpy", render_mode="rgb_array")
+    singles = [PoseiBoTDepthEnv(render_mode="rgb_array") for _ in range(2)]
+    venv.reset(seed=3)
+    for i, env in enumerate(singles):
+        env.reset(seed=3 + i)
+    a = np.array([[0.3, -0.2], [-0.5, 0.1]], dtype=np.float32)
+    venv.step(a)
+    for i, env in enumerate(singles):
+        env.step(a[i])
+    frames = venv.render()
+    assert len(frames) == 2 and not np.array_equal(frames[0], frames[1])
+    for frame, env in zip(frames, singles):
+        assert np.array_equal(frame, env.render())
+    venv.close()
