@@ -29,7 +29,7 @@ FORMATS = ("md", "csv", "json", "plots")
 #: Significant digits kept in JSON and CSV.
 DIGITS = 10
 #: Width of a timing column in the tables, fixed so that the clock changes no other byte.
-TIMING_WIDTH = 14
+TIMING_WIDTH = 19
 
 #: (metric, column title) of the tables, in order.
 COLUMNS = (
