@@ -65,6 +65,16 @@ BACKENDS = ("auto", "numpy", "scalar")
 SCALAR_BELOW = 16
 
 
+def _lead(tau: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``tau - x + y`` of the derivative, with ``y - x`` where ``tau`` is the exact zero 0.0."""
+    if tau.__class__ is float and tau == 0.0:
+        y -= x  # y is a temporary of the caller's
+        return y
+    t = tau - x
+    t += y
+    return t
+
+
 class _PlantConstants:
     """Model constants of :func:`rov_gym.simulator.make_derivative` for M plants at once.
 
@@ -112,6 +122,10 @@ class _PlantConstants:
             check_range("thrust_gain", g, low=0.0, low_inclusive=False, high=10.0)
         lm = np.asarray(vehicle.thrust_map)
         self.lmap = [[lm[i, k] * self.gain for k in range(4)] for i in range(6)]
+        # restoring-moment terms to keep (a zero coordinate makes them exact zeros)
+        self.has_xbb, self.has_ybb, self.has_zbb = (
+            bool(np.any(v != 0.0)) for v in (self.xbb, self.ybb, self.zbb)
+        )
 
     def scalars(self) -> _PlantConstants:
         """This table of one plant with every constant a Python float."""
@@ -419,19 +433,29 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         h1 = c.j11 * p + c.j12 * q + c.j13 * r
         h2 = c.j21 * p + c.j22 * q + c.j23 * r
         h3 = c.j31 * p + c.j32 * q + c.j33 * r
+        # tau_i - x + y, where a structurally zero tau_i (the float 0.0) gives y - x: the
+        # same number (0 - x + y == y - x in IEEE arithmetic, up to the sign of a zero)
+        f4 = _lead(tau[3], q * h3, r * h2)
+        f4 -= c.zy * vr * wr
+        f4 -= (c.dl4 + c.dq4 * np.abs(p)) * p
+        f5 = _lead(tau[4], r * h1, p * h3)
+        f5 -= c.xz * ur * wr
+        f5 -= (c.dl5 + c.dq5 * np.abs(q)) * q
+        f6 = _lead(tau[5], p * h2, q * h1)
+        f6 -= c.yx * ur * vr
+        f6 -= (c.dl6 + c.dq6 * np.abs(r)) * r
+        # restoring moments; a centre of buoyancy coordinate of exactly 0 adds exact zeros
         xbb, ybb, zbb = c.xbb, c.ybb, c.zbb
-        f4 = (
-            tau[3] - q * h3 + r * h2 - c.zy * vr * wr - (c.dl4 + c.dq4 * np.abs(p)) * p
-            - ybb * a33 + zbb * a32
-        )  # fmt: skip
-        f5 = (
-            tau[4] - r * h1 + p * h3 - c.xz * ur * wr - (c.dl5 + c.dq5 * np.abs(q)) * q
-            + zbb * st + xbb * a33
-        )  # fmt: skip
-        f6 = (
-            tau[5] - p * h2 + q * h1 - c.yx * ur * vr - (c.dl6 + c.dq6 * np.abs(r)) * r
-            - xbb * a32 - ybb * st
-        )  # fmt: skip
+        if c.has_ybb:
+            f4 -= ybb * a33
+        if c.has_zbb:
+            f4 += zbb * a32
+            f5 += zbb * st
+        if c.has_xbb:
+            f5 += xbb * a33
+            f6 -= xbb * a32
+        if c.has_ybb:
+            f6 -= ybb * st
         wmb = c.wmb
         add, mul, sub = np.add, np.multiply, np.subtract
         add(a11 * u + a12 * v, a13 * w, out=out[0])
@@ -440,11 +464,17 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         add(p, qs * st * ict, out=out[3])
         sub(q * cf, r * sf, out=out[4])
         mul(qs, ict, out=out[5])
-        g = tau[0] - q * k3 + r * k2 - (c.dl1 + c.dq1 * np.abs(ur)) * ur - wmb * st
+        g = _lead(tau[0], q * k3, r * k2)
+        g -= (c.dl1 + c.dq1 * np.abs(ur)) * ur
+        g -= wmb * st
         mul(g, c.im1, out=out[6])
-        g = tau[1] - r * k1 + p * k3 - (c.dl2 + c.dq2 * np.abs(vr)) * vr + wmb * a32
+        g = _lead(tau[1], r * k1, p * k3)
+        g -= (c.dl2 + c.dq2 * np.abs(vr)) * vr
+        g += wmb * a32
         mul(g, c.im2, out=out[7])
-        g = tau[2] - p * k2 + q * k1 - (c.dl3 + c.dq3 * np.abs(wr)) * wr + wmb * a33
+        g = _lead(tau[2], p * k2, q * k1)
+        g -= (c.dl3 + c.dq3 * np.abs(wr)) * wr
+        g += wmb * a33
         mul(g, c.im3, out=out[8])
         add(c.r11 * f4 + c.r12 * f5, c.r13 * f6, out=out[9])
         add(c.r21 * f4 + c.r22 * f5, c.r23 * f6, out=out[10])

@@ -19,7 +19,10 @@ SCENARIOS = {
             "gauss_markov_time": 5,
         }
     },
-    "constant current": {"current": {"velocity": [0.0, 0.2, 0.0]}},
+    "constant current, offset buoyancy": {
+        "current": {"velocity": [0.0, 0.2, 0.0]},
+        "vehicle": {"center_of_buoyancy": [0.01, -0.005, -0.02]},
+    },
     "mismatch": {
         "mismatch": {
             "added_mass": 1.3,
