@@ -410,14 +410,20 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         stcf = st * cf
         stsf = st * sf
         a11 = cp * ct
-        a12 = cp * stsf - sp * cf
-        a13 = sp * sf + cp * stcf
+        # (accumulating in place: the same sums, one temporary less each)
+        a12 = cp * stsf
+        a12 -= sp * cf
+        a13 = sp * sf
+        a13 += cp * stcf
         a21 = sp * ct
-        a22 = cp * cf + sp * stsf
-        a23 = sp * stcf - cp * sf
+        a22 = cp * cf
+        a22 += sp * stsf
+        a23 = sp * stcf
+        a23 -= cp * sf
         a32 = ct * sf
         a33 = ct * cf
-        qs = q * sf + r * cf
+        qs = q * sf
+        qs += r * cf
         ict = 1.0 / ct
         if cur is None:
             ur, vr, wr = u, v, w
@@ -427,12 +433,21 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             vr = v - (a12 * cn + a22 * ce + a32 * cd)
             wr = w - (a13 * cn + a23 * ce + a33 * cd)
         m, xa, ya, za = c.mass, c.xa, c.ya, c.za
-        k1 = m * u + xa * ur
-        k2 = m * v + ya * vr
-        k3 = m * w + za * wr
-        h1 = c.j11 * p + c.j12 * q + c.j13 * r
-        h2 = c.j21 * p + c.j22 * q + c.j23 * r
-        h3 = c.j31 * p + c.j32 * q + c.j33 * r
+        k1 = m * u
+        k1 += xa * ur
+        k2 = m * v
+        k2 += ya * vr
+        k3 = m * w
+        k3 += za * wr
+        h1 = c.j11 * p
+        h1 += c.j12 * q
+        h1 += c.j13 * r
+        h2 = c.j21 * p
+        h2 += c.j22 * q
+        h2 += c.j23 * r
+        h3 = c.j31 * p
+        h3 += c.j32 * q
+        h3 += c.j33 * r
         # tau_i - x + y, where a structurally zero tau_i (the float 0.0) gives y - x: the
         # same number (0 - x + y == y - x in IEEE arithmetic, up to the sign of a zero)
         f4 = _lead(tau[3], q * h3, r * h2)
@@ -458,9 +473,15 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             f6 -= ybb * st
         wmb = c.wmb
         add, mul, sub = np.add, np.multiply, np.subtract
-        add(a11 * u + a12 * v, a13 * w, out=out[0])
-        add(a21 * u + a22 * v, a23 * w, out=out[1])
-        sub(a32 * v + a33 * w, st * u, out=out[2])
+        mul(a11, u, out=out[0])
+        out[0] += a12 * v
+        out[0] += a13 * w
+        mul(a21, u, out=out[1])
+        out[1] += a22 * v
+        out[1] += a23 * w
+        mul(a32, v, out=out[2])
+        out[2] += a33 * w
+        out[2] -= st * u
         add(p, qs * st * ict, out=out[3])
         sub(q * cf, r * sf, out=out[4])
         mul(qs, ict, out=out[5])
@@ -476,9 +497,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         g -= (c.dl3 + c.dq3 * np.abs(wr)) * wr
         g += wmb * a33
         mul(g, c.im3, out=out[8])
-        add(c.r11 * f4 + c.r12 * f5, c.r13 * f6, out=out[9])
-        add(c.r21 * f4 + c.r22 * f5, c.r23 * f6, out=out[10])
-        add(c.r31 * f4 + c.r32 * f5, c.r33 * f6, out=out[11])
+        for row, (r1, r2, r3) in enumerate(
+            ((c.r11, c.r12, c.r13), (c.r21, c.r22, c.r23), (c.r31, c.r32, c.r33)), start=9
+        ):
+            mul(r1, f4, out=out[row])
+            out[row] += r2 * f5
+            out[row] += r3 * f6
         return out
 
     def _force(self, thrust: np.ndarray) -> list:
