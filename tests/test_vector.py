@@ -213,6 +213,9 @@ def test_bad_actions_raise_value_error(backend):
     assert obs[0, 10] == 1.0 and obs[2, 11] == -1.0
 
 
+# Gymnasium 1.4 has no checker for a VectorEnv (gymnasium.utils.env_checker.check_env takes
+# a single Env, which tests/test_env.py runs): the tests above compare against
+# SyncVectorEnv, the one below checks spaces, dtypes and the reset-before-step rule.
 def test_spaces_contain_what_the_env_returns():
     venv = PoseiBoTDepthVectorEnv(8, sensor={"corrupt_rate": 0.2})
     obs, _ = venv.reset(seed=0)
