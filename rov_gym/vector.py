@@ -12,7 +12,8 @@ Equivalence with the single env
 -------------------------------
 Sub-env ``i`` of a batch reset with ``seed=s`` is the single env reset with
 ``seed=s + i`` (the convention of ``SyncVectorEnv``): the same observations,
-rewards, flags and info values, bit for bit. Three things make that hold:
+rewards, flags and info values, bit for bit (up to the sign of an exact zero, where
+a term that is exactly zero is left out). Three things make that hold:
 
 - every sub-env owns its ``np.random.Generator`` and consumes it exactly as the
   single env consumes ``np_random`` (reset draws, domain randomization, the
