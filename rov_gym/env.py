@@ -455,7 +455,11 @@ class PoseiBoTDepthEnv(gym.Env):
         self._current_now = (v[0] + g[0], v[1] + g[1], v[2] + g[2])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64)
+        a = (
+            action
+            if type(action) is np.ndarray and action.dtype.kind == "f"
+            else np.asarray(action, dtype=np.float64)
+        )
         if a.shape != self._action_shape:
             raise ValueError(
                 f"action must have shape {self.action_space.shape} ({self.action_mode!r} mode: "

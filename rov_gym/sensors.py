@@ -140,8 +140,13 @@ def sensor_depths(
 
 def fuse_depth(readings: Sequence[float], offsets: Sequence[float]) -> float:
     """CG depth from four readings: remove mounting offsets, average the two middle values."""
-    d = sorted(r - o for r, o in zip(readings, offsets))
-    return 0.5 * (d[1] + d[2])
+    r0, r1, r2, r3 = readings
+    o0, o1, o2, o3 = offsets
+    a, b, c, d = r0 - o0, r1 - o1, r2 - o2, r3 - o3
+    lo1, hi1 = (a, b) if a <= b else (b, a)
+    lo2, hi2 = (c, d) if c <= d else (d, c)
+    # the two middle order statistics of four: the larger low and the smaller high
+    return 0.5 * ((lo1 if lo1 >= lo2 else lo2) + (hi1 if hi1 <= hi2 else hi2))
 
 
 class DepthSensorArray:

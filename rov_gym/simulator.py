@@ -221,8 +221,26 @@ _ZERO12 = (0.0,) * 12
 def _rk4_sum(
     s: Sequence, h6: float, k1: Sequence, k2: Sequence, k3: Sequence, k4: Sequence
 ) -> tuple:
-    """s + h/6 (k1 + 2 (k2 + k3) + k4), the classical RK4 update."""
-    return tuple([a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)])
+    """s + h/6 (k1 + 2 (k2 + k3) + k4), the classical RK4 update, unrolled."""
+    s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11 = s
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = k1
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = k2
+    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = k3
+    d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11 = k4
+    return (
+        s0 + h6 * (a0 + 2.0 * (b0 + c0) + d0),
+        s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
+        s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2),
+        s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3),
+        s4 + h6 * (a4 + 2.0 * (b4 + c4) + d4),
+        s5 + h6 * (a5 + 2.0 * (b5 + c5) + d5),
+        s6 + h6 * (a6 + 2.0 * (b6 + c6) + d6),
+        s7 + h6 * (a7 + 2.0 * (b7 + c7) + d7),
+        s8 + h6 * (a8 + 2.0 * (b8 + c8) + d8),
+        s9 + h6 * (a9 + 2.0 * (b9 + c9) + d9),
+        s10 + h6 * (a10 + 2.0 * (b10 + c10) + d10),
+        s11 + h6 * (a11 + 2.0 * (b11 + c11) + d11),
+    )
 
 
 class Integrator:

@@ -150,7 +150,8 @@ class VehicleParams:
     thrust_limit: float = 100.0
     """Largest thrust magnitude per thruster (N). Not given by the paper. Table V's
     pool RMS values reach 88 N, so the thrusters deliver at least that; 100 N is
-    the round figure above it."""
+    the round figure above it. At most 1e150 N, so that the thrust term of the cost stays
+    finite (larger limits only serve to drive the state non-finite in tests)."""
 
     thruster_time_constant: float = 0.1
     """Time constant of the first-order lag from commanded to produced thrust (s);
@@ -167,7 +168,9 @@ class VehicleParams:
         check_range("rho", self.rho, low=0.0, low_inclusive=False, unit="kg/m^3")
         check_range("gravity", self.gravity, low=0.0, low_inclusive=False, unit="m/s^2")
         check_range("buoyancy", self.buoyancy, low=0.0, unit="N")
-        check_range("thrust_limit", self.thrust_limit, low=0.0, low_inclusive=False, unit="N")
+        check_range(
+            "thrust_limit", self.thrust_limit, low=0.0, low_inclusive=False, high=1e150, unit="N"
+        )
         check_range("thruster_time_constant", self.thruster_time_constant, low=0.0, unit="s")
         for name, shape in (
             ("inertia", (3, 3)),
