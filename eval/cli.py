@@ -65,7 +65,7 @@ def _split(values: Sequence[str] | None) -> list[str]:
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
     from eval.report import FORMATS
-    from eval.runner import BUILTIN_AGENTS
+    from eval.runner import builtin_agents
 
     p = argparse.ArgumentParser(
         prog="rov-leaderboard",
@@ -78,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--agents",
         nargs="+",
         metavar="AGENT",
-        help=f"built-in names ({', '.join(BUILTIN_AGENTS)}) and/or agent directories "
+        help=f"built-in names ({', '.join(builtin_agents())}) and/or agent directories "
         "written by rov-train, comma- or space-separated (default: every built-in agent)",
     )
     p.add_argument(
@@ -120,9 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _list_text() -> str:
-    from eval.runner import BUILTIN_AGENTS
+    from eval.runner import builtin_agents
 
-    lines = ["agents: " + ", ".join(BUILTIN_AGENTS), "", "scenarios:"]
+    lines = ["agents: " + ", ".join(builtin_agents()), "", "scenarios:"]
     for name in SCENARIOS:
         sc = SCENARIOS[name]
         missing = sc.missing_options()
@@ -143,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
     from eval.report import FORMATS, render_markdown, write_outputs
-    from eval.runner import BUILTIN_AGENTS, UnknownAgentError, resolve_agents, run_leaderboard
+    from eval.runner import UnknownAgentError, builtin_agents, resolve_agents, run_leaderboard
 
     def usage(msg: str) -> int:
         print(f"rov-leaderboard: error: {msg}", file=sys.stderr)
@@ -153,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     suite = "+".join(names)
     try:
         scenarios = resolve_scenarios(names)
-        agents = resolve_agents(_split(args.agents) or list(BUILTIN_AGENTS))
+        agents = resolve_agents(_split(args.agents) or list(builtin_agents()))
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:

@@ -7,7 +7,7 @@ on one thread in every process. So the order in which workers pick episodes
 cannot change a number, and ``workers=1`` and ``workers=K`` give the same
 leaderboard.
 
-Agents are named by built-in names (:data:`BUILTIN_AGENTS`) or by the path of
+Agents are named by built-in names (:func:`builtin_agents`) or by the path of
 an agent directory written by ``rov-train``. A directory is read by
 ``train.agent_io.load_agent``, which never executes code from it; a malformed
 or tampered directory is refused with its error and the other agents are still
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -34,10 +35,28 @@ from eval.scenarios import Scenario
 CLASSICAL_AGENTS = ("pd", "mpc", "mpc-pd", "penalty-mpc")
 #: Learned agents shipped in ``eval/agents/<name>``.
 SHIPPED_AGENTS = ("ppo", "sac", "td3")
-#: Every built-in agent name, in the order the default leaderboard lists them.
+#: The built-in agent names that always exist, in the order the default leaderboard lists
+#: them; :func:`builtin_agents` adds further agents shipped in ``eval/agents``.
 BUILTIN_AGENTS = CLASSICAL_AGENTS + SHIPPED_AGENTS
 #: Where the shipped agents live.
 SHIPPED_DIR = Path(__file__).resolve().parent / "agents"
+_SHIPPED_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
+
+
+def builtin_agents() -> tuple[str, ...]:
+    """Every built-in agent name: :data:`BUILTIN_AGENTS`, then any other agent directory
+    shipped in ``eval/agents`` (a lower-case name holding ``metadata.json``, e.g. an agent
+    trained with domain randomization), sorted."""
+    extra = []
+    if SHIPPED_DIR.is_dir():
+        for d in SHIPPED_DIR.iterdir():
+            if (
+                d.name not in BUILTIN_AGENTS
+                and _SHIPPED_NAME.match(d.name)
+                and (d / "metadata.json").is_file()
+            ):
+                extra.append(d.name)
+    return BUILTIN_AGENTS + tuple(sorted(extra))
 
 
 class UnknownAgentError(ValueError):
@@ -77,25 +96,26 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
         message lists the built-in names.
     """
     specs: dict[str, AgentSpec] = {}
+    builtin = builtin_agents()
     for raw in names:
         name = raw.strip()
         if not name:
             continue
         if name in CLASSICAL_AGENTS:
             spec = AgentSpec(name, "classical")
-        elif name in SHIPPED_AGENTS:
+        elif name in builtin:
             spec = AgentSpec(name, "dir", str(SHIPPED_DIR / name))
         elif os.sep in name or "/" in name or Path(name).is_dir():
             path = Path(name)
             if not path.is_dir():
                 raise UnknownAgentError(
                     f"agent directory {name!r} does not exist (or is not a directory); "
-                    f"built-in agents: {', '.join(BUILTIN_AGENTS)}"
+                    f"built-in agents: {', '.join(builtin)}"
                 )
             spec = AgentSpec(_dir_label(path, specs), "dir", str(path))
         else:
             raise UnknownAgentError(
-                f"unknown agent {name!r}; built-in agents: {', '.join(BUILTIN_AGENTS)}, "
+                f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
                 "or give the path of an agent directory written by rov-train"
             )
         specs.setdefault(spec.name, spec)
@@ -105,7 +125,7 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
 def _dir_label(path: Path, taken: dict) -> str:
     """A short name for an agent directory: its folder name, or its path on a clash."""
     label = path.resolve().name or str(path)
-    return label if label not in taken and label not in BUILTIN_AGENTS else str(path)
+    return label if label not in taken and label not in builtin_agents() else str(path)
 
 
 def _load_dir_agent(path: str) -> Any:

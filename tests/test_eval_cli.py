@@ -140,3 +140,16 @@ def test_trained_on_names_the_scenario():
     )
     assert trained_on({"episode_duration": 7.0}) == "other env kwargs"
     assert trained_on(None) is None
+
+
+def test_extra_shipped_agents_are_built_in(tmp_path, monkeypatch):
+    import eval.runner as runner
+
+    for name in ("ppo", "ppo-randomized", "td3.new", "Notes"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "metadata.json").write_text("{}")
+    (tmp_path / "empty").mkdir()
+    monkeypatch.setattr(runner, "SHIPPED_DIR", tmp_path)
+    assert runner.builtin_agents() == BUILTIN_AGENTS + ("ppo-randomized",)
+    [spec] = resolve_agents(["ppo-randomized"])
+    assert spec.kind == "dir" and spec.path == str(tmp_path / "ppo-randomized")
