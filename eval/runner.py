@@ -206,7 +206,14 @@ def trained_on(env_kwargs: Any) -> str | None:
         sc = SCENARIOS[name]
         if canon(sc.env_kwargs) == key:
             return sc.label
-    return "env defaults" if not env_kwargs else "other env kwargs"
+    if not env_kwargs:
+        return "env defaults"
+    if not isinstance(env_kwargs, dict):
+        return "other env kwargs"
+    paper = SCENARIOS["paper"]
+    keys = sorted(set(env_kwargs) | set(paper.env_kwargs))
+    changed = [k for k in keys if canon(env_kwargs.get(k)) != canon(paper.env_kwargs.get(k))]
+    return f"{paper.label} with other {', '.join(changed)}"
 
 
 # ------------------------------------------------------------------------- episodes

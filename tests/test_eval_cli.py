@@ -138,7 +138,8 @@ def test_trained_on_names_the_scenario():
     assert trained_on(json.loads(json.dumps(get_scenario("randomized").env_kwargs))) == (
         "randomized v1"
     )
-    assert trained_on({"episode_duration": 7.0}) == "other env kwargs"
+    paper = dict(get_scenario("paper").env_kwargs)
+    assert trained_on({**paper, "episode_duration": 7.0}) == "paper v1 with other episode_duration"
     assert trained_on(None) is None
 
 
