@@ -159,7 +159,7 @@ def check_agent(spec: AgentSpec) -> dict:
     dict
         ``kind``, and for directories ``path``, ``algo`` and ``trained_on``: the
         scenario whose env kwargs the agent was trained with (``metadata.json``), or
-        ``"other env kwargs"``.
+        ``"paper vN with other <keys>"``.
 
     Raises
     ------
