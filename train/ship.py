@@ -1,0 +1,77 @@
+"""Copy a run's best agent into the repository's shipped agents, with run totals and test figures.
+
+``python -m train.ship RUN_DIR eval/agents/sac`` copies ``RUN_DIR/best`` (weights and JSON
+only), adds the whole run's step count and wall time to its metadata (``training.run_*``;
+from ``RUN_DIR/final`` or, for a run stopped before its budget, from its last
+evaluation, with a note saying so) and the figures on the leaderboard's test seeds
+1000-1009 (``test_evaluation``), checks that it loads with the safe loader, and replaces
+the destination atomically (a sibling folder renamed into place).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from train.agent_io import (
+    METADATA_FILE,
+    MODEL_FILE,
+    NORMALIZATION_FILE,
+    atomic_write_json,
+    load_agent,
+)
+from train.compare import TEST_SEEDS, score_agent
+from train.training import record_run_totals
+
+
+def ship(run: Path, dest: Path) -> dict:
+    """Copy ``run/best`` to ``dest`` as described in the module docstring; return its metadata."""
+    final = run / "final" / METADATA_FILE
+    note = None
+    if final.is_file():
+        meta = json.loads(final.read_text())
+        steps = meta["timesteps"]
+        wall = meta["training"].get("run_wall_time_s", meta["training"]["wall_time_s"])
+    else:
+        last = json.loads((run / "evaluations.json").read_text())[-1]
+        steps, wall = last["timesteps"], last["wall_time"]
+        note = "stopped before its budget; run_* give where it stopped"
+    tmp = dest.with_name(dest.name + ".new")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name in (MODEL_FILE, NORMALIZATION_FILE, METADATA_FILE):
+        shutil.copyfile(run / "best" / name, tmp / name)
+    record_run_totals(tmp, steps, wall)
+    agent = load_agent(tmp)
+    figures = score_agent(agent, agent.metadata["env_kwargs"], TEST_SEEDS)
+    meta = json.loads((tmp / METADATA_FILE).read_text())
+    if note:
+        meta["training"]["note"] = note
+    meta["test_evaluation"] = {
+        **{k: v for k, v in figures.items() if k != "episodes"},
+        "seeds": list(TEST_SEEDS),
+    }
+    atomic_write_json(tmp / METADATA_FILE, meta)
+    load_agent(tmp)
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.rename(dest)
+    return meta
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``python -m train.ship RUN_DIR DEST``."""
+    p = argparse.ArgumentParser(prog="python -m train.ship", description=__doc__)
+    p.add_argument("run", type=Path, help="a rov-train output folder")
+    p.add_argument("dest", type=Path, help="the agent folder to (re)place, e.g. eval/agents/sac")
+    args = p.parse_args(argv)
+    meta = ship(args.run, args.dest)
+    print(json.dumps({"timesteps": meta["timesteps"], **meta["test_evaluation"]}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
