@@ -15,6 +15,7 @@ import io
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -327,7 +328,10 @@ def write_outputs(
         write_json(out / "leaderboard.json", board)
         written.append(out / "leaderboard.json")
     if "plots" in formats:
-        written += write_plots(board, out)
+        try:
+            written += write_plots(board, out)
+        except ImportError as e:  # matplotlib is the plot extra; the tables are written
+            print(f"rov-leaderboard: no plots: {e} (pip install 'rov-gym[plot]')", file=sys.stderr)
     return written
 
 

@@ -271,3 +271,24 @@ def test_a_saved_learned_agent_is_scored_identically_by_one_and_two_workers(tmp_
     assert info["algo"] == "ppo" and info["trained_on"] == "env defaults"
     assert "tiny-ppo: ppo from" in report.render_markdown(one)
     assert without_timing(report.json_document(one)) == without_timing(report.json_document(two))
+
+
+def test_without_matplotlib_the_tables_are_still_written(tmp_path, monkeypatch, capsys):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name.startswith("matplotlib"):
+            raise ImportError("No module named 'matplotlib'")
+        return real_import(name, *args, **kwargs)
+
+    board = run_leaderboard(AGENTS[:1], [tiny()], [0], progress=False)
+    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+    files = report.write_outputs(board, tmp_path)
+    assert sorted(p.name for p in files) == [
+        "leaderboard.csv",
+        "leaderboard.json",
+        "leaderboard.md",
+    ]
+    assert "no plots" in capsys.readouterr().err
