@@ -84,7 +84,7 @@ def make_stage_derivative(
         e: float,
         cur: Sequence | None,
         # constants bound as defaults: local-variable lookups are the fastest in CPython
-        sin=sin, cos=cos, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
+        sin=sin, cos=cos, abs=abs, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
         j11=j11, j12=j12, j13=j13, j21=j21, j22=j22, j23=j23, j31=j31, j32=j32, j33=j33,
         r11=r11, r12=r12, r13=r13, r21=r21, r22=r22, r23=r23, r31=r31, r32=r32, r33=r33,
         im1=im1, im2=im2, im3=im3, dl1=dl1, dl2=dl2, dl3=dl3, dl4=dl4, dl5=dl5, dl6=dl6,
