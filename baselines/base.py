@@ -202,3 +202,41 @@ class EnvConfig:
         """Thrusts T1..T4 (N) as the env's normalized float32 action, clipped to [-1, 1]."""
         a = np.clip(np.asarray(thrust)[list(self.active)] / self.thrust_limit, -1.0, 1.0)
         return a.astype(np.float32)
+
+
+class ThrustAgent:
+    """Shared ``predict`` of the classical agents: thrusts in newtons to a normalized action.
+
+    A subclass sets ``config`` (:class:`EnvConfig`) and ``stats`` (:class:`AgentStats`)
+    and implements ``thrust(obs) -> T1..T4 (N)`` and ``reset()``.
+    """
+
+    config: EnvConfig
+    stats: AgentStats
+
+    def thrust(self, obs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def reset(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The action for one observation (stable-baselines3 signature); ``state`` is unused."""
+        if starts_episode(episode_start):
+            self.reset()
+        obs = single_observation(observation, self.config.n_obs)
+        thrust = self.thrust(obs)
+        self.stats.steps += 1
+        excess = float(np.max(np.abs(thrust)) - self.config.thrust_limit)
+        if excess > 0.0:
+            self.stats.clipped += 1
+            self.stats.max_violation = max(self.stats.max_violation, excess)
+        action = self.config.action(thrust)
+        # a (1, n) batch (a one-env VecEnv) gets a (1, n_act) batch back, as stable-baselines3 does
+        return (action[None] if np.ndim(observation) == 2 else action), state

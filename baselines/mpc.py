@@ -51,7 +51,7 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
-from baselines.base import AgentStats, EnvConfig, single_observation, starts_episode
+from baselines.base import AgentStats, EnvConfig, ThrustAgent
 from baselines.linearize import (
     depth_pitch_model,
     discretize,
@@ -241,7 +241,7 @@ class CondensedMPC:
         return float(0.5 * u @ self.p @ u + q @ u)
 
 
-class MPCAgent:
+class MPCAgent(ThrustAgent):
     """Hard-constrained MPC (eqs. 6-10) solved by a QP each step; optionally plus PD.
 
     Parameters
@@ -582,24 +582,3 @@ class MPCAgent:
             "thrust_command": thrust,
         }
         return thrust
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """The action for one observation (stable-baselines3 signature); ``state`` is unused."""
-        if starts_episode(episode_start):
-            self.reset()
-        obs = single_observation(observation, self.config.n_obs)
-        thrust = self.thrust(obs)
-        self.stats.steps += 1
-        excess = float(np.max(np.abs(thrust)) - self.config.thrust_limit)
-        if excess > 0.0:
-            self.stats.clipped += 1
-            self.stats.max_violation = max(self.stats.max_violation, excess)
-        action = self.config.action(thrust)
-        # a (1, n) batch (a one-env VecEnv) gets a (1, n_act) batch back, as stable-baselines3 does
-        return (action[None] if np.ndim(observation) == 2 else action), state

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.base import AgentStats, EnvConfig, single_observation, starts_episode
+from baselines.base import AgentStats, EnvConfig, ThrustAgent
 from baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
 #: PD defaults: the paper-protocol calibration (docs/calibration.md,
@@ -110,7 +110,7 @@ class DepthPD:
         return self.kp * e + self.kd * de
 
 
-class PDAgent:
+class PDAgent(ThrustAgent):
     """PD depth control plus the PI pitch loop (the paper's baseline controller).
 
     Parameters
@@ -155,26 +155,6 @@ class PDAgent:
     def thrust(self, obs: np.ndarray) -> np.ndarray:
         """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
         ref = self.config.reference(obs, 1)
-        return self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[2])
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """The action for one observation (stable-baselines3 signature); ``state`` is unused."""
-        if starts_episode(episode_start):
-            self.reset()
-        obs = single_observation(observation, self.config.n_obs)
-        thrust = self.thrust(obs)
-        self.stats.steps += 1
-        excess = float(np.max(np.abs(thrust)) - self.config.thrust_limit)
-        if excess > 0.0:
-            self.stats.clipped += 1
-            self.stats.max_violation = max(self.stats.max_violation, excess)
+        thrust = self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[2])
         self.last_info = {"thrust_command": thrust, "fallback": None}
-        action = self.config.action(thrust)
-        # a (1, n) batch (a one-env VecEnv) gets a (1, n_act) batch back, as stable-baselines3 does
-        return (action[None] if np.ndim(observation) == 2 else action), state
+        return thrust
