@@ -1,0 +1,93 @@
+"""Where the paper's pool gap comes from: the ``pool`` scenario built up one condition at a time.
+
+The paper blames its simulation-to-pool gap (Tables II-III against IV-V) on
+added-mass approximations, an inaccurate linear model, sensor communication
+errors and a controller slow against the vehicle. This script starts from the
+``paper`` scenario, adds the ``pool`` scenario's conditions one group at a time,
+and scores PD and MPC+PD after each, so that each condition's share of the
+degradation can be read off::
+
+    python -m eval.pool_gap            # 10 seeds, about a minute on 2 cores
+    python -m eval.pool_gap --seeds 3 --buoyancy 1.02
+
+``--buoyancy F`` adds a last row with the plant's buoyancy scaled by ``F``: the
+paper's pool thrusts (83-88 N RMS) are far above what tracking the dive needs,
+and a static load such as a trim error is the simplest thing that makes a
+controller spend them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from eval.metrics import mean_ci95
+from eval.runner import run_episode
+from eval.scenarios import get_scenario, merge_kwargs
+
+AGENTS = ("pd", "mpc-pd")
+
+
+def stages(buoyancy: float | None = None) -> list[tuple[str, dict]]:
+    """(label, env kwargs) from ``paper`` to ``pool``, each adding one group of conditions."""
+    paper = get_scenario("paper").env_kwargs
+    pool = get_scenario("pool").env_kwargs
+    sensor = {"sensor": pool["sensor"]}
+    timing = {"control_period": pool["control_period"], "actuation_delay": pool["actuation_delay"]}
+    mismatch = {"mismatch": pool["mismatch"]}
+    out = [
+        ("paper", paper),
+        ("+ sensor communication errors", merge_kwargs(paper, sensor)),
+        ("+ slow controller and delay", merge_kwargs(paper, sensor | timing)),
+        ("+ model mismatch (= pool)", merge_kwargs(paper, sensor | timing | mismatch)),
+    ]
+    if buoyancy is not None:
+        extra = {"mismatch": pool["mismatch"] | {"buoyancy": buoyancy}}
+        out.append((f"+ buoyancy x{buoyancy}", merge_kwargs(paper, sensor | timing | extra)))
+    return out
+
+
+def score(agent_name: str, env_kwargs: dict, seeds: Sequence[int]) -> dict:
+    """Mean depth MSE, pitch MSE, vertical-thrust RMS and early ends over ``seeds``."""
+    from baselines import make_agent
+    from rov_gym import PoseiBoTDepthEnv
+
+    rows = []
+    for seed in seeds:
+        env = PoseiBoTDepthEnv(**env_kwargs)
+        metrics, _, _ = run_episode(make_agent(agent_name, env), env, seed)
+        rows.append(metrics)
+    return {
+        "mse_z": mean_ci95([m.mse_z for m in rows])[0],
+        "mse_pitch": mean_ci95([m.mse_pitch for m in rows])[0],
+        "rms": mean_ci95([0.5 * (m.rms_t3 + m.rms_t4) for m in rows])[0],
+        "early": sum(m.terminated for m in rows),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    parser.add_argument(
+        "--buoyancy", type=float, default=None, help="also a row with the plant's buoyancy x F"
+    )
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    seeds = range(args.seeds)
+    header = "| conditions | agent | MSE z (m²) | MSE pitch (deg²) | RMS T3/T4 (N) | early |"
+    print(header)
+    print("|---|---|---|---|---|---|")
+    for label, kwargs in stages(args.buoyancy):
+        for agent in AGENTS:
+            r = score(agent, kwargs, seeds)
+            print(
+                f"| {label} | {agent} | {r['mse_z']:.4g} | {r['mse_pitch']:.4g} | "
+                f"{r['rms']:.3g} | {r['early']}/{len(seeds)} |"
+            )
+    print("| paper's pool (Tables IV-V) | pd | 0.4869 | 0.1360 | 83.4 / 88.3 | |")
+    print("| paper's pool (Tables IV-V) | mpc-pd | 0.0969 | 0.1367 | 72.4 / 75.4 | |")
+
+
+if __name__ == "__main__":
+    main()
