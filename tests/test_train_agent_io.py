@@ -216,3 +216,32 @@ def test_torch_file_read_with_weights_only(pristine, tmp_path):
     torch.save({"x": Payload()}, path / "model.pt")
     with pytest.raises(AgentFormatError, match="weights_only"):
         load_agent(path)
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_shipped_agents_load_safely_and_record_their_training(algo):
+    agent = load_agent(SHIPPED / algo)
+    meta = agent.metadata
+    assert meta["algo"] == algo and meta["env_id"] == ENV_ID
+    assert meta["training"]["run_wall_time_s"] > 0
+    assert meta["training"]["run_timesteps"] >= meta["timesteps"] > 0
+    assert sorted(meta["test_evaluation"]["seeds"]) == list(range(1000, 1010))
+    assert sum(p.stat().st_size for p in (SHIPPED / algo).iterdir()) < 500_000
+    obs, _ = gym.make(ENV_ID).reset(seed=1000)
+    action, _ = agent.predict(obs)
+    assert action.shape == (2,) and action.dtype == np.float32
+    assert np.all(np.abs(action) <= 1.0)
+
+
+def test_shipped_ppo_tracks_depth_better_than_pd():
+    baselines = pytest.importorskip("baselines")
+    from train.compare import score_agent
+
+    seeds = (1000, 1001)
+    ppo = score_agent(load_agent(SHIPPED / "ppo"), {}, seeds)
+    pd = score_agent(baselines.make_agent("pd", gym.make(ENV_ID)), {}, seeds)
+    assert ppo["depth_mse"] < pd["depth_mse"]
+    assert ppo["terminations"] == 0
