@@ -59,7 +59,8 @@ def algorithm_class(algo: str) -> type:
 def allowed_keys(algo: str) -> list[str]:
     """Every hyperparameter key ``algo`` accepts: its constructor's arguments and the Zoo extras."""
     params = inspect.signature(algorithm_class(algo).__init__).parameters
-    return sorted(set(params) - set(_RESERVED)) + list(EXTRA_KEYS)
+    extras = [k for k in EXTRA_KEYS if algo != "ppo" or k not in ("noise_type", "noise_std")]
+    return sorted(set(params) - set(_RESERVED)) + extras
 
 
 def parse_literal(text: str) -> Any:
