@@ -21,9 +21,6 @@ and MPC+PD depth against time, with the 14-34 s zoom) and ``reproduce.json`` int
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +37,7 @@ from baselines.paper_protocol import (
     evaluate,
     pooled,
 )
+from rov_gym.atomic import atomic_write_json
 
 #: The PD sweep: K_p (N/m), K_d critically damped.
 PD_SWEEP = (5.0, 10.0, 15.0, 20.9, 30.0, 40.0, 60.0, 80.0, 160.0, 320.0)
@@ -58,17 +56,7 @@ def _change(improvement: float) -> str:
 
 def write_json_atomic(path: Path, data: Any) -> None:
     """Write ``data`` as JSON to ``path`` through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=True)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_json(path, data, indent=1, sort_keys=True)
 
 
 def paper_protocol(seeds: Sequence[int], solver: str) -> dict[str, Any]:

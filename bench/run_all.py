@@ -37,6 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 import rov_gym  # noqa: F401  (registers the env)
+from rov_gym.atomic import atomic_write_json
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -314,12 +315,7 @@ def bench_ppo(rounds: int, steps: int, n_envs: int) -> dict[str, Any]:
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
     """Write atomically: a temporary file in the same folder, then os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2, default=float)
-        f.write("\n")
-    os.replace(tmp, path)
+    atomic_write_json(path, data, indent=2, default=float)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,14 +16,13 @@ import json
 import math
 import os
 import sys
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
 from eval.metrics import METRICS, TIMING_METRICS, Summary
 from eval.runner import Leaderboard
 from eval.scenarios import PAPER_CONTROLLER_NAMES
+from rov_gym.atomic import atomic_write, atomic_write_text
 
 #: Output formats ``--format`` takes.
 FORMATS = ("md", "csv", "json", "plots")
@@ -55,40 +54,6 @@ RANKING = (
     "depth_weight e_z² + pitch_weight θ² (deg) + thrust_weight ΣT² (N), "
     "early terminations charged as the env charges them"
 )
-
-
-# ------------------------------------------------------------------------ atomic writes
-def atomic_write(
-    path: str | os.PathLike, write: Callable[[IO], None], binary: bool = False
-) -> None:
-    """Write ``path`` atomically: ``write(f)`` fills a temporary file that then replaces it.
-
-    The temporary file is in the same folder (so :func:`os.replace` is atomic),
-    flushed and synced before the replace, and removed if ``write`` raises
-    (including ``KeyboardInterrupt``); the previous ``path`` is then untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        mode = "wb" if binary else "w"
-        kwargs = {} if binary else {"encoding": "utf-8", "newline": ""}
-        with os.fdopen(fd, mode, **kwargs) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
-    atomic_write(path, lambda f: f.write(text))
 
 
 # ---------------------------------------------------------------------------- numbers

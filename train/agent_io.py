@@ -25,12 +25,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rov_gym.atomic import atomic_write_bytes
+from rov_gym.atomic import atomic_write_json as _atomic_write_json
 
 FORMAT_NAME = "rov-gym-agent"
 FORMAT_VERSION = 1
@@ -79,25 +81,9 @@ class AgentFormatError(ValueError):
 
 
 # --------------------------------------------------------------------------- helpers
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and os.replace."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be read by others
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def atomic_write_json(path: Path, obj: Any) -> None:
     """Write ``obj`` as indented JSON (finite numbers only) to ``path`` atomically."""
-    text = json.dumps(obj, indent=2, sort_keys=True, allow_nan=False)
-    atomic_write_bytes(Path(path), (text + "\n").encode())
+    _atomic_write_json(path, obj, indent=2, sort_keys=True, allow_nan=False)
 
 
 def _jsonable(value: Any) -> Any:
