@@ -466,6 +466,10 @@ class PoseiBoTDepthEnv(gym.Env):
                 f"{'[T3, T4]' if self.action_mode == 'vertical' else '[T1, T2, T3, T4]'}), "
                 f"got shape {a.shape}"
             )
+        if self._k >= self.n_steps:
+            raise RuntimeError(
+                f"the episode ended at its last step ({self.n_steps}, truncated); call reset()"
+            )
         values = a.tolist()
         clipped = False
         command = [0.0, 0.0, 0.0, 0.0]

@@ -186,33 +186,22 @@ def make_stage_derivative(
 
 
 def _make_thrust_map(params: VehicleParams) -> Callable[[Sequence], tuple]:
-    """Return ``T -> tau = g L T`` (N, N m) for four thrusts (N), ``g`` the thrust gain."""
-    rows = (params.thrust_map * params.thrust_gain).tolist()
-    (l11, l12, l13, l14), (l21, l22, l23, l24), (l31, l32, l33, l34) = rows[:3]
-    (l41, l42, l43, l44), (l51, l52, l53, l54), (l61, l62, l63, l64) = rows[3:]
+    """Return ``T -> tau = g L T`` (N, N m) for four thrusts (N), ``g`` the thrust gain.
 
-    def thrust_map(thrust: Sequence) -> tuple:
-        t1, t2, t3, t4 = thrust
-        return (
-            l11 * t1 + l12 * t2 + l13 * t3 + l14 * t4,
-            l21 * t1 + l22 * t2 + l23 * t3 + l24 * t4,
-            l31 * t1 + l32 * t2 + l33 * t3 + l34 * t4,
-            l41 * t1 + l42 * t2 + l43 * t3 + l44 * t4,
-            l51 * t1 + l52 * t2 + l53 * t3 + l54 * t4,
-            l61 * t1 + l62 * t2 + l63 * t3 + l64 * t4,
-        )
-
-    return thrust_map
-
-
-def _axpy(a: Sequence, h: float, b: Sequence) -> tuple:
-    """a + h b for 12-sequences, unrolled (a comprehension costs twice as much)."""
-    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = a
-    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = b
-    return (
-        a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5,
-        a6 + h * b6, a7 + h * b7, a8 + h * b8, a9 + h * b9, a10 + h * b10, a11 + h * b11,
-    )  # fmt: skip
+    The function is written out for this L: each row sums only its non-zero
+    entries, left to right, with the coefficients as exact float literals
+    (``repr`` round-trips a float). Zero entries would only add exact zeros, and
+    at this size a generic loop costs more than the arithmetic.
+    """
+    rows = []
+    for row in (params.thrust_map * params.thrust_gain).tolist():
+        terms = [f"{c!r} * t{j}" for j, c in enumerate(row) if c != 0.0]
+        rows.append(" + ".join(terms) if terms else "0.0")
+    source = "def thrust_map(thrust):\n    t0, t1, t2, t3 = thrust\n"
+    source += f"    return ({', '.join(rows)})\n"
+    namespace: dict = {}
+    exec(compile(source, "<rov_gym thrust map>", "exec"), namespace)  # floats only: see above
+    return namespace["thrust_map"]
 
 
 _ZERO12 = (0.0,) * 12

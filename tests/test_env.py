@@ -84,7 +84,9 @@ def test_reward_formula_matches_info():
     env.reset(seed=0)
     _, r, _, _, info = env.step(np.array([0.1, 0.1]))
     e = info["depth"] - info["depth_ref"]
-    expected = -(100 * e**2 + 0.04 * np.degrees(info["pitch"]) ** 2 + 0.01 * np.sum(info["thrust"] ** 2))
+    expected = -(
+        100 * e**2 + 0.04 * np.degrees(info["pitch"]) ** 2 + 0.01 * np.sum(info["thrust"] ** 2)
+    )
     assert r == pytest.approx(expected, rel=1e-12)
 
 
@@ -93,6 +95,16 @@ def test_truncates_at_episode_end():
     env.reset(seed=0)
     flags = [env.step(np.array([0.02, 0.02]))[2:4] for _ in range(20)]
     assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+
+
+def test_stepping_past_the_episode_end_asks_for_reset():
+    env = PoseiBoTDepthEnv(episode_duration=0.3)
+    env.reset(seed=0)
+    assert [env.step(np.zeros(2))[3] for _ in range(3)] == [False, False, True]
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    assert not env.step(np.zeros(2))[3]
 
 
 def test_terminates_on_surfacing_with_reason_and_penalty():
