@@ -241,7 +241,7 @@ class PoseiBoTDepthEnv(gym.Env):
         self.n_steps = max(1, int(round(self.episode_duration / self.control_period)))
         self._active = ACTION_MODES[action_mode]
         n_act = len(self._active)
-        self._ref_slice = slice(10 + n_act, 10 + n_act + self.preview_steps + 1)
+        ref_slice = slice(10 + n_act, 10 + n_act + self.preview_steps + 1)
         times = self.control_period * np.arange(self.n_steps + self.preview_steps + 1)
         self.reference = self.trajectory(times)[0]  # z_ref at every control step (m)
         self.reference.setflags(write=False)
@@ -253,7 +253,7 @@ class PoseiBoTDepthEnv(gym.Env):
         bound = [6.0, math.pi, math.pi, math.pi] + [5.0] * 3 + [10.0] * 3 + [1.0] * n_act
         high = np.array(bound + [self.pool_depth] * (self.preview_steps + 1))
         low = -high
-        low[0], low[self._ref_slice] = -1.0, 0.0
+        low[0], low[ref_slice] = -1.0, 0.0
         self.observation_space = spaces.Box(
             low.astype(np.float32), high.astype(np.float32), (n_obs,), np.float32
         )

@@ -6,6 +6,10 @@ specific class or the built-in one (``except ValueError`` still works).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
 
 class ParameterError(ValueError):
     """A model, sensor, task or environment parameter is outside its allowed range."""
@@ -42,3 +46,20 @@ def check_range(
     if bad:
         raise ParameterError(f"{name} must lie in {interval}{suffix}, got {value!r}")
     return v
+
+
+def params_from_mapping(cls: type, values: Any, what: str) -> Any:
+    """An instance of the parameter dataclass ``cls`` from ``None`` (the defaults), an
+    instance (returned as is) or a mapping of field overrides; unknown keys are a
+    ``TypeError`` naming them and the known ones (``what`` names the group)."""
+    if values is None:
+        return cls()
+    if isinstance(values, cls):
+        return values
+    if not isinstance(values, Mapping):
+        raise TypeError(f"{what} parameters must be a mapping or {cls.__name__}, got {values!r}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise TypeError(f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}")
+    return cls(**dict(values))

@@ -28,12 +28,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rov_gym.errors import ParameterError, check_range
+from rov_gym.errors import ParameterError, check_range, params_from_mapping
 
 #: Default sensor positions (m, body frame): the four corners of the underside.
 DEFAULT_SENSOR_POSITIONS = (
@@ -117,15 +117,7 @@ class SensorParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | SensorParams | None) -> SensorParams:
         """Build from a mapping of field overrides (unknown keys are an error)."""
-        if values is None:
-            return cls()
-        if isinstance(values, cls):
-            return values
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise TypeError(f"unrecognized sensor parameters: {unknown}; known: {sorted(known)}")
-        return cls(**dict(values))
+        return params_from_mapping(cls, values, "sensor")
 
 
 def sensor_depths(

@@ -260,7 +260,6 @@ class Integrator:
         self.substeps = int(substeps)
         self.h = self.control_period / self.substeps
         self._sin, self._cos = sin, cos
-        self.f = make_derivative(params, sin, cos)
         self._stage = make_stage_derivative(params, sin, cos)
         tc = params.thruster_time_constant
         # exp(-t / t_T) at each RK4 stage time (start, half, end of each substep)

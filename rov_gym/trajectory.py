@@ -23,12 +23,12 @@ segment: bang-bang acceleration).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rov_gym.errors import ParameterError, check_range
+from rov_gym.errors import ParameterError, check_range, params_from_mapping
 
 
 @dataclass(frozen=True)
@@ -67,17 +67,7 @@ class LSPB:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | LSPB | None) -> LSPB:
         """Build from a mapping of field overrides (unknown keys are an error)."""
-        if values is None:
-            return cls()
-        if isinstance(values, cls):
-            return values
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise TypeError(
-                f"unrecognized trajectory parameters: {unknown}; known: {sorted(known)}"
-            )
-        return cls(**dict(values))
+        return params_from_mapping(cls, values, "trajectory")
 
     @property
     def end_time(self) -> float:

@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from rov_gym.added_mass import Spheroid, fit_spheroid, spheroid_added_mass
-from rov_gym.errors import ParameterError, check_range
+from rov_gym.errors import ParameterError, check_range, params_from_mapping
 
 #: Inertia tensor about the CG (kg m^2), the paper's appendix, as printed.
 PAPER_INERTIA = (
@@ -201,15 +201,7 @@ class VehicleParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | VehicleParams | None) -> VehicleParams:
         """Build from a mapping of field overrides (unknown keys are an error)."""
-        if values is None:
-            return cls()
-        if isinstance(values, cls):
-            return values
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise TypeError(f"unrecognized vehicle parameters: {unknown}; known: {sorted(known)}")
-        return cls(**dict(values))
+        return params_from_mapping(cls, values, "vehicle")
 
     def replace(self, **changes: Any) -> VehicleParams:
         """A copy with some fields changed (validated again)."""
