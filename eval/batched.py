@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from eval.metrics import EpisodeMetrics, episode_metrics, hover_trim
+from eval.metrics import EpisodeMetrics, metrics_for_env
 from eval.runner import build_agent, resolve_agents
 from eval.scenarios import get_scenario
 
@@ -90,9 +90,9 @@ def run_batched(
                 reason = info["termination_reason"][i] if terminated[i] else None
                 ended[i] = (bool(terminated[i]), reason)
                 done[i] = True
-    trim = hover_trim(base.vehicle)
     return [
-        episode_metrics(
+        metrics_for_env(
+            base,
             seed=seed,
             depth=r["depth"],
             depth_ref=r["ref"],
@@ -100,13 +100,8 @@ def run_batched(
             thrust=r["thrust"],
             actions=r["actions"],
             step_seconds=r["seconds"],
-            n_steps=base.n_steps,
-            depth_weight=base.depth_weight,
-            pitch_weight=base.pitch_weight,
-            thrust_weight=base.thrust_weight,
             terminated=ended[i][0],
             termination_reason=ended[i][1],
-            trim=trim,
         )
         for i, (seed, r) in enumerate(zip(seeds, records))
     ]

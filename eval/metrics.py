@@ -248,6 +248,24 @@ def episode_metrics(
     )
 
 
+def metrics_for_env(env: Any, **recorded: Any) -> EpisodeMetrics:
+    """:func:`episode_metrics` with the episode length, cost weights and trim read from ``env``.
+
+    ``recorded`` holds the per-episode arguments (``seed``, ``depth``, ``depth_ref``,
+    ``pitch``, ``thrust``, ``actions``, ``step_seconds``, ``terminated``,
+    ``termination_reason``).
+    """
+    base = env.unwrapped
+    return episode_metrics(
+        n_steps=base.n_steps,
+        depth_weight=base.depth_weight,
+        pitch_weight=base.pitch_weight,
+        thrust_weight=base.thrust_weight,
+        trim=hover_trim(base.vehicle),
+        **recorded,
+    )
+
+
 @dataclass(frozen=True)
 class Summary:
     """One agent on one scenario over its seeds: each metric's mean and 95 % CI."""

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from eval.metrics import EpisodeMetrics, Summary, episode_metrics, hover_trim, summarize
+from eval.metrics import EpisodeMetrics, Summary, metrics_for_env, summarize
 from eval.scenarios import Scenario
 
 #: Classical agents built by ``baselines.make_agent``.
@@ -302,7 +302,6 @@ def run_episode(
     -------
     metrics, trace or None, snapshots or None
     """
-    base = env.unwrapped
     shape = env.action_space.shape
     obs, info = env.reset(seed=int(seed))
     agent.reset()
@@ -331,7 +330,8 @@ def run_episode(
         if terminated or truncated:
             reason = info.get("termination_reason")
             break
-    metrics = episode_metrics(
+    metrics = metrics_for_env(
+        env,
         seed=seed,
         depth=depth,
         depth_ref=ref,
@@ -339,13 +339,8 @@ def run_episode(
         thrust=thrust,
         actions=actions,
         step_seconds=seconds,
-        n_steps=base.n_steps,
-        depth_weight=base.depth_weight,
-        pitch_weight=base.pitch_weight,
-        thrust_weight=base.thrust_weight,
         terminated=terminated,
         termination_reason=reason,
-        trim=hover_trim(base.vehicle),
     )
     trace = None
     if record_trace:
