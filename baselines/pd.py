@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.base import AgentStats, EnvConfig, ThrustAgent
+from baselines.base import AgentStats, EnvConfig, ThrustAgent, starts_episode
 from baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
 #: PD defaults: the paper-protocol calibration (docs/calibration.md,
@@ -158,3 +158,119 @@ class PDAgent(ThrustAgent):
         thrust = self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[2])
         self.last_info = {"thrust_command": thrust, "fallback": None}
         return thrust
+
+    def batched(self, n: int) -> BatchedPD:
+        """This controller for ``n`` episodes at once (:class:`BatchedPD`), memory cleared."""
+        return BatchedPD(self, n)
+
+
+class BatchedPD:
+    """:class:`PDAgent` on ``n`` episodes at once: its per-episode memory as arrays.
+
+    Row ``i`` of :meth:`predict_batch` is, bit for bit, the action a :class:`PDAgent`
+    with the same gains gives episode ``i`` one observation at a time: every element
+    goes through the scalar code's floating-point operations in the scalar code's
+    order (float64 elementwise ``+ - * /``, ``abs``, ``copysign``, ``sin``, ``cos`` and
+    ``clip`` give the IEEE results of the Python-float code; ``tests/test_eval_batched.py``
+    checks it over whole episodes). The memory is the derivative's previous error and
+    whether there is one, and the pitch integral, one entry per episode. The agent's
+    ``stats`` and ``last_info`` are not updated; :attr:`last_thrust` holds the commands.
+
+    Parameters
+    ----------
+    agent:
+        The controller whose gains, allocation and trim are used (not changed).
+    n:
+        Number of episodes (rows of the observation batch), >= 1.
+    """
+
+    def __init__(self, agent: PDAgent, n: int) -> None:
+        if int(n) < 1:
+            raise ValueError(f"n must be >= 1, got {n!r}")
+        self.n = int(n)
+        self.config = agent.config
+        pd, pitch = agent.pd, agent.pitch
+        self.kp, self.kd, self.derivative, self.dt = pd.kp, pd.kd, pd.derivative, pd.dt
+        self.pitch_kp, self.pitch_ki, self.pitch_dt = pitch.kp, pitch.ki, pitch.dt
+        self.setpoint = pitch.setpoint
+        self._moment_limit = pitch._moment_limit
+        self._pitch_split = pitch._split.copy()
+        self._trim = np.asarray(agent.trim, dtype=float).copy()
+        self._heave = agent._heave.copy()
+        self._active = list(self.config.active)
+        self._ref = 10 + self.config.n_act  # column of the reference now
+        self._next = self._ref + (1 if self.config.preview_steps >= 1 else 0)
+        self._previous_error = np.zeros(self.n)
+        self._has_previous = np.zeros(self.n, dtype=bool)
+        self.integral = np.zeros(self.n)
+        #: ``(n, 4)`` commanded thrusts (N) of the last :meth:`predict_batch`, before clipping
+        #: (row ``i`` is ``PDAgent.last_info["thrust_command"]`` of episode ``i``).
+        self.last_thrust = np.zeros((self.n, 4))
+
+    def reset(self, mask: Any = None) -> None:
+        """Clear the memory of the episodes where ``mask`` is True (default: all)."""
+        m = slice(None) if mask is None else np.asarray(mask, dtype=bool).reshape(self.n)
+        self._previous_error[m] = 0.0
+        self._has_previous[m] = False
+        self.integral[m] = 0.0
+
+    def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
+        """Actions for one observation per episode.
+
+        Parameters
+        ----------
+        observations:
+            ``(n, n_obs)`` array, row ``i`` episode ``i``'s observation.
+        episode_start:
+            ``(n,)`` booleans, True where an episode starts (its memory is cleared
+            first, as :meth:`PDAgent.predict` does with ``episode_start``); a single
+            bool applies to all; None: no episode starts.
+
+        Returns
+        -------
+        ``(n, n_act)`` float32 normalized actions.
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape or a non-finite observation.
+        """
+        obs = np.asarray(observations, dtype=np.float64)
+        shape = (self.n, self.config.n_obs)
+        if obs.shape != shape:
+            raise ValueError(f"observations must have shape {shape}, got {obs.shape}")
+        if not np.all(np.isfinite(obs)):
+            raise ValueError("observations must be finite")
+        if episode_start is not None:
+            start = np.asarray(episode_start, dtype=bool)
+            if start.ndim == 0:
+                if starts_episode(start):
+                    self.reset()
+            else:
+                self.reset(start)
+        # DepthPD.__call__, elementwise
+        r0, r1 = obs[:, self._ref], obs[:, self._next]
+        e = r0 - obs[:, 0]
+        if self.derivative == "difference":
+            de = np.where(self._has_previous, (e - self._previous_error) / self.dt, 0.0)
+        else:
+            phi, theta = obs[:, 1], obs[:, 2]
+            rate = -np.sin(theta) * obs[:, 4] + np.cos(theta) * (
+                np.sin(phi) * obs[:, 5] + np.cos(phi) * obs[:, 6]
+            )
+            de = (r1 - r0) / self.dt - rate
+        self._previous_error = e
+        self._has_previous[:] = True
+        heave = self.kp * e + self.kd * de
+        # PitchPI.__call__, elementwise
+        ep = self.setpoint - obs[:, 2]
+        step = ep * self.pitch_dt
+        m = self.pitch_kp * ep + self.pitch_ki * (self.integral + step)
+        free = np.abs(m) < self._moment_limit
+        self.integral = np.where(free, self.integral + step, self.integral)
+        m = np.where(free, m, np.copysign(self._moment_limit, m))
+        # PDAgent.thrust and EnvConfig.action
+        thrust = self._trim + self._heave * heave[:, None] + m[:, None] * self._pitch_split
+        self.last_thrust = thrust
+        a = np.clip(thrust[:, self._active] / self.config.thrust_limit, -1.0, 1.0)
+        return a.astype(np.float32)

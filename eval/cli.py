@@ -99,6 +99,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="parallel processes for episodes; results are identical for any number "
         f"(default {DEFAULT_WORKERS}: the CPU count, at most 2)",
     )
+    p.add_argument(
+        "--batched",
+        action="store_true",
+        help="score each (agent, scenario) with all its seeds in one batched env "
+        "(rov_gym.vector) instead of one env per episode; --workers then shares out these "
+        "batches. The results equal the per-episode runner's bit for bit for classical "
+        "agents, and for learned agents up to the float32 rounding of a batched forward "
+        "pass (about 1e-7 relative); step_us is the batch's predict time divided among "
+        "its episodes",
+    )
     p.add_argument("--out", type=Path, help="folder for leaderboard.md/.csv/.json and the plots")
     p.add_argument(
         "--format",
@@ -191,6 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             progress=not args.no_progress,
             suite=suite,
             video=args.video is not None,
+            batched=args.batched,
         )
     except KeyboardInterrupt:
         print("rov-leaderboard: interrupted; no file was written or changed", file=sys.stderr)

@@ -7,6 +7,12 @@ on one thread in every process. So the order in which workers pick episodes
 cannot change a number, and ``workers=1`` and ``workers=K`` give the same
 leaderboard.
 
+With ``batched=True`` each (agent, scenario) runs all its seeds together in the
+batched env (:func:`eval.batched.run_batch_episodes`; the workers then take whole
+batches): the same numbers for classical agents, the same up to float32 rounding
+of a batched forward pass (about 1e-7 relative) for learned agents. A batch that
+raises is rerun episode by episode, so failures are reported exactly as without it.
+
 Agents are named by built-in names (:func:`builtin_agents`) or by the path of
 an agent directory written by ``rov-train``. A directory is read by
 ``train.agent_io.load_agent``, which never executes code from it; a malformed
@@ -380,6 +386,67 @@ def _run_task(task: _Task) -> EpisodeOutcome:
     return out
 
 
+@dataclass(frozen=True)
+class _BatchTask:
+    """All seeds of one (agent, scenario) in one batched env."""
+
+    spec: AgentSpec
+    scenario: Scenario
+    seeds: tuple
+    record_trace: bool
+    record_video: bool
+
+    def episodes(self) -> list[_Task]:
+        """The same work as per-episode tasks (the first seed records what is asked)."""
+        first = self.seeds[0]
+        return [
+            _Task(
+                self.spec,
+                self.scenario,
+                seed,
+                self.record_trace and seed == first,
+                self.record_video and seed == first,
+            )
+            for seed in self.seeds
+        ]
+
+
+def _run_batch_task(task: _BatchTask) -> list[EpisodeOutcome]:
+    """The outcomes of a batch, or of its episodes one by one if the batch raised.
+
+    Videos need a single env's state (``Snapshot.from_env``), so the first seed's
+    snapshots come from that episode run alone, as without batching.
+    """
+    try:
+        from eval.batched import run_batch_episodes
+
+        first = task.seeds[0]
+        outcomes = run_batch_episodes(
+            task.spec,
+            task.scenario,
+            task.seeds,
+            trace_seeds=(first,) if task.record_trace else (),
+        )
+        if task.record_video:
+            env = task.scenario.make_env()
+            agent = build_agent(task.spec, env)
+            _single_thread()
+            _, _, outcomes[0].snapshots = run_episode(agent, env, first, snapshot=_video_snapshot())
+    except Exception:  # rerun alone: each episode's failure reported as run_episode has it
+        return [_run_task(t) for t in task.episodes()]
+    return outcomes
+
+
+def _run_any(task: _Task | _BatchTask) -> list[EpisodeOutcome]:
+    if isinstance(task, _BatchTask):
+        return _run_batch_task(task)
+    return [_run_task(task)]
+
+
+def _episodes(task: _Task | _BatchTask) -> int:
+    return len(task.seeds) if isinstance(task, _BatchTask) else 1
+
+
 def _init_worker() -> None:
     _single_thread()
 
@@ -423,6 +490,7 @@ def run_leaderboard(
     progress: bool = True,
     suite: str = "custom",
     video: bool = False,
+    batched: bool = False,
 ) -> Leaderboard:
     """Score every agent on every scenario over ``seeds``.
 
@@ -441,6 +509,12 @@ def run_leaderboard(
         The suite's name, printed with the results.
     video : bool
         Also collect snapshots of the first seed's episodes (for ``eval.video``).
+    batched : bool
+        Run each (agent, scenario) with all its seeds in one batched env
+        (:func:`eval.batched.run_batch_episodes`) instead of one env per episode;
+        ``workers`` then share out these batches. The same leaderboard, bit for bit for
+        classical agents and up to float32 rounding (about 1e-7 relative) for learned
+        ones, except ``step_us``: the batch's ``predict`` time divided among its episodes.
 
     Returns
     -------
@@ -472,12 +546,18 @@ def run_leaderboard(
                 f"scenario {sc.name!r} needs env option(s) {', '.join(missing)}, which the "
                 "installed rov_gym does not accept yet"
             )
-    tasks = [
-        _Task(spec, sc, seed, seed == seeds[0], video and seed == seeds[0])
-        for sc in scenarios
-        for spec in usable
-        for seed in seeds
-    ]
+    tasks: list[_Task] | list[_BatchTask]
+    if batched:
+        tasks = [
+            _BatchTask(spec, sc, tuple(seeds), True, video) for sc in scenarios for spec in usable
+        ]
+    else:
+        tasks = [
+            _Task(spec, sc, seed, seed == seeds[0], video and seed == seeds[0])
+            for sc in scenarios
+            for spec in usable
+            for seed in seeds
+        ]
     outcomes = _execute(tasks, workers, progress)
     by_key: dict[tuple[str, str], list[EpisodeMetrics]] = {}
     errors: dict[tuple[str, str], list[str]] = {}
@@ -517,31 +597,45 @@ def _more(n: int) -> str:
     return f" (and {n - 1} more episode(s))" if n > 1 else ""
 
 
-def _execute(tasks: list[_Task], workers: int, progress: bool) -> list[EpisodeOutcome]:
-    """Run the tasks, in this process or a spawn pool, in any order; results sorted."""
+def _execute(
+    tasks: Sequence[_Task | _BatchTask], workers: int, progress: bool
+) -> list[EpisodeOutcome]:
+    """Run the tasks (episodes or batches), in this process or a spawn pool, in any order.
+
+    Returns every episode's outcome, sorted as the tasks are (then by seed within a
+    batch); the progress bar counts episodes.
+    """
     try:
         from tqdm import tqdm
     except ImportError:  # tqdm comes with the rl extra; without it there is no bar
         bar: Any = _NoBar()
     else:
         bar = tqdm(
-            total=len(tasks), desc="episodes", unit="ep", disable=not progress, file=sys.stderr
+            total=sum(_episodes(t) for t in tasks),
+            desc="episodes",
+            unit="ep",
+            disable=not progress,
+            file=sys.stderr,
         )
-    results = []
+    results: list[EpisodeOutcome] = []
     try:
         if workers == 1 or len(tasks) <= 1:
             _init_worker()
             for task in tasks:
-                results.append(_run_task(task))
-                bar.update()
+                outs = _run_any(task)
+                results.extend(outs)
+                bar.update(len(outs))
         else:
             ctx = multiprocessing.get_context("spawn")
             with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
-                for out in pool.imap_unordered(_run_task, tasks, chunksize=1):
-                    results.append(out)
-                    bar.update()
+                for outs in pool.imap_unordered(_run_any, tasks, chunksize=1):
+                    results.extend(outs)
+                    bar.update(len(outs))
     finally:
         bar.close()
-    order = {(t.spec.name, t.scenario.name, t.seed): i for i, t in enumerate(tasks)}
+    order = {}
+    for task in tasks:
+        for seed in task.seeds if isinstance(task, _BatchTask) else (task.seed,):
+            order[(task.spec.name, task.scenario.name, seed)] = len(order)
     results.sort(key=lambda o: order[(o.agent, o.scenario, o.seed)])
     return results

@@ -1,8 +1,11 @@
 """Batched evaluation gives every episode the metrics it gets alone."""
 
+import math
+
+import numpy as np
 import pytest
 
-from eval.batched import run_batched
+from eval.batched import run_batch_episodes, run_batched
 from eval.runner import build_agent, resolve_agents, run_episode
 from eval.scenarios import get_scenario
 
@@ -65,3 +68,136 @@ def test_episodes_that_end_early_stop_being_recorded():
 def test_no_seeds_is_an_error():
     with pytest.raises(ValueError, match="seeds"):
         run_batched("pd", "paper", [])
+
+
+# ------------------------------------------------------------------ the batched PD
+# With buoyancy randomized by +-4 % (without integral action the PD surfaces above about
+# +1.5 %), seeds 1, 8 and 9 leave the pool at different steps and 0 and 2 run the 12 s.
+EARLY = {"randomize": {"buoyancy": 0.04}, "episode_duration": 12.0}
+EARLY_SEEDS = [1, 0, 8, 9, 2]
+
+
+def pd_actions_alone(sc, seed, **gains):
+    from baselines.pd import PDAgent
+
+    env = sc.make_env()
+    agent = PDAgent(env, **gains)
+    obs, _ = env.reset(seed=seed)
+    actions, thrusts, k = [], [], 0
+    while True:
+        action, _ = agent.predict(obs, episode_start=k == 0)
+        actions.append(action)
+        thrusts.append(agent.last_info["thrust_command"])
+        obs, _, terminated, truncated, _ = env.step(action)
+        k += 1
+        if terminated or truncated:
+            return np.array(actions), np.array(thrusts), terminated
+
+
+def pd_actions_batched(sc, seeds, **gains):
+    from baselines.pd import PDAgent
+    from rov_gym.vector import PoseiBoTDepthVectorEnv
+
+    n = len(seeds)
+    envs = PoseiBoTDepthVectorEnv(n, **sc.env_kwargs)
+    agent = PDAgent(sc.make_env(), **gains).batched(n)
+    obs, _ = envs.reset(seed=seeds)
+    runs, thrusts = [[] for _ in seeds], [[] for _ in seeds]
+    done, start = np.zeros(n, dtype=bool), True
+    while not done.all():
+        actions = agent.predict_batch(obs, np.full(n, start))
+        assert actions.dtype == np.float32 and actions.shape == (n, 2)
+        start = False
+        for i in np.flatnonzero(~done):
+            runs[i].append(actions[i])
+            thrusts[i].append(agent.last_thrust[i].copy())
+        obs, _, terminated, truncated, _ = envs.step(actions)
+        done |= terminated | truncated
+    return [np.array(r) for r in runs], [np.array(t) for t in thrusts]
+
+
+@pytest.mark.parametrize("derivative", ["difference", "velocity"])
+@pytest.mark.parametrize("scenario", ["paper", "noisy-sensor", "mismatch"])
+def test_batched_pd_gives_the_per_episode_pd_actions_bit_for_bit(scenario, derivative):
+    sc = get_scenario(scenario).with_overrides(**EARLY)
+    batch, batch_thrusts = pd_actions_batched(sc, EARLY_SEEDS, derivative=derivative)
+    ended_early = []
+    for seed, run, thrust in zip(EARLY_SEEDS, batch, batch_thrusts):
+        single, single_thrust, terminated = pd_actions_alone(sc, seed, derivative=derivative)
+        assert run.shape == single.shape
+        assert (run == single).all(), f"seed {seed}"
+        # and the float64 commands before the float32 action, which would show an
+        # operation order that the float32 rounding of the action happens to hide
+        assert (thrust == single_thrust).all(), f"seed {seed}"
+        ended_early.append(bool(terminated))
+    # some episodes leave the pool (at different steps) while the others go on
+    assert any(ended_early) and not all(ended_early)
+    assert len({len(run) for run in batch}) >= 3
+
+
+def test_batched_pd_memory_is_per_episode():
+    from baselines.pd import PDAgent
+
+    env = get_scenario("paper").make_env()
+    obs, _ = env.reset(seed=0)
+    moved = obs.copy()
+    moved[0] += 0.05  # episode 1 sees another depth at its second step
+    moved[2] += 0.01  # and another pitch
+    batch = PDAgent(env).batched(2)
+    alone = [PDAgent(env), PDAgent(env)]
+    steps = [
+        (np.stack([obs, obs]), [True, True]),
+        (np.stack([obs, moved]), [False, False]),
+        (np.stack([moved, moved]), [False, True]),  # only episode 1 forgets its memory
+        (np.stack([obs, obs]), None),
+    ]
+    for rows, start in steps:
+        actions = batch.predict_batch(rows, start)
+        for i, agent in enumerate(alone):
+            single, _ = agent.predict(rows[i], episode_start=bool(start and start[i]))
+            assert (actions[i] == single).all()
+            assert (batch.last_thrust[i] == agent.last_info["thrust_command"]).all()
+    assert (actions[0] != actions[1]).any()  # the two memories differ
+    with pytest.raises(ValueError, match="shape"):
+        batch.predict_batch(rows[:1])
+    with pytest.raises(ValueError, match="finite"):
+        batch.predict_batch(np.full_like(rows, np.nan))
+
+
+def test_numpy_trigonometry_is_math_trigonometry_here():
+    # the batched PD's velocity derivative relies on it (as the batched env does)
+    rng = np.random.default_rng(0)
+    x = np.concatenate(
+        [rng.uniform(-np.pi, np.pi, 20000), rng.normal(0.0, 0.05, 20000).astype(np.float32)]
+    ).astype(np.float64)
+    assert np.sin(x).tolist() == [math.sin(v) for v in x.tolist()]
+    assert np.cos(x).tolist() == [math.cos(v) for v in x.tolist()]
+
+
+def test_run_batched_acts_on_the_batch_for_pd_only():
+    from baselines.pd import BatchedPD
+    from eval.batched import _batch_policy
+
+    env = get_scenario("paper").make_env()
+    pd, mpc_pd = resolve_agents(["pd", "mpc-pd"])
+    assert isinstance(_batch_policy(pd, build_agent(pd, env), 3), BatchedPD)
+    assert _batch_policy(mpc_pd, build_agent(mpc_pd, env), 3) is None
+
+
+@pytest.mark.parametrize("agent", ["pd", "penalty-mpc"])
+def test_batched_runs_end_early_as_alone_and_trace_the_same(agent):
+    sc = get_scenario("mismatch").with_overrides(**EARLY)
+    [spec] = resolve_agents([agent])
+    outs = run_batch_episodes(spec, sc, EARLY_SEEDS, trace_seeds=(8,))
+    assert [o.seed for o in outs] == EARLY_SEEDS
+    for out in outs:
+        env = sc.make_env()
+        metrics, trace, _ = run_episode(build_agent(spec, env), env, out.seed, record_trace=True)
+        assert same(out.metrics, metrics)
+        assert out.error is None and out.snapshots is None
+        if out.seed == 8:
+            assert out.trace == trace and len(trace.depth) == metrics.steps + 1
+        else:
+            assert out.trace is None
+    if agent == "pd":
+        assert [o.metrics.terminated for o in outs] == [True, False, True, True, False]
