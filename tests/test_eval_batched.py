@@ -201,3 +201,47 @@ def test_batched_runs_end_early_as_alone_and_trace_the_same(agent):
             assert out.trace is None
     if agent == "pd":
         assert [o.metrics.terminated for o in outs] == [True, False, True, True, False]
+
+
+# ------------------------------------------------------------------ the leaderboard
+class Broken:
+    def reset(self) -> None:
+        pass
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(5, np.float32), state  # wrong shape
+
+
+def broken(env):
+    return Broken()
+
+
+def test_batched_leaderboard_fails_traces_and_films_as_the_per_episode_one():
+    from eval.report import render_markdown
+    from eval.runner import AgentSpec, run_leaderboard
+
+    try:
+        import eval.video  # noqa: F401
+    except ImportError:
+        video = False
+    else:
+        video = True
+    specs = [AgentSpec("broken", "factory", factory=broken), *resolve_agents(["pd"])]
+    scenarios = [get_scenario("pool").with_overrides(episode_duration=3.0)]
+    boards = [
+        run_leaderboard(specs, scenarios, [4, 0], progress=False, video=video, batched=b)
+        for b in (False, True)
+    ]
+    alone, batch = boards
+    assert len(alone.failures) == 1 and alone.failures[0].startswith("broken on pool: seed 4")
+    assert batch.failures == alone.failures
+    assert [s.agent for s in batch.summaries] == ["pd"]
+    for a, b in zip(alone.summaries, batch.summaries, strict=True):
+        assert {k: v for k, v in a.means.items() if k != "step_us"} == {
+            k: v for k, v in b.means.items() if k != "step_us"
+        }
+    assert set(batch.traces) == {("pd", "pool")} and batch.traces == alone.traces
+    if video:
+        assert len(batch.snapshots[("pd", "pool")]) == 16  # after the reset and 15 steps
+        assert batch.snapshots == alone.snapshots
+    assert render_markdown(batch).count("| pd ") == 1

@@ -154,3 +154,52 @@ def test_extra_shipped_agents_are_built_in(tmp_path, monkeypatch):
     assert runner.builtin_agents() == BUILTIN_AGENTS + ("ppo-randomized",)
     [spec] = resolve_agents(["ppo-randomized"])
     assert spec.kind == "dir" and spec.path == str(tmp_path / "ppo-randomized")
+
+
+# ------------------------------------------------------------------------ --batched
+def _board(tmp_path, name: str, *args: str) -> dict:
+    out = tmp_path / name
+    assert main([*args, "--no-progress", "--format", "json", "--out", str(out)]) == 0
+    doc = json.loads((out / "leaderboard.json").read_text("utf-8"))
+    for row in doc["rows"]:
+        for key in [k for k in row if k.startswith("step_us")]:
+            row.pop(key)  # timing: the batch's predict time, divided among its episodes
+    return doc
+
+
+def test_batched_json_equals_the_per_episode_json_for_classical_agents(tmp_path, capsys):
+    args = ("--agents", "pd,mpc-pd", "--scenarios", "paper,pool", "--seeds", "3", "--workers", "1")
+    alone = _board(tmp_path, "alone", *args)
+    batched = _board(tmp_path, "batched", *args, "--batched")
+    assert [(r["agent"], r["scenario"], r["episodes"]) for r in alone["rows"]] == [
+        ("mpc-pd", "paper", 3),
+        ("pd", "paper", 3),
+        ("mpc-pd", "pool", 3),
+        ("pd", "pool", 3),
+    ]
+    assert batched == alone
+
+
+def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, capsys):
+    args = ("--agents", "ppo", "--scenarios", "paper", "--seeds", "3", "--workers", "1")
+    alone = _board(tmp_path, "alone", *args)
+    batched = _board(tmp_path, "batched", *args, "--batched")
+    [a], [b] = alone.pop("rows"), batched.pop("rows")
+    assert alone == batched  # suite, seeds, scenarios, not_scored
+    assert a.keys() == b.keys() and a["episodes"] == 3
+    for key, value in a.items():
+        if isinstance(value, float):
+            # the batched forward pass rounds differently, and the closed loop carries it on
+            assert b[key] == pytest.approx(value, rel=1e-5), key
+        elif isinstance(value, list):
+            assert b[key] == pytest.approx(value, rel=1e-5), key
+        else:
+            assert b[key] == value, key
+
+
+def test_batched_json_does_not_depend_on_the_workers(tmp_path, capsys):
+    args = ("--agents", "pd,ppo", "--scenarios", "pool", "--seeds", "2", "--batched")
+    one = _board(tmp_path, "one", *args, "--workers", "1")
+    two = _board(tmp_path, "two", *args, "--workers", "2")
+    assert [r["agent"] for r in one["rows"]] == ["ppo", "pd"]
+    assert one == two
