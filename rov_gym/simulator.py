@@ -153,7 +153,7 @@ def make_stage_derivative(
             (tc4 + e * dt4)
             - r * h1
             + p * h3
-            - xz * ur * wr
+            - xz * wr * ur
             - (dl5 + dq5 * abs(q)) * q
             + zbb * st
             + xbb * a33
@@ -170,7 +170,7 @@ def make_stage_derivative(
         return (
             a11 * u + a12 * v + a13 * w,
             a21 * u + a22 * v + a23 * w,
-            a32 * v + a33 * w - st * u,
+            -st * u + a32 * v + a33 * w,
             p + qs * st * ict,
             q * cf - r * sf,
             qs * ict,

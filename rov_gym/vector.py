@@ -66,16 +66,6 @@ BACKENDS = ("auto", "numpy", "scalar")
 SCALAR_BELOW = 16
 
 
-def _lead(tau: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``tau - x + y`` of the derivative, with ``y - x`` where ``tau`` is the exact zero 0.0."""
-    if tau.__class__ is float and tau == 0.0:
-        y -= x  # y is a temporary of the caller's
-        return y
-    t = tau - x
-    t += y
-    return t
-
-
 class _PlantConstants:
     """Model constants of :func:`rov_gym.simulator.make_derivative` for M plants at once.
 
@@ -142,6 +132,32 @@ class _PlantConstants:
         for row, orow in zip(self.lmap, other.lmap, strict=True):
             for v, ov in zip(row, orow, strict=True):
                 v[idx] = ov
+        self.stack(len(self.xa))
+
+    #: the stacked (rows, N) constants of the batched derivative, from the entries named
+    STACKS = {
+        "st_xa": ("xa", "ya", "za"),
+        "st_zxy": ("zy", "xz", "yx"),
+        "st_im": ("im1", "im2", "im3"),
+        "st_j1": ("j11", "j21", "j31"),  # columns of I + M_A (rows of the product)
+        "st_j2": ("j12", "j22", "j32"),
+        "st_j3": ("j13", "j23", "j33"),
+        "st_r1": ("r11", "r21", "r31"),  # columns of its inverse
+        "st_r2": ("r12", "r22", "r32"),
+        "st_r3": ("r13", "r23", "r33"),
+        "st_dl": tuple(f"dl{i}" for i in range(1, 7)),
+        "st_dq": tuple(f"dq{i}" for i in range(1, 7)),
+    }
+
+    def stack(self, n: int) -> _PlantConstants:
+        """Build the :attr:`STACKS` as full (rows, ``n``) arrays: an operand of the
+        same shape keeps numpy on its contiguous path (a (rows, 1) column does not)."""
+        for name, parts in self.STACKS.items():
+            block = np.empty((len(parts), n))
+            for i, part in enumerate(parts):
+                block[i] = getattr(self, part)
+            setattr(self, name, block)
+        return self
 
 
 class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
@@ -313,6 +329,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._pc = _PlantConstants(self.vehicle, base, m)
         if not self._rand_keys:
             self._pc.scalars()
+        self._pc.stack(n)
         lmap = np.asarray(self.vehicle.thrust_map)
         self._force_terms = [[k for k in self._active if lmap[i, k] != 0.0] for i in range(6)]
 
@@ -344,9 +361,15 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._last_readings = np.zeros((4, n))
         self._queue = np.zeros((self._delay_steps, 4, n))
         self._queue_at = 0
-        # random draws, (sub-env, step in block, draw): a refill writes one contiguous block
-        self._normals = np.zeros((n, _BLOCK, self._n_normals))
-        self._uniforms = np.zeros((n, _BLOCK, 8)) if self._faulty else None
+        # random draws as rings (slot, sub-env, draw): a step's draws of all sub-envs are
+        # in one slot (``_observe``); a block is drawn into ``_block_*`` first (numpy
+        # draws into contiguous arrays only)
+        self._normals = np.zeros((_BLOCK, n, self._n_normals))
+        self._uniforms = np.zeros((_BLOCK, n, 8)) if self._faulty else None
+        self._draw_n = np.zeros((n, _BLOCK, self._n_normals))  # a refill's blocks, as drawn
+        self._draw_u = np.zeros((n, _BLOCK, 8)) if self._faulty else None
+        self._noise = np.zeros((self._n_normals, n))  # this step's normals, (draw, sub-env)
+        self._slot = 0
         self._obs = np.zeros((n, n_obs), dtype=np.float32)
         self._done = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
@@ -358,7 +381,23 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             tuple((abs(v), v < 0.0) for v in pos) for pos in self.sensor.depth_positions
         ]
         self._k_buffers = [np.zeros((12, n)) for _ in range(5)]  # RK4 k1..k4, stage state
+        # generalized forces: tau_c = L T_cmd and dtau = L (T_0 - T_cmd) as (6, N), and
+        # tau_c + e dtau at the three stage times as (2, 3, N); rows lo:hi may be non-zero
+        self._tau_c, self._tau_d = np.zeros((6, n)), np.zeros((6, n))
+        self._tau_stage = [np.zeros((2, 3, n)) for _ in range(3)]
+        used = [i for i, cols in enumerate(self._force_terms) if cols] or [0]
+        self._tau_rows = (min(used), max(used) + 1)
+        # work arrays of the derivative
+        shapes = {"t2": (2, n), "t3": (3, n), "t6": (2, 3, n), "ap": (2, n), "q2": (2, n),
+                  "rm": (3, 3, n), "x2": (2, n), "y2": (2, n), "v6": (6, n), "kk": (2, 5, n),
+                  "ww": (5, n), "vv": (5, n), "cc": (2, 3, n), "d6": (6, n)}  # fmt: skip
+        self._work = {k: np.zeros(shape) for k, shape in shapes.items()}
         self._obs64 = np.zeros((10, n))  # instrument readings before the float32 cast
+        self._obs_std = np.repeat(  # noise std of observation rows 1-9 (attitude, nu_1, nu_2)
+            [[s.attitude_noise_std]] * 3 + [[s.velocity_noise_std]] * 3 + [[s.rate_noise_std]] * 3,
+            n,
+            axis=1,
+        )
         self._needs_reset = True
 
     # ------------------------------------------------------------------ seeding
@@ -388,79 +427,109 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     def _derivative(
         self,
         s: np.ndarray,
-        tau: Sequence,
+        tau: np.ndarray,
         cur: np.ndarray | None,
         out: np.ndarray,
         trig: np.ndarray | None = None,
     ) -> np.ndarray:
-        """d/dt of the (12, N) state ``s`` under forces ``tau`` (6 rows), into ``out``.
+        """d/dt of the (12, N) state ``s`` under the forces ``tau`` ((2, 3, N): X Y Z, K M N), into ``out``.
 
-        Eqs. (1) and (3) as :func:`rov_gym.simulator.make_derivative` writes them, one
-        numpy row per state entry and the same order of operations per element (rows of
-        structurally zero force are the scalar 0.0). Contiguous rows and scalar
-        constants keep every numpy call on its fast path.
+        Eqs. (1) and (3) as :func:`rov_gym.simulator.make_derivative` writes them, with
+        the same order of operations per element, grouped into as few numpy calls as
+        that order allows: the rotation matrix as one (3, 3, N) array, the translational
+        and rotational rows of Coriolis, damping and restoring terms as stacked blocks
+        (cyclic shifts of the velocities and momenta are slices of (5, N) copies).
         """
-        c = self._pc
+        c, b = self._pc, self._work
         if trig is None:  # else cos and sin of s[3:6], already computed
             trig = self._trig
             np.cos(s[3:6], out=trig[0])
             np.sin(s[3:6], out=trig[1])
-        cf, ct, cp = trig[0]
-        sf, st, sp = trig[1]
+        mul, add, sub = np.multiply, np.add, np.subtract
+        cf, ct = trig[0, 0], trig[0, 1]
+        sf, st, sp = trig[1, 0], trig[1, 1], trig[1, 2]
+        sc = trig[::-1, 0]  # [sin phi, cos phi]
+        t2, t3, t6 = b["t2"], b["t3"], b["t6"]
+        # eq. (1): the rotation R_zyx, rm[i, j] = a_(i+1)(j+1); [cos psi, sin psi] = trig[:, 2]
+        cs, ap, q2, rm = trig[:, 2], b["ap"], b["q2"], b["rm"]
+        np.negative(sp, out=ap[0])
+        ap[1] = trig[0, 2]  # ap = [-sin psi, cos psi]
+        mul(sc, st, out=q2)  # [st sf, st cf]
+        mul(cs, ct, out=rm[0:2, 0])  # a11, a21
+        mul(cs, q2[0], out=rm[0:2, 1])
+        mul(ap, cf, out=t2)
+        rm[0:2, 1] += t2  # a12 = cp st sf - sp cf, a22 = sp st sf + cp cf
+        mul(cs, q2[1], out=rm[0:2, 2])
+        mul(ap, sf, out=t2)
+        rm[0:2, 2] -= t2  # a13 = cp st cf + sp sf, a23 = sp st cf - cp sf
+        np.negative(st, out=rm[2, 0])
+        mul(sc, ct, out=rm[2, 1:3])  # a32 = ct sf, a33 = ct cf
+        nu1, nu2 = s[6:9], s[9:12]
         u, v, w, p, q, r = s[6], s[7], s[8], s[9], s[10], s[11]
-        stcf = st * cf
-        stsf = st * sf
-        a11 = cp * ct
-        # (accumulating in place: the same sums, one temporary less each)
-        a12 = cp * stsf
-        a12 -= sp * cf
-        a13 = sp * sf
-        a13 += cp * stcf
-        a21 = sp * ct
-        a22 = cp * cf
-        a22 += sp * stsf
-        a23 = sp * stcf
-        a23 -= cp * sf
-        a32 = ct * sf
-        a33 = ct * cf
-        qs = q * sf
-        qs += r * cf
+        o = out[0:3]
+        mul(rm[:, 0], u, out=o)
+        mul(rm[:, 1], v, out=t3)
+        o += t3
+        mul(rm[:, 2], w, out=t3)
+        o += t3
+        # Euler-angle rates, J_2 = T(Theta)
+        x2, y2 = b["x2"], b["y2"]
+        mul(sc, q, out=x2)  # [q sf, q cf]
+        mul(trig[:, 0], r, out=y2)  # [r cf, r sf]
+        qs = x2[0] + y2[0]
+        sub(x2[1], y2[1], out=out[4])
         ict = 1.0 / ct
+        t = qs * st
+        t *= ict
+        add(p, t, out=out[3])
+        mul(qs, ict, out=out[5])
+        # relative velocity nu_r = nu - R^T v_c, and [u_r v_r w_r p q r]
         if cur is None:
-            ur, vr, wr = u, v, w
-        else:  # nu_c = J_1^T v_c
-            cn, ce, cd = cur[0], cur[1], cur[2]
-            ur = u - (a11 * cn + a21 * ce - st * cd)
-            vr = v - (a12 * cn + a22 * ce + a32 * cd)
-            wr = w - (a13 * cn + a23 * ce + a33 * cd)
-        m, xa, ya, za = c.mass, c.xa, c.ya, c.za
-        k1 = m * u
-        k1 += xa * ur
-        k2 = m * v
-        k2 += ya * vr
-        k3 = m * w
-        k3 += za * wr
-        h1 = c.j11 * p
-        h1 += c.j12 * q
-        h1 += c.j13 * r
-        h2 = c.j21 * p
-        h2 += c.j22 * q
-        h2 += c.j23 * r
-        h3 = c.j31 * p
-        h3 += c.j32 * q
-        h3 += c.j33 * r
-        # tau_i - x + y, where a structurally zero tau_i (the float 0.0) gives y - x: the
-        # same number (0 - x + y == y - x in IEEE arithmetic, up to the sign of a zero)
-        f4 = _lead(tau[3], q * h3, r * h2)
-        f4 -= c.zy * vr * wr
-        f4 -= (c.dl4 + c.dq4 * np.abs(p)) * p
-        f5 = _lead(tau[4], r * h1, p * h3)
-        f5 -= c.xz * ur * wr
-        f5 -= (c.dl5 + c.dq5 * np.abs(q)) * q
-        f6 = _lead(tau[5], p * h2, q * h1)
-        f6 -= c.yx * ur * vr
-        f6 -= (c.dl6 + c.dq6 * np.abs(r)) * r
-        # restoring moments; a centre of buoyancy coordinate of exactly 0 adds exact zeros
+            v6 = s[6:12]
+        else:
+            v6 = b["v6"]
+            mul(rm[0], cur[0], out=t3)
+            t3 += rm[1] * cur[1]
+            t3 += rm[2] * cur[2]
+            sub(nu1, t3, out=v6[0:3])
+            v6[3:6] = nu2
+        nu1r = v6[0:3]
+        # momenta k = M_RB nu_1 + M_A nu_1r and h = (I + M_A) nu_2, and their cyclic shifts
+        kk, ww, vv, cc = b["kk"], b["ww"], b["vv"], b["cc"]
+        mul(nu1, c.mass, out=kk[0, 0:3])
+        mul(c.st_xa, nu1r, out=t3)
+        kk[0, 0:3] += t3
+        h = kk[1, 0:3]
+        mul(c.st_j1, p, out=h)
+        mul(c.st_j2, q, out=t3)
+        h += t3
+        mul(c.st_j3, r, out=t3)
+        h += t3
+        kk[:, 3:5] = kk[:, 0:2]
+        ww[0:3] = nu2
+        ww[3:5] = nu2[0:2]
+        # eq. (3): tau - (C_RB + C_A) nu, rows X Y Z (cc[0]) and K M N (cc[1])
+        mul(ww[1:4], kk[:, 2:5], out=cc)
+        sub(tau, cc, out=cc)
+        mul(ww[2:5], kk[:, 1:4], out=t6)
+        cc += t6
+        vv[0:3] = nu1r
+        vv[3:5] = nu1r[0:2]
+        mul(c.st_zxy, vv[1:4], out=t3)
+        t3 *= vv[2:5]
+        cc[1] -= t3
+        # - D(nu_r) nu_r for the six rows at once
+        d6 = b["d6"]
+        np.abs(v6, out=d6)
+        d6 *= c.st_dq
+        d6 += c.st_dl
+        d6 *= v6
+        cc.reshape(6, -1)[...] -= d6
+        # - g(eta): (W - B) on the forces, the centre of buoyancy on the moments
+        mul(rm[2], c.wmb, out=t3)
+        cc[0] += t3
+        f4, f5, f6 = cc[1, 0], cc[1, 1], cc[1, 2]
+        a32, a33 = rm[2, 1], rm[2, 2]
         xbb, ybb, zbb = c.xbb, c.ybb, c.zbb
         if c.has_ybb:
             f4 -= ybb * a33
@@ -472,57 +541,31 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             f6 -= xbb * a32
         if c.has_ybb:
             f6 -= ybb * st
-        wmb = c.wmb
-        add, mul, sub = np.add, np.multiply, np.subtract
-        mul(a11, u, out=out[0])
-        out[0] += a12 * v
-        out[0] += a13 * w
-        mul(a21, u, out=out[1])
-        out[1] += a22 * v
-        out[1] += a23 * w
-        mul(a32, v, out=out[2])
-        out[2] += a33 * w
-        out[2] -= st * u
-        add(p, qs * st * ict, out=out[3])
-        sub(q * cf, r * sf, out=out[4])
-        mul(qs, ict, out=out[5])
-        g = _lead(tau[0], q * k3, r * k2)
-        g -= (c.dl1 + c.dq1 * np.abs(ur)) * ur
-        g -= wmb * st
-        mul(g, c.im1, out=out[6])
-        g = _lead(tau[1], r * k1, p * k3)
-        g -= (c.dl2 + c.dq2 * np.abs(vr)) * vr
-        g += wmb * a32
-        mul(g, c.im2, out=out[7])
-        g = _lead(tau[2], p * k2, q * k1)
-        g -= (c.dl3 + c.dq3 * np.abs(wr)) * wr
-        g += wmb * a33
-        mul(g, c.im3, out=out[8])
-        for row, (r1, r2, r3) in enumerate(
-            ((c.r11, c.r12, c.r13), (c.r21, c.r22, c.r23), (c.r31, c.r32, c.r33)), start=9
-        ):
-            mul(r1, f4, out=out[row])
-            out[row] += r2 * f5
-            out[row] += r3 * f6
+        mul(cc[0], c.st_im, out=out[6:9])
+        o = out[9:12]
+        mul(c.st_r1, f4, out=o)
+        mul(c.st_r2, f5, out=t3)
+        o += t3
+        mul(c.st_r3, f6, out=t3)
+        o += t3
         return out
 
-    def _force(self, thrust: np.ndarray) -> list:
-        """tau = g L T for (4, N) thrusts, summed in ``_make_thrust_map``'s order.
+    def _force(self, thrust: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """tau = g L T for (4, N) thrusts into the (6, N) ``out``, summed in ``_make_thrust_map``'s order.
 
         Terms with a zero entry of L or an unused thruster (exactly 0 N) are left
-        out: they add exact zeros, so the sums are the same numbers.
+        out: they add exact zeros, so the sums are the same numbers. Rows without
+        terms are left as they are (zeros).
         """
         lm = self._pc.lmap
-        tau: list = []
         for row, cols in enumerate(self._force_terms):
             if not cols:
-                tau.append(0.0)
                 continue
-            t = lm[row][cols[0]] * thrust[cols[0]]
+            t = out[row]
+            np.multiply(lm[row][cols[0]], thrust[cols[0]], out=t)
             for col in cols[1:]:
                 t += lm[row][col] * thrust[col]
-            tau.append(t)
-        return tau
+        return out
 
     def _integrate(self, s: np.ndarray, thrust0: np.ndarray, command: np.ndarray) -> np.ndarray:
         """One control period of RK4 with the exact thruster lag (``Integrator.step``)."""
@@ -532,20 +575,21 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         hh = 0.5 * h
         h6 = h / 6.0
         k1, k2, k3, k4, stage = self._k_buffers
-        tau_c = self._force(command)
-        dtau = self._force(thrust0 - command)
-
-        def taus(e: float) -> list:
-            return [
-                tc if isinstance(tc, float) else tc + e * dt
-                for tc, dt in zip(tau_c, dtau, strict=True)
-            ]
-
+        tau_c, dtau, taus = self._tau_c, self._tau_d, self._tau_stage
+        self._force(command, tau_c)
+        self._force(thrust0 - command, dtau)
+        lo, hi = self._tau_rows
+        tc, dt = tau_c[lo:hi], dtau[lo:hi]
         trig = self._trig_obs if self._trig_valid else None  # of s, from the last observation
         self._trig_valid = False
         for e0, e1, e2 in self._decay:
-            tau1 = taus(e1)
-            f(s, taus(e0), cur, k1, trig)
+            # tau_c + e dtau at the stage's time (rows outside lo:hi stay exact zeros)
+            for buf, e in zip(taus, (e0, e1, e2), strict=True):
+                row = buf.reshape(6, -1)[lo:hi]
+                np.multiply(dt, e, out=row)
+                row += tc
+            tau0, tau1, tau2 = taus
+            f(s, tau0, cur, k1, trig)
             trig = None
             # stage states: the derivative reads rows 3-11 only (attitude and velocities)
             np.multiply(k1[3:], hh, out=stage[3:])
@@ -556,7 +600,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             f(stage, tau1, cur, k3)
             np.multiply(k3[3:], h, out=stage[3:])
             stage[3:] += s[3:]
-            f(stage, taus(e2), cur, k4)
+            f(stage, tau2, cur, k4)
             k2 += k3
             k2 *= 2.0
             k2 += k1
@@ -566,26 +610,60 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return s
 
     # ------------------------------------------------------------------ sensors
-    def _refill(self, idx: np.ndarray) -> None:
-        """Draw the next block of random numbers for the sub-envs ``idx`` (``env._draws``)."""
-        normals, uniforms = self._normals, self._uniforms
-        for i in idx.tolist():
+    def _refill(self, idx: np.ndarray, base: int) -> None:
+        """Draw the next block of random numbers for the sub-envs ``idx`` (``env._draws``).
+
+        Row ``j`` of a sub-env's block goes to slot ``(base + j) % _BLOCK`` of the rings,
+        so that every sub-env's draws of one step lie in one slot (see ``_observe``).
+        """
+        m = len(idx)
+        if m == 0:
+            return
+        split = _BLOCK - base
+        # one generator per sub-env, drawn in the single env's order (normals, uniforms)
+        normals = self._draw_n[:m]
+        uniforms = None if self._uniforms is None else self._draw_u[:m]
+        for col, i in enumerate(idx.tolist()):
             rng = self._rng(i)
-            rng.standard_normal(out=normals[i])
+            rng.standard_normal(out=normals[col])
             if uniforms is not None:
-                rng.random(out=uniforms[i])
+                rng.random(out=uniforms[col])
+        if m == self.num_envs:  # every sub-env: whole slots, no index array
+            idx = slice(None)
+        for ring, block in ((self._normals, normals), (self._uniforms, uniforms)):
+            if ring is None:
+                continue
+            ring[base:, idx] = block[:, :split].swapaxes(0, 1)
+            if base:
+                ring[:base, idx] = block[:, split:].swapaxes(0, 1)
 
     def _observe(self, idx: np.ndarray | slice) -> None:
-        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``)."""
+        """Observations of the sub-envs ``idx`` into ``self._obs`` (``env._observe``).
+
+        ``slice(None)`` is the step's pass over every sub-env: each one takes the next
+        row of its block of draws, which for all of them lies in slot ``self._slot`` of
+        the rings (a sub-env starting a block writes it from that slot on), so the
+        step's draws are one contiguous ``(N, draws)`` block. An index array observes
+        sub-envs just reset (the first row of a fresh block), written from the slot the
+        last pass read, so that their next row is in the next pass's slot.
+        """
         s = self.sensor
         k = self._k[idx]
-        j = k % _BLOCK
         rows = self._all[idx]
-        fresh = j == 0
-        if fresh.any():
-            self._refill(rows[fresh])
-        # this step's draws of each sub-env, as contiguous rows (draw, sub-env)
-        noise = np.ascontiguousarray(self._normals[rows, j].T)
+        full = isinstance(idx, slice)
+        slot = self._slot if full else (self._slot - 1) % _BLOCK
+        fresh = k % _BLOCK == 0
+        if full:
+            if fresh.any():
+                self._refill(rows[fresh], slot)
+            noise = self._noise
+            np.copyto(noise, self._normals[slot].T)
+            self._slot = (slot + 1) % _BLOCK
+        else:
+            if not fresh.all():  # pragma: no cover - only reset sub-envs are observed alone
+                raise RuntimeError("only sub-envs just reset can be observed outside a step")
+            self._refill(rows, slot)
+            noise = np.ascontiguousarray(self._normals[slot, rows].T)
         if self._gm_std > 0.0:
             g = self._gm_decay * self._gm[:, idx]
             g += self._gm_drive * noise[13:16]
@@ -630,7 +708,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         top, res = s.max_depth, s.depth_resolution
         self._quantise(d, res, top)
         if self._faulty:
-            u = np.ascontiguousarray(self._uniforms[rows, j].T)
+            u = np.ascontiguousarray(self._uniforms[slot, rows].T)
             drop, bad = s.dropout_rate, s.dropout_rate + s.corrupt_rate
             corrupt = self._quantise(u[4:8] * top, res, top)
             d = np.where(
@@ -649,13 +727,11 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         np.add(lo, hi, out=obs[0])
         obs[0] *= 0.5
         # attitude (wrapped to [-pi, pi)), velocities, rates
-        sa, sv, sr = s.attitude_noise_std, s.velocity_noise_std, s.rate_noise_std
-        np.add(state[3], sa * noise[4], out=obs[1])
-        if s.pitch_bias:
-            np.add(state[4] + s.pitch_bias, sa * noise[5], out=obs[2])
-        else:
-            np.add(state[4], sa * noise[5], out=obs[2])
-        np.add(state[5], sa * noise[6], out=obs[3])
+        # attitude, velocities and rates: state + std * noise, rows 1-9 at once
+        np.multiply(noise[4:13], self._obs_std[:, :m], out=obs[1:10])
+        obs[1:10] += state[3:12]
+        if s.pitch_bias:  # (theta + bias) + std * noise, as the single env adds them
+            np.add(state[4] + s.pitch_bias, s.attitude_noise_std * noise[5], out=obs[2])
         ang = obs[1:4]
         inside = (ang >= -math.pi) & (ang < math.pi)
         if not inside.all():
@@ -663,9 +739,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             wrapped %= _TWO_PI
             wrapped -= math.pi
             ang[...] = np.where(inside, ang, wrapped)
-        for i in range(3):
-            np.add(state[6 + i], sv * noise[7 + i], out=obs[4 + i])
-            np.add(state[9 + i], sr * noise[10 + i], out=obs[7 + i])
         # instruments saturate at the space's bounds (wrapped angles are within theirs)
         for rows_, low, high in self._saturation:
             np.maximum(obs[rows_], low, out=obs[rows_])
@@ -845,11 +918,18 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             if raw_infos:
                 return self._step_scalar_raw(a, resetting)
             return self._step_scalar(a, resetting)
-        values = np.clip(a, -1.0, 1.0)
-        clipped = (values != a).any(axis=1)
+        if np.abs(a).max() <= 1.0:  # (finite) the common case: nothing to clip
+            values, clipped = a, np.zeros(n, dtype=bool)
+        else:
+            values = np.clip(a, -1.0, 1.0)
+            clipped = (values != a).any(axis=1)
         values = values.T  # (n_act, N)
         command = np.zeros((4, n))
-        command[list(self._active)] = values * self._thrust_limit
+        lo, hi = self._active[0], self._active[-1] + 1
+        if hi - lo == len(self._active):  # contiguous thrusters: a slice, no fancy index
+            np.multiply(values, self._thrust_limit, out=command[lo:hi])
+        else:
+            command[list(self._active)] = values * self._thrust_limit
         self._last_action[:] = values
         if self._delay_steps:
             slot = self._queue[self._queue_at]

@@ -318,3 +318,36 @@ def test_render_draws_each_sub_env_as_the_single_env():
     for frame, env in zip(frames, singles):
         assert np.array_equal(frame, env.render())
     venv.close()
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
+def test_long_runs_out_of_phase_match_sync_vector_env(mode):
+    # numpy backend, episodes longer than a block of draws (64 steps) and sub-envs
+    # reset at different times: each sub-env's draws are written around the rings
+    # from a different slot, across block boundaries, by all reset paths
+    kwargs = {"episode_duration": 9.0, "sensor": {"dropout_rate": 0.1}}
+    n = 16
+    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, backend="numpy", **kwargs)
+    assert venv.backend == "numpy"
+    sync = SyncVectorEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * n, autoreset_mode=mode)
+    (o1, _), (o2, _) = venv.reset(seed=21), sync.reset(seed=21)
+    assert np.array_equal(o1, o2)
+    rng = np.random.default_rng(1)
+    resets = 0
+    for t in range(220):
+        a = rng.uniform(-0.2, 0.2, (n, 2)).astype(np.float32)
+        a[t % n] = -1.0  # one sub-env at a time heads for the surface
+        r1, r2 = venv.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            assert np.array_equal(x, y), t
+        assert_same_infos(r1[4], r2[4])
+        done = r1[2] | r1[3]
+        if mode == AutoresetMode.DISABLED and done.any():
+            (o1, i1), (o2, i2) = (
+                venv.reset(options={"reset_mask": done}),
+                sync.reset(options={"reset_mask": done.copy()}),
+            )
+            assert np.array_equal(o1, o2), t
+            assert_same_infos(i1, i2)
+        resets += int(done.sum())
+    assert resets >= 20
