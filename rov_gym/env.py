@@ -24,15 +24,6 @@ _BLOCK = 64  # steps of random draws taken from np_random at once
 CURRENT_KEYS = ("velocity", "gauss_markov_std", "gauss_markov_time")
 
 
-def _clip(value: float, low: float, high: float) -> float:
-    return value if low <= value <= high else (low if value < low else high)
-
-
-def _wrap(angle: float) -> float:
-    """An angle (rad) wrapped to [-pi, pi), as an AHRS reports it."""
-    return angle if -math.pi <= angle < math.pi else (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class PoseiBoTDepthEnv(gym.Env):
     """Depth tracking with the PoseiBoT ROV (Molero, Dunia, Cappelletto, Fernandez).
 
@@ -259,7 +250,9 @@ class PoseiBoTDepthEnv(gym.Env):
         )
 
         self.plant = perturb(self.vehicle, self.mismatch)
-        self._integrator = Integrator(self.plant, self.control_period, self.substeps)
+        self._integrator = Integrator(
+            self.plant, self.control_period, self.substeps, active=self._active
+        )
         self._plant_factors = dict.fromkeys(MISMATCH_FIELDS, 1.0) | self.mismatch
         cm = self.current or {}
         self._gm_std = cm.get("gauss_markov_std", 0.0)
@@ -379,18 +372,29 @@ class PoseiBoTDepthEnv(gym.Env):
         phi, theta = state[3], state[4]
         depth = self._depth_sensors.read(state[2], phi, theta, noise, uniform)
         sa, sr, sv = s.attitude_noise_std, s.rate_noise_std, s.velocity_noise_std
-        # instruments saturate at the space's bounds (reached only far outside the task)
+        pi, two_pi = math.pi, 2.0 * math.pi
+        # instruments saturate at the space's bounds (reached only far outside the task);
+        # angles wrap to [-pi, pi) as an AHRS reports them (written out: no calls)
+        roll = phi + sa * noise[4]
+        pitch = theta + s.pitch_bias + sa * noise[5]
+        yaw = state[5] + sa * noise[6]
+        u = state[6] + sv * noise[7]
+        v = state[7] + sv * noise[8]
+        w = state[8] + sv * noise[9]
+        p = state[9] + sr * noise[10]
+        q = state[10] + sr * noise[11]
+        r = state[11] + sr * noise[12]
         values = [
-            _clip(depth, -1.0, 6.0),
-            _wrap(phi + sa * noise[4]),
-            _wrap(theta + s.pitch_bias + sa * noise[5]),
-            _wrap(state[5] + sa * noise[6]),
-            _clip(state[6] + sv * noise[7], -5.0, 5.0),
-            _clip(state[7] + sv * noise[8], -5.0, 5.0),
-            _clip(state[8] + sv * noise[9], -5.0, 5.0),
-            _clip(state[9] + sr * noise[10], -10.0, 10.0),
-            _clip(state[10] + sr * noise[11], -10.0, 10.0),
-            _clip(state[11] + sr * noise[12], -10.0, 10.0),
+            depth if -1.0 <= depth <= 6.0 else (-1.0 if depth < -1.0 else 6.0),
+            roll if -pi <= roll < pi else (roll + pi) % two_pi - pi,
+            pitch if -pi <= pitch < pi else (pitch + pi) % two_pi - pi,
+            yaw if -pi <= yaw < pi else (yaw + pi) % two_pi - pi,
+            u if -5.0 <= u <= 5.0 else (-5.0 if u < -5.0 else 5.0),
+            v if -5.0 <= v <= 5.0 else (-5.0 if v < -5.0 else 5.0),
+            w if -5.0 <= w <= 5.0 else (-5.0 if w < -5.0 else 5.0),
+            p if -10.0 <= p <= 10.0 else (-10.0 if p < -10.0 else 10.0),
+            q if -10.0 <= q <= 10.0 else (-10.0 if q < -10.0 else 10.0),
+            r if -10.0 <= r <= 10.0 else (-10.0 if r < -10.0 else 10.0),
         ]
         values += last_action
         values += self._ref_list[self._k : self._k + self.preview_steps + 1]
@@ -431,7 +435,9 @@ class PoseiBoTDepthEnv(gym.Env):
             for key, d in zip(keys, draws):
                 factors[key] = factors.get(key, 1.0) * (1.0 + self.randomize[key] * d)
             self.plant = perturb(self.vehicle, factors)
-            self._integrator = Integrator(self.plant, self.control_period, self.substeps)
+            self._integrator = Integrator(
+                self.plant, self.control_period, self.substeps, active=self._active
+            )
             self._thrust_gain = float(self.plant.thrust_gain)
             self._plant_factors = dict.fromkeys(MISMATCH_FIELDS, 1.0) | factors
         if self.current is not None:

@@ -179,9 +179,24 @@ class DepthSensorArray:
         cf, sf = math.cos(phi), math.sin(phi)
         ct, st = math.cos(theta), math.sin(theta)
         a, b, c = -st, ct * sf, ct * cf
-        readings = []
-        for (x, y, zz), n in zip(self._positions, noise):
-            readings.append(quantise(z + a * x + b * y + c * zz + bias + sd * n, res, top))
+        # the four readings written out (the sums of sensor_depths, then bias and noise),
+        # each saturated to [0, top] and quantised as quantise() does
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = self._positions
+        r0 = z + a * x0 + b * y0 + c * z0 + bias + sd * noise[0]
+        r1 = z + a * x1 + b * y1 + c * z1 + bias + sd * noise[1]
+        r2 = z + a * x2 + b * y2 + c * z2 + bias + sd * noise[2]
+        r3 = z + a * x3 + b * y3 + c * z3 + bias + sd * noise[3]
+        r0 = 0.0 if r0 < 0.0 else (top if r0 > top else r0)
+        r1 = 0.0 if r1 < 0.0 else (top if r1 > top else r1)
+        r2 = 0.0 if r2 < 0.0 else (top if r2 > top else r2)
+        r3 = 0.0 if r3 < 0.0 else (top if r3 > top else r3)
+        if res > 0.0:
+            floor = math.floor
+            r0 = floor(r0 / res + 0.5) * res
+            r1 = floor(r1 / res + 0.5) * res
+            r2 = floor(r2 / res + 0.5) * res
+            r3 = floor(r3 / res + 0.5) * res
+        readings = [r0, r1, r2, r3]
         if self.faulty:
             drop, bad = p.dropout_rate, p.dropout_rate + p.corrupt_rate
             for i in range(4):

@@ -17,8 +17,10 @@ stage is evaluated exactly from it rather than integrated.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
+from types import CodeType
 
 import numpy as np
 
@@ -37,174 +39,202 @@ def make_derivative(
     of generalized forces (N, N m) in the body frame, and ``cur`` an earth-frame
     current ``(V_N, V_E, V_D)`` in m/s or ``None`` for still water.
     """
-    stage = make_stage_derivative(params, sin, cos)
-    zero12, zero6 = (0.0,) * 12, (0.0,) * 6
+    stage = make_stage_derivative(params, sin, cos, first=True)
+    zero6 = (0.0,) * 6
 
     def derivative(s: Sequence, tau: Sequence, cur: Sequence | None) -> tuple:
-        return stage(s, zero12, 0.0, tau, zero6, 0.0, cur)
+        return stage(s, tau, zero6, 0.0, cur)
 
     return derivative
 
 
+def _stage_source(first: bool, forces: Sequence[bool], cob: Sequence[bool]) -> str:
+    """Source of the stage derivative, eqs. (1), (3) and (5) written out.
+
+    ``first``: the state is ``s`` itself (no ``s + h k`` combination); ``forces[i]``:
+    whether generalized force ``i`` can be non-zero (a row of L without an active
+    thruster is exactly 0 N for ever); ``cob[i]``: whether coordinate ``i`` of the
+    centre of buoyancy is non-zero. Terms that are exact zeros are left out, which
+    changes no sum (up to the sign of a zero result).
+    """
+
+    def tau(i: int) -> str:
+        return f"(tc{i} + e * dt{i}) " if forces[i] else ""
+
+    def lead(i: int, x: str, y: str) -> str:
+        # tau_i - x + y; with tau_i = 0 the same number is y - x
+        return f"{tau(i)}- {x} + {y}" if forces[i] else f"{y} - {x}"
+
+    hx, hy, hz = cob
+    args = "s, tc, dt, e, cur" if first else "s, k, h, tc, dt, e, cur"
+    combine = (
+        ""
+        if first
+        else """    _, _, _, kphi, ktheta, kpsi, ku, kv, kw, kp, kq, kr = k
+    phi += h * kphi
+    theta += h * ktheta
+    psi += h * kpsi
+    u += h * ku
+    v += h * kv
+    w += h * kw
+    p += h * kp
+    q += h * kq
+    r += h * kr
+"""
+    )
+    f4 = lead(3, "q * h3", "r * h2") + " - zy * vr * wr - (dl4 + dq4 * abs(p)) * p"
+    f4 += (" - ybb * a33" if hy else "") + (" + zbb * a32" if hz else "")
+    f5 = lead(4, "r * h1", "p * h3") + " - xz * wr * ur - (dl5 + dq5 * abs(q)) * q"
+    f5 += (" + zbb * st" if hz else "") + (" + xbb * a33" if hx else "")
+    f6 = lead(5, "p * h2", "q * h1") + " - yx * ur * vr - (dl6 + dq6 * abs(r)) * r"
+    f6 += (" - xbb * a32" if hx else "") + (" - ybb * st" if hy else "")
+    g1 = lead(0, "q * k3", "r * k2") + " - (dl1 + dq1 * abs(ur)) * ur - wmb * st"
+    g2 = lead(1, "r * k1", "p * k3") + " - (dl2 + dq2 * abs(vr)) * vr + wmb * a32"
+    g3 = lead(2, "p * k2", "q * k1") + " - (dl3 + dq3 * abs(wr)) * wr + wmb * a33"
+    return f"""
+def stage(
+    {args}, sin=sin, cos=cos, abs=abs, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
+    j11=j11, j12=j12, j13=j13, j21=j21, j22=j22, j23=j23, j31=j31, j32=j32, j33=j33,
+    r11=r11, r12=r12, r13=r13, r21=r21, r22=r22, r23=r23, r31=r31, r32=r32, r33=r33,
+    im1=im1, im2=im2, im3=im3, dl1=dl1, dl2=dl2, dl3=dl3, dl4=dl4, dl5=dl5, dl6=dl6,
+    dq1=dq1, dq2=dq2, dq3=dq3, dq4=dq4, dq5=dq5, dq6=dq6, wmb=wmb, xbb=xbb, ybb=ybb, zbb=zbb,
+):
+    _, _, _, phi, theta, psi, u, v, w, p, q, r = s
+{combine}    tc0, tc1, tc2, tc3, tc4, tc5 = tc
+    dt0, dt1, dt2, dt3, dt4, dt5 = dt
+    cf = cos(phi)
+    sf = sin(phi)
+    ct = cos(theta)
+    st = sin(theta)
+    cp = cos(psi)
+    sp = sin(psi)
+    # eq. (1): eta_dot = J(eta) nu, J_1 = R_zyx, J_2 = T(Theta)
+    stcf = st * cf
+    stsf = st * sf
+    a11 = cp * ct
+    a12 = cp * stsf - sp * cf
+    a13 = sp * sf + cp * stcf
+    a21 = sp * ct
+    a22 = cp * cf + sp * stsf
+    a23 = sp * stcf - cp * sf
+    a32 = ct * sf
+    a33 = ct * cf
+    qs = q * sf + r * cf
+    ict = 1.0 / ct
+    if cur is None:
+        ur = u
+        vr = v
+        wr = w
+    else:  # nu_c = R^T v_c: the earth-frame current in the body frame
+        cn, ce, cd = cur
+        ur = u - (a11 * cn + a21 * ce - st * cd)
+        vr = v - (a12 * cn + a22 * ce + a32 * cd)
+        wr = w - (a13 * cn + a23 * ce + a33 * cd)
+    # C_RB(nu) nu + C_A(nu_r) nu_r, eq. (5), origin at the CG, diagonal M_A
+    k1 = m * u + xa * ur
+    k2 = m * v + ya * vr
+    k3 = m * w + za * wr
+    h1 = j11 * p + j12 * q + j13 * r
+    h2 = j21 * p + j22 * q + j23 * r
+    h3 = j31 * p + j32 * q + j33 * r
+    # tau - C nu - D(nu_r) nu_r - g(eta), eq. (3)
+    f4 = {f4}
+    f5 = {f5}
+    f6 = {f6}
+    return (
+        a11 * u + a12 * v + a13 * w,
+        a21 * u + a22 * v + a23 * w,
+        -st * u + a32 * v + a33 * w,
+        p + qs * st * ict,
+        q * cf - r * sf,
+        qs * ict,
+        ({g1}) * im1,
+        ({g2}) * im2,
+        ({g3}) * im3,
+        r11 * f4 + r12 * f5 + r13 * f6,
+        r21 * f4 + r22 * f5 + r23 * f6,
+        r31 * f4 + r32 * f5 + r33 * f6,
+    )
+"""
+
+
+@functools.cache
+def _stage_code(first: bool, forces: tuple[bool, ...], cob: tuple[bool, ...]) -> CodeType:
+    return compile(_stage_source(first, forces, cob), "<rov_gym stage derivative>", "exec")
+
+
 def make_stage_derivative(
-    params: VehicleParams, sin: Callable = math.sin, cos: Callable = math.cos
+    params: VehicleParams,
+    sin: Callable = math.sin,
+    cos: Callable = math.cos,
+    *,
+    first: bool = False,
+    active: Sequence[int] | None = None,
 ) -> Callable[..., tuple]:
     """Return ``g(s, k, h, tau_c, dtau, e, cur) = f(s + h k, tau_c + e dtau, cur)``.
 
     The RK4 stages evaluate the derivative at ``s + h k`` under the thrust of
     that instant; doing the combination inside one call saves the Python
     overhead of building the intermediate tuples. ``f`` is :func:`make_derivative`'s.
+    With ``first=True`` the function is ``g(s, tau_c, dtau, e, cur) = f(s, tau_c +
+    e dtau, cur)`` (the first stage, at ``s`` itself).
+
+    The function is written out for this plant (:func:`_stage_source`): with plain
+    float constants bound as default arguments (the fastest lookups in CPython), and
+    without the terms that are exact zeros: with ``active`` (indices into T1..T4 of
+    the only thrusters in use, forces then being ``L T``) the generalized forces that
+    none of them produces, and centre-of-buoyancy coordinates that are 0. ``None``:
+    any of the six forces may be non-zero. The source is compiled once per shape.
     """
     m = float(params.mass)
     xa, ya, za, ka, ma, na = (-float(v) for v in params.added_mass)
     j_arr = np.asarray(params.inertia) + np.diag([ka, ma, na])
     # plain floats: numpy scalars make every operation several times slower
     j = j_arr.tolist()
-    j11, j12, j13 = j[0]
-    j21, j22, j23 = j[1]
-    j31, j32, j33 = j[2]
     ri = np.linalg.inv(j_arr).tolist()
-    r11, r12, r13 = ri[0]
-    r21, r22, r23 = ri[1]
-    r31, r32, r33 = ri[2]
-    im1, im2, im3 = 1.0 / (m + xa), 1.0 / (m + ya), 1.0 / (m + za)
-    dl1, dl2, dl3, dl4, dl5, dl6 = params.linear_damping
-    dq1, dq2, dq3, dq4, dq5, dq6 = params.quadratic_damping
-    wmb = float(params.weight - params.buoyancy)
+    constants = {f"j{i + 1}{k + 1}": j[i][k] for i in range(3) for k in range(3)}
+    constants |= {f"r{i + 1}{k + 1}": ri[i][k] for i in range(3) for k in range(3)}
+    constants |= {f"dl{i + 1}": float(d) for i, d in enumerate(params.linear_damping)}
+    constants |= {f"dq{i + 1}": float(d) for i, d in enumerate(params.quadratic_damping)}
     bu = float(params.buoyancy)
     xbb, ybb, zbb = (c * bu for c in params.center_of_buoyancy)
-    zy, xz, yx = za - ya, xa - za, ya - xa
-
-    def stage(
-        s: Sequence,
-        k: Sequence,
-        h: float,
-        tc: Sequence,
-        dt: Sequence,
-        e: float,
-        cur: Sequence | None,
-        # constants bound as defaults: local-variable lookups are the fastest in CPython
-        sin=sin, cos=cos, abs=abs, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
-        j11=j11, j12=j12, j13=j13, j21=j21, j22=j22, j23=j23, j31=j31, j32=j32, j33=j33,
-        r11=r11, r12=r12, r13=r13, r21=r21, r22=r22, r23=r23, r31=r31, r32=r32, r33=r33,
-        im1=im1, im2=im2, im3=im3, dl1=dl1, dl2=dl2, dl3=dl3, dl4=dl4, dl5=dl5, dl6=dl6,
-        dq1=dq1, dq2=dq2, dq3=dq3, dq4=dq4, dq5=dq5, dq6=dq6,
-        wmb=wmb, xbb=xbb, ybb=ybb, zbb=zbb,
-    ) -> tuple:  # fmt: skip
-        _, _, _, phi, theta, psi, u, v, w, p, q, r = s
-        _, _, _, kphi, ktheta, kpsi, ku, kv, kw, kp, kq, kr = k
-        phi += h * kphi
-        theta += h * ktheta
-        psi += h * kpsi
-        u += h * ku
-        v += h * kv
-        w += h * kw
-        p += h * kp
-        q += h * kq
-        r += h * kr
-        tc0, tc1, tc2, tc3, tc4, tc5 = tc
-        dt0, dt1, dt2, dt3, dt4, dt5 = dt
-        cf = cos(phi)
-        sf = sin(phi)
-        ct = cos(theta)
-        st = sin(theta)
-        cp = cos(psi)
-        sp = sin(psi)
-        # eq. (1): eta_dot = J(eta) nu, J_1 = R_zyx, J_2 = T(Theta)
-        stcf = st * cf
-        stsf = st * sf
-        a11 = cp * ct
-        a12 = cp * stsf - sp * cf
-        a13 = sp * sf + cp * stcf
-        a21 = sp * ct
-        a22 = cp * cf + sp * stsf
-        a23 = sp * stcf - cp * sf
-        a32 = ct * sf
-        a33 = ct * cf
-        qs = q * sf + r * cf
-        ict = 1.0 / ct
-        if cur is None:
-            ur = u
-            vr = v
-            wr = w
-        else:  # nu_c = R^T v_c: the earth-frame current in the body frame
-            cn, ce, cd = cur
-            ur = u - (a11 * cn + a21 * ce - st * cd)
-            vr = v - (a12 * cn + a22 * ce + a32 * cd)
-            wr = w - (a13 * cn + a23 * ce + a33 * cd)
-        # C_RB(nu) nu + C_A(nu_r) nu_r, eq. (5), origin at the CG, diagonal M_A
-        k1 = m * u + xa * ur
-        k2 = m * v + ya * vr
-        k3 = m * w + za * wr
-        h1 = j11 * p + j12 * q + j13 * r
-        h2 = j21 * p + j22 * q + j23 * r
-        h3 = j31 * p + j32 * q + j33 * r
-        # tau - C nu - D(nu_r) nu_r - g(eta), eq. (3)
-        f4 = (
-            (tc3 + e * dt3)
-            - q * h3
-            + r * h2
-            - zy * vr * wr
-            - (dl4 + dq4 * abs(p)) * p
-            - ybb * a33
-            + zbb * a32
-        )
-        f5 = (
-            (tc4 + e * dt4)
-            - r * h1
-            + p * h3
-            - xz * wr * ur
-            - (dl5 + dq5 * abs(q)) * q
-            + zbb * st
-            + xbb * a33
-        )
-        f6 = (
-            (tc5 + e * dt5)
-            - p * h2
-            + q * h1
-            - yx * ur * vr
-            - (dl6 + dq6 * abs(r)) * r
-            - xbb * a32
-            - ybb * st
-        )
-        return (
-            a11 * u + a12 * v + a13 * w,
-            a21 * u + a22 * v + a23 * w,
-            -st * u + a32 * v + a33 * w,
-            p + qs * st * ict,
-            q * cf - r * sf,
-            qs * ict,
-            ((tc0 + e * dt0) - q * k3 + r * k2 - (dl1 + dq1 * abs(ur)) * ur - wmb * st) * im1,
-            ((tc1 + e * dt1) - r * k1 + p * k3 - (dl2 + dq2 * abs(vr)) * vr + wmb * a32) * im2,
-            ((tc2 + e * dt2) - p * k2 + q * k1 - (dl3 + dq3 * abs(wr)) * wr + wmb * a33) * im3,
-            r11 * f4 + r12 * f5 + r13 * f6,
-            r21 * f4 + r22 * f5 + r23 * f6,
-            r31 * f4 + r32 * f5 + r33 * f6,
-        )
-
-    return stage
+    constants |= {
+        "sin": sin, "cos": cos, "abs": abs, "m": m, "xa": xa, "ya": ya, "za": za,
+        "zy": za - ya, "xz": xa - za, "yx": ya - xa,
+        "im1": 1.0 / (m + xa), "im2": 1.0 / (m + ya), "im3": 1.0 / (m + za),
+        "wmb": float(params.weight - params.buoyancy), "xbb": xbb, "ybb": ybb, "zbb": zbb,
+    }  # fmt: skip
+    if active is None:
+        forces = (True,) * 6
+    else:
+        lmap = np.asarray(params.thrust_map)[:, list(active)]
+        forces = tuple(bool(np.any(lmap[i] != 0.0)) for i in range(6))
+    cob = (xbb != 0.0, ybb != 0.0, zbb != 0.0)
+    namespace = dict(constants)
+    exec(_stage_code(first, forces, cob), namespace)  # our own source: see _stage_source
+    return namespace["stage"]
 
 
-def _make_thrust_map(params: VehicleParams) -> Callable[[Sequence], tuple]:
+def _make_thrust_map(
+    params: VehicleParams, active: Sequence[int] = (0, 1, 2, 3)
+) -> Callable[[Sequence], tuple]:
     """Return ``T -> tau = g L T`` (N, N m) for four thrusts (N), ``g`` the thrust gain.
 
     The function is written out for this L: each row sums only its non-zero
     entries, left to right, with the coefficients as exact float literals
     (``repr`` round-trips a float). Zero entries would only add exact zeros, and
-    at this size a generic loop costs more than the arithmetic.
+    at this size a generic loop costs more than the arithmetic. Thrusters not in
+    ``active`` are taken as 0 N (their terms are left out too).
     """
     rows = []
     for row in (params.thrust_map * params.thrust_gain).tolist():
-        terms = [f"{c!r} * t{j}" for j, c in enumerate(row) if c != 0.0]
+        terms = [f"{c!r} * t{j}" for j, c in enumerate(row) if c != 0.0 and j in active]
         rows.append(" + ".join(terms) if terms else "0.0")
     source = "def thrust_map(thrust):\n    t0, t1, t2, t3 = thrust\n"
     source += f"    return ({', '.join(rows)})\n"
     namespace: dict = {}
     exec(compile(source, "<rov_gym thrust map>", "exec"), namespace)  # floats only: see above
     return namespace["thrust_map"]
-
-
-_ZERO12 = (0.0,) * 12
 
 
 def _rk4_sum(
@@ -245,6 +275,10 @@ class Integrator:
         RK4 steps per control period (the physics step is ``control_period / substeps``).
     sin, cos:
         Elementwise functions: ``math`` for one vehicle, ``numpy`` for a batch.
+    active:
+        Indices (0-3) of the thrusters that may be commanded; the others are taken
+        as 0 N for ever (their command and thrust entries must be 0), which lets the
+        stages leave out the forces that only they produce.
     """
 
     def __init__(
@@ -254,13 +288,16 @@ class Integrator:
         substeps: int,
         sin: Callable = math.sin,
         cos: Callable = math.cos,
+        active: Sequence[int] = (0, 1, 2, 3),
     ) -> None:
         self.params = params
         self.control_period = float(control_period)
         self.substeps = int(substeps)
         self.h = self.control_period / self.substeps
         self._sin, self._cos = sin, cos
-        self._stage = make_stage_derivative(params, sin, cos)
+        self.active = tuple(int(i) for i in active)
+        self._first = make_stage_derivative(params, sin, cos, first=True, active=self.active)
+        self._stage = make_stage_derivative(params, sin, cos, active=self.active)
         tc = params.thruster_time_constant
         # exp(-t / t_T) at each RK4 stage time (start, half, end of each substep)
         times = [(i * self.h, (i + 0.5) * self.h, (i + 1) * self.h) for i in range(self.substeps)]
@@ -268,11 +305,12 @@ class Integrator:
             tuple(math.exp(-t / tc) if tc > 0.0 else 0.0 for t in stage) for stage in times
         ]
         self._decay_end = math.exp(-self.control_period / tc) if tc > 0.0 else 0.0
-        self.generalized_force = _make_thrust_map(params)
+        self.generalized_force = _make_thrust_map(params, self.active)
 
     def __reduce__(self) -> tuple:
-        # the derivative is a closure: rebuild it from the parameters when unpickled
-        return (type(self), (self.params, self.control_period, self.substeps, self._sin, self._cos))
+        # the stages are generated functions: rebuild them from the parameters when unpickled
+        args = (self.params, self.control_period, self.substeps, self._sin, self._cos, self.active)
+        return (type(self), args)
 
     def thrust_after(self, thrust0: Sequence, command: Sequence) -> list:
         """Produced thrust at the end of the period, from ``thrust0`` under a held ``command``."""
@@ -294,15 +332,14 @@ class Integrator:
         ``command`` the held command (N, four each); ``current`` an earth-frame
         current (m/s) or ``None``.
         """
-        g = self._stage
+        g, first = self._stage, self._first
         h = self.h
         hh = 0.5 * h
         h6 = h / 6.0
         tc = self.generalized_force(command)
         dt = self.generalized_force([a - b for a, b in zip(thrust0, command)])
-        zero = _ZERO12
         for e0, e1, e2 in self._decay:
-            k1 = g(s, zero, 0.0, tc, dt, e0, current)
+            k1 = first(s, tc, dt, e0, current)
             k2 = g(s, k1, hh, tc, dt, e1, current)
             k3 = g(s, k2, hh, tc, dt, e1, current)
             k4 = g(s, k3, h, tc, dt, e2, current)
