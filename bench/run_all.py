@@ -5,8 +5,10 @@ It prints, and writes as JSON (default ``bench/results.json``):
 
 - single env steps/s through ``gym.make`` against Pendulum-v1 (``bench/env_speed.py``);
 - batched env-steps/s (:mod:`rov_gym.vector`) at N = 1, 64, 1024 against
-  ``SyncVectorEnv`` of the single env at the same N, under the fixed zero action of
-  ``bench/env_speed.py``, and at N = 1024 under random commands (frequent autoresets);
+  ``SyncVectorEnv`` of the single env at the same N, with the vehicles held at hover
+  trim (whole 60 s episodes: the workload of a controller that keeps them in the
+  pool), and at N = 1024 under zero thrust and random commands (vehicles that leave
+  the pool: short episodes, and every reset draws a fresh block of sensor noise);
 - resident memory of the batched env at N = 1024 (a fresh process: RSS after the
   imports, then after construction and 1000 steps);
 - MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
@@ -59,22 +61,43 @@ def _verdict(value: float, target: float, below: bool = False) -> str:
     return f"(target {'<=' if below else '>='} {target:g}: {'met' if ok else 'NOT met'})"
 
 
-def _action_batches(n: int, n_act: int, spread: float, count: int = 16) -> np.ndarray:
-    """A fixed cycle of action batches, uniform in [-spread, spread] (drawn once, outside
-    the timed loop); spread 0 is the fixed zero action of ``bench/env_speed.py``."""
+#: Action workloads of the batched-env rows (the same actions for both envs of a row).
+ACTIONS = {
+    "hover": "hover trim on T3/T4 (vehicles hold depth: 60 s episodes, truncations only)",
+    "zero": "zero thrust (the buoyant vehicles surface after about 7 s: a reset every ~70 steps)",
+    "random": "uniform in [-0.3, 0.3] (vehicles leave the pool: frequent resets)",
+}
+
+
+def _action_batches(n: int, n_act: int, kind: str, count: int = 16) -> np.ndarray:
+    """A fixed cycle of action batches of one :data:`ACTIONS` kind (drawn once, outside
+    the timed loop)."""
+    if kind == "hover":
+        from baselines.linearize import trim_thrust
+        from rov_gym.vehicle import VehicleParams
+
+        params = VehicleParams()
+        trim = np.asarray(trim_thrust(params))[4 - n_act :] / params.thrust_limit
+        return np.broadcast_to(trim, (count, n, n_act)).astype(np.float32)
+    if kind == "zero":
+        return np.zeros((count, n, n_act), dtype=np.float32)
     rng = np.random.default_rng(0)
-    return rng.uniform(-spread, spread, (count, n, n_act)).astype(np.float32)
+    return rng.uniform(-0.3, 0.3, (count, n, n_act)).astype(np.float32)
 
 
-def vector_rate(envs: gym.vector.VectorEnv, steps: int, batches: np.ndarray) -> float:
-    """Env-steps per second of a vector env under a cycle of action batches."""
+def vector_rate(envs: gym.vector.VectorEnv, steps: int, batches: np.ndarray) -> tuple[float, float]:
+    """Env-steps per second of a vector env under a cycle of action batches, and the
+    mean episode length (env-steps per finished episode) seen while timing."""
     envs.reset(seed=0)
     for b in batches[:2]:  # warm up caches and lazy allocations
         envs.step(b)
+    ended = 0
     t = time.perf_counter()
     for i in range(steps):
-        envs.step(batches[i % len(batches)])
-    return steps * envs.num_envs / (time.perf_counter() - t)
+        _, _, terminated, truncated, _ = envs.step(batches[i % len(batches)])
+        ended += int(np.count_nonzero(terminated | truncated))
+    rate = steps * envs.num_envs / (time.perf_counter() - t)
+    return rate, steps * envs.num_envs / max(ended, 1)
 
 
 # ------------------------------------------------------------------------- sections
@@ -94,43 +117,47 @@ def bench_single(rounds: int, steps: int) -> dict[str, Any]:
 
 
 def bench_vector(
-    rounds: int, budget_s: float, sizes: list[int], spread: float = 0.0
+    rounds: int, budget_s: float, sizes: list[int], actions: str = "hover"
 ) -> dict[str, Any]:
     """Batched env against SyncVectorEnv at each N, the same actions for both."""
     out: dict[str, Any] = {}
     for n in sizes:
         batched = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
         sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
-        batches = _action_batches(n, batched.single_action_space.shape[0], spread)
+        batches = _action_batches(n, batched.single_action_space.shape[0], actions)
         # size each measurement to about budget_s from a short probe
         probe = {
-            "batched": vector_rate(batched, 3, batches),
-            "sync": vector_rate(sync, 2, batches),
+            "batched": vector_rate(batched, 3, batches)[0],
+            "sync": vector_rate(sync, 2, batches)[0],
         }
         steps = {k: max(3, int(budget_s * v / n)) for k, v in probe.items()}
         best = {"batched": 0.0, "sync": 0.0}
+        length = float("nan")
         for _ in range(rounds):
-            best["batched"] = max(best["batched"], vector_rate(batched, steps["batched"], batches))
-            best["sync"] = max(best["sync"], vector_rate(sync, steps["sync"], batches))
+            rate, length = vector_rate(batched, steps["batched"], batches)
+            best["batched"] = max(best["batched"], rate)
+            best["sync"] = max(best["sync"], vector_rate(sync, steps["sync"], batches)[0])
         speedup = best["batched"] / best["sync"]
         row = {
             "num_envs": n,
-            "actions": "zero" if spread == 0.0 else f"uniform in +-{spread}",
+            "actions": ACTIONS[actions],
+            "mean_episode_steps": length,
             "backend": batched.unwrapped.backend,
             "batched_env_steps_per_s": best["batched"],
             "sync_env_steps_per_s": best["sync"],
             "speedup": speedup,
         }
         note = ""
-        if n == 1024 and spread == 0.0:
+        if n == 1024 and actions == "hover":
             note = (
                 f" {_verdict(best['batched'], TARGETS['vector_steps_per_s_1024'])[:-1]}; "
                 f"speedup {_verdict(speedup, TARGETS['vector_speedup_1024'])[1:]}"
             )
-        label = f"N={n}" + ("" if spread == 0.0 else f", actions +-{spread}")
+        label = f"N={n}, {actions}"
         print(
             f"batched env {label:<17} ({row['backend']}) {best['batched']:>9.0f} env-steps/s   "
-            f"SyncVectorEnv {best['sync']:>9.0f}   x{speedup:.1f}{note}"
+            f"SyncVectorEnv {best['sync']:>9.0f}   x{speedup:.1f} (episodes of "
+            f"{min(length, 99999):.0f} steps){note}"
         )
         out[str(n)] = row
         batched.close()
@@ -349,9 +376,11 @@ def main(argv: list[str] | None = None) -> int:
         results["single"] = bench_single(rounds, 2000 if quick else 20000)
     if "vector" in sections:
         budget = 0.2 if quick else 1.5
-        results["vector"] = bench_vector(rounds, budget, [1, 64, 1024])
-        # random commands: vehicles leave the pool often, autoresets every step
-        results["vector_random_actions"] = bench_vector(rounds, budget, [1024], spread=0.3)
+        # the workload of a controller that keeps the vehicles in the pool: whole episodes
+        results["vector"] = bench_vector(rounds, budget, [1, 64, 1024], "hover")
+        # vehicles that leave the pool: short episodes, each reset drawing a fresh block
+        results["vector_zero_actions"] = bench_vector(rounds, budget, [1024], "zero")
+        results["vector_random_actions"] = bench_vector(rounds, budget, [1024], "random")
     if "memory" in sections:
         results["memory"] = bench_memory(1024, 100 if quick else 1000)
     if "mpc" in sections:
