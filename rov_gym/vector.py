@@ -623,8 +623,9 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         # one generator per sub-env, drawn in the single env's order (normals, uniforms)
         normals = self._draw_n[:m]
         uniforms = None if self._uniforms is None else self._draw_u[:m]
+        rngs = self._rngs
         for col, i in enumerate(idx.tolist()):
-            rng = self._rng(i)
+            rng = rngs[i] or self._rng(i)
             rng.standard_normal(out=normals[col])
             if uniforms is not None:
                 rng.random(out=uniforms[col])
@@ -784,16 +785,29 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         u = np.empty((3, m))
         rand = np.empty((len(self._rand_keys), m))
         gm = np.zeros((3, m))
+        # rng.uniform(-1, 1, k) is -1 + 2 * rng.random(k) (numpy's lower + range * U),
+        # the same numbers at a fraction of the call's cost (the equivalence tests
+        # compare them with the single env's uniform draws)
+        rngs, n_rand, gauss = (
+            self._rngs,
+            len(self._rand_keys),
+            self._has_current and self._gm_std > 0.0,
+        )
         for col, i in enumerate(idx.tolist()):
             seed = None if seeds is None else seeds[col]
             if seed is not None:
-                self._rngs[i], self._seeds[i] = seeding.np_random(seed)
-            rng = self._rng(i)
-            u[:, col] = rng.uniform(-1.0, 1.0, 3)
-            if self._rand_keys:
-                rand[:, col] = rng.uniform(-1.0, 1.0, len(self._rand_keys))
-            if self._has_current and self._gm_std > 0.0:
+                rngs[i], self._seeds[i] = seeding.np_random(seed)
+            rng = rngs[i] or self._rng(i)
+            u[:, col] = rng.random(3)
+            if n_rand:
+                rand[:, col] = rng.random(n_rand)
+            if gauss:
                 gm[:, col] = rng.standard_normal(3)
+        u *= 2.0
+        u += -1.0
+        if n_rand:
+            rand *= 2.0
+            rand += -1.0
         ang = self.initial_angle_spread / _DEG
         s = np.zeros((12, m))
         s[2] = self.reference[0] + self.initial_depth_spread * u[0]
