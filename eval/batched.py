@@ -9,8 +9,10 @@ How the agent acts on the batch:
 
 - Learned agents are stateless and act on the whole batch of observations in one
   ``predict`` call. A batched float32 forward pass rounds differently from one
-  observation at a time: the metrics then agree with ``run_episode`` to about 1e-7
-  relative, not bit for bit.
+  observation at a time (actions a few float32 ulps apart), and the closed loop
+  carries that on: the metrics agree with ``run_episode`` to about 1e-5 relative on
+  stable episodes, not bit for bit, and can differ a lot in episodes where the vehicle
+  tumbles or leaves the pool at another step (docs/leaderboard.md).
 - The PD (``baselines.pd.PDAgent``) acts on the batch through
   :class:`baselines.pd.BatchedPD`, which holds its per-episode memory as arrays and
   gives every episode, bit for bit, the actions of the per-episode PD.

@@ -106,8 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(rov_gym.vector) instead of one env per episode; --workers then shares out these "
         "batches. The results equal the per-episode runner's bit for bit for classical "
         "agents, and for learned agents up to the float32 rounding of a batched forward "
-        "pass (about 1e-7 relative); step_us is the batch's predict time divided among "
-        "its episodes",
+        "pass (about 1e-7 relative per action; the closed loop carries it into the "
+        "metrics, a lot in episodes where the vehicle tumbles, see docs/leaderboard.md); "
+        "step_us is the batch's predict time divided among its episodes",
     )
     p.add_argument("--out", type=Path, help="folder for leaderboard.md/.csv/.json and the plots")
     p.add_argument(

@@ -9,8 +9,9 @@ leaderboard.
 
 With ``batched=True`` each (agent, scenario) runs all its seeds together in the
 batched env (:func:`eval.batched.run_batch_episodes`; the workers then take whole
-batches): the same numbers for classical agents, the same up to float32 rounding
-of a batched forward pass (about 1e-7 relative) for learned agents. A batch that
+batches): the same numbers for classical agents; for learned agents the same up to
+the float32 rounding of a batched forward pass (about 1e-7 relative per action),
+which the closed loop carries into the metrics (docs/leaderboard.md). A batch that
 raises is rerun episode by episode, so failures are reported exactly as without it.
 
 Agents are named by built-in names (:func:`builtin_agents`) or by the path of
@@ -513,8 +514,9 @@ def run_leaderboard(
         Run each (agent, scenario) with all its seeds in one batched env
         (:func:`eval.batched.run_batch_episodes`) instead of one env per episode;
         ``workers`` then share out these batches. The same leaderboard, bit for bit for
-        classical agents and up to float32 rounding (about 1e-7 relative) for learned
-        ones, except ``step_us``: the batch's ``predict`` time divided among its episodes.
+        classical agents and up to the float32 rounding of a batched forward pass for
+        learned ones (which the closed loop carries on), except ``step_us``: the
+        batch's ``predict`` time divided among its episodes.
 
     Returns
     -------

@@ -30,8 +30,9 @@ def same(a, b, rel=0.0):
 
 
 # A learned agent's forward pass over a batch of observations is not bit-identical to one
-# observation at a time (float32 matrix kernels sum in another order); its metrics agree
-# to about 1e-7 relative. Classical agents act per episode and agree exactly.
+# observation at a time (float32 matrix kernels sum in another order); on these short
+# episodes its metrics agree to about 1e-7 relative (the closed loop carries the difference
+# on over longer ones, docs/leaderboard.md). Classical agents agree exactly.
 LEARNED_REL = 1e-5
 
 
