@@ -330,6 +330,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         if not self._rand_keys:
             self._pc.scalars()
         self._pc.stack(n)
+        self._unit_gain = not self._rand_keys and self._pc.gain == 1.0  # gain * T is T
         lmap = np.asarray(self.vehicle.thrust_map)
         self._force_terms = [[k for k in self._active if lmap[i, k] != 0.0] for i in range(6)]
 
@@ -380,7 +381,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._sensor_plan = [
             tuple((abs(v), v < 0.0) for v in pos) for pos in self.sensor.depth_positions
         ]
-        self._k_buffers = [np.zeros((12, n)) for _ in range(5)]  # RK4 k1..k4, stage state
+        self._k_buffers = [np.zeros((12, n)) for _ in range(4)]  # RK4 stages, stage state
         # generalized forces: tau_c = L T_cmd and dtau = L (T_0 - T_cmd) as (6, N), and
         # tau_c + e dtau at the three stage times as (2, 3, N); rows lo:hi may be non-zero
         self._tau_c, self._tau_d = np.zeros((6, n)), np.zeros((6, n))
@@ -388,9 +389,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         used = [i for i, cols in enumerate(self._force_terms) if cols] or [0]
         self._tau_rows = (min(used), max(used) + 1)
         # work arrays of the derivative
-        shapes = {"t2": (2, n), "t3": (3, n), "t6": (2, 3, n), "ap": (2, n), "q2": (2, n),
-                  "rm": (3, 3, n), "x2": (2, n), "y2": (2, n), "v6": (6, n), "kk": (2, 5, n),
-                  "ww": (5, n), "vv": (5, n), "cc": (2, 3, n), "d6": (6, n)}  # fmt: skip
+        # (one 6-row scratch serves the rotation's, the Euler rates' and the damping's
+        # temporaries in turn: a small working set stays in cache)
+        shapes = {"s6": (6, n), "t3": (3, n), "rm": (3, 3, n), "v6": (6, n),
+                  "kk": (2, 5, n), "ww": (5, n), "vv": (5, n), "cc": (2, 3, n)}  # fmt: skip
         self._work = {k: np.zeros(shape) for k, shape in shapes.items()}
         self._obs64 = np.zeros((10, n))  # instrument readings before the float32 cast
         self._obs_std = np.repeat(  # noise std of observation rows 1-9 (attitude, nu_1, nu_2)
@@ -449,9 +451,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         cf, ct = trig[0, 0], trig[0, 1]
         sf, st, sp = trig[1, 0], trig[1, 1], trig[1, 2]
         sc = trig[::-1, 0]  # [sin phi, cos phi]
-        t2, t3, t6 = b["t2"], b["t3"], b["t6"]
+        s6, t3 = b["s6"], b["t3"]
         # eq. (1): the rotation R_zyx, rm[i, j] = a_(i+1)(j+1); [cos psi, sin psi] = trig[:, 2]
-        cs, ap, q2, rm = trig[:, 2], b["ap"], b["q2"], b["rm"]
+        cs, rm = trig[:, 2], b["rm"]
+        ap, q2, t2 = s6[0:2], s6[2:4], s6[4:6]
         np.negative(sp, out=ap[0])
         ap[1] = trig[0, 2]  # ap = [-sin psi, cos psi]
         mul(sc, st, out=q2)  # [st sf, st cf]
@@ -473,13 +476,14 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         mul(rm[:, 2], w, out=t3)
         o += t3
         # Euler-angle rates, J_2 = T(Theta)
-        x2, y2 = b["x2"], b["y2"]
+        x2, y2 = s6[0:2], s6[2:4]
         mul(sc, q, out=x2)  # [q sf, q cf]
         mul(trig[:, 0], r, out=y2)  # [r cf, r sf]
-        qs = x2[0] + y2[0]
+        qs, ict, t = t3  # (t3 is free until the momenta)
+        add(x2[0], y2[0], out=qs)
         sub(x2[1], y2[1], out=out[4])
-        ict = 1.0 / ct
-        t = qs * st
+        np.divide(1.0, ct, out=ict)
+        mul(qs, st, out=t)
         t *= ict
         add(p, t, out=out[3])
         mul(qs, ict, out=out[5])
@@ -511,6 +515,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         # eq. (3): tau - (C_RB + C_A) nu, rows X Y Z (cc[0]) and K M N (cc[1])
         mul(ww[1:4], kk[:, 2:5], out=cc)
         sub(tau, cc, out=cc)
+        t6 = s6.reshape(2, 3, -1)
         mul(ww[2:5], kk[:, 1:4], out=t6)
         cc += t6
         vv[0:3] = nu1r
@@ -519,7 +524,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         t3 *= vv[2:5]
         cc[1] -= t3
         # - D(nu_r) nu_r for the six rows at once
-        d6 = b["d6"]
+        d6 = s6
         np.abs(v6, out=d6)
         d6 *= c.st_dq
         d6 += c.st_dl
@@ -574,7 +579,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         h = self._h
         hh = 0.5 * h
         h6 = h / 6.0
-        k1, k2, k3, k4, stage = self._k_buffers
+        ka, kb, kc, stage = self._k_buffers
         tau_c, dtau, taus = self._tau_c, self._tau_d, self._tau_stage
         self._force(command, tau_c)
         self._force(thrust0 - command, dtau)
@@ -589,24 +594,25 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 np.multiply(dt, e, out=row)
                 row += tc
             tau0, tau1, tau2 = taus
-            f(s, tau0, cur, k1, trig)
+            # k1 -> ka, k2 -> kb, k3 -> kc, then k4 -> ka once k1 is summed: four buffers
+            f(s, tau0, cur, ka, trig)
             trig = None
             # stage states: the derivative reads rows 3-11 only (attitude and velocities)
-            np.multiply(k1[3:], hh, out=stage[3:])
+            np.multiply(ka[3:], hh, out=stage[3:])
             stage[3:] += s[3:]
-            f(stage, tau1, cur, k2)
-            np.multiply(k2[3:], hh, out=stage[3:])
+            f(stage, tau1, cur, kb)
+            np.multiply(kb[3:], hh, out=stage[3:])
             stage[3:] += s[3:]
-            f(stage, tau1, cur, k3)
-            np.multiply(k3[3:], h, out=stage[3:])
+            f(stage, tau1, cur, kc)
+            np.multiply(kc[3:], h, out=stage[3:])
             stage[3:] += s[3:]
-            f(stage, tau2, cur, k4)
-            k2 += k3
-            k2 *= 2.0
-            k2 += k1
-            k2 += k4
-            k2 *= h6
-            s = s + k2
+            kb += kc  # k1 + 2 (k2 + k3) + k4, in _rk4_sum's order
+            kb *= 2.0
+            kb += ka
+            f(stage, tau2, cur, ka)
+            kb += ka
+            kb *= h6
+            s = s + kb
         return s
 
     # ------------------------------------------------------------------ sensors
@@ -634,6 +640,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         for ring, block in ((self._normals, normals), (self._uniforms, uniforms)):
             if ring is None:
                 continue
+            # a step's draws as one opaque item (np.void): the copy moves whole records
+            # instead of looping over their few floats
+            item = np.dtype((np.void, block.shape[2] * block.itemsize))
+            ring, block = ring.view(item)[..., 0], block.view(item)[..., 0]
             ring[base:, idx] = block[:, :split].swapaxes(0, 1)
             if base:
                 ring[:base, idx] = block[:, split:].swapaxes(0, 1)
@@ -653,7 +663,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         rows = self._all[idx]
         full = isinstance(idx, slice)
         slot = self._slot if full else (self._slot - 1) % _BLOCK
-        fresh = k % _BLOCK == 0
+        fresh = (k & (_BLOCK - 1)) == 0  # k % _BLOCK == 0 (_BLOCK is a power of two)
         if full:
             if fresh.any():
                 self._refill(rows[fresh], slot)
@@ -1102,7 +1112,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             "depth_ref": self.reference[k],
             "pitch": state[4].copy(),
             "state": state.T.copy(),
-            "thrust": (self._thrust * self._pc.gain).T.copy(),
+            "thrust": (self._thrust if self._unit_gain else self._thrust * self._pc.gain).T.copy(),
             "action_clipped": clipped.copy(),
         }
         if mask is not None:
