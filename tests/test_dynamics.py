@@ -36,7 +36,9 @@ def test_fast_derivative_equals_matrix_form():
     f = make_derivative(NOMINAL)
     for s, tau, cur in random_states(50):
         np.testing.assert_allclose(
-            f(s.tolist(), tau.tolist(), None), dynamics.state_derivative(NOMINAL, s, tau), atol=1e-11
+            f(s.tolist(), tau.tolist(), None),
+            dynamics.state_derivative(NOMINAL, s, tau),
+            atol=1e-11,
         )
         np.testing.assert_allclose(
             f(s.tolist(), tau.tolist(), cur.tolist()),
@@ -52,7 +54,9 @@ def test_batched_derivative_equals_scalar():
     tau = [1.0, -2.0, 3.0, 0.1, -0.2, 0.3]
     batch = fb(list(np.array(states).T), tau, None)
     for i, s in enumerate(states):
-        np.testing.assert_allclose([b[i] for b in batch], f1(s.tolist(), tau, None), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            [b[i] for b in batch], f1(s.tolist(), tau, None), rtol=0, atol=1e-14
+        )
 
 
 def free_run(params, nu0, seconds, h=0.01):
