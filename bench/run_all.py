@@ -12,7 +12,7 @@ It prints, and writes as JSON (default ``bench/results.json``):
 - resident memory of the batched env at N = 1024 (a fresh process: RSS after the
   imports, then after construction and 1000 steps);
 - MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
-- the wall time of the default leaderboard (``rov-leaderboard``);
+- the wall time of the default leaderboard (``rov-leaderboard``, and with ``--batched``);
 - PPO training steps/s on our env (SB3 adapter, and ``DummyVecEnv``) against PPO on
   Pendulum-v1 through ``DummyVecEnv``, the same settings and one torch thread.
 
@@ -258,28 +258,35 @@ def bench_mpc(episodes: int, timeout: float) -> dict[str, Any]:
 
 
 def bench_leaderboard(timeout: float) -> dict[str, Any]:
+    """Wall time of the default ``rov-leaderboard``, one env per episode and ``--batched``."""
     exe = shutil.which("rov-leaderboard")
     if exe is None:
         print("default leaderboard          not available (no rov-leaderboard console script)")
         return {"available": False}
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        try:
-            proc = subprocess.run(
-                [exe, "--no-progress", "--out", tmp],
-                capture_output=True,
-                text=True,
-                timeout=timeout,
-            )
-        except subprocess.TimeoutExpired:
-            print(f"default leaderboard          not available (over {timeout:.0f} s)")
-            return {"available": False, "reason": "timeout", "timeout_s": timeout}
-        wall = time.perf_counter() - t
-    if proc.returncode != 0:
-        print(f"default leaderboard          not available (exit {proc.returncode})")
-        return {"available": False, "reason": proc.stderr[-2000:]}
-    print(f"default leaderboard          {wall:>8.1f} s wall (rov-leaderboard, default options)")
-    return {"available": True, "wall_s": wall}
+    walls: dict[str, float] = {}
+    for mode, extra in (("per_episode", []), ("batched", ["--batched"])):
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            try:
+                proc = subprocess.run(
+                    [exe, "--no-progress", "--out", tmp, *extra],
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout,
+                )
+            except subprocess.TimeoutExpired:
+                print(f"default leaderboard          not available (over {timeout:.0f} s)")
+                return {"available": False, "reason": "timeout", "timeout_s": timeout}
+            walls[mode] = time.perf_counter() - t
+        if proc.returncode != 0:
+            print(f"default leaderboard          not available (exit {proc.returncode})")
+            return {"available": False, "reason": proc.stderr[-2000:]}
+    ratio = walls["per_episode"] / walls["batched"]
+    print(
+        f"default leaderboard          {walls['per_episode']:>8.1f} s wall (rov-leaderboard), "
+        f"{walls['batched']:.1f} s with --batched (x{ratio:.2f})"
+    )
+    return {"available": True, "wall_s": walls["per_episode"], "batched_wall_s": walls["batched"]}
 
 
 _PPO_CHILD = r"""
