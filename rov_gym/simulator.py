@@ -48,14 +48,25 @@ def make_derivative(
     return derivative
 
 
-def _stage_source(first: bool, forces: Sequence[bool], cob: Sequence[bool]) -> str:
-    """Source of the stage derivative, eqs. (1), (3) and (5) written out.
+#: The constants the generated functions take as default arguments (plain floats:
+#: local-variable lookups are the fastest in CPython; numpy scalars would be slow).
+_CONSTANTS = (
+    "sin", "cos", "abs", "m", "xa", "ya", "za", "zy", "xz", "yx",
+    "j11", "j12", "j13", "j21", "j22", "j23", "j31", "j32", "j33",
+    "r11", "r12", "r13", "r21", "r22", "r23", "r31", "r32", "r33",
+    "im1", "im2", "im3", "dl1", "dl2", "dl3", "dl4", "dl5", "dl6",
+    "dq1", "dq2", "dq3", "dq4", "dq5", "dq6", "wmb", "xbb", "ybb", "zbb",
+)  # fmt: skip
 
-    ``first``: the state is ``s`` itself (no ``s + h k`` combination); ``forces[i]``:
-    whether generalized force ``i`` can be non-zero (a row of L without an active
-    thruster is exactly 0 N for ever); ``cob[i]``: whether coordinate ``i`` of the
-    centre of buoyancy is non-zero. Terms that are exact zeros are left out, which
-    changes no sum (up to the sign of a zero result).
+
+def _body(forces: Sequence[bool], cob: Sequence[bool], out: Sequence[str]) -> str:
+    """Eqs. (1), (3) and (5) written out: from ``phi theta psi u v w p q r`` (and ``tc``,
+    ``dt``, ``e``, ``cur``) to the twelve derivatives, assigned to the names ``out``.
+
+    ``forces[i]``: whether generalized force ``i`` can be non-zero (a row of L without
+    an active thruster is exactly 0 N for ever); ``cob[i]``: whether coordinate ``i``
+    of the centre of buoyancy is non-zero. Terms that are exact zeros are left out,
+    which changes no sum (up to the sign of a zero result).
     """
 
     def tau(i: int) -> str:
@@ -66,22 +77,6 @@ def _stage_source(first: bool, forces: Sequence[bool], cob: Sequence[bool]) -> s
         return f"{tau(i)}- {x} + {y}" if forces[i] else f"{y} - {x}"
 
     hx, hy, hz = cob
-    args = "s, tc, dt, e, cur" if first else "s, k, h, tc, dt, e, cur"
-    combine = (
-        ""
-        if first
-        else """    _, _, _, kphi, ktheta, kpsi, ku, kv, kw, kp, kq, kr = k
-    phi += h * kphi
-    theta += h * ktheta
-    psi += h * kpsi
-    u += h * ku
-    v += h * kv
-    w += h * kw
-    p += h * kp
-    q += h * kq
-    r += h * kr
-"""
-    )
     f4 = lead(3, "q * h3", "r * h2") + " - zy * vr * wr - (dl4 + dq4 * abs(p)) * p"
     f4 += (" - ybb * a33" if hy else "") + (" + zbb * a32" if hz else "")
     f5 = lead(4, "r * h1", "p * h3") + " - xz * wr * ur - (dl5 + dq5 * abs(q)) * q"
@@ -91,18 +86,22 @@ def _stage_source(first: bool, forces: Sequence[bool], cob: Sequence[bool]) -> s
     g1 = lead(0, "q * k3", "r * k2") + " - (dl1 + dq1 * abs(ur)) * ur - wmb * st"
     g2 = lead(1, "r * k1", "p * k3") + " - (dl2 + dq2 * abs(vr)) * vr + wmb * a32"
     g3 = lead(2, "p * k2", "q * k1") + " - (dl3 + dq3 * abs(wr)) * wr + wmb * a33"
-    return f"""
-def stage(
-    {args}, sin=sin, cos=cos, abs=abs, m=m, xa=xa, ya=ya, za=za, zy=zy, xz=xz, yx=yx,
-    j11=j11, j12=j12, j13=j13, j21=j21, j22=j22, j23=j23, j31=j31, j32=j32, j33=j33,
-    r11=r11, r12=r12, r13=r13, r21=r21, r22=r22, r23=r23, r31=r31, r32=r32, r33=r33,
-    im1=im1, im2=im2, im3=im3, dl1=dl1, dl2=dl2, dl3=dl3, dl4=dl4, dl5=dl5, dl6=dl6,
-    dq1=dq1, dq2=dq2, dq3=dq3, dq4=dq4, dq5=dq5, dq6=dq6, wmb=wmb, xbb=xbb, ybb=ybb, zbb=zbb,
-):
-    _, _, _, phi, theta, psi, u, v, w, p, q, r = s
-{combine}    tc0, tc1, tc2, tc3, tc4, tc5 = tc
-    dt0, dt1, dt2, dt3, dt4, dt5 = dt
-    cf = cos(phi)
+    derivatives = (
+        "a11 * u + a12 * v + a13 * w",
+        "a21 * u + a22 * v + a23 * w",
+        "-st * u + a32 * v + a33 * w",
+        "p + qs * st * ict",
+        "q * cf - r * sf",
+        "qs * ict",
+        f"({g1}) * im1",
+        f"({g2}) * im2",
+        f"({g3}) * im3",
+        "r11 * f4 + r12 * f5 + r13 * f6",
+        "r21 * f4 + r22 * f5 + r23 * f6",
+        "r31 * f4 + r32 * f5 + r33 * f6",
+    )
+    assigned = "".join(f"    {name} = {d}\n" for name, d in zip(out, derivatives, strict=True))
+    return f"""    cf = cos(phi)
     sf = sin(phi)
     ct = cos(theta)
     st = sin(theta)
@@ -141,26 +140,112 @@ def stage(
     f4 = {f4}
     f5 = {f5}
     f6 = {f6}
-    return (
-        a11 * u + a12 * v + a13 * w,
-        a21 * u + a22 * v + a23 * w,
-        -st * u + a32 * v + a33 * w,
-        p + qs * st * ict,
-        q * cf - r * sf,
-        qs * ict,
-        ({g1}) * im1,
-        ({g2}) * im2,
-        ({g3}) * im3,
-        r11 * f4 + r12 * f5 + r13 * f6,
-        r21 * f4 + r22 * f5 + r23 * f6,
-        r31 * f4 + r32 * f5 + r33 * f6,
-    )
+{assigned}"""
+
+
+_ANGLES_RATES = ("phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+_HEAD = """
+def {name}(
+    {args}, {defaults},
+):
+    tc0, tc1, tc2, tc3, tc4, tc5 = tc
+    dt0, dt1, dt2, dt3, dt4, dt5 = dt
 """
+
+
+def _head(name: str, args: str) -> str:
+    defaults = ", ".join(f"{c}={c}" for c in _CONSTANTS)
+    return _HEAD.format(name=name, args=args, defaults=defaults)
+
+
+def _stage_source(first: bool, forces: Sequence[bool], cob: Sequence[bool]) -> str:
+    """Source of one stage derivative (see :func:`_body`); ``first``: at ``s`` itself,
+    else at ``s + h k``."""
+    out = [f"ds{i}" for i in range(12)]
+    src = _head("stage", "s, tc, dt, e, cur" if first else "s, k, h, tc, dt, e, cur")
+    src += "    _, _, _, phi, theta, psi, u, v, w, p, q, r = s\n"
+    if not first:
+        src += "    _, _, _, kphi, ktheta, kpsi, ku, kv, kw, kp, kq, kr = k\n"
+        src += "".join(f"    {x} += h * k{x}\n" for x in _ANGLES_RATES)
+    src += _body(forces, cob, out)
+    return src + f"    return ({', '.join(out)})\n"
+
+
+def _rk4_source(forces: Sequence[bool], cob: Sequence[bool]) -> str:
+    """Source of one RK4 step, its four stages and the update written out in one function.
+
+    The same operations as four calls of :func:`make_stage_derivative`'s functions and
+    the update ``s + h/6 (k1 + 2 (k2 + k3) + k4)``, in the same order, without the
+    calls and the tuples between them (``tests/test_dynamics.py`` checks that).
+    """
+    src = _head("rk4", "s, tc, dt, e0, e1, e2, h, hh, h6, cur")
+    src += "    " + ", ".join(f"s{i}" for i in range(12)) + " = s\n"
+    state = {x: f"s{i + 3}" for i, x in enumerate(_ANGLES_RATES)}
+    src += "".join(f"    {x} = {state[x]}\n" for x in _ANGLES_RATES) + "    e = e0\n"
+    stages = ("ka", "kb", "kc", "kd")  # the four stages' derivatives (names unused above)
+    for j, name in enumerate(stages):
+        if j:  # the stage state s + h k of the previous stage's derivatives
+            step = "h" if j == 3 else "hh"
+            prev = stages[j - 1]
+            src += "".join(
+                f"    {x} = {state[x]} + {step} * {prev}{i + 3}\n"
+                for i, x in enumerate(_ANGLES_RATES)
+            )
+            src += f"    e = {'e2' if j == 3 else 'e1'}\n"
+        src += _body(forces, cob, [f"{name}{i}" for i in range(12)])
+    update = ", ".join(f"s{i} + h6 * (ka{i} + 2.0 * (kb{i} + kc{i}) + kd{i})" for i in range(12))
+    return src + f"    return ({update})\n"
 
 
 @functools.cache
 def _stage_code(first: bool, forces: tuple[bool, ...], cob: tuple[bool, ...]) -> CodeType:
     return compile(_stage_source(first, forces, cob), "<rov_gym stage derivative>", "exec")
+
+
+@functools.cache
+def _rk4_code(forces: tuple[bool, ...], cob: tuple[bool, ...]) -> CodeType:
+    return compile(_rk4_source(forces, cob), "<rov_gym RK4 step>", "exec")
+
+
+def _constants(params: VehicleParams, sin: Callable, cos: Callable) -> dict:
+    """The plant's constants of the generated functions (:data:`_CONSTANTS`)."""
+    m = float(params.mass)
+    xa, ya, za, ka, ma, na = (-float(v) for v in params.added_mass)
+    j_arr = np.asarray(params.inertia) + np.diag([ka, ma, na])
+    j = j_arr.tolist()
+    ri = np.linalg.inv(j_arr).tolist()
+    constants = {f"j{i + 1}{k + 1}": j[i][k] for i in range(3) for k in range(3)}
+    constants |= {f"r{i + 1}{k + 1}": ri[i][k] for i in range(3) for k in range(3)}
+    constants |= {f"dl{i + 1}": float(d) for i, d in enumerate(params.linear_damping)}
+    constants |= {f"dq{i + 1}": float(d) for i, d in enumerate(params.quadratic_damping)}
+    bu = float(params.buoyancy)
+    xbb, ybb, zbb = (c * bu for c in params.center_of_buoyancy)
+    constants |= {
+        "sin": sin, "cos": cos, "abs": abs, "m": m, "xa": xa, "ya": ya, "za": za,
+        "zy": za - ya, "xz": xa - za, "yx": ya - xa,
+        "im1": 1.0 / (m + xa), "im2": 1.0 / (m + ya), "im3": 1.0 / (m + za),
+        "wmb": float(params.weight - params.buoyancy), "xbb": xbb, "ybb": ybb, "zbb": zbb,
+    }  # fmt: skip
+    return constants
+
+
+def _shape(
+    params: VehicleParams, active: Sequence[int] | None
+) -> tuple[tuple[bool, ...], tuple[bool, ...]]:
+    """Which generalized forces can be non-zero, which centre-of-buoyancy terms are."""
+    if active is None:
+        forces = (True,) * 6
+    else:
+        lmap = np.asarray(params.thrust_map)[:, list(active)]
+        forces = tuple(bool(np.any(lmap[i] != 0.0)) for i in range(6))
+    bu = float(params.buoyancy)
+    return forces, tuple(c * bu != 0.0 for c in params.center_of_buoyancy)
+
+
+def _generated(code: CodeType, name: str, constants: dict) -> Callable:
+    namespace = dict(constants)
+    exec(code, namespace)  # our own source, built by _body from fixed text
+    return namespace[name]
 
 
 def make_stage_derivative(
@@ -179,40 +264,15 @@ def make_stage_derivative(
     With ``first=True`` the function is ``g(s, tau_c, dtau, e, cur) = f(s, tau_c +
     e dtau, cur)`` (the first stage, at ``s`` itself).
 
-    The function is written out for this plant (:func:`_stage_source`): with plain
-    float constants bound as default arguments (the fastest lookups in CPython), and
-    without the terms that are exact zeros: with ``active`` (indices into T1..T4 of
-    the only thrusters in use, forces then being ``L T``) the generalized forces that
-    none of them produces, and centre-of-buoyancy coordinates that are 0. ``None``:
-    any of the six forces may be non-zero. The source is compiled once per shape.
+    The function is written out for this plant (:func:`_body`): with plain float
+    constants bound as default arguments, and without the terms that are exact
+    zeros: with ``active`` (indices into T1..T4 of the only thrusters in use, forces
+    then being ``L T``) the generalized forces that none of them produces, and
+    centre-of-buoyancy coordinates that are 0. ``None``: any of the six forces may
+    be non-zero. The source is compiled once per such shape.
     """
-    m = float(params.mass)
-    xa, ya, za, ka, ma, na = (-float(v) for v in params.added_mass)
-    j_arr = np.asarray(params.inertia) + np.diag([ka, ma, na])
-    # plain floats: numpy scalars make every operation several times slower
-    j = j_arr.tolist()
-    ri = np.linalg.inv(j_arr).tolist()
-    constants = {f"j{i + 1}{k + 1}": j[i][k] for i in range(3) for k in range(3)}
-    constants |= {f"r{i + 1}{k + 1}": ri[i][k] for i in range(3) for k in range(3)}
-    constants |= {f"dl{i + 1}": float(d) for i, d in enumerate(params.linear_damping)}
-    constants |= {f"dq{i + 1}": float(d) for i, d in enumerate(params.quadratic_damping)}
-    bu = float(params.buoyancy)
-    xbb, ybb, zbb = (c * bu for c in params.center_of_buoyancy)
-    constants |= {
-        "sin": sin, "cos": cos, "abs": abs, "m": m, "xa": xa, "ya": ya, "za": za,
-        "zy": za - ya, "xz": xa - za, "yx": ya - xa,
-        "im1": 1.0 / (m + xa), "im2": 1.0 / (m + ya), "im3": 1.0 / (m + za),
-        "wmb": float(params.weight - params.buoyancy), "xbb": xbb, "ybb": ybb, "zbb": zbb,
-    }  # fmt: skip
-    if active is None:
-        forces = (True,) * 6
-    else:
-        lmap = np.asarray(params.thrust_map)[:, list(active)]
-        forces = tuple(bool(np.any(lmap[i] != 0.0)) for i in range(6))
-    cob = (xbb != 0.0, ybb != 0.0, zbb != 0.0)
-    namespace = dict(constants)
-    exec(_stage_code(first, forces, cob), namespace)  # our own source: see _stage_source
-    return namespace["stage"]
+    forces, cob = _shape(params, active)
+    return _generated(_stage_code(first, forces, cob), "stage", _constants(params, sin, cos))
 
 
 def _make_thrust_map(
@@ -235,31 +295,6 @@ def _make_thrust_map(
     namespace: dict = {}
     exec(compile(source, "<rov_gym thrust map>", "exec"), namespace)  # floats only: see above
     return namespace["thrust_map"]
-
-
-def _rk4_sum(
-    s: Sequence, h6: float, k1: Sequence, k2: Sequence, k3: Sequence, k4: Sequence
-) -> tuple:
-    """s + h/6 (k1 + 2 (k2 + k3) + k4), the classical RK4 update, unrolled."""
-    s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11 = s
-    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = k1
-    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = k2
-    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = k3
-    d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11 = k4
-    return (
-        s0 + h6 * (a0 + 2.0 * (b0 + c0) + d0),
-        s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
-        s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2),
-        s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3),
-        s4 + h6 * (a4 + 2.0 * (b4 + c4) + d4),
-        s5 + h6 * (a5 + 2.0 * (b5 + c5) + d5),
-        s6 + h6 * (a6 + 2.0 * (b6 + c6) + d6),
-        s7 + h6 * (a7 + 2.0 * (b7 + c7) + d7),
-        s8 + h6 * (a8 + 2.0 * (b8 + c8) + d8),
-        s9 + h6 * (a9 + 2.0 * (b9 + c9) + d9),
-        s10 + h6 * (a10 + 2.0 * (b10 + c10) + d10),
-        s11 + h6 * (a11 + 2.0 * (b11 + c11) + d11),
-    )
 
 
 class Integrator:
@@ -296,8 +331,9 @@ class Integrator:
         self.h = self.control_period / self.substeps
         self._sin, self._cos = sin, cos
         self.active = tuple(int(i) for i in active)
-        self._first = make_stage_derivative(params, sin, cos, first=True, active=self.active)
-        self._stage = make_stage_derivative(params, sin, cos, active=self.active)
+        # one RK4 step (four stages and the update) as one generated function
+        forces, cob = _shape(params, self.active)
+        self._rk4 = _generated(_rk4_code(forces, cob), "rk4", _constants(params, sin, cos))
         tc = params.thruster_time_constant
         # exp(-t / t_T) at each RK4 stage time (start, half, end of each substep)
         times = [(i * self.h, (i + 0.5) * self.h, (i + 1) * self.h) for i in range(self.substeps)]
@@ -332,16 +368,14 @@ class Integrator:
         ``command`` the held command (N, four each); ``current`` an earth-frame
         current (m/s) or ``None``.
         """
-        g, first = self._stage, self._first
+        rk4 = self._rk4
         h = self.h
         hh = 0.5 * h
         h6 = h / 6.0
         tc = self.generalized_force(command)
-        dt = self.generalized_force([a - b for a, b in zip(thrust0, command)])
+        c0, c1, c2, c3 = command
+        t0, t1, t2, t3 = thrust0
+        dt = self.generalized_force((t0 - c0, t1 - c1, t2 - c2, t3 - c3))
         for e0, e1, e2 in self._decay:
-            k1 = first(s, tc, dt, e0, current)
-            k2 = g(s, k1, hh, tc, dt, e1, current)
-            k3 = g(s, k2, hh, tc, dt, e1, current)
-            k4 = g(s, k3, h, tc, dt, e2, current)
-            s = _rk4_sum(s, h6, k1, k2, k3, k4)
+            s = rk4(s, tc, dt, e0, e1, e2, h, hh, h6, current)
         return s

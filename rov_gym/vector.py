@@ -606,7 +606,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             f(stage, tau1, cur, kc)
             np.multiply(kc[3:], h, out=stage[3:])
             stage[3:] += s[3:]
-            kb += kc  # k1 + 2 (k2 + k3) + k4, in _rk4_sum's order
+            kb += kc  # k1 + 2 (k2 + k3) + k4, in the single env's order
             kb *= 2.0
             kb += ka
             f(stage, tau2, cur, ka)

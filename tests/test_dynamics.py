@@ -136,3 +136,36 @@ def test_one_substep_is_accurate_against_fine_integration():
         t = coarse.thrust_after(t, cmd)
     assert abs(s1[2] - s2[2]) < 1e-3  # depth (m)
     assert abs(s1[4] - s2[4]) < 1e-3  # pitch (rad)
+
+
+@pytest.mark.parametrize("active", [(0, 1, 2, 3), (2, 3)])
+def test_fused_rk4_step_equals_stage_by_stage(active):
+    # Integrator.step runs one generated function per RK4 step; it must be exactly the
+    # four stage derivatives and the classical update, written out
+    from rov_gym.simulator import make_stage_derivative
+
+    params = NOMINAL.replace(center_of_buoyancy=(0.01, -0.004, -0.02))
+    it = Integrator(params, 0.1, 2, active=active)
+    first = make_stage_derivative(params, first=True, active=active)
+    stage = make_stage_derivative(params, active=active)
+    rng = np.random.default_rng(3)
+    for cur in (None, (0.1, -0.2, 0.05)):
+        s = tuple(rng.normal(size=12) * 0.3)
+        thrust0 = [0.0] * 4
+        command = [0.0] * 4
+        for i in active:
+            thrust0[i], command[i] = rng.normal(size=2) * 30
+        tc = it.generalized_force(command)
+        dt = it.generalized_force([a - b for a, b in zip(thrust0, command)])
+        h = it.h
+        expected = s
+        for e0, e1, e2 in it._decay:
+            k1 = first(expected, tc, dt, e0, cur)
+            k2 = stage(expected, k1, 0.5 * h, tc, dt, e1, cur)
+            k3 = stage(expected, k2, 0.5 * h, tc, dt, e1, cur)
+            k4 = stage(expected, k3, h, tc, dt, e2, cur)
+            expected = tuple(
+                x + h / 6.0 * (a + 2.0 * (b + c) + d)
+                for x, a, b, c, d in zip(expected, k1, k2, k3, k4)
+            )
+        assert it.step(s, thrust0, command, cur) == expected
