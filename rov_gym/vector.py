@@ -388,6 +388,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._tau_stage = [np.zeros((2, 3, n)) for _ in range(3)]
         used = [i for i, cols in enumerate(self._force_terms) if cols] or [0]
         self._tau_rows = (min(used), max(used) + 1)
+        self._update_force_columns()
         # work arrays of the derivative
         # (one 6-row scratch serves the rotation's, the Euler rates' and the damping's
         # temporaries in turn: a small working set stays in cache)
@@ -556,21 +557,33 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return out
 
     def _force(self, thrust: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """tau = g L T for (4, N) thrusts into the (6, N) ``out``, summed in ``_make_thrust_map``'s order.
+        """tau = g L T for (4, N) thrusts into rows ``lo:hi`` of the (6, N) ``out``.
 
-        Terms with a zero entry of L or an unused thruster (exactly 0 N) are left
-        out: they add exact zeros, so the sums are the same numbers. Rows without
-        terms are left as they are (zeros).
+        One column of L per active thruster, summed in thruster order as
+        ``_make_thrust_map`` sums a row's non-zero entries: a zero entry or an unused
+        thruster (exactly 0 N) adds an exact zero, so the sums are the same numbers.
+        Rows outside ``lo:hi`` have no term and stay zeros.
         """
-        lm = self._pc.lmap
-        for row, cols in enumerate(self._force_terms):
-            if not cols:
-                continue
-            t = out[row]
-            np.multiply(lm[row][cols[0]], thrust[cols[0]], out=t)
-            for col in cols[1:]:
-                t += lm[row][col] * thrust[col]
+        lo, hi = self._tau_rows
+        t = out[lo:hi]
+        (j0, c0), *rest = self._force_cols
+        np.multiply(c0, thrust[j0], out=t)
+        tmp = self._work["t3"][: hi - lo] if hi - lo <= 3 else np.empty_like(t)
+        for j, c in rest:
+            np.multiply(c, thrust[j], out=tmp)
+            t += tmp
         return out
+
+    def _update_force_columns(self) -> None:
+        """The columns of g L of the active thrusters, rows ``lo:hi``, as (rows, N) arrays."""
+        lo, hi = self._tau_rows
+        lm = self._pc.lmap
+        self._force_cols = []
+        for j in self._active:
+            block = np.empty((hi - lo, self.num_envs))
+            for row in range(lo, hi):
+                block[row - lo] = lm[row][j]
+            self._force_cols.append((j, block))
 
     def _integrate(self, s: np.ndarray, thrust0: np.ndarray, command: np.ndarray) -> np.ndarray:
         """One control period of RK4 with the exact thruster lag (``Integrator.step``)."""
@@ -831,6 +844,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             for row, key in enumerate(self._rand_keys):
                 factors[key] = factors.get(key, 1.0) * (1.0 + self.randomize[key] * rand[row])
             self._pc.assign(_PlantConstants(self.vehicle, factors, m), idx)
+            self._update_force_columns()
             for j, key in enumerate(_FACTOR_KEYS):
                 if key in factors:
                     self._factors[j, idx] = factors[key]
@@ -979,10 +993,11 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         # (sub-envs being reset stepped once past their end: their numbers are discarded)
         err = z - self.reference[np.minimum(k, self.n_steps)]
         th = theta * _DEG
-        t2 = thrust[0] * thrust[0]
-        t2 += thrust[1] * thrust[1]
-        t2 += thrust[2] * thrust[2]
-        t2 += thrust[3] * thrust[3]
+        # sum of T_i^2 (unused thrusters are exactly 0 N: their squares add exact zeros)
+        j0, *rest = self._active
+        t2 = thrust[j0] * thrust[j0]
+        for j in rest:
+            t2 += thrust[j] * thrust[j]
         cost = self.depth_weight * err * err
         cost += self.pitch_weight * th * th
         cost += self.thrust_weight * t2
