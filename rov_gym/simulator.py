@@ -6,7 +6,13 @@ step costs a few hundred float operations and no small-matrix numpy calls: at
 this size the Python overhead of numpy, not arithmetic, dominates. The same
 source serves one vehicle (Python floats, ``math.sin``) and a batch of vehicles
 (numpy arrays, ``numpy.sin``): :func:`make_derivative` is given the ``sin`` and
-``cos`` to use. ``tests/test_simulator.py`` checks it against the matrix form.
+``cos`` to use. ``tests/test_dynamics.py`` checks it against the matrix form.
+
+The source is one template (:func:`_body`), generated per plant shape without the
+terms that are exact zeros (forces no active thruster makes, zero coordinates of the
+centre of buoyancy) and compiled once per shape: as a stage derivative
+(:func:`make_stage_derivative`) and as a whole RK4 step, four stages and the update in
+one function (:class:`Integrator`), which saves the calls and tuples between stages.
 
 Time stepping (:class:`Integrator`): classical RK4 with ``substeps`` steps per
 control period. The thruster lag ``dT/dt = (T_cmd - T) / t_T`` has the exact
