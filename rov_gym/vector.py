@@ -285,12 +285,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._active = ACTION_MODES[self.action_mode]
         n_act = self._n_act = len(self._active)
         p1 = self.preview_steps + 1
-        self._n_obs = n_obs = 10 + n_act + p1
-        bound = [6.0, math.pi, math.pi, math.pi] + [5.0] * 3 + [10.0] * 3 + [1.0] * n_act
-        high = np.array(bound + [self.pool_depth] * p1)
-        low = -high
-        low[0], low[10 + n_act :] = -1.0, 0.0
-        # saturation of the instruments (rows of the reading block, bounds)
+        self._n_obs = n_obs = env.observation_space.shape[0]
+        low, high = env.observation_space.low, env.observation_space.high
+        # saturation of the instruments (rows of the reading block, the space's bounds:
+        # -1, 6, +-5 and +-10 are exact in the space's float32)
         self._saturation = [
             (slice(0, 1), float(low[0]), float(high[0])),
             (slice(4, 7), float(low[4]), float(high[4])),
@@ -299,14 +297,11 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         # reference windows: row k is what the observation shows at step k
         windows = np.lib.stride_tricks.sliding_window_view(self.reference, p1)
         self._ref_windows32 = windows.astype(np.float32)
-        self._thrust_limit = float(self.vehicle.thrust_limit)
-        self._termination_penalty = self.depth_weight * 1.0
-        self._nonfinite_cost = (
-            self.depth_weight * self.pool_depth**2
-            + self.pitch_weight * 180.0**2
-            + self.thrust_weight * 4 * self._thrust_limit**2
-        )
-        self._delay_steps = int(round(self.actuation_delay / self.control_period))
+        # the single env's own step constants (one definition for both)
+        self._thrust_limit = env._thrust_limit
+        self._termination_penalty = env._termination_penalty
+        self._nonfinite_cost = env._nonfinite_cost
+        self._delay_steps = env._delay_steps
 
         # integrator constants (simulator.Integrator)
         self._h = self.control_period / self.substeps
@@ -363,8 +358,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._queue = np.zeros((self._delay_steps, 4, n))
         self._queue_at = 0
         # random draws as rings (slot, sub-env, draw): a step's draws of all sub-envs are
-        # in one slot (``_observe``); a block is drawn into ``_block_*`` first (numpy
-        # draws into contiguous arrays only)
+        # in one slot (``_observe``); a refill draws its blocks into ``_draw_*`` first
+        # (numpy draws into contiguous arrays only)
         self._normals = np.zeros((_BLOCK, n, self._n_normals))
         self._uniforms = np.zeros((_BLOCK, n, 8)) if self._faulty else None
         self._draw_n = np.zeros((n, _BLOCK, self._n_normals))  # a refill's blocks, as drawn
@@ -382,12 +377,13 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             tuple((abs(v), v < 0.0) for v in pos) for pos in self.sensor.depth_positions
         ]
         self._k_buffers = [np.zeros((12, n)) for _ in range(4)]  # RK4 stages, stage state
-        # generalized forces: tau_c = L T_cmd and dtau = L (T_0 - T_cmd) as (6, N), and
-        # tau_c + e dtau at the three stage times as (2, 3, N); rows lo:hi may be non-zero
-        self._tau_c, self._tau_d = np.zeros((6, n)), np.zeros((6, n))
-        self._tau_stage = [np.zeros((2, 3, n)) for _ in range(3)]
+        # generalized forces: only rows lo:hi may be non-zero; tau_c = L T_cmd and
+        # dtau = L (T_0 - T_cmd) of those rows, and tau_c + e dtau at the three stage
+        # times as (2, 3, N) (X Y Z, K M N), the other rows exact zeros
         used = [i for i, cols in enumerate(self._force_terms) if cols] or [0]
-        self._tau_rows = (min(used), max(used) + 1)
+        lo, hi = self._tau_rows = (min(used), max(used) + 1)
+        self._tau_c, self._tau_d = np.zeros((hi - lo, n)), np.zeros((hi - lo, n))
+        self._tau_stage = [np.zeros((2, 3, n)) for _ in range(3)]
         self._update_force_columns()
         # work arrays of the derivative
         # (one 6-row scratch serves the rotation's, the Euler rates' and the damping's
@@ -557,21 +553,19 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         return out
 
     def _force(self, thrust: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """tau = g L T for (4, N) thrusts into rows ``lo:hi`` of the (6, N) ``out``.
+        """Rows ``lo:hi`` of tau = g L T for (4, N) thrusts, into the (hi - lo, N) ``out``.
 
         One column of L per active thruster, summed in thruster order as
         ``_make_thrust_map`` sums a row's non-zero entries: a zero entry or an unused
         thruster (exactly 0 N) adds an exact zero, so the sums are the same numbers.
-        Rows outside ``lo:hi`` have no term and stay zeros.
+        The rows outside ``lo:hi`` have no term at all.
         """
-        lo, hi = self._tau_rows
-        t = out[lo:hi]
         (j0, c0), *rest = self._force_cols
-        np.multiply(c0, thrust[j0], out=t)
-        tmp = self._work["t3"][: hi - lo] if hi - lo <= 3 else np.empty_like(t)
+        np.multiply(c0, thrust[j0], out=out)
+        tmp = self._work["s6"][: len(out)]  # (the derivative's scratch, free here)
         for j, c in rest:
             np.multiply(c, thrust[j], out=tmp)
-            t += tmp
+            out += tmp
         return out
 
     def _update_force_columns(self) -> None:
@@ -593,11 +587,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         hh = 0.5 * h
         h6 = h / 6.0
         ka, kb, kc, stage = self._k_buffers
-        tau_c, dtau, taus = self._tau_c, self._tau_d, self._tau_stage
-        self._force(command, tau_c)
-        self._force(thrust0 - command, dtau)
+        taus = self._tau_stage
+        tc = self._force(command, self._tau_c)
+        dt = self._force(thrust0 - command, self._tau_d)
         lo, hi = self._tau_rows
-        tc, dt = tau_c[lo:hi], dtau[lo:hi]
         trig = self._trig_obs if self._trig_valid else None  # of s, from the last observation
         self._trig_valid = False
         for e0, e1, e2 in self._decay:
