@@ -6,7 +6,7 @@ configuration at construction and then acts on observations only::
 
     import gymnasium as gym
     import rov_gym  # noqa: F401
-    from baselines import make_agent
+    from rov_gym.baselines import make_agent
 
     env = gym.make("PoseiBoT-Depth-v0")
     agent = make_agent("mpc-pd", env, solver="daqp")
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from baselines.base import Agent, AgentStats
+from rov_gym.baselines.base import Agent, AgentStats
 
 #: The names :func:`make_agent` knows.
 AGENT_NAMES = ("pd", "mpc", "mpc-pd", "penalty-mpc")
@@ -44,13 +44,13 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Agent:
         For an argument the agent does not take.
     """
     if name == "pd":
-        from baselines.pd import PDAgent as cls
+        from rov_gym.baselines.pd import PDAgent as cls
     elif name == "mpc":
-        from baselines.mpc import MPCAgent as cls
+        from rov_gym.baselines.mpc import MPCAgent as cls
     elif name == "mpc-pd":
-        from baselines.mpc_pd import MPCPDAgent as cls
+        from rov_gym.baselines.mpc_pd import MPCPDAgent as cls
     elif name == "penalty-mpc":
-        from baselines.penalty_mpc import PenaltyMPCAgent as cls
+        from rov_gym.baselines.penalty_mpc import PenaltyMPCAgent as cls
     else:
         raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}")
     try:

@@ -12,7 +12,7 @@ subject to the linear constraints of eq. (10) on ``Delta U``, ``U`` and ``Y``: t
 thrust limits always, rate limits and output (depth) bounds when given. The input
 is held after the control horizon (``u(k+i) = u(k+N_C-1)`` for ``i >= N_C``).
 
-The prediction model is the linearizer's (:mod:`baselines.linearize`), ZOH-discretized
+The prediction model is the linearizer's (:mod:`rov_gym.baselines.linearize`), ZOH-discretized
 for the control period, with the thrusters' first-order lag as extra states (the
 agent tracks the produced thrust from its own past commands, which the observation
 carries). ``model="heave"`` is the paper's depth channel ``[z, w]`` with the heave
@@ -50,9 +50,8 @@ from typing import Any
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
-
-from baselines.base import AgentStats, EnvConfig, ThrustAgent
-from baselines.linearize import (
+from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
+from rov_gym.baselines.linearize import (
     depth_pitch_model,
     discretize,
     heave_allocation,
@@ -60,7 +59,7 @@ from baselines.linearize import (
     trim_thrust,
     with_thruster_lag,
 )
-from baselines.pd import (
+from rov_gym.baselines.pd import (
     DEFAULT_PITCH_KI,
     DEFAULT_PITCH_KP,
     DepthPD,
@@ -273,7 +272,7 @@ class MPCAgent(ThrustAgent):
     thrust_margin:
         Newtons kept free under the thrust limit for the pitch loop (and the PD).
     pd_gains:
-        ``(kp, kd)`` of a PD added to the MPC's output (:mod:`baselines.mpc_pd`), or None.
+        ``(kp, kd)`` of a PD added to the MPC's output (:mod:`rov_gym.baselines.mpc_pd`), or None.
     pitch_kp, pitch_ki, pitch_limit:
         The paper's PI pitch loop (used with ``model="heave"``).
     solver_options:

@@ -5,7 +5,7 @@ How they are combined. The thrust command is the sum
 .. math::  T = T_0 + A_Z\\,\\Delta Z_{MPC} + A_Z\\,\\Delta Z_{PD} + A_M\\, M_{PI},
 
 where ``T_0`` is the hover trim, ``Delta Z_MPC`` the first move of the MPC's plan
-(:class:`~baselines.mpc.MPCAgent`: linearized model, reference preview, thrust
+(:class:`~rov_gym.baselines.mpc.MPCAgent`: linearized model, reference preview, thrust
 limits), ``Delta Z_PD = K_p e + K_d de/dt`` a depth PD on the measured error,
 ``M_PI`` the paper's separate PI pitch loop, and ``A_Z``, ``A_M`` the splits of a
 heave force and a pitch moment over T3 and T4 (no cross-coupling).
@@ -30,8 +30,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from baselines.mpc import MPCAgent
-from baselines.pd import DEFAULT_KD, DEFAULT_KP
+from rov_gym.baselines.mpc import MPCAgent
+from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP
 
 #: Share of the stand-alone PD's gains that the PD inside MPC+PD uses (fixed before any
 #: MPC+PD run was scored, so that the paper protocol's MPC+PD row stays a prediction).
@@ -50,7 +50,7 @@ class MPCPDAgent(MPCAgent):
     pd_gains:
         ``(kp, kd)`` of the added depth PD (N/m, N s/m).
     **kwargs:
-        Everything :class:`~baselines.mpc.MPCAgent` takes.
+        Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes.
     """
 
     name = "mpc-pd"

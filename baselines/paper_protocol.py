@@ -43,10 +43,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from rov_gym.baselines.linearize import trim_thrust
+from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP
 
 import rov_gym  # noqa: F401  (registers the env)
-from baselines.linearize import trim_thrust
-from baselines.pd import DEFAULT_KD, DEFAULT_KP
 from rov_gym.vehicle import DEFAULT_VEHICLE, VehicleParams
 
 #: The appendix's heave mass m - Z_wdot (kg), used for the PD's damping rule.
@@ -64,7 +64,7 @@ PAPER_IMPROVEMENTS = {
 #: Calibrated depth noise of each pressure sensor (m), see :func:`calibrate`.
 PAPER_DEPTH_NOISE_STD = 0.0172
 #: Calibrated PD gains (N/m, N s/m): K_p for the MSE, K_d critically damped. They are
-#: the PD agent's defaults (:data:`baselines.pd.DEFAULT_KP`, ``DEFAULT_KD``).
+#: the PD agent's defaults (:data:`rov_gym.baselines.pd.DEFAULT_KP`, ``DEFAULT_KD``).
 PAPER_PD_GAINS = {"kp": DEFAULT_KP, "kd": DEFAULT_KD}
 #: Keyword arguments of ``gym.make("PoseiBoT-Depth-v0", **PAPER_ENV_KWARGS)``: the
 #: leaderboard's ``paper`` scenario. Plain JSON values only.
@@ -191,7 +191,7 @@ def evaluate(
     name: str, env_kwargs: dict[str, Any], seeds: Sequence[int], **overrides: Any
 ) -> list[Episode]:
     """Episodes of agent ``name`` (with ``overrides``) on ``gym.make(..., **env_kwargs)``."""
-    from baselines import make_agent
+    from rov_gym.baselines import make_agent
 
     env = gym.make("PoseiBoT-Depth-v0", **env_kwargs)
     agent = make_agent(name, env, **overrides)
@@ -253,7 +253,7 @@ def calibrate(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m baselines.paper_protocol --calibrate``: re-run the calibration and print it."""
+    """``python -m rov_gym.baselines.paper_protocol --calibrate``: re-run the calibration and print it."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calibrate", action="store_true", help="re-run the calibration")
     args = parser.parse_args(argv)

@@ -9,7 +9,7 @@ where ``Z_0`` is the heave force that cancels the nominal net buoyancy and
 the measured error (a PD on the depth sensor, as a PD without a velocity sensor is
 built; ``derivative="velocity"`` uses the reference rate from the preview and the
 measured heave rate instead). The heave force is split over T3 and T4 so that it
-makes no pitch moment (:func:`~baselines.linearize.heave_allocation`).
+makes no pitch moment (:func:`~rov_gym.baselines.linearize.heave_allocation`).
 
 Pitch (paper, Sec. V): "A PI controller was implemented to eliminate a small
 inclination in the Pitch ... its output was added to the thruster forces T3 and
@@ -24,12 +24,11 @@ import math
 from typing import Any
 
 import numpy as np
-
-from baselines.base import AgentStats, EnvConfig, ThrustAgent, starts_episode
-from baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
+from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent, starts_episode
+from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
 #: PD defaults: the paper-protocol calibration (docs/calibration.md,
-#: ``python -m baselines.paper_protocol --calibrate``): K_p for the paper's depth MSE,
+#: ``python -m rov_gym.baselines.paper_protocol --calibrate``): K_p for the paper's depth MSE,
 #: K_d = 2 sqrt(K_p (m - Z_wdot)) critically damped on the appendix's heave mass.
 DEFAULT_KP = 20.9
 DEFAULT_KD = 106.85

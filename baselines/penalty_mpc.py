@@ -25,12 +25,11 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-
-from baselines.mpc import MPCAgent
+from rov_gym.baselines.mpc import MPCAgent
 
 
 class PenaltyMPCAgent(MPCAgent):
-    """The MPC of :class:`~baselines.mpc.MPCAgent` with penalties instead of hard constraints.
+    """The MPC of :class:`~rov_gym.baselines.mpc.MPCAgent` with penalties instead of hard constraints.
 
     Parameters
     ----------
@@ -39,7 +38,7 @@ class PenaltyMPCAgent(MPCAgent):
     penalty_weight:
         ``p`` of eq. (11), the penalty at a limit (the same scale as the cost ``J``).
     **kwargs:
-        Everything :class:`~baselines.mpc.MPCAgent` takes except ``solver``.
+        Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes except ``solver``.
     """
 
     name = "penalty-mpc"

@@ -1,6 +1,6 @@
 """Reproduce the paper's Tables II and III in two protocols (``rov-reproduce``).
 
-*Paper protocol.* The env as calibrated in :mod:`baselines.paper_protocol` (so that
+*Paper protocol.* The env as calibrated in :mod:`rov_gym.baselines.paper_protocol` (so that
 our PD reproduces the paper's PD row), the PD with the calibrated gains, MPC+PD
 with its defaults; MPC alone and the penalty MPC are printed as extra rows. Our
 MPC+PD row is a prediction and is printed beside the paper's, with both relative
@@ -12,7 +12,7 @@ each tuned to the lowest mean task cost of the env (its reward's weights on dept
 error, pitch and thrust), then evaluated on the evaluation seeds. The sweeps give
 the effort-error trade-off curve of each controller (``reproduce_tradeoff.png``).
 
-Run ``rov-reproduce`` or ``python -m baselines.reproduce --help``. Writes
+Run ``rov-reproduce`` or ``python -m rov_gym.baselines.reproduce --help``. Writes
 ``reproduce_tradeoff.png``, ``reproduce_depth.png`` (Fig. 5 and 6: reference, PD
 and MPC+PD depth against time, with the 14-34 s zoom) and ``reproduce.json`` into
 ``--out`` (default ``docs/figures``); the JSON is written atomically.
@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.paper_protocol import (
+from rov_gym.baselines.paper_protocol import (
     PAPER_ENV_KWARGS,
     PAPER_IMPROVEMENTS,
     PAPER_PD_GAINS,
@@ -37,6 +37,7 @@ from baselines.paper_protocol import (
     evaluate,
     pooled,
 )
+
 from rov_gym.atomic import atomic_write_json
 
 #: The PD sweep: K_p (N/m), K_d critically damped.

@@ -1,7 +1,7 @@
 """Batched against one-at-a-time evaluation: ``python bench/batched_eval.py [--leaderboard]``.
 
-Without ``--leaderboard``: times ``eval.batched.run_batched`` and
-``eval.runner.run_episode`` (one env per episode) on the same agent, scenario and
+Without ``--leaderboard``: times ``rov_gym.eval.batched.run_batched`` and
+``rov_gym.eval.runner.run_episode`` (one env per episode) on the same agent, scenario and
 seeds, in the same run, after one warm-up call that loads the agent.
 
 With ``--leaderboard``: times the whole ``rov-leaderboard`` (the default suite, or
@@ -25,9 +25,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from eval.batched import run_batched
-from eval.runner import CLASSICAL_AGENTS, build_agent, resolve_agents, run_episode
-from eval.scenarios import get_scenario
+from rov_gym.eval.batched import run_batched
+from rov_gym.eval.runner import CLASSICAL_AGENTS, build_agent, resolve_agents, run_episode
+from rov_gym.eval.scenarios import get_scenario
 
 
 def time_agent(agent: str, scenario: str, seeds: int) -> None:

@@ -73,7 +73,8 @@ def _action_batches(n: int, n_act: int, kind: str, count: int = 16) -> np.ndarra
     """A fixed cycle of action batches of one :data:`ACTIONS` kind (drawn once, outside
     the timed loop)."""
     if kind == "hover":
-        from baselines.linearize import trim_thrust
+        from rov_gym.baselines.linearize import trim_thrust
+
         from rov_gym.vehicle import VehicleParams
 
         params = VehicleParams()

@@ -1,7 +1,7 @@
-"""``python -m eval``: the same as ``rov-leaderboard``."""
+"""``python -m rov_gym.eval``: the same as ``rov-leaderboard``."""
 
 import sys
 
-from eval.cli import main
+from rov_gym.eval.cli import main
 
 sys.exit(main())

@@ -1,6 +1,6 @@
 """Score one agent on many seeds at once with the batched env (``rov_gym.vector``).
 
-``eval.runner.run_episode`` steps one env per episode; here all seeds of a
+``rov_gym.eval.runner.run_episode`` steps one env per episode; here all seeds of a
 scenario step together in one :class:`rov_gym.vector.PoseiBoTDepthVectorEnv`,
 sub-env ``i`` seeded with ``seeds[i]``, which gives each episode exactly the
 numbers it gets alone (the batched env's equivalence, ``tests/test_vector.py``).
@@ -13,8 +13,8 @@ How the agent acts on the batch:
   carries that on: the metrics agree with ``run_episode`` to about 1e-5 relative on
   stable episodes, not bit for bit, and can differ a lot in episodes where the vehicle
   tumbles or leaves the pool at another step (docs/leaderboard.md).
-- The PD (``baselines.pd.PDAgent``) acts on the batch through
-  :class:`baselines.pd.BatchedPD`, which holds its per-episode memory as arrays and
+- The PD (``rov_gym.baselines.pd.PDAgent``) acts on the batch through
+  :class:`rov_gym.baselines.pd.BatchedPD`, which holds its per-episode memory as arrays and
   gives every episode, bit for bit, the actions of the per-episode PD.
 - The other classical agents (MPC, MPC+PD, penalty MPC) and ``factory`` agents keep
   per-episode memory in Python objects, so each sub-env gets its own copy, built from
@@ -22,11 +22,11 @@ How the agent acts on the batch:
 
 Classical agents' metrics are therefore identical to ``run_episode``'s::
 
-    from eval.batched import run_batched
+    from rov_gym.eval.batched import run_batched
     metrics = run_batched("pd", "paper", seeds=range(10))
 
 :func:`run_batch_episodes` is the leaderboard's entry (``rov-leaderboard --batched``):
-it takes an agent spec and a scenario and returns :class:`eval.runner.EpisodeOutcome`
+it takes an agent spec and a scenario and returns :class:`rov_gym.eval.runner.EpisodeOutcome`
 objects, with the depth and thrust traces of the seeds asked for.
 
 The per-step compute time is the batch's ``predict`` time divided among the episodes
@@ -40,9 +40,8 @@ from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
-
-from eval.metrics import EpisodeMetrics, metrics_for_env
-from eval.runner import (
+from rov_gym.eval.metrics import EpisodeMetrics, metrics_for_env
+from rov_gym.eval.runner import (
     AgentSpec,
     EpisodeOutcome,
     Trace,
@@ -50,7 +49,7 @@ from eval.runner import (
     build_agent,
     resolve_agents,
 )
-from eval.scenarios import Scenario, get_scenario
+from rov_gym.eval.scenarios import Scenario, get_scenario
 
 
 def run_batched(
@@ -61,7 +60,7 @@ def run_batched(
     Parameters
     ----------
     agent : str
-        A built-in agent name or an agent directory (as :func:`eval.runner.resolve_agents`
+        A built-in agent name or an agent directory (as :func:`rov_gym.eval.runner.resolve_agents`
         takes it).
     scenario : str
         A scenario name.
@@ -69,7 +68,7 @@ def run_batched(
         Episode seeds, sub-env ``i`` seeded with ``seeds[i]``; the result is in this order.
     **overrides
         Env keyword arguments merged over the scenario's (as
-        :meth:`eval.scenarios.Scenario.with_overrides` does), e.g. a shorter episode.
+        :meth:`rov_gym.eval.scenarios.Scenario.with_overrides` does), e.g. a shorter episode.
     """
     spec = resolve_agents([agent])[0]
     sc = get_scenario(scenario).with_overrides(**overrides)
@@ -94,14 +93,14 @@ def run_batch_episodes(
     Parameters
     ----------
     spec : AgentSpec
-        The agent (:func:`eval.runner.resolve_agents`, or a ``factory`` spec).
+        The agent (:func:`rov_gym.eval.runner.resolve_agents`, or a ``factory`` spec).
     scenario : Scenario
         Its env kwargs build the batched env and, for the agents and the metrics, one
-        single env (as :func:`eval.runner.run_episode` reads it).
+        single env (as :func:`rov_gym.eval.runner.run_episode` reads it).
     seeds : sequence of int
         Episode seeds, sub-env ``i`` seeded with ``seeds[i]``.
     trace_seeds : collection of int
-        Seeds whose depth and thrust time series are recorded (:class:`eval.runner.Trace`,
+        Seeds whose depth and thrust time series are recorded (:class:`rov_gym.eval.runner.Trace`,
         the same as ``run_episode(..., record_trace=True)`` gives).
 
     Returns
@@ -114,7 +113,7 @@ def run_batch_episodes(
     ------
     Exception
         Whatever the agent or the env raises: one failure stops the whole batch (the
-        leaderboard then reruns it episode by episode, see :mod:`eval.runner`).
+        leaderboard then reruns it episode by episode, see :mod:`rov_gym.eval.runner`).
     """
     from rov_gym.vector import PoseiBoTDepthVectorEnv
 

@@ -1,4 +1,4 @@
-"""``rov-leaderboard`` (also ``python -m eval``): score agents on a seeded scenario suite.
+"""``rov-leaderboard`` (also ``python -m rov_gym.eval``): score agents on a seeded scenario suite.
 
 Without arguments it scores every built-in agent on the ``default`` suite and
 prints the table. See ``rov-leaderboard --help`` and docs/leaderboard.md.
@@ -13,7 +13,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
+from rov_gym.eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
@@ -64,8 +64,8 @@ def _split(values: Sequence[str] | None) -> list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
-    from eval.report import FORMATS
-    from eval.runner import builtin_agents
+    from rov_gym.eval.report import FORMATS
+    from rov_gym.eval.runner import builtin_agents
 
     p = argparse.ArgumentParser(
         prog="rov-leaderboard",
@@ -131,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _list_text() -> str:
-    from eval.runner import builtin_agents
+    from rov_gym.eval.runner import builtin_agents
 
     lines = ["agents: " + ", ".join(builtin_agents()), "", "scenarios:"]
     for name in SCENARIOS:
@@ -153,8 +153,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_list_text())
         return EXIT_OK
 
-    from eval.report import FORMATS, render_markdown, write_outputs
-    from eval.runner import UnknownAgentError, builtin_agents, resolve_agents, run_leaderboard
+    from rov_gym.eval.report import FORMATS, render_markdown, write_outputs
+    from rov_gym.eval.runner import (
+        UnknownAgentError,
+        builtin_agents,
+        resolve_agents,
+        run_leaderboard,
+    )
 
     def usage(msg: str) -> int:
         print(f"rov-leaderboard: error: {msg}", file=sys.stderr)
@@ -189,7 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     if args.video is not None:
         try:
-            import eval.video  # noqa: F401
+            import rov_gym.eval.video  # noqa: F401
         except ImportError as e:
             return usage(f"--video needs the render extra (pip install 'rov-gym[render]'): {e}")
     t0 = time.perf_counter()
@@ -212,7 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for path in write_outputs(board, args.out, formats):
             print(f"wrote {path}", file=sys.stderr)
     if args.video is not None:
-        from eval.report import write_videos
+        from rov_gym.eval.report import write_videos
 
         for path in write_videos(board, args.video):
             print(f"wrote {path}", file=sys.stderr)

@@ -7,8 +7,8 @@ errors and a controller slow against the vehicle. This script starts from the
 and scores PD and MPC+PD after each, so that each condition's share of the
 degradation can be read off::
 
-    python -m eval.pool_gap            # 10 seeds, about a minute on 2 cores
-    python -m eval.pool_gap --seeds 3 --buoyancy 1.02
+    python -m rov_gym.eval.pool_gap            # 10 seeds, about a minute on 2 cores
+    python -m rov_gym.eval.pool_gap --seeds 3 --buoyancy 1.02
 
 ``--buoyancy F`` adds a last row with the plant's buoyancy scaled by ``F``: the
 paper's pool thrusts (83-88 N RMS) are far above what tracking the dive needs,
@@ -21,9 +21,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from eval.metrics import mean_ci95
-from eval.runner import run_episode
-from eval.scenarios import get_scenario, merge_kwargs
+from rov_gym.eval.metrics import mean_ci95
+from rov_gym.eval.runner import run_episode
+from rov_gym.eval.scenarios import get_scenario, merge_kwargs
 
 AGENTS = ("pd", "mpc-pd")
 
@@ -49,7 +49,8 @@ def stages(buoyancy: float | None = None) -> list[tuple[str, dict]]:
 
 def score(agent_name: str, env_kwargs: dict, seeds: Sequence[int]) -> dict:
     """Mean depth MSE, pitch MSE, vertical-thrust RMS and early ends over ``seeds``."""
-    from baselines import make_agent
+    from rov_gym.baselines import make_agent
+
     from rov_gym import PoseiBoTDepthEnv
 
     rows = []

@@ -19,9 +19,10 @@ import sys
 from pathlib import Path
 from typing import IO, Any
 
-from eval.metrics import METRICS, TIMING_METRICS, Summary
-from eval.runner import Leaderboard
-from eval.scenarios import PAPER_CONTROLLER_NAMES
+from rov_gym.eval.metrics import METRICS, TIMING_METRICS, Summary
+from rov_gym.eval.runner import Leaderboard
+from rov_gym.eval.scenarios import PAPER_CONTROLLER_NAMES
+
 from rov_gym.atomic import atomic_write, atomic_write_text
 
 #: Output formats ``--format`` takes.
@@ -421,11 +422,11 @@ def _file_name(name: str) -> str:
 def write_videos(board: Leaderboard, out_dir: str | os.PathLike, stride: int = 2) -> list[Path]:
     """Per scenario: a GIF of each agent's first-seed episode and one side-by-side GIF.
 
-    Drawn by :mod:`eval.video` from the snapshots the run collected
+    Drawn by :mod:`rov_gym.eval.video` from the snapshots the run collected
     (``run_leaderboard(..., video=True)``), every ``stride``-th step, in real time.
     The side-by-side clip holds the best-ranked agents, as many as it has colours for.
     """
-    from eval.video import AGENT_COLORS, write_episode_video, write_side_by_side
+    from rov_gym.eval.video import AGENT_COLORS, write_episode_video, write_side_by_side
 
     out = Path(out_dir)
     written = []

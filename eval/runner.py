@@ -8,7 +8,7 @@ cannot change a number, and ``workers=1`` and ``workers=K`` give the same
 leaderboard.
 
 With ``batched=True`` each (agent, scenario) runs all its seeds together in the
-batched env (:func:`eval.batched.run_batch_episodes`; the workers then take whole
+batched env (:func:`rov_gym.eval.batched.run_batch_episodes`; the workers then take whole
 batches): the same numbers for classical agents; for learned agents the same up to
 the float32 rounding of a batched forward pass (about 1e-7 relative per action),
 which the closed loop carries into the metrics (docs/leaderboard.md). A batch that
@@ -16,7 +16,7 @@ raises is rerun episode by episode, so failures are reported exactly as without 
 
 Agents are named by built-in names (:func:`builtin_agents`) or by the path of
 an agent directory written by ``rov-train``. A directory is read by
-``train.agent_io.load_agent``, which never executes code from it; a malformed
+``rov_gym.train.agent_io.load_agent``, which never executes code from it; a malformed
 or tampered directory is refused with its error and the other agents are still
 scored. A shipped agent whose directory is missing is reported as unavailable.
 """
@@ -34,11 +34,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rov_gym.eval.metrics import EpisodeMetrics, Summary, metrics_for_env, summarize
+from rov_gym.eval.scenarios import Scenario
 
-from eval.metrics import EpisodeMetrics, Summary, metrics_for_env, summarize
-from eval.scenarios import Scenario
-
-#: Classical agents built by ``baselines.make_agent``.
+#: Classical agents built by ``rov_gym.baselines.make_agent``.
 CLASSICAL_AGENTS = ("pd", "mpc", "mpc-pd", "penalty-mpc")
 #: Learned agents shipped in ``eval/agents/<name>``.
 SHIPPED_AGENTS = ("ppo", "sac", "td3")
@@ -82,8 +81,8 @@ class AgentRefused(ValueError):
 class AgentSpec:
     """How to build one agent in any process.
 
-    ``kind`` is ``"classical"`` (``baselines.make_agent(name, env)``), ``"dir"``
-    (``train.agent_io.load_agent(path)``) or ``"factory"`` (``factory(env)``, a
+    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env)``), ``"dir"``
+    (``rov_gym.train.agent_io.load_agent(path)``) or ``"factory"`` (``factory(env)``, a
     picklable callable: custom and stand-in agents).
     """
 
@@ -136,15 +135,15 @@ def _dir_label(path: Path, taken: dict) -> str:
 
 
 def _load_dir_agent(path: str) -> Any:
-    """``train.agent_io.load_agent(path)`` with its failures sorted into refused or unavailable."""
+    """``rov_gym.train.agent_io.load_agent(path)`` with its failures sorted into refused or unavailable."""
     if not Path(path).is_dir():
         raise AgentUnavailable(f"agent directory {_display_path(path)} not found")
     try:
-        from train.agent_io import load_agent
+        from rov_gym.train.agent_io import load_agent
     except ImportError as e:
-        raise AgentUnavailable(f"train.agent_io is not available ({e})") from e
+        raise AgentUnavailable(f"rov_gym.train.agent_io is not available ({e})") from e
     try:
-        from train.agent_io import AgentFormatError
+        from rov_gym.train.agent_io import AgentFormatError
     except ImportError:  # pragma: no cover - agent_io always defines it
         AgentFormatError = ValueError  # noqa: N806
     try:
@@ -181,9 +180,9 @@ def check_agent(spec: AgentSpec) -> dict:
         info["trained_on"] = trained_on(meta.get("env_kwargs"))
     elif spec.kind == "classical":
         try:
-            from baselines import make_agent  # noqa: F401
+            from rov_gym.baselines import make_agent  # noqa: F401
         except ImportError as e:
-            raise AgentUnavailable(f"baselines.make_agent is not available ({e})") from e
+            raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
     return info
 
 
@@ -200,7 +199,7 @@ def trained_on(env_kwargs: Any) -> str | None:
     """The scenario (``name vN``) whose env kwargs equal ``env_kwargs``, else a description."""
     import json
 
-    from eval.scenarios import SCENARIOS
+    from rov_gym.eval.scenarios import SCENARIOS
 
     if env_kwargs is None:
         return None
@@ -245,9 +244,9 @@ def build_agent(spec: AgentSpec, env: Any) -> Any:
     """The agent of ``spec`` for ``env`` (a fresh one, except cached learned agents)."""
     if spec.kind == "classical":
         try:
-            from baselines import make_agent
+            from rov_gym.baselines import make_agent
         except ImportError as e:
-            raise AgentUnavailable(f"baselines.make_agent is not available ({e})") from e
+            raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
         return make_agent(spec.name, env)
     if spec.kind == "dir":
         return _cache_agent(spec)
@@ -303,7 +302,7 @@ def run_episode(
         Also return the depth and thrust time series.
     snapshot : callable, optional
         Called as ``snapshot(env)`` after the reset and ``snapshot(env, info)`` after
-        every step (``eval.video.Snapshot.from_env``); the results are returned.
+        every step (``rov_gym.eval.video.Snapshot.from_env``); the results are returned.
 
     Returns
     -------
@@ -367,7 +366,7 @@ class _Task:
 
 
 def _video_snapshot() -> Callable[..., Any]:
-    from eval.video import Snapshot  # needs rov-gym[render]
+    from rov_gym.eval.video import Snapshot  # needs rov-gym[render]
 
     return Snapshot.from_env
 
@@ -419,7 +418,7 @@ def _run_batch_task(task: _BatchTask) -> list[EpisodeOutcome]:
     snapshots come from that episode run alone, as without batching.
     """
     try:
-        from eval.batched import run_batch_episodes
+        from rov_gym.eval.batched import run_batch_episodes
 
         first = task.seeds[0]
         outcomes = run_batch_episodes(
@@ -455,7 +454,7 @@ def _init_worker() -> None:
 # ----------------------------------------------------------------------- leaderboard
 @dataclass
 class Leaderboard:
-    """Everything a leaderboard run produced, ready for :mod:`eval.report`.
+    """Everything a leaderboard run produced, ready for :mod:`rov_gym.eval.report`.
 
     ``summaries`` hold one entry per scored agent and scenario, ranked within
     each scenario by mean task cost; ``not_scored`` maps an agent name to why
@@ -509,10 +508,10 @@ def run_leaderboard(
     suite : str
         The suite's name, printed with the results.
     video : bool
-        Also collect snapshots of the first seed's episodes (for ``eval.video``).
+        Also collect snapshots of the first seed's episodes (for ``rov_gym.eval.video``).
     batched : bool
         Run each (agent, scenario) with all its seeds in one batched env
-        (:func:`eval.batched.run_batch_episodes`) instead of one env per episode;
+        (:func:`rov_gym.eval.batched.run_batch_episodes`) instead of one env per episode;
         ``workers`` then share out these batches. The same leaderboard, bit for bit for
         classical agents and up to the float32 rounding of a batched forward pass for
         learned ones (which the closed loop carries on), except ``step_us``: the

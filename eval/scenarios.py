@@ -28,7 +28,7 @@ from typing import Any
 
 #: The paper's figures for its simulation test (Tables II and III). Table III gives one
 #: RMS value for "T3-T4", of ``u = tau - tau0``: compared with the leaderboard's
-#: ``rms_trim``. ``baselines.paper_protocol.PAPER_TABLES`` is preferred where it exists.
+#: ``rms_trim``. ``rov_gym.baselines.paper_protocol.PAPER_TABLES`` is preferred where it exists.
 PAPER_SIMULATION_FIGURES: dict[str, dict[str, float]] = {
     "pd": {"mse_z": 0.0066, "rms_trim": 4.1139},
     "mpc-pd": {"mse_z": 0.0040, "rms_trim": 0.9578},
@@ -154,12 +154,12 @@ def merge_kwargs(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict:
 def paper_env_kwargs() -> dict:
     """The env arguments of the paper's simulation test.
 
-    ``baselines.paper_protocol.PAPER_ENV_KWARGS`` where it exists (the classical
+    ``rov_gym.baselines.paper_protocol.PAPER_ENV_KWARGS`` where it exists (the classical
     agents' protocol owns them), else ``{}``: the env's defaults, which are the
     paper's test.
     """
     try:
-        from baselines.paper_protocol import PAPER_ENV_KWARGS
+        from rov_gym.baselines.paper_protocol import PAPER_ENV_KWARGS
     except ImportError:
         return {}
     return copy.deepcopy(dict(PAPER_ENV_KWARGS))
@@ -168,13 +168,13 @@ def paper_env_kwargs() -> dict:
 def paper_simulation_figures() -> dict[str, dict[str, float]]:
     """Tables II and III in the leaderboard's names.
 
-    From ``baselines.paper_protocol.PAPER_TABLES`` (rows ``"PD"``, ``"MPC+PD"``, keys
+    From ``rov_gym.baselines.paper_protocol.PAPER_TABLES`` (rows ``"PD"``, ``"MPC+PD"``, keys
     ``mse_z``, ``rms_t3_t4``) where it exists, so that the figures the classical agents
     are calibrated on and the ones printed are the same; else
     :data:`PAPER_SIMULATION_FIGURES`.
     """
     try:
-        from baselines.paper_protocol import PAPER_TABLES
+        from rov_gym.baselines.paper_protocol import PAPER_TABLES
     except ImportError:
         return copy.deepcopy(PAPER_SIMULATION_FIGURES)
     names = {"PD": "pd", "MPC+PD": "mpc-pd"}
@@ -195,7 +195,7 @@ def _paper() -> Scenario:
         description=(
             "The paper's simulation test (Sec. V, Figs. 5-6, Tables II and III): the LSPB "
             "depth reference from 0.5 m to 3.5 m, the nominal plant, 10 Hz control, and the "
-            "pressure-sensor noise that baselines.paper_protocol calibrates so that the PD "
+            "pressure-sensor noise that rov_gym.baselines.paper_protocol calibrates so that the PD "
             "reproduces the paper's PD row."
         ),
         env_kwargs=paper_env_kwargs(),

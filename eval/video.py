@@ -9,8 +9,8 @@ chosen by the file's suffix, and are written atomically.
 
 Example::
 
-    from baselines.pd import PDAgent
-    from eval.video import record_episode, write_episode_video
+    from rov_gym.baselines.pd import PDAgent
+    from rov_gym.eval.video import record_episode, write_episode_video
 
     env = gym.make("PoseiBoT-Depth-v0")
     snapshots = record_episode(env, PDAgent(env), seed=0)
@@ -33,7 +33,7 @@ try:  # fail at import, so that a command line can check for the extra up front
     import PIL  # noqa: F401
 except ImportError as e:
     raise ImportError(
-        'eval.video draws with Pillow, which is not installed: run `pip install "rov-gym[render]"`'
+        'rov_gym.eval.video draws with Pillow, which is not installed: run `pip install "rov-gym[render]"`'
     ) from e
 
 from rov_gym.render import (  # noqa: E402

@@ -8,7 +8,7 @@ Two layers:
 
 - :class:`Snapshot` and :func:`draw_frame`: a frame is a pure function of an
   explicit snapshot of the vehicle and its task, so that recorded episodes (and
-  several agents' episodes side by side, :mod:`eval.video`) are drawn exactly as
+  several agents' episodes side by side, :mod:`rov_gym.eval.video`) are drawn exactly as
   the live environment is.
 - :class:`Renderer`: what ``env.render()`` uses. It reads the environment's state
   at render time, keeps the vehicle's recent depths as a trail and returns the

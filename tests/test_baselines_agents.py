@@ -7,10 +7,10 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from rov_gym.baselines import AGENT_NAMES, Agent, make_agent
+from rov_gym.baselines.paper_protocol import run_episode
 
 import rov_gym  # noqa: F401
-from baselines import AGENT_NAMES, Agent, make_agent
-from baselines.paper_protocol import run_episode
 
 SET_POINT = {"start_depth": 2.0, "end_depth": 2.0, "start_time": 0.0, "duration": 10.0,
              "blend_time": 5.0}  # fmt: skip

@@ -9,10 +9,8 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
-
-import rov_gym  # noqa: F401
-from baselines import make_agent
-from baselines.paper_protocol import (
+from rov_gym.baselines import make_agent
+from rov_gym.baselines.paper_protocol import (
     HEAVE_MASS,
     PAPER_ENV_KWARGS,
     PAPER_IMPROVEMENTS,
@@ -24,7 +22,9 @@ from baselines.paper_protocol import (
     pooled,
     vertical_thrust_rms,
 )
-from baselines.reproduce import main, write_json_atomic
+from rov_gym.baselines.reproduce import main, write_json_atomic
+
+import rov_gym  # noqa: F401
 from rov_gym.vehicle import DEFAULT_VEHICLE
 
 

@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
-from eval.batched import run_batch_episodes, run_batched
-from eval.runner import build_agent, resolve_agents, run_episode
-from eval.scenarios import get_scenario
+from rov_gym.eval.batched import run_batch_episodes, run_batched
+from rov_gym.eval.runner import build_agent, resolve_agents, run_episode
+from rov_gym.eval.scenarios import get_scenario
 
 
 def alone(agent, scenario, seed, **overrides):
@@ -79,7 +78,7 @@ EARLY_SEEDS = [1, 0, 8, 9, 2]
 
 
 def pd_actions_alone(sc, seed, **gains):
-    from baselines.pd import PDAgent
+    from rov_gym.baselines.pd import PDAgent
 
     env = sc.make_env()
     agent = PDAgent(env, **gains)
@@ -96,7 +95,8 @@ def pd_actions_alone(sc, seed, **gains):
 
 
 def pd_actions_batched(sc, seeds, **gains):
-    from baselines.pd import PDAgent
+    from rov_gym.baselines.pd import PDAgent
+
     from rov_gym.vector import PoseiBoTDepthVectorEnv
 
     n = len(seeds)
@@ -137,7 +137,7 @@ def test_batched_pd_gives_the_per_episode_pd_actions_bit_for_bit(scenario, deriv
 
 
 def test_batched_pd_memory_is_per_episode():
-    from baselines.pd import PDAgent
+    from rov_gym.baselines.pd import PDAgent
 
     env = get_scenario("paper").make_env()
     obs, _ = env.reset(seed=0)
@@ -176,8 +176,8 @@ def test_numpy_trigonometry_is_math_trigonometry_here():
 
 
 def test_run_batched_acts_on_the_batch_for_pd_only():
-    from baselines.pd import BatchedPD
-    from eval.batched import _batch_policy
+    from rov_gym.baselines.pd import BatchedPD
+    from rov_gym.eval.batched import _batch_policy
 
     env = get_scenario("paper").make_env()
     pd, mpc_pd = resolve_agents(["pd", "mpc-pd"])
@@ -218,11 +218,11 @@ def broken(env):
 
 
 def test_batched_leaderboard_fails_traces_and_films_as_the_per_episode_one():
-    from eval.report import render_markdown
-    from eval.runner import AgentSpec, run_leaderboard
+    from rov_gym.eval.report import render_markdown
+    from rov_gym.eval.runner import AgentSpec, run_leaderboard
 
     try:
-        import eval.video  # noqa: F401
+        import rov_gym.eval.video  # noqa: F401
     except ImportError:
         video = False
     else:

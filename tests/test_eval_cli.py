@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
-
-from eval.cli import EXIT_USAGE, main, parse_seeds
-from eval.runner import BUILTIN_AGENTS, UnknownAgentError, resolve_agents
-from eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
+from rov_gym.eval.cli import EXIT_USAGE, main, parse_seeds
+from rov_gym.eval.runner import BUILTIN_AGENTS, UnknownAgentError, resolve_agents
+from rov_gym.eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
 
 
 def test_unknown_agent_lists_the_known_ones(capsys):
@@ -73,9 +72,9 @@ def test_scenarios_are_versioned_and_documented():
 
 
 def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
-    baselines = pytest.importorskip("baselines")
+    baselines = pytest.importorskip("rov_gym.baselines")
     if not hasattr(baselines, "make_agent"):
-        pytest.skip("baselines.make_agent is not there yet")
+        pytest.skip("rov_gym.baselines.make_agent is not there yet")
 
     rc = main(
         [
@@ -101,7 +100,7 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
 
 
 def test_paper_scenario_is_the_paper_protocol():
-    protocol = pytest.importorskip("baselines.paper_protocol")
+    protocol = pytest.importorskip("rov_gym.baselines.paper_protocol")
     sc = get_scenario("paper")
     assert sc.env_kwargs == protocol.PAPER_ENV_KWARGS
     assert sc.paper_figures["mpc-pd"]["rms_trim"] == protocol.PAPER_TABLES["MPC+PD"]["rms_t3_t4"]
@@ -133,7 +132,7 @@ def test_each_robustness_scenario_changes_what_it_says():
 
 
 def test_trained_on_names_the_scenario():
-    from eval.runner import trained_on
+    from rov_gym.eval.runner import trained_on
 
     assert trained_on(json.loads(json.dumps(get_scenario("randomized").env_kwargs))) == (
         "randomized v1"
@@ -144,7 +143,7 @@ def test_trained_on_names_the_scenario():
 
 
 def test_extra_shipped_agents_are_built_in(tmp_path, monkeypatch):
-    import eval.runner as runner
+    import rov_gym.eval.runner as runner
 
     for name in ("ppo", "ppo-randomized", "td3.new", "Notes"):
         (tmp_path / name).mkdir()

@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
-from eval.metrics import METRICS, episode_metrics, mean_ci95, summarize, t_quantile_975
-from eval.runner import run_episode
+from rov_gym.eval.metrics import METRICS, episode_metrics, mean_ci95, summarize, t_quantile_975
+from rov_gym.eval.runner import run_episode
 
 
 def test_hand_made_episode():
@@ -143,8 +142,9 @@ def test_summary_row_has_the_issue_keys():
 
 
 def test_hover_trim_holds_the_vehicle():
+    from rov_gym.eval.metrics import hover_trim
+
     import rov_gym
-    from eval.metrics import hover_trim
     from rov_gym.dynamics import restoring_forces
 
     v = rov_gym.DEFAULT_VEHICLE
@@ -155,7 +155,7 @@ def test_hover_trim_holds_the_vehicle():
     assert t0[0] == t0[1] == 0.0
     assert t0[2] + t0[3] == pytest.approx(v.buoyancy - v.weight)  # 4.3 N buoyant: push down
     try:
-        from baselines.linearize import trim_thrust
+        from rov_gym.baselines.linearize import trim_thrust
     except ImportError:
         return
     np.testing.assert_allclose(t0, trim_thrust(v), atol=1e-9)

@@ -13,11 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from eval import report
-from eval.metrics import TIMING_METRICS
-from eval.runner import AgentSpec, resolve_agents, run_leaderboard
-from eval.scenarios import Scenario, get_scenario
+from rov_gym.eval import report
+from rov_gym.eval.metrics import TIMING_METRICS
+from rov_gym.eval.runner import AgentSpec, resolve_agents, run_leaderboard
+from rov_gym.eval.scenarios import Scenario, get_scenario
 
 
 class DepthP:
@@ -100,7 +99,7 @@ def test_ranked_by_task_cost_and_episodes_depend_on_the_seed():
 
 
 def test_malformed_agent_directory_is_refused_and_the_rest_is_scored(tmp_path):
-    pytest.importorskip("train.agent_io")
+    pytest.importorskip("rov_gym.train.agent_io")
     bad = tmp_path / "tampered"
     bad.mkdir()
     (bad / "metadata.json").write_text('{"format": "rov-gym-agent", "version": 1,', "utf-8")
@@ -116,7 +115,7 @@ def test_malformed_agent_directory_is_refused_and_the_rest_is_scored(tmp_path):
 
 
 def test_missing_shipped_agent_is_unavailable(monkeypatch, tmp_path):
-    import eval.runner as runner
+    import rov_gym.eval.runner as runner
 
     spec = AgentSpec("ppo", "dir", str(tmp_path / "no-such-agent"))
     board = run_leaderboard([spec, AGENTS[0]], [tiny()], [0], progress=False)
@@ -219,7 +218,7 @@ def test_paper_side_by_side_prints_the_paper_figures():
 
 
 def test_videos_of_the_first_seed(tmp_path):
-    pytest.importorskip("eval.video")
+    pytest.importorskip("rov_gym.eval.video")
     pytest.importorskip("PIL")
     sc = get_scenario("paper").with_overrides(episode_duration=1.0)
     board = run_leaderboard(AGENTS, [sc], [4, 5], progress=False, video=True)
@@ -233,9 +232,9 @@ def test_videos_of_the_first_seed(tmp_path):
 
 
 def test_a_saved_learned_agent_is_scored_identically_by_one_and_two_workers(tmp_path):
-    """An agent directory written by train.agent_io (an untrained tiny PPO) goes through the
+    """An agent directory written by rov_gym.train.agent_io (an untrained tiny PPO) goes through the
     same path as the shipped agents, in this process and in spawned workers."""
-    agent_io = pytest.importorskip("train.agent_io")
+    agent_io = pytest.importorskip("rov_gym.train.agent_io")
     sb3 = pytest.importorskip("stable_baselines3")
     import torch
 

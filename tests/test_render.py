@@ -26,8 +26,7 @@ from rov_gym.render import (
 
 pytest.importorskip("PIL", reason='rendering needs the "render" extra (Pillow)')
 from PIL import Image  # noqa: E402
-
-from eval.video import (  # noqa: E402
+from rov_gym.eval.video import (  # noqa: E402
     PANEL_GAP,
     record_episode,
     write_episode_video,
@@ -424,7 +423,7 @@ def test_clip_module_without_pillow_fails_at_import_naming_the_extra():
         "import sys\n"
         "sys.modules['PIL'] = None\n"
         "try:\n"
-        "    import eval.video\n"
+        "    import rov_gym.eval.video\n"
         "except ImportError as e:\n"
         "    print(e)\n"
     )

@@ -12,11 +12,12 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("safetensors")
 
+from rov_gym.train import cli  # noqa: E402
+from rov_gym.train import hyperparams as hpmod  # noqa: E402
+from rov_gym.train.agent_io import load_agent  # noqa: E402
+from rov_gym.train.training import TrainConfig, run  # noqa: E402
+
 import rov_gym  # noqa: E402, F401
-from train import cli  # noqa: E402
-from train import hyperparams as hpmod  # noqa: E402
-from train.agent_io import load_agent  # noqa: E402
-from train.training import TrainConfig, run  # noqa: E402
 
 ENV_ID = "PoseiBoT-Depth-v0"
 TINY = {
@@ -152,12 +153,12 @@ def _main_exit(argv, capsys) -> tuple[int, str]:
     ],
 )
 def test_bad_input_exits_2_before_training(argv, needle, tmp_path, capsys, monkeypatch):
-    import train.training
+    import rov_gym.train.training
 
     def no_training(*a, **k):
         raise AssertionError("training started")
 
-    monkeypatch.setattr(train.training, "run", no_training)
+    monkeypatch.setattr(rov_gym.train.training, "run", no_training)
     out = tmp_path / "out"
     code, err = _main_exit([*argv, "--out", str(out)], capsys)
     assert code == 2
@@ -166,9 +167,11 @@ def test_bad_input_exits_2_before_training(argv, needle, tmp_path, capsys, monke
 
 
 def test_unwritable_output_folder(tmp_path, capsys, monkeypatch):
-    import train.training
+    import rov_gym.train.training
 
-    monkeypatch.setattr(train.training, "run", lambda *a, **k: pytest.fail("training started"))
+    monkeypatch.setattr(
+        rov_gym.train.training, "run", lambda *a, **k: pytest.fail("training started")
+    )
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
     code, err = _main_exit(["--algo", "ppo", "--out", str(blocker / "run")], capsys)
@@ -234,7 +237,7 @@ def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
 
 
 def test_scenario_supplies_env_kwargs(tmp_path):
-    scenarios = pytest.importorskip("eval.scenarios")
+    scenarios = pytest.importorskip("rov_gym.eval.scenarios")
     name = next(n for n in ("current", "noisy-sensor", "paper") if n in scenarios.SCENARIOS)
     args = cli.build_parser().parse_args(
         [

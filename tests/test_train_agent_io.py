@@ -14,8 +14,9 @@ import pytest
 pytest.importorskip("stable_baselines3")
 safetensors_torch = pytest.importorskip("safetensors.torch")
 
+from rov_gym.train.agent_io import AgentFormatError, load_agent, save_agent  # noqa: E402
+
 import rov_gym  # noqa: E402, F401
-from train.agent_io import AgentFormatError, load_agent, save_agent  # noqa: E402
 
 ENV_ID = "PoseiBoT-Depth-v0"
 
@@ -237,8 +238,8 @@ def test_shipped_agents_load_safely_and_record_their_training(algo):
 
 
 def test_shipped_ppo_tracks_depth_better_than_pd():
-    baselines = pytest.importorskip("baselines")
-    from train.compare import score_agent
+    baselines = pytest.importorskip("rov_gym.baselines")
+    from rov_gym.train.compare import score_agent
 
     seeds = (1000, 1001)
     ppo = score_agent(load_agent(SHIPPED / "ppo"), {}, seeds)

@@ -1,7 +1,7 @@
-"""``python -m train``: the same as ``rov-train``."""
+"""``python -m rov_gym.train``: the same as ``rov-train``."""
 
 import sys
 
-from train.cli import main
+from rov_gym.train.cli import main
 
 sys.exit(main())

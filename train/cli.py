@@ -22,9 +22,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from train import hyperparams as hpmod
-from train.hyperparams import HyperparameterError
-from train.training import TrainConfig, TrainingError
+from rov_gym.train import hyperparams as hpmod
+from rov_gym.train.hyperparams import HyperparameterError
+from rov_gym.train.training import TrainConfig, TrainingError
 
 DEFAULT_ENV = "PoseiBoT-Depth-v0"
 
@@ -70,7 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="env keyword arguments as JSON, e.g. '{\"preview_steps\": 10}'",
     )
     p.add_argument(
-        "--scenario", default=None, help="take env kwargs from eval.scenarios (e.g. randomized)"
+        "--scenario",
+        default=None,
+        help="take env kwargs from rov_gym.eval.scenarios (e.g. randomized)",
     )
     p.add_argument(
         "--hyperparams",
@@ -111,10 +113,10 @@ def _env_kwargs(args: argparse.Namespace) -> dict:
     kwargs: dict = {}
     if args.scenario is not None:
         try:
-            from eval.scenarios import get_scenario
+            from rov_gym.eval.scenarios import get_scenario
         except ImportError as e:
             raise TrainingError(
-                f"--scenario needs eval.scenarios, which cannot be imported ({e})"
+                f"--scenario needs rov_gym.eval.scenarios, which cannot be imported ({e})"
             ) from e
         try:
             kwargs.update(dict(get_scenario(args.scenario).env_kwargs))
@@ -147,7 +149,7 @@ def _check_env(env_id: str, env_kwargs: dict) -> None:
 
 def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None]:
     """Validate the command line into a TrainConfig (and the checkpoint to resume, if any)."""
-    from train.training import find_checkpoint, read_checkpoint_config
+    from rov_gym.train.training import find_checkpoint, read_checkpoint_config
 
     ckpt = None
     saved: dict = {}
@@ -233,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``rov-train``; returns the exit status (2 for bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from train.training import prepare_output, run
+    from rov_gym.train.training import prepare_output, run
 
     try:
         config, ckpt = config_from_args(args)

@@ -1,7 +1,7 @@
 """Score trained agent directories against the PD baseline on the leaderboard's test seeds.
 
-``python -m train.compare eval/agents/ppo eval/agents/sac eval/agents/td3`` prints, for
-each agent and for PD (``baselines.make_agent("pd", env)``; MPC+PD too where it can be
+``python -m rov_gym.train.compare eval/agents/ppo eval/agents/sac eval/agents/td3`` prints, for
+each agent and for PD (``rov_gym.baselines.make_agent("pd", env)``; MPC+PD too where it can be
 built), the depth MSE (m^2, true depth), pitch MSE (deg^2), RMS thrust of T3/T4 (N) and
 mean return over seeds 1000-1009, and with ``--json FILE`` writes them.
 """
@@ -13,8 +13,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from train.agent_io import atomic_write_json, load_agent
-from train.training import evaluate
+from rov_gym.train.agent_io import atomic_write_json, load_agent
+from rov_gym.train.training import evaluate
 
 TEST_SEEDS = tuple(range(1000, 1010))
 ENV_ID = "PoseiBoT-Depth-v0"
@@ -22,7 +22,7 @@ FIGURES = ("depth_mse", "pitch_mse", "thrust_rms", "mean_return", "terminations"
 
 
 def score_agent(agent, env_kwargs: dict, seeds: Sequence[int]) -> dict:
-    """Figures of :func:`train.training.evaluate` for any agent with ``predict`` and ``reset``."""
+    """Figures of :func:`rov_gym.train.training.evaluate` for any agent with ``predict`` and ``reset``."""
     return evaluate(lambda o: agent.predict(o)[0], ENV_ID, env_kwargs, seeds, reset=agent.reset)
 
 
@@ -34,7 +34,7 @@ def baseline_scores(env_kwargs: dict, seeds: Sequence[int]) -> dict:
 
     out = {}
     try:
-        import baselines
+        from rov_gym import baselines
     except ImportError as e:
         print(f"baselines cannot be imported ({e}); no classical agents", file=sys.stderr)
         return out
@@ -51,7 +51,7 @@ def baseline_scores(env_kwargs: dict, seeds: Sequence[int]) -> dict:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: print the comparison table."""
-    p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m rov_gym.train.compare", description=__doc__)
     p.add_argument("agents", nargs="+", type=Path, help="agent directories")
     p.add_argument("--seeds", type=int, nargs=2, default=(1000, 1010), metavar=("FIRST", "STOP"))
     p.add_argument("--no-baselines", action="store_true")

@@ -1,6 +1,6 @@
 """Copy a run's best agent into the repository's shipped agents, with run totals and test figures.
 
-``python -m train.ship RUN_DIR eval/agents/sac`` copies ``RUN_DIR/best`` (weights and JSON
+``python -m rov_gym.train.ship RUN_DIR eval/agents/sac`` copies ``RUN_DIR/best`` (weights and JSON
 only), adds the whole run's step count and wall time to its metadata (``training.run_*``;
 from ``RUN_DIR/final`` or, for a run stopped before its budget, from its last
 evaluation, with a note saying so) and the figures on the leaderboard's test seeds
@@ -17,15 +17,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from train.agent_io import (
+from rov_gym.train.agent_io import (
     METADATA_FILE,
     MODEL_FILE,
     NORMALIZATION_FILE,
     atomic_write_json,
     load_agent,
 )
-from train.compare import TEST_SEEDS, score_agent
-from train.training import record_run_totals
+from rov_gym.train.compare import TEST_SEEDS, score_agent
+from rov_gym.train.training import record_run_totals
 
 
 def ship(run: Path, dest: Path) -> dict:
@@ -63,8 +63,8 @@ def ship(run: Path, dest: Path) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: ``python -m train.ship RUN_DIR DEST``."""
-    p = argparse.ArgumentParser(prog="python -m train.ship", description=__doc__)
+    """Entry point: ``python -m rov_gym.train.ship RUN_DIR DEST``."""
+    p = argparse.ArgumentParser(prog="python -m rov_gym.train.ship", description=__doc__)
     p.add_argument("run", type=Path, help="a rov-train output folder")
     p.add_argument("dest", type=Path, help="the agent folder to (re)place, e.g. eval/agents/sac")
     args = p.parse_args(argv)

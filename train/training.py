@@ -4,12 +4,12 @@ A run writes into its output folder::
 
     OUT/
       config.json            what was asked for (algo, env, kwargs, hyperparameters, seed, timesteps)
-      best/                  agent directory of the best evaluation so far (train.agent_io)
+      best/                  agent directory of the best evaluation so far (rov_gym.train.agent_io)
       final/                 agent directory at the end of the run
       checkpoints/step_<n>/  resumable training state, plain data only (see save_checkpoint)
       checkpoints/latest.json
       evaluations.json       every periodic evaluation on the held-out seeds
-      learning_curve.png     the evaluations plotted (train.plotting)
+      learning_curve.png     the evaluations plotted (rov_gym.train.plotting)
       tb/                    TensorBoard logs
 
 Checkpoints hold the full policy weights (safetensors), the optimizer states (a torch
@@ -32,9 +32,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-from train import hyperparams as hpmod
-from train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
+from rov_gym.train import hyperparams as hpmod
+from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
 
 #: Seeds of the periodic evaluations: apart from the leaderboard's test seeds (1000-1009).
 EVAL_SEEDS = (900, 901, 902, 903, 904)
@@ -240,7 +239,7 @@ def _optimizers(algo: str, model: Any) -> dict:
 def _vecnorm_state(vec_normalize: Any | None) -> dict | None:
     if vec_normalize is None:
         return None
-    from train.agent_io import normalization_to_json
+    from rov_gym.train.agent_io import normalization_to_json
 
     state = normalization_to_json(vec_normalize)
     state["returns"] = np.asarray(vec_normalize.returns, dtype=np.float64).tolist()
@@ -452,7 +451,7 @@ def record_run_totals(agent_dir: Path, timesteps: int, wall_time: float) -> None
     The agent itself may come from an earlier evaluation (``best``); its own
     ``timesteps`` stay the steps it was trained for.
     """
-    from train.agent_io import METADATA_FILE
+    from rov_gym.train.agent_io import METADATA_FILE
 
     path = Path(agent_dir) / METADATA_FILE
     metadata = json.loads(path.read_text())
@@ -527,7 +526,7 @@ def run(
     env.close()
     if config.plot:
         try:
-            from train.plotting import plot_learning_curve
+            from rov_gym.train.plotting import plot_learning_curve
 
             plot_learning_curve(
                 history,
