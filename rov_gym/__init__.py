@@ -13,8 +13,9 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from rov_gym.env import PoseiBoTDepthEnv
-from rov_gym.errors import ParameterError
+from rov_gym.errors import ParameterError, ResetNeeded
 from rov_gym.sensors import SensorParams
+from rov_gym.state import SimState
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import DEFAULT_VEHICLE, VehicleParams
 
@@ -23,16 +24,21 @@ __all__ = [
     "LSPB",
     "ParameterError",
     "PoseiBoTDepthEnv",
+    "ResetNeeded",
     "SensorParams",
+    "SimState",
     "VehicleParams",
 ]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_ID = "PoseiBoT-Depth-v0"
 
 if ENV_ID not in registry:
+    # The entry point wraps the env in a TimeLimit of its own episode length
+    # (rov_gym.env.make), so env.spec.max_episode_steps matches whatever episode_duration
+    # and control_period are; the registry itself cannot know them in advance.
     register(
         id=ENV_ID,
-        entry_point="rov_gym.env:PoseiBoTDepthEnv",
+        entry_point="rov_gym.env:make",
         vector_entry_point="rov_gym.vector:PoseiBoTDepthVectorEnv",
     )

@@ -9,16 +9,21 @@
 with ``eta = [x y z phi theta psi]`` (earth frame, z down), ``nu = [u v w p q r]``
 (body frame at the CG), ``M = M_RB + M_A`` (4) and ``C = C_RB + C_A`` (5) in
 Fossen's skew-symmetric form. These are pure functions of a
-:class:`~rov_gym.vehicle.VehicleParams`; they are the readable reference that
-the linearizer, the tests and users call. :mod:`rov_gym.simulator` evaluates
-the same equations with unrolled scalar arithmetic for speed, and a test checks
-that both agree to round-off.
+:class:`~rov_gym.vehicle.VehicleParams`; they are the readable specification that
+the linearizer, the tests and users call. :func:`rov_gym.kernel.derivative`, the
+compiled step the envs run, writes the same equations out in scalars, and
+``tests/test_kernel.py`` checks that both agree to 1e-11 relative.
 
-Ocean currents (earth frame, slowly varying) enter through the relative
-velocity ``nu_r = nu - nu_c`` (Fossen 2011, sec. 10.3):
-``M nu_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau``, where
-the term ``M_A d(nu_c)/dt`` of a changing current is neglected, as is usual for
-currents that vary slowly against the vehicle's dynamics.
+Ocean currents enter through the relative velocity ``nu_r = nu - nu_c`` in Fossen's
+full form (2011, sec. 10.3):
+
+``M_RB nu_dot + M_A nu_r_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau``
+
+with ``nu_c = [R(Theta)^T v_c; 0]`` for an earth-frame current ``v_c``. Over a control
+period the env holds ``v_c`` constant in the earth frame; in the body frame it then
+turns with the vehicle, ``d(nu_c1)/dt = -omega x nu_c1``, so ``M_A nu_r_dot`` is
+``M_A nu_dot - M_A nu_c_dot`` with ``nu_c_dot = [nu_c1 x omega; 0]``, a term of up to
+tens of newtons when the vehicle rotates in a current.
 """
 
 from __future__ import annotations
@@ -131,6 +136,14 @@ def current_velocity_body(eta: np.ndarray, current: np.ndarray) -> np.ndarray:
     return out
 
 
+def current_acceleration_body(eta: np.ndarray, nu: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """d(nu_c)/dt of a current constant in the earth frame: ``[-omega x nu_c1; 0]``."""
+    nu_c = current_velocity_body(eta, current)
+    out = np.zeros(6)
+    out[:3] = -skew(np.asarray(nu, dtype=float)[3:]) @ nu_c[:3]
+    return out
+
+
 def state_derivative(
     params: VehicleParams,
     state: np.ndarray,
@@ -139,8 +152,9 @@ def state_derivative(
 ) -> np.ndarray:
     """d/dt [eta; nu] from eqs. (1) and (3), with an optional earth-frame current (m/s).
 
-    ``nu_dot = M^-1 (tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta))``
-    and ``eta_dot = J(eta) nu``, where ``nu_r = nu - nu_c``.
+    ``M nu_dot = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) + M_A nu_c_dot``
+    (the full current form of the module docstring) and ``eta_dot = J(eta) nu``, where
+    ``nu_r = nu - nu_c``.
     """
     state = np.asarray(state, dtype=float)
     eta, nu = state[:6], state[6:]
@@ -152,6 +166,8 @@ def state_derivative(
         - damping_matrix(params, nu_r) @ nu_r
         - restoring_forces(params, eta)
     )
+    if current is not None:
+        forces = forces + params.added_mass_matrix @ current_acceleration_body(eta, nu, current)
     return np.concatenate([kinematics(eta) @ nu, params.mass_matrix_inverse @ forces])
 
 

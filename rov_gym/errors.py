@@ -1,23 +1,49 @@
-"""Exceptions of rov-gym.
+"""Exceptions of rov-gym and the one set of checks every numeric parameter goes through.
 
-Each subclasses a built-in exception so that callers can catch either the
+Each exception subclasses a built-in one so that callers can catch either the
 specific class or the built-in one (``except ValueError`` still works).
+
+Every number a user can pass (env keyword arguments, the fields of the parameter
+dataclasses, scenario options) is read by :func:`check_range` or :func:`check_int`:
+a finite real number (``bool`` and ``str`` are refused, so ``True`` or ``"60"`` never pass
+as numbers) inside a range whose bounds
+keep the memory and time a run needs finite. The message names the parameter, the
+value received and the range allowed, with its unit.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
+
+import gymnasium as gym
+import numpy as np
 
 
 class ParameterError(ValueError):
     """A model, sensor, task or environment parameter is outside its allowed range."""
 
 
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` was called on an episode that has ended; call ``reset()`` first."""
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _interval(low: float | None, high: float | None, lo_inc: bool, hi_inc: bool) -> str:
+    lo_b = "[" if lo_inc else "("
+    hi_b = "]" if hi_inc else ")"
+    return f"{lo_b}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi_b}"
+
+
 def check_range(
     name: str,
-    value: float,
+    value: Any,
     *,
     low: float | None = None,
     high: float | None = None,
@@ -27,25 +53,77 @@ def check_range(
 ) -> float:
     """Return ``value`` as a float, or raise :class:`ParameterError` naming ``name``.
 
-    The message states the value received and the allowed interval, so that a
-    user who passed a bad keyword to ``gym.make`` sees which one and what to use.
+    ``value`` must be a finite real number (an ``int``, ``float`` or numpy number; not a
+    ``bool`` or a string) inside the interval given.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    lo_b = "[" if low_inclusive else "("
-    hi_b = "]" if high_inclusive else ")"
-    interval = f"{lo_b}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi_b}"
     suffix = f" {unit}" if unit else ""
+    interval = _interval(low, high, low_inclusive, high_inclusive)
+    if not _is_real(value):
+        raise ParameterError(
+            f"{name} must be a number in {interval}{suffix}, got {value!r} "
+            f"({type(value).__name__})"
+        )
+    v = float(value)
     bad = v != v  # NaN
     if low is not None:
         bad |= v < low if low_inclusive else v <= low
     if high is not None:
         bad |= v > high if high_inclusive else v >= high
+    bad |= math.isinf(v)  # no parameter may be infinite
     if bad:
         raise ParameterError(f"{name} must lie in {interval}{suffix}, got {value!r}")
     return v
+
+
+def check_int(name: str, value: Any, *, low: int, high: int, unit: str = "") -> int:
+    """Return ``value`` as an int in ``[low, high]``, or raise :class:`ParameterError`.
+
+    Only integers are accepted (``int`` or numpy integers; not ``bool``, floats or strings).
+    """
+    suffix = f" {unit}" if unit else ""
+    if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)):
+        raise ParameterError(
+            f"{name} must be an integer in [{low}, {high}]{suffix}, got {value!r} "
+            f"({type(value).__name__})"
+        )
+    if not low <= int(value) <= high:
+        raise ParameterError(f"{name} must lie in [{low}, {high}]{suffix}, got {value!r}")
+    return int(value)
+
+
+def check_array(
+    name: str,
+    value: Any,
+    shape: tuple[int, ...],
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    unit: str = "",
+) -> np.ndarray:
+    """``value`` as a float array of ``shape`` with finite entries in ``[low, high]``.
+
+    Entries must be real numbers (no strings or bools, which numpy would convert).
+    """
+    suffix = f" {unit}" if unit else ""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"{name} must be an array of shape {shape}, got {value!r}") from e
+    if raw.dtype.kind not in "iuf":
+        raise ParameterError(
+            f"{name} must hold numbers (shape {shape}), got {value!r} (dtype {raw.dtype})"
+        )
+    arr = raw.astype(float)
+    if arr.shape != shape:
+        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
+        raise ParameterError(
+            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, "
+            f"got {value!r}"
+        )
+    return arr
 
 
 def params_from_mapping(cls: type, values: Any, what: str) -> Any:

@@ -264,43 +264,40 @@ class Snapshot:
             frame shows, see :func:`horizon_steps`).
         """
         base = getattr(env, "unwrapped", env)
-        if not all(hasattr(base, a) for a in ("_state", "_thrust", "_k", "reference", "vehicle")):
+        if not all(hasattr(base, a) for a in ("sim_state", "reference", "config")):
             raise TypeError(
                 "Snapshot.from_env needs a PoseiBoT-Depth-v0 env (rov_gym.PoseiBoTDepthEnv), "
                 f"got {type(base).__name__}"
             )
-        k = int(base._k)
-        state = base._state
+        sim = base.sim_state
+        config = base.config
+        k = sim.step
+        state = sim.state
         reference = base.reference
-        dt = float(base.control_period)
-        n_prev = int(base.preview_steps)
+        dt = float(config.control_period)
+        n_prev = int(config.preview_steps)
         n_past = horizon_steps(n_prev, dt) if past_steps is None else int(past_steps)
-        limit = float(base.vehicle.thrust_limit)
-        command = None
-        active, last = getattr(base, "_active", None), getattr(base, "_last_action", None)
-        if active is not None and last is not None:
-            command = [0.0, 0.0, 0.0, 0.0]
-            for i, a in zip(active, last):
-                command[i] = float(a) * limit
+        limit = float(config.vehicle.thrust_limit)
+        command = sim.command
         status = ""
         if info is not None and info.get("termination_reason"):
             status = str(info["termination_reason"])
         elif state[2] <= 0.0:  # the env's termination rules, for a render without info
             status = "surfaced"
-        elif state[2] >= base.pool_depth:
+        elif state[2] >= config.pool_depth:
             status = "hit the floor"
         return cls(
-            time=k * dt,
+            time=sim.time,
             depth=state[2],
             pitch=state[4],
-            thrust=tuple(base._thrust),
+            thrust=tuple(sim.thrust),
             reference=reference[k : k + n_prev + 1],
             reference_past=reference[max(0, k - n_past) : k],
             command=command,
             control_period=dt,
-            pool_depth=base.pool_depth,
+            pool_depth=config.pool_depth,
             thrust_limit=limit,
-            thruster_positions=base.vehicle.thruster_positions,
+            thruster_positions=config.vehicle.thruster_positions,
             status=status,
         )
 
@@ -777,7 +774,7 @@ class Renderer:
         _pil()
         self.env = env.unwrapped
         self.size = (int(size[0]), int(size[1]))
-        steps = horizon_steps(self.env.preview_steps, self.env.control_period)
+        steps = horizon_steps(self.env.config.preview_steps, self.env.config.control_period)
         self._trail: deque[tuple[int, float, float]] = deque(maxlen=steps + 1)
         self._window: _Window | None = None
         self._headless = False
@@ -789,7 +786,7 @@ class Renderer:
     def frame(self) -> np.ndarray:
         """The current frame as a ``(height, width, 3)`` uint8 array."""
         snap = self.snapshot()
-        k = int(self.env._k)
+        k = int(self.env.sim_state.step)
         if self._trail and k <= self._trail[-1][0]:
             if k == self._trail[-1][0]:
                 self._trail.pop()  # drawn again at the same step
@@ -813,7 +810,9 @@ class Renderer:
         if self._headless:
             return
         if self._window is None:
-            fps = self.env.metadata.get("render_fps") or round(1.0 / self.env.control_period)
+            fps = self.env.metadata.get("render_fps") or round(
+                1.0 / self.env.config.control_period
+            )
             self._window = _Window.open(frame, float(fps))
             if self._window is None:
                 self._headless = True

@@ -43,8 +43,7 @@ def _unbatch(info: dict[str, Any], i: int) -> dict[str, Any]:
         if isinstance(value, dict):
             out[key] = _unbatch(value, i)
         else:
-            v = value[i]
-            out[key] = v.item() if isinstance(v, np.generic) else v
+            out[key] = value[i]  # numpy scalars and arrays, as the single env's info holds
     return out
 
 
@@ -59,11 +58,11 @@ class PoseiBoTSB3VecEnv(VecEnv):
         If True (default), every step's ``infos[i]`` holds the single env's info
         (time, depth, depth_ref, pitch, state, thrust, action_clipped, ...). If
         False, only what SB3 needs (``terminal_observation``,
-        ``TimeLimit.truncated``, ``termination_reason``): cheaper for large N. The
-        scalar backend (small N) always gives the full info, at no extra cost.
+        ``TimeLimit.truncated``, and ``termination_reason`` when an episode ends):
+        cheaper for large N.
     **kwargs:
         Every keyword argument of :class:`~rov_gym.env.PoseiBoTDepthEnv` (and
-        ``backend`` of :class:`~rov_gym.vector.PoseiBoTDepthVectorEnv`).
+        ``parallel`` of :class:`~rov_gym.vector.PoseiBoTDepthVectorEnv`).
     """
 
     def __init__(self, num_envs: int = 1, *, full_info: bool = True, **kwargs: Any) -> None:
@@ -90,18 +89,6 @@ class PoseiBoTSB3VecEnv(VecEnv):
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
         actions, self._actions = self._actions, None
-        if self.venv.backend == "scalar":  # the sub-envs' own info dicts, as DummyVecEnv
-            obs, reward, terminated, truncated, infos, finals = self.venv.step(
-                actions, raw_infos=True
-            )
-            for i, info in enumerate(infos):
-                if i in finals:
-                    self.reset_infos[i] = info
-                    final_obs, info = finals[i]
-                    infos[i] = info
-                    info["terminal_observation"] = final_obs
-                info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            return obs, reward.astype(np.float32), terminated | truncated, infos
         obs, reward, terminated, truncated, info = self.venv.step(actions)
         done = terminated | truncated
         time_limit = (truncated & ~terminated).tolist()
@@ -116,7 +103,7 @@ class PoseiBoTSB3VecEnv(VecEnv):
             for i in np.flatnonzero(done).tolist():
                 if self.full_info:  # the step's own info, not the reset one
                     infos[i] = _unbatch(final_info, i) | {"TimeLimit.truncated": time_limit[i]}
-                elif "termination_reason" in final_info and final_info["_termination_reason"][i]:
+                else:
                     infos[i]["termination_reason"] = final_info["termination_reason"][i]
                 infos[i]["terminal_observation"] = info["final_obs"][i]
                 self.reset_infos[i] = _unbatch(info, i)
@@ -153,8 +140,12 @@ class PoseiBoTSB3VecEnv(VecEnv):
     ) -> list[Any]:
         if method_name == "plant":
             return [self.venv.plant(i) for i in self._indices(indices)]
+        if method_name == "render":
+            frames = self.venv.call("render")
+            return [frames[i] for i in self._indices(indices)]
         raise AttributeError(
-            f"env_method({method_name!r}) is not available on the batched env; available: 'plant'"
+            f"env_method({method_name!r}) is not available on the batched env; available: "
+            "'plant', 'render'"
         )
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:

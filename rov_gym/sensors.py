@@ -21,19 +21,33 @@ offset ``z_i`` (as if level), sorts the four, and averages the two middle
 values: the median filter of four with its intermediate outputs averaged,
 which rejects one bad sensor out of four.
 
+Attitude. The paper describes the median filter and nothing else, so by default the
+fusion is that filter alone: removing ``z_i`` as if level leaves, for the symmetric
+default layout, a bias of ``z_i (cos(theta) cos(phi) - 1)`` in the estimate, -3 mm at
+10 degrees and -12 mm at 20 degrees of pitch or roll (the ``x_i`` and ``y_i`` terms
+cancel between the two middle readings). The task holds pitch near zero, where the
+bias is below 0.1 mm. ``attitude_compensation=True`` removes ``[R(Theta_m) r_i]_z``
+with the measured roll and pitch instead (each reading referred to the CG), which
+removes the bias and adds the AHRS noise times the lever arms. The arithmetic is
+:func:`rov_gym.kernel.observe`, the one definition both envs step with.
+
+A reading saturates at ``max_depth``, so the deepest CG depth the fused estimate can
+show is ``max_depth - max_i z_i`` (4.8 m by default): :class:`rov_gym.config.TaskConfig`
+refuses a reference deeper than that (:func:`measurable_depth`).
+
 All randomness comes from the generator passed in (the env's ``np_random``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rov_gym.errors import ParameterError, check_range, params_from_mapping
+from rov_gym.errors import ParameterError, check_array, check_range, params_from_mapping
 
 #: Default sensor positions (m, body frame): the four corners of the underside.
 DEFAULT_SENSOR_POSITIONS = (
@@ -89,22 +103,23 @@ class SensorParams:
     velocity_noise_std: float = 0.005
     """Standard deviation of the noise on u, v, w (m/s). The paper treats (u, w) as measured."""
 
+    attitude_compensation: bool = False
+    """Refer each pressure reading to the CG with the measured roll and pitch before the
+    median (True), or remove the mounting offsets as if level, as the paper's filter
+    does (False, the default; see the module docstring for the bias it leaves)."""
+
     def __post_init__(self) -> None:
-        pos = np.asarray(self.depth_positions, dtype=float)
-        if pos.shape != (4, 3) or not np.all(np.isfinite(pos)):
-            raise ParameterError(
-                f"depth_positions must be a finite 4x3 array, got shape {pos.shape}"
-            )
+        pos = check_array("depth_positions", self.depth_positions, (4, 3), low=-10.0, high=10.0)
         object.__setattr__(self, "depth_positions", tuple(map(tuple, pos.tolist())))
-        for name in (
-            "depth_noise_std",
-            "attitude_noise_std",
-            "rate_noise_std",
-            "velocity_noise_std",
+        for name, high in (
+            ("depth_noise_std", 10.0),
+            ("attitude_noise_std", 1.0),
+            ("rate_noise_std", 10.0),
+            ("velocity_noise_std", 10.0),
         ):
-            check_range(name, getattr(self, name), low=0.0)
-        check_range("depth_resolution", self.depth_resolution, low=0.0, unit="m")
-        check_range("max_depth", self.max_depth, low=0.0, low_inclusive=False, unit="m")
+            check_range(name, getattr(self, name), low=0.0, high=high)
+        check_range("max_depth", self.max_depth, low=0.0, low_inclusive=False, high=1e4, unit="m")
+        check_range("depth_resolution", self.depth_resolution, low=0.0, high=self.max_depth, unit="m")
         check_range(
             "depth_bias", self.depth_bias, low=-self.max_depth, high=self.max_depth, unit="m"
         )
@@ -113,6 +128,11 @@ class SensorParams:
         check_range("corrupt_rate", self.corrupt_rate, low=0.0, high=1.0)
         if self.dropout_rate + self.corrupt_rate > 1.0:
             raise ParameterError("dropout_rate + corrupt_rate must not exceed 1")
+        if not isinstance(self.attitude_compensation, (bool, np.bool_)):
+            raise ParameterError(
+                f"attitude_compensation must be True or False, got {self.attitude_compensation!r}"
+            )
+        object.__setattr__(self, "attitude_compensation", bool(self.attitude_compensation))
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | SensorParams | None) -> SensorParams:
@@ -120,95 +140,18 @@ class SensorParams:
         return params_from_mapping(cls, values, "sensor")
 
 
-def sensor_depths(
-    positions: Sequence[Sequence[float]], z: float, phi: float, theta: float
-) -> list[float]:
-    """True depth (m) of each pressure sensor for CG depth ``z`` and roll, pitch (rad)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    a, b, c = -st, ct * sf, ct * cf
-    return [z + a * x + b * y + c * zz for x, y, zz in positions]
+def measurable_depth(params: SensorParams) -> float:
+    """The deepest CG depth (m) the fused estimate can show: every reading saturates at
+    ``max_depth``, and the shallowest-mounted sensor saturates last."""
+    return params.max_depth - min(p[2] for p in params.depth_positions)
 
 
-def fuse_depth(readings: Sequence[float], offsets: Sequence[float]) -> float:
-    """CG depth from four readings: remove mounting offsets, average the two middle values."""
-    r0, r1, r2, r3 = readings
-    o0, o1, o2, o3 = offsets
-    a, b, c, d = r0 - o0, r1 - o1, r2 - o2, r3 - o3
-    lo1, hi1 = (a, b) if a <= b else (b, a)
-    lo2, hi2 = (c, d) if c <= d else (d, c)
-    # the two middle order statistics of four: the larger low and the smaller high
-    return 0.5 * ((lo1 if lo1 >= lo2 else lo2) + (hi1 if hi1 <= hi2 else hi2))
-
-
-class DepthSensorArray:
-    """The four pressure sensors with their memory of the last reading each (for dropouts)."""
-
-    def __init__(self, params: SensorParams) -> None:
-        self.params = params
-        self._positions = params.depth_positions
-        self._offsets = tuple(p[2] for p in params.depth_positions)
-        self._last = [0.0, 0.0, 0.0, 0.0]
-        self.faulty = params.dropout_rate > 0.0 or params.corrupt_rate > 0.0
-        self.readings = [0.0, 0.0, 0.0, 0.0]
-
-    def reset(self, z: float, phi: float, theta: float) -> None:
-        """Fill the sensors' memory with the noise-free readings of the starting pose."""
-        p = self.params
-        self._last = [
-            quantise(d, p.depth_resolution, p.max_depth)
-            for d in sensor_depths(self._positions, z, phi, theta)
-        ]
-
-    def read(
-        self,
-        z: float,
-        phi: float,
-        theta: float,
-        noise: Sequence[float],
-        uniform: Sequence[float] | None = None,
-    ) -> float:
-        """Depth estimate (m) for the true pose; the raw readings are left in ``readings``.
-
-        ``noise`` holds four standard-normal draws (one per sensor); ``uniform``
-        eight uniform draws in [0, 1) that decide and shape communication
-        errors, needed only when a fault rate is non-zero.
-        """
-        p = self.params
-        sd, bias, res, top = p.depth_noise_std, p.depth_bias, p.depth_resolution, p.max_depth
-        cf, sf = math.cos(phi), math.sin(phi)
-        ct, st = math.cos(theta), math.sin(theta)
-        a, b, c = -st, ct * sf, ct * cf
-        # the four readings written out (the sums of sensor_depths, then bias and noise),
-        # each saturated to [0, top] and quantised as quantise() does
-        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = self._positions
-        r0 = z + a * x0 + b * y0 + c * z0 + bias + sd * noise[0]
-        r1 = z + a * x1 + b * y1 + c * z1 + bias + sd * noise[1]
-        r2 = z + a * x2 + b * y2 + c * z2 + bias + sd * noise[2]
-        r3 = z + a * x3 + b * y3 + c * z3 + bias + sd * noise[3]
-        r0 = 0.0 if r0 < 0.0 else (top if r0 > top else r0)
-        r1 = 0.0 if r1 < 0.0 else (top if r1 > top else r1)
-        r2 = 0.0 if r2 < 0.0 else (top if r2 > top else r2)
-        r3 = 0.0 if r3 < 0.0 else (top if r3 > top else r3)
-        if res > 0.0:
-            floor = math.floor
-            r0 = floor(r0 / res + 0.5) * res
-            r1 = floor(r1 / res + 0.5) * res
-            r2 = floor(r2 / res + 0.5) * res
-            r3 = floor(r3 / res + 0.5) * res
-        readings = [r0, r1, r2, r3]
-        if self.faulty:
-            drop, bad = p.dropout_rate, p.dropout_rate + p.corrupt_rate
-            for i in range(4):
-                if uniform[i] < drop:
-                    readings[i] = self._last[i]
-                elif uniform[i] < bad:
-                    readings[i] = quantise(uniform[4 + i] * top, res, top)
-        self._last = self.readings = readings
-        return fuse_depth(readings, self._offsets)
-
-
-def quantise(value: float, resolution: float, top: float) -> float:
-    """Saturate ``value`` to ``[0, top]`` and round it to a multiple of ``resolution`` (m)."""
-    v = 0.0 if value < 0.0 else (top if value > top else value)
-    return math.floor(v / resolution + 0.5) * resolution if resolution > 0.0 else v
+def fused_depth_range(params: SensorParams) -> tuple[float, float]:
+    """The interval (m) the fused depth estimate can take: readings in ``[0, max_depth]``
+    minus the mounting offsets (with attitude compensation, minus at most the sensors'
+    distance from the CG)."""
+    offsets = [p[2] for p in params.depth_positions]
+    if params.attitude_compensation:
+        reach = max(math.sqrt(x * x + y * y + z * z) for x, y, z in params.depth_positions)
+        return -reach, params.max_depth + reach
+    return -max(offsets), params.max_depth - min(offsets)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from rov_gym.added_mass import Spheroid, fit_spheroid, spheroid_added_mass
-from rov_gym.errors import ParameterError, check_range, params_from_mapping
+from rov_gym.errors import ParameterError, check_array, check_range, params_from_mapping
 
 #: Inertia tensor about the CG (kg m^2), the paper's appendix, as printed.
 PAPER_INERTIA = (
@@ -72,6 +72,9 @@ _QUAD = (
 _BG = 0.02  # m, metacentric height (centre of buoyancy above the CG)
 _WEIGHT = 85.0 * GRAVITY
 _ZETA_ROT = 0.3  # damping ratio of the small roll and pitch oscillations
+# The restoring stiffness is B * BG (the buoyancy acts at r_B, the weight at the CG);
+# the default damping was sized on W * BG, 0.5 % less, which makes the ratio 0.299.
+# The numbers are kept: every figure of the project was computed with them.
 _K_ROT = _WEIGHT * _BG
 _LIN = (
     0.1 * _QUAD[0],  # linear = quadratic at 0.1 m/s, the task's cruise speed
@@ -79,16 +82,14 @@ _LIN = (
     0.1 * _QUAD[2],
     2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[0][0] - _ADDED[3])),
     2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[1][1] - _ADDED[4])),
+    # yaw has no restoring moment, so no damping ratio defines N_r: it is taken equal to
+    # M_q, as the spheroid's symmetry about x_b makes the pitch and yaw terms equal
     2.0 * _ZETA_ROT * math.sqrt(_K_ROT * (PAPER_INERTIA[1][1] - _ADDED[4])),
 )
 
 
-def _tuple(value: Any, shape: tuple[int, ...], name: str) -> tuple:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+def _tuple(value: Any, shape: tuple[int, ...], name: str, bound: float = 1e6) -> tuple:
+    arr = check_array(name, value, shape, low=-bound, high=bound)
     return tuple(map(tuple, arr.tolist())) if arr.ndim == 2 else tuple(arr.tolist())
 
 
@@ -126,15 +127,16 @@ class VehicleParams:
     center_of_buoyancy: tuple = (0.0, 0.0, -_BG)
     """Centre of buoyancy r_B relative to the CG in the body frame (m). Not given by
     the paper. Default 2 cm above the CG (z_b points down): a typical metacentric
-    height for a small open-frame ROV, giving a pitch restoring stiffness W*BG of
-    about 17 N m/rad."""
+    height for a small open-frame ROV, giving a pitch restoring stiffness B*BG (the
+    buoyancy acts at r_B, the weight at the CG) of about 17 N m/rad."""
 
     linear_damping: tuple = _LIN
     """Linear damping (X_u, Y_v, Z_w, K_p, M_q, N_r) as positive magnitudes (N s/m,
     N m s). Not given by the paper (it neglects damping in its prediction model). Default:
     translational terms equal to the quadratic drag at 0.1 m/s, the task's cruise
-    speed; rotational terms give the small roll and pitch oscillations about the
-    restoring moment a damping ratio of 0.3."""
+    speed; K_p and M_q give the small roll and pitch oscillations about the restoring
+    moment a damping ratio of 0.3 (sized on W*BG; on the stiffness B*BG it is 0.299);
+    N_r equals M_q (yaw has no restoring moment; the spheroid is symmetric about x_b)."""
 
     quadratic_damping: tuple = _QUAD
     """Quadratic damping (X_u|u|, ..., N_r|r|) as positive magnitudes (N s^2/m^2,
@@ -163,25 +165,29 @@ class VehicleParams:
     model-mismatch scenario sets it to model worn or fouled propellers."""
 
     def __post_init__(self) -> None:
+        # upper bounds far beyond any underwater vehicle, so that every constant of the
+        # model stays finite in double precision
         check_range("thrust_gain", self.thrust_gain, low=0.0, low_inclusive=False, high=10.0)
-        check_range("mass", self.mass, low=0.0, low_inclusive=False, unit="kg")
-        check_range("rho", self.rho, low=0.0, low_inclusive=False, unit="kg/m^3")
-        check_range("gravity", self.gravity, low=0.0, low_inclusive=False, unit="m/s^2")
-        check_range("buoyancy", self.buoyancy, low=0.0, unit="N")
+        check_range("mass", self.mass, low=0.0, low_inclusive=False, high=1e6, unit="kg")
+        check_range("rho", self.rho, low=0.0, low_inclusive=False, high=1e4, unit="kg/m^3")
+        check_range("gravity", self.gravity, low=0.0, low_inclusive=False, high=100.0, unit="m/s^2")
+        check_range("buoyancy", self.buoyancy, low=0.0, high=1e8, unit="N")
         check_range(
             "thrust_limit", self.thrust_limit, low=0.0, low_inclusive=False, high=1e150, unit="N"
         )
-        check_range("thruster_time_constant", self.thruster_time_constant, low=0.0, unit="s")
-        for name, shape in (
-            ("inertia", (3, 3)),
-            ("added_mass", (6,)),
-            ("center_of_buoyancy", (3,)),
-            ("linear_damping", (6,)),
-            ("quadratic_damping", (6,)),
-            ("thruster_positions", (4, 3)),
-            ("thruster_directions", (4, 3)),
+        check_range(
+            "thruster_time_constant", self.thruster_time_constant, low=0.0, high=100.0, unit="s"
+        )
+        for name, shape, bound in (
+            ("inertia", (3, 3), 1e6),
+            ("added_mass", (6,), 1e6),
+            ("center_of_buoyancy", (3,), 100.0),
+            ("linear_damping", (6,), 1e8),
+            ("quadratic_damping", (6,), 1e8),
+            ("thruster_positions", (4, 3), 100.0),
+            ("thruster_directions", (4, 3), 1.0),
         ):
-            object.__setattr__(self, name, _tuple(getattr(self, name), shape, name))
+            object.__setattr__(self, name, _tuple(getattr(self, name), shape, name, bound))
         inertia = np.asarray(self.inertia)
         if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0.0:
             raise ParameterError(f"inertia must be symmetric positive definite, got {self.inertia}")

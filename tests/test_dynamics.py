@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rov_gym import dynamics
-from rov_gym.simulator import Integrator, make_derivative
 from rov_gym.vehicle import VehicleParams
+from conftest import rk4_period
 
 NOMINAL = VehicleParams()
 
@@ -32,40 +32,11 @@ def test_coriolis_does_no_work():
             assert abs(nu @ c @ nu) < 1e-10
 
 
-def test_fast_derivative_equals_matrix_form():
-    f = make_derivative(NOMINAL)
-    for s, tau, cur in random_states(50):
-        np.testing.assert_allclose(
-            f(s.tolist(), tau.tolist(), None),
-            dynamics.state_derivative(NOMINAL, s, tau),
-            atol=1e-11,
-        )
-        np.testing.assert_allclose(
-            f(s.tolist(), tau.tolist(), cur.tolist()),
-            dynamics.state_derivative(NOMINAL, s, tau, cur),
-            atol=1e-11,
-        )
-
-
-def test_batched_derivative_equals_scalar():
-    f1 = make_derivative(NOMINAL)
-    fb = make_derivative(NOMINAL, np.sin, np.cos)
-    states = [s for s, _, _ in random_states(8)]
-    tau = [1.0, -2.0, 3.0, 0.1, -0.2, 0.3]
-    batch = fb(list(np.array(states).T), tau, None)
-    for i, s in enumerate(states):
-        np.testing.assert_allclose(
-            [b[i] for b in batch], f1(s.tolist(), tau, None), rtol=0, atol=1e-14
-        )
-
-
 def free_run(params, nu0, seconds, h=0.01):
-    it = Integrator(params, h, 1)
-    s = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, *nu0]
-    zero = [0.0] * 4
+    s = (0.0, 0.0, 2.0, 0.0, 0.0, 0.0, *nu0)
     energies = []
     for _ in range(int(round(seconds / h))):
-        s = it.step(s, zero, zero)
+        s, _ = rk4_period(params, h, 1, s)
         energies.append(dynamics.kinetic_energy(params, np.array(s[6:])))
     return s, np.array(energies)
 
@@ -105,67 +76,24 @@ def test_buoyant_vehicle_rises_at_analytic_terminal_velocity():
 
 def test_thrust_on_t3_alone_pitches_nose_up_and_pushes_down():
     # Table I: T3 sits aft (x = -0.4673 m) and pushes along +z_b, so M = +0.4673 T3 > 0.
-    it = Integrator(NOMINAL, 0.1, 1)
     s = (0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    thrust = [0.0] * 4
-    command = [0.0, 0.0, 20.0, 0.0]
+    thrust = (0.0,) * 4
+    command = (0.0, 0.0, 20.0, 0.0)
     for _ in range(10):
-        s = it.step(s, thrust, command)
-        thrust = it.thrust_after(thrust, command)
+        s, thrust = rk4_period(NOMINAL, 0.1, 1, s, thrust, command)
     assert s[4] > math.radians(1.0)  # pitch up by over a degree in one second
     assert s[3] > 0.0  # y = +0.0373 m: a small positive roll moment too
     assert s[2] > 2.0  # and the vehicle is pushed down
 
 
-def test_thruster_lag_is_exact_first_order():
-    it = Integrator(NOMINAL, 0.1, 1)
-    t = it.thrust_after([0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 10.0, -10.0])
-    e = math.exp(-0.1 / NOMINAL.thruster_time_constant)
-    assert t[2] == pytest.approx(10.0 * (1 - e)) and t[3] == pytest.approx(-10.0 * (1 - e))
-
-
 def test_one_substep_is_accurate_against_fine_integration():
     """The default physics step (one RK4 step per 0.1 s) against 50 substeps, under thrust."""
-    coarse, fine = Integrator(NOMINAL, 0.1, 1), Integrator(NOMINAL, 0.1, 50)
     s1 = s2 = (0.0, 0.0, 1.0, 0.02, -0.03, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    t = [0.0] * 4
+    t = (0.0,) * 4
     rng = np.random.default_rng(0)
     for _ in range(600):
-        cmd = [0.0, 0.0, *(rng.uniform(-30, 30, 2).tolist())]
-        s1, s2 = coarse.step(s1, t, cmd), fine.step(s2, t, cmd)
-        t = coarse.thrust_after(t, cmd)
+        cmd = (0.0, 0.0, *(rng.uniform(-30, 30, 2).tolist()))
+        s2, _ = rk4_period(NOMINAL, 0.1, 50, s2, t, cmd)
+        s1, t = rk4_period(NOMINAL, 0.1, 1, s1, t, cmd)
     assert abs(s1[2] - s2[2]) < 1e-3  # depth (m)
     assert abs(s1[4] - s2[4]) < 1e-3  # pitch (rad)
-
-
-@pytest.mark.parametrize("active", [(0, 1, 2, 3), (2, 3)])
-def test_fused_rk4_step_equals_stage_by_stage(active):
-    # Integrator.step runs one generated function per RK4 step; it must be exactly the
-    # four stage derivatives and the classical update, written out
-    from rov_gym.simulator import make_stage_derivative
-
-    params = NOMINAL.replace(center_of_buoyancy=(0.01, -0.004, -0.02))
-    it = Integrator(params, 0.1, 2, active=active)
-    first = make_stage_derivative(params, first=True, active=active)
-    stage = make_stage_derivative(params, active=active)
-    rng = np.random.default_rng(3)
-    for cur in (None, (0.1, -0.2, 0.05)):
-        s = tuple(rng.normal(size=12) * 0.3)
-        thrust0 = [0.0] * 4
-        command = [0.0] * 4
-        for i in active:
-            thrust0[i], command[i] = rng.normal(size=2) * 30
-        tc = it.generalized_force(command)
-        dt = it.generalized_force([a - b for a, b in zip(thrust0, command)])
-        h = it.h
-        expected = s
-        for e0, e1, e2 in it._decay:
-            k1 = first(expected, tc, dt, e0, cur)
-            k2 = stage(expected, k1, 0.5 * h, tc, dt, e1, cur)
-            k3 = stage(expected, k2, 0.5 * h, tc, dt, e1, cur)
-            k4 = stage(expected, k3, h, tc, dt, e2, cur)
-            expected = tuple(
-                x + h / 6.0 * (a + 2.0 * (b + c) + d)
-                for x, a, b, c, d in zip(expected, k1, k2, k3, k4)
-            )
-        assert it.step(s, thrust0, command, cur) == expected

@@ -76,7 +76,7 @@ def test_observation_layout_and_preview():
     obs, *_ = env.step(np.array([0.5, -0.25]))
     np.testing.assert_allclose(obs[10:12], [0.5, -0.25])
     np.testing.assert_allclose(obs[12:], env.reference[1:7], rtol=1e-6)
-    assert abs(obs[0] - env.unwrapped._state[2]) < 0.1  # depth estimate near the true depth
+    assert abs(obs[0] - env.unwrapped.sim_state.depth) < 0.1  # depth estimate near the true depth
 
 
 def test_reward_formula_matches_info():

@@ -43,12 +43,12 @@ def make(**kw):
 def with_state(env, depth=None, pitch=None):
     """Put the true state of ``env`` at a depth and pitch (the renderer reads it at render time)."""
     base = env.unwrapped
-    s = list(base._state)
+    s = base.sim_state.state.copy()
     if depth is not None:
         s[2] = depth
     if pitch is not None:
         s[4] = pitch
-    base._state = tuple(s)
+    base.set_state(s)
 
 
 def color_pixels(frame, rgb):

@@ -51,8 +51,8 @@ def test_gauss_markov_current_has_the_stationary_spread():
     env.reset(seed=0)
     samples = []
     for _ in range(6000):
-        env.step(np.array([0.04, 0.04]))
-        samples.append(env._current_now)
+        info = env.step(np.array([0.0215, 0.0215]))[4]  # hover trim: stays in the pool
+        samples.append(info["current"])
     samples = np.array(samples)
     assert np.std(samples[:, 0]) == pytest.approx(0.05, rel=0.15)
     lag = int(2.0 / env.control_period)  # correlation e^-1 after one correlation time
@@ -112,8 +112,8 @@ def test_sensor_bias_and_pitch_bias_shift_the_observation():
     )
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(np.array([0.0, 0.0]))
-    assert obs[0] == pytest.approx(env._state[2] + 0.3, abs=1e-5)
-    assert obs[2] == pytest.approx(env._state[4] + 0.05, abs=1e-6)
+    assert obs[0] == pytest.approx(env.sim_state.depth + 0.3, abs=1e-5)
+    assert obs[2] == pytest.approx(env.sim_state.pitch + 0.05, abs=1e-6)
 
 
 @pytest.mark.parametrize(

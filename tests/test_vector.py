@@ -69,9 +69,9 @@ def actions(t: int, n: int, n_act: int, rng: np.random.Generator) -> np.ndarray:
     return a.astype(np.float32)
 
 
-def run_against_single(kwargs: dict, n: int, seed: int, steps: int, backend: str) -> int:
+def run_against_single(kwargs: dict, n: int, seed: int, steps: int, **venv_kwargs) -> int:
     """Step the batch and n single envs side by side (next-step autoreset); return resets."""
-    venv = PoseiBoTDepthVectorEnv(n, backend=backend, **kwargs)
+    venv = PoseiBoTDepthVectorEnv(n, **venv_kwargs, **kwargs)
     envs = [PoseiBoTDepthEnv(**kwargs) for _ in range(n)]
     obs, info = venv.reset(seed=seed)
     for i, env in enumerate(envs):
@@ -100,7 +100,7 @@ def run_against_single(kwargs: dict, n: int, seed: int, steps: int, backend: str
 
 @pytest.mark.parametrize("scenario", sorted(SCENARIOS))
 def test_batched_equals_single_env(scenario):
-    resets = run_against_single(SCENARIOS[scenario], n=5, seed=11, steps=70, backend="numpy")
+    resets = run_against_single(SCENARIOS[scenario], n=5, seed=11, steps=70)
     assert resets >= 3  # the surfacing sub-envs came back through autoreset
 
 
@@ -109,15 +109,18 @@ def test_batched_equals_single_env_over_episodes(seed):
     # short episodes: truncations and terminations, sub-envs out of phase, a new draw
     # block every 64 observations
     kwargs = {"episode_duration": 3.0, "sensor": {"dropout_rate": 0.3}, "preview_steps": 0}
-    assert run_against_single(kwargs, n=4, seed=seed, steps=160, backend="numpy") >= 8
+    assert run_against_single(kwargs, n=4, seed=seed, steps=160) >= 8
 
 
-def test_scalar_backend_equals_single_env():
+def test_threaded_step_equals_single_env():
+    # the same kernel on numba's threads (prange): each sub-env's numbers do not change
     kwargs = SCENARIOS["randomize"] | SCENARIOS["sensor faults"]
-    assert run_against_single(kwargs, n=3, seed=5, steps=40, backend="scalar") >= 1
+    assert run_against_single(kwargs, n=6, seed=5, steps=70, parallel=True) >= 1
 
 
 def assert_same_infos(a: dict, b: dict) -> None:
+    """The same keys and masks, and the same values where a sub-env has the key (what
+    SyncVectorEnv leaves in absent entries, None or 0, depends on the value's type)."""
     assert set(a) == set(b), set(a) ^ set(b)
     for key, value in b.items():
         if isinstance(value, dict):
@@ -125,15 +128,18 @@ def assert_same_infos(a: dict, b: dict) -> None:
         elif key == "final_obs":
             for x, y in zip(a[key], value):
                 assert (x is None and y is None) or np.array_equal(x, y)
-        else:
+        elif key.startswith("_"):
             assert np.array_equal(a[key], value), key
+        else:
+            present = b["_" + key]
+            assert np.array_equal(a[key][present], value[present]), key
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP])
 def test_autoreset_modes_match_sync_vector_env(mode):
     kwargs = {"episode_duration": 2.0, "sensor": {"corrupt_rate": 0.1}}
     n = 4
-    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, backend="numpy", **kwargs)
+    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, **kwargs)
     sync = SyncVectorEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * n, autoreset_mode=mode)
     assert venv.metadata["autoreset_mode"] == mode
     (o1, i1), (o2, i2) = venv.reset(seed=3), sync.reset(seed=3)
@@ -175,7 +181,7 @@ def test_disabled_autoreset_and_reset_mask():
 
 def test_make_vec_returns_the_batched_env_and_seeds_like_sync():
     envs = gym.make_vec("PoseiBoT-Depth-v0", num_envs=20, vectorization_mode="vector_entry_point")
-    assert isinstance(envs.unwrapped, PoseiBoTDepthVectorEnv) and envs.backend == "numpy"
+    assert isinstance(envs.unwrapped, PoseiBoTDepthVectorEnv)
     assert isinstance(gym.make_vec("PoseiBoT-Depth-v0", 2).unwrapped, PoseiBoTDepthVectorEnv)
     sync = gym.make_vec("PoseiBoT-Depth-v0", num_envs=20, vectorization_mode="sync")
     (o1, _), (o2, _) = envs.reset(seed=[7] * 20), sync.reset(seed=[7] * 20)
@@ -196,9 +202,8 @@ def test_kwargs_reach_every_sub_env_and_are_validated():
         PoseiBoTDepthVectorEnv(2, autoreset_mode="sometimes")
 
 
-@pytest.mark.parametrize("backend", ["numpy", "scalar"])
-def test_bad_actions_raise_value_error(backend):
-    venv = PoseiBoTDepthVectorEnv(3, backend=backend)
+def test_bad_actions_raise_value_error():
+    venv = PoseiBoTDepthVectorEnv(3)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
         venv.step(np.zeros((3, 4)))
@@ -248,14 +253,13 @@ def test_plants_follow_randomization():
         assert info["plant_factors"]["thrust_gain"][i] == env.plant.thrust_gain
 
 
-@pytest.mark.parametrize("backend", ["numpy", "scalar"])
-def test_sb3_adapter_matches_batched_env_and_dummy_vec_env(backend):
+def test_sb3_adapter_matches_batched_env_and_dummy_vec_env():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
 
     kwargs = {"episode_duration": 1.5, "sensor": {"dropout_rate": 0.1}}
-    ours = PoseiBoTSB3VecEnv(3, backend=backend, **kwargs)
+    ours = PoseiBoTSB3VecEnv(3, **kwargs)
     dummy = DummyVecEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * 3)
     batched = PoseiBoTDepthVectorEnv(3, autoreset_mode="same_step", **kwargs)
     ours.seed(4), dummy.seed(4)
@@ -304,7 +308,7 @@ def test_sb3_ppo_learns_on_the_adapter():
 
 def test_render_draws_each_sub_env_as_the_single_env():
     pytest.importorskip("PIL")
-    venv = PoseiBoTDepthVectorEnv(2, backend="numpy", render_mode="rgb_array")
+    venv = PoseiBoTDepthVectorEnv(2, render_mode="rgb_array")
     singles = [PoseiBoTDepthEnv(render_mode="rgb_array") for _ in range(2)]
     venv.reset(seed=3)
     for i, env in enumerate(singles):
@@ -322,13 +326,11 @@ def test_render_draws_each_sub_env_as_the_single_env():
 
 @pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
 def test_long_runs_out_of_phase_match_sync_vector_env(mode):
-    # numpy backend, episodes longer than a block of draws (64 steps) and sub-envs
-    # reset at different times: each sub-env's draws are written around the rings
-    # from a different slot, across block boundaries, by all reset paths
+    # episodes longer than a block of draws (64 steps) and sub-envs reset at different
+    # times: each sub-env draws its blocks at its own steps, by all reset paths
     kwargs = {"episode_duration": 9.0, "sensor": {"dropout_rate": 0.1}}
     n = 16
-    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, backend="numpy", **kwargs)
-    assert venv.backend == "numpy"
+    venv = PoseiBoTDepthVectorEnv(n, autoreset_mode=mode, **kwargs)
     sync = SyncVectorEnv([lambda: PoseiBoTDepthEnv(**kwargs)] * n, autoreset_mode=mode)
     (o1, _), (o2, _) = venv.reset(seed=21), sync.reset(seed=21)
     assert np.array_equal(o1, o2)

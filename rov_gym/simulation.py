@@ -1,0 +1,332 @@
+"""N PoseiBoT vehicles of one task, stepped by the compiled kernel: the state both envs share.
+
+:class:`Simulation` holds the per-sub-env arrays of :mod:`rov_gym.kernel` (true state,
+lagged thrust, last action, sensor memory and current in one row per sub-env; the step
+counter, the delay queue, the random draws, the plant constants and the reference),
+resets sub-envs from their generators and steps them. :class:`rov_gym.env.PoseiBoTDepthEnv`
+is a simulation of one vehicle, :class:`rov_gym.vector.PoseiBoTDepthVectorEnv` one of N;
+the env classes own the spaces, the generators and the Gymnasium conventions.
+
+Random draws
+------------
+A sub-env consumes its generator in a fixed order, so that a seed fixes an episode:
+at reset three uniforms in [-1, 1) (start depth offset, roll, pitch), one more per
+``randomize`` key (sorted), five for ``random_dive``, three standard normals for a
+Gauss-Markov current, then a block of ``BLOCK`` x 13 standard normals (16 with a
+Gauss-Markov current) and, for faulty pressure sensors, ``BLOCK`` x 8 uniforms; each
+observation takes the next row of the block, and a new block is drawn when one is
+used up. The blocks are drawn inside the compiled step, from the generator's own bit
+generator with numpy's algorithms (:func:`rov_gym.kernel.draw_block`), so they cost no
+Python call and run on numba's threads. Sub-env ``i`` of a batch and a single env given
+the same generator therefore see the same numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from rov_gym import kernel
+from rov_gym.config import RANDOM_DIVE_KEYS, TaskConfig, lspb_from_unit
+from rov_gym.errors import ResetNeeded
+from rov_gym.state import SimState
+from rov_gym.trajectory import LSPB
+from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, perturb
+
+#: From this many sub-envs on, the step runs on numba's threads (``kernel.advance_parallel``):
+#: below it the threads' start-up costs more than they save.
+PARALLEL_MIN = 256
+#: The keys of every info, in order (``PoseiBoTDepthEnv``'s docstring documents them).
+INFO_KEYS = (
+    "time",
+    "step",
+    "depth",
+    "depth_ref",
+    "pitch",
+    "state",
+    "thrust",
+    "current",
+    "action_clipped",
+    "termination_reason",
+    "plant_factors",
+)
+_REASONS = tuple(np.str_(r) for r in kernel.REASONS)
+_REASON_ARRAY = np.array(_REASONS, dtype=object)
+_EVERY = slice(None)
+_X = slice(kernel.S_X, kernel.S_X + 12)
+_THRUST = slice(kernel.S_THRUST, kernel.S_THRUST + 4)
+_CURRENT = slice(kernel.S_CURRENT, kernel.S_CURRENT + 3)
+_GM = slice(kernel.S_GM, kernel.S_GM + 3)
+
+
+class Simulation:
+    """``n`` sub-envs of the task ``config`` (see the module docstring).
+
+    Parameters
+    ----------
+    config:
+        The validated task.
+    n:
+        Number of sub-envs.
+    parallel:
+        Use numba's threads for the step; ``None``: from :data:`PARALLEL_MIN` sub-envs on.
+        The numbers are the same either way.
+    """
+
+    def __init__(self, config: TaskConfig, n: int, parallel: bool | None = None) -> None:
+        self.config = c = config
+        self.n = n
+        self.cfg = c.kernel_constants()
+        self.sim = np.zeros((n, kernel.N_SIM))
+        if c.current is not None:
+            self.sim[:, _CURRENT] = c.current["velocity"]
+        self.k = np.zeros(n, dtype=np.int64)
+        self.queue = np.zeros((n, max(1, c.delay_steps), 4))
+        self.normals = np.zeros((n, kernel.BLOCK, c.n_normals))
+        self.uniforms = np.zeros((n, kernel.BLOCK if c.faulty else 1, kernel.N_UNIFORMS))
+        # each sub-env's generator, as the kernel draws from it (kernel.generator_row);
+        # the generators are kept here so that the addresses in the rows stay valid
+        self.gens = np.zeros((n, kernel.N_GEN), dtype=np.int64)
+        self._generators: list[np.random.Generator | None] = [None] * n
+        self._rand_keys = sorted(c.randomize)
+        base_factors = [c.mismatch.get(key, 1.0) for key in MISMATCH_FIELDS]
+        self.factors = np.tile(np.array(base_factors), (n, 1))
+        self.plant_rows = np.tile(kernel.plant_vector(c.plant), (n if c.randomize else 1, 1))
+        self.ref = np.tile(c.reference, (n if c.random_dive else 1, 1))
+        self.trajectories: list[LSPB] = [c.trajectory] * n
+        self.obs = np.zeros((n, c.n_obs), dtype=np.float32)
+        self.out = np.zeros((n, kernel.N_OUT))
+        self._all = np.ones(n, dtype=bool)
+        self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
+        self._factor_infos = [self._factor_info(i) for i in range(n)]
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        idx: Sequence[int] | np.ndarray,
+        rngs: Sequence[np.random.Generator],
+        trajectory: LSPB | None = None,
+    ) -> None:
+        """Start a new episode in the sub-envs ``idx``, ``rngs[j]`` drawing for ``idx[j]``.
+
+        ``trajectory`` (checked by the caller with ``config.check_dive``) replaces the
+        task's dive in these episodes; a ``random_dive`` draw is still taken and
+        discarded, so that the other draws stay those of the seed.
+        """
+        c = self.config
+        idx = np.asarray(idx, dtype=np.int64)
+        m = len(idx)
+        if trajectory is not None and self.ref.shape[0] == 1 and self.n > 1:
+            self.ref = np.tile(self.ref, (self.n, 1))  # sub-envs no longer share one reference
+        u = np.empty((m, 3))
+        gm = np.empty((m, 3)) if c.gauss_markov else None
+        for j, i in enumerate(idx.tolist()):
+            rng = rngs[j]
+            u[j] = rng.uniform(-1.0, 1.0, 3)
+            if self._rand_keys:
+                draws = rng.uniform(-1.0, 1.0, len(self._rand_keys)).tolist()
+                factors = dict(c.mismatch)
+                for key, d in zip(self._rand_keys, draws, strict=True):
+                    factors[key] = factors.get(key, 1.0) * (1.0 + c.randomize[key] * d)
+                self.factors[i] = [factors.get(key, 1.0) for key in MISMATCH_FIELDS]
+                self.plant_rows[i] = kernel.plant_vector(perturb(c.vehicle, factors))
+                self._factor_infos[i] = self._factor_info(i)
+            dive = c.trajectory
+            if c.random_dive is not None:
+                dive = lspb_from_unit(c.random_dive, rng.uniform(-1.0, 1.0, len(RANDOM_DIVE_KEYS)))
+            if trajectory is not None:
+                dive = trajectory
+            if dive is not self.trajectories[i]:
+                self.trajectories[i] = dive
+                row = i if self.ref.shape[0] > 1 else 0
+                self.ref[row] = c.reference if dive is c.trajectory else c.reference_of(dive)
+            if gm is not None:
+                gm[j] = rng.standard_normal(3)
+            if rng is not self._generators[i]:
+                self.use_generator(i, rng)
+        # the start pose: at rest at the reference's start depth plus the offsets drawn
+        ref0 = self.ref[idx, 0] if self.ref.shape[0] > 1 else self.ref[0, 0]
+        s = self.sim
+        s[idx] = 0.0
+        s[idx, kernel.S_X + 2] = ref0 + c.initial_depth_spread * u[:, 0]
+        ang = np.radians(c.initial_angle_spread)
+        s[idx, kernel.S_X + 3] = ang * u[:, 1]
+        s[idx, kernel.S_X + 4] = ang * u[:, 2]
+        if c.current is not None:
+            s[idx, _CURRENT] = c.current["velocity"]
+        if gm is not None:
+            s[idx, _GM] = c.current["gauss_markov_std"] * gm
+            s[idx, _CURRENT] += s[idx, _GM]
+        self.k[idx] = 0
+        self.queue[idx] = 0.0
+        self.out[idx] = 0.0
+        run = kernel.reset_observe_parallel if self.parallel and m > 1 else kernel.reset_observe
+        run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg, self.obs)
+
+    def use_generator(self, i: int, rng: np.random.Generator) -> None:
+        """Let sub-env ``i`` draw its noise from ``rng`` (the kernel calls its bit generator)."""
+        if rng is not self._generators[i]:
+            self.gens[i] = kernel.generator_row(rng)
+            self._generators[i] = rng
+
+    def _check_ready(self, mask: np.ndarray | None) -> None:
+        # a sub-env never reset has no generator: the kernel must not draw through a null
+        # address (the envs refuse to step before reset; this guards direct use)
+        missing = self.gens[:, kernel.G_STATE] == 0
+        if missing.any() and (mask is None or (missing & mask).any()):
+            raise ResetNeeded(
+                f"sub-envs {np.flatnonzero(missing).tolist()} have never been reset; call "
+                "reset() for them before stepping"
+            )
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the generator rows are addresses in this process: rebuilt from the generators
+        state = self.__dict__.copy()
+        state["gens"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.gens = np.zeros((self.n, kernel.N_GEN), dtype=np.int64)
+        for i, rng in enumerate(self._generators):
+            if rng is not None:
+                self.gens[i] = kernel.generator_row(rng)
+
+    def _factor_info(self, i: int) -> dict[str, np.float64]:
+        return {key: np.float64(v) for key, v in zip(MISMATCH_FIELDS, self.factors[i], strict=True)}
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """One control period of the sub-envs where ``mask`` is True (default: all).
+
+        ``actions`` is a C-contiguous float64 ``(n, n_act)`` array of finite values (rows
+        of sub-envs not stepped are ignored). Each sub-env draws from the generator it
+        was last reset with. The results are in :attr:`obs` and :attr:`out`
+        (``kernel.O_*`` columns).
+        """
+        self._check_ready(mask)
+        run = kernel.advance_parallel if self.parallel else kernel.advance
+        run(
+            self._all if mask is None else mask, actions, self.sim, self.k, self.queue,
+            self.normals, self.uniforms, self.gens, self.plant_rows, self.ref, self.cfg,
+            self.obs, self.out,
+        )  # fmt: skip
+
+    def step_one(self, actions: np.ndarray, rng: np.random.Generator) -> None:
+        """:meth:`step` of a simulation of one sub-env, drawing from ``rng`` (the single
+        env's ``np_random``, which a user may have replaced since the reset)."""
+        if rng is not self._generators[0]:
+            if self._generators[0] is None:
+                self._check_ready(None)
+            self.use_generator(0, rng)
+        kernel.advance(
+            self._all, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
+            self.gens, self.plant_rows, self.ref, self.cfg, self.obs, self.out,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ results
+    @property
+    def reward(self) -> np.ndarray:
+        return self.out[:, kernel.O_REWARD]
+
+    @property
+    def terminated(self) -> np.ndarray:
+        return self.out[:, kernel.O_TERMINATED] != 0.0
+
+    @property
+    def truncated(self) -> np.ndarray:
+        return self.out[:, kernel.O_TRUNCATED] != 0.0
+
+    def gain(self, i: int) -> float:
+        """Thrust gain of sub-env ``i``'s plant."""
+        return self.plant_rows[i if self.plant_rows.shape[0] > 1 else 0, kernel.P_GAIN]
+
+    def _commands(self) -> np.ndarray:
+        out = np.zeros((self.n, 4))
+        n_act = self.config.n_act
+        last = self.sim[:, kernel.S_LAST : kernel.S_LAST + n_act]
+        out[:, list(self.config.active)] = last * self.cfg[kernel.C_LIMIT]
+        return out
+
+    def info_one(self, i: int) -> dict[str, Any]:
+        """Sub-env ``i``'s info, as numpy scalars and arrays (:data:`INFO_KEYS`)."""
+        s = self.sim[i]
+        k = self.k[i]
+        o = self.out[i]
+        return {
+            "time": k * self.config.control_period,
+            "step": k,
+            "depth": s[kernel.S_X + 2],
+            "depth_ref": self.ref[i if self.ref.shape[0] > 1 else 0, k],
+            "pitch": s[kernel.S_X + 4],
+            "state": s[_X].copy(),
+            "thrust": s[_THRUST] * self.gain(i),
+            "current": s[_CURRENT].copy(),
+            "action_clipped": o[kernel.O_CLIPPED] != 0.0,
+            "termination_reason": _REASONS[int(o[kernel.O_REASON])],
+            "plant_factors": dict(self._factor_infos[i]),
+        }
+
+    def info_rows(self, rows: np.ndarray | slice = _EVERY) -> dict[str, Any]:
+        """The infos of the sub-envs ``rows`` (an index array, or a slice: every sub-env by
+        default) as arrays over them (:data:`INFO_KEYS`; ``info_one``'s values stacked)."""
+        # fancy indexing copies; a slice is copied once, so that no info shares memory
+        # with the simulation (the keys below are views of that one fresh block)
+        fresh = isinstance(rows, slice)
+        s = self.sim[rows].copy() if fresh else self.sim[rows]
+        k = self.k[rows].copy() if fresh else self.k[rows]
+        if self.ref.shape[0] == 1:
+            ref = self.ref[0, k]
+        else:
+            ref = self.ref[np.arange(self.n)[rows], k]
+        g = self.plant_rows[rows, kernel.P_GAIN] if self.plant_rows.shape[0] > 1 else self.gain(0)
+        out = self.out[rows]
+        return {
+            "time": k * self.config.control_period,
+            "step": k,
+            "depth": s[:, kernel.S_X + 2],
+            "depth_ref": ref,
+            "pitch": s[:, kernel.S_X + 4],
+            "state": s[:, _X],
+            "thrust": s[:, _THRUST] * (g[:, None] if np.ndim(g) else g),
+            "current": s[:, _CURRENT],
+            "action_clipped": out[:, kernel.O_CLIPPED] != 0.0,
+            "termination_reason": _REASON_ARRAY[out[:, kernel.O_REASON].astype(np.int64)],
+            "plant_factors": {
+                key: self.factors[rows, j].copy() if fresh else self.factors[rows, j]
+                for j, key in enumerate(MISMATCH_FIELDS)
+            },
+        }
+
+    def sim_state(self, i: int | None = None) -> SimState:
+        """The true state of sub-env ``i``, or of all (``None``: fields over sub-envs)."""
+        if i is None:
+            info = self.info_rows()
+            return SimState(
+                state=info["state"],
+                thrust=info["thrust"],
+                command=self._commands(),
+                current=info["current"],
+                step=info["step"],
+                time=info["time"],
+            )
+        k = self.k[i]
+        return SimState(
+            state=self.sim[i, _X],
+            thrust=self.sim[i, _THRUST] * self.gain(i),
+            command=self._commands()[i],
+            current=self.sim[i, _CURRENT],
+            step=k,
+            time=k * self.config.control_period,
+        )
+
+    def plant(self, i: int) -> VehicleParams:
+        """The simulated plant of sub-env ``i`` in its current episode."""
+        c = self.config
+        if not c.randomize:
+            return c.plant
+        used = set(c.mismatch) | set(c.randomize)
+        f = {key: float(v) for key, v in zip(MISMATCH_FIELDS, self.factors[i], strict=True)}
+        return perturb(c.vehicle, {k: v for k, v in f.items() if k in used})

@@ -1,0 +1,75 @@
+"""Fixtures and helpers the test files share.
+
+``--all-scenarios`` widens every test that takes the ``scenario_kwargs`` fixture from
+the nominal task to every leaderboard scenario (as gymnax's ``--all`` does); the
+default run keeps to the nominal one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rov_gym import kernel
+from rov_gym.vehicle import VehicleParams
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--all-scenarios",
+        action="store_true",
+        default=False,
+        help="run the env tests that take scenario_kwargs on every leaderboard scenario",
+    )
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    if "scenario_kwargs" in metafunc.fixturenames:
+        from rov_gym.scenarios import SCENARIOS
+
+        names = list(SCENARIOS) if metafunc.config.getoption("--all-scenarios") else ["paper"]
+        metafunc.parametrize(
+            "scenario_kwargs", [SCENARIOS[n].env_kwargs for n in names], ids=names
+        )
+
+
+def rk4_period(
+    params: VehicleParams,
+    control_period: float,
+    substeps: int,
+    state,
+    thrust0=(0.0, 0.0, 0.0, 0.0),
+    command=(0.0, 0.0, 0.0, 0.0),
+    current=(0.0, 0.0, 0.0),
+) -> tuple[tuple, tuple]:
+    """One control period of the kernel's RK4 with the thruster lag, outside any env.
+
+    Returns the new 12-state and the lagged thrust at the end of the period (before the
+    thrust gain), as :func:`rov_gym.kernel.step_one` computes them.
+    """
+    c = kernel.plant_vector(params)
+    cfg = np.zeros(kernel.n_cfg(substeps))
+    h = control_period / substeps
+    tc_ = params.thruster_time_constant
+    cfg[kernel.C_H] = h
+    cfg[kernel.C_SUBSTEPS] = substeps
+    for i in range(substeps):
+        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
+            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc_) if tc_ > 0 else 0.0
+    gl = c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4)
+    cmd = np.asarray(command, dtype=float)
+    d = np.asarray(thrust0, dtype=float) - cmd
+    tc = tuple(float(sum(gl[r, j] * cmd[j] for j in range(4))) for r in range(6))
+    dt = tuple(float(sum(gl[r, j] * d[j] for j in range(4))) for r in range(6))
+    new = kernel.rk4(c, tuple(float(x) for x in state), tc, dt, cfg, *map(float, current))
+    e = math.exp(-control_period / tc_) if tc_ > 0 else 0.0
+    thrust = tuple(float(cmd[j] + (thrust0[j] - cmd[j]) * e) for j in range(4))
+    return new, thrust
+
+
+@pytest.fixture
+def nominal() -> VehicleParams:
+    """The nominal PoseiBoT plant."""
+    return VehicleParams()
