@@ -51,8 +51,10 @@ def test_gauss_markov_current_has_the_stationary_spread():
     env.reset(seed=0)
     samples = []
     for _ in range(6000):
-        info = env.step(np.array([0.0215, 0.0215]))[4]  # hover trim: stays in the pool
+        _, _, terminated, _, info = env.step(np.array([0.0215, 0.0215]))  # at hover trim
         samples.append(info["current"])
+        if terminated:  # the vehicle drifts with the water; the current's law goes on
+            env.reset()
     samples = np.array(samples)
     assert np.std(samples[:, 0]) == pytest.approx(0.05, rel=0.15)
     lag = int(2.0 / env.control_period)  # correlation e^-1 after one correlation time
