@@ -14,6 +14,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from rov_gym import obs as obs_layout
+from rov_gym.config import ACTION_MODES
+
 
 @runtime_checkable
 class Agent(Protocol):
@@ -169,10 +172,11 @@ class EnvConfig:
                 f"the classical agents need a PoseiBoT-Depth env; {type(u).__name__} lacks "
                 f"{missing}"
             )
-        modes = {"vertical": (2, 3), "all": (0, 1, 2, 3)}
-        if u.action_mode not in modes:
-            raise ValueError(f"action_mode must be one of {sorted(modes)}, got {u.action_mode!r}")
-        active = modes[u.action_mode]
+        if u.action_mode not in ACTION_MODES:
+            raise ValueError(
+                f"action_mode must be one of {sorted(ACTION_MODES)}, got {u.action_mode!r}"
+            )
+        active = ACTION_MODES[u.action_mode]
         n_act = len(active)
         return cls(
             vehicle=u.vehicle,
@@ -181,13 +185,13 @@ class EnvConfig:
             action_mode=u.action_mode,
             preview_steps=int(u.preview_steps),
             n_act=n_act,
-            n_obs=10 + n_act + int(u.preview_steps) + 1,
+            n_obs=obs_layout.size(n_act, int(u.preview_steps)),
             active=active,
         )
 
     def reference(self, obs: np.ndarray, n: int) -> np.ndarray:
         """Reference depths now and at the next ``n`` steps (m), held at the last preview value."""
-        ref = obs[10 + self.n_act :]
+        ref = obs[obs_layout.preview(self.n_act)]
         if n + 1 <= ref.size:
             return ref[: n + 1].copy()
         return np.concatenate([ref, np.full(n + 1 - ref.size, ref[-1])])
@@ -195,7 +199,7 @@ class EnvConfig:
     def previous_command(self, obs: np.ndarray) -> np.ndarray:
         """The previous action as thrusts T1..T4 (N) (unused thrusters 0)."""
         out = np.zeros(4)
-        out[list(self.active)] = obs[10 : 10 + self.n_act] * self.thrust_limit
+        out[list(self.active)] = obs[obs_layout.last_action(self.n_act)] * self.thrust_limit
         return out
 
     def action(self, thrust: np.ndarray) -> np.ndarray:

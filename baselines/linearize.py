@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from rov_gym.dynamics import state_derivative
+from rov_gym.dynamics import hover_trim, state_derivative
 from rov_gym.vehicle import VehicleParams
 
 #: Indices in the 12-state ``[x y z phi theta psi u v w p q r]``.
@@ -110,20 +110,8 @@ def jacobians(
 def trim_thrust(
     params: VehicleParams, thrusters: tuple[int, ...] = VERTICAL_THRUSTERS
 ) -> np.ndarray:
-    """Thrusts T1..T4 (N) that hold the level vehicle at rest: tau0 = g(eta0) (eq. 3 at rest).
-
-    Only ``thrusters`` are used; they cancel the net buoyancy ``B - W`` in heave and
-    leave no pitch moment (least squares over the heave and pitch rows of L).
-    """
-    from rov_gym.dynamics import restoring_forces
-
-    g = restoring_forces(params, np.zeros(6))
-    lmap = params.thrust_map[:, list(thrusters)]
-    rows = [2, 4]  # heave Z and pitch M
-    sol = np.linalg.lstsq(lmap[rows], g[rows], rcond=None)[0]
-    out = np.zeros(4)
-    out[list(thrusters)] = sol
-    return out
+    """Thrusts T1..T4 (N) that hold the level vehicle at rest: :func:`rov_gym.dynamics.hover_trim`."""
+    return hover_trim(params, thrusters)
 
 
 def heave_allocation(params: VehicleParams) -> np.ndarray:

@@ -50,6 +50,8 @@ from typing import Any
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
+
+from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.linearize import (
     depth_pitch_model,
@@ -434,12 +436,12 @@ class MPCAgent(ThrustAgent):
     # ------------------------------------------------------------------ steps
     def _state(self, obs: np.ndarray) -> np.ndarray:
         """The model's state from the observation and the tracked produced thrust."""
-        z, zdot = obs[0], vertical_rate(obs)
+        z, zdot = obs[O.DEPTH], vertical_rate(obs)
         lag = self._pinv_alloc @ (self._produced - self.trim)
         if self.model_name == "heave":
             base = [z, zdot]
         else:
-            base = [z, obs[2], zdot, obs[8]]
+            base = [z, obs[O.PITCH], zdot, obs[O.Q]]
         return np.concatenate(
             [base, lag[: self.model.lag_states.stop - self.model.lag_states.start]]
         )
@@ -570,7 +572,7 @@ class MPCAgent(ThrustAgent):
                 ref = cfg.reference(obs, 1)
                 thrust = thrust + self._heave_split * self.pd(obs, ref)
             if self.pitch is not None:
-                thrust = thrust + self.pitch(obs[2])
+                thrust = thrust + self.pitch(obs[O.PITCH])
         if fallback != "pd":
             self._fallback_pd.thrust(obs)  # keep the fallback's derivative memory current
         self.last_info = {

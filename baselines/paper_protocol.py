@@ -17,8 +17,8 @@ Calibration (:func:`calibrate`, on tuning seeds disjoint from the evaluation see
 
 1. The LSPB timing is the project's standard dive (0.5 m to 3.5 m from 5 s to
    45 s, 10 s blends), which puts the paper's zoom window 14-34 s on the linear
-   segment; it is written out in :data:`PAPER_ENV_KWARGS` so that later changes of
-   the env's defaults do not move the scenario.
+   segment; it is written out in :data:`rov_gym.scenarios.PAPER_ENV_KWARGS` (the
+   ``paper`` scenario) so that later changes of the env's defaults do not move it.
 2. The PD is critically damped about the appendix's heave mass:
    ``K_d = 2 sqrt(K_p (m - Z_wdot))`` with ``m - Z_wdot = 136.5692 kg``.
 3. ``K_p`` is set so that the PD's depth MSE is 0.0066 m^2 (the MSE depends on the
@@ -26,8 +26,8 @@ Calibration (:func:`calibrate`, on tuning seeds disjoint from the evaluation see
    RMS thrust is 4.1139 N (the RMS grows with the noise); two rounds.
 
 The RMS is of the deviation from the hover trim, ``T_i - T_i0`` (the paper's
-``u = tau - tau0``), over both vertical thrusters and all steps
-(:func:`vertical_thrust_rms`). In the paper's own model (``G_r = 0``: neutral
+``u = tau - tau0``), over both vertical thrusters and all steps (the leaderboard's
+``rms_trim``, :mod:`rov_gym.metrics`). In the paper's own model (``G_r = 0``: neutral
 buoyancy) the trim is zero and the two readings coincide; in ours the vehicle is
 4.3 N buoyant, the trim is about 2.15 N per thruster, and an RMS of the thrust
 itself could never fall to the paper's 0.9578 N for MPC+PD.
@@ -43,95 +43,95 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from rov_gym.baselines.linearize import trim_thrust
-from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP
 
 import rov_gym  # noqa: F401  (registers the env)
-from rov_gym.vehicle import DEFAULT_VEHICLE, VehicleParams
+from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP
+from rov_gym.metrics import EpisodeMetrics, episode_metrics
+from rov_gym.rollout import EpisodeRecord, run_episode
+from rov_gym.scenarios import PAPER_DEPTH_NOISE_STD, PAPER_ENV_KWARGS, PAPER_TABLES
+
+__all__ = [
+    "HEAVE_MASS",
+    "PAPER_DEPTH_NOISE_STD",
+    "PAPER_ENV_KWARGS",
+    "PAPER_IMPROVEMENTS",
+    "PAPER_PD_GAINS",
+    "PAPER_TABLES",
+    "TUNING_SEEDS",
+    "Episode",
+    "calibrate",
+    "critically_damped_kd",
+    "evaluate",
+    "pooled",
+]
 
 #: The appendix's heave mass m - Z_wdot (kg), used for the PD's damping rule.
 HEAVE_MASS = 136.5692
-#: Target values: the paper's Tables II (MSE z, m^2) and III (RMS T3-T4, N), simulation.
-PAPER_TABLES: dict[str, dict[str, float]] = {
-    "PD": {"mse_z": 0.0066, "rms_t3_t4": 4.1139},
-    "MPC+PD": {"mse_z": 0.0040, "rms_t3_t4": 0.9578},
-}
 #: The paper's headline improvements of MPC+PD over PD (fractions): MSE 40 %, RMS 76 %.
 PAPER_IMPROVEMENTS = {
     "mse_z": 1.0 - PAPER_TABLES["MPC+PD"]["mse_z"] / PAPER_TABLES["PD"]["mse_z"],
     "rms_t3_t4": 1.0 - PAPER_TABLES["MPC+PD"]["rms_t3_t4"] / PAPER_TABLES["PD"]["rms_t3_t4"],
 }
-#: Calibrated depth noise of each pressure sensor (m), see :func:`calibrate`.
-PAPER_DEPTH_NOISE_STD = 0.0172
 #: Calibrated PD gains (N/m, N s/m): K_p for the MSE, K_d critically damped. They are
 #: the PD agent's defaults (:data:`rov_gym.baselines.pd.DEFAULT_KP`, ``DEFAULT_KD``).
 PAPER_PD_GAINS = {"kp": DEFAULT_KP, "kd": DEFAULT_KD}
-#: Keyword arguments of ``gym.make("PoseiBoT-Depth-v0", **PAPER_ENV_KWARGS)``: the
-#: leaderboard's ``paper`` scenario. Plain JSON values only.
-PAPER_ENV_KWARGS: dict[str, Any] = {
-    "sensor": {"depth_noise_std": PAPER_DEPTH_NOISE_STD},
-    "trajectory": {
-        "start_depth": 0.5,
-        "end_depth": 3.5,
-        "start_time": 5.0,
-        "duration": 40.0,
-        "blend_time": 10.0,
-    },
-    "episode_duration": 60.0,
-    "control_period": 0.1,
-}
 #: Seeds used to calibrate and tune; the evaluation seeds start at 0 and never meet them.
 TUNING_SEEDS = (1000, 1001, 1002, 1003, 1004)
 
 
-def vertical_thrust_rms(
-    thrust: Any, vehicle: VehicleParams | None = None, relative_to: str = "trim"
-) -> float:
-    """RMS (N) of T3 and T4 over an episode, computed as the paper's Table III figure.
-
-    Parameters
-    ----------
-    thrust:
-        ``(n_steps, 4)`` produced thrusts T1..T4 (N): the episode's ``info["thrust"]``.
-    vehicle:
-        The vehicle whose hover trim is subtracted (default: the nominal one).
-    relative_to:
-        ``"trim"`` (the paper's ``u = tau - tau0``; the default) or ``"zero"`` (the
-        thrust itself).
-
-    Returns
-    -------
-    float
-        ``sqrt(mean over steps and over T3, T4 of (T_i - T_i0)^2)``.
-    """
-    t = np.asarray(thrust, dtype=float)
-    if t.ndim != 2 or t.shape[1] != 4 or t.shape[0] == 0:
-        raise ValueError(f"thrust must have shape (n_steps >= 1, 4), got {t.shape}")
-    if relative_to == "trim":
-        t0 = trim_thrust(vehicle or DEFAULT_VEHICLE)
-    elif relative_to == "zero":
-        t0 = np.zeros(4)
-    else:
-        raise ValueError(f"relative_to must be 'trim' or 'zero', got {relative_to!r}")
-    return float(np.sqrt(np.mean((t[:, 2:] - t0[2:]) ** 2)))
-
-
 @dataclass
 class Episode:
-    """One episode's histories (after each step) and figures."""
+    """One episode of the protocol: its record (:mod:`rov_gym.rollout`) and its figures
+    (:mod:`rov_gym.metrics`, the leaderboard's definitions: ``rms_t3_t4`` is ``rms_trim``)."""
 
-    seed: int
-    time: np.ndarray
-    depth: np.ndarray
-    depth_ref: np.ndarray
-    pitch: np.ndarray
-    thrust: np.ndarray
-    cost: float
-    """Mean per-step task cost ``-reward`` (the env's weights; the leaderboard's figure)."""
-    mse_z: float
-    rms_t3_t4: float
-    terminated: bool
-    stats: dict
+    record: EpisodeRecord
+    metrics: EpisodeMetrics
+
+    @property
+    def seed(self) -> int:
+        return self.metrics.seed
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.record.time
+
+    @property
+    def depth(self) -> np.ndarray:
+        return self.record.depth
+
+    @property
+    def depth_ref(self) -> np.ndarray:
+        return self.record.depth_ref
+
+    @property
+    def pitch(self) -> np.ndarray:
+        return self.record.pitch
+
+    @property
+    def thrust(self) -> np.ndarray:
+        return self.record.thrust
+
+    @property
+    def mse_z(self) -> float:
+        return self.metrics.mse_z
+
+    @property
+    def rms_t3_t4(self) -> float:
+        """Table III's "T3-T4" RMS: the leaderboard's ``rms_trim`` (about the hover trim)."""
+        return self.metrics.rms_trim
+
+    @property
+    def cost(self) -> float:
+        """Mean per-step task cost (the env's weights; the leaderboard's figure)."""
+        return self.metrics.cost
+
+    @property
+    def terminated(self) -> bool:
+        return self.metrics.terminated
+
+    @property
+    def stats(self) -> dict:
+        return self.record.stats
 
     def summary(self) -> dict[str, Any]:
         """The figures as JSON values."""
@@ -140,51 +140,11 @@ class Episode:
             "mse_z": self.mse_z,
             "rms_t3_t4": self.rms_t3_t4,
             "cost": self.cost,
-            "pitch_rms_deg": float(np.degrees(np.sqrt(np.mean(self.pitch**2)))),
+            "pitch_rms_deg": float(math.sqrt(self.metrics.mse_pitch)),
             "terminated": self.terminated,
             "fallbacks": int(self.stats.get("fallbacks", 0)),
             "clipped": int(self.stats.get("clipped", 0)),
         }
-
-
-def run_episode(agent: Any, env: gym.Env, seed: int) -> Episode:
-    """Run ``agent`` for one episode of ``env`` from ``seed``; the agent sees observations only."""
-    obs, info = env.reset(seed=seed)
-    agent.reset()
-    before = dict(agent.stats) if hasattr(agent, "stats") else {}
-    rows, rewards, terminated = [], [], False
-    start = True
-    while True:
-        action, _ = agent.predict(obs, episode_start=start, deterministic=True)
-        start = False
-        obs, reward, terminated, truncated, info = env.step(action)
-        rows.append(
-            (info["time"], info["depth"], info["depth_ref"], info["pitch"], *info["thrust"])
-        )
-        rewards.append(reward)
-        if terminated or truncated:
-            break
-    h = np.asarray(rows)
-    after = dict(agent.stats) if hasattr(agent, "stats") else {}
-    stats = {
-        k: after[k] - before.get(k, 0)
-        for k in ("solves", "failures", "fallbacks", "clipped")
-        if k in after
-    }
-    e = h[:, 1] - h[:, 2]
-    return Episode(
-        seed=seed,
-        time=h[:, 0],
-        depth=h[:, 1],
-        depth_ref=h[:, 2],
-        pitch=h[:, 3],
-        thrust=h[:, 4:8],
-        cost=float(-np.mean(rewards)),
-        mse_z=float(np.mean(e * e)),
-        rms_t3_t4=vertical_thrust_rms(h[:, 4:8], env.unwrapped.vehicle),
-        terminated=bool(terminated),
-        stats=stats,
-    )
 
 
 def evaluate(
@@ -195,7 +155,12 @@ def evaluate(
 
     env = gym.make("PoseiBoT-Depth-v0", **env_kwargs)
     agent = make_agent(name, env, **overrides)
-    return [run_episode(agent, env, s) for s in seeds]
+    config = env.unwrapped.config
+    out = []
+    for s in seeds:
+        record = run_episode(agent, env, s)
+        out.append(Episode(record, episode_metrics(record, config)))
+    return out
 
 
 def pooled(episodes: Sequence[Episode]) -> dict[str, float]:

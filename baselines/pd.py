@@ -24,6 +24,8 @@ import math
 from typing import Any
 
 import numpy as np
+
+from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent, starts_episode
 from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
@@ -44,9 +46,9 @@ DERIVATIVES = ("difference", "velocity")
 
 def vertical_rate(obs: np.ndarray) -> float:
     """Earth-frame depth rate (m/s) from the observed attitude and body velocities (eq. 1)."""
-    phi, theta = obs[1], obs[2]
-    return -math.sin(theta) * obs[4] + math.cos(theta) * (
-        math.sin(phi) * obs[5] + math.cos(phi) * obs[6]
+    phi, theta = obs[O.ROLL], obs[O.PITCH]
+    return -math.sin(theta) * obs[O.U] + math.cos(theta) * (
+        math.sin(phi) * obs[O.V] + math.cos(phi) * obs[O.W]
     )
 
 
@@ -96,7 +98,7 @@ class DepthPD:
 
     def __call__(self, obs: np.ndarray, ref: np.ndarray) -> float:
         """Heave force deviation (N) for observation ``obs`` and reference ``ref`` (now, next...)."""
-        e = ref[0] - obs[0]
+        e = ref[0] - obs[O.DEPTH]
         if self.derivative == "difference":
             de = 0.0 if self._previous_error is None else (e - self._previous_error) / self.dt
         else:
@@ -154,7 +156,7 @@ class PDAgent(ThrustAgent):
     def thrust(self, obs: np.ndarray) -> np.ndarray:
         """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
         ref = self.config.reference(obs, 1)
-        thrust = self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[2])
+        thrust = self.trim + self._heave * self.pd(obs, ref) + self.pitch(obs[O.PITCH])
         self.last_info = {"thrust_command": thrust, "fallback": None}
         return thrust
 
@@ -197,7 +199,7 @@ class BatchedPD:
         self._trim = np.asarray(agent.trim, dtype=float).copy()
         self._heave = agent._heave.copy()
         self._active = list(self.config.active)
-        self._ref = 10 + self.config.n_act  # column of the reference now
+        self._ref = O.reference_now(self.config.n_act)  # column of the reference now
         self._next = self._ref + (1 if self.config.preview_steps >= 1 else 0)
         self._previous_error = np.zeros(self.n)
         self._has_previous = np.zeros(self.n, dtype=bool)
@@ -249,20 +251,20 @@ class BatchedPD:
                 self.reset(start)
         # DepthPD.__call__, elementwise
         r0, r1 = obs[:, self._ref], obs[:, self._next]
-        e = r0 - obs[:, 0]
+        e = r0 - obs[:, O.DEPTH]
         if self.derivative == "difference":
             de = np.where(self._has_previous, (e - self._previous_error) / self.dt, 0.0)
         else:
-            phi, theta = obs[:, 1], obs[:, 2]
-            rate = -np.sin(theta) * obs[:, 4] + np.cos(theta) * (
-                np.sin(phi) * obs[:, 5] + np.cos(phi) * obs[:, 6]
+            phi, theta = obs[:, O.ROLL], obs[:, O.PITCH]
+            rate = -np.sin(theta) * obs[:, O.U] + np.cos(theta) * (
+                np.sin(phi) * obs[:, O.V] + np.cos(phi) * obs[:, O.W]
             )
             de = (r1 - r0) / self.dt - rate
         self._previous_error = e
         self._has_previous[:] = True
         heave = self.kp * e + self.kd * de
         # PitchPI.__call__, elementwise
-        ep = self.setpoint - obs[:, 2]
+        ep = self.setpoint - obs[:, O.PITCH]
         step = ep * self.pitch_dt
         m = self.pitch_kp * ep + self.pitch_ki * (self.integral + step)
         free = np.abs(m) < self._moment_limit

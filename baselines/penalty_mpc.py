@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+
 from rov_gym.baselines.mpc import MPCAgent
 
 

@@ -12,10 +12,12 @@ each tuned to the lowest mean task cost of the env (its reward's weights on dept
 error, pitch and thrust), then evaluated on the evaluation seeds. The sweeps give
 the effort-error trade-off curve of each controller (``reproduce_tradeoff.png``).
 
-Run ``rov-reproduce`` or ``python -m rov_gym.baselines.reproduce --help``. Writes
-``reproduce_tradeoff.png``, ``reproduce_depth.png`` (Fig. 5 and 6: reference, PD
-and MPC+PD depth against time, with the 14-34 s zoom) and ``reproduce.json`` into
-``--out`` (default ``docs/figures``); the JSON is written atomically.
+Run ``rov-reproduce`` or ``python -m rov_gym.baselines.reproduce --help``. With ``--out DIR``
+it writes ``reproduce_tradeoff.png``, ``reproduce_depth.png`` (Fig. 5 and 6: reference, PD
+and MPC+PD depth against time, with the 14-34 s zoom) and ``reproduce.json`` into DIR,
+replaced whole (:mod:`rov_gym.outputs`: a previous run there needs ``--force``); the
+project's own copy is ``docs/figures/reproduce`` (``rov-reproduce --out
+docs/figures/reproduce --force``).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rov_gym.atomic import atomic_write_json
 from rov_gym.baselines.paper_protocol import (
     PAPER_ENV_KWARGS,
     PAPER_IMPROVEMENTS,
@@ -37,8 +40,6 @@ from rov_gym.baselines.paper_protocol import (
     evaluate,
     pooled,
 )
-
-from rov_gym.atomic import atomic_write_json
 
 #: The PD sweep: K_p (N/m), K_d critically damped.
 PD_SWEEP = (5.0, 10.0, 15.0, 20.9, 30.0, 40.0, 60.0, 80.0, 160.0, 320.0)
@@ -231,65 +232,82 @@ def _json_ready(result: dict[str, Any]) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``rov-reproduce``."""
+    """Entry point of ``rov-reproduce``; returns the exit status (2 for bad input)."""
+    from rov_gym.cli_args import UsageError, exit_usage, positive_int
+    from rov_gym.outputs import OutputError, check_output_dir, staged_output
+
     parser = argparse.ArgumentParser(
         prog="rov-reproduce",
         description="Reproduce the paper's Tables II and III in two protocols.",
     )
-    parser.add_argument("--seeds", type=int, default=10, help="evaluation seeds (>= 1; default 10)")
     parser.add_argument(
-        "--first-seed", type=int, default=0, help="first evaluation seed (default 0)"
+        "--episodes", default="10", help="evaluation episodes: seeds FIRST .. FIRST+N-1 (default 10)"
     )
     parser.add_argument(
-        "--tune-seeds", type=int, default=3, help=f"tuning seeds taken from {list(TUNING_SEEDS)}"
+        "--first-seed", default="0", help="first evaluation seed (default 0)"
+    )
+    parser.add_argument(
+        "--tune-seeds", default="3", help=f"tuning seeds taken from {list(TUNING_SEEDS)}"
     )
     parser.add_argument(
         "--solver", default="clarabel", help="QP solver for the MPCs (qpsolvers name)"
     )
-    parser.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
     parser.add_argument(
-        "--json", type=Path, default=None, help="JSON path (default OUT/reproduce.json)"
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for reproduce.json and the figures (replaced whole; without --out "
+        "the tables are only printed). The project's own figures are docs/figures/reproduce",
     )
+    parser.add_argument("--force", action="store_true", help="replace a previous run in --out")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    if not 1 <= args.tune_seeds <= len(TUNING_SEEDS):
-        parser.error(f"--tune-seeds must lie in [1, {len(TUNING_SEEDS)}], got {args.tune_seeds}")
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    tune = list(TUNING_SEEDS[: args.tune_seeds])
-    if set(seeds) & set(tune):
-        parser.error(f"evaluation seeds {seeds} must not meet the tuning seeds {tune}")
-    import qpsolvers
+    try:
+        n = positive_int(args.episodes, "--episodes", 10_000)
+        try:
+            first = int(args.first_seed)
+        except ValueError:
+            raise UsageError(f"--first-seed must be an integer >= 0, got {args.first_seed!r}") from None
+        if first < 0:
+            raise UsageError(f"--first-seed must be an integer >= 0, got {first}")
+        n_tune = positive_int(args.tune_seeds, "--tune-seeds", len(TUNING_SEEDS))
+        seeds = list(range(first, first + n))
+        tune = list(TUNING_SEEDS[:n_tune])
+        if set(seeds) & set(tune):
+            raise UsageError(f"evaluation seeds {seeds} must not meet the tuning seeds {tune}")
+        import qpsolvers
 
-    if args.solver not in qpsolvers.available_solvers:
-        parser.error(
-            f"--solver must be one of {sorted(qpsolvers.available_solvers)}, got {args.solver!r}"
-        )
+        if args.solver not in qpsolvers.available_solvers:
+            raise UsageError(
+                f"--solver must be one of {sorted(qpsolvers.available_solvers)}, got {args.solver!r}"
+            )
+        out = None if args.out is None else check_output_dir(args.out, force=args.force)
+    except (UsageError, OutputError) as e:
+        return exit_usage("rov-reproduce", str(e))
     t0 = time.perf_counter()
     paper = paper_protocol(seeds, args.solver)
     fair = fair_protocol(seeds, tune, args.solver)
     print(format_tables(paper, fair, len(seeds)))
-    args.out.mkdir(parents=True, exist_ok=True)
-    figures = [] if args.no_plots else plot(paper, fair, args.out)
     elapsed = time.perf_counter() - t0
-    result = {
-        "env_kwargs": PAPER_ENV_KWARGS,
-        "paper_tables": PAPER_TABLES,
-        "paper_improvements": PAPER_IMPROVEMENTS,
-        "evaluation_seeds": seeds,
-        "tuning_seeds": tune,
-        "solver": args.solver,
-        "paper_protocol": _json_ready(paper),
-        "fair_protocol": _json_ready(fair),
-        "figures": [str(p) for p in figures],
-        "wall_time_s": elapsed,
-    }
-    json_path = args.json or args.out / "reproduce.json"
-    write_json_atomic(json_path, result)
-    print(
-        f"figures: {', '.join(map(str, figures)) or 'none'}; numbers: {json_path}; {elapsed:.1f} s"
-    )
+    if out is None:
+        print(f"{elapsed:.1f} s; no --out, no files written")
+        return 0
+    with staged_output(out, "rov-reproduce", {"episodes": n, "solver": args.solver}) as tmp:
+        figures = [] if args.no_plots else plot(paper, fair, tmp)
+        result = {
+            "env_kwargs": PAPER_ENV_KWARGS,
+            "paper_tables": PAPER_TABLES,
+            "paper_improvements": PAPER_IMPROVEMENTS,
+            "evaluation_seeds": seeds,
+            "tuning_seeds": tune,
+            "solver": args.solver,
+            "paper_protocol": _json_ready(paper),
+            "fair_protocol": _json_ready(fair),
+            "figures": [p.name for p in figures],
+            "wall_time_s": elapsed,
+        }
+        write_json_atomic(tmp / "reproduce.json", result)
+    print(f"wrote {out}: reproduce.json{''.join(', ' + p.name for p in figures)}; {elapsed:.1f} s")
     return 0
 
 

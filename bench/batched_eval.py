@@ -27,7 +27,7 @@ from pathlib import Path
 
 from rov_gym.eval.batched import run_batched
 from rov_gym.eval.runner import CLASSICAL_AGENTS, build_agent, resolve_agents, run_episode
-from rov_gym.eval.scenarios import get_scenario
+from rov_gym.scenarios import get_scenario
 
 
 def time_agent(agent: str, scenario: str, seeds: int) -> None:

@@ -20,10 +20,10 @@ import gymnasium as gym
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
-from rov_gym.baselines import make_agent
-from rov_gym.baselines.paper_protocol import PAPER_ENV_KWARGS, run_episode
 
 import rov_gym  # noqa: F401
+from rov_gym.baselines import make_agent
+from rov_gym.baselines.paper_protocol import PAPER_ENV_KWARGS, run_episode
 
 VIOLENT_DIVE = {"start_depth": 0.5, "end_depth": 4.5, "start_time": 1.0, "duration": 2.0,
                 "blend_time": 1.0}  # fmt: skip

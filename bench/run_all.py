@@ -74,7 +74,6 @@ def _action_batches(n: int, n_act: int, kind: str, count: int = 16) -> np.ndarra
     the timed loop)."""
     if kind == "hover":
         from rov_gym.baselines.linearize import trim_thrust
-
         from rov_gym.vehicle import VehicleParams
 
         params = VehicleParams()

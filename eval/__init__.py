@@ -2,33 +2,31 @@
 
 ``rov-leaderboard`` (or ``python -m rov_gym.eval``) is the command line; in Python::
 
-    from rov_gym.eval import get_scenario, resolve_agents, run_leaderboard
+    from rov_gym.eval import resolve_agents, run_leaderboard
+    from rov_gym.scenarios import get_scenario
 
     board = run_leaderboard(resolve_agents(["pd", "mpc-pd"]), [get_scenario("paper")], range(5))
 
-Submodules: :mod:`rov_gym.eval.scenarios` (the named env configurations),
-:mod:`rov_gym.eval.metrics` (per-episode metrics and 95 % intervals), :mod:`rov_gym.eval.runner`
-(episodes in one or several processes), :mod:`rov_gym.eval.report` (tables, files, plots)
-and :mod:`rov_gym.eval.cli`.
+Submodules: :mod:`rov_gym.eval.specs` (the agents: names, folders, families),
+:mod:`rov_gym.eval.runner` (episodes in one or several processes),
+:mod:`rov_gym.eval.distributed` (the same on Ray), :mod:`rov_gym.eval.report` (tables,
+files, plots) and :mod:`rov_gym.eval.cli`. The scenarios are data of the env package
+(:mod:`rov_gym.scenarios`), the episode loop and the metrics are :mod:`rov_gym.rollout`
+and :mod:`rov_gym.metrics`.
 """
 
 from __future__ import annotations
 
-from rov_gym.eval.scenarios import SCENARIOS, SUITES, Scenario, get_scenario
-
-__all__ = [
-    "SCENARIOS",
-    "SUITES",
-    "Scenario",
-    "get_scenario",
-    "resolve_agents",
-    "run_leaderboard",
-]
+__all__ = ["resolve_agents", "run_leaderboard"]
 
 
-def __getattr__(name: str):  # the runner is imported on first use only
-    if name in ("resolve_agents", "run_leaderboard"):
-        from rov_gym.eval import runner
+def __getattr__(name: str):  # imported on first use only
+    if name == "resolve_agents":
+        from rov_gym.eval.specs import resolve_agents
 
-        return getattr(runner, name)
-    raise AttributeError(f"module 'eval' has no attribute {name!r}")
+        return resolve_agents
+    if name == "run_leaderboard":
+        from rov_gym.eval.runner import run_leaderboard
+
+        return run_leaderboard
+    raise AttributeError(f"module 'rov_gym.eval' has no attribute {name!r}")

@@ -1,7 +1,9 @@
 """``rov-leaderboard`` (also ``python -m rov_gym.eval``): score agents on a seeded scenario suite.
 
-Without arguments it scores every built-in agent on the ``default`` suite and
-prints the table. See ``rov-leaderboard --help`` and docs/leaderboard.md.
+Without arguments it scores every built-in agent on the ``default`` suite and prints the
+table. See ``rov-leaderboard --help`` and docs/leaderboard.md. Every user error (an
+unknown agent or scenario, bad seeds, an output folder that cannot be used) is found
+before any episode runs and ends with a one-line message and exit status 2.
 """
 
 from __future__ import annotations
@@ -13,46 +15,22 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from rov_gym.eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
+from rov_gym.cli_args import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    SEED_FORMS,
+    UsageError,
+    exit_usage,
+    parse_seeds,
+    positive_int,
+)
+from rov_gym.outputs import OutputError, check_output_dir, staged_output
+from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+PROG = "rov-leaderboard"
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
-
-
-def parse_seeds(text: str) -> list[int]:
-    """Seeds from ``--seeds``: ``N`` (seeds 0..N-1), ``a,b,c`` (those seeds) or ``a:b`` (a..b-1).
-
-    A single explicit seed is written ``7,``.
-
-    Raises
-    ------
-    ValueError
-        Naming the accepted forms, for anything else, for negative seeds,
-        repeats or an empty set.
-    """
-    forms = "N (seeds 0..N-1), a comma list such as 3,7,11 (one seed: 7,) or a range a:b"
-    s = text.strip()
-    try:
-        if ":" in s:
-            lo, hi = (int(p) for p in s.split(":"))
-            seeds = list(range(lo, hi))
-        elif "," in s:
-            seeds = [int(p) for p in s.split(",") if p.strip()]
-        else:
-            n = int(s)
-            if n < 1:
-                raise ValueError
-            seeds = list(range(n))
-    except ValueError:
-        raise ValueError(f"--seeds {text!r} is not valid; use {forms}") from None
-    if not seeds:
-        raise ValueError(f"--seeds {text!r} gives no seeds; use {forms}")
-    if min(seeds) < 0:
-        raise ValueError(f"--seeds {text!r}: seeds must be >= 0")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"--seeds {text!r}: seeds must be distinct")
-    return seeds
 
 
 def _split(values: Sequence[str] | None) -> list[str]:
@@ -65,10 +43,10 @@ def _split(values: Sequence[str] | None) -> list[str]:
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
     from rov_gym.eval.report import FORMATS
-    from rov_gym.eval.runner import builtin_agents
+    from rov_gym.eval.specs import builtin_agents
 
     p = argparse.ArgumentParser(
-        prog="rov-leaderboard",
+        prog=PROG,
         description=(
             "Score classical and learned agents on PoseiBoT-Depth-v0 over a seeded suite "
             "of named scenarios, ranked by the task cost the reward is built from."
@@ -78,8 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--agents",
         nargs="+",
         metavar="AGENT",
-        help=f"built-in names ({', '.join(builtin_agents())}) and/or agent directories "
-        "written by rov-train, comma- or space-separated (default: every built-in agent)",
+        help=f"built-in names ({', '.join(builtin_agents())}), agent directories written by "
+        "rov-train, or family folders of them (one agent per training seed), comma- or "
+        "space-separated (default: every built-in agent)",
     )
     p.add_argument(
         "--scenarios",
@@ -88,16 +67,16 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"scenario names ({', '.join(SCENARIOS)}) or suite names ({', '.join(SUITES)}), "
         "comma- or space-separated (default: the 'default' suite)",
     )
-    p.add_argument(
-        "--seeds",
-        help="N (seeds 0..N-1), an explicit list a,b,c, or a range a:b (default: the suite's, 10)",
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seeds", help=f"evaluation seeds: {SEED_FORMS}")
+    seeds.add_argument(
+        "--episodes", help="N episodes per agent and scenario: seeds 0 to N-1 (default: 10)"
     )
     p.add_argument(
         "--workers",
-        type=int,
-        default=DEFAULT_WORKERS,
-        help="parallel processes for episodes; results are identical for any number "
-        f"(default {DEFAULT_WORKERS}: the CPU count, at most 2)",
+        default=str(DEFAULT_WORKERS),
+        help="parallel processes (or Ray CPUs) for episodes; results are identical for any "
+        f"number (default {DEFAULT_WORKERS}: the CPU count, at most 2)",
     )
     p.add_argument(
         "--batched",
@@ -106,11 +85,28 @@ def build_parser() -> argparse.ArgumentParser:
         "(rov_gym.vector) instead of one env per episode; --workers then shares out these "
         "batches. The results equal the per-episode runner's bit for bit for classical "
         "agents, and for learned agents up to the float32 rounding of a batched forward "
-        "pass (about 1e-7 relative per action; the closed loop carries it into the "
-        "metrics, a lot in episodes where the vehicle tumbles, see docs/leaderboard.md); "
-        "step_us is the batch's predict time divided among its episodes",
+        "pass (docs/leaderboard.md); step_us is the batch's predict time divided among its "
+        "episodes",
     )
-    p.add_argument("--out", type=Path, help="folder for leaderboard.md/.csv/.json and the plots")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="where episodes run: this machine's processes (default) or Ray tasks "
+        "(pip install 'rov-gym[scale]'; docs/scale.md)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster to join ('auto', 'ray://HOST:PORT'); default: "
+        "a local Ray with --workers CPUs, shut down at the end",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="folder for leaderboard.md/.csv/.json and the plots; it is replaced whole, "
+        "never mixed with an earlier run",
+    )
     p.add_argument(
         "--format",
         default=",".join(FORMATS),
@@ -123,6 +119,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write a video of each agent's first-seed episode and a side-by-side per "
         "scenario into DIR",
     )
+    p.add_argument(
+        "--traces",
+        action="store_true",
+        help="also write every episode's per-step log (observations, actions, thrusts, "
+        "true states) into --out/traces, in the format rov-sysid reads",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a previous run in --out or --video"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--list", action="store_true", help="list the built-in agents, scenarios and suites"
@@ -131,14 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _list_text() -> str:
-    from rov_gym.eval.runner import builtin_agents
+    from rov_gym.eval.specs import builtin_agents
 
     lines = ["agents: " + ", ".join(builtin_agents()), "", "scenarios:"]
-    for name in SCENARIOS:
-        sc = SCENARIOS[name]
-        missing = sc.missing_options()
-        note = f" [needs env options: {', '.join(missing)}]" if missing else ""
-        lines.append(f"  {sc.label}{note}: {sc.description}")
+    for sc in SCENARIOS.values():
+        lines.append(f"  {sc.label}: {sc.description}")
     lines += ["", "suites:"]
     for suite in SUITES.values():
         lines.append(f"  {suite.name}: {', '.join(suite.scenarios)} ({suite.description})")
@@ -153,17 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_list_text())
         return EXIT_OK
 
-    from rov_gym.eval.report import FORMATS, render_markdown, write_outputs
-    from rov_gym.eval.runner import (
-        UnknownAgentError,
-        builtin_agents,
-        resolve_agents,
-        run_leaderboard,
-    )
-
-    def usage(msg: str) -> int:
-        print(f"rov-leaderboard: error: {msg}", file=sys.stderr)
-        return EXIT_USAGE
+    from rov_gym.eval.report import FORMATS, provenance, render_markdown, write_outputs
+    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
 
     names = _split(args.scenarios) or ["default"]
     suite = "+".join(names)
@@ -173,55 +167,80 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:
-            seeds = list(range(SUITES[names[0]].seeds if names[0] in SUITES else 10))
-    except (UnknownScenarioError, UnknownAgentError, ValueError) as e:
-        return usage(str(e))
-    if args.workers < 1:
-        return usage(f"--workers must be >= 1, got {args.workers}")
-    formats = tuple(_split([args.format]))
-    bad = sorted(set(formats) - set(FORMATS))
-    if bad or not formats:
-        return usage(f"--format {args.format!r}: unknown {bad}; choose from {', '.join(FORMATS)}")
-    if not scenarios:
-        return usage(f"suite {suite!r} has no scenario that the installed env accepts")
-    for sc in scenarios:
-        missing = sc.missing_options()
-        if missing:
-            return usage(
-                f"scenario {sc.name!r} needs env option(s) {', '.join(missing)}, which the "
-                "installed rov_gym does not accept yet"
+            n = positive_int(args.episodes, "--episodes", 100_000) if args.episodes else None
+            if n is None:
+                n = SUITES[names[0]].seeds if names[0] in SUITES else 10
+            seeds = list(range(n))
+        workers = positive_int(args.workers, "--workers", 4096)
+        formats = tuple(_split([args.format]))
+        bad = sorted(set(formats) - set(FORMATS))
+        if bad or not formats:
+            raise UsageError(
+                f"--format {args.format!r}: unknown {bad}; choose from {', '.join(FORMATS)}"
             )
+        if args.format != ",".join(FORMATS) and args.out is None:
+            raise UsageError("--format chooses what --out receives; give --out DIR too")
+        if args.traces and args.out is None:
+            raise UsageError("--traces writes into --out DIR/traces; give --out DIR too")
+        if args.address is not None and args.backend != "ray":
+            raise UsageError("--address joins a Ray cluster; give --backend ray too")
+        if args.backend == "ray":
+            from rov_gym.eval.distributed import require_ray
 
-    if args.video is not None:
-        try:
-            import rov_gym.eval.video  # noqa: F401
-        except ImportError as e:
-            return usage(f"--video needs the render extra (pip install 'rov-gym[render]'): {e}")
+            require_ray()
+        out = video = None
+        if args.out is not None:
+            out = check_output_dir(args.out, force=args.force, flag="--out")
+        if args.video is not None:
+            video = check_output_dir(args.video, force=args.force, flag="--video")
+            if out is not None and video.resolve() == out.resolve():
+                raise UsageError("--video and --out must be different folders")
+            try:
+                import rov_gym.eval.video  # noqa: F401
+            except ImportError as e:
+                raise UsageError(
+                    f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
+                ) from None
+    except (UnknownScenarioError, UnknownAgentError, UsageError, OutputError, ValueError) as e:
+        return exit_usage(PROG, str(e))
     t0 = time.perf_counter()
     try:
         board = run_leaderboard(
             agents,
             scenarios,
             seeds,
-            workers=args.workers,
+            workers=workers,
             progress=not args.no_progress,
             suite=suite,
-            video=args.video is not None,
+            video=video is not None,
             batched=args.batched,
+            keep_records=args.traces,
+            backend=args.backend,
+            address=args.address,
         )
     except KeyboardInterrupt:
-        print("rov-leaderboard: interrupted; no file was written or changed", file=sys.stderr)
+        print(f"{PROG}: interrupted; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(render_markdown(board, terminal=True), end="")
-    if args.out is not None:
-        for path in write_outputs(board, args.out, formats):
-            print(f"wrote {path}", file=sys.stderr)
-    if args.video is not None:
+    wall = time.perf_counter() - t0
+    details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
+    if out is not None:
+        with staged_output(out, PROG, details) as tmp:
+            written = write_outputs(board, tmp, formats, details)
+            if args.traces:
+                from rov_gym.eval.traces import write_traces
+
+                written += write_traces(board, tmp / "traces")
+        for path in written:
+            print(f"wrote {out / path.relative_to(tmp)}", file=sys.stderr)
+    if video is not None:
         from rov_gym.eval.report import write_videos
 
-        for path in write_videos(board, args.video):
-            print(f"wrote {path}", file=sys.stderr)
-    print(f"finished in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        with staged_output(video, PROG, details) as tmp:
+            written = write_videos(board, tmp)
+        for path in written:
+            print(f"wrote {video / path.relative_to(tmp)}", file=sys.stderr)
+    print(f"finished in {wall:.1f} s", file=sys.stderr)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK
 

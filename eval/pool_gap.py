@@ -8,7 +8,7 @@ and scores PD and MPC+PD after each, so that each condition's share of the
 degradation can be read off::
 
     python -m rov_gym.eval.pool_gap            # 10 seeds, about a minute on 2 cores
-    python -m rov_gym.eval.pool_gap --seeds 3 --buoyancy 1.02
+    python -m rov_gym.eval.pool_gap --episodes 3 --buoyancy 1.02
 
 ``--buoyancy F`` adds a last row with the plant's buoyancy scaled by ``F``: the
 paper's pool thrusts (83-88 N RMS) are far above what tracking the dive needs,
@@ -21,9 +21,11 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from rov_gym.eval.metrics import mean_ci95
-from rov_gym.eval.runner import run_episode
-from rov_gym.eval.scenarios import get_scenario, merge_kwargs
+import numpy as np
+
+from rov_gym.metrics import episode_metrics
+from rov_gym.rollout import run_episode
+from rov_gym.scenarios import get_scenario, merge_kwargs
 
 AGENTS = ("pd", "mpc-pd")
 
@@ -49,33 +51,33 @@ def stages(buoyancy: float | None = None) -> list[tuple[str, dict]]:
 
 def score(agent_name: str, env_kwargs: dict, seeds: Sequence[int]) -> dict:
     """Mean depth MSE, pitch MSE, vertical-thrust RMS and early ends over ``seeds``."""
-    from rov_gym.baselines import make_agent
-
     from rov_gym import PoseiBoTDepthEnv
+    from rov_gym.baselines import make_agent
 
     rows = []
     for seed in seeds:
         env = PoseiBoTDepthEnv(**env_kwargs)
-        metrics, _, _ = run_episode(make_agent(agent_name, env), env, seed)
-        rows.append(metrics)
+        rows.append(
+            episode_metrics(run_episode(make_agent(agent_name, env), env, seed), env.config)
+        )
     return {
-        "mse_z": mean_ci95([m.mse_z for m in rows])[0],
-        "mse_pitch": mean_ci95([m.mse_pitch for m in rows])[0],
-        "rms": mean_ci95([0.5 * (m.rms_t3 + m.rms_t4) for m in rows])[0],
+        "mse_z": float(np.mean([m.mse_z for m in rows])),
+        "mse_pitch": float(np.mean([m.mse_pitch for m in rows])),
+        "rms": float(np.mean([0.5 * (m.rms_t3 + m.rms_t4) for m in rows])),
         "early": sum(m.terminated for m in rows),
     }
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    parser.add_argument("--episodes", type=int, default=10, help="seeds 0..N-1 (default 10)")
     parser.add_argument(
         "--buoyancy", type=float, default=None, help="also a row with the plant's buoyancy x F"
     )
     args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    seeds = range(args.seeds)
+    if not 1 <= args.episodes <= 100_000:
+        parser.error(f"--episodes must be in [1, 100000], got {args.episodes}")
+    seeds = range(args.episodes)
     header = "| conditions | agent | MSE z (m²) | MSE pitch (deg²) | RMS T3/T4 (N) | early |"
     print(header)
     print("|---|---|---|---|---|---|")

@@ -19,11 +19,10 @@ import sys
 from pathlib import Path
 from typing import IO, Any
 
-from rov_gym.eval.metrics import METRICS, TIMING_METRICS, Summary
-from rov_gym.eval.runner import Leaderboard
-from rov_gym.eval.scenarios import PAPER_CONTROLLER_NAMES
-
 from rov_gym.atomic import atomic_write, atomic_write_text
+from rov_gym.eval.runner import Leaderboard
+from rov_gym.metrics import METRICS, TIMING_METRICS, UNITS, Summary
+from rov_gym.scenarios import PAPER_CONTROLLER_NAMES
 
 #: Output formats ``--format`` takes.
 FORMATS = ("md", "csv", "json", "plots")
@@ -55,6 +54,12 @@ RANKING = (
     "depth_weight e_z² + pitch_weight θ² (deg) + thrust_weight ΣT² (N), "
     "early terminations charged as the env charges them"
 )
+INTERVALS = (
+    "Each cell is the mean over seeds [95 % bootstrap interval of the mean]; a family row "
+    "(an agent trained with several seeds, 'xN runs') shows the interquartile mean over its "
+    "training runs [95 % stratified-bootstrap interval] (Agarwal et al., NeurIPS 2021), "
+    "each run scored on every seed, and is ranked by that IQM"
+)
 
 
 # ---------------------------------------------------------------------------- numbers
@@ -83,17 +88,24 @@ def fmt(x: float | None, digits: int = 4) -> str:
 
 
 def fmt_ci(mean: float, ci: tuple[float, float] | None, percent: bool = False) -> str:
-    """``mean ± half-width`` of a symmetric t interval (half-width to 2 digits)."""
+    """``mean [lo, hi]``: the value with its interval (bounds to 3 digits)."""
     scale = 100.0 if percent else 1.0
     unit = " %" if percent else ""
     if ci is None:
         return fmt(mean * scale) + unit
-    half = 0.5 * (ci[1] - ci[0]) * scale
-    return f"{fmt(mean * scale)} ± {fmt(half, 2)}{unit}"
+    return f"{fmt(mean * scale)} [{fmt(ci[0] * scale, 3)}, {fmt(ci[1] * scale, 3)}]{unit}"
 
 
-def _cell(s: Summary, metric: str) -> str:
+def _cell(board: Leaderboard, s: Summary, metric: str) -> str:
+    fam = board.family(s.agent, s.scenario)
+    if fam is not None:
+        return fmt_ci(fam["iqm"][metric], fam["iqm_ci95"][metric], percent=metric == "saturation")
     return fmt_ci(s.means[metric], s.ci95[metric], percent=metric == "saturation")
+
+
+def _agent_label(board: Leaderboard, s: Summary) -> str:
+    fam = board.family(s.agent, s.scenario)
+    return s.agent if fam is None else f"{s.agent} x{fam['runs']} runs"
 
 
 # ---------------------------------------------------------------------------- tables
@@ -124,8 +136,8 @@ def scenario_table(board: Leaderboard, scenario: str) -> str:
         rows.append(
             [
                 str(rank),
-                s.agent,
-                *(_cell(s, m) for m, _ in COLUMNS),
+                _agent_label(board, s),
+                *(_cell(board, s, m) for m, _ in COLUMNS),
                 f"{s.early_terminations}/{s.episodes}",
             ]
         )
@@ -147,7 +159,7 @@ def paper_table(board: Leaderboard, scenario: Any) -> str | None:
     for agent, fig in figures.items():
         row = [f"{PAPER_CONTROLLER_NAMES.get(agent, agent)} ({agent})"]
         for m in metrics:
-            row.append(_cell(ours[agent], m) if agent in ours else "not scored")
+            row.append(_cell(board, ours[agent], m) if agent in ours else "not scored")
             row.append(fmt(fig.get(m)))
         rows.append(row)
     text = markdown_table(header, rows)
@@ -187,7 +199,7 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
     out.append(
         f"Suite `{board.suite}`: {names}; seeds {seeds_text(board.seeds)} "
         f"({len(board.seeds)} episodes per agent and scenario). Agents {RANKING}. "
-        "Each cell is the mean over seeds ± the half-width of its 95 % t interval."
+        f"{INTERVALS}."
     )
     for sc in board.scenarios:
         out += ["", f"## {sc.label}" if not terminal else f"Scenario {sc.label}", ""]
@@ -216,13 +228,28 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
 
 
 # ---------------------------------------------------------------------- data files
-def json_document(board: Leaderboard) -> dict:
-    """The JSON document: suite, seeds, scenarios and one row per agent and scenario."""
+def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
+    """The JSON document: suite, seeds, scenarios and one row per agent and scenario.
+
+    A row holds each metric's mean and interval, every episode's figures (``per_episode``)
+    and, for a family, ``runs``, ``<metric>_iqm``, ``<metric>_iqm_ci95`` and ``per_run``.
+    ``provenance`` (the command's, see :func:`provenance`) goes under ``run``, which like
+    the timing keys is left out when two runs are compared.
+    """
     rows = []
     for sc in board.scenarios:
         for rank, s in enumerate(board.ranked(sc.name), start=1):
             row = s.row()
             row["rank"] = rank
+            row["per_episode"] = [e.as_dict() for e in s.per_episode]
+            fam = board.family(s.agent, s.scenario)
+            if fam is not None:
+                row["runs"] = fam["runs"]
+                for m in METRICS:
+                    row[f"{m}_iqm"] = fam["iqm"][m]
+                    ci = fam["iqm_ci95"][m]
+                    row[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
+                row["per_run"] = fam["per_run"]
             rows.append(row)
     return _round(
         {
@@ -230,11 +257,17 @@ def json_document(board: Leaderboard) -> dict:
             "suite": board.suite,
             "seeds": list(board.seeds),
             "ranking": RANKING,
-            "timing_keys": [k for m in TIMING_METRICS for k in (m, f"{m}_ci95")],
+            "intervals": INTERVALS,
+            "units": dict(UNITS),
+            "timing_keys": [
+                k for m in TIMING_METRICS for k in (m, f"{m}_ci95", f"{m}_iqm", f"{m}_iqm_ci95")
+            ],
+            "volatile_keys": ["run", "timing_keys"],
             "scenarios": [
                 {
                     "name": sc.name,
                     "version": sc.version,
+                    "kwargs_hash": sc.kwargs_hash,
                     "description": sc.description,
                     "env_kwargs": sc.env_kwargs,
                     "paper_tables": sc.paper_tables or None,
@@ -246,20 +279,58 @@ def json_document(board: Leaderboard) -> dict:
             "agents": {name: dict(info) for name, info in board.agent_info.items()},
             "not_scored": dict(board.not_scored),
             "failures": list(board.failures),
+            "run": dict(provenance or {}),
         }
     )
 
 
+def provenance(argv: list[str] | None = None, wall_s: float | None = None) -> dict:
+    """What made a result: rov-gym's version, the git commit of its source (when it runs
+    from a checkout), the time, the command line and the wall time."""
+    import subprocess
+    import time as _time
+
+    import rov_gym
+
+    commit = None
+    root = Path(rov_gym.__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5, check=False)  # fmt: skip
+        if out.returncode == 0:
+            commit = out.stdout.strip()
+            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                    "--untracked-files=no"], capture_output=True, text=True,
+                                   timeout=5, check=False)  # fmt: skip
+            if dirty.stdout.strip():
+                commit += "+modified"
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {
+        "rov_gym": rov_gym.__version__,
+        "commit": commit,
+        "created": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "command": list(sys.argv if argv is None else argv),
+        "wall_s": wall_s,
+    }
+
+
 def csv_text(board: Leaderboard) -> str:
-    """One CSV line per agent and scenario: each metric's mean and its interval bounds."""
+    """One CSV line per agent and scenario: each metric's mean and its interval bounds.
+
+    Headers carry the unit in brackets (``mse_z [m^2]``); ``saturation`` is a fraction of
+    the steps (the Markdown table shows it in percent).
+    """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    head = ["scenario", "scenario_version", "rank", "agent", "episodes", "early_terminations"]
+    keys = ["scenario", "scenario_version", "rank", "agent", "episodes", "early_terminations"]
+    head = list(keys)
     for m in METRICS:
-        head += [m, f"{m}_ci95_lo", f"{m}_ci95_hi"]
+        u = f" [{UNITS[m]}]"
+        head += [m + u, f"{m}_ci95_lo{u}", f"{m}_ci95_hi{u}"]
     w.writerow(head)
     for row in json_document(board)["rows"]:
-        line = [row[k] for k in head[:6]]
+        line = [row[k] for k in keys]
         for m in METRICS:
             ci = row[f"{m}_ci95"]
             line += [row[m], *(ci if ci is not None else ["", ""])]
@@ -267,9 +338,9 @@ def csv_text(board: Leaderboard) -> str:
     return buf.getvalue()
 
 
-def write_json(path: str | os.PathLike, board: Leaderboard) -> None:
+def write_json(path: str | os.PathLike, board: Leaderboard, provenance: dict | None = None) -> None:
     """``leaderboard.json``, atomically."""
-    doc = json_document(board)
+    doc = json_document(board, provenance)
 
     def dump(f: IO) -> None:
         json.dump(doc, f, indent=2, ensure_ascii=False, allow_nan=False)
@@ -279,9 +350,16 @@ def write_json(path: str | os.PathLike, board: Leaderboard) -> None:
 
 
 def write_outputs(
-    board: Leaderboard, out_dir: str | os.PathLike, formats: tuple = FORMATS
+    board: Leaderboard,
+    out_dir: str | os.PathLike,
+    formats: tuple = FORMATS,
+    provenance: dict | None = None,
 ) -> list[Path]:
-    """Write the chosen formats into ``out_dir``; returns the files written."""
+    """Write the chosen formats into ``out_dir``; returns the files written.
+
+    ``rov-leaderboard`` passes the temporary sibling of its ``--out`` folder
+    (:func:`rov_gym.outputs.staged_output`), which then replaces the folder whole.
+    """
     out = Path(out_dir)
     written = []
     if "md" in formats:
@@ -291,7 +369,7 @@ def write_outputs(
         atomic_write_text(out / "leaderboard.csv", csv_text(board))
         written.append(out / "leaderboard.csv")
     if "json" in formats:
-        write_json(out / "leaderboard.json", board)
+        write_json(out / "leaderboard.json", board, provenance)
         written.append(out / "leaderboard.json")
     if "plots" in formats:
         try:

@@ -99,19 +99,32 @@ def record_episode(
     """
     if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 0):
         raise ValueError(f"max_steps must be None or an integer >= 0, got {max_steps!r}")
-    obs, _ = env.reset(seed=seed)
-    if hasattr(agent, "reset"):
-        agent.reset()
-    snapshots = [Snapshot.from_env(env)]
-    state, start, steps = None, True, 0
-    while max_steps is None or steps < max_steps:
-        action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        snapshots.append(Snapshot.from_env(env, info))
-        start, steps = False, steps + 1
-        if terminated or truncated:
-            break
-    return snapshots
+    if max_steps is not None:  # a part of an episode: the env stops early
+        from gymnasium.wrappers import TimeLimit
+
+        env = TimeLimit(env, max(1, max_steps)) if max_steps else env
+    if max_steps == 0:
+        env.reset(seed=seed)
+        return [Snapshot.from_env(env)]
+    from rov_gym.rollout import run_episode
+
+    if not hasattr(agent, "reset"):
+        agent = _Resettable(agent)
+    record = run_episode(agent, env, seed, snapshot=Snapshot.from_env)
+    return record.snapshots
+
+
+class _Resettable:
+    """An agent without ``reset`` (``record_episode`` accepts any ``predict``)."""
+
+    def __init__(self, agent: Any) -> None:
+        self.agent = agent
+
+    def reset(self) -> None:
+        pass
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:
+        return self.agent.predict(*args, **kwargs)
 
 
 def render_episode(

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym import kernel
+from rov_gym import kernel, obs
 from rov_gym.errors import ParameterError, check_array, check_int, check_range
 from rov_gym.sensors import SensorParams, fused_depth_range, measurable_depth
 from rov_gym.trajectory import LSPB
@@ -79,7 +79,11 @@ def _check_current(current: Any) -> dict | None:
         "current.gauss_markov_time", current.get("gauss_markov_time", 60.0), low=0.0,
         low_inclusive=False, high=1e6, unit="s",
     )  # fmt: skip
-    return {"velocity": tuple(velocity.tolist()), "gauss_markov_std": std, "gauss_markov_time": time}
+    return {
+        "velocity": tuple(velocity.tolist()),
+        "gauss_markov_std": std,
+        "gauss_markov_time": time,
+    }
 
 
 def _check_random_dive(option: Any, trajectory: LSPB) -> dict | None:
@@ -115,7 +119,9 @@ def _check_random_dive(option: Any, trajectory: LSPB) -> dict | None:
             lo, hi = check_array(f"random_dive.{key}", option[key], (2,), low=lo_b, high=hi_b,
                                  unit=unit)  # fmt: skip
             if lo > hi:
-                raise ParameterError(f"random_dive.{key} must be [lo, hi] with lo <= hi, got {option[key]!r}")
+                raise ParameterError(
+                    f"random_dive.{key} must be [lo, hi] with lo <= hi, got {option[key]!r}"
+                )
         else:
             lo = hi = fixed[key]
         out[key] = (float(lo), float(hi))
@@ -299,7 +305,7 @@ class TaskConfig:
         active = ACTION_MODES[self.action_mode]
         put(self, "active", active)
         put(self, "n_act", len(active))
-        put(self, "n_obs", 10 + len(active) + self.preview_steps + 1)
+        put(self, "n_obs", obs.size(len(active), self.preview_steps))
         times = self.control_period * np.arange(n_steps + self.preview_steps + 1)
         times.setflags(write=False)
         put(self, "times", times)
@@ -321,8 +327,8 @@ class TaskConfig:
             + [self.pool_depth] * (self.preview_steps + 1)
         )
         low = -high
-        low[0] = z_lo
-        low[10 + self.n_act :] = 0.0
+        low[obs.DEPTH] = z_lo
+        low[obs.preview(self.n_act)] = 0.0
         for arr in (low, high):
             arr.setflags(write=False)
         put(self, "observation_low", low)

@@ -175,3 +175,19 @@ def kinetic_energy(params: VehicleParams, nu: np.ndarray) -> float:
     """1/2 nu^T M nu (J), rigid body plus added mass."""
     nu = np.asarray(nu, dtype=float)
     return 0.5 * float(nu @ params.mass_matrix @ nu)
+
+
+def hover_trim(params: VehicleParams, thrusters: tuple[int, ...] = (2, 3)) -> np.ndarray:
+    """Thrusts T1..T4 (N) that hold the level vehicle at rest: ``tau_0 = g(eta_0)`` (eq. 3 at rest).
+
+    Only ``thrusters`` (default T3, T4) are used; they cancel the net buoyancy ``B - W``
+    in heave and leave no pitch moment (least squares over the heave and pitch rows of
+    the thrust map L). The paper's ``u = tau - tau0`` is the deviation from this trim.
+    """
+    g = restoring_forces(params, np.zeros(6))
+    lmap = np.asarray(params.thrust_map)[:, list(thrusters)]
+    rows = [2, 4]  # heave Z and pitch M
+    sol = np.linalg.lstsq(lmap[rows], g[rows], rcond=None)[0]
+    out = np.zeros(4)
+    out[list(thrusters)] = sol
+    return out

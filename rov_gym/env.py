@@ -366,14 +366,20 @@ class PoseiBoTDepthEnv(gym.Env):
             self._renderer = None
 
 
-def make(**kwargs: Any) -> gym.Env:
+def make(scenario: str | None = None, **kwargs: Any) -> gym.Env:
     """The entry point of ``gym.make("PoseiBoT-Depth-v0", **kwargs)``.
 
-    Returns the env in a ``TimeLimit`` of its own episode length
+    ``scenario`` names one of :data:`rov_gym.scenarios.SCENARIOS`; the other keyword
+    arguments are merged over its arguments (mappings key by key). Returns the env in a
+    ``TimeLimit`` of its own episode length
     (``round(episode_duration / control_period)`` steps), so that ``env.spec.max_episode_steps``
     agrees with the episode whatever ``episode_duration`` and ``control_period`` are:
     the env's own truncation and the ``TimeLimit``'s fall on the same step.
     (``gym.make(..., max_episode_steps=N)`` adds a second, shorter limit on top.)
     """
+    if scenario is not None:
+        from rov_gym.scenarios import scenario_kwargs
+
+        kwargs = scenario_kwargs(scenario, **kwargs)
     env = PoseiBoTDepthEnv(**kwargs)
     return gym.wrappers.TimeLimit(env, env.config.n_steps)

@@ -60,8 +60,7 @@ def check_range(
     interval = _interval(low, high, low_inclusive, high_inclusive)
     if not _is_real(value):
         raise ParameterError(
-            f"{name} must be a number in {interval}{suffix}, got {value!r} "
-            f"({type(value).__name__})"
+            f"{name} must be a number in {interval}{suffix}, got {value!r} ({type(value).__name__})"
         )
     v = float(value)
     bad = v != v  # NaN
@@ -120,8 +119,7 @@ def check_array(
         raise ParameterError(f"{name} must be finite, got {value!r}")
     if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
         raise ParameterError(
-            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, "
-            f"got {value!r}"
+            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, got {value!r}"
         )
     return arr
 

@@ -810,9 +810,7 @@ class Renderer:
         if self._headless:
             return
         if self._window is None:
-            fps = self.env.metadata.get("render_fps") or round(
-                1.0 / self.env.config.control_period
-            )
+            fps = self.env.metadata.get("render_fps") or round(1.0 / self.env.config.control_period)
             self._window = _Window.open(frame, float(fps))
             if self._window is None:
                 self._headless = True

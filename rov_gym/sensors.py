@@ -119,7 +119,9 @@ class SensorParams:
         ):
             check_range(name, getattr(self, name), low=0.0, high=high)
         check_range("max_depth", self.max_depth, low=0.0, low_inclusive=False, high=1e4, unit="m")
-        check_range("depth_resolution", self.depth_resolution, low=0.0, high=self.max_depth, unit="m")
+        check_range(
+            "depth_resolution", self.depth_resolution, low=0.0, high=self.max_depth, unit="m"
+        )
         check_range(
             "depth_bias", self.depth_bias, low=-self.max_depth, high=self.max_depth, unit="m"
         )

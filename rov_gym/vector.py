@@ -83,6 +83,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     parallel:
         Step the sub-envs on numba's threads; ``None`` (default): from
         :data:`rov_gym.simulation.PARALLEL_MIN` sub-envs on. The numbers do not change.
+    scenario:
+        A scenario of :mod:`rov_gym.scenarios`; ``kwargs`` are merged over its arguments.
     **kwargs:
         Every keyword argument of :class:`~rov_gym.env.PoseiBoTDepthEnv`
         (``render_mode`` included), validated as it validates them.
@@ -113,6 +115,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         max_episode_steps: int | None = None,
         parallel: bool | None = None,
         render_mode: str | None = None,
+        scenario: str | None = None,
         **kwargs: Any,
     ) -> None:
         if (
@@ -144,6 +147,10 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
+        if scenario is not None:
+            from rov_gym.scenarios import scenario_kwargs
+
+            kwargs = scenario_kwargs(scenario, **kwargs)
         self._kwargs = dict(kwargs)
         self.config = config = TaskConfig.from_kwargs(**kwargs)
         n = self.num_envs = int(num_envs)
@@ -454,4 +461,3 @@ class _SubEnvView:
         if name.startswith("_"):
             raise AttributeError(name)
         return getattr(self.config, name)
-

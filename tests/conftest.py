@@ -30,9 +30,7 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
         from rov_gym.scenarios import SCENARIOS
 
         names = list(SCENARIOS) if metafunc.config.getoption("--all-scenarios") else ["paper"]
-        metafunc.parametrize(
-            "scenario_kwargs", [SCENARIOS[n].env_kwargs for n in names], ids=names
-        )
+        metafunc.parametrize("scenario_kwargs", [SCENARIOS[n].env_kwargs for n in names], ids=names)
 
 
 def rk4_period(

@@ -7,10 +7,10 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-from rov_gym.baselines import AGENT_NAMES, Agent, make_agent
-from rov_gym.baselines.paper_protocol import run_episode
 
 import rov_gym  # noqa: F401
+from rov_gym.baselines import AGENT_NAMES, Agent, make_agent
+from rov_gym.baselines.paper_protocol import run_episode
 
 SET_POINT = {"start_depth": 2.0, "end_depth": 2.0, "start_time": 0.0, "duration": 10.0,
              "blend_time": 5.0}  # fmt: skip
@@ -25,12 +25,12 @@ def _fast(name: str) -> dict:
 
 def test_make_agent_names_and_errors() -> None:
     env = gym.make("PoseiBoT-Depth-v0")
-    assert AGENT_NAMES == ("pd", "mpc", "mpc-pd", "penalty-mpc")
+    assert AGENT_NAMES[:4] == ("pd", "mpc", "mpc-pd", "penalty-mpc")  # the paper's, first
     for name in AGENT_NAMES:
         agent = make_agent(name, env)
         assert isinstance(agent, Agent)
         assert {"solves", "failures", "fallbacks", "solve_time_median"} <= set(agent.stats)
-    with pytest.raises(ValueError, match="known: pd, mpc, mpc-pd, penalty-mpc"):
+    with pytest.raises(ValueError, match="known: pd, mpc, mpc-pd, penalty-mpc"):  # and the rest
         make_agent("lqr", env)
     with pytest.raises(TypeError, match="unrecognized keywords"):
         make_agent("pd", env, kq=1.0)
@@ -186,7 +186,7 @@ def test_stable_baselines3_evaluate_policy_scores_an_agent() -> None:
     env = Monitor(gym.make("PoseiBoT-Depth-v0", episode_duration=5.0, **kwargs))
     mean, _ = evaluate_policy(make_agent("mpc", env, solver="daqp"), env, n_eval_episodes=1)
     ours = run_episode(make_agent("mpc", env, solver="daqp"), env, seed=0)  # noise-free: any seed
-    assert mean == pytest.approx(-ours.cost * len(ours.time), rel=1e-6)  # Monitor rounds
+    assert mean == pytest.approx(ours.rewards.sum(), rel=1e-6)  # Monitor rounds
 
 
 def _moves(agent, env, steps: int = 80) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from rov_gym.baselines.linearize import (
     depth_pitch_model,
     discretize,
@@ -15,7 +16,6 @@ from rov_gym.baselines.linearize import (
     trim_thrust,
     with_thruster_lag,
 )
-
 from rov_gym.dynamics import state_derivative
 from rov_gym.vehicle import DEFAULT_VEHICLE
 

@@ -7,8 +7,9 @@ import math
 import time
 
 import gymnasium as gym
-import numpy as np
 import pytest
+
+import rov_gym  # noqa: F401
 from rov_gym.baselines import make_agent
 from rov_gym.baselines.paper_protocol import (
     HEAVE_MASS,
@@ -20,12 +21,8 @@ from rov_gym.baselines.paper_protocol import (
     calibrate,
     evaluate,
     pooled,
-    vertical_thrust_rms,
 )
 from rov_gym.baselines.reproduce import main, write_json_atomic
-
-import rov_gym  # noqa: F401
-from rov_gym.vehicle import DEFAULT_VEHICLE
 
 
 def test_paper_env_kwargs_are_plain_json_and_make_the_env() -> None:
@@ -50,22 +47,14 @@ def test_our_pd_row_reproduces_the_papers_within_15_percent() -> None:
         assert row[key] == pytest.approx(PAPER_TABLES["PD"][key], rel=0.15), key
 
 
-def test_vertical_thrust_rms_is_about_trim() -> None:
-    trim = np.array([0.0, 0.0, 2.140, 2.164])
-    held = np.zeros((10, 4))
-    held[:, 2:] = [2.1401, 2.1642]  # a vehicle hovering at trim spends no control effort
-    assert vertical_thrust_rms(held) < 1e-3
-    assert vertical_thrust_rms(held, relative_to="zero") == pytest.approx(
-        np.sqrt(np.mean(np.square(trim[2:]))), rel=1e-3
-    )
-    step = held.copy()
-    step[:, 2] += 3.0
-    step[:, 3] -= 4.0
-    assert vertical_thrust_rms(step, DEFAULT_VEHICLE) == pytest.approx(np.sqrt(12.5), rel=1e-3)
-    with pytest.raises(ValueError, match=r"shape \(n_steps >= 1, 4\)"):
-        vertical_thrust_rms(np.zeros((5, 2)))
-    with pytest.raises(ValueError, match="relative_to"):
-        vertical_thrust_rms(held, relative_to="mean")
+def test_protocol_figures_are_the_leaderboards() -> None:
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    [ep] = evaluate("pd", PAPER_ENV_KWARGS, [4])
+    env = gym.make("PoseiBoT-Depth-v0", **PAPER_ENV_KWARGS)
+    m = episode_metrics(run_episode(make_agent("pd", env), env, 4), env.unwrapped.config)
+    assert (ep.mse_z, ep.rms_t3_t4, ep.cost) == (m.mse_z, m.rms_trim, m.cost)
 
 
 def test_write_json_atomic_replaces_whole_files(tmp_path) -> None:
@@ -79,12 +68,21 @@ def test_write_json_atomic_replaces_whole_files(tmp_path) -> None:
     assert json.loads(path.read_text()) == {"b": [1.5, 2]}  # a failed write leaves the old file
 
 
-def test_reproduce_refuses_bad_arguments(capsys) -> None:
-    with pytest.raises(SystemExit):
-        main(["--seeds", "0"])
-    with pytest.raises(SystemExit):
-        main(["--solver", "nope"])
+def test_reproduce_refuses_bad_arguments(capsys, tmp_path) -> None:
+    assert main(["--episodes", "0"]) == 2
+    assert main(["--solver", "nope"]) == 2
     assert "--solver must be one of" in capsys.readouterr().err
+    (tmp_path / "mine.txt").write_text("not a run")
+    assert main(["--out", str(tmp_path)]) == 2  # a folder that is not a run: never touched
+    assert "not empty" in capsys.readouterr().err
+    assert (tmp_path / "mine.txt").read_text() == "not a run"
+
+
+def test_reproduce_writes_nothing_without_out(tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["--episodes", "1", "--tune-seeds", "1", "--no-plots"]) == 0
+    assert list(tmp_path.iterdir()) == []  # no docs/figures created where it runs
+    assert "no files written" in capsys.readouterr().out
 
 
 @pytest.mark.slow
@@ -99,7 +97,8 @@ def test_calibration_rederives_the_constants() -> None:
 @pytest.mark.slow
 def test_reproduce_runs_both_protocols_within_three_minutes(tmp_path) -> None:
     start = time.perf_counter()
-    assert main(["--out", str(tmp_path)]) == 0
+    assert main(["--out", str(tmp_path / "run")]) == 0
+    tmp_path = tmp_path / "run"
     assert time.perf_counter() - start < 180.0
     data = json.loads((tmp_path / "reproduce.json").read_text())
     assert len(data["evaluation_seeds"]) >= 10

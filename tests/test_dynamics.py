@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import rk4_period
 
 from rov_gym import dynamics
 from rov_gym.vehicle import VehicleParams
-from conftest import rk4_period
 
 NOMINAL = VehicleParams()
 

@@ -5,9 +5,13 @@ from __future__ import annotations
 import json
 
 import pytest
-from rov_gym.eval.cli import EXIT_USAGE, main, parse_seeds
-from rov_gym.eval.runner import BUILTIN_AGENTS, UnknownAgentError, resolve_agents
-from rov_gym.eval.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
+
+from rov_gym.cli_args import EXIT_USAGE, UsageError, parse_seeds
+from rov_gym.eval.cli import main
+from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
+
+BUILTIN_AGENTS = builtin_agents()
 
 
 def test_unknown_agent_lists_the_known_ones(capsys):
@@ -34,18 +38,27 @@ def test_unknown_scenario_lists_the_known_ones(capsys):
 
 @pytest.mark.parametrize(
     "text, seeds",
-    [("3", [0, 1, 2]), ("4,9,2", [4, 9, 2]), ("7,", [7]), ("5:8", [5, 6, 7])],
+    [("7", [7]), ("0-4", [0, 1, 2, 3, 4]), ("4,9,2", [4, 9, 2]), ("0-2,9", [0, 1, 2, 9])],
 )
-def test_parse_seeds(text, seeds):
+def test_parse_seeds_is_one_syntax(text, seeds):
+    # a bare number is that seed (it once meant "seeds 0..N-1"): a count is --episodes N
     assert parse_seeds(text) == seeds
 
 
-@pytest.mark.parametrize("text", ["0", "-2", "a", "1,1", "3:3", "-1,2"])
+@pytest.mark.parametrize("text", ["-2", "a", "1,1", "3-1", "-1,2", "7,", "", "2-"])
 def test_bad_seeds_are_refused(text, capsys):
-    with pytest.raises(ValueError, match="--seeds"):
+    with pytest.raises(UsageError, match="--seeds"):
         parse_seeds(text)
     assert main([f"--seeds={text}", "--no-progress"]) == EXIT_USAGE
     assert "--seeds" in capsys.readouterr().err
+
+
+def test_episodes_counts_the_seeds(tmp_path, capsys):
+    rc = main(["--agents", "pd", "--scenarios", "paper", "--episodes", "2", "--no-progress",
+               "--out", str(tmp_path / "out"), "--format", "json"])  # fmt: skip
+    doc = json.loads((tmp_path / "out" / "leaderboard.json").read_text())
+    assert rc == 0 and doc["seeds"] == [0, 1]
+    assert main(["--episodes", "0", "--no-progress"]) == EXIT_USAGE
 
 
 def test_bad_format_and_workers(capsys):
@@ -83,20 +96,27 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
             "--scenarios",
             "paper",
             "--seeds",
-            "2",
+            "0,1",
             "--no-progress",
             "--out",
-            str(tmp_path),
+            str(tmp_path / "board"),
             "--format",
             "md,json",
         ]
     )
+    tmp_path = tmp_path / "board"
     out = capsys.readouterr().out
     assert rc == 0
     assert "Suite `paper`" in out and "Tables II and III" in out
     doc = json.loads((tmp_path / "leaderboard.json").read_text("utf-8"))
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["leaderboard.json", "leaderboard.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        ".rov-gym-run.json",
+        "leaderboard.json",
+        "leaderboard.md",
+    ]
+    assert doc["run"]["command"][0] == "rov-leaderboard" and doc["run"]["rov_gym"]
+    assert [e["seed"] for e in doc["rows"][0]["per_episode"]] == [0, 1]
 
 
 def test_paper_scenario_is_the_paper_protocol():
@@ -129,10 +149,13 @@ def test_each_robustness_scenario_changes_what_it_says():
     # every scenario keeps the paper's reference
     for env in (noisy, current, mismatch, randomized):
         assert env.trajectory == paper.trajectory
+    unseen = get_scenario("unseen-dive").make_env()
+    assert unseen.trajectory.end_depth < unseen.trajectory.start_depth  # an ascent
+    assert unseen.plant == paper.plant and unseen.sensor == paper.sensor
 
 
 def test_trained_on_names_the_scenario():
-    from rov_gym.eval.runner import trained_on
+    from rov_gym.eval.specs import trained_on
 
     assert trained_on(json.loads(json.dumps(get_scenario("randomized").env_kwargs))) == (
         "randomized v1"
@@ -142,17 +165,76 @@ def test_trained_on_names_the_scenario():
     assert trained_on(None) is None
 
 
-def test_extra_shipped_agents_are_built_in(tmp_path, monkeypatch):
-    import rov_gym.eval.runner as runner
+def test_extra_shipped_agents_and_families_are_built_in(tmp_path, monkeypatch):
+    import rov_gym.eval.specs as specs
 
     for name in ("ppo", "ppo-randomized", "td3.new", "Notes"):
         (tmp_path / name).mkdir()
         (tmp_path / name / "metadata.json").write_text("{}")
+    for seed in (1, 0):
+        (tmp_path / "sac-family" / f"seed_{seed}").mkdir(parents=True)
+        (tmp_path / "sac-family" / f"seed_{seed}" / "metadata.json").write_text("{}")
     (tmp_path / "empty").mkdir()
-    monkeypatch.setattr(runner, "SHIPPED_DIR", tmp_path)
-    assert runner.builtin_agents() == BUILTIN_AGENTS + ("ppo-randomized",)
+    monkeypatch.setattr(specs, "SHIPPED_DIR", tmp_path)
+    classical = specs.classical_agents()
+    assert specs.builtin_agents() == classical + ("ppo", "sac", "td3", "ppo-randomized",
+                                                  "sac-family")  # fmt: skip
     [spec] = resolve_agents(["ppo-randomized"])
     assert spec.kind == "dir" and spec.path == str(tmp_path / "ppo-randomized")
+    [fam] = resolve_agents(["sac-family"])
+    assert fam.kind == "family" and [r.path for r in fam.runs()] == [
+        str(tmp_path / "sac-family" / "seed_0"),
+        str(tmp_path / "sac-family" / "seed_1"),
+    ]
+
+
+def test_an_sb3_zip_is_refused_with_the_way_to_convert_it(tmp_path, capsys):
+    z = tmp_path / "sb3_model.zip"
+    z.write_bytes(b"PK")
+    assert main(["--agents", str(z), "--no-progress"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "pickled" in err and "export_sb3" in err
+
+
+def test_output_folders_are_checked_before_any_episode(tmp_path, capsys, monkeypatch):
+    import rov_gym.eval.runner as runner
+
+    def never(*args, **kwargs):
+        raise AssertionError("episodes ran before the output check")
+
+    monkeypatch.setattr(runner, "run_leaderboard", never)
+    (tmp_path / "file").write_text("x")
+    assert main(["--out", str(tmp_path / "file"), "--no-progress"]) == EXIT_USAGE
+    assert "is a file" in capsys.readouterr().err
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert main(["--out", str(other), "--no-progress"]) == EXIT_USAGE
+    assert "not empty" in capsys.readouterr().err and (other / "notes.txt").exists()
+    assert main(["--format", "csv", "--no-progress"]) == EXIT_USAGE  # csv to nowhere
+    assert "--out" in capsys.readouterr().err
+
+
+def test_a_previous_run_is_replaced_whole_only_with_force(tmp_path, capsys):
+    out = tmp_path / "board"
+    args = ["--agents", "pd", "--scenarios", "paper", "--seeds", "0", "--no-progress"]
+    assert main([*args, "--out", str(out)]) == 0
+    (out / "depth_old.png").write_bytes(b"an earlier run's plot")
+    assert main([*args, "--out", str(out)]) == EXIT_USAGE
+    assert "--force" in capsys.readouterr().err
+    assert main([*args, "--out", str(out), "--format", "md", "--force"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "leaderboard.md"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".board.tmp")]
+
+
+def test_a_killed_runs_temporary_folder_is_removed_on_the_next_start(tmp_path):
+    from rov_gym.outputs import check_output_dir
+
+    stale = tmp_path / ".board.tmp-999999999"  # no such process
+    stale.mkdir()
+    (stale / "leaderboard.md").write_text("half")
+    check_output_dir(tmp_path / "board")
+    assert not stale.exists()
 
 
 # ------------------------------------------------------------------------ --batched
@@ -160,14 +242,26 @@ def _board(tmp_path, name: str, *args: str) -> dict:
     out = tmp_path / name
     assert main([*args, "--no-progress", "--format", "json", "--out", str(out)]) == 0
     doc = json.loads((out / "leaderboard.json").read_text("utf-8"))
+    doc.pop("run")  # provenance: the command line and the clock
     for row in doc["rows"]:
         for key in [k for k in row if k.startswith("step_us")]:
             row.pop(key)  # timing: the batch's predict time, divided among its episodes
+        for ep in row["per_episode"]:
+            ep.pop("step_us")
     return doc
 
 
 def test_batched_json_equals_the_per_episode_json_for_classical_agents(tmp_path, capsys):
-    args = ("--agents", "pd,mpc-pd", "--scenarios", "paper,pool", "--seeds", "3", "--workers", "1")
+    args = (
+        "--agents",
+        "pd,mpc-pd",
+        "--scenarios",
+        "paper,pool",
+        "--episodes",
+        "3",
+        "--workers",
+        "1",
+    )
     alone = _board(tmp_path, "alone", *args)
     batched = _board(tmp_path, "batched", *args, "--batched")
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in alone["rows"]] == [
@@ -180,7 +274,7 @@ def test_batched_json_equals_the_per_episode_json_for_classical_agents(tmp_path,
 
 
 def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, capsys):
-    args = ("--agents", "ppo", "--scenarios", "paper", "--seeds", "3", "--workers", "1")
+    args = ("--agents", "ppo", "--scenarios", "paper", "--episodes", "3", "--workers", "1")
     alone = _board(tmp_path, "alone", *args)
     batched = _board(tmp_path, "batched", *args, "--batched")
     [a], [b] = alone.pop("rows"), batched.pop("rows")
@@ -190,6 +284,10 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
         if isinstance(value, float):
             # the batched forward pass rounds differently, and the closed loop carries it on
             assert b[key] == pytest.approx(value, rel=1e-5), key
+        elif key == "per_episode":
+            for ea, eb in zip(value, b[key], strict=True):
+                assert {k: pytest.approx(v, rel=1e-5) if isinstance(v, float) else v
+                        for k, v in ea.items()} == eb  # fmt: skip
         elif isinstance(value, list):
             assert b[key] == pytest.approx(value, rel=1e-5), key
         else:
@@ -197,7 +295,7 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
 
 
 def test_batched_json_does_not_depend_on_the_workers(tmp_path, capsys):
-    args = ("--agents", "pd,ppo", "--scenarios", "pool", "--seeds", "2", "--batched")
+    args = ("--agents", "pd,ppo", "--scenarios", "pool", "--episodes", "2", "--batched")
     one = _board(tmp_path, "one", *args, "--workers", "1")
     two = _board(tmp_path, "two", *args, "--workers", "2")
     assert [r["agent"] for r in one["rows"]] == ["ppo", "pd"]

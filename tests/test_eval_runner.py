@@ -13,10 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from rov_gym.eval import report
-from rov_gym.eval.metrics import TIMING_METRICS
-from rov_gym.eval.runner import AgentSpec, resolve_agents, run_leaderboard
-from rov_gym.eval.scenarios import Scenario, get_scenario
+from rov_gym.eval.runner import run_leaderboard
+from rov_gym.eval.specs import AgentSpec, resolve_agents
+from rov_gym.metrics import TIMING_METRICS
+from rov_gym.scenarios import Scenario, get_scenario
 
 
 class DepthP:
@@ -67,11 +69,17 @@ def tiny(name: str = "paper") -> Scenario:
 
 
 def without_timing(doc: dict) -> dict:
+    """The document without what a clock or a run's provenance sets."""
     doc = json.loads(json.dumps(doc))
+    for key in doc.get("volatile_keys", []):
+        doc.pop(key, None)
     for row in doc["rows"]:
-        for m in TIMING_METRICS:
-            row.pop(m)
-            row.pop(f"{m}_ci95")
+        for key in [k for k in row if k.startswith(TIMING_METRICS)]:
+            row.pop(key)
+        for ep in row.get("per_episode", []):
+            ep.pop("step_us")
+        for run in row.get("per_run", []):
+            run.pop("step_us")
     return doc
 
 
@@ -115,13 +123,13 @@ def test_malformed_agent_directory_is_refused_and_the_rest_is_scored(tmp_path):
 
 
 def test_missing_shipped_agent_is_unavailable(monkeypatch, tmp_path):
-    import rov_gym.eval.runner as runner
+    import rov_gym.eval.specs as specs
 
     spec = AgentSpec("ppo", "dir", str(tmp_path / "no-such-agent"))
     board = run_leaderboard([spec, AGENTS[0]], [tiny()], [0], progress=False)
     assert board.not_scored["ppo"].startswith("unavailable: ")
     assert [s.agent for s in board.summaries] == ["soft"]
-    assert runner.SHIPPED_DIR.name == "agents"
+    assert specs.SHIPPED_DIR.name == "agents"
 
 
 def test_an_agent_that_fails_is_reported_and_the_rest_is_scored():
@@ -143,6 +151,7 @@ def test_rerun_gives_identical_files_apart_from_timing(tmp_path):
     assert without_timing(a) == without_timing(b)
     ca, cb = (list(csv.DictReader(io.StringIO((o / "leaderboard.csv").read_text()))) for o in outs)
     timing = {k for k in ca[0] if k.startswith("step_us")}
+    assert "mse_z [m^2]" in ca[0] and "saturation [fraction]" in ca[0]  # units in the header
     assert [{k: v for k, v in r.items() if k not in timing} for r in ca] == [
         {k: v for k, v in r.items() if k not in timing} for r in cb
     ]

@@ -14,8 +14,13 @@ PLANTS = {
     "offset centre of buoyancy": NOMINAL.replace(center_of_buoyancy=(0.01, -0.004, -0.02)),
     "mismatch": perturb(
         NOMINAL,
-        {"added_mass": 1.3, "damping": 0.7, "buoyancy": 1.01, "center_of_buoyancy": 1.5,
-         "thrust_gain": 0.8},
+        {
+            "added_mass": 1.3,
+            "damping": 0.7,
+            "buoyancy": 1.01,
+            "center_of_buoyancy": 1.5,
+            "thrust_gain": 0.8,
+        },
     ),  # fmt: skip
     "no damping": NOMINAL.replace(linear_damping=(0.0,) * 6, quadratic_damping=(0.0,) * 6),
 }

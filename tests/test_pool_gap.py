@@ -1,7 +1,7 @@
 """The pool-gap ablation builds the pool scenario up from the paper scenario."""
 
 from rov_gym.eval.pool_gap import score, stages
-from rov_gym.eval.scenarios import get_scenario
+from rov_gym.scenarios import get_scenario
 
 
 def test_stages_run_from_paper_to_pool():

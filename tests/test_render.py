@@ -26,6 +26,7 @@ from rov_gym.render import (
 
 pytest.importorskip("PIL", reason='rendering needs the "render" extra (Pillow)')
 from PIL import Image  # noqa: E402
+
 from rov_gym.eval.video import (  # noqa: E402
     PANEL_GAP,
     record_episode,

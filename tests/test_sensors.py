@@ -55,7 +55,9 @@ def test_quantisation_to_resolution():
 
 
 def test_median_fusion_rejects_one_corrupt_sensor():
-    fused, _ = read({**QUIET, "corrupt_rate": 0.5}, 1.0, uniforms=[0.9, 0.9, 0.7, 0.9, 0, 0, 0.98, 0])
+    fused, _ = read(
+        {**QUIET, "corrupt_rate": 0.5}, 1.0, uniforms=[0.9, 0.9, 0.7, 0.9, 0, 0, 0.98, 0]
+    )
     # sensor 2 reads 4.9 m (uniform 0.98 of the range) and is rejected
     assert fused == pytest.approx(1.0, abs=1e-6)
 

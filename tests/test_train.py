@@ -12,12 +12,11 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("safetensors")
 
+import rov_gym  # noqa: E402, F401
 from rov_gym.train import cli  # noqa: E402
 from rov_gym.train import hyperparams as hpmod  # noqa: E402
 from rov_gym.train.agent_io import load_agent  # noqa: E402
 from rov_gym.train.training import TrainConfig, run  # noqa: E402
-
-import rov_gym  # noqa: E402, F401
 
 ENV_ID = "PoseiBoT-Depth-v0"
 TINY = {
@@ -227,8 +226,8 @@ def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
     evaluations = json.loads((out / "evaluations.json").read_text())
     assert [r["timesteps"] for r in evaluations] == [96, 192]
     best = load_agent(out / "best")
-    by_step = {r["timesteps"]: r["mean_return"] for r in evaluations}
-    assert by_step[best.metadata["timesteps"]] == max(by_step.values())
+    by_step = {r["timesteps"]: r["cost"] for r in evaluations}
+    assert by_step[best.metadata["timesteps"]] == min(by_step.values())  # the lowest task cost
     assert best.metadata["training"]["run_timesteps"] == 192
     assert best.metadata["training"]["run_wall_time_s"] > 0
     assert json.loads((out / "checkpoints" / "latest.json").read_text())["num_timesteps"] == 192
@@ -237,7 +236,7 @@ def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
 
 
 def test_scenario_supplies_env_kwargs(tmp_path):
-    scenarios = pytest.importorskip("rov_gym.eval.scenarios")
+    scenarios = pytest.importorskip("rov_gym.scenarios")
     name = next(n for n in ("current", "noisy-sensor", "paper") if n in scenarios.SCENARIOS)
     args = cli.build_parser().parse_args(
         [

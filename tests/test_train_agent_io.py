@@ -14,9 +14,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 safetensors_torch = pytest.importorskip("safetensors.torch")
 
-from rov_gym.train.agent_io import AgentFormatError, load_agent, save_agent  # noqa: E402
-
 import rov_gym  # noqa: E402, F401
+from rov_gym.train.agent_io import AgentFormatError, load_agent, save_agent  # noqa: E402
 
 ENV_ID = "PoseiBoT-Depth-v0"
 
@@ -244,5 +243,5 @@ def test_shipped_ppo_tracks_depth_better_than_pd():
     seeds = (1000, 1001)
     ppo = score_agent(load_agent(SHIPPED / "ppo"), {}, seeds)
     pd = score_agent(baselines.make_agent("pd", gym.make(ENV_ID)), {}, seeds)
-    assert ppo["depth_mse"] < pd["depth_mse"]
+    assert ppo["mse_z"] < pd["mse_z"]
     assert ppo["terminations"] == 0

@@ -477,8 +477,26 @@ class LearnedAgent:
         action = np.clip(action, self.action_space.low, self.action_space.high)
         return action.astype(np.float32), state
 
+    def batched(self, n: int) -> _BatchedLearnedAgent:
+        """This agent acting on ``n`` episodes at once (one forward pass for the batch)."""
+        return _BatchedLearnedAgent(self, n)
+
     def __repr__(self) -> str:
         return f"LearnedAgent({self.metadata.get('algo')!r}, path={str(self.path)!r})"
+
+
+class _BatchedLearnedAgent:
+    """A learned agent on ``n`` episodes at once (``rov_gym.rollout.run_batch``'s shape)."""
+
+    def __init__(self, agent: LearnedAgent, n: int) -> None:
+        self.agent, self.n = agent, int(n)
+
+    def reset(self, mask: Any = None) -> None:
+        """The policy has no memory: nothing to clear."""
+
+    def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
+        """``(n, n_act)`` actions for ``(n, n_obs)`` observations."""
+        return self.agent.predict(observations, deterministic=True)[0]
 
 
 def _build_policy(algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> Any:

@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scenario",
         default=None,
-        help="take env kwargs from rov_gym.eval.scenarios (e.g. randomized)",
+        help="take env kwargs from rov_gym.scenarios (e.g. randomized)",
     )
     p.add_argument(
         "--hyperparams",
@@ -113,10 +113,10 @@ def _env_kwargs(args: argparse.Namespace) -> dict:
     kwargs: dict = {}
     if args.scenario is not None:
         try:
-            from rov_gym.eval.scenarios import get_scenario
+            from rov_gym.scenarios import get_scenario
         except ImportError as e:
             raise TrainingError(
-                f"--scenario needs rov_gym.eval.scenarios, which cannot be imported ({e})"
+                f"--scenario needs rov_gym.scenarios, which cannot be imported ({e})"
             ) from e
         try:
             kwargs.update(dict(get_scenario(args.scenario).env_kwargs))

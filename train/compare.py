@@ -1,9 +1,9 @@
 """Score trained agent directories against the PD baseline on the leaderboard's test seeds.
 
-``python -m rov_gym.train.compare eval/agents/ppo eval/agents/sac eval/agents/td3`` prints, for
-each agent and for PD (``rov_gym.baselines.make_agent("pd", env)``; MPC+PD too where it can be
-built), the depth MSE (m^2, true depth), pitch MSE (deg^2), RMS thrust of T3/T4 (N) and
-mean return over seeds 1000-1009, and with ``--json FILE`` writes them.
+``python -m rov_gym.train.compare eval/agents/ppo/seed_0 ...`` prints, for each agent and for
+PD (``rov_gym.baselines.make_agent("pd", env)``; MPC+PD too where it can be built), the
+leaderboard's figures (:mod:`rov_gym.metrics`: task cost, mse_z, mse_pitch, rms_t3, rms_t4)
+over seeds 1000-1009, and with ``--json FILE`` writes them.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from rov_gym.train.training import evaluate
 
 TEST_SEEDS = tuple(range(1000, 1010))
 ENV_ID = "PoseiBoT-Depth-v0"
-FIGURES = ("depth_mse", "pitch_mse", "thrust_rms", "mean_return", "terminations")
+FIGURES = ("cost", "mse_z", "mse_pitch", "rms_t3", "rms_t4", "terminations")
 
 
 def score_agent(agent, env_kwargs: dict, seeds: Sequence[int]) -> dict:
@@ -68,13 +68,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows.update(baseline_scores({}, seeds))
     print(f"seeds {seeds[0]}-{seeds[-1]}, {ENV_ID}")
     print(
-        "| agent | depth MSE (m^2) | pitch MSE (deg^2) | RMS T3/T4 (N) | mean return | terminated |"
+        "| agent | task cost | MSE z (m^2) | MSE pitch (deg^2) | RMS T3 (N) | RMS T4 (N) | left the pool |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for name, r in rows.items():
         print(
-            f"| {name} | {r['depth_mse']:.3g} | {r['pitch_mse']:.3g} | {r['thrust_rms']:.3g} "
-            f"| {r['mean_return']:.1f} | {r['terminations']} |"
+            f"| {name} | {r['cost']:.4g} | {r['mse_z']:.3g} | {r['mse_pitch']:.3g} | "
+            f"{r['rms_t3']:.3g} | {r['rms_t4']:.3g} | {r['terminations']} |"
         )
     if args.json:
         atomic_write_json(args.json, {n: {k: r[k] for k in FIGURES} for n, r in rows.items()})

@@ -16,19 +16,19 @@ def plot_learning_curve(
     title: str = "",
     baselines: Mapping[str, Mapping[str, float]] | None = None,
 ) -> Path:
-    """Plot the negated mean evaluation return and the depth MSE against timesteps and write ``path`` (PNG).
+    """Plot the evaluations' task cost and depth MSE against timesteps and write ``path`` (PNG).
 
     Parameters
     ----------
     history
-        Rows of ``evaluations.json`` (``timesteps``, ``mean_return``, ``depth_mse``).
+        Rows of ``evaluations.json`` (``timesteps``, ``cost``, ``mse_z``).
     path
         Where the PNG goes (written atomically).
     title
         Figure title.
     baselines
         Optional figures of other agents on the same seeds, by name
-        (``{"PD": {"mean_return": ..., "depth_mse": ...}}``), drawn as horizontal lines.
+        (``{"PD": {"cost": ..., "mse_z": ...}}``), drawn as horizontal lines.
     """
     import matplotlib
 
@@ -39,16 +39,15 @@ def plot_learning_curve(
     steps = [r["timesteps"] for r in history]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     styles = ("--", ":", "-.")
-    # returns are costs here (always negative): their magnitude on a log axis reads best
-    ax1.plot(steps, [-r["mean_return"] for r in history], marker="o", ms=3, label="agent")
-    ax2.plot(steps, [r["depth_mse"] for r in history], marker="o", ms=3, label="agent")
+    ax1.plot(steps, [r["cost"] for r in history], marker="o", ms=3, label="agent")
+    ax2.plot(steps, [r["mse_z"] for r in history], marker="o", ms=3, label="agent")
     for i, (name, figures) in enumerate((baselines or {}).items()):
         style = {"linestyle": styles[i % len(styles)], "linewidth": 1, "color": "gray"}
-        if "mean_return" in figures:
-            ax1.axhline(-figures["mean_return"], label=name, **style)
-        if "depth_mse" in figures:
-            ax2.axhline(figures["depth_mse"], label=name, **style)
-    ax1.set_ylabel("-(mean evaluation return)")
+        if "cost" in figures:
+            ax1.axhline(figures["cost"], label=name, **style)
+        if "mse_z" in figures:
+            ax2.axhline(figures["mse_z"], label=name, **style)
+    ax1.set_ylabel("task cost (leaderboard)")
     ax1.set_yscale("log")
     ax1.grid(True, alpha=0.3)
     ax2.set_yscale("log")

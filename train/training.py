@@ -21,7 +21,6 @@ so that resuming never unpickles anything either.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 import warnings
@@ -32,12 +31,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
 from rov_gym.train import hyperparams as hpmod
 from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
 
 #: Seeds of the periodic evaluations: apart from the leaderboard's test seeds (1000-1009).
 EVAL_SEEDS = (900, 901, 902, 903, 904)
-_DEG = 180.0 / math.pi
 
 
 class TrainingError(ValueError):
@@ -73,6 +72,26 @@ class TrainConfig:
 
 
 # ----------------------------------------------------------------------- evaluation
+class _PredictAgent:
+    """A ``predict(obs) -> action`` function in the agent shape the rollout layer runs."""
+
+    def __init__(self, predict: Callable[[np.ndarray], np.ndarray],
+                 reset: Callable[[], None] | None) -> None:  # fmt: skip
+        self._predict, self._reset = predict, reset
+
+    def reset(self) -> None:
+        if self._reset is not None:
+            self._reset()
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
+        return self._predict(obs), state
+
+
+#: The figures of an evaluation, averaged over its episodes (rov_gym.metrics' names).
+EVAL_FIGURES = ("cost", "mse_z", "mse_pitch", "rms_t3", "rms_t4", "rms_trim", "return")
+
+
 def evaluate(
     predict: Callable[[np.ndarray], np.ndarray],
     env_id: str,
@@ -80,7 +99,7 @@ def evaluate(
     seeds: Sequence[int],
     reset: Callable[[], None] | None = None,
 ) -> dict:
-    """Run one deterministic episode per seed and return the task figures.
+    """Run one deterministic episode per seed and return the leaderboard's figures.
 
     Parameters
     ----------
@@ -96,50 +115,25 @@ def evaluate(
     Returns
     -------
     dict
-        ``mean_return``, ``depth_mse`` (m^2, true depth from ``info``), ``pitch_mse``
-        (deg^2, true pitch), ``thrust_rms`` (N, RMS over time of the produced thrust of
-        the thrusters the action drives), ``terminations`` (count), each averaged over
-        episodes, and ``episodes`` with the per-seed figures.
+        Each of :data:`EVAL_FIGURES` averaged over the episodes (the definitions of
+        :mod:`rov_gym.metrics`: ``mse_z`` in m^2 of the true depth, ``cost`` the task cost
+        the leaderboard ranks, ...), ``terminations`` (count) and ``episodes`` with the
+        per-seed figures.
     """
     import rov_gym  # noqa: F401  (registers the env)
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
 
     env = gym.make(env_id, **dict(env_kwargs))
-    active = getattr(env.unwrapped, "_active", None)
-    episodes = []
+    agent = _PredictAgent(predict, reset)
     try:
-        for s in seeds:
-            obs, info = env.reset(seed=int(s))
-            if reset is not None:
-                reset()
-            total, sq_depth, sq_pitch, sq_thrust, n = 0.0, 0.0, 0.0, 0.0, 0
-            terminated = truncated = False
-            while not (terminated or truncated):
-                obs, reward, terminated, truncated, info = env.step(predict(obs))
-                total += reward
-                sq_depth += (info["depth"] - info["depth_ref"]) ** 2
-                sq_pitch += (info["pitch"] * _DEG) ** 2
-                thrust = np.asarray(info["thrust"])
-                thrust = thrust[list(active)] if active is not None else thrust
-                sq_thrust += float(np.mean(thrust**2))
-                n += 1
-            episodes.append(
-                {
-                    "seed": int(s),
-                    "return": total,
-                    "depth_mse": sq_depth / n,
-                    "pitch_mse": sq_pitch / n,
-                    "thrust_rms": math.sqrt(sq_thrust / n),
-                    "steps": n,
-                    "terminated": bool(terminated),
-                }
-            )
+        episodes = [
+            episode_metrics(run_episode(agent, env, int(s)), env.unwrapped.config).as_dict()
+            for s in seeds
+        ]
     finally:
         env.close()
-    keys = ("return", "depth_mse", "pitch_mse", "thrust_rms")
-    out = {
-        ("mean_return" if k == "return" else k): float(np.mean([e[k] for e in episodes]))
-        for k in keys
-    }
+    out = {k: float(np.mean([e[k] for e in episodes])) for k in EVAL_FIGURES}
     out["terminations"] = int(sum(e["terminated"] for e in episodes))
     out["episodes"] = episodes
     return out
@@ -398,9 +392,9 @@ def _make_callback(
         row["wall_time"] = wall["offset"] + time.perf_counter() - wall["start"]
         history.append(row)
         atomic_write_json(config.out / "evaluations.json", history)
-        for key in ("mean_return", "depth_mse", "pitch_mse", "thrust_rms"):
+        for key in EVAL_FIGURES:
             model.logger.record(f"eval/{key}", row[key])
-        if best.get("mean_return") is None or row["mean_return"] > best["mean_return"]:
+        if best.get("cost") is None or row["cost"] < best["cost"]:
             best.update(row)
             _save(model, config.out / "best", row)
         return row
@@ -498,7 +492,7 @@ def run(
             ]
     best: dict = {}
     if history:
-        best.update(max(history, key=lambda r: r["mean_return"]))
+        best.update(min(history, key=lambda r: r["cost"]))
     done = int(model.num_timesteps)
     remaining = config.timesteps - done
     if remaining <= 0:

@@ -1,19 +1,29 @@
-"""Batched evaluation gives every episode the metrics it gets alone."""
+"""The rollout layer: one episode loop on a single env, one on the batched env, the same records."""
 
 import math
 
 import numpy as np
 import pytest
-from rov_gym.eval.batched import run_batch_episodes, run_batched
-from rov_gym.eval.runner import build_agent, resolve_agents, run_episode
-from rov_gym.eval.scenarios import get_scenario
+
+from rov_gym.eval.specs import build_agent, resolve_agents
+from rov_gym.metrics import episode_metrics
+from rov_gym.rollout import run_batch, run_episode
+from rov_gym.scenarios import get_scenario
 
 
 def alone(agent, scenario, seed, **overrides):
     sc = get_scenario(scenario).with_overrides(**overrides)
     env = sc.make_env()
-    metrics, _, _ = run_episode(build_agent(resolve_agents([agent])[0], env), env, seed)
-    return metrics
+    spec = resolve_agents([agent])[0]
+    return episode_metrics(run_episode(build_agent(spec, env), env, seed), env.config)
+
+
+def batched(agent, scenario, seeds, **overrides):
+    sc = get_scenario(scenario).with_overrides(**overrides)
+    spec = resolve_agents([agent])[0]
+    config = sc.make_env().config
+    records = run_batch(lambda env: build_agent(spec, env), sc.env_kwargs, seeds)
+    return [episode_metrics(r, config) for r in records]
 
 
 def same(a, b, rel=0.0):
@@ -46,7 +56,7 @@ LEARNED_REL = 1e-5
 )
 def test_batched_episodes_equal_single_episodes(agent, scenario):
     seeds = [3, 0, 11]
-    batch = run_batched(agent, scenario, seeds, episode_duration=4.0)
+    batch = batched(agent, scenario, seeds, episode_duration=4.0)
     assert [m.seed for m in batch] == seeds
     rel = 0.0 if agent in ("pd", "mpc-pd") else LEARNED_REL
     for seed, m in zip(seeds, batch):
@@ -58,7 +68,7 @@ def test_episodes_that_end_early_stop_being_recorded():
     # with 2 % more buoyancy the PD (no integral action) leaves the pool, at different steps
     light = {"mismatch": {"buoyancy": 1.02}}
     seeds = [0, 1, 2]
-    batch = run_batched("pd", "pool", seeds, **light)
+    batch = batched("pd", "pool", seeds, **light)
     for seed, m in zip(seeds, batch):
         assert same(m, alone("pd", "pool", seed, **light))
         assert m.terminated and m.termination_reason == "surfaced"
@@ -67,7 +77,20 @@ def test_episodes_that_end_early_stop_being_recorded():
 
 def test_no_seeds_is_an_error():
     with pytest.raises(ValueError, match="seeds"):
-        run_batched("pd", "paper", [])
+        batched("pd", "paper", [])
+
+
+def test_full_records_hold_observations_and_states():
+    env = get_scenario("paper").make_env(episode_duration=2.0)
+    spec = resolve_agents(["pd"])[0]
+    rec = run_episode(build_agent(spec, env), env, 5, record="full")
+    assert rec.observations.shape == (rec.steps + 1, env.observation_space.shape[0])
+    assert rec.states.shape == (rec.steps + 1, 12)
+    assert rec.states[-1, 2] == rec.depth[-1]
+    kwargs = get_scenario("paper").with_overrides(episode_duration=2.0).env_kwargs
+    [brec] = run_batch(lambda e: build_agent(spec, e), kwargs, [5], record="full")
+    assert np.array_equal(brec.observations, rec.observations)
+    assert np.array_equal(brec.states, rec.states)
 
 
 # ------------------------------------------------------------------ the batched PD
@@ -96,7 +119,6 @@ def pd_actions_alone(sc, seed, **gains):
 
 def pd_actions_batched(sc, seeds, **gains):
     from rov_gym.baselines.pd import PDAgent
-
     from rov_gym.vector import PoseiBoTDepthVectorEnv
 
     n = len(seeds)
@@ -175,33 +197,35 @@ def test_numpy_trigonometry_is_math_trigonometry_here():
     assert np.cos(x).tolist() == [math.cos(v) for v in x.tolist()]
 
 
-def test_run_batched_acts_on_the_batch_for_pd_only():
+def test_run_batch_acts_on_the_batch_for_pd_and_learned_agents_only():
     from rov_gym.baselines.pd import BatchedPD
-    from rov_gym.eval.batched import _batch_policy
 
     env = get_scenario("paper").make_env()
-    pd, mpc_pd = resolve_agents(["pd", "mpc-pd"])
-    assert isinstance(_batch_policy(pd, build_agent(pd, env), 3), BatchedPD)
-    assert _batch_policy(mpc_pd, build_agent(mpc_pd, env), 3) is None
+    pd, mpc_pd, ppo = resolve_agents(["pd", "mpc-pd", "ppo"])
+    assert isinstance(build_agent(pd, env).batched(3), BatchedPD)
+    assert not hasattr(build_agent(mpc_pd, env), "batched")
+    assert build_agent(ppo, env).batched(3).predict_batch(np.zeros((3, 33), np.float32)).shape == (
+        3,
+        2,
+    )
 
 
 @pytest.mark.parametrize("agent", ["pd", "penalty-mpc"])
 def test_batched_runs_end_early_as_alone_and_trace_the_same(agent):
+    from rov_gym.eval.runner import Trace
+
     sc = get_scenario("mismatch").with_overrides(**EARLY)
     [spec] = resolve_agents([agent])
-    outs = run_batch_episodes(spec, sc, EARLY_SEEDS, trace_seeds=(8,))
-    assert [o.seed for o in outs] == EARLY_SEEDS
-    for out in outs:
+    config = sc.make_env().config
+    records = run_batch(lambda env: build_agent(spec, env), sc.env_kwargs, EARLY_SEEDS)
+    assert [r.seed for r in records] == EARLY_SEEDS
+    for rec in records:
         env = sc.make_env()
-        metrics, trace, _ = run_episode(build_agent(spec, env), env, out.seed, record_trace=True)
-        assert same(out.metrics, metrics)
-        assert out.error is None and out.snapshots is None
-        if out.seed == 8:
-            assert out.trace == trace and len(trace.depth) == metrics.steps + 1
-        else:
-            assert out.trace is None
+        single = run_episode(build_agent(spec, env), env, rec.seed)
+        assert same(episode_metrics(rec, config), episode_metrics(single, config))
+        assert Trace.of(rec) == Trace.of(single) and len(Trace.of(rec).depth) == rec.steps + 1
     if agent == "pd":
-        assert [o.metrics.terminated for o in outs] == [True, False, True, True, False]
+        assert [r.terminated for r in records] == [True, False, True, True, False]
 
 
 # ------------------------------------------------------------------ the leaderboard
@@ -219,7 +243,8 @@ def broken(env):
 
 def test_batched_leaderboard_fails_traces_and_films_as_the_per_episode_one():
     from rov_gym.eval.report import render_markdown
-    from rov_gym.eval.runner import AgentSpec, run_leaderboard
+    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.eval.specs import AgentSpec
 
     try:
         import rov_gym.eval.video  # noqa: F401

@@ -1,0 +1,129 @@
+"""The leaderboard's episodes as Ray tasks: the same results, on one machine or a cluster.
+
+``rov-leaderboard --backend ray`` hands each task of :mod:`rov_gym.eval.runner` (one
+episode, or with ``--batched`` all the seeds of one agent and scenario) to a Ray task.
+Without ``--address`` a local Ray starts with ``--workers`` CPUs and is shut down at the
+end; ``--address auto`` or ``ray://HOST:PORT`` joins a running cluster.
+
+- **Identical results.** An episode is a pure function of (agent, scenario, seed), every
+  task runs PyTorch on one thread, and the outcomes are put back in task order, so the
+  JSON equals the local run's, timing columns aside.
+- **Agents travel as data.** An agent directory is read on the driver into bytes (its
+  few JSON and safetensors files), put once into Ray's object store, and written into a
+  temporary folder on the worker, where :func:`rov_gym.train.agent_io.load_agent` reads
+  it: workers need no shared file system, and nothing is unpickled from the agent (Ray
+  pickles only the project's own task objects and the bytes).
+- **Faults.** A worker that dies (a killed process, a lost node) has its task retried,
+  :data:`MAX_RETRIES` times (``max_retries`` set explicitly); an exception inside an
+  episode is not a fault: it is reported as the episode's failure, as locally.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from rov_gym.cli_args import UsageError
+
+#: Retries of a task whose worker died.
+MAX_RETRIES = 3
+_AGENT_FILES = ("metadata.json", "normalization.json", "model.safetensors", "model.pt",
+                "wrappers.json")  # fmt: skip
+
+
+def require_ray() -> Any:
+    """Import Ray, or raise :class:`UsageError` naming the extra that installs it."""
+    try:
+        import ray
+    except ImportError:
+        raise UsageError(
+            "--backend ray needs Ray, which is not installed: pip install 'rov-gym[scale]'"
+        ) from None
+    return ray
+
+
+def pack_agent(path: str) -> dict[str, bytes]:
+    """The files of an agent directory as bytes, by name (only the agent's own files)."""
+    out = {}
+    for name in _AGENT_FILES:
+        f = Path(path) / name
+        if f.is_file():
+            out[name] = f.read_bytes()
+    return out
+
+
+_UNPACKED: dict[str, str] = {}  # original path -> folder on this worker
+
+
+def unpack_agent(path: str, files: dict[str, bytes]) -> str:
+    """Write ``files`` into a temporary folder on this worker (once per path); return it."""
+    if path not in _UNPACKED:
+        folder = Path(tempfile.mkdtemp(prefix="rov-gym-agent-"))
+        for name, data in files.items():
+            if name not in _AGENT_FILES:  # only the agent format's own files
+                raise ValueError(f"unexpected file {name!r} in a packed agent")
+            (folder / name).write_bytes(data)
+        _UNPACKED[path] = str(folder)
+    return _UNPACKED[path]
+
+
+def _run_remote(task: Any, files: dict[str, bytes] | None) -> list:
+    from rov_gym.eval.tasks import run_task
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    original = task.spec.path
+    if files is not None and task.spec.kind == "dir":
+        task = replace(task, spec=replace(task.spec, path=unpack_agent(original, files)))
+    outcomes = run_task(task)
+    for o in outcomes:
+        o.run = original or o.run  # the driver's name for the run, as locally
+    return outcomes
+
+
+def execute_on_ray(
+    tasks: Sequence[Any], *, workers: int = 1, address: str | None = None, progress: bool = True
+) -> list:
+    """Run the leaderboard's tasks as Ray tasks; the outcomes in task order."""
+    ray = require_ray()
+    from rov_gym.eval.tasks import order_outcomes, progress_bar
+
+    started = False
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)  # fmt: skip
+        else:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False)(
+            _run_remote
+        )
+        packed: dict[str, Any] = {}
+        refs = []
+        for t in tasks:
+            files = None
+            if t.spec.kind == "dir":
+                if t.spec.path not in packed:
+                    packed[t.spec.path] = ray.put(pack_agent(t.spec.path))
+                files = packed[t.spec.path]
+            refs.append(remote.remote(t, files))
+        bar = progress_bar(sum(len(t.seeds) for t in tasks), progress)
+        results: list = []
+        pending = list(refs)
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                outs = ray.get(done[0])
+                results.extend(outs)
+                bar.update(len(outs))
+        finally:
+            bar.close()
+        return order_outcomes(tasks, results)
+    finally:
+        if started:
+            ray.shutdown()

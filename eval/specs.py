@@ -1,0 +1,284 @@
+"""The agents the leaderboard knows: how each is named, found, checked and built in any process.
+
+An agent is named by a built-in name (:func:`builtin_agents`: the classical agents of
+:mod:`rov_gym.baselines`, the agents and families shipped in ``eval/agents``), or by the
+path of an agent directory written by ``rov-train`` or of a *family*: a folder of agent
+directories, one per training seed (``rov-train --seeds 0-4`` writes one). Directories
+are read by :func:`rov_gym.train.agent_io.load_agent`, which never executes code from
+them; a malformed or tampered directory is refused with its error and the other agents
+are still scored. A shipped agent whose directory is missing is reported as unavailable.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+#: Where the shipped learned agents and families live.
+SHIPPED_DIR = Path(__file__).resolve().parent / "agents"
+#: Shipped learned agents the default leaderboard lists, in this order, after the
+#: classical ones; any other folder in ``eval/agents`` is built in as well.
+SHIPPED_AGENTS = ("ppo", "sac", "td3")
+_SHIPPED_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
+#: The metadata file that marks an agent directory (rov_gym.train.agent_io.METADATA_FILE).
+METADATA = "metadata.json"
+
+
+class UnknownAgentError(ValueError):
+    """An agent name that is neither built in nor an existing directory."""
+
+
+class AgentUnavailable(RuntimeError):
+    """An agent that cannot be built here (a missing shipped agent or package)."""
+
+
+class AgentRefused(ValueError):
+    """An agent directory that is malformed or tampered with."""
+
+
+def classical_agents() -> tuple[str, ...]:
+    """The classical agents of :mod:`rov_gym.baselines` (empty without the ``mpc`` extra's
+    packages, which some of them need: they are then reported as unavailable)."""
+    from rov_gym.baselines import AGENT_NAMES
+
+    return tuple(AGENT_NAMES)
+
+
+def is_agent_dir(path: Path) -> bool:
+    """A folder holding an agent's ``metadata.json``."""
+    return (path / METADATA).is_file()
+
+
+def family_members(path: Path) -> list[Path]:
+    """The agent directories of a family folder (its sub-folders with a ``metadata.json``),
+    sorted by name; empty if ``path`` is not a family."""
+    if not path.is_dir() or is_agent_dir(path):
+        return []
+    return sorted(p for p in path.iterdir() if p.is_dir() and is_agent_dir(p))
+
+
+def builtin_agents() -> tuple[str, ...]:
+    """Every built-in agent name: the classical agents, :data:`SHIPPED_AGENTS`, then any
+    other agent or family shipped in ``eval/agents`` (a lower-case folder name), sorted."""
+    names = list(classical_agents())
+    shipped = []
+    if SHIPPED_DIR.is_dir():
+        for d in sorted(SHIPPED_DIR.iterdir()):
+            if _SHIPPED_NAME.match(d.name) and (is_agent_dir(d) or family_members(d)):
+                shipped.append(d.name)
+    names += [a for a in SHIPPED_AGENTS]
+    names += [a for a in shipped if a not in SHIPPED_AGENTS]
+    return tuple(names)
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """How to build one agent in any process.
+
+    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env)``), ``"dir"``
+    (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one training
+    run each) or ``"factory"`` (``factory(env)``, a picklable callable: custom and
+    stand-in agents).
+    """
+
+    name: str
+    kind: str
+    path: str | None = None
+    factory: Callable[[Any], Any] | None = None
+    members: tuple = ()
+
+    def runs(self) -> list[AgentSpec]:
+        """The single agents whose episodes this spec's row is made of (one, or a family's)."""
+        if self.kind != "family":
+            return [self]
+        return [AgentSpec(self.name, "dir", m) for m in self.members]
+
+
+def _label(path: Path, taken: dict) -> str:
+    """A short name for an agent directory: its folder name, with the parent's when the
+    folder is ``best``/``final`` or a seed of a run (``runs/sac/best`` -> ``sac/best``),
+    or its path on a clash."""
+    p = path.resolve()
+    label = p.name or str(path)
+    if label in ("best", "final") or label.startswith("seed_"):
+        label = f"{p.parent.name}/{label}"
+    return label if label not in taken and label not in builtin_agents() else str(path)
+
+
+def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
+    """Agent specs for built-in names and agent or family paths, in order, without repeats.
+
+    Raises
+    ------
+    UnknownAgentError
+        For a name that is neither built in nor an existing directory (the message lists
+        the built-in names and says what a directory must hold).
+    """
+    specs: dict[str, AgentSpec] = {}
+    builtin = builtin_agents()
+    for raw in names:
+        name = raw.strip()
+        if not name:
+            continue
+        if name in classical_agents() or name.startswith("mpc-sysid:"):
+            spec = AgentSpec(name, "classical")
+        elif name in builtin:
+            spec = _path_spec(name, SHIPPED_DIR / name)
+        elif os.sep in name or "/" in name or Path(name).exists():
+            path = Path(name)
+            if path.suffix.lower() == ".zip":
+                raise UnknownAgentError(
+                    f"{name!r} is a stable-baselines3 .zip, which holds pickled Python objects "
+                    "that the leaderboard never loads; convert it into an agent directory "
+                    "first: python -m rov_gym.train.export_sb3 MODEL.zip OUT_DIR "
+                    "(docs/training.md, 'Agents trained elsewhere')"
+                )
+            if not path.is_dir():
+                raise UnknownAgentError(
+                    f"agent directory {name!r} does not exist (or is not a directory); "
+                    f"built-in agents: {', '.join(builtin)}"
+                )
+            spec = _path_spec(_label(path, specs), path)
+        else:
+            raise UnknownAgentError(
+                f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
+                "or give the path of an agent directory (or a family folder of them) "
+                "written by rov-train"
+            )
+        specs.setdefault(spec.name, spec)
+    return list(specs.values())
+
+
+def _path_spec(name: str, path: Path) -> AgentSpec:
+    members = family_members(path)
+    if members:
+        return AgentSpec(name, "family", str(path), members=tuple(str(m) for m in members))
+    return AgentSpec(name, "dir", str(path))
+
+
+# ------------------------------------------------------------------------- loading
+_LOADED: dict[str, Any] = {}  # learned agents loaded in this process, by path
+
+
+def single_thread() -> None:
+    """One PyTorch thread: the same arithmetic in every process, and no oversubscription."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
+
+
+def _load_dir_agent(path: str) -> Any:
+    """``load_agent(path)`` with its failures sorted into refused or unavailable."""
+    if not Path(path).is_dir():
+        raise AgentUnavailable(f"agent directory {display_path(path)} not found")
+    try:
+        from rov_gym.train.agent_io import AgentFormatError, load_agent
+    except ImportError as e:
+        raise AgentUnavailable(
+            f"learned agents need the rl extra (pip install 'rov-gym[rl]'): {e}"
+        ) from e
+    try:
+        return load_agent(path)
+    except AgentFormatError as e:
+        raise AgentRefused(str(e)) from e
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise AgentRefused(f"{path}: {type(e).__name__}: {e}") from e
+
+
+def cached_agent(path: str) -> Any:
+    """The learned agent of ``path``, loaded once per process."""
+    if path not in _LOADED:
+        _LOADED[path] = _load_dir_agent(path)
+        single_thread()
+    return _LOADED[path]
+
+
+def check_agent(spec: AgentSpec) -> dict:
+    """What the leaderboard says about ``spec``; raises if it cannot be built.
+
+    Directories are loaded (and so validated) once; classical agents need the
+    ``rov_gym.baselines`` packages.
+
+    Returns
+    -------
+    dict
+        ``kind``, and for directories and families ``path``, ``algo``, ``trained_on`` (the
+        scenario whose env kwargs the agent was trained with), and for families ``runs``
+        (how many training runs).
+
+    Raises
+    ------
+    AgentUnavailable, AgentRefused
+    """
+    info: dict = {"kind": spec.kind}
+    if spec.kind in ("dir", "family"):
+        metas = [getattr(cached_agent(r.path), "metadata", None) or {} for r in spec.runs()]
+        meta = metas[0]
+        info["path"] = display_path(spec.path)
+        info["algo"] = meta.get("algo")
+        info["trained_on"] = trained_on(meta.get("env_kwargs"))
+        if spec.kind == "family":
+            info["runs"] = len(metas)
+            info["seeds"] = [m.get("seed") for m in metas]
+    elif spec.kind == "classical":
+        try:
+            from rov_gym.baselines import make_agent  # noqa: F401
+        except ImportError as e:
+            raise AgentUnavailable(
+                f"the classical agents need the mpc extra (pip install 'rov-gym[mpc]'): {e}"
+            ) from e
+    return info
+
+
+def display_path(path: str) -> str:
+    """A shipped agent's path relative to the project (the same on every machine)."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(SHIPPED_DIR.parent.parent).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def trained_on(env_kwargs: Any) -> str | None:
+    """The scenario (``name vN``) whose env kwargs equal ``env_kwargs``, else a description."""
+    from rov_gym.scenarios import SCENARIOS, canonical_json
+
+    if env_kwargs is None:
+        return None
+    key = canonical_json(env_kwargs)
+    for sc in SCENARIOS.values():
+        if canonical_json(sc.env_kwargs) == key:
+            return sc.label
+    if not env_kwargs:
+        return "env defaults"
+    if not isinstance(env_kwargs, dict):
+        return "other env kwargs"
+    paper = SCENARIOS["paper"]
+    keys = sorted(set(env_kwargs) | set(paper.env_kwargs))
+    changed = [
+        k for k in keys if json.dumps(env_kwargs.get(k), sort_keys=True)
+        != json.dumps(paper.env_kwargs.get(k), sort_keys=True)
+    ]  # fmt: skip
+    return f"{paper.label} with other {', '.join(changed)}"
+
+
+def build_agent(spec: AgentSpec, env: Any) -> Any:
+    """The agent of ``spec`` (not a family: one of its ``runs()``) for ``env``; a fresh one,
+    except cached learned agents."""
+    if spec.kind == "classical":
+        try:
+            from rov_gym.baselines import make_agent
+        except ImportError as e:
+            raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
+        return make_agent(spec.name, env)
+    if spec.kind == "dir":
+        return cached_agent(spec.path)
+    if spec.kind == "factory":
+        return spec.factory(env)
+    raise ValueError(f"cannot build a {spec.kind!r} spec directly; build its runs()")

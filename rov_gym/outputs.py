@@ -1,0 +1,159 @@
+"""Output folders that never lose, mix or half-write a result: the one mechanism every command uses.
+
+A command that writes results into a folder (``rov-leaderboard --out``, ``--video``,
+``rov-reproduce --out``, ``rov-sysid --out``, ``rov-sweep --out``, ``rov-train --out``):
+
+1. checks the location before any work (:func:`check_output_dir`): it must be a folder
+   or not exist yet, its parent must be writable, and a folder that already holds a
+   previous run (it has the marker file :data:`MARKER`) is refused unless the user
+   passes ``--force`` (or ``--resume``, where a command continues a run); a non-empty
+   folder that is not a previous run is always refused, so that ``--force`` never
+   deletes someone else's files;
+2. writes the run into a temporary sibling folder, ``.<name>.tmp-<pid>``
+   (:func:`staged_output`), and only when everything is written renames it into place,
+   the previous run first moved aside and then removed, so that the folder holds one
+   run or the other, never a mix (a crash leaves the previous run, or no folder);
+3. removes, on its next start, temporary siblings that a killed run left behind
+   (:func:`remove_stale`: those whose process no longer exists).
+
+:class:`OutputError` (a ``ValueError``) carries a one-line message; the command lines
+print it and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from rov_gym.atomic import atomic_write_json
+
+#: The file that marks a folder as a run written by rov-gym (what, when, with which command).
+MARKER = ".rov-gym-run.json"
+
+
+class OutputError(ValueError):
+    """An output location that cannot be used; the message says why and what to do."""
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(path: Path) -> list[Path]:
+    """Remove the temporary siblings ``.<name>.tmp-<pid>`` of ``path`` whose process is
+    gone (a run killed before it could rename its folder into place); return them."""
+    path = Path(path)
+    removed = []
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        return removed
+    prefix = f".{path.name}.tmp-"
+    for p in parent.iterdir():
+        if p.name.startswith(prefix):
+            try:
+                pid = int(p.name[len(prefix) :].split(".")[0])
+            except ValueError:
+                continue
+            if not _pid_alive(pid):
+                shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+                removed.append(p)
+    return removed
+
+
+def is_run(path: Path) -> bool:
+    """Whether ``path`` is a folder a rov-gym command wrote (it holds :data:`MARKER`)."""
+    return (Path(path) / MARKER).is_file()
+
+
+def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str = "--out",
+                     resume: bool = False, resumable: bool = False) -> Path:  # fmt: skip
+    """Check, before any work, that a run can be written to ``path``; return it as a Path.
+
+    Raises :class:`OutputError` when ``path`` is a file, when its parent cannot be
+    written, when it is a non-empty folder that no rov-gym run wrote, and when it holds a
+    previous run and neither ``force`` nor ``resume`` is given (``resumable``: the
+    command has a ``--resume``, which the message then offers).
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{flag} {p}: is a file, not a folder; choose a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    existing = parent
+    while not existing.exists():
+        existing = existing.parent
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputError(f"{flag} {p}: cannot write in {existing} (permission denied)")
+    if p.is_dir():
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise OutputError(f"{flag} {p}: the folder is not writable (permission denied)")
+        if any(p.iterdir()):
+            if not is_run(p):
+                raise OutputError(
+                    f"{flag} {p}: the folder is not empty and was not written by rov-gym; "
+                    "choose a new or empty folder (nothing there is ever overwritten)"
+                )
+            if not (force or resume):
+                raise OutputError(
+                    f"{flag} {p}: holds a previous run; pass --force to replace it"
+                    + (" or --resume to continue it" if resumable else "")
+                )
+    remove_stale(p)
+    return p
+
+
+def write_marker(folder: Path, command: str, details: dict[str, Any] | None = None) -> None:
+    """Mark ``folder`` as a run of ``command``, with the time and any details."""
+    info = {"command": command, "written_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    atomic_write_json(Path(folder) / MARKER, info | dict(details or {}))
+
+
+@contextmanager
+def staged_output(path: str | os.PathLike, command: str,
+                  details: dict[str, Any] | None = None) -> Iterator[Path]:  # fmt: skip
+    """Write a run into a temporary sibling of ``path``, then rename it into place.
+
+    Yields the temporary folder; on a clean exit it is marked (:func:`write_marker`) and
+    replaces ``path`` (a previous run there is moved aside first, then removed). If the
+    block raises, the temporary folder is removed and ``path`` is untouched. Call
+    :func:`check_output_dir` first.
+    """
+    final = Path(path)
+    parent = final.parent if str(final.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = parent / f".{final.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        yield tmp
+        write_marker(tmp, command, details)
+        old = None
+        if final.exists():
+            old = parent / f".{final.name}.tmp-{os.getpid()}.old"
+            os.replace(final, old)
+        os.replace(tmp, final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def read_marker(path: str | os.PathLike) -> dict:
+    """The marker of a run folder (``{}`` if there is none)."""
+    try:
+        return json.loads((Path(path) / MARKER).read_text())
+    except (OSError, ValueError):
+        return {}
