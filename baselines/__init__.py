@@ -19,7 +19,7 @@ from typing import Any
 from rov_gym.baselines.base import Agent, AgentStats
 
 #: The names :func:`make_agent` knows.
-AGENT_NAMES = ("pd", "mpc", "mpc-pd", "penalty-mpc")
+AGENT_NAMES = ("pd", "mpc", "mpc-pd", "penalty-mpc", "pid", "mpc-kf", "mpc-offset-free")
 
 __all__ = ["AGENT_NAMES", "Agent", "AgentStats", "make_agent"]
 
@@ -30,7 +30,8 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Agent:
     Parameters
     ----------
     name:
-        One of :data:`AGENT_NAMES`.
+        One of :data:`AGENT_NAMES`, or ``"mpc-sysid:DIR"``: ``mpc-kf`` with the model
+        ``rov-sysid`` identified into ``DIR``.
     env:
         A PoseiBoT-Depth env (wrapped or not); its configuration is read now.
     **overrides:
@@ -51,8 +52,22 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Agent:
         from rov_gym.baselines.mpc_pd import MPCPDAgent as cls
     elif name == "penalty-mpc":
         from rov_gym.baselines.penalty_mpc import PenaltyMPCAgent as cls
+    elif name == "pid":
+        from rov_gym.baselines.pid import PIDAgent as cls
+    elif name == "mpc-kf":
+        from rov_gym.baselines.offset_free import EstimatingMPCAgent as cls
+    elif name == "mpc-offset-free":
+        from rov_gym.baselines.offset_free import OffsetFreeMPCAgent as cls
+    elif name.startswith("mpc-sysid:") and len(name) > len("mpc-sysid:"):
+        from rov_gym.baselines.offset_free import EstimatingMPCAgent as cls
+
+        if "model" in overrides:
+            raise TypeError(f"agent {name!r} takes its model from its name; drop model=")
+        overrides = {**overrides, "model": name[len("mpc-sysid:") :]}
     else:
-        raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}")
+        raise ValueError(
+            f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}, mpc-sysid:DIR"
+        )
     try:
         return cls(env, **overrides)
     except TypeError as exc:
