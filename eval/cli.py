@@ -185,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.address is not None and args.backend != "ray":
             raise UsageError("--address joins a Ray cluster; give --backend ray too")
         if args.backend == "ray":
-            from rov_gym.eval.distributed import require_ray
+            from rov_gym.ray_backend import require_ray
 
             require_ray()
         out = video = None

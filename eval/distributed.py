@@ -27,23 +27,14 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from rov_gym.cli_args import UsageError
+from rov_gym.ray_backend import ray_session, require_ray
+
+__all__ = ["MAX_RETRIES", "execute_on_ray", "pack_agent", "require_ray", "unpack_agent"]
 
 #: Retries of a task whose worker died.
 MAX_RETRIES = 3
 _AGENT_FILES = ("metadata.json", "normalization.json", "model.safetensors", "model.pt",
                 "wrappers.json")  # fmt: skip
-
-
-def require_ray() -> Any:
-    """Import Ray, or raise :class:`UsageError` naming the extra that installs it."""
-    try:
-        import ray
-    except ImportError:
-        raise UsageError(
-            "--backend ray needs Ray, which is not installed: pip install 'rov-gym[scale]'"
-        ) from None
-    return ray
 
 
 def pack_agent(path: str) -> dict[str, bytes]:
@@ -88,18 +79,9 @@ def execute_on_ray(
     tasks: Sequence[Any], *, workers: int = 1, address: str | None = None, progress: bool = True
 ) -> list:
     """Run the leaderboard's tasks as Ray tasks; the outcomes in task order."""
-    ray = require_ray()
     from rov_gym.eval.tasks import order_outcomes, progress_bar
 
-    started = False
-    if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)  # fmt: skip
-        else:
-            ray.init(address=address, log_to_driver=False, configure_logging=False)
-        started = True
-    try:
+    with ray_session(workers, address) as ray:
         remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False)(
             _run_remote
         )
@@ -124,6 +106,3 @@ def execute_on_ray(
         finally:
             bar.close()
         return order_outcomes(tasks, results)
-    finally:
-        if started:
-            ray.shutdown()

@@ -56,11 +56,21 @@ def is_agent_dir(path: Path) -> bool:
 
 
 def family_members(path: Path) -> list[Path]:
-    """The agent directories of a family folder (its sub-folders with a ``metadata.json``),
-    sorted by name; empty if ``path`` is not a family."""
+    """The agent directories of a family folder, sorted by name; empty if ``path`` is not one.
+
+    A member is a sub-folder that is an agent directory (the shipped families:
+    ``eval/agents/ppo/seed_0``), or a run folder of ``rov-train --seeds`` whose ``best``
+    agent is taken (``runs/ppo/seed_0/best``).
+    """
     if not path.is_dir() or is_agent_dir(path):
         return []
-    return sorted(p for p in path.iterdir() if p.is_dir() and is_agent_dir(p))
+    members = []
+    for p in sorted(path.iterdir()):
+        if p.is_dir() and is_agent_dir(p):
+            members.append(p)
+        elif p.is_dir() and is_agent_dir(p / "best"):
+            members.append(p / "best")
+    return members
 
 
 def builtin_agents() -> tuple[str, ...]:

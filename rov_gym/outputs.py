@@ -93,11 +93,15 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
     existing = parent
     while not existing.exists():
         existing = existing.parent
+    if not existing.is_dir():
+        raise OutputError(f"{flag} {p}: not writable: {existing} is a file, not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {p}: cannot write in {existing} (permission denied)")
+        raise OutputError(
+            f"{flag} {p}: not writable: cannot write in {existing} (permission denied)"
+        )
     if p.is_dir():
         if not os.access(p, os.W_OK | os.X_OK):
-            raise OutputError(f"{flag} {p}: the folder is not writable (permission denied)")
+            raise OutputError(f"{flag} {p}: not writable: the folder's permissions forbid it")
         if any(p.iterdir()):
             if not is_run(p):
                 raise OutputError(

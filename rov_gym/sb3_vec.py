@@ -103,8 +103,9 @@ class PoseiBoTSB3VecEnv(VecEnv):
             for i in np.flatnonzero(done).tolist():
                 if self.full_info:  # the step's own info, not the reset one
                     infos[i] = _unbatch(final_info, i) | {"TimeLimit.truncated": time_limit[i]}
-                else:
+                else:  # what the learner-side wrappers need of the last step
                     infos[i]["termination_reason"] = final_info["termination_reason"][i]
+                    infos[i]["step"] = final_info["step"][i]
                 infos[i]["terminal_observation"] = info["final_obs"][i]
                 self.reset_infos[i] = _unbatch(info, i)
         return obs, reward.astype(np.float32), done, infos

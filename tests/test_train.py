@@ -130,9 +130,11 @@ def test_resume_continues_step_count_and_learning_rate_schedule(tmp_path):
 
 
 def _main_exit(argv, capsys) -> tuple[int, str]:
-    with pytest.raises(SystemExit) as exc:
-        cli.main(argv)
-    return exc.value.code, capsys.readouterr().err
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -149,6 +151,12 @@ def _main_exit(argv, capsys) -> tuple[int, str]:
         (["--algo", "ppo", "--hyperparams", "learning_rate=fast"], "learning_rate"),
         (["--algo", "ppo", "--env", "NoSuchEnv-v9"], "NoSuchEnv-v9"),
         (["--algo", "ppo", "--scenario", "no-such-scenario"], "no-such-scenario"),
+        (["--algo", "ppo", "--hyperparams", "gamma=2"], "gamma"),
+        (["--algo", "ppo", "--hyperparams", "n_envs=100000"], "n_envs"),
+        (["--algo", "ppo", "--device", "banana"], "banana"),
+        (["--algo", "ppo", "--seed", "-1"], "--seed"),
+        (["--algo", "ppo", "--hyperparams", "env_wrapper=[os.system]"], "env_wrapper"),
+        (["--algo", "ppo", "--workers", "2"], "--seeds"),
     ],
 )
 def test_bad_input_exits_2_before_training(argv, needle, tmp_path, capsys, monkeypatch):
@@ -261,3 +269,102 @@ def test_resume_to_no_more_steps_is_an_error(tmp_path, capsys):
     run(cfg)
     code, err = _main_exit(["--resume", str(tmp_path / "run"), "--timesteps", "100"], capsys)
     assert code == 2 and "already reaches" in err
+
+
+# ----------------------------------------------------------------- safety, families, wrappers
+TINY_ARGS = ["--algo", "ppo", "--timesteps", "128", "--eval-freq", "64", "--eval-episodes", "1",
+             "--no-progress", "--no-tensorboard", "--no-plot", "--hyperparams", "n_envs=2",
+             "n_steps=32", "batch_size=32", "n_epochs=1", "policy_kwargs={net_arch: [8]}",
+             "--env-kwargs", '{"episode_duration": 2.0}']  # fmt: skip
+
+
+def test_an_existing_run_is_refused_then_replaced_with_force(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli.main([*TINY_ARGS, "--out", str(out)]) == 0
+    best = (out / "best" / "model.safetensors").read_bytes()
+    code, err = _main_exit([*TINY_ARGS, "--out", str(out)], capsys)
+    assert code == 2 and "--force" in err and "--resume" in err
+    assert (out / "best" / "model.safetensors").read_bytes() == best  # untouched
+    (out / "checkpoints" / "step_999999").mkdir()  # a stray folder of the old run
+    assert cli.main([*TINY_ARGS, "--out", str(out), "--force", "--seed", "1"]) == 0
+    assert not (out / "checkpoints" / "step_999999").exists()  # one run, not a mix
+    assert json.loads((out / "config.json").read_text())["seed"] == 1
+
+
+def test_resumed_learning_curve_has_one_evaluation_per_step(tmp_path):
+    out = tmp_path / "run"
+    assert cli.main([*TINY_ARGS, "--out", str(out), "--checkpoint-freq", "64"]) == 0
+    for total in ("192", "256"):
+        assert cli.main(["--resume", str(out), "--timesteps", total, "--no-progress",
+                         "--no-tensorboard", "--no-plot"]) == 0  # fmt: skip
+    steps = [r["timesteps"] for r in json.loads((out / "evaluations.json").read_text())]
+    assert steps == sorted(set(steps)) and steps[-1] == 256  # no zigzag, no repeat
+
+
+def test_seeds_train_a_family_and_processes_give_the_same_weights(tmp_path):
+    from safetensors.torch import load_file
+
+    one = tmp_path / "one"
+    two = tmp_path / "two"
+    assert cli.main([*TINY_ARGS, "--seeds", "0-1", "--out", str(one)]) == 0
+    assert cli.main([*TINY_ARGS, "--seeds", "0-1", "--out", str(two), "--workers", "2"]) == 0
+    for k in (0, 1):
+        a = load_file(one / f"seed_{k}" / "final" / "model.safetensors")
+        b = load_file(two / f"seed_{k}" / "final" / "model.safetensors")
+        assert a.keys() == b.keys() and all((a[n] == b[n]).all() for n in a)
+    w0 = load_file(one / "seed_0" / "final" / "model.safetensors")
+    w1 = load_file(one / "seed_1" / "final" / "model.safetensors")
+    assert any((w0[n] != w1[n]).any() for n in w0)  # the seeds differ
+    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.eval.specs import resolve_agents
+    from rov_gym.scenarios import get_scenario
+
+    [fam] = resolve_agents([str(one)])
+    assert fam.kind == "family" and len(fam.members) == 2
+    board = run_leaderboard([fam], [get_scenario("paper").with_overrides(episode_duration=2.0)],
+                            [0, 1, 2], progress=False)  # fmt: skip
+    stats = board.family(fam.name, "paper")
+    assert stats["runs"] == 2 and len(stats["per_run"]) == 2
+    lo, hi = stats["iqm_ci95"]["cost"]
+    assert lo <= stats["iqm"]["cost"] <= hi
+
+
+def test_an_agent_trained_through_wrappers_acts_on_the_raw_env(tmp_path):
+    out = tmp_path / "run"
+    wrappers = ("env_wrapper=[{TrimAction: {scale: 20.0}}, RelativeObservation, "
+                "{DiscountedTermination: {gamma: 0.99}}]")  # fmt: skip
+    i = TINY_ARGS.index("--env-kwargs")
+    assert cli.main([*TINY_ARGS[:i], wrappers, *TINY_ARGS[i:], "--out", str(out)]) == 0
+    agent = load_agent(out / "final")
+    assert [w["name"] for w in agent.pipeline.specs()] == [
+        "TrimAction", "RelativeObservation", "DiscountedTermination"
+    ]  # fmt: skip
+    assert agent.observation_space.shape == (28,)
+    obs = observations(5)
+    actions = np.array([agent.predict(o)[0] for o in obs])
+    assert actions.shape == (5, 2)
+    # the action is the env's: about the 2.15 N trim, within trim +- 20 N
+    assert np.all(np.abs(actions * 100.0 - 2.15) <= 20.05)
+    np.testing.assert_allclose(agent.predict(obs)[0], actions, atol=1e-6)  # batched too
+
+
+def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):
+    from stable_baselines3 import PPO
+
+    from rov_gym.eval.cli import main as leaderboard
+    from rov_gym.train.export_sb3 import main as export
+
+    model = PPO("MlpPolicy", gym.make(ENV_ID, episode_duration=2.0), n_steps=64, batch_size=32,
+                seed=0, policy_kwargs={"net_arch": [8]}, device="cpu")  # fmt: skip
+    model.learn(64)
+    model.save(tmp_path / "mine.zip")
+    assert export([str(tmp_path / "mine.zip"), str(tmp_path / "mine")]) == 0
+    agent = load_agent(tmp_path / "mine")
+    obs = observations(3)
+    np.testing.assert_array_equal(
+        np.array([agent.predict(o)[0] for o in obs]),
+        np.array([model.predict(o, deterministic=True)[0] for o in obs]).astype(np.float32),
+    )
+    rc = leaderboard(["--agents", str(tmp_path / "mine"), "--scenarios", "paper", "--seeds",
+                      "0", "--no-progress"])  # fmt: skip
+    assert rc == 0 and "| mine " in capsys.readouterr().out

@@ -214,8 +214,11 @@ def test_torch_file_read_with_weights_only(pristine, tmp_path):
             return (print, ("executed",))
 
     torch.save({"x": Payload()}, path / "model.pt")
-    with pytest.raises(AgentFormatError, match="weights_only"):
+    with pytest.raises(AgentFormatError, match="refused without running anything") as e:
         load_agent(path)
+    # torch's own hint (re-run with weights_only=False, which would run the payload) is
+    # not passed on to the user
+    assert "weights_only=False" not in str(e.value)
 
 
 SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"

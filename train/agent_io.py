@@ -14,6 +14,10 @@ An agent directory holds three files, none of which is code:
     Environment id and kwargs, algorithm, policy architecture, observation and action
     spaces, hyperparameters, seed, timesteps, evaluation figures, library versions and
     training wall time.
+``wrappers.json`` (when the agent was trained through wrappers)
+    The learner's transforms of :mod:`rov_gym.wrappers` as ``[{"name", "kwargs"}, ...]``:
+    the agent applies them itself, so that it acts on the env's own observations and
+    returns the env's own actions.
 
 :func:`load_agent` checks every file against what the metadata says (keys, tensor
 shapes, finiteness, JSON types) and raises :class:`AgentFormatError` naming the file
@@ -40,6 +44,7 @@ MODEL_FILE = "model.safetensors"
 TORCH_MODEL_FILE = "model.pt"
 NORMALIZATION_FILE = "normalization.json"
 METADATA_FILE = "metadata.json"
+WRAPPERS_FILE = "wrappers.json"
 ALGOS = ("ppo", "sac", "td3")
 #: Activation functions a saved policy may name (torch.nn class names).
 ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
@@ -200,6 +205,7 @@ def save_agent(
     hyperparameters: Mapping[str, Any],
     seed: int,
     timesteps: int,
+    wrappers: list | None = None,
     extra_metadata: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write a trained stable-baselines3 model as an agent directory (see the module docstring).
@@ -219,6 +225,9 @@ def save_agent(
         The ``VecNormalize`` wrapper it was trained behind, or ``None``.
     env_id, env_kwargs, hyperparameters, seed, timesteps
         Recorded in ``metadata.json``.
+    wrappers
+        The transforms the model was trained through (:meth:`rov_gym.wrappers.Pipeline.specs`),
+        written to ``wrappers.json``; ``None`` or empty: none.
     extra_metadata
         More JSON-serializable entries for ``metadata.json`` (evaluation figures,
         wall time, ...).
@@ -237,6 +246,10 @@ def save_agent(
     tensors = _acting_state_dict(algo, model.policy)
     atomic_write_bytes(out / MODEL_FILE, save_tensors(tensors))
     atomic_write_json(out / NORMALIZATION_FILE, normalization_to_json(vec_normalize))
+    if wrappers:
+        atomic_write_json(out / WRAPPERS_FILE, _jsonable(list(wrappers)))
+    elif (out / WRAPPERS_FILE).exists():
+        (out / WRAPPERS_FILE).unlink()
     policy = model.policy
     metadata = {
         "format": FORMAT_NAME,
@@ -401,7 +414,13 @@ def _read_tensors(directory: Path) -> tuple[Path, dict]:
         try:
             data = torch.load(pt, map_location="cpu", weights_only=True)
         except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
-            raise _fail(pt, f"cannot be read as plain tensors with weights_only=True ({e})") from e
+            # torch's own message advises weights_only=False, which would run the file's code:
+            # it is not passed on
+            raise _fail(
+                pt,
+                f"cannot be read as plain tensors ({type(e).__name__}); it was refused without "
+                "running anything in it. Re-export the agent with save_agent (safetensors)",
+            ) from None
         if not isinstance(data, dict) or not all(
             isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in data.items()
         ):
@@ -427,11 +446,14 @@ class LearnedAgent:
         The agent directory.
     """
 
-    def __init__(self, path: Path, metadata: dict, normalization: dict, policy: Any) -> None:
+    def __init__(
+        self, path: Path, metadata: dict, normalization: dict, policy: Any, pipeline: Any = None
+    ) -> None:
         self.path = path
         self.metadata = metadata
         self.normalization = normalization
         self.policy = policy
+        self.pipeline = pipeline
         self.observation_space = policy.observation_space
         self.action_space = policy.action_space
         self._norm_obs = bool(normalization.get("norm_obs", False))
@@ -468,14 +490,23 @@ class LearnedAgent:
             action space; ``state`` is passed through (the policy has none).
         """
         obs = np.asarray(observation, dtype=np.float32)
+        if obs.ndim not in (1, 2):
+            raise ValueError(f"observation must be one (n,) or a batch (k, n), got {obs.shape}")
+        if self.pipeline:
+            obs = self.pipeline.observation(obs)
         n = self.observation_space.shape[0]
-        if obs.shape[-1:] != (n,) or obs.ndim not in (1, 2):
-            raise ValueError(f"observation must have shape ({n},) or (k, {n}), got {obs.shape}")
+        if obs.shape[-1:] != (n,):
+            raise ValueError(
+                f"observation must have shape ({n},) or (k, {n}) (after the agent's wrappers), "
+                f"got {obs.shape}"
+            )
         action, _ = self.policy.predict(
             self.normalize_observation(obs), deterministic=deterministic
         )
         action = np.clip(action, self.action_space.low, self.action_space.high)
-        return action.astype(np.float32), state
+        if self.pipeline:
+            action = self.pipeline.action(action)
+        return np.asarray(action, dtype=np.float32), state
 
     def batched(self, n: int) -> _BatchedLearnedAgent:
         """This agent acting on ``n`` episodes at once (one forward pass for the batch)."""
@@ -593,4 +624,16 @@ def load_agent(path: str | os.PathLike) -> LearnedAgent:
             raise _fail(model_path, f"tensor {key!r} has non-finite values")
     policy.load_state_dict({k: v.float() for k, v in tensors.items()}, strict=False)
     policy.set_training_mode(False)
-    return LearnedAgent(directory, metadata, normalization, policy)
+    pipeline = None
+    wrappers_path = directory / WRAPPERS_FILE
+    if wrappers_path.exists():
+        from rov_gym.wrappers import from_specs
+
+        specs = _read_json(wrappers_path)
+        if not isinstance(specs, list):
+            raise _fail(wrappers_path, f"must hold a JSON list, got {type(specs).__name__}")
+        try:
+            pipeline = from_specs(specs)  # names from a fixed registry, numbers only
+        except ValueError as e:
+            raise _fail(wrappers_path, str(e)) from e
+    return LearnedAgent(directory, metadata, normalization, policy, pipeline)

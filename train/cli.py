@@ -4,14 +4,23 @@ Examples
 --------
 ::
 
-    rov-train --algo sac --env PoseiBoT-Depth-v0 --seed 1 --timesteps 300000 --out runs/sac
+    rov-train --algo sac --seed 1 --timesteps 300000 --out runs/sac
+    rov-train --algo ppo --seeds 0-4 --scenario random-dive --out runs/ppo  # a family
+    rov-train --algo ppo --seeds 0-4 --workers 2 --out runs/ppo              # 2 at a time
+    rov-train --algo ppo --seeds 0-4 --backend ray --out runs/ppo            # Ray tasks
     rov-train --algo ppo --seed 1 --timesteps 1000 --out runs/ppo --hyperparams n_envs=2 \
         "policy_kwargs=dict(net_arch=[16])"
     rov-train --resume runs/sac --timesteps 500000      # continue to 500k steps
 
-Bad input (unknown algorithm or hyperparameter, non-positive timesteps, unparsable
-JSON, an output folder that cannot be written) exits with status 2 and a message
-before anything is trained.
+With ``--seeds`` the run folder is a *family*: ``OUT/seed_<k>/`` holds the run of seed
+``k`` (``best/``, ``final/``, checkpoints, evaluations), and the leaderboard scores
+``OUT`` as one row over its training runs. The seeds' runs are independent and torch runs
+on one thread in each, so they give the same numbers one after another, in parallel
+processes (``--workers``) or as Ray tasks (``--backend ray``).
+
+Bad input (unknown algorithm or hyperparameter, a value out of range, unparsable JSON,
+an output folder that holds another run or cannot be written, a device this machine does
+not have) exits with status 2 and a one-line message before anything is trained.
 """
 
 from __future__ import annotations
@@ -20,12 +29,16 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
+from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds
+from rov_gym.outputs import OutputError, check_output_dir
 from rov_gym.train import hyperparams as hpmod
 from rov_gym.train.hyperparams import HyperparameterError
 from rov_gym.train.training import TrainConfig, TrainingError
 
+PROG = "rov-train"
 DEFAULT_ENV = "PoseiBoT-Depth-v0"
 
 
@@ -34,27 +47,24 @@ def _positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    if not 1 <= value <= 10**12:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (at most 1e12), got {value}")
     return value
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rov-train``."""
     p = argparse.ArgumentParser(
-        prog="rov-train",
+        prog=PROG,
         description="Train a stable-baselines3 agent (PPO, SAC, TD3) on PoseiBoT-Depth-v0.",
     )
     p.add_argument("--algo", choices=hpmod.ALGOS, help="algorithm (required unless --resume)")
     p.add_argument("--env", default=None, help=f"environment id (default {DEFAULT_ENV})")
-    p.add_argument("--seed", type=_int, default=None, help="random seed (default 0)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", default=None, help="random seed of one run (default 0)")
+    seeds.add_argument(
+        "--seeds", default=None, help=f"one run per seed, a family in --out: {SEED_FORMS}"
+    )
     p.add_argument(
         "--timesteps",
         type=_positive_int,
@@ -64,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (required unless --resume)"
     )
+    p.add_argument("--force", action="store_true", help="replace a previous run in --out")
     p.add_argument(
         "--env-kwargs",
         default=None,
@@ -72,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scenario",
         default=None,
-        help="take env kwargs from rov_gym.scenarios (e.g. randomized)",
+        help="take env kwargs from a scenario of rov_gym.scenarios (e.g. random-dive)",
     )
     p.add_argument(
         "--hyperparams",
@@ -82,7 +93,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="override entries of the algorithm's YAML file",
     )
     p.add_argument(
-        "--config", type=Path, default=None, help="YAML file instead of train/<algo>.yaml"
+        "--config",
+        type=Path,
+        default=None,
+        help="YAML file instead of train/<algo>.yaml (e.g. the best.yaml of rov-sweep)",
     )
     p.add_argument("--resume", type=Path, default=None, help="run folder or checkpoint to continue")
     p.add_argument(
@@ -100,8 +114,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="steps between checkpoints (50000)",
     )
+    p.add_argument("--workers", type=_positive_int, default=1,
+                   help="with --seeds: runs at a time, in separate processes (default 1)")  # fmt: skip
+    p.add_argument(
+        "--backend", choices=("local", "ray"), default="local",
+        help="with --seeds: run each seed as a Ray task (pip install 'rov-gym[scale]')",
+    )  # fmt: skip
+    p.add_argument("--address", default=None, help="with --backend ray: the cluster to join")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
-    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument("--device", default="cpu", help="torch device: cpu (default), cuda, cuda:N")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     p.add_argument("--no-plot", action="store_true", help="no learning-curve PNG at the end")
@@ -112,15 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
 def _env_kwargs(args: argparse.Namespace) -> dict:
     kwargs: dict = {}
     if args.scenario is not None:
-        try:
-            from rov_gym.scenarios import get_scenario
-        except ImportError as e:
-            raise TrainingError(
-                f"--scenario needs rov_gym.scenarios, which cannot be imported ({e})"
-            ) from e
+        from rov_gym.scenarios import UnknownScenarioError, get_scenario
+
         try:
             kwargs.update(dict(get_scenario(args.scenario).env_kwargs))
-        except (KeyError, ValueError) as e:
+        except UnknownScenarioError as e:
             raise TrainingError(f"--scenario {args.scenario!r}: {e}") from e
     if args.env_kwargs is not None:
         try:
@@ -129,7 +146,9 @@ def _env_kwargs(args: argparse.Namespace) -> dict:
             raise TrainingError(f"--env-kwargs is not valid JSON ({e}): {args.env_kwargs!r}") from e
         if not isinstance(extra, dict):
             raise TrainingError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-        kwargs.update(extra)
+        from rov_gym.scenarios import merge_kwargs
+
+        kwargs = merge_kwargs(kwargs, extra)
     return kwargs
 
 
@@ -147,16 +166,48 @@ def _check_env(env_id: str, env_kwargs: dict) -> None:
     env.close()
 
 
+def check_device(device: str) -> str:
+    """``device`` if torch can use it here, else a TrainingError saying what can."""
+    import torch
+
+    name = str(device)
+    if name in ("cpu", "auto"):
+        return name
+    if name == "cuda" or name.startswith("cuda:"):
+        if not torch.cuda.is_available():
+            raise TrainingError(
+                f"--device {name}: this machine has no CUDA device "
+                "(torch.cuda.is_available() is False); use --device cpu"
+            )
+        try:
+            torch.device(name)
+        except RuntimeError as e:
+            raise TrainingError(f"--device {name}: {e}") from None
+        return name
+    if name == "mps" and getattr(torch.backends, "mps", None) and torch.backends.mps.is_available():
+        return name
+    raise TrainingError(f"--device {name!r} is not a device here; use cpu, cuda or cuda:N")
+
+
 def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None]:
-    """Validate the command line into a TrainConfig (and the checkpoint to resume, if any)."""
+    """Validate the command line into one TrainConfig (and the checkpoint to resume, if any)."""
     from rov_gym.train.training import find_checkpoint, read_checkpoint_config
 
+    seed_arg = None
+    if args.seed is not None:
+        try:
+            seed_arg = parse_seeds(args.seed, "--seed")
+        except UsageError as e:
+            raise TrainingError(str(e)) from None
+        if len(seed_arg) != 1:
+            raise TrainingError(f"--seed takes one seed, got {args.seed!r}; use --seeds for more")
+        seed_arg = seed_arg[0]
     ckpt = None
     saved: dict = {}
     if args.resume is not None:
         ckpt = find_checkpoint(args.resume)
         saved = read_checkpoint_config(ckpt)["config"]
-        for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", args.seed)):
+        for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed_arg)):
             if given is not None and given != saved[name]:
                 raise TrainingError(
                     f"--resume: the checkpoint was trained with {name}={saved[name]!r}, "
@@ -187,11 +238,8 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
             raise TrainingError("--algo is required (one of ppo, sac, td3)")
         if args.out is None:
             raise TrainingError("--out is required: the folder the run writes into")
-        algo, env_id, seed = (
-            args.algo,
-            args.env or DEFAULT_ENV,
-            args.seed if args.seed is not None else 0,
-        )
+        algo, env_id = args.algo, args.env or DEFAULT_ENV
+        seed = seed_arg if seed_arg is not None else 0
         env_kwargs = _env_kwargs(args)
         hp = hpmod.load_defaults(algo, env_id, args.config)
         hp.update(hpmod.parse_overrides(args.hyperparams))
@@ -221,7 +269,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         tensorboard=not args.no_tensorboard,
         plot=not args.no_plot,
         n_threads=args.threads,
-        device=args.device,
+        device=check_device(args.device),
         verbose=args.verbose,
     )
     return config, ckpt
@@ -231,19 +279,42 @@ def _pick(given: int | None, saved: int | None, default: int) -> int:
     return given if given is not None else saved if saved is not None else default
 
 
+def seed_configs(config: TrainConfig, seeds: Sequence[int]) -> list[TrainConfig]:
+    """One config per seed, each writing into ``config.out / f"seed_{k}"``."""
+    return [replace(config, seed=int(k), out=config.out / f"seed_{k}") for k in seeds]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``rov-train``; returns the exit status (2 for bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from rov_gym.train.training import prepare_output, run
+    from rov_gym.train.training import run, run_seeds
 
     try:
+        if args.seeds is not None and args.resume is not None:
+            raise TrainingError("--resume continues one run; resume each seed_<k> folder")
+        if (args.workers > 1 or args.backend == "ray") and args.seeds is None:
+            raise TrainingError("--workers and --backend share out the runs of --seeds")
+        if args.address is not None and args.backend != "ray":
+            raise TrainingError("--address joins a Ray cluster; give --backend ray too")
         config, ckpt = config_from_args(args)
-        prepare_output(config.out)
-    except (HyperparameterError, TrainingError) as e:
-        parser.exit(2, f"rov-train: error: {e}\n")
-    run(config, resume_from=ckpt)
-    print(f"rov-train: agent written to {config.out / 'best'} (best) and {config.out / 'final'}")
+        if args.backend == "ray":
+            from rov_gym.ray_backend import require_ray
+
+            require_ray()
+        check_output_dir(config.out, force=args.force, resume=ckpt is not None, resumable=True)
+        configs = [config]
+        if args.seeds is not None:
+            configs = seed_configs(config, parse_seeds(args.seeds))
+    except (HyperparameterError, TrainingError, OutputError, UsageError) as e:
+        return exit_usage(PROG, str(e))
+    if args.seeds is None:
+        run(config, resume_from=ckpt, force=args.force)
+        print(f"{PROG}: agent written to {config.out / 'best'} (best) and {config.out / 'final'}")
+        return 0
+    run_seeds(configs, workers=args.workers, backend=args.backend, address=args.address,
+              family=config.out, force=args.force)  # fmt: skip
+    print(f"{PROG}: {len(configs)} runs in {config.out} (seed_<k>/best, seed_<k>/final)")
     return 0
 
 

@@ -22,7 +22,17 @@ import yaml
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent
 #: Keys of the Zoo layout that are not constructor arguments of the algorithm.
-EXTRA_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std")
+EXTRA_KEYS = (
+    "n_timesteps",
+    "policy",
+    "n_envs",
+    "normalize",
+    "noise_type",
+    "noise_std",
+    "env_wrapper",
+)
+#: The largest number of training envs (sub-envs of the batched env).
+MAX_ENVS = 4096
 #: Constructor arguments the training script sets itself.
 _RESERVED = (
     "self",
@@ -182,9 +192,64 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
         raise HyperparameterError(f"normalize must be true, false or a dict, got {norm!r}")
     hp["normalize"] = norm
     n_envs = hp.get("n_envs", 1)
-    if not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1:
-        raise HyperparameterError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    if not isinstance(n_envs, int) or isinstance(n_envs, bool) or not 1 <= n_envs <= MAX_ENVS:
+        raise HyperparameterError(f"n_envs must be an integer in [1, {MAX_ENVS}], got {n_envs!r}")
     hp["n_envs"] = n_envs
+    for key, lo, hi, lo_open in (
+        ("gamma", 0.0, 1.0, True),
+        ("gae_lambda", 0.0, 1.0, False),
+        ("tau", 0.0, 1.0, True),
+        ("clip_range_vf", 0.0, 10.0, True),
+    ):
+        if key in hp and hp[key] is not None:
+            v = hp[key]
+            bad = (
+                not _positive_number(v)
+                if lo_open
+                else not (isinstance(v, (int, float)) and not isinstance(v, bool))
+            )
+            if bad or not (lo < v <= hi if lo_open else lo <= v <= hi):
+                raise HyperparameterError(
+                    f"{key} must be a number in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}"
+                )
+    for key in ("batch_size", "n_steps", "n_epochs", "buffer_size", "learning_starts",
+                "gradient_steps", "policy_delay"):  # fmt: skip
+        if key in hp:
+            v = hp[key]
+            if key == "gradient_steps" and v == -1:
+                continue
+            if (
+                not isinstance(v, int)
+                or isinstance(v, bool)
+                or not (0 if key == "learning_starts" else 1) <= v <= 10**9
+            ):
+                raise HyperparameterError(f"{key} must be an integer in [1, 1e9], got {v!r}")
+    wrappers = hp.get("env_wrapper")
+    if wrappers is not None:
+        from rov_gym.wrappers import TRANSFORMS
+
+        if isinstance(wrappers, (str, dict)):
+            wrappers = [wrappers]
+        if not isinstance(wrappers, list):
+            raise HyperparameterError(f"env_wrapper must be a list of wrappers, got {wrappers!r}")
+        specs = []
+        for w in wrappers:
+            if isinstance(w, str):
+                w = {w: {}}
+            if not isinstance(w, dict) or len(w) != 1:
+                raise HyperparameterError(
+                    f"each env_wrapper entry is 'rov_gym.wrappers.Name' or {{Name: {{kwargs}}}}, got {w!r}"
+                )
+            ((name, kwargs),) = w.items()
+            short = str(name).rpartition(".")[2]
+            if short not in TRANSFORMS:
+                raise HyperparameterError(
+                    f"unknown env_wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
+                )
+            if kwargs is not None and not isinstance(kwargs, dict):
+                raise HyperparameterError(f"env_wrapper {name!r}: kwargs must be a mapping")
+            specs.append({"name": short, "kwargs": dict(kwargs or {})})
+        hp["env_wrapper"] = specs
     if hp.get("policy", "MlpPolicy") != "MlpPolicy":
         raise HyperparameterError(f"policy must be 'MlpPolicy', got {hp['policy']!r}")
     noise = hp.get("noise_type")

@@ -14,8 +14,21 @@ A run writes into its output folder::
 
 Checkpoints hold the full policy weights (safetensors), the optimizer states (a torch
 file read back with ``weights_only=True``), the replay buffer of SAC and TD3 (``.npz``
-read with ``allow_pickle=False``), the VecNormalize statistics and the counters (JSON),
-so that resuming never unpickles anything either.
+read with ``allow_pickle=False``), the VecNormalize statistics and the step counter
+(JSON), so that resuming never unpickles anything either. That is why the run does not
+use stable-baselines3's ``CheckpointCallback`` (``model.save``, ``save_replay_buffer``
+and ``save_vecnormalize`` write cloudpickle files, which a checkpoint folder shared like
+an agent would make a code-execution channel) nor its ``EvalCallback`` (which scores
+the wrapped training env with SB3's return; the evaluations here are the leaderboard's
+own, on the unwrapped scenario env, through the agent's saved transforms). Only public
+attributes of SB3's models and buffers are read and written: the resumed run's step
+count continues, while SB3's logging counters (updates, episodes) start again.
+
+The training env is the project's batched env (:class:`rov_gym.sb3_vec.PoseiBoTSB3VecEnv`,
+``n_envs`` vehicles stepped at once by the compiled kernel) for PoseiBoT-Depth-v0, and
+``DummyVecEnv`` for any other registered id; the learner sees it through the transforms
+of the hyperparameters' ``env_wrapper`` (:mod:`rov_gym.wrappers`), which the agent
+directory records.
 """
 
 from __future__ import annotations
@@ -25,7 +38,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +82,21 @@ class TrainConfig:
         d["out"] = str(self.out)
         d["eval_seeds"] = list(self.eval_seeds)
         return d
+
+    @property
+    def wrappers(self) -> list:
+        """The learner's transforms (``env_wrapper`` of the hyperparameters), as specs."""
+        return list(self.hyperparams.get("env_wrapper") or [])
+
+    def task_config(self) -> Any:
+        """The env's validated configuration (for the transforms' parameters)."""
+        import rov_gym  # noqa: F401
+
+        env = gym.make(self.env_id, **self.env_kwargs)
+        try:
+            return getattr(env.unwrapped, "config", None)
+        finally:
+            env.close()
 
 
 # ----------------------------------------------------------------------- evaluation
@@ -141,17 +169,24 @@ def evaluate(
 
 # ----------------------------------------------------------------------- construction
 def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
-    from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    """The training envs: the batched env for PoseiBoT-Depth-v0 (sub-env ``i`` seeded with
+    ``seed + i``), ``DummyVecEnv`` otherwise; episode statistics by ``VecMonitor``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import rov_gym  # noqa: F401
 
-    def factory() -> gym.Env:
-        return Monitor(gym.make(config.env_id, **config.env_kwargs))
+    if config.env_id == rov_gym.ENV_ID:
+        from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
 
-    # the env steps at tens of thousands of steps/s: subprocesses would cost more than they save
-    vec = DummyVecEnv([factory] * n_envs)
+        vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
+    else:
+        vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
     vec.seed(config.seed)
+    vec = VecMonitor(vec)
+    if config.wrappers:
+        from rov_gym.wrappers import vec_wrapped
+
+        vec = vec_wrapped(vec, config.wrappers, config.task_config())
     return vec
 
 
@@ -211,11 +246,17 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
     return model, env, vec_normalize
 
 
-def _predictor(model: Any, vec_normalize: Any | None) -> Callable[[np.ndarray], np.ndarray]:
+def _predictor(model: Any, vec_normalize: Any | None, pipeline: Any = None) -> Callable:
+    """``obs -> action`` of the model on the env's own observations, as the saved agent acts:
+    the transforms, the observation normalization, the policy, the action transform."""
+
     def predict(obs: np.ndarray) -> np.ndarray:
+        if pipeline:
+            obs = pipeline.observation(obs)
         if vec_normalize is not None:
             obs = vec_normalize.normalize_obs(obs)
-        return model.predict(obs, deterministic=True)[0]
+        action = model.predict(obs, deterministic=True)[0]
+        return pipeline.action(action) if pipeline else action
 
     return predict
 
@@ -271,8 +312,6 @@ def save_checkpoint(
         os.replace(tmp, path / "replay_buffer.npz")
     counters = {
         "num_timesteps": int(model.num_timesteps),
-        "n_updates": int(getattr(model, "_n_updates", 0)),
-        "episode_num": int(getattr(model, "_episode_num", 0)),
         "wall_time": float(wall_time),
         "vec_normalize": _vecnorm_state(vec_normalize),
         "config": config.to_json(),
@@ -320,7 +359,13 @@ def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str
 
     state = read_checkpoint_config(ckpt)
     model.policy.load_state_dict(load_tensors((ckpt / "policy.safetensors").read_bytes()))
-    extra = torch.load(ckpt / "optimizers.pt", map_location="cpu", weights_only=True)
+    try:
+        extra = torch.load(ckpt / "optimizers.pt", map_location="cpu", weights_only=True)
+    except Exception as e:  # UnpicklingError, RuntimeError, EOFError, ...: never retried unsafely
+        raise TrainingError(
+            f"--resume: {ckpt / 'optimizers.pt'} is not a file rov-train wrote: it cannot be "
+            f"read as plain tensors ({type(e).__name__}); it was refused and nothing in it ran"
+        ) from None
     for name, opt in _optimizers(algo, model).items():
         opt.load_state_dict(extra[name])
     if "log_ent_coef" in extra:
@@ -344,8 +389,6 @@ def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str
         vec_normalize.ret_rms.count = vn["ret_count"]
         vec_normalize.returns = np.array(vn["returns"])
     model.num_timesteps = state["num_timesteps"]
-    model._n_updates = state["n_updates"]
-    model._episode_num = state["episode_num"]
     return state
 
 
@@ -359,14 +402,20 @@ def _make_callback(
 ) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from rov_gym.wrappers import from_specs
+
+    pipeline = from_specs(config.wrappers, config.task_config()) if config.wrappers else None
+
     class EvalCheckpoint(BaseCallback):
         """Periodic evaluation on held-out seeds (best agent kept) and periodic checkpoints."""
 
         def _init_callback(self) -> None:
-            self._next_eval = (self.num_timesteps // config.eval_freq + 1) * config.eval_freq
-            self._next_ckpt = (
-                self.num_timesteps // config.checkpoint_freq + 1
-            ) * config.checkpoint_freq
+            # the model's own counter: BaseCallback.num_timesteps is still 0 here (SB3 sets it
+            # in on_training_start, after this), which on a resumed run scheduled an
+            # evaluation at the resume step a second time
+            now = self.model.num_timesteps
+            self._next_eval = (now // config.eval_freq + 1) * config.eval_freq
+            self._next_ckpt = (now // config.checkpoint_freq + 1) * config.checkpoint_freq
 
         def _on_step(self) -> bool:
             return True
@@ -374,18 +423,20 @@ def _make_callback(
         def _on_rollout_start(self) -> None:
             # after the algorithm's update for the data collected so far, so that a
             # checkpoint holds the weights that belong to its step count
-            if self.num_timesteps >= self._next_eval:
-                self._next_eval = (self.num_timesteps // config.eval_freq + 1) * config.eval_freq
+            now = self.model.num_timesteps
+            if now >= self._next_eval:
+                self._next_eval = (now // config.eval_freq + 1) * config.eval_freq
                 run_evaluation(self.model)
-            if self.num_timesteps >= self._next_ckpt:
-                self._next_ckpt = (
-                    self.num_timesteps // config.checkpoint_freq + 1
-                ) * config.checkpoint_freq
+            if now >= self._next_ckpt:
+                self._next_ckpt = (now // config.checkpoint_freq + 1) * config.checkpoint_freq
                 checkpoint(self.model)
 
     def run_evaluation(model: Any) -> dict:
         figures = evaluate(
-            _predictor(model, vec_normalize), config.env_id, config.env_kwargs, config.eval_seeds
+            _predictor(model, vec_normalize, pipeline),
+            config.env_id,
+            config.env_kwargs,
+            config.eval_seeds,
         )
         row = {k: v for k, v in figures.items() if k != "episodes"}
         row["timesteps"] = int(model.num_timesteps)
@@ -420,13 +471,16 @@ def _make_callback(
             hyperparameters=config.hyperparams,
             seed=config.seed,
             timesteps=int(model.num_timesteps),
+            wrappers=pipeline.specs() if pipeline else [],
             extra_metadata={
                 "evaluation": {**row, "seeds": list(config.eval_seeds)},
                 "training": {
                     "budget_timesteps": config.timesteps,
                     "wall_time_s": row["wall_time"],
                     "n_threads": config.n_threads,
-                    "device": config.device,
+                    "device": str(model.device),  # the device used, not the one asked for
+                    "n_envs": int(config.hyperparams.get("n_envs", 1)),
+                    "vectorized_env": type(model.get_env().unwrapped).__name__,
                 },
             },
         )
@@ -455,13 +509,23 @@ def record_run_totals(agent_dir: Path, timesteps: int, wall_time: float) -> None
     atomic_write_json(path, metadata)
 
 
-def prepare_output(out: Path) -> None:
-    """Create ``out`` and check that it is writable, or raise TrainingError."""
+def prepare_output(out: Path, *, force: bool = False, resume: bool = False) -> None:
+    """Make ``out`` the run's folder: checked (:func:`rov_gym.outputs.check_output_dir`), a
+    previous run there removed with ``force``, marked as a run of rov-train; or TrainingError."""
+    import shutil
+
+    from rov_gym.outputs import OutputError, check_output_dir, is_run, write_marker
+
+    try:
+        check_output_dir(out, force=force, resume=resume, resumable=True)
+    except OutputError as e:
+        raise TrainingError(str(e)) from None
+    if force and not resume and is_run(out):
+        shutil.rmtree(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
+        if not resume:
+            write_marker(out, "rov-train")
     except OSError as e:
         raise TrainingError(f"output folder {out} is not writable ({e.strerror or e})") from e
 
@@ -470,14 +534,16 @@ def run(
     config: TrainConfig,
     resume_from: Path | None = None,
     extra_callbacks: Sequence[Any] = (),
+    force: bool = False,
 ) -> Any:
     """Train as ``config`` says (continuing from the checkpoint ``resume_from`` if given).
 
     Returns the trained SB3 model; the run's files are in ``config.out`` (module docstring).
+    ``force`` replaces a previous run in ``config.out``; without it, one is refused.
     """
     from stable_baselines3.common.callbacks import CallbackList
 
-    prepare_output(config.out)
+    prepare_output(config.out, force=force, resume=resume_from is not None)
     atomic_write_json(config.out / "config.json", config.to_json())
     model, env, vec_normalize = build(config)
     history: list = []
@@ -530,3 +596,47 @@ def run(
         except ImportError as e:  # matplotlib is the optional "plot" extra
             warnings.warn(f"no learning curve: matplotlib is not installed ({e})", stacklevel=2)
     return model
+
+
+def _run_one(config: TrainConfig, force: bool) -> dict:
+    """One seed's run in its own process (``run_seeds``); a summary of its best agent."""
+    import torch
+
+    torch.set_num_threads(config.n_threads)
+    run(config, force=force)
+    meta = json.loads((config.out / "best" / "metadata.json").read_text())
+    return {"seed": config.seed, "out": str(config.out), "evaluation": meta.get("evaluation")}
+
+
+def run_seeds(
+    configs: Sequence[TrainConfig],
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    family: Path | None = None,
+    force: bool = False,
+) -> list[dict]:
+    """Train every config (one per seed): one after another, ``workers`` processes at a
+    time, or as Ray tasks. The runs are independent and torch runs on one thread in each,
+    so the weights do not depend on how they are shared out. ``family`` (the parent
+    folder of the runs) is marked as a family of rov-train runs."""
+    from rov_gym.outputs import write_marker
+
+    if family is not None:
+        family.mkdir(parents=True, exist_ok=True)
+        write_marker(family, "rov-train", {"family": [c.seed for c in configs]})
+    quiet = [replace(c, progress_bar=False) for c in configs] if len(configs) > 1 else configs
+    if backend == "ray":
+        from rov_gym.ray_backend import ray_session
+
+        with ray_session(workers, address) as ray:
+            remote = ray.remote(num_cpus=1, max_retries=3)(_run_one)
+            return ray.get([remote.remote(c, force) for c in quiet])
+    if workers == 1 or len(quiet) == 1:
+        return [_run_one(c, force) for c in quiet]
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(min(workers, len(quiet))) as pool:
+        return pool.starmap(_run_one, [(c, force) for c in quiet])

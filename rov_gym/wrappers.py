@@ -1,0 +1,380 @@
+"""How a learner sees the task: documented transforms of actions, observations and rewards.
+
+The leaderboard scores every agent on the unwrapped env, by its task cost: these wrappers
+change only what a *learner* sees during training. Each one is a small transform of plain
+numbers (its parameters are JSON, :meth:`Transform.spec`), used three ways:
+
+- as a Gymnasium wrapper of one env (:class:`Wrapped`; ``TrimAction(env, scale=20)``),
+  for RL Zoo (``env_wrapper`` in a hyperparameter file) and any Gymnasium client;
+- on a stable-baselines3 ``VecEnv`` of many envs at once (:class:`VecWrapped`), which is
+  how ``rov-train`` trains on the batched env;
+- inside a trained agent (:class:`Pipeline`): an agent directory records its wrappers in
+  ``wrappers.json`` and :func:`rov_gym.train.agent_io.load_agent` rebuilds them from that
+  JSON alone (:func:`from_specs`, names looked up in :data:`TRANSFORMS`, no code read), so
+  that the agent acts on the env's own observations and returns the env's own actions.
+
+The transforms (docs/training.md has the ablations that chose them):
+
+:class:`TrimAction`
+    The policy's action ``a`` in [-1, 1] asks for ``T_trim + scale * a`` newtons on each
+    active thruster, about the hover trim (:func:`rov_gym.dynamics.hover_trim`, 2.15 N per
+    vertical thruster) instead of ``100 a`` about zero: the 1-5 N that tracking needs are
+    a usable part of the action box, and exploration noise of 0.1 is 2 N, not 10 N. The
+    observation's last-action entries are mapped back into the policy's own units.
+:class:`RelativeObservation`
+    The observation as errors and increments: the depth error ``z_hat - z_ref``, roll and
+    pitch, the heave velocity ``w`` and the rates ``p, q``, the last action, and the
+    preview as increments ``z_ref(k + i) - z_ref(k)``. What the task's dynamics depend
+    on: the same policy then serves any dive depth, and the surge, sway and yaw
+    readings, which a current moves, are left out.
+:class:`DiscountedTermination`
+    Leaving the pool costs the env ``depth_weight * 1 m^2`` for each remaining step (up to
+    about 60,000 in one step), which dwarfs a tracking step's cost and dominates any reward
+    normalization. This charges the same per-step amount discounted as the learner
+    discounts it, ``depth_weight * (1 - gamma^r) / (1 - gamma)`` for ``r`` remaining
+    steps (at most ``100 / (1 - gamma)``): leaving still never pays.
+:class:`RewardScale`
+    The reward divided by a constant (instead of a running normalization).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rov_gym import obs as O  # noqa: N812  (the observation layout)
+
+#: Bound of every entry of a transformed observation whose layout or scale changed.
+OBSERVATION_BOUND = 1e4
+
+
+class Transform:
+    """A pure transform of observations, actions and rewards; identity by default.
+
+    Subclasses set :attr:`name`, keep their parameters as plain numbers, and override
+    what they change. Every method works on a batch (first axis: episodes) as on one.
+    """
+
+    name = "Transform"
+
+    def spec(self) -> dict:
+        """``{"name": ..., "kwargs": {...}}``: the JSON that rebuilds this transform."""
+        return {"name": self.name, "kwargs": self.kwargs()}
+
+    def kwargs(self) -> dict:
+        return {}
+
+    def observation_size(self, size: int) -> int:
+        """Length of the transformed observation for an env observation of ``size``."""
+        return size
+
+    def observation(self, obs: np.ndarray) -> np.ndarray:
+        return obs
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        """The env's action for the policy's ``action``."""
+        return action
+
+    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """The learner's reward from the env's (``step``: the step just completed)."""
+        return reward
+
+
+def _trim(config: Any) -> np.ndarray:
+    from rov_gym.dynamics import hover_trim
+
+    return hover_trim(config.vehicle)[list(config.active)]
+
+
+class TrimAction(Transform):
+    """Actions about the hover trim, ``scale`` newtons per unit (module docstring).
+
+    Parameters
+    ----------
+    scale:
+        Newtons asked per unit of action (default 20 N).
+    trim, limit:
+        The trim thrusts of the active thrusters (N) and the env's thrust limit (N); taken
+        from ``config`` (the env's :class:`~rov_gym.config.TaskConfig`) when given.
+    """
+
+    name = "TrimAction"
+
+    def __init__(self, scale: float = 20.0, trim: Sequence[float] | None = None,
+                 limit: float | None = None, config: Any = None) -> None:  # fmt: skip
+        if not (isinstance(scale, (int, float)) and 0.0 < scale <= 1e4):
+            raise ValueError(f"TrimAction scale must be a number in (0, 1e4] N, got {scale!r}")
+        if config is not None:
+            trim = _trim(config) if trim is None else trim
+            limit = float(config.vehicle.thrust_limit) if limit is None else limit
+        if trim is None or limit is None:
+            raise ValueError("TrimAction needs trim and limit, or an env config to take them from")
+        self.scale = float(scale)
+        self.trim = np.asarray(trim, dtype=float)
+        self.limit = float(limit)
+
+    def kwargs(self) -> dict:
+        return {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return np.clip((self.trim + self.scale * a) / self.limit, -1.0, 1.0).astype(np.float32)
+
+    def observation(self, obs: np.ndarray) -> np.ndarray:
+        out = np.array(obs, dtype=np.float32, copy=True)
+        n = self.trim.size
+        last = out[..., O.last_action(n)].astype(np.float64)
+        out[..., O.last_action(n)] = (last * self.limit - self.trim) / self.scale
+        return out
+
+
+class RelativeObservation(Transform):
+    """The observation as errors and increments (module docstring); ``n_act`` action entries."""
+
+    name = "RelativeObservation"
+
+    def __init__(self, n_act: int | None = None, config: Any = None) -> None:
+        n_act = config.n_act if n_act is None and config is not None else n_act
+        if not isinstance(n_act, int) or n_act not in (2, 4):
+            raise ValueError(f"RelativeObservation needs n_act 2 or 4, got {n_act!r}")
+        self.n_act = n_act
+
+    def kwargs(self) -> dict:
+        return {"n_act": self.n_act}
+
+    def observation_size(self, size: int) -> int:
+        preview = size - O.N_INSTRUMENTS - self.n_act  # reference now and the preview
+        return 6 + self.n_act + (preview - 1)
+
+    def observation(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        ref = obs[..., O.preview(self.n_act)]
+        parts = [
+            obs[..., O.DEPTH : O.DEPTH + 1] - ref[..., :1],
+            obs[..., O.ROLL : O.PITCH + 1],
+            obs[..., O.W : O.W + 1],
+            obs[..., O.P : O.Q + 1],
+            obs[..., O.last_action(self.n_act)],
+            ref[..., 1:] - ref[..., :1],
+        ]
+        return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+class DiscountedTermination(Transform):
+    """The termination charge discounted as the learner discounts (module docstring)."""
+
+    name = "DiscountedTermination"
+
+    def __init__(self, gamma: float = 0.99, depth_weight: float | None = None,
+                 n_steps: int | None = None, config: Any = None) -> None:  # fmt: skip
+        if not (isinstance(gamma, (int, float)) and 0.0 < gamma < 1.0):
+            raise ValueError(f"DiscountedTermination gamma must lie in (0, 1), got {gamma!r}")
+        if config is not None:
+            depth_weight = config.depth_weight if depth_weight is None else depth_weight
+            n_steps = config.n_steps if n_steps is None else n_steps
+        if depth_weight is None or n_steps is None:
+            raise ValueError("DiscountedTermination needs depth_weight and n_steps, or a config")
+        self.gamma, self.depth_weight, self.n_steps = (
+            float(gamma),
+            float(depth_weight),
+            int(n_steps),
+        )
+
+    def kwargs(self) -> dict:
+        return {"gamma": self.gamma, "depth_weight": self.depth_weight, "n_steps": self.n_steps}
+
+    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
+        r = np.array(reward, dtype=np.float64, copy=True)
+        term = np.asarray(terminated, dtype=bool)
+        if term.any():
+            remaining = np.maximum(self.n_steps - np.asarray(step, dtype=np.int64), 0)
+            charged = self.depth_weight * remaining
+            discounted = self.depth_weight * (1.0 - self.gamma**remaining) / (1.0 - self.gamma)
+            r = np.where(term, r + charged - discounted, r)
+        return r
+
+
+class RewardScale(Transform):
+    """The reward divided by ``scale``."""
+
+    name = "RewardScale"
+
+    def __init__(self, scale: float = 1.0, config: Any = None) -> None:
+        if not (isinstance(scale, (int, float)) and 0.0 < scale < math.inf):
+            raise ValueError(f"RewardScale scale must be a positive number, got {scale!r}")
+        self.scale = float(scale)
+
+    def kwargs(self) -> dict:
+        return {"scale": self.scale}
+
+    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
+        return np.asarray(reward, dtype=np.float64) / self.scale
+
+
+#: Every transform a hyperparameter file or an agent directory may name.
+TRANSFORMS = {
+    cls.name: cls for cls in (TrimAction, RelativeObservation, DiscountedTermination, RewardScale)
+}
+
+
+def from_specs(specs: Sequence[Mapping[str, Any]] | None, config: Any = None) -> Pipeline:
+    """The pipeline of ``specs`` (``[{"name": ..., "kwargs": {...}}, ...]`` or RL Zoo's
+    ``[{"rov_gym.wrappers.Name": {...}}, ...]``); ``config`` fills the parameters a spec
+    leaves out. Unknown names and keywords raise ``ValueError`` naming what is allowed."""
+    out = []
+    for raw in specs or ():
+        if not isinstance(raw, Mapping):
+            raise ValueError(f"a wrapper must be a mapping, got {raw!r}")
+        if "name" in raw:
+            name, kwargs = raw["name"], dict(raw.get("kwargs") or {})
+        elif len(raw) == 1:
+            ((name, kwargs),) = raw.items()
+            kwargs = dict(kwargs or {})
+        else:
+            raise ValueError(
+                f"a wrapper is {{'name': ..., 'kwargs': ...}} or {{name: kwargs}}, got {raw!r}"
+            )
+        short = str(name).rpartition(".")[2]
+        if short not in TRANSFORMS or (
+            name != short and not str(name).startswith("rov_gym.wrappers.")
+        ):
+            raise ValueError(
+                f"unknown wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
+            )
+        try:
+            out.append(TRANSFORMS[short](**kwargs, config=config))
+        except TypeError as e:
+            raise ValueError(f"wrapper {short}: {e}") from None
+    return Pipeline(out)
+
+
+class Pipeline:
+    """Transforms applied in order to observations and rewards, in reverse to actions."""
+
+    def __init__(self, transforms: Sequence[Transform] = ()) -> None:
+        self.transforms = list(transforms)
+
+    def __bool__(self) -> bool:
+        return bool(self.transforms)
+
+    def specs(self) -> list[dict]:
+        return [t.spec() for t in self.transforms]
+
+    def observation_size(self, size: int) -> int:
+        for t in self.transforms:
+            size = t.observation_size(size)
+        return size
+
+    def observation(self, obs: np.ndarray) -> np.ndarray:
+        # action transforms map the observation's last action first, then the layout changes
+        for t in self.transforms:
+            obs = t.observation(obs)
+        return obs
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        for t in reversed(self.transforms):
+            action = t.action(action)
+        return action
+
+    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
+        for t in self.transforms:
+            reward = t.reward(reward, terminated, step)
+        return reward
+
+    def observation_space(self, space: gym.spaces.Box) -> gym.spaces.Box:
+        """The Box the transformed observations lie in: the env's when the layout stays,
+        else a loose finite box (differences of bounded entries; finite so that it goes
+        into an agent's JSON metadata)."""
+        if not self.transforms:
+            return space
+        n = self.observation_size(space.shape[-1])
+        if n == space.shape[-1] and not any(isinstance(t, TrimAction) for t in self.transforms):
+            return space
+        bound = OBSERVATION_BOUND
+        return gym.spaces.Box(-bound, bound, (n,), np.float32)
+
+
+def _check_order(pipeline: Pipeline) -> None:
+    # TrimAction maps the observation's last-action entries, which RelativeObservation moves:
+    # it must come first
+    names = [t.name for t in pipeline.transforms]
+    if "TrimAction" in names and "RelativeObservation" in names:
+        if names.index("TrimAction") > names.index("RelativeObservation"):
+            raise ValueError("TrimAction must come before RelativeObservation in the wrappers")
+
+
+class Wrapped(gym.Wrapper):
+    """One PoseiBoT-Depth env as a learner sees it through ``specs`` (Gymnasium wrapper)."""
+
+    def __init__(self, env: gym.Env, specs: Sequence[Mapping[str, Any]]) -> None:
+        super().__init__(env)
+        self.pipeline = from_specs(specs, env.unwrapped.config)
+        _check_order(self.pipeline)
+        self.observation_space = self.pipeline.observation_space(env.observation_space)
+
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict]:
+        obs, info = self.env.reset(**kwargs)
+        return self.pipeline.observation(obs), info
+
+    def step(self, action: Any) -> tuple:
+        obs, reward, terminated, truncated, info = self.env.step(self.pipeline.action(action))
+        r = self.pipeline.reward(np.asarray(reward), np.asarray(terminated), info["step"])
+        return self.pipeline.observation(obs), float(r), terminated, truncated, info
+
+
+def _single(name: str):
+    def make(env: gym.Env, **kwargs: Any) -> Wrapped:
+        return Wrapped(env, [{"name": name, "kwargs": kwargs}])
+
+    make.__name__ = name
+    make.__doc__ = (
+        f"``{name}`` (:class:`{name}`) as a Gymnasium wrapper: ``{name}Wrapper(env, **kwargs)``."
+    )
+    return make
+
+
+TrimActionWrapper = _single("TrimAction")
+RelativeObservationWrapper = _single("RelativeObservation")
+DiscountedTerminationWrapper = _single("DiscountedTermination")
+RewardScaleWrapper = _single("RewardScale")
+
+
+def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> Any:
+    """A stable-baselines3 ``VecEnv`` of PoseiBoT-Depth envs as a learner sees it."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    pipeline = from_specs(specs, config)
+    _check_order(pipeline)
+
+    class VecWrapped(VecEnvWrapper):
+        """The transforms of ``specs`` on every sub-env at once (terminal observations too)."""
+
+        def __init__(self) -> None:
+            super().__init__(
+                venv, observation_space=pipeline.observation_space(venv.observation_space)
+            )
+            self.pipeline = pipeline
+
+        def reset(self) -> np.ndarray:
+            return pipeline.observation(self.venv.reset())
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self.venv.step_async(pipeline.action(actions))
+
+        def step_wait(self) -> tuple:
+            obs, reward, done, infos = self.venv.step_wait()
+            terminated = np.array([bool(d) and not i.get("TimeLimit.truncated", False)
+                                   for d, i in zip(done, infos)])  # fmt: skip
+            step = np.array([int(i["step"]) if "step" in i else 0 for i in infos])
+            reward = pipeline.reward(reward, terminated, step).astype(np.float32)
+            for i in np.flatnonzero(done):
+                term = infos[i].get("terminal_observation")
+                if term is not None:
+                    infos[i]["terminal_observation"] = pipeline.observation(term)
+            return pipeline.observation(obs), reward, done, infos
+
+    return VecWrapped()

@@ -1,0 +1,112 @@
+"""The learner-side transforms: their arithmetic, one env and many, and inside a saved agent."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rov_gym  # noqa: F401
+from rov_gym import obs as O  # noqa: N812
+from rov_gym.dynamics import hover_trim
+from rov_gym.vehicle import DEFAULT_VEHICLE
+from rov_gym.wrappers import (
+    DiscountedTermination,
+    RelativeObservation,
+    TrimAction,
+    Wrapped,
+    from_specs,
+    vec_wrapped,
+)
+
+SPECS = [
+    {"name": "TrimAction", "kwargs": {"scale": 20.0}},
+    {"name": "RelativeObservation"},
+    {"name": "DiscountedTermination", "kwargs": {"gamma": 0.99}},
+]
+
+
+def config(**kwargs):
+    return gym.make("PoseiBoT-Depth-v0", **kwargs).unwrapped.config
+
+
+def test_trim_action_is_about_the_hover_trim():
+    t = TrimAction(20.0, config=config())
+    trim = hover_trim(DEFAULT_VEHICLE)[2:4]
+    np.testing.assert_allclose(t.action(np.zeros(2)), trim / 100.0, rtol=1e-6)
+    np.testing.assert_allclose(t.action(np.ones(2)), (trim + 20.0) / 100.0, rtol=1e-6)
+    # the observation's last action comes back in the policy's units
+    obs = np.zeros(33, np.float32)
+    obs[O.last_action(2)] = t.action(np.array([0.5, -0.25]))
+    np.testing.assert_allclose(t.observation(obs)[O.last_action(2)], [0.5, -0.25], atol=1e-5)
+
+
+def test_relative_observation_keeps_what_the_dynamics_depend_on():
+    env = gym.make("PoseiBoT-Depth-v0", preview_steps=3)
+    obs, _ = env.reset(seed=0)
+    r = RelativeObservation(config=env.unwrapped.config)
+    out = r.observation(obs)
+    assert out.shape == (r.observation_size(obs.size),) == (6 + 2 + 3,)
+    ref = obs[O.preview(2)]
+    assert out[0] == pytest.approx(obs[O.DEPTH] - ref[0])
+    np.testing.assert_array_equal(out[1:3], obs[O.ROLL : O.PITCH + 1])
+    np.testing.assert_allclose(out[-3:], ref[1:] - ref[0], atol=1e-6)
+    # the same observation at another depth, with the same errors, looks the same
+    deeper = obs.copy()
+    deeper[O.DEPTH] += 1.0
+    deeper[O.preview(2)] += 1.0
+    np.testing.assert_allclose(r.observation(deeper), out, atol=1e-6)
+
+
+def test_discounted_termination_charges_the_learner_as_it_discounts():
+    d = DiscountedTermination(0.99, config=config())
+    reward = np.array([-1.0, -1.0 - 100.0 * 500])  # the second terminated at step 100
+    out = d.reward(reward, np.array([False, True]), np.array([100, 100]))
+    assert out[0] == -1.0
+    assert out[1] == pytest.approx(-1.0 - 100.0 * (1 - 0.99**500) / 0.01)
+    assert -1.0 - 100.0 / 0.01 <= out[1] < -1.0  # bounded, and leaving still costs
+
+
+def test_specs_round_trip_and_refuse_unknown_names():
+    p = from_specs(SPECS, config())
+    again = from_specs(p.specs())  # from the JSON alone, no config
+    obs = gym.make("PoseiBoT-Depth-v0").reset(seed=1)[0]
+    np.testing.assert_array_equal(p.observation(obs), again.observation(obs))
+    np.testing.assert_array_equal(
+        p.action(np.array([0.1, -0.2])), again.action(np.array([0.1, -0.2]))
+    )
+    with pytest.raises(ValueError, match="unknown wrapper"):
+        from_specs([{"name": "os.system"}])
+    with pytest.raises(ValueError, match="unknown wrapper"):
+        from_specs([{"evil.TrimAction": {}}])
+    with pytest.raises(ValueError, match="TrimAction"):
+        from_specs([{"name": "TrimAction", "kwargs": {"scale": "big"}}], config())
+
+
+def test_one_env_and_the_batched_env_see_the_same_transforms():
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+
+    kwargs = {"episode_duration": 3.0}
+    single = Wrapped(gym.make("PoseiBoT-Depth-v0", **kwargs), SPECS)
+    venv = PoseiBoTSB3VecEnv(2, full_info=False, **kwargs)
+    venv.seed(5)
+    wrapped = vec_wrapped(venv, SPECS, single.unwrapped.config)
+    obs_v = wrapped.reset()
+    obs_s, _ = single.reset(seed=5)
+    np.testing.assert_array_equal(obs_v[0], obs_s)
+    assert wrapped.observation_space.shape == single.observation_space.shape == (28,)
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        a = rng.uniform(-1, 1, (2, 2)).astype(np.float32)
+        if t >= 5:
+            a[0] = -1.0  # full upward thrust about trim: surfaces, a termination
+        wrapped.step_async(a)
+        ov, rv, dv, iv = wrapped.step_wait()
+        os_, rs, te, tr, _ = single.step(a[0])
+        np.testing.assert_array_equal(ov[0] if not dv[0] else iv[0]["terminal_observation"], os_)
+        assert rv[0] == pytest.approx(rs, rel=1e-6) and dv[0] == (te or tr)
+        if te or tr:
+            assert te and rs > -1.0 - 100.0 / 0.01  # the discounted charge, not 100 per step
+            break
+    else:
+        pytest.fail("the sub-env never surfaced")
