@@ -1,12 +1,14 @@
 # PPO hyperparameters per environment, in the RL Baselines3 Zoo layout.
+# 64 sub-envs of the batched env (rov_gym.sb3_vec): rollouts of 64 x 256 steps, minibatches
+# of 2048, 5 epochs, a learning rate decaying linearly to zero (docs/training.md).
 PoseiBoT-Depth-v0:
-  n_timesteps: 2000000
+  n_timesteps: 20000000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 64
   normalize: true
-  n_steps: 512
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 256
+  batch_size: 2048
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_3e-4

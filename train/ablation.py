@@ -1,0 +1,194 @@
+"""Ablations of how the learner sees the task: one suspect at a time, several seeds, one figure.
+
+The shipped learned agents lost to PD (SAC, TD3) or stayed far behind MPC (PPO), and two
+suspects were documented without being tested to the end (docs/training.md): the scale of
+the reward (a termination charges up to about 60,000 in one step) and the scale of the
+action (tracking needs 1-5 N about a 2.15 N trim inside a +-100 N box). This command
+trains one family per variant of a suspect, on the same budget and seeds, and plots their
+learning curves (the task cost on the held-out seeds) with seed bands::
+
+    python -m rov_gym.train.ablation --algo ppo --suspect reward --seeds 0-2 \
+        --timesteps 6000000 --out runs/ablation
+    python -m rov_gym.train.ablation --plot runs/ablation    # the figures again
+
+Every variant is a ``rov-train`` run (:func:`rov_gym.train.training.run_seeds`) with the
+algorithm's YAML settings and the transforms of :mod:`rov_gym.wrappers` named below; the
+summary (``OUT/<algo>-<suspect>.json``) holds each variant's final and best evaluations per
+seed, and ``OUT/<algo>-<suspect>.png`` the curves (median over seeds, band min to max).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rov_gym.atomic import atomic_write, atomic_write_json
+from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds
+
+PROG = "python -m rov_gym.train.ablation"
+_TRIM = {"TrimAction": {"scale": 20.0}}
+_REL = "RelativeObservation"
+_DTERM = {"DiscountedTermination": {"gamma": 0.99}}
+
+#: Per suspect, the variants: name -> (env_wrapper list, other hyperparameter overrides).
+SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
+    "reward": {
+        "raw, normalized": ([], {}),
+        "discounted termination, normalized": ([_DTERM], {}),
+        "discounted termination, scaled 1/10": (
+            [_DTERM, {"RewardScale": {"scale": 10.0}}],
+            {"normalize": {"norm_obs": True, "norm_reward": False}},
+        ),
+    },
+    "action": {
+        "+-100 N about 0": ([], {}),
+        "+-20 N about the trim": ([_TRIM], {}),
+    },
+    "observation": {
+        "raw observation": ([_TRIM], {}),
+        "errors and increments": ([_TRIM, _REL], {}),
+    },
+    "all": {
+        "raw": ([], {}),
+        "trim action, relative observation, discounted termination": ([_TRIM, _REL, _DTERM], {}),
+    },
+}
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
+
+
+def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, out: Path,
+                 workers: int = 1, eval_freq: int | None = None, scenario: str | None = None,
+                 extra: Sequence[str] = ()) -> dict:  # fmt: skip
+    """Train every variant of ``suspect``; write and return the summary."""
+    from rov_gym.train import cli
+
+    summary: dict[str, Any] = {"algo": algo, "suspect": suspect, "seeds": list(seeds),
+                               "timesteps": timesteps, "variants": {}}  # fmt: skip
+    for name, (wrappers, overrides) in SUSPECTS[suspect].items():
+        folder = out / f"{algo}-{suspect}" / _slug(name)
+        hp = [f"env_wrapper={json.dumps(wrappers)}"] if wrappers else []
+        hp += [f"{k}={json.dumps(v)}" for k, v in overrides.items()] + list(extra)
+        argv = ["--algo", algo, "--seeds", ",".join(map(str, seeds)), "--timesteps",
+                str(timesteps), "--out", str(folder), "--workers", str(workers),
+                "--no-progress", "--no-tensorboard", "--no-plot", "--eval-episodes", "10"]  # fmt: skip
+        if eval_freq:
+            argv += ["--eval-freq", str(eval_freq)]
+        if scenario:
+            argv += ["--scenario", scenario]
+        if hp:
+            argv += ["--hyperparams", *hp]
+        if not (folder / "seed_0" / "final").exists():
+            if cli.main(argv) != 0:
+                raise RuntimeError(f"the variant {name!r} could not be trained: {argv}")
+        summary["variants"][name] = _collect(folder, seeds)
+    atomic_write_json(out / f"{algo}-{suspect}.json", summary)
+    return summary
+
+
+def _collect(folder: Path, seeds: Sequence[int]) -> dict:
+    runs = {}
+    for k in seeds:
+        evals = json.loads((folder / f"seed_{k}" / "evaluations.json").read_text())
+        best = min(evals, key=lambda r: r["cost"])
+        runs[str(k)] = {
+            "curve": [[r["timesteps"], r["cost"], r["mse_z"], r["mse_pitch"]] for r in evals],
+            "final": evals[-1]["cost"],
+            "best": best["cost"],
+            "best_at": best["timesteps"],
+            "wall_time_s": evals[-1]["wall_time"],
+        }
+    return {"folder": str(folder), "runs": runs}
+
+
+def plot(summary: dict, path: Path, baselines: dict | None = None) -> Path:
+    """Learning curves of every variant: the median over seeds and the min-max band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name, variant in summary["variants"].items():
+        curves = [np.asarray(r["curve"]) for r in variant["runs"].values()]
+        n = min(len(c) for c in curves)
+        steps = curves[0][:n, 0]
+        costs = np.stack([c[:n, 1] for c in curves])
+        line, = ax.plot(steps, np.median(costs, axis=0), label=f"{name} ({len(curves)} seeds)")
+        ax.fill_between(steps, costs.min(axis=0), costs.max(axis=0), color=line.get_color(),
+                        alpha=0.2)  # fmt: skip
+    for name, value in (baselines or {}).items():
+        ax.axhline(value, color="gray", ls="--" if name == "pd" else ":", lw=1, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("task cost on the held-out seeds")
+    ax.set_title(f"{summary['algo'].upper()}: the {summary['suspect']} suspect")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
+    plt.close(fig)
+    return path
+
+
+def baseline_costs(seeds: Sequence[int] = tuple(range(900, 910))) -> dict:
+    """PD's and MPC's task cost on the evaluation seeds of the training runs (the lines)."""
+    import gymnasium as gym
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for name in ("pd", "mpc"):
+        env = gym.make("PoseiBoT-Depth-v0")
+        agent = make_agent(name, env)
+        costs = [episode_metrics(run_episode(agent, env, s), env.unwrapped.config).cost
+                 for s in seeds]  # fmt: skip
+        out[name] = float(sum(costs) / len(costs))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
+    p.add_argument("--suspect", choices=tuple(SUSPECTS), default="reward")
+    p.add_argument("--seeds", default="0-2", help=SEED_FORMS)
+    p.add_argument("--timesteps", type=int, default=6_000_000)
+    p.add_argument("--eval-freq", type=int, default=None)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--scenario", default=None)
+    p.add_argument("--hyperparams", nargs="*", default=[], help="extra overrides for every variant")
+    p.add_argument("--out", type=Path, default=Path("runs/ablation"))
+    p.add_argument("--plot", type=Path, default=None, help="only redraw the figures of a folder")
+    args = p.parse_args(argv)
+    if args.plot is not None:
+        lines = baseline_costs()
+        for f in sorted(args.plot.glob("*.json")):
+            print(f"wrote {plot(json.loads(f.read_text()), f.with_suffix('.png'), lines)}")
+        return 0
+    try:
+        seeds = parse_seeds(args.seeds)
+        if args.timesteps < 1:
+            raise UsageError(f"--timesteps must be >= 1, got {args.timesteps}")
+    except UsageError as e:
+        return exit_usage(PROG, str(e))
+    summary = run_ablation(args.algo, args.suspect, seeds, args.timesteps, args.out,
+                           args.workers, args.eval_freq, args.scenario, args.hyperparams)  # fmt: skip
+    path = plot(summary, args.out / f"{args.algo}-{args.suspect}.png", baseline_costs())
+    for name, v in summary["variants"].items():
+        finals = [r["final"] for r in v["runs"].values()]
+        print(f"{name}: final task cost per seed {[round(x, 4) for x in finals]}")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
