@@ -4,14 +4,16 @@
 episodes (about two minutes on a shared 2-core machine):
 
 * ``noisy-sensor``: ``mpc`` against ``mpc-kf`` (with and without the sensor's known
-  calibration) and ``mpc-offset-free``;
+  calibration) and ``mpc-offset-free``, and, as a diagnostic, the same sensors without
+  their biases;
 * ``paper`` and ``mismatch``: ``mpc``, ``mpc-kf``, ``mpc-offset-free``, ``pd``, ``pid``, and the
   KF against the EKF inside ``mpc-kf`` and ``mpc-offset-free``;
 * ``rov-sysid --scenario mismatch --episodes 5 --excitation prbs`` (into a temporary folder,
   or ``--sysid-out``), its factors against the scenario's, and ``mpc-sysid:DIR`` on
   ``mismatch``.
 
-Per episode: ``mse_z`` is the mean over steps of ``(info["depth"] - info["depth_ref"])^2``,
+Per episode: ``mse_z`` is the mean over steps of ``(info["depth"] - info["depth_ref"])^2`` (and
+``mean_ez`` the mean of the error itself),
 ``rms_thrust`` is ``sqrt(mean over steps of info["thrust"][2:4]^2)`` (T3 and T4 together),
 ``cost`` the mean per-step task cost (minus the mean reward), ``step_us`` the median wall
 time of ``predict``. Cells: the mean over seeds, and the half-width of its 95 % t interval.
@@ -30,7 +32,9 @@ from typing import Any
 
 import numpy as np
 
-#: (label, agent name, keyword overrides) per scenario.
+#: Sensor overrides of the diagnostic rows: ``noisy-sensor``'s sensors without their biases.
+NO_BIAS = {"depth_bias": 0.0, "pitch_bias": 0.0}
+#: (label, agent name, keyword overrides; ``"env"``: env overrides) per scenario.
 RUNS = {
     "noisy-sensor": [
         ("mpc", "mpc", {}),
@@ -42,6 +46,10 @@ RUNS = {
         ("mpc-offset-free, calibrated", "mpc-offset-free", {"calibrated": True}),
         ("pd", "pd", {}),
         ("pid", "pid", {}),
+        # the same sensors without their biases (a diagnostic: what the filter does to noise)
+        ("mpc, sensors without bias", "mpc", {"env": {"sensor": NO_BIAS}}),
+        ("mpc-kf, sensors without bias", "mpc-kf", {"env": {"sensor": NO_BIAS}}),
+        ("mpc-offset-free, sensors without bias", "mpc-offset-free", {"env": {"sensor": NO_BIAS}}),
     ],
     "paper": [
         ("mpc", "mpc", {}),
@@ -82,6 +90,7 @@ def episode_metrics(agent: Any, env: Any, seed: int) -> dict[str, float]:
             break
     return {
         "mse_z": float(np.mean(np.square(err))),
+        "mean_ez": float(np.mean(err)),
         "rms_thrust": float(np.sqrt(np.mean(np.square(thrust)))),
         "cost": float(-np.mean(rewards)),
         "step_us": float(np.median(times) * 1e6),
@@ -94,14 +103,15 @@ def evaluate(name: str, scenario: str, seeds: Sequence[int], **overrides: Any) -
     from rov_gym.baselines import make_agent
     from rov_gym.scenarios import get_scenario
 
-    env = get_scenario(scenario).make_env()
+    overrides = dict(overrides)
+    env = get_scenario(scenario).make_env(**overrides.pop("env", {}))
     agent = make_agent(name, env, **overrides)
     rows = [episode_metrics(agent, env, int(s)) for s in seeds]
     out: dict[str, Any] = {
         "seeds": [int(s) for s in seeds],
         "early": sum(r["terminated"] for r in rows),
     }
-    for key in ("mse_z", "rms_thrust", "cost", "step_us"):
+    for key in ("mse_z", "mean_ez", "rms_thrust", "cost", "step_us"):
         values = np.array([r[key] for r in rows])
         out[key] = float(values.mean())
         out[key + "_ci95"] = _half_width(values)
@@ -126,12 +136,13 @@ def table(scenario: str, results: dict[str, dict]) -> str:
     lines = [
         f"#### {scenario}",
         "",
-        "| agent | MSE z (m²) | RMS T3,T4 (N) | task cost | step (µs) | early |",
-        "|---|---|---|---|---|---|",
+        "| agent | MSE z (m²) | mean e_z (m) | RMS T3,T4 (N) | task cost | step (µs) | early |",
+        "|---|---|---|---|---|---|---|",
     ]
     for label, m in results.items():
         lines.append(
-            f"| {label} | {_cell(m, 'mse_z', '.3g')} | {_cell(m, 'rms_thrust', '.3f')} | "
+            f"| {label} | {_cell(m, 'mse_z', '.3g')} | {_cell(m, 'mean_ez', '.4f')} | "
+            f"{_cell(m, 'rms_thrust', '.3f')} | "
             f"{_cell(m, 'cost', '.4g')} | {m['step_us']:.0f} | {m['early']}/{len(m['seeds'])} |"
         )
     return "\n".join(lines)

@@ -8,7 +8,7 @@ trains one family per variant of a suspect, on the same budget and seeds, and pl
 learning curves (the task cost on the held-out seeds) with seed bands::
 
     python -m rov_gym.train.ablation --algo ppo --suspect reward --seeds 0-2 \
-        --timesteps 6000000 --out runs/ablation
+        --timesteps 6000000 --eval-freq 250000 --out runs/ablation
     python -m rov_gym.train.ablation --plot runs/ablation    # the figures again
 
 Every variant is a ``rov-train`` run (:func:`rov_gym.train.training.run_seeds`) with the
@@ -20,6 +20,7 @@ seed, and ``OUT/<algo>-<suspect>.png`` the curves (median over seeds, band min t
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from collections.abc import Sequence
@@ -72,7 +73,10 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
     summary: dict[str, Any] = {"algo": algo, "suspect": suspect, "seeds": list(seeds),
                                "timesteps": timesteps, "variants": {}}  # fmt: skip
     for name, (wrappers, overrides) in SUSPECTS[suspect].items():
-        folder = out / f"{algo}-{suspect}" / _slug(name)
+        # a variant's runs live in a folder named by its settings: the suspects share
+        # their common baseline instead of training it again
+        key = json.dumps([wrappers, overrides, list(extra), scenario], sort_keys=True)
+        folder = out / algo / f"cfg-{hashlib.sha256(key.encode()).hexdigest()[:10]}"
         hp = [f"env_wrapper={json.dumps(wrappers)}"] if wrappers else []
         hp += [f"{k}={json.dumps(v)}" for k, v in overrides.items()] + list(extra)
         argv = ["--algo", algo, "--seeds", ",".join(map(str, seeds)), "--timesteps",
@@ -84,9 +88,10 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
             argv += ["--scenario", scenario]
         if hp:
             argv += ["--hyperparams", *hp]
-        if not (folder / "seed_0" / "final").exists():
-            if cli.main(argv) != 0:
+        if not all((folder / f"seed_{k}" / "final").exists() for k in seeds):
+            if cli.main([*argv, "--force"] if folder.exists() else argv) != 0:
                 raise RuntimeError(f"the variant {name!r} could not be trained: {argv}")
+            atomic_write_json(folder / "variant.json", {"name": name, "settings": json.loads(key)})
         summary["variants"][name] = _collect(folder, seeds)
     atomic_write_json(out / f"{algo}-{suspect}.json", summary)
     return summary
@@ -121,7 +126,7 @@ def plot(summary: dict, path: Path, baselines: dict | None = None) -> Path:
         n = min(len(c) for c in curves)
         steps = curves[0][:n, 0]
         costs = np.stack([c[:n, 1] for c in curves])
-        line, = ax.plot(steps, np.median(costs, axis=0), label=f"{name} ({len(curves)} seeds)")
+        (line,) = ax.plot(steps, np.median(costs, axis=0), label=f"{name} ({len(curves)} seeds)")
         ax.fill_between(steps, costs.min(axis=0), costs.max(axis=0), color=line.get_color(),
                         alpha=0.2)  # fmt: skip
     for name, value in (baselines or {}).items():
