@@ -28,9 +28,10 @@ same fallbacks):
     Maeder, Borrelli and Morari, Automatica 45, 2009). ``H C`` selects the tracked outputs
     (depth, and pitch with ``model="depth-pitch"``). When ``u_s`` leaves the thrust box the
     target is the constrained least-squares steady state
-    ``min ||H C x_s - r||^2 + eps ||u_s||^2`` subject to the steady-state equation and the
-    box (a small QP, solved through qpsolvers with the MPC's solver). The MPC's cost then
-    tracks the reference with ``r_u + u_s`` as its input reference (eq. 8) and predicts with
+    ``min w ||(I - A) x_s - B u_s - B_d d||^2 + ||H C x_s - r||^2 + eps ||u_s||^2`` within
+    the box, ``w`` heavy (a small QP, solved through qpsolvers with the MPC's solver; when
+    the thrust cannot balance the disturbance no steady state exists, and this is the
+    nearest one). The MPC's cost then tracks the reference with ``r_u + u_s`` as its input reference (eq. 8) and predicts with
     ``d`` held: with a constant disturbance and a constant reference, the closed loop's
     steady state has zero depth error whatever ``d`` is (Pannocchia and Rawlings 2003,
     Thm. 1; tested on the linear plant).
@@ -143,10 +144,16 @@ class TargetCalculator:
         self.m_inv = np.linalg.inv(self.m)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.solver, self.epsilon = solver, float(epsilon)
-        hess = np.zeros((n + nu, n + nu))
-        hess[:n, :n] = tracked.T @ tracked
-        hess[n:, n:] = self.epsilon * np.eye(nu)
-        self._hess, self._tracked = hess, tracked
+        # constrained case: the steady-state equation as a heavy least-squares term (no steady
+        # state may exist when the disturbance exceeds the thrust: then the nearest one)
+        self._w_ss = 1e6
+        hess = self._w_ss * self.eq.T @ self.eq
+        hess[:n, :n] += tracked.T @ tracked
+        hess[n:, n:] += self.epsilon * np.eye(nu)
+        self._hess, self._tracked = 0.5 * (hess + hess.T), tracked
+        self._g = np.vstack([np.hstack([np.zeros((nu, n)), np.eye(nu)]),
+                             np.hstack([np.zeros((nu, n)), -np.eye(nu)])])  # fmt: skip
+        self._h = np.concatenate([self.upper, -self.lower])
         self.qp_solves = 0
         self.qp_failures = 0
 
@@ -154,8 +161,10 @@ class TargetCalculator:
         """``(x_s, u_s, status)`` for disturbance ``d`` and set-points ``r``.
 
         ``status`` is ``"unconstrained"`` (the exact steady state, ``H C x_s = r``),
-        ``"constrained"`` (the box binds: the nearest reachable steady state) or
-        ``"failed"`` (the constrained QP failed: ``u_s`` clipped to the box).
+        ``"constrained"`` (the box binds: the least-squares steady state within it,
+        ``min w ||(I - A) x_s - B u_s - B_d d||^2 + ||H C x_s - r||^2 + eps ||u_s||^2``
+        with a heavy ``w``; when the thrust cannot balance ``d`` no steady state exists and
+        this is the nearest one) or ``"failed"`` (that QP failed: ``u_s`` clipped to the box).
         """
         rhs = np.concatenate([self.bd @ d, r])
         sol = self.m_inv @ rhs
@@ -163,14 +172,12 @@ class TargetCalculator:
         if np.all(u_s >= self.lower - 1e-9) and np.all(u_s <= self.upper + 1e-9):
             return x_s, u_s, "unconstrained"
         self.qp_solves += 1
-        lb = np.concatenate([np.full(self.n, -np.inf), self.lower])
-        ub = np.concatenate([np.full(self.n, np.inf), self.upper])
-        q = np.concatenate([-self._tracked.T @ r, np.zeros(self.nu)])
+        q = -self._w_ss * self.eq.T @ (self.bd @ d)
+        q[: self.n] -= self._tracked.T @ r
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                x = qpsolvers.solve_qp(self._hess, q, A=self.eq, b=self.bd @ d, lb=lb, ub=ub,
-                                       solver=self.solver)  # fmt: skip
+                x = qpsolvers.solve_qp(self._hess, q, G=self._g, h=self._h, solver=self.solver)
         except Exception:  # a solver failure must not end the episode
             x = None
         if x is None or not np.all(np.isfinite(x)):

@@ -10,8 +10,8 @@ offset (``mismatch``: 0.27 m). The integral removes it (Astrom and Hagglund,
 *Advanced PID Control*, 2006, sec. 3.5). Anti-windup by conditional integration
 (Astrom and Hagglund, sec. 3.5, "conditional integration"): the integral only moves
 while the command it produces is inside the thrust limits, or when the error would
-move the command back inside; the integral term is also kept within one thrust
-limit. The pitch loop is the PD agent's PI loop (:class:`~rov_gym.baselines.pd.PitchPI`),
+move the command back inside; the integral term alone is also kept below the heave
+force that saturates a thruster. The pitch loop is the PD agent's PI loop (:class:`~rov_gym.baselines.pd.PitchPI`),
 which has its own anti-windup.
 
 Gains. ``K_p``, ``K_d`` are the PD's (the paper-protocol calibration). ``K_i`` places
@@ -64,8 +64,9 @@ class PIDAgent(PDAgent):
         super().__init__(env, kp=kp, kd=kd, derivative=derivative, **kwargs)
         self.ki = float(ki)
         self.integral = 0.0
-        # the integral term may hold at most one thruster limit of heave force
-        self._integral_limit = self.config.thrust_limit / self.ki if self.ki > 0.0 else math.inf
+        # the integral term alone may reach at most the heave force that saturates a thruster
+        saturating_force = self.config.thrust_limit / float(np.max(np.abs(self._heave)))
+        self._integral_limit = saturating_force / self.ki if self.ki > 0.0 else math.inf
 
     def reset(self) -> None:
         """Forget the derivative's previous error, the depth integral and the pitch integral."""

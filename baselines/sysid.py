@@ -157,8 +157,9 @@ REQUIRED_ARRAYS = ("time", "thrust", "actions", "states")
 #: A parameter whose standard error exceeds this share of its nominal magnitude is
 #: reported as not identifiable.
 IDENTIFIABLE_SE = 0.10
-#: Numerical rank threshold of the column-scaled regressor (smallest / largest singular value).
-RANK_TOL = 1e-7
+#: Excitation threshold: smallest / largest singular value of the regressor with each column
+#: weighed by its coefficient's nominal size (:func:`least_squares`).
+RANK_TOL = 1e-6
 #: Heave speed (m/s) at which the damping factor's combination is reported: the cruise speed.
 CRUISE_SPEED = 0.1
 
@@ -619,6 +620,8 @@ class Regression:
     y: np.ndarray
     known_mass: float
     """Rigid-body mass or inertia ``m`` (``a_0 = 1 / (m - added)``); 0 for the thrust gain."""
+    typical: np.ndarray
+    """Nominal magnitude of each coefficient: the excitation test weighs the columns by it."""
 
 
 def regressors(traces: Sequence[Trace], added_factor: float = 1.0) -> dict[str, Regression]:
@@ -673,13 +676,19 @@ def regressors(traces: Sequence[Trace], added_factor: float = 1.0) -> dict[str, 
     if len(masses) > 1:
         raise SysIdError("the logs were made with vehicles of different mass or inertia")
     m, iy = masses.pop()
+    nom = nominal_parameters(traces[0].vehicle)
+    mh, mp = m - nom["Z_wdot"], iy - nom["M_qdot"]
+    heave_typ = np.array([1.0, nom["Z_w"], nom["Z_w|w|"], abs(nom["B_minus_W"])]) / mh
+    pitch_typ = np.array([1.0, nom["M_q"], nom["M_q|q|"], nom["K_theta"],
+                          0.05 * nom["K_theta"]]) / mp  # fmt: skip
     return {
         "heave": Regression(tuple(n for n, _, _ in HEAVE_PARAMS), np.vstack(heave_x),
-                            np.concatenate(heave_y), m),
+                            np.concatenate(heave_y), m, heave_typ),
         "pitch": Regression(tuple(n for n, _, _ in PITCH_PARAMS), np.vstack(pitch_x),
-                            np.concatenate(pitch_y), iy),
+                            np.concatenate(pitch_y), iy, pitch_typ),
         "thrust": Regression(("thrust_gain",), np.vstack(thr_x) if thr_x else np.zeros((0, 1)),
-                             np.concatenate(thr_y) if thr_y else np.zeros(0), 0.0),
+                             np.concatenate(thr_y) if thr_y else np.zeros(0), 0.0,
+                             np.ones(1)),
     }  # fmt: skip
 
 
@@ -718,12 +727,16 @@ class Fit:
 def least_squares(reg: Regression, equation: str) -> Fit:
     """``theta = argmin ||y - X theta||``, ``cov = s^2 (X^T X)^-1``; refuse a rank-deficient X.
 
+    Excitation test: each column weighed by its coefficient's nominal magnitude
+    (``reg.typical``) is what that term contributes to the equation; when the smallest
+    singular value of that matrix is below :data:`RANK_TOL` times its largest, some
+    combination of terms is not excited (a zero column, or columns that move together).
+
     Raises
     ------
     SysIdError
-        When the column-scaled regressor's smallest singular value is below
-        :data:`RANK_TOL` times its largest (or a column is zero): the message names the
-        parameters in its null space and what they need.
+        For a rank-deficient regressor: the message names the parameters in the null
+        space and what they need.
     """
     x, y = reg.x, reg.y
     npar = x.shape[1]
@@ -732,17 +745,15 @@ def least_squares(reg: Regression, equation: str) -> Fit:
             f"too little data for the {equation} equation: {x.shape[0]} rows for {npar} "
             f"parameters ({', '.join(reg.names)})"
         )
-    scale = np.linalg.norm(x, axis=0)
-    dead = [reg.names[j] for j in range(npar) if not scale[j] > 0.0]
-    if dead:
-        raise SysIdError(_deficient(equation, dead))
-    xs = x / scale
-    _, sv, vt = np.linalg.svd(xs, full_matrices=False)
-    if sv[-1] < RANK_TOL * sv[0]:
+    _, sv, vt = np.linalg.svd(x * reg.typical, full_matrices=False)
+    if not sv[-1] >= RANK_TOL * sv[0]:
         weak = set()
-        for i in np.flatnonzero(sv < RANK_TOL * sv[0]):
+        for i in np.flatnonzero(~(sv >= RANK_TOL * sv[0])):
             weak |= {reg.names[j] for j in np.flatnonzero(np.abs(vt[i]) > 0.2)}
         raise SysIdError(_deficient(equation, [n for n in reg.names if n in weak]))
+    scale = np.linalg.norm(x, axis=0)
+    xs = x / scale
+    sv = np.linalg.svd(xs, compute_uv=False)
     theta_s, *_ = np.linalg.lstsq(xs, y, rcond=None)
     theta = theta_s / scale
     res = y - x @ theta
