@@ -1,8 +1,8 @@
 """Batched against one-at-a-time evaluation: ``python bench/batched_eval.py [--leaderboard]``.
 
-Without ``--leaderboard``: times ``rov_gym.eval.batched.run_batched`` and
-``rov_gym.eval.runner.run_episode`` (one env per episode) on the same agent, scenario and
-seeds, in the same run, after one warm-up call that loads the agent.
+Without ``--leaderboard``: times :func:`rov_gym.rollout.run_batch` (all seeds in the batched
+env) and :func:`rov_gym.rollout.run_episode` (one env per episode) on the same agent,
+scenario and seeds, in the same run, after one warm-up call that loads the agent.
 
 With ``--leaderboard``: times the whole ``rov-leaderboard`` (the default suite, or
 what ``--args`` says) without and with ``--batched``, each in a fresh process, in
@@ -25,18 +25,24 @@ import tempfile
 import time
 from pathlib import Path
 
-from rov_gym.eval.batched import run_batched
-from rov_gym.eval.runner import CLASSICAL_AGENTS, build_agent, resolve_agents, run_episode
+from rov_gym.eval.specs import build_agent, classical_agents, resolve_agents
+from rov_gym.rollout import run_batch, run_episode
 from rov_gym.scenarios import get_scenario
+
+CLASSICAL_AGENTS = classical_agents()
 
 
 def time_agent(agent: str, scenario: str, seeds: int) -> None:
     """Print the wall time of ``seeds`` episodes batched and one at a time."""
     spec = resolve_agents([agent])[0]
     sc = get_scenario(scenario)
-    run_batched(agent, scenario, [0])  # warm-up: loads a learned agent once
+
+    def make(env):
+        return build_agent(spec, env)
+
+    run_batch(make, sc.env_kwargs, [0])  # warm-up: loads a learned agent once
     t = time.perf_counter()
-    run_batched(agent, scenario, range(seeds))
+    run_batch(make, sc.env_kwargs, range(seeds))
     batched = time.perf_counter() - t
     t = time.perf_counter()
     for seed in range(seeds):
@@ -51,7 +57,8 @@ def time_agent(agent: str, scenario: str, seeds: int) -> None:
 
 def _leaderboard(extra: list[str], out: Path) -> float:
     """Wall time (s) of one ``rov-leaderboard`` run in a fresh process, writing JSON to ``out``."""
-    cmd = [sys.executable, "-m", "eval", "--no-progress", "--format", "json", "--out", str(out)]
+    cmd = [sys.executable, "-m", "rov_gym.eval", "--no-progress", "--format", "json", "--out",
+           str(out)]  # fmt: skip
     t = time.perf_counter()
     run = subprocess.run(cmd + extra, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if run.returncode != 0:

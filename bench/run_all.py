@@ -8,16 +8,20 @@ It prints, and writes as JSON (default ``bench/results.json``):
   ``SyncVectorEnv`` of the single env at the same N, with the vehicles held at hover
   trim (whole 60 s episodes: the workload of a controller that keeps them in the
   pool), and at N = 1024 under zero thrust and random commands (vehicles that leave
-  the pool: short episodes, and every reset draws a fresh block of sensor noise);
+  the pool: short episodes and frequent resets);
 - resident memory of the batched env at N = 1024 (a fresh process: RSS after the
   imports, then after construction and 1000 steps);
+- the first ``gym.make`` + ``reset`` + ``step`` in a fresh process, with numba's cache
+  cold (an empty ``NUMBA_CACHE_DIR``: the kernel is compiled) and warm;
 - MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
 - the wall time of the default leaderboard (``rov-leaderboard``, and with ``--batched``);
-- PPO training steps/s on our env (SB3 adapter, and ``DummyVecEnv``) against PPO on
-  Pendulum-v1 through ``DummyVecEnv``, the same settings and one torch thread.
+- training steps/s of ``rov-train``'s own setup (the batched env, the YAML settings of
+  ``train/<algo>.yaml``, one torch thread) for PPO, SAC and TD3, with the update-to-data
+  ratio of each, beside PPO on Pendulum-v1 through ``DummyVecEnv``.
 
 Throughput figures are the best of alternating rounds (the least disturbed by other
-load on a shared machine); the ratios are what the targets of issue 7 are stated in.
+load on a shared machine); speeds are stated as ratios against a reference measured in
+the same run where the targets are (issues 12 and 13: docs/speed.md).
 """
 
 from __future__ import annotations
@@ -46,13 +50,15 @@ sys.path.insert(0, str(HERE))
 from env_speed import steps_per_second  # noqa: E402  (bench/ is not a package)
 
 ENV_ID = "PoseiBoT-Depth-v0"
-SECTIONS = ("single", "vector", "memory", "mpc", "leaderboard", "ppo")
+SECTIONS = ("single", "vector", "memory", "startup", "mpc", "leaderboard", "training")
 TARGETS = {
-    "single_ratio": 0.5,
-    "vector_steps_per_s_1024": 1_000_000,
+    "single_ratio": 1.0,
+    "vector_steps_per_s_1024": 3_000_000,
+    "vector_steps_per_s_1024_resets": 2_000_000,
     "vector_speedup_1024": 20.0,
     "memory_mb_1024": 50.0,
-    "ppo_ratio": 0.9,
+    "warm_start_s": 2.0,
+    "ppo_steps_per_s": 15_000,
 }
 
 
@@ -142,7 +148,7 @@ def bench_vector(
             "num_envs": n,
             "actions": ACTIONS[actions],
             "mean_episode_steps": length,
-            "backend": batched.unwrapped.backend,
+            "threads": "numba threads" if batched.unwrapped._sim.parallel else "one thread",
             "batched_env_steps_per_s": best["batched"],
             "sync_env_steps_per_s": best["sync"],
             "speedup": speedup,
@@ -153,9 +159,11 @@ def bench_vector(
                 f" {_verdict(best['batched'], TARGETS['vector_steps_per_s_1024'])[:-1]}; "
                 f"speedup {_verdict(speedup, TARGETS['vector_speedup_1024'])[1:]}"
             )
+        elif n == 1024:
+            note = " " + _verdict(best["batched"], TARGETS["vector_steps_per_s_1024_resets"])
         label = f"N={n}, {actions}"
         print(
-            f"batched env {label:<17} ({row['backend']}) {best['batched']:>9.0f} env-steps/s   "
+            f"batched env {label:<17} ({row['threads']}) {best['batched']:>9.0f} env-steps/s   "
             f"SyncVectorEnv {best['sync']:>9.0f}   x{speedup:.1f} (episodes of "
             f"{min(length, 99999):.0f} steps){note}"
         )
@@ -184,14 +192,21 @@ def hwm_mb():
     return float("nan")
 
 n, steps = int(sys.argv[1]), int(sys.argv[2])
+process_before = rss_mb()
+# the compiled kernel (numba and LLVM's code, loaded from the cache) is a fixed cost of the
+# process: load it with a one-vehicle env first, so that the figure is the env's own
+small = PoseiBoTDepthVectorEnv(1, parallel=n >= 256)
+small.reset(seed=0)
+small.step(np.zeros((1, small.single_action_space.shape[0]), dtype=np.float32))
 before, hwm_before = rss_mb(), hwm_mb()
 env = PoseiBoTDepthVectorEnv(n)
 env.reset(seed=0)
 a = np.zeros((n, env.single_action_space.shape[0]), dtype=np.float32)
 for _ in range(steps):
     env.step(a)
-print(json.dumps({"rss_after_imports_mb": before, "rss_after_mb": rss_mb(),
-                  "peak_before_mb": hwm_before, "peak_after_mb": hwm_mb()}))
+print(json.dumps({"rss_after_imports_mb": process_before, "rss_after_kernel_mb": before,
+                  "rss_after_mb": rss_mb(), "peak_before_mb": hwm_before,
+                  "peak_after_mb": hwm_mb()}))
 """
 
 
@@ -205,12 +220,14 @@ def bench_memory(n: int = 1024, steps: int = 1000) -> dict[str, Any]:
     )
     m = json.loads(proc.stdout.strip().splitlines()[-1])
     m["num_envs"], m["steps"] = n, steps
-    m["rss_delta_mb"] = m["rss_after_mb"] - m["rss_after_imports_mb"]
+    m["rss_delta_mb"] = m["rss_after_mb"] - m["rss_after_kernel_mb"]
+    m["kernel_mb"] = m["rss_after_kernel_mb"] - m["rss_after_imports_mb"]
     m["peak_delta_mb"] = m["peak_after_mb"] - m["peak_before_mb"]
     print(
-        f"memory, batched env N={n}     {m['rss_delta_mb']:>8.1f} MB resident beyond the "
-        f"interpreter and imports ({m['rss_after_imports_mb']:.0f} MB) after {steps} steps, "
-        f"peak +{m['peak_delta_mb']:.1f} MB {_verdict(m['rss_delta_mb'], TARGETS['memory_mb_1024'], below=True)}"
+        f"memory, batched env N={n}     {m['rss_delta_mb']:>8.1f} MB resident for the env after "
+        f"{steps} steps (peak +{m['peak_delta_mb']:.1f} MB), beyond the interpreter and imports "
+        f"({m['rss_after_imports_mb']:.0f} MB) and the compiled kernel ({m['kernel_mb']:.0f} MB) "
+        f"{_verdict(m['rss_delta_mb'], TARGETS['memory_mb_1024'], below=True)}"
     )
     return m
 
@@ -289,62 +306,93 @@ def bench_leaderboard(timeout: float) -> dict[str, Any]:
     return {"available": True, "wall_s": walls["per_episode"], "batched_wall_s": walls["batched"]}
 
 
-_PPO_CHILD = r"""
-import json, sys, time
-import torch
-torch.set_num_threads(1)
-import gymnasium as gym
-from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
-import rov_gym
-from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
-
-which, steps, n_envs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-if which == "ours-adapter":
-    env = PoseiBoTSB3VecEnv(n_envs)
-elif which == "ours-dummy":
-    env = DummyVecEnv([lambda: gym.make("PoseiBoT-Depth-v0")] * n_envs)
-else:
-    env = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * n_envs)
-env = VecMonitor(env)
-model = PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=10, seed=0, device="cpu")
+_STARTUP_CHILD = r"""
+import time
 t = time.perf_counter()
-model.learn(steps)
-wall = time.perf_counter() - t
-print(json.dumps({"steps": model.num_timesteps, "wall_s": wall}))
+import numpy as np
+import gymnasium as gym
+import rov_gym
+env = gym.make("PoseiBoT-Depth-v0")
+env.reset(seed=0)
+env.step(np.zeros(2, dtype=np.float32))
+print(time.perf_counter() - t)
 """
 
 
-def bench_ppo(rounds: int, steps: int, n_envs: int) -> dict[str, Any]:
-    """PPO learn() steps/s, each run in a fresh process (one torch thread)."""
-    best = {"ours-adapter": 0.0, "ours-dummy": 0.0, "pendulum-dummy": 0.0}
-    for _ in range(rounds):
-        for which in best:
-            proc = subprocess.run(
-                [sys.executable, "-c", _PPO_CHILD, which, str(steps), str(n_envs)],
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-            r = json.loads(proc.stdout.strip().splitlines()[-1])
-            best[which] = max(best[which], r["steps"] / r["wall_s"])
-    ratio = best["ours-adapter"] / best["pendulum-dummy"]
-    ratio_dummy = best["ours-dummy"] / best["pendulum-dummy"]
+def bench_startup() -> dict[str, Any]:
+    """The first make + reset + step in a fresh process, numba's cache cold, then warm."""
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold", "warm"):
+            proc = subprocess.run([sys.executable, "-c", _STARTUP_CHILD], capture_output=True,
+                                  text=True, check=True, env=env)  # fmt: skip
+            out[f"{label}_s"] = float(proc.stdout.strip().splitlines()[-1])
     print(
-        f"PPO ({steps} steps, {n_envs} envs)     ours (SB3 adapter) {best['ours-adapter']:>7.0f} "
-        f"steps/s, ours (DummyVecEnv) {best['ours-dummy']:>7.0f}, Pendulum-v1 (DummyVecEnv) "
-        f"{best['pendulum-dummy']:>7.0f}   ratio {ratio:.2f} (DummyVecEnv {ratio_dummy:.2f}) "
-        f"{_verdict(ratio, TARGETS['ppo_ratio'])}"
+        f"first make+reset+step        {out['cold_s']:>8.2f} s with numba's cache cold "
+        f"(the kernel compiles), {out['warm_s']:.2f} s warm "
+        f"{_verdict(out['warm_s'], TARGETS['warm_start_s'], below=True)}"
     )
-    return {
-        "steps": steps,
-        "n_envs": n_envs,
-        "settings": "MlpPolicy, n_steps=512, batch_size=64, n_epochs=10, VecMonitor, 1 torch thread",
-        "steps_per_s": best,
-        "ratio": ratio,
-        "ratio_dummy_vec_env": ratio_dummy,
-        "target_ratio": TARGETS["ppo_ratio"],
-    }
+    return out
+
+
+_TRAIN_CHILD = r"""
+import json, sys, time
+import torch
+torch.set_num_threads(1)
+from pathlib import Path
+import tempfile
+
+which, steps = sys.argv[1], int(sys.argv[2])
+if which == "pendulum-ppo":
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+    env = VecMonitor(DummyVecEnv([lambda: gym.make("Pendulum-v1")] * 4))
+    model = PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=10, seed=0, device="cpu")
+    info = {"settings": "SB3 PPO defaults, 4 DummyVecEnv envs"}
+else:
+    from rov_gym.train import hyperparams as hp
+    from rov_gym.train.training import TrainConfig, build
+    params = hp.validate(which, hp.load_defaults(which, "PoseiBoT-Depth-v0"))
+    config = TrainConfig(algo=which, env_id="PoseiBoT-Depth-v0", seed=0, timesteps=steps,
+                         out=Path(tempfile.mkdtemp()), hyperparams=params, tensorboard=False)
+    model, env, _ = build(config)
+    n_envs = params.get("n_envs", 1)
+    tf = params.get("train_freq", 1)
+    tf = tf[0] if isinstance(tf, (list, tuple)) else tf
+    gs = params.get("gradient_steps", 1)
+    utd = None if which == "ppo" else (n_envs * tf if gs == -1 else gs) / (n_envs * tf)
+    info = {"settings": f"train/{which}.yaml, {n_envs} sub-envs of the batched env",
+            "update_to_data": utd}
+t = time.perf_counter()
+model.learn(steps)
+wall = time.perf_counter() - t
+print(json.dumps({"steps": model.num_timesteps, "wall_s": wall, **info}))
+"""
+
+
+def bench_training(rounds: int, steps: dict[str, int]) -> dict[str, Any]:
+    """Training steps/s of rov-train's setup per algorithm, each in a fresh process."""
+    out: dict[str, Any] = {}
+    for which, n in steps.items():
+        best = None
+        for _ in range(rounds):
+            proc = subprocess.run([sys.executable, "-c", _TRAIN_CHILD, which, str(n)],
+                                  capture_output=True, text=True, check=True)  # fmt: skip
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            r["steps_per_s"] = r["steps"] / r["wall_s"]
+            if best is None or r["steps_per_s"] > best["steps_per_s"]:
+                best = r
+        out[which] = best
+        note = ""
+        if which == "ppo":
+            note = " " + _verdict(best["steps_per_s"], TARGETS["ppo_steps_per_s"])
+        utd = best.get("update_to_data")
+        utd_text = f", {utd:.3g} gradient steps per env step" if utd is not None else ""
+        print(f"training {which:<13}       {best['steps_per_s']:>9.0f} env-steps/s "
+              f"({best['settings']}{utd_text}){note}")  # fmt: skip
+    return out
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
@@ -361,13 +409,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip", nargs="+", choices=SECTIONS, default=[], help="sections to skip")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per figure")
     parser.add_argument("--quick", action="store_true", help="short runs, to check the script")
-    parser.add_argument("--ppo-steps", type=int, default=4096)
     parser.add_argument("--leaderboard-timeout", type=float, default=3600.0, help="s")
     args = parser.parse_args(argv)
     sections = [s for s in args.only if s not in args.skip]
     quick = args.quick
     rounds = 1 if quick else args.rounds
     results: dict[str, Any] = {
+        "command": "python bench/run_all.py "
+        + " ".join(argv if argv is not None else sys.argv[1:]),
         "machine": {
             "python": platform.python_version(),
             "numpy": np.__version__,
@@ -390,12 +439,16 @@ def main(argv: list[str] | None = None) -> int:
         results["vector_random_actions"] = bench_vector(rounds, budget, [1024], "random")
     if "memory" in sections:
         results["memory"] = bench_memory(1024, 100 if quick else 1000)
+    if "startup" in sections:
+        results["startup"] = bench_startup()
     if "mpc" in sections:
         results["mpc"] = bench_mpc(1, 120 if quick else 1800)
     if "leaderboard" in sections:
         results["leaderboard"] = bench_leaderboard(60 if quick else args.leaderboard_timeout)
-    if "ppo" in sections:
-        results["ppo"] = bench_ppo(rounds, 1024 if quick else args.ppo_steps, 4)
+    if "training" in sections:
+        budget = {"ppo": 16384 * (1 if quick else 8), "sac": 4000 if quick else 40000,
+                  "td3": 4000 if quick else 40000, "pendulum-ppo": 2048 if quick else 16384}  # fmt: skip
+        results["training"] = bench_training(rounds, budget)
     results["machine"]["load_average_at_end"] = os.getloadavg()
     results["total_wall_s"] = time.perf_counter() - t0
     write_json(Path(args.json), results)

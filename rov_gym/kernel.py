@@ -31,14 +31,21 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 
-import numpy as np
-from llvmlite import ir
-from numba import njit, prange, types
-from numba.core.extending import intrinsic
-from numba.np.random import _constants as _zig
+# numba's threaded loop runs on OpenMP where it is available; a passive wait lets the
+# worker threads sleep between steps instead of spinning, which on a machine shared with
+# other processes (a leaderboard's workers, a training run) made the threaded step slower
+# than the serial one. A value the user set is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from rov_gym.vehicle import VehicleParams
+import numpy as np  # noqa: E402
+from llvmlite import ir  # noqa: E402
+from numba import njit, prange, types  # noqa: E402
+from numba.core.extending import intrinsic  # noqa: E402
+from numba.np.random import _constants as _zig  # noqa: E402
+
+from rov_gym.vehicle import VehicleParams  # noqa: E402
 
 #: Steps of random draws taken from a sub-env's generator at once.
 BLOCK = 64
