@@ -221,7 +221,7 @@ def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
         "--eval-episodes",
         "1",
         "--checkpoint-freq",
-        "96",
+        "64",
         "--no-progress",
     ]
     argv += [
@@ -239,6 +239,8 @@ def test_cli_run_writes_agents_checkpoints_logs_and_curve(tmp_path):
     assert best.metadata["training"]["run_timesteps"] == 192
     assert best.metadata["training"]["run_wall_time_s"] > 0
     assert json.loads((out / "checkpoints" / "latest.json").read_text())["num_timesteps"] == 192
+    kept = sorted(p.name for p in (out / "checkpoints").iterdir() if p.is_dir())
+    assert kept == ["step_128", "step_192"]  # the newest KEEP_CHECKPOINTS, step_64 pruned
     assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list((out / "tb").rglob("events.out.tfevents*"))
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -320,7 +321,23 @@ def save_checkpoint(
     atomic_write_json(
         path.parent / "latest.json", {"checkpoint": path.name, "num_timesteps": model.num_timesteps}
     )
+    _prune_checkpoints(path.parent, keep=KEEP_CHECKPOINTS)
     return path
+
+
+#: Checkpoint folders kept per run (the newest ones; a replay buffer makes each one large).
+KEEP_CHECKPOINTS = 2
+
+
+def _prune_checkpoints(folder: Path, keep: int) -> None:
+    """Remove all but the ``keep`` newest ``step_<n>`` folders (after latest.json moved on)."""
+    steps = []
+    for child in folder.iterdir():
+        name = child.name
+        if child.is_dir() and name.startswith("step_") and name[5:].isdigit():
+            steps.append((int(name[5:]), child))
+    for _, child in sorted(steps)[:-keep]:
+        shutil.rmtree(child, ignore_errors=True)
 
 
 def find_checkpoint(path: Path) -> Path:
