@@ -65,9 +65,7 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Agent:
             raise TypeError(f"agent {name!r} takes its model from its name; drop model=")
         overrides = {**overrides, "model": name[len("mpc-sysid:") :]}
     else:
-        raise ValueError(
-            f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}, mpc-sysid:DIR"
-        )
+        raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENT_NAMES)}, mpc-sysid:DIR")
     try:
         return cls(env, **overrides)
     except TypeError as exc:

@@ -10,7 +10,8 @@ episodes (about two minutes on a shared 2-core machine):
   KF against the EKF inside ``mpc-kf`` and ``mpc-offset-free``;
 * ``rov-sysid --scenario mismatch --episodes 5 --excitation prbs`` (into a temporary folder,
   or ``--sysid-out``), its factors against the scenario's, and ``mpc-sysid:DIR`` on
-  ``mismatch``.
+  ``mismatch``; and ``rov-sysid --excitation leaderboard-traces`` on tracking episodes of
+  ``pd`` and ``mpc-offset-free`` logged as the leaderboard's traces.
 
 Per episode: ``mse_z`` is the mean over steps of ``(info["depth"] - info["depth_ref"])^2`` (and
 ``mean_ez`` the mean of the error itself),
@@ -183,6 +184,49 @@ def sysid_figures(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
     }
 
 
+def tracking_trace_figures(folder: Path, agents: Sequence[str] = ("pd", "mpc-offset-free"),
+                           episodes: int = 5, validation: int = 2) -> dict[str, Any]:  # fmt: skip
+    """Log tracking episodes of ``mismatch`` (no designed excitation, as the leaderboard's
+    traces) with :class:`~rov_gym.baselines.sysid.TraceRecorder` and identify from them with
+    ``rov-sysid --excitation leaderboard-traces``; the factors' errors per agent."""
+    import json
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.baselines.sysid import TraceRecorder, write_trace
+    from rov_gym.baselines.sysid import main as sysid_main
+    from rov_gym.scenarios import MISMATCH, get_scenario
+
+    sc = get_scenario("mismatch")
+    out: dict[str, Any] = {}
+    for name in agents:
+        env = sc.make_env()
+        agent = make_agent(name, env)
+        traces = folder / "traces" / name
+        for seed in range(episodes + validation):
+            rec = TraceRecorder(env, sc.env_kwargs, {"agent": name, "scenario": sc.name})
+            obs, info = env.reset(seed=seed)
+            agent.reset()
+            rec.start(obs, info, seed)
+            while True:
+                action, _ = agent.predict(obs)
+                obs, reward, term, trunc, info = env.step(action)
+                rec.step(action, obs, reward, term, info)
+                if term or trunc:
+                    break
+            write_trace(traces / f"seed_{seed}.npz", rec.trace())
+        argv = ["--scenario", "mismatch", "--episodes", str(episodes), "--validation-episodes",
+                str(validation), "--excitation", "leaderboard-traces", "--traces", str(traces),
+                "--out", str(folder / f"sysid-{name}"), "--force"]  # fmt: skip
+        if sysid_main(argv) != 0:
+            raise RuntimeError(f"rov-sysid {' '.join(argv)} failed")
+        doc = json.loads((folder / f"sysid-{name}" / "identified.json").read_text())
+        out[name] = {
+            key: None if f["value"] is None else 100.0 * (f["value"] - MISMATCH[key]) / MISMATCH[key]
+            for key, f in doc["factors"].items()
+        }  # fmt: skip
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print every table (and write ``--json``)."""
     p = argparse.ArgumentParser(prog="python -m rov_gym.baselines.compare_estimators")
@@ -235,6 +279,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"validation ({val['episodes']} held-out episodes), {label} model: depth RMS "
                   f"{val['horizon_steps']} steps ahead {v['depth_rms_ahead']:.3g} m, open loop "
                   f"{v['depth_rms_open_loop']:.3g} m")  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            tracking = tracking_trace_figures(Path(tmp))
+        figures["sysid_from_tracking_episodes"] = tracking
+        for name, errors in tracking.items():
+            cells = ", ".join(
+                f"{k} {'not identifiable' if e is None else f'{e:+.2f} %'}"
+                for k, e in errors.items()
+            )
+            print(f"rov-sysid on 5 tracking episodes of {name} (leaderboard-traces): {cells}")
         m = sy["mpc_sysid"]
         line = f"mismatch: mpc-sysid MSE z {_cell(m, 'mse_z', '.3g')}, RMS {_cell(m, 'rms_thrust', '.3f')}"
         if "mismatch" in sc:

@@ -30,18 +30,26 @@ from the logged actions and the known time constant and delay).
 
 Each equation is integrated over one control period (no numerical derivative: the
 velocity increments are exact), the thrust integral by the Simpson rule that the env's
-RK4 applies to it (exact for the env), the state terms by the trapezoid rule. The unknowns
-enter linearly; everything known (the rigid-body mass and inertia, the thruster geometry,
-the small Coriolis and Munk terms with the nominal added mass) goes to the left:
+RK4 applies to it (exact for the env), the state terms by the trapezoid rule, and solved
+for the velocity increment, so that the equation error is the force the model misses over
+the step (independent of the regressors, as least squares' standard errors assume; with
+``m Δw`` as a regressor instead, that error would sit in a regressor and bias the fit). The
+known terms (the rigid-body mass and inertia, the thruster geometry, the small Coriolis and
+Munk terms with the added mass scaled by the heave fit's factor) go into the force column:
 
-* heave, ``y = ∫Z_T - m Δw + ∫(q (m - X_udot) u - p (m - Y_vdot) v)``, regressors
-  ``[Δw, ∫w, ∫|w|w, ∫cos(theta)cos(phi)]`` for ``[-Z_wdot, Z_w, Z_w|w|, B - W]``;
-* pitch, ``y = ∫M_T - I_y Δq - J_21 Δp - J_23 Δr - ∫(r h_1 - p h_3) - ∫(X_udot - Z_wdot) w u``,
-  regressors ``[Δq, ∫q, ∫|q|q, ∫sin(theta), -∫cos(theta)cos(phi)]`` for
-  ``[-M_qdot, M_q, M_q|q|, -z_B B, x_B B]`` (``-z_B B = BG B`` is the metacentric, pitch
-  restoring, stiffness);
+* heave, ``Δw = a_0 (∫Z_T + ∫C_h) - a_1 ∫w - a_2 ∫|w|w - a_3 ∫cos(theta)cos(phi)`` with
+  ``C_h = q (m - X_udot) u - p (m - Y_vdot) v`` and
+  ``a = [1, Z_w, Z_w|w|, B - W] / (m - Z_wdot)``;
+* pitch, ``Δq = b_0 ∫M' - b_1 ∫q - b_2 ∫|q|q - b_3 ∫sin(theta) + b_4 ∫cos(theta)cos(phi)``
+  with ``M' = M_T - J_21 ṗ - J_23 ṙ - r h_1 + p h_3 - (X_udot - Z_wdot) w u`` and
+  ``b = [1, M_q, M_q|q|, -z_B B, x_B B] / (I_y - M_qdot)`` (``-z_B B = BG B`` is the
+  metacentric, pitch restoring, stiffness);
 * thrust, ``T_p,k+1 - e T_p,k = g (1 - e) T_cmd,k`` per vertical thruster
   (``e = exp(-dt / t_T)``), for the thrust gain ``g``.
+
+Linear least squares per equation gives ``a``, ``b``, ``g`` and their covariance; Fossen's
+parameters follow, ``Z_wdot = m - 1 / a_0``, ``Z_w = a_1 / a_0``, ..., with their standard
+errors by the delta method (:func:`fossen_parameters`).
 
 The regressor uses the **true state** of the logs (the env's ``info["state"]``) and the
 **produced thrust** (``info["thrust"]``) with the commands (the actions): the fit is an
@@ -61,12 +69,14 @@ What each parameter needs (identifiability)
   frequency part of the pitch forcing, below the pitch resonance of about 1.4 rad/s).
 * ``g``: commands that are not all zero.
 
-A tracking episode (the leaderboard's traces) excites the heave channel through the dive
-but hardly pitch; ``--excitation prbs`` or ``chirp`` adds random steps or a sweep in heave
-force and pitch moment to a stabilising PD. A regressor whose (column-scaled) matrix is
-rank-deficient is refused with the parameters involved and nothing is written; a
-parameter whose standard error exceeds 10 % of its nominal magnitude is reported as not
-identifiable (its factor is ``null``, the MPC keeps the nominal value).
+``--excitation prbs`` or ``chirp`` adds random steps or a sweep in heave force and pitch
+moment to a stabilising PD. A tracking episode (the leaderboard's traces) has no designed
+excitation, but with the true state and no noise in the regressors the controller's own
+reaction to sensor noise is enough here (docs/baselines.md); from measured states it would
+not be. A regressor whose columns, each weighed by its coefficient's nominal size, are
+rank-deficient (:func:`least_squares`) is refused with the parameters involved and nothing
+is written; a parameter whose standard error exceeds 10 % of its nominal magnitude is
+reported as not identifiable (its factor is ``null``, the MPC keeps the nominal value).
 
 What the regressor cannot see
 -----------------------------
@@ -80,7 +90,8 @@ the other degrees of freedom only under the mismatch model's assumption of one f
 group. Without the produced thrust (a real vehicle has no thrust sensor), the heave
 equation alone would not separate the thrust gain from the heave mass ``m - Z_wdot`` (nor
 the damping and buoyancy scales from them): only their ratios to ``m - Z_wdot`` are
-identifiable then (multiply the whole equation by any factor).
+identifiable then (multiply the whole equation by any factor); the pitch equation could
+tell them apart only through its known rigid inertia, ``M_qdot`` being 2.5 % of it.
 
 Log format (one file per episode)
 ---------------------------------

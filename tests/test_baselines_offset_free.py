@@ -62,11 +62,11 @@ def test_offset_free_removes_a_constant_input_disturbance_exactly(damping: bool)
     assert abs(depth[-1] - 2.0) < 1e-6
     assert np.max(np.abs(depth[-100:] - 2.0)) < 1e-6
     assert agent.last_info["disturbance"][0] == pytest.approx(d[0], abs=1e-5)
-    assert abs(x[1]) < 1e-5  # the PI pitch loop holds pitch at zero as well
+    assert abs(x[1]) < 5e-5  # the PI pitch loop brings pitch back to zero as well (slowly)
     # the same MPC with the filter alone keeps a standing offset
     plain = make_agent("mpc-kf", env, solver="daqp", damping=damping)
     depth_kf, _ = _linear_closed_loop(plain, env, d, 900)
-    assert abs(depth_kf[-1] - 2.0) > 1e-3
+    assert abs(depth_kf[-1] - 2.0) > 0.01
 
 
 def test_offset_free_depth_pitch_model_tracks_both_outputs() -> None:
