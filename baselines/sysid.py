@@ -1403,6 +1403,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         asked = float(sc.env_kwargs.get("control_period", 0.1))
     if not (asked > 0.0 and math.isfinite(asked)):
         raise SysIdError(f"--control-period must be a number > 0 s, got {asked}")
+    if sc.env_kwargs.get("current"):
+        raise SysIdError(
+            f"scenario {sc.name!r} has a water current; the regressor uses the body velocity, "
+            "not the velocity relative to the water: identify in still water"
+        )
     out = Path(args.out)
     _check_out(out, args.force)
     if args.excitation == "leaderboard-traces":
