@@ -238,7 +238,7 @@ class TaskConfig:
                 f"{episode_duration} s / {control_period} s = {steps:.6g} steps"
             )
         substeps = check_int("substeps", substeps, low=1, high=MAX_SUBSTEPS)
-        if action_mode not in ACTION_MODES:
+        if not isinstance(action_mode, str) or action_mode not in ACTION_MODES:
             raise ParameterError(
                 f"action_mode must be one of {sorted(ACTION_MODES)}, got {action_mode!r}"
             )
@@ -424,6 +424,10 @@ class TaskConfig:
         cfg[k.C_COMPENSATE] = float(s.attitude_compensation)
         cfg[k.C_POSITIONS : k.C_POSITIONS + 12] = np.asarray(s.depth_positions).reshape(-1)
         cfg[k.C_ACTIVE : k.C_ACTIVE + self.n_act] = self.active
+        cfg[k.C_SPREAD_Z] = self.initial_depth_spread
+        cfg[k.C_SPREAD_ANG] = np.radians(self.initial_angle_spread)
+        if self.gauss_markov:
+            cfg[k.C_GM_STD] = self.current["gauss_markov_std"]
         # exp(-t / t_T) at each RK4 stage time: start, middle and end of each substep
         if tc > 0.0:
             for i in range(self.substeps):

@@ -241,7 +241,9 @@ C_FAULTY = 34  # 1: pressure sensors drop or corrupt readings (uniform draws)
 C_COMPENSATE = 35  # 1: pressure readings referred to the CG with the measured attitude
 C_POSITIONS = 36  # 12: pressure sensor positions (m), row-major 4 x 3
 C_ACTIVE = 48  # 4: indices of the thrusters the action commands (n_act used)
-C_DECAYS = 52  # 3 per substep: exp(-t / t_T) at the start, middle and end of each substep
+C_SPREAD_Z, C_SPREAD_ANG = 52, 53  # start pose spreads: depth (m), roll and pitch (rad)
+C_GM_STD = 54  # Gauss-Markov current: standard deviation (m/s)
+C_DECAYS = 55  # 3 per substep: exp(-t / t_T) at the start, middle and end of each substep
 
 
 def n_cfg(substeps: int) -> int:
@@ -561,6 +563,48 @@ def reset_one(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
 
 
 @njit(cache=True, error_model="numpy")
+def fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out):
+    """Sub-env ``i`` starts a new episode of the task's own dive and plant, drawing what
+    :meth:`rov_gym.simulation.Simulation.reset` draws in that case, in its order: the
+    three uniforms of the start pose (numpy's ``uniform(-1, 1)``: ``-1 + 2 next_double``),
+    then, with a Gauss-Markov current, three standard normals for its start. Then
+    :func:`reset_one`. (A randomized plant or dive is drawn by the Python reset.)"""
+    g = gens[i]
+    u0 = -1.0 + 2.0 * next_double(g)
+    u1 = -1.0 + 2.0 * next_double(g)
+    u2 = -1.0 + 2.0 * next_double(g)
+    s = sim[i]
+    for j in range(s.shape[0]):
+        s[j] = 0.0
+    s[S_X + 2] = ref[i if ref.shape[0] > 1 else 0, 0] + cfg[C_SPREAD_Z] * u0
+    ang = cfg[C_SPREAD_ANG]
+    s[S_X + 3] = ang * u1
+    s[S_X + 4] = ang * u2
+    s[S_CURRENT + 0] = cfg[C_VN]
+    s[S_CURRENT + 1] = cfg[C_VE]
+    s[S_CURRENT + 2] = cfg[C_VD]
+    if cfg[C_GM] == 1.0:
+        std = cfg[C_GM_STD]
+        for j in range(3):
+            s[S_GM + j] = std * standard_normal(g)
+            s[S_CURRENT + j] += s[S_GM + j]
+    k[i] = 0
+    for r in range(queue.shape[1]):
+        for j in range(queue.shape[2]):
+            queue[i, r, j] = 0.0
+    for j in range(out.shape[1]):
+        out[i, j] = 0.0
+    reset_one(i, sim, k, normals, uniforms, gens, ref, cfg, obs)
+
+
+@njit(cache=True, error_model="numpy")
+def fresh_resets(idx, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out):
+    """:func:`fresh_reset` for the sub-envs ``idx``."""
+    for i in idx:
+        fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
+
+
+@njit(cache=True, error_model="numpy")
 def reset_observe(idx, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """:func:`reset_one` for the sub-envs ``idx``."""
     for i in idx:
@@ -715,16 +759,22 @@ def step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg
 
 
 @njit(cache=True, error_model="numpy")
-def advance(mask, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out):
-    """:func:`step_one` for every sub-env ``i`` with ``mask[i]``, one after another."""
+def advance(
+    mask, fresh, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
+):
+    """:func:`step_one` for every sub-env ``i`` with ``mask[i]``, one after another, and
+    :func:`fresh_reset` for those with ``fresh[i]`` instead (a next-step autoreset in the
+    same pass)."""
     for i in range(mask.shape[0]):
         if mask[i]:
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
+        elif fresh[i]:
+            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def advance_parallel(
-    mask, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
+    mask, fresh, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
 ):
     """:func:`advance` with the sub-envs shared among numba's threads (``prange``).
 
@@ -735,3 +785,5 @@ def advance_parallel(
         i = np.int64(j)  # prange's index may be unsigned; the row arithmetic wants int64
         if mask[i]:
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
+        elif fresh[i]:
+            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)

@@ -38,6 +38,10 @@ from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, perturb
 #: From this many sub-envs on, the step runs on numba's threads (``kernel.advance_parallel``):
 #: below it the threads' start-up costs more than they save.
 PARALLEL_MIN = 256
+#: Resets of this many sub-envs at once or more run on the threads; fewer (the few that
+#: finish at a step under autoreset) run on the calling thread, which is cheaper than
+#: waking the threads for them.
+PARALLEL_RESET_MIN = 128
 #: The keys of every info, in order (``PoseiBoTDepthEnv``'s docstring documents them).
 INFO_KEYS = (
     "time",
@@ -99,6 +103,7 @@ class Simulation:
         self.obs = np.zeros((n, c.n_obs), dtype=np.float32)
         self.out = np.zeros((n, kernel.N_OUT))
         self._all = np.ones(n, dtype=bool)
+        self._none = np.zeros(n, dtype=bool)
         self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
         self._factor_infos = [self._factor_info(i) for i in range(n)]
 
@@ -118,6 +123,13 @@ class Simulation:
         c = self.config
         idx = np.asarray(idx, dtype=np.int64)
         m = len(idx)
+        if trajectory is None and self.fresh_resets_ok(idx, rngs):
+            # the common case, drawn and written by the kernel alone (the same numbers)
+            kernel.fresh_resets(
+                idx, self.sim, self.k, self.queue, self.normals, self.uniforms, self.gens,
+                self.ref, self.cfg, self.obs, self.out,
+            )  # fmt: skip
+            return
         if trajectory is not None and self.ref.shape[0] == 1 and self.n > 1:
             self.ref = np.tile(self.ref, (self.n, 1))  # sub-envs no longer share one reference
         u = np.empty((m, 3))
@@ -162,8 +174,26 @@ class Simulation:
         self.k[idx] = 0
         self.queue[idx] = 0.0
         self.out[idx] = 0.0
-        run = kernel.reset_observe_parallel if self.parallel and m > 1 else kernel.reset_observe
+        parallel = self.parallel and m >= PARALLEL_RESET_MIN
+        run = kernel.reset_observe_parallel if parallel else kernel.reset_observe
         run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg, self.obs)
+
+    def fresh_resets_ok(
+        self, idx: np.ndarray, rngs: Sequence[np.random.Generator] | None = None
+    ) -> bool:
+        """Whether the kernel alone can reset the sub-envs ``idx`` (:func:`kernel.fresh_reset`):
+        the task's own plant and dive (no ``randomize``, no ``random_dive``, no dive given at
+        an earlier reset) and, if ``rngs`` are given, the generators they already draw from."""
+        if self._rand_keys or self.config.random_dive is not None:
+            return False
+        own = self.config.trajectory
+        gens = self._generators
+        for j, i in enumerate(idx.tolist()):
+            if self.trajectories[i] is not own or gens[i] is None:
+                return False
+            if rngs is not None and rngs[j] is not gens[i]:
+                return False
+        return True
 
     def use_generator(self, i: int, rng: np.random.Generator) -> None:
         """Let sub-env ``i`` draw its noise from ``rng`` (the kernel calls its bit generator)."""
@@ -198,20 +228,24 @@ class Simulation:
         return {key: np.float64(v) for key, v in zip(MISMATCH_FIELDS, self.factors[i], strict=True)}
 
     # ------------------------------------------------------------------ step
-    def step(self, actions: np.ndarray, mask: np.ndarray | None = None) -> None:
+    def step(
+        self, actions: np.ndarray, mask: np.ndarray | None = None, fresh: np.ndarray | None = None
+    ) -> None:
         """One control period of the sub-envs where ``mask`` is True (default: all).
 
         ``actions`` is a C-contiguous float64 ``(n, n_act)`` array of finite values (rows
         of sub-envs not stepped are ignored). Each sub-env draws from the generator it
-        was last reset with. The results are in :attr:`obs` and :attr:`out`
-        (``kernel.O_*`` columns).
+        was last reset with. The sub-envs where ``fresh`` is True (and ``mask`` False)
+        are reset in the same pass instead, as :meth:`reset` would with their own
+        generators (the caller checks :meth:`fresh_resets_ok`). The results are in
+        :attr:`obs` and :attr:`out` (``kernel.O_*`` columns).
         """
         self._check_ready(mask)
         run = kernel.advance_parallel if self.parallel else kernel.advance
         run(
-            self._all if mask is None else mask, actions, self.sim, self.k, self.queue,
-            self.normals, self.uniforms, self.gens, self.plant_rows, self.ref, self.cfg,
-            self.obs, self.out,
+            self._all if mask is None else mask, self._none if fresh is None else fresh,
+            actions, self.sim, self.k, self.queue, self.normals, self.uniforms, self.gens,
+            self.plant_rows, self.ref, self.cfg, self.obs, self.out,
         )  # fmt: skip
 
     def step_one(self, actions: np.ndarray, rng: np.random.Generator) -> None:
@@ -222,7 +256,7 @@ class Simulation:
                 self._check_ready(None)
             self.use_generator(0, rng)
         kernel.advance(
-            self._all, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
+            self._all, self._none, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
             self.gens, self.plant_rows, self.ref, self.cfg, self.obs, self.out,
         )  # fmt: skip
 

@@ -42,14 +42,38 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from rov_gym.config import TaskConfig
-from rov_gym.errors import ParameterError
+from rov_gym.config import MAX_STEPS, TaskConfig
+from rov_gym.errors import ParameterError, check_int, check_memory
 from rov_gym.simulation import Simulation
 from rov_gym.state import SimState
-from rov_gym.vehicle import VehicleParams
+from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams
 
 #: Reset options the batched env accepts.
 RESET_OPTIONS = ("reset_mask", "trajectory")
+#: The largest number of sub-envs (and they must fit in memory: :func:`bytes_per_sub_env`).
+MAX_NUM_ENVS = 1_000_000
+#: Python objects and one step's info arrays per sub-env, beside the simulation's arrays
+#: (measured: 12.5 KiB a sub-env in all at the defaults).
+_OVERHEAD_BYTES = 6 * 1024
+
+
+def bytes_per_sub_env(config: TaskConfig) -> int:
+    """About how many bytes one sub-env of ``config`` holds in a batched env: the rows of
+    :class:`rov_gym.simulation.Simulation` (state, delay queue, blocks of random draws,
+    plant constants when randomized, its own reference when the dive is drawn), the
+    observation and its copies, and the Python objects of its info."""
+    from rov_gym import kernel
+
+    floats = (
+        kernel.N_SIM + 1 + kernel.N_GEN + kernel.N_OUT + len(MISMATCH_FIELDS)
+        + max(1, config.delay_steps) * 4
+        + kernel.BLOCK * config.n_normals
+        + (kernel.BLOCK if config.faulty else 1) * kernel.N_UNIFORMS
+        + 2 * config.n_obs  # float32 observation, its copy and the next one
+        + (kernel.N_PLANT if config.randomize else 0)
+        + (len(config.reference) if config.random_dive else 0)
+    )  # fmt: skip
+    return 8 * floats + _OVERHEAD_BYTES
 
 
 def _masked(values: dict[str, Any], present: np.ndarray) -> dict[str, Any]:
@@ -72,14 +96,15 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
     Parameters
     ----------
     num_envs:
-        Number of sub-envs N (>= 1).
+        Number of sub-envs N, in [1, 1,000,000] and as many as fit in memory (refused
+        with the estimate otherwise: :func:`bytes_per_sub_env`).
     autoreset_mode:
         ``"next_step"`` (default), ``"same_step"`` or ``"disabled"`` (an
         :class:`gymnasium.vector.AutoresetMode` is accepted too); see the module docstring.
     max_episode_steps:
         Optional step limit as ``gym.make(..., max_episode_steps=...)`` adds with
         ``TimeLimit`` (truncation after that many steps); ``None``: the env's own
-        episode length alone.
+        episode length alone. At most 1,000,000 (the longest episode).
     parallel:
         Step the sub-envs on numba's threads; ``None`` (default): from
         :data:`rov_gym.simulation.PARALLEL_MIN` sub-envs on. The numbers do not change.
@@ -118,12 +143,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         scenario: str | None = None,
         **kwargs: Any,
     ) -> None:
-        if (
-            not isinstance(num_envs, (int, np.integer))
-            or isinstance(num_envs, bool)
-            or not 1 <= num_envs <= 1_000_000
-        ):
-            raise ParameterError(f"num_envs must be an integer in [1, 1000000], got {num_envs!r}")
+        num_envs = check_int("num_envs", num_envs, low=1, high=MAX_NUM_ENVS)
         modes = {m.value.lower(): m for m in AutoresetMode}
         try:
             mode = AutoresetMode(autoreset_mode)
@@ -134,14 +154,12 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
                 f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                 f"(or 'next_step', 'same_step', 'disabled'), got {autoreset_mode!r}"
             )
-        if max_episode_steps is not None and (
-            not isinstance(max_episode_steps, (int, np.integer))
-            or isinstance(max_episode_steps, bool)
-            or max_episode_steps < 1
-        ):
-            raise ParameterError(
-                f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}"
+        if max_episode_steps is not None:
+            max_episode_steps = check_int(
+                "max_episode_steps", max_episode_steps, low=1, high=MAX_STEPS
             )
+        if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
+            raise ParameterError(f"parallel must be None, True or False, got {parallel!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -153,6 +171,9 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             kwargs = scenario_kwargs(scenario, **kwargs)
         self._kwargs = dict(kwargs)
         self.config = config = TaskConfig.from_kwargs(**kwargs)
+        per_env = bytes_per_sub_env(config)
+        check_memory("num_envs", num_envs, num_envs * per_env, per_env,
+                     f"{num_envs} sub-envs of this task ({per_env / 1024:.3g} KiB each)")  # fmt: skip
         n = self.num_envs = int(num_envs)
         self.autoreset_mode = mode
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
@@ -306,7 +327,16 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             )
         rngs = self._rngs  # every one exists after the first reset
         sim = self._sim
-        sim.step(a, stepping if resetting is not None and resetting.any() else None)
+        fresh = None
+        if resetting is not None and resetting.any():
+            # next-step autoreset: the finished sub-envs start over in the step's own pass
+            # where the kernel can reset them alone (the common case), else below
+            ridx = np.flatnonzero(resetting)
+            if sim.fresh_resets_ok(ridx, [rngs[i] for i in ridx.tolist()]):  # type: ignore[misc]
+                fresh = resetting
+            sim.step(a, stepping, fresh)
+        else:
+            sim.step(a, None)
         reward = sim.reward.copy()
         terminated = sim.terminated
         truncated = sim.truncated
@@ -315,8 +345,8 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         final = None
         if resetting is not None:  # next step: the finished ones start over, reward 0
             if resetting.any():
-                ridx = np.flatnonzero(resetting)
-                sim.reset(ridx, [rngs[i] for i in ridx.tolist()])  # type: ignore[misc]
+                if fresh is None:
+                    sim.reset(ridx, [rngs[i] for i in ridx.tolist()])  # type: ignore[misc]
                 reward[ridx] = 0.0
                 terminated[ridx] = False
                 truncated[ridx] = False

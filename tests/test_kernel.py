@@ -174,3 +174,53 @@ def test_sensor_fusion_is_the_median_of_four():
     assert kernel.median_of_four(4.0, 3.0, 2.0, 1.0) == pytest.approx(2.5)
     assert kernel.quantise(1.2345, 0.01, 5.0) == pytest.approx(1.23)
     assert kernel.quantise(-0.3, 0.01, 5.0) == 0.0 and kernel.quantise(7.0, 0.0, 5.0) == 5.0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"current": {"velocity": [0.1, 0.0, 0.05], "gauss_markov_std": 0.05}},
+        {"actuation_delay": 0.2, "sensor": {"dropout_rate": 0.1, "corrupt_rate": 0.05}},
+    ],
+)
+def test_kernel_reset_equals_the_python_reset(kwargs, monkeypatch):
+    # the kernel's own reset (fresh_reset) draws and writes what Simulation.reset's
+    # general path does: the same state, observation and generator state, bit for bit
+    from rov_gym.config import TaskConfig
+    from rov_gym.simulation import Simulation
+
+    config = TaskConfig.from_kwargs(**kwargs)
+    runs = []
+    for fast in (True, False):
+        sim = Simulation(config, 3)
+        rngs = [np.random.default_rng(10 + i) for i in range(3)]
+        sim.reset(np.arange(3), rngs)  # first reset: new generators, the general path
+        actions = np.full((3, config.n_act), 0.3)
+        for _ in range(70):  # past a draw block, then start again
+            sim.step(actions)
+        if not fast:
+            monkeypatch.setattr(Simulation, "fresh_resets_ok", lambda self, idx, rngs=None: False)
+        assert sim.fresh_resets_ok(np.arange(3), rngs) is fast
+        sim.reset(np.array([0, 2]), [rngs[0], rngs[2]])
+        monkeypatch.undo()
+        runs.append((sim.sim.copy(), sim.obs.copy(), sim.k.copy(), [r.random() for r in rngs]))
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert runs[0][2].tolist() == [0, 70, 0]
+
+
+def test_randomized_or_given_dives_take_the_python_reset():
+    from rov_gym.config import TaskConfig
+    from rov_gym.simulation import Simulation
+
+    rngs = [np.random.default_rng(0)]
+    for kwargs in ({"randomize": {"added_mass": 0.2}}, {"random_dive": {}}):
+        sim = Simulation(TaskConfig.from_kwargs(**kwargs), 1)
+        sim.reset(np.arange(1), rngs)
+        assert not sim.fresh_resets_ok(np.arange(1), rngs)
+    sim = Simulation(TaskConfig.from_kwargs(), 1)
+    assert not sim.fresh_resets_ok(np.arange(1), rngs)  # no generator yet
+    sim.reset(np.arange(1), rngs)
+    assert sim.fresh_resets_ok(np.arange(1), rngs)
+    assert not sim.fresh_resets_ok(np.arange(1), [np.random.default_rng(0)])  # another one
