@@ -16,8 +16,8 @@ conditions is then a prediction, not a fit (docs/calibration.md).
 Calibration (:func:`calibrate`, on tuning seeds disjoint from the evaluation seeds):
 
 1. The LSPB timing is the project's standard dive (0.5 m to 3.5 m from 5 s to
-   45 s, 10 s blends), which puts the paper's zoom window 14-34 s on the linear
-   segment; it is written out in :data:`rov_gym.scenarios.PAPER_ENV_KWARGS` (the
+   45 s, 10 s blends): the linear segment runs 15-35 s, and the paper's zoom window
+   14-34 s starts one second before it, at the end of the first blend; it is written out in :data:`rov_gym.scenarios.PAPER_ENV_KWARGS` (the
    ``paper`` scenario) so that later changes of the env's defaults do not move it.
 2. The PD is critically damped about the appendix's heave mass:
    ``K_d = 2 sqrt(K_p (m - Z_wdot))`` with ``m - Z_wdot = 136.5692 kg``.

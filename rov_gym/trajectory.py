@@ -28,7 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym.errors import ParameterError, check_range, params_from_mapping
+from rov_gym.errors import check_range, params_from_mapping
+
+#: Largest depth (m) and time (s) of an LSPB.
+MAX_DEPTH = 1e3
+MAX_TIME = 1e6
 
 
 @dataclass(frozen=True)
@@ -38,8 +42,9 @@ class LSPB:
     Default maneuver: hold 0.5 m for 5 s, dive to 3.5 m in 40 s with 10 s blends
     (cruise 0.1 m/s, blend acceleration 0.01 m/s^2), hold until the episode ends.
     It stays 0.5 m clear of the surface and 1.5 m clear of the floor of the 5 m
-    pool, and the paper's zoom window of Fig. 6 (14 s to 34 s) falls on its
-    linear segment. The paper gives no timing; this is our choice.
+    pool. Its linear segment runs from 15 s to 35 s, so the paper's zoom window of
+    Fig. 6 (14 s to 34 s) holds the last second of the first blend and then 20 s less
+    one of the linear segment. The paper gives no timing; this is our choice.
     """
 
     start_depth: float = 0.5
@@ -54,15 +59,18 @@ class LSPB:
     """Duration t_b of each parabolic blend (s), 0 < t_b <= T/2."""
 
     def __post_init__(self) -> None:
-        check_range("start_depth", self.start_depth, low=0.0, unit="m")
-        check_range("end_depth", self.end_depth, low=0.0, unit="m")
-        check_range("start_time", self.start_time, low=0.0, unit="s")
-        check_range("duration", self.duration, low=0.0, low_inclusive=False, unit="s")
-        if not 0.0 < self.blend_time <= 0.5 * self.duration:
-            raise ParameterError(
-                f"blend_time must lie in (0, duration/2] = (0, {0.5 * self.duration}] s, "
-                f"got {self.blend_time!r}: a longer blend leaves no room to reach end_depth"
-            )
+        # the bounds of random_dive (rov_gym.config): far beyond any pool or episode, and
+        # small enough that the profile's arithmetic stays finite
+        check_range("start_depth", self.start_depth, low=0.0, high=MAX_DEPTH, unit="m")
+        check_range("end_depth", self.end_depth, low=0.0, high=MAX_DEPTH, unit="m")
+        check_range("start_time", self.start_time, low=0.0, high=MAX_TIME, unit="s")
+        duration = check_range(
+            "duration", self.duration, low=0.0, low_inclusive=False, high=MAX_TIME, unit="s"
+        )
+        check_range(
+            "blend_time (at most duration/2, or no time is left to reach end_depth)",
+            self.blend_time, low=0.0, low_inclusive=False, high=0.5 * duration, unit="s",
+        )  # fmt: skip
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | LSPB | None) -> LSPB:
