@@ -1,0 +1,39 @@
+# PPO search space for rov-sweep (docs/scale.md, "Search spaces"), modelled on the
+# RL Baselines3 Zoo's sample_ppo_params, around train/ppo.yaml (64 sub-envs of the batched
+# env). `start` (the shipped settings) is evaluated first.
+PoseiBoT-Depth-v0:
+  fixed:
+    n_envs: 64
+  space:
+    # a number is a constant rate, lin_<x> decays linearly from x to zero
+    learning_rate: {choice: [lin_1.0e-4, lin_3.0e-4, lin_1.0e-3, 1.0e-4, 3.0e-4]}
+    n_steps: {choice: [128, 256, 512]}
+    batch_size: {choice: [1024, 2048, 4096]}
+    n_epochs: {choice: [3, 5, 10]}
+    gamma: {choice: [0.98, 0.99, 0.995]}
+    gae_lambda: {choice: [0.9, 0.95, 0.98]}
+    clip_range: {choice: [0.1, 0.2, 0.3]}
+    ent_coef: {loguniform: [1.0e-8, 1.0e-2]}
+    policy_kwargs.net_arch:
+      choice:
+        - {pi: [64, 64], vf: [64, 64]}
+        - {pi: [128, 128], vf: [128, 128]}
+        - {pi: [64, 64], vf: [256, 256]}
+    policy_kwargs.log_std_init: {uniform: [-2.0, 0.0]}
+    env_wrapper:
+      choice:
+        - null
+        - [{TrimAction: {scale: 20.0}}]
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation]
+  start:
+    - learning_rate: lin_3.0e-4
+      n_steps: 256
+      batch_size: 2048
+      n_epochs: 5
+      gamma: 0.99
+      gae_lambda: 0.95
+      clip_range: 0.2
+      ent_coef: 1.0e-8
+      policy_kwargs.net_arch: {pi: [64, 64], vf: [64, 64]}
+      policy_kwargs.log_std_init: -1.0
+      env_wrapper: null

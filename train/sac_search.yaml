@@ -1,0 +1,38 @@
+# SAC search space for rov-sweep (docs/scale.md, "Search spaces"), modelled on the
+# RL Baselines3 Zoo's sample_sac_params. Every trial starts from train/sac.yaml, applies
+# `fixed`, then the values the sampler draws from `space`; `start` is evaluated first
+# (the shipped settings, so that the table shows where they stand at the sweep's budget).
+PoseiBoT-Depth-v0:
+  fixed:
+    buffer_size: 300000
+    ent_coef: auto
+  space:
+    learning_rate: {loguniform: [1.0e-4, 3.0e-3]}
+    batch_size: {choice: [64, 128, 256, 512]}
+    gamma: {choice: [0.95, 0.98, 0.99, 0.995]}
+    tau: {choice: [0.005, 0.01, 0.02, 0.05]}
+    learning_starts: {choice: [1000, 5000, 10000]}
+    # the update-to-data ratio: gradient steps per env step = gradient_steps / train_freq
+    train_freq,gradient_steps: {choice: [[1, 1], [8, 8], [8, 4], [8, 2], [64, 64]]}
+    policy_kwargs.net_arch: {choice: [[64, 64], [128, 128], [256, 256]]}
+    policy_kwargs.log_std_init: {uniform: [-4.0, 0.0]}
+    # reward normalization is a suspect of docs/training.md: with and without it
+    normalize: {choice: [true, {norm_obs: true, norm_reward: false}]}
+    # the learner-side transforms of rov_gym.wrappers (null: the env's own action and
+    # observation)
+    env_wrapper:
+      choice:
+        - null
+        - [{TrimAction: {scale: 20.0}}]
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation]
+  start:
+    - learning_rate: 7.3e-4
+      batch_size: 256
+      gamma: 0.98
+      tau: 0.02
+      learning_starts: 5000
+      train_freq,gradient_steps: [8, 8]
+      policy_kwargs.net_arch: [128, 128]
+      policy_kwargs.log_std_init: -3.0
+      normalize: true
+      env_wrapper: null

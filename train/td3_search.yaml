@@ -1,0 +1,36 @@
+# TD3 search space for rov-sweep (docs/scale.md, "Search spaces"), modelled on the
+# RL Baselines3 Zoo's sample_td3_params. Every trial starts from train/td3.yaml, applies
+# `fixed`, then the values the sampler draws from `space`; `start` (the shipped settings)
+# is evaluated first.
+PoseiBoT-Depth-v0:
+  fixed:
+    buffer_size: 300000
+    noise_type: normal
+  space:
+    learning_rate: {loguniform: [1.0e-4, 3.0e-3]}
+    batch_size: {choice: [64, 128, 256, 512]}
+    gamma: {choice: [0.95, 0.98, 0.99, 0.995]}
+    tau: {choice: [0.005, 0.01, 0.02, 0.05]}
+    learning_starts: {choice: [1000, 5000, 10000]}
+    # the update-to-data ratio: gradient steps per env step = gradient_steps / train_freq
+    train_freq,gradient_steps: {choice: [[1, 1], [8, 8], [8, 4], [8, 2], [64, 64]]}
+    # std of the Gaussian exploration noise, in the policy's action units ([-1, 1])
+    noise_std: {loguniform: [0.03, 0.5]}
+    policy_kwargs.net_arch: {choice: [[64, 64], [128, 128], [256, 256]]}
+    normalize: {choice: [true, {norm_obs: true, norm_reward: false}]}
+    env_wrapper:
+      choice:
+        - null
+        - [{TrimAction: {scale: 20.0}}]
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation]
+  start:
+    - learning_rate: 1.0e-3
+      batch_size: 256
+      gamma: 0.98
+      tau: 0.005
+      learning_starts: 5000
+      train_freq,gradient_steps: [8, 8]
+      noise_std: 0.1
+      policy_kwargs.net_arch: [128, 128]
+      normalize: true
+      env_wrapper: null
