@@ -143,6 +143,7 @@ from typing import Any
 import numpy as np
 
 from rov_gym.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from rov_gym.state import TERMINATION_REASONS
 from rov_gym.vehicle import VehicleParams
 
 #: The log format this module reads and writes.
@@ -247,7 +248,7 @@ class TraceRecorder:
         r["observations"].append(np.asarray(obs, float).copy())
         r["states"].append(np.asarray(info["state"], float).copy())
         self.terminated = bool(terminated)
-        self.reason = str(info.get("termination_reason", ""))
+        self.reason = TERMINATION_REASONS[int(info.get("termination_reason", 0))]
 
     def trace(self) -> dict[str, Any]:
         """The episode so far as a log: arrays and ``meta`` (a dict)."""

@@ -15,7 +15,7 @@ from gymnasium.envs.registration import register, registry
 from rov_gym.env import PoseiBoTDepthEnv
 from rov_gym.errors import ParameterError, ResetNeeded
 from rov_gym.sensors import SensorParams
-from rov_gym.state import SimState
+from rov_gym.state import TERMINATION_REASONS, SimState
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import DEFAULT_VEHICLE, VehicleParams
 
@@ -27,6 +27,7 @@ __all__ = [
     "ResetNeeded",
     "SensorParams",
     "SimState",
+    "TERMINATION_REASONS",
     "VehicleParams",
 ]
 __version__ = "0.2.0"

@@ -381,7 +381,7 @@ class TaskConfig:
 
     @property
     def factor_keys(self) -> tuple[str, ...]:
-        """The plant-factor keys, in the order of ``info["plant_factors"]``."""
+        """The names of the plant factors, in the order of ``info["plant_factors"]``."""
         return tuple(MISMATCH_FIELDS)
 
     def kernel_constants(self) -> np.ndarray:

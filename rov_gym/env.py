@@ -15,7 +15,7 @@ from rov_gym.kernel import O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from rov_gym.obs import INSTRUMENT_NAMES
 from rov_gym.sensors import SensorParams
 from rov_gym.simulation import Simulation
-from rov_gym.state import SimState
+from rov_gym.state import TERMINATION_REASONS, SimState
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import VehicleParams
 
@@ -110,8 +110,11 @@ class PoseiBoTDepthEnv(gym.Env):
     | ``thrust`` | float64 (4,) | produced thrust T1..T4 (N) |
     | ``current`` | float64 (3,) | earth-frame current ``[V_N, V_E, V_D]`` now (m/s) |
     | ``action_clipped`` | bool | the action was outside [-1, 1] and was clipped |
-    | ``termination_reason`` | str | ``""``, or ``"surfaced"``, ``"hit the floor"``, ``"non-finite state"`` |
-    | ``plant_factors`` | dict of float64 | factors applied to the nominal plant this episode |
+    | ``termination_reason`` | int64 | 0 while the episode runs; why it terminated: 1 surfaced, 2 hit the floor, 3 non-finite state (the names: ``rov_gym.TERMINATION_REASONS[code]``) |
+    | ``plant_factors`` | float64 (5,) | factors applied to the nominal plant this episode, in the order of ``env.unwrapped.factor_keys`` (``added_mass``, ``damping``, ``buoyancy``, ``center_of_buoyancy``, ``thrust_gain``) |
+
+    Every value is a number or a numeric array, so that tensor-based libraries (TorchRL)
+    can read every key; the two codes above are the only ones that need a lookup.
 
     ``env.sim_state`` is the same true state as a :class:`~rov_gym.state.SimState`.
 
@@ -333,7 +336,8 @@ class PoseiBoTDepthEnv(gym.Env):
         info = sim.info_one(0)
         if terminated:
             self._ended = (
-                f"the episode ended at step {int(sim.k[0])} ({info['termination_reason']}); "
+                f"the episode ended at step {int(sim.k[0])} "
+                f"({TERMINATION_REASONS[int(info['termination_reason'])]}); "
                 "call reset()"
             )
         elif truncated:

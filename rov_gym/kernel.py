@@ -45,6 +45,7 @@ from numba import njit, prange, types  # noqa: E402
 from numba.core.extending import intrinsic  # noqa: E402
 from numba.np.random import _constants as _zig  # noqa: E402
 
+from rov_gym.state import TERMINATION_REASONS  # noqa: E402
 from rov_gym.vehicle import VehicleParams  # noqa: E402
 
 #: Steps of random draws taken from a sub-env's generator at once.
@@ -55,8 +56,9 @@ N_NORMALS = 13
 N_NORMALS_GM = 16
 #: Uniforms per step with faulty pressure sensors: 4 fault decisions, 4 corrupt values.
 N_UNIFORMS = 8
-#: Termination reasons as :func:`advance` codes them (index into this tuple; 0: none).
-REASONS = ("", "surfaced", "hit the floor", "non-finite state")
+#: Termination reasons as :func:`advance` codes them and ``info["termination_reason"]``
+#: gives them (index into this tuple; 0: none).
+REASONS = TERMINATION_REASONS
 _DEG = 180.0 / math.pi
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 from gymnasium import error
 
+from rov_gym.state import TERMINATION_REASONS
 from rov_gym.vehicle import PAPER_SPHEROID, PAPER_THRUSTER_POSITIONS, THRUSTER_DIRECTIONS
 
 __all__ = [
@@ -256,8 +257,8 @@ class Snapshot:
             Read through ``env.unwrapped``: its true state, produced thrusts, step
             index and configuration. Nothing of the environment is changed.
         info : dict, optional
-            The ``info`` of the last step; its ``"termination_reason"``, if any,
-            becomes the snapshot's ``status``. Without it, a depth outside the
+            The ``info`` of the last step; its ``"termination_reason"``, if any
+            (a code, or a name), becomes the snapshot's ``status``. Without it, a depth outside the
             pool gives the status ``"surfaced"`` or ``"hit the floor"``.
         past_steps : int, optional
             How many earlier reference points to keep (default: as many as the
@@ -280,8 +281,11 @@ class Snapshot:
         limit = float(config.vehicle.thrust_limit)
         command = sim.command
         status = ""
-        if info is not None and info.get("termination_reason"):
-            status = str(info["termination_reason"])
+        reason = None if info is None else info.get("termination_reason")
+        if reason is not None and not isinstance(reason, str):
+            reason = TERMINATION_REASONS[int(reason)]
+        if reason:
+            status = str(reason)
         elif state[2] <= 0.0:  # the env's termination rules, for a render without info
             status = "surfaced"
         elif state[2] >= config.pool_depth:

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from rov_gym.state import TERMINATION_REASONS
+
 #: Agent statistics whose change over an episode a record keeps (classical agents).
 STAT_KEYS = ("solves", "failures", "fallbacks", "clipped")
 
@@ -187,7 +189,7 @@ def run_episode(
             snaps.append(snapshot(env, info))
         if terminated or truncated:
             rec.terminated = bool(terminated)
-            rec.reason = str(info["termination_reason"])
+            rec.reason = TERMINATION_REASONS[int(info["termination_reason"])]
             break
     after = _stats(agent)
     return rec.record({k: after[k] - before.get(k, 0) for k in after}, snaps)
@@ -263,7 +265,7 @@ def run_batch(
                 rec.add(actions[i], reward[i], share, _row(info, i), obs[i])
                 if terminated[i] or truncated[i]:
                     rec.terminated = bool(terminated[i])
-                    rec.reason = str(info["termination_reason"][i])
+                    rec.reason = TERMINATION_REASONS[int(info["termination_reason"][i])]
                     done[i] = True
     finally:
         envs.close()

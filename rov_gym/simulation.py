@@ -56,8 +56,6 @@ INFO_KEYS = (
     "termination_reason",
     "plant_factors",
 )
-_REASONS = tuple(np.str_(r) for r in kernel.REASONS)
-_REASON_ARRAY = np.array(_REASONS, dtype=object)
 _EVERY = slice(None)
 _X = slice(kernel.S_X, kernel.S_X + 12)
 _THRUST = slice(kernel.S_THRUST, kernel.S_THRUST + 4)
@@ -105,7 +103,6 @@ class Simulation:
         self._all = np.ones(n, dtype=bool)
         self._none = np.zeros(n, dtype=bool)
         self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
-        self._factor_infos = [self._factor_info(i) for i in range(n)]
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -144,7 +141,6 @@ class Simulation:
                     factors[key] = factors.get(key, 1.0) * (1.0 + c.randomize[key] * d)
                 self.factors[i] = [factors.get(key, 1.0) for key in MISMATCH_FIELDS]
                 self.plant_rows[i] = kernel.plant_vector(perturb(c.vehicle, factors))
-                self._factor_infos[i] = self._factor_info(i)
             dive = c.trajectory
             if c.random_dive is not None:
                 dive = lspb_from_unit(c.random_dive, rng.uniform(-1.0, 1.0, len(RANDOM_DIVE_KEYS)))
@@ -224,9 +220,6 @@ class Simulation:
             if rng is not None:
                 self.gens[i] = kernel.generator_row(rng)
 
-    def _factor_info(self, i: int) -> dict[str, np.float64]:
-        return {key: np.float64(v) for key, v in zip(MISMATCH_FIELDS, self.factors[i], strict=True)}
-
     # ------------------------------------------------------------------ step
     def step(
         self, actions: np.ndarray, mask: np.ndarray | None = None, fresh: np.ndarray | None = None
@@ -299,8 +292,8 @@ class Simulation:
             "thrust": s[_THRUST] * self.gain(i),
             "current": s[_CURRENT].copy(),
             "action_clipped": o[kernel.O_CLIPPED] != 0.0,
-            "termination_reason": _REASONS[int(o[kernel.O_REASON])],
-            "plant_factors": dict(self._factor_infos[i]),
+            "termination_reason": np.int64(o[kernel.O_REASON]),
+            "plant_factors": self.factors[i].copy(),
         }
 
     def info_rows(self, rows: np.ndarray | slice = _EVERY) -> dict[str, Any]:
@@ -327,11 +320,8 @@ class Simulation:
             "thrust": s[:, _THRUST] * (g[:, None] if np.ndim(g) else g),
             "current": s[:, _CURRENT],
             "action_clipped": out[:, kernel.O_CLIPPED] != 0.0,
-            "termination_reason": _REASON_ARRAY[out[:, kernel.O_REASON].astype(np.int64)],
-            "plant_factors": {
-                key: self.factors[rows, j].copy() if fresh else self.factors[rows, j]
-                for j, key in enumerate(MISMATCH_FIELDS)
-            },
+            "termination_reason": out[:, kernel.O_REASON].astype(np.int64),
+            "plant_factors": self.factors[rows].copy() if fresh else self.factors[rows],
         }
 
     def sim_state(self, i: int | None = None) -> SimState:

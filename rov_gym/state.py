@@ -12,6 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Why an episode terminated, by the code ``info["termination_reason"]`` gives (0: it did
+#: not; 1: the CG reached the surface; 2: the pool's floor; 3: the state became non-finite).
+TERMINATION_REASONS = ("", "surfaced", "hit the floor", "non-finite state")
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)

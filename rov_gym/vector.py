@@ -46,6 +46,7 @@ from rov_gym.config import MAX_STEPS, TaskConfig
 from rov_gym.errors import ParameterError, check_int, check_memory
 from rov_gym.simulation import Simulation
 from rov_gym.state import SimState
+from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams
 
 #: Reset options the batched env accepts.
@@ -81,7 +82,7 @@ def _masked(values: dict[str, Any], present: np.ndarray) -> dict[str, Any]:
     (one fresh mask array, shared by the keys of this info)."""
     out: dict[str, Any] = {}
     for key, value in values.items():
-        out[key] = _masked(value, present) if isinstance(value, dict) else value
+        out[key] = value
         out["_" + key] = present
     return out
 
@@ -199,6 +200,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._needs_reset = True
         self._actions = np.zeros((n, config.n_act))
         self._renderers: dict[int, Any] = {}
+        self._views: dict[int, _SubEnvView] = {}
 
     # ------------------------------------------------------ configuration, read-only
     def __getattr__(self, name: str) -> Any:
@@ -279,8 +281,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             idx = np.flatnonzero(mask)
         trajectory = None
         if options.get("trajectory") is not None:
-            from rov_gym.trajectory import LSPB
-
             trajectory = LSPB.from_mapping(options["trajectory"])
             self.config.check_dive(trajectory, "options['trajectory']")
         for i in idx.tolist():
@@ -375,7 +375,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
 
     def _info(self, present: np.ndarray | None) -> dict[str, Any]:
         """Every sub-env's info in ``SyncVectorEnv``'s layout; ``present`` marks the sub-envs
-        that have one (default: all); the entries of the others are zeros (None for strings)."""
+        that have one (default: all); the entries of the others are zeros."""
         values = self._sim.info_rows()
         if present is None:
             return _masked(values, np.ones(self.num_envs, dtype=bool))
@@ -396,32 +396,40 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         for i in range(self.num_envs):
             r = self._renderers.get(i)
             if r is None:
-                r = self._renderers[i] = Renderer(_SubEnvView(self, i))
+                r = self._renderers[i] = Renderer(self._view(i))
             frames.append(r.render("rgb_array"))
         return tuple(frames)
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Gymnasium's ``VectorEnv.call``: ``name`` on each sub-env, as a tuple.
 
-        ``"render"`` draws each sub-env; a callable attribute of the env (the sub-envs
-        share their configuration) is called once per sub-env with the arguments given,
-        any other attribute is returned once per sub-env.
+        ``"render"`` draws each sub-env; a method is called once per sub-env with the
+        arguments given; any other attribute is each sub-env's own value, as
+        :meth:`get_attr` gives it.
         """
         if name == "render":
             frames = self.render()
             return (None,) * self.num_envs if frames is None else frames
-        if name == "plant":
-            return tuple(self.plant(i) for i in range(self.num_envs))
-        value = getattr(self, name)
-        if callable(value):
-            return tuple(value(*args, **kwargs) for _ in range(self.num_envs))
-        return (value,) * self.num_envs
+        values = self.get_attr(name)
+        if callable(values[0]):
+            return tuple(value(*args, **kwargs) for value in values)
+        return values
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """Gymnasium's ``VectorEnv.get_attr``: the attribute of each sub-env, as a tuple."""
-        if name == "plant":
-            return tuple(self.plant(i) for i in range(self.num_envs))
-        return (getattr(self, name),) * self.num_envs
+        """Gymnasium's ``VectorEnv.get_attr``: the attribute of each sub-env, as a tuple.
+
+        What differs between sub-envs is each one's own, as the single env would give it:
+        ``plant``, ``trajectory``, ``reference``, ``sim_state``, ``np_random``,
+        ``np_random_seed``, and ``action_space``/``observation_space`` (the single spaces).
+        The rest is the shared configuration, once per sub-env.
+        """
+        return tuple(getattr(self._view(i), name) for i in range(self.num_envs))
+
+    def _view(self, i: int) -> _SubEnvView:
+        view = self._views.get(i)
+        if view is None:
+            view = self._views[i] = _SubEnvView(self, i)
+        return view
 
     def set_attr(self, name: str, values: Any) -> None:
         """Gymnasium's ``VectorEnv.set_attr``; the sub-envs share one configuration, so only
@@ -448,29 +456,25 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
 
 
 def _only(values: dict[str, Any], idx: np.ndarray) -> dict[str, Any]:
-    """New arrays with the entries ``idx`` of ``values`` and zeros (None for strings) elsewhere."""
+    """New arrays with the entries ``idx`` of ``values`` and zeros elsewhere."""
     out: dict[str, Any] = {}
     for key, value in values.items():
-        if isinstance(value, dict):
-            out[key] = _only(value, idx)
-        else:
-            v = np.full_like(value, None) if value.dtype == object else np.zeros_like(value)
-            v[idx] = value[idx]
-            out[key] = v
+        v = np.zeros_like(value)
+        v[idx] = value[idx]
+        out[key] = v
     return out
 
 
 def _patch(values: dict[str, Any], rows: dict[str, Any], idx: np.ndarray) -> None:
     """Write the infos ``rows`` of the sub-envs ``idx`` into ``values``, in place."""
     for key, value in rows.items():
-        if isinstance(value, dict):
-            _patch(values[key], value, idx)
-        else:
-            values[key][idx] = value
+        values[key][idx] = value
 
 
 class _SubEnvView:
-    """What :class:`rov_gym.render.Renderer` reads of one sub-env of a batched env."""
+    """One sub-env of a batched env as the single env shows it: its own plant, dive,
+    reference, state, generator and spaces; everything else is the batched env's
+    (:meth:`PoseiBoTDepthVectorEnv.get_attr`, the renderer)."""
 
     def __init__(self, venv: PoseiBoTDepthVectorEnv, i: int) -> None:
         self._venv, self._i = venv, i
@@ -487,7 +491,31 @@ class _SubEnvView:
         sim = self._venv._sim
         return sim.ref[self._i if sim.ref.shape[0] > 1 else 0]
 
+    @property
+    def trajectory(self) -> LSPB:
+        return self._venv._sim.trajectories[self._i]
+
+    @property
+    def plant(self) -> VehicleParams:
+        return self._venv.plant(self._i)
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        return self._venv._rng(self._i)
+
+    @property
+    def np_random_seed(self) -> int | None:
+        return self._venv.np_random_seed[self._i]
+
+    @property
+    def action_space(self) -> gym.Space:
+        return self._venv.single_action_space
+
+    @property
+    def observation_space(self) -> gym.Space:
+        return self._venv.single_observation_space
+
     def __getattr__(self, name: str) -> Any:
         if name.startswith("_"):
             raise AttributeError(name)
-        return getattr(self.config, name)
+        return getattr(self._venv, name)

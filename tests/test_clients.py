@@ -153,57 +153,70 @@ def test_torchrl_ppo(num_envs):
     check(torchrl_ppo(num_envs), 2000)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(RuntimeError, AssertionError, KeyError),
-    reason="TorchRL registers every info key of a same_step (or next_step) vector env; the "
-    "nested dict info['plant_factors'] gets a flat spec (check_env_specs: keys of the specs "
-    "and data do not match) and the string info['termination_reason'] has no tensor form. "
-    "Needs a flat, numeric info schema in rov_gym (e.g. plant_factors as a float64 array and "
-    "an integer termination code); use autoreset_mode='disabled' meanwhile",
-)
-def test_torchrl_same_step_native_env_reads_info():
+#: Every info key as TorchRL stores it (per env step): key -> (trailing shape, dtype name).
+TORCHRL_INFO = {
+    "time": ((), "float64"),
+    "step": ((), "int64"),
+    "depth": ((), "float64"),
+    "depth_ref": ((), "float64"),
+    "pitch": ((), "float64"),
+    "state": ((12,), "float64"),
+    "thrust": ((4,), "float64"),
+    "current": ((3,), "float64"),
+    "action_clipped": ((), "bool"),
+    "termination_reason": ((), "int64"),
+    "plant_factors": ((5,), "float64"),
+}
+
+
+def check_torchrl_info(td, batch: tuple[int, ...], done_infos: bool = True) -> None:
+    """Every info key is in the rollout, with its dtype and shape; the termination codes
+    and step counters agree with the done flags (``done_infos``: the info of a done step
+    is that step's own, which TorchRL gives only in the same_step and disabled modes)."""
+    nxt = td["next"]
+    for key, (shape, dtype) in TORCHRL_INFO.items():
+        value = nxt[key]
+        assert tuple(value.shape) == (*batch, *shape), key
+        assert str(value.dtype) == f"torch.{dtype}", key
+    terminated = nxt["terminated"].squeeze(-1)
+    truncated = nxt["truncated"].squeeze(-1)
+    assert bool(terminated.any() or truncated.any())  # the rollout crossed an episode's end
+    if not done_infos:
+        return
+    reason = nxt["termination_reason"]
+    assert bool((reason[terminated] > 0).all()) and bool((reason[~terminated] == 0).all())
+    assert bool((nxt["step"][truncated] == EPISODE_STEPS).all())
+    assert bool((nxt["step"] <= EPISODE_STEPS).all())
+
+
+def test_torchrl_same_step_native_env_reads_every_info_key():
     pytest.importorskip("torchrl")
     from torchrl.envs import GymWrapper
 
     env = GymWrapper(gym.make_vec(ENV_ID, num_envs=2, autoreset_mode="same_step", **EPISODE))
-    td = env.rollout(60, break_when_any_done=False)
-    assert td["next", "step"].max() == EPISODE_STEPS
+    check_torchrl_info(env.rollout(120, break_when_any_done=False), (2, 120))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="auto_register_info_dict() reads every info key as an array (value.dtype): the "
-    "nested dict info['plant_factors'] has none (AttributeError: 'dict' object has no "
-    "attribute 'dtype', torchrl/envs/gym_like.py default_info_dict_reader.__call__). Needs a "
-    "flat, numeric info schema in rov_gym; register explicit keys and specs meanwhile",
-)
 def test_torchrl_single_env_auto_registers_every_info_key():
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
 
     env = GymEnv(ENV_ID, **EPISODE).auto_register_info_dict()
-    assert env.rollout(60, break_when_any_done=False)["next", "step"].max() == EPISODE_STEPS
+    check_torchrl_info(env.rollout(120, break_when_any_done=False), (120,))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(RuntimeError, AssertionError, KeyError),
-    reason="GymEnv(id, num_envs=N) builds an AsyncVectorEnv of gym.make envs in Gymnasium's "
-    "default next_step autoreset and registers every info key: the nested info['plant_factors'] "
-    "breaks TorchRL's info specs (as in the same_step test above). Even with a flat info, "
-    "TorchRL would record next_step's reset steps as transitions; use "
-    "GymWrapper(gym.make_vec(..., autoreset_mode='disabled'))",
-)
-def test_torchrl_gym_env_num_envs():
+def test_torchrl_gym_env_num_envs_reads_every_info_key():
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
 
-    # "rov_gym:" makes the spawned workers import rov_gym, which registers the id there
+    # "rov_gym:" makes the spawned workers import rov_gym, which registers the id there.
+    # Gymnasium's AsyncVectorEnv autoresets on the next step, and TorchRL then stores the
+    # reset's info with the done step: the keys are all there, the done steps' values
+    # are the new episode's (docs/clients.md: use the disabled or same_step mode)
     env = GymEnv(f"rov_gym:{ENV_ID}", num_envs=2, **EPISODE)
     try:
-        assert env.rollout(60, break_when_any_done=False).shape == (2, 60)
+        td = env.rollout(120, break_when_any_done=False)
+        check_torchrl_info(td, (2, 120), done_infos=False)
     finally:
         env.close()
 
@@ -223,11 +236,12 @@ def test_torchrl_reads_info_keys_with_explicit_specs():
         specs = [Unbounded(env.batch_size, dtype=torch.float64)] * 2
         specs.append(Unbounded(env.batch_size, dtype=torch.int64))
         env.set_info_dict_reader(default_info_dict_reader(keys, spec=specs))
-        td = env.rollout(120, break_when_any_done=False)
-        assert td["next", "depth"].dtype == torch.float64
-        assert td["next", "step"][td["next", "truncated"].squeeze(-1)].unique().tolist() == [
-            EPISODE_STEPS
-        ]
+        td = env.rollout(120, break_when_any_done=False)  # random actions
+        nxt = td["next"]
+        assert nxt["depth"].dtype == torch.float64 and nxt["step"].dtype == torch.int64
+        assert bool(nxt["done"].any())  # episodes ended (mostly by leaving the pool)
+        assert bool(((nxt["step"] >= 1) & (nxt["step"] <= EPISODE_STEPS)).all())
+        assert set(nxt["step"][nxt["truncated"].squeeze(-1)].tolist()) <= {EPISODE_STEPS}
 
 
 # --------------------------------------------------------------------------- Tianshou

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rov_gym
-from rov_gym import ParameterError, PoseiBoTDepthEnv
+from rov_gym import TERMINATION_REASONS, ParameterError, PoseiBoTDepthEnv
 
 
 def rollout(env, seed, steps=200, action_seed=0):
@@ -115,7 +115,7 @@ def test_terminates_on_surfacing_with_reason_and_penalty():
     while not term and steps < 600:
         _, r, term, _, info = env.step(np.array([-1.0, -1.0]))  # full thrust upward
         steps += 1
-    assert term and info["termination_reason"] == "surfaced"
+    assert term and TERMINATION_REASONS[info["termination_reason"]] == "surfaced"
     assert r < -100.0 * (env.n_steps - steps)
 
 

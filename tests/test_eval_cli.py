@@ -145,7 +145,7 @@ def test_each_robustness_scenario_changes_what_it_says():
     randomized = get_scenario("randomized").make_env()
     _, a = randomized.reset(seed=1)
     _, b = randomized.reset(seed=2)
-    assert a["plant_factors"] != b["plant_factors"]
+    assert (a["plant_factors"] != b["plant_factors"]).any()
     # every scenario keeps the paper's reference
     for env in (noisy, current, mismatch, randomized):
         assert env.trajectory == paper.trajectory

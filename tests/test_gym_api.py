@@ -35,10 +35,10 @@ SCHEMA = {
     "thrust": (np.ndarray, (4,), np.float64),
     "current": (np.ndarray, (3,), np.float64),
     "action_clipped": (np.bool_, (), np.bool_),
-    "termination_reason": (np.str_, (), None),  # dtype <U0 .. <U16 by length
-    "plant_factors": (dict, None, None),
+    "termination_reason": (np.int64, (), np.int64),  # rov_gym.TERMINATION_REASONS[code]
+    "plant_factors": (np.ndarray, (5,), np.float64),  # in the order of factor_keys
 }
-PLANT_FACTORS = {"added_mass", "damping", "buoyancy", "center_of_buoyancy", "thrust_gain"}
+PLANT_FACTORS = ("added_mass", "damping", "buoyancy", "center_of_buoyancy", "thrust_gain")
 
 
 def hold(o: np.ndarray) -> np.ndarray:
@@ -140,7 +140,8 @@ def test_single_env_info_schema_over_terminated_and_truncated_episodes():
             infos.append(info)
             if terminated or truncated:
                 break
-        ends.append((terminated, truncated, info["termination_reason"], int(info["step"])))
+        reason = rov_gym.TERMINATION_REASONS[info["termination_reason"]]
+        ends.append((terminated, truncated, reason, int(info["step"])))
         for info in infos:
             schema = schema_of(info)
             expected = expected or schema
@@ -152,9 +153,8 @@ def test_single_env_info_schema_over_terminated_and_truncated_episodes():
                     assert np.shape(info[key]) == shape and (
                         dtype is None or info[key].dtype == dtype
                     ), key
-            assert set(info["plant_factors"]) == PLANT_FACTORS
-            assert all(type(v) is np.float64 for v in info["plant_factors"].values())
-        assert all(i["termination_reason"] == "" for i in infos[:-1])
+        assert env.unwrapped.factor_keys == PLANT_FACTORS
+        assert all(i["termination_reason"] == 0 for i in infos[:-1])
     for terminated, truncated, reason, step in ends[0::2]:  # full upward thrust
         assert terminated and not truncated and reason == "surfaced" and step <= 100
     for terminated, truncated, reason, step in ends[1::2]:
@@ -237,7 +237,7 @@ def test_batched_env_info_schema_over_terminated_and_truncated_episodes(mode):
         else:
             assert final is None and final_obs is None
             reasons, steps = info["termination_reason"], info["step"]
-        seen["surfaced"] += int(np.sum(terminated & (reasons == "surfaced")))
+        seen["surfaced"] += int(np.sum(terminated & (reasons == 1)))  # "surfaced"
         seen["truncated"] += int(np.sum(truncated))
         assert np.all(steps[truncated] == 50)
         if mode == "disabled" and done.any():
@@ -317,27 +317,16 @@ def _same(a, b) -> bool:
     return a == b
 
 
-PER_SUB_ENV_GAP = (
-    "the batched env answers get_attr/call with one batch-level value repeated per sub-env "
-    "(rov_gym/vector.py get_attr/call: (getattr(self, name),) * num_envs), not each sub-env's "
-    "own; only 'plant' and 'render' are special-cased"
-)
-
-
-def gap(name: str, more: str = "") -> pytest.param:
-    return pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=PER_SUB_ENV_GAP + more))
-
-
 @pytest.mark.parametrize(
     "name",
     [
         "plant",
-        gap("np_random_seed"),
-        gap("action_space"),
-        gap("observation_space"),
-        gap("sim_state"),
-        gap("trajectory", "; with random_dive it returns the nominal LSPB"),
-        gap("reference", "; with random_dive it returns the nominal reference"),
+        "np_random_seed",
+        "action_space",
+        "observation_space",
+        "sim_state",
+        "trajectory",
+        "reference",
     ],
 )
 def test_get_attr_gives_each_sub_env_its_own_value(name):

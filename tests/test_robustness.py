@@ -93,8 +93,10 @@ def test_randomization_draws_factors_per_episode_from_the_seed():
     f0 = env.reset(seed=0)[1]["plant_factors"]
     f1 = env.reset(seed=1)[1]["plant_factors"]
     again = PoseiBoTDepthEnv(randomize={"damping": 0.5, "added_mass": 0.3}).reset(seed=0)[1]
-    assert f0 == again["plant_factors"] and f0 != f1
+    assert (f0 == again["plant_factors"]).all() and (f0 != f1).any()
+    keys = env.factor_keys
     for f in (f0, f1):
+        f = dict(zip(keys, f, strict=True))
         assert 0.7 <= f["added_mass"] <= 1.3 and 0.5 <= f["damping"] <= 1.5
         assert f["buoyancy"] == 1.0
     assert env.vehicle == PoseiBoTDepthEnv().vehicle

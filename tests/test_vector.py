@@ -250,7 +250,8 @@ def test_plants_follow_randomization():
         env = PoseiBoTDepthEnv(randomize={"thrust_gain": 0.5})
         env.reset(seed=2 + i)
         assert venv.plant(i) == env.plant
-        assert info["plant_factors"]["thrust_gain"][i] == env.plant.thrust_gain
+        gain = info["plant_factors"][i, env.factor_keys.index("thrust_gain")]
+        assert gain == env.plant.thrust_gain
 
 
 def test_sb3_adapter_matches_batched_env_and_dummy_vec_env():
