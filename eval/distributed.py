@@ -20,6 +20,7 @@ end; ``--address auto`` or ``ray://HOST:PORT`` joins a running cluster.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from collections.abc import Sequence
@@ -47,19 +48,33 @@ def pack_agent(path: str) -> dict[str, bytes]:
     return out
 
 
-_UNPACKED: dict[str, str] = {}  # original path -> folder on this worker
+_UNPACKED: dict[str, str] = {}  # digest of the packed files -> folder on this worker
+
+
+def _digest(files: dict[str, bytes]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + len(files[name]).to_bytes(8, "little") + files[name])
+    return h.hexdigest()
 
 
 def unpack_agent(path: str, files: dict[str, bytes]) -> str:
-    """Write ``files`` into a temporary folder on this worker (once per path); return it."""
-    if path not in _UNPACKED:
-        folder = Path(tempfile.mkdtemp(prefix="rov-gym-agent-"))
-        for name, data in files.items():
+    """Write ``files`` into a temporary folder on this worker (once per content); return it.
+
+    The folder is keyed by the files' digest, not by ``path``: a worker that outlives one
+    leaderboard (a Ray session used for several) never scores the agent it unpacked for
+    an earlier run whose directory has since been rewritten at the same path.
+    """
+    key = _digest(files)
+    if key not in _UNPACKED:
+        for name in files:
             if name not in _AGENT_FILES:  # only the agent format's own files
                 raise ValueError(f"unexpected file {name!r} in a packed agent")
+        folder = Path(tempfile.mkdtemp(prefix="rov-gym-agent-"))
+        for name, data in files.items():
             (folder / name).write_bytes(data)
-        _UNPACKED[path] = str(folder)
-    return _UNPACKED[path]
+        _UNPACKED[key] = str(folder)
+    return _UNPACKED[key]
 
 
 def _run_remote(task: Any, files: dict[str, bytes] | None) -> list:
@@ -96,13 +111,29 @@ def execute_on_ray(
             refs.append(remote.remote(t, files))
         bar = progress_bar(sum(len(t.seeds) for t in tasks), progress)
         results: list = []
+        task_of = {ref: t for ref, t in zip(refs, tasks)}
         pending = list(refs)
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
-                outs = ray.get(done[0])
+                try:
+                    outs = ray.get(done[0])
+                except ray.exceptions.RayError as e:
+                    # the task's worker died MAX_RETRIES + 1 times (or its node was lost for
+                    # good): its episodes fail, the rest of the leaderboard is still scored
+                    outs = _failed(task_of[done[0]], e)
                 results.extend(outs)
                 bar.update(len(outs))
         finally:
             bar.close()
         return order_outcomes(tasks, results)
+
+
+def _failed(task: Any, error: BaseException) -> list:
+    """The outcomes of a task that Ray could not run, each with the error."""
+    from rov_gym.eval.tasks import EpisodeOutcome
+
+    first = str(error).strip().splitlines()[0] if str(error).strip() else ""
+    text = f"{type(error).__name__} after {MAX_RETRIES} retries: {first}"
+    run = task.spec.path or task.spec.name
+    return [EpisodeOutcome(task.agent, run, task.scenario.name, s, error=text) for s in task.seeds]

@@ -3,11 +3,13 @@
 ``rov-leaderboard --backend ray``, ``rov-train --seeds ... --backend ray`` and ``rov-sweep``
 use Ray when it is installed (the ``scale`` extra: ``pip install 'rov-gym[scale]'``).
 Without ``--address`` they start a local Ray with ``--workers`` CPUs and shut it down at
-the end; ``--address auto`` or ``ray://HOST:PORT`` joins a running cluster (docs/scale.md).
+the end (or join the cluster that ``RAY_ADDRESS`` names, as Ray does); ``--address auto``
+or ``ray://HOST:PORT`` joins a running cluster (docs/scale.md).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -36,7 +38,11 @@ def ray_session(workers: int = 1, address: str | None = None) -> Iterator[Any]:
     ray = require_ray()
     started = False
     if not ray.is_initialized():
-        if address is None:
+        if address is None and os.environ.get("RAY_ADDRESS"):
+            # Ray's own convention: RAY_ADDRESS names the cluster to join (ray.init reads
+            # it), and a joined cluster refuses num_cpus
+            ray.init(log_to_driver=False, configure_logging=False)
+        elif address is None:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
                      configure_logging=False)  # fmt: skip
         else:

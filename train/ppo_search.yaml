@@ -6,7 +6,7 @@ PoseiBoT-Depth-v0:
     n_envs: 64
   space:
     # a number is a constant rate, lin_<x> decays linearly from x to zero
-    learning_rate: {choice: [lin_1.0e-4, lin_3.0e-4, lin_1.0e-3, 1.0e-4, 3.0e-4]}
+    learning_rate: {choice: [lin_1e-4, lin_3e-4, lin_1e-3, 1.0e-4, 3.0e-4]}
     n_steps: {choice: [128, 256, 512]}
     batch_size: {choice: [1024, 2048, 4096]}
     n_epochs: {choice: [3, 5, 10]}
@@ -26,7 +26,7 @@ PoseiBoT-Depth-v0:
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
   start:
-    - learning_rate: lin_3.0e-4
+    - learning_rate: lin_3e-4
       n_steps: 256
       batch_size: 2048
       n_epochs: 5

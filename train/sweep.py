@@ -1082,6 +1082,29 @@ def _template(s: Mapping[str, Any], out: Path) -> Any:
     return config
 
 
+def make_search(space: SearchSpace, seed: int, startup_trials: int) -> Any:
+    """Ray Tune's ``OptunaSearch`` with a seeded TPE sampler (multivariate, the first
+    ``startup_trials`` drawn at random) and the space's start points enqueued first: with
+    one trial at a time, the same seed gives the same suggestions for the same results."""
+    import warnings
+
+    import optuna
+    from ray.tune.search.optuna import OptunaSearch
+
+    with warnings.catch_warnings():  # multivariate TPE is "experimental" in Optuna
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        sampler = optuna.samplers.TPESampler(
+            seed=seed, multivariate=True, n_startup_trials=startup_trials
+        )
+    return OptunaSearch(
+        space=space.tune_space(),
+        metric=SCORE,
+        mode="min",
+        sampler=sampler,
+        points_to_evaluate=space.points() or None,
+    )
+
+
 def run_sweep(sweep: Sweep) -> int:
     """Run (or continue) the sweep; the exit status (0 when a trial was scored, else 1)."""
     import logging
@@ -1091,13 +1114,14 @@ def run_sweep(sweep: Sweep) -> int:
     from ray import tune
     from ray.tune.logger import CSVLoggerCallback, JsonLoggerCallback
     from ray.tune.schedulers import ASHAScheduler, FIFOScheduler, MedianStoppingRule
-    from ray.tune.search.optuna import OptunaSearch
 
     from rov_gym.ray_backend import ray_session
 
     s = sweep.settings
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    # a retried trial reports its evaluations again; Optuna keeps the first of each step
+    warnings.filterwarnings("ignore", message="The reported value is ignored because")
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     # Tune's own result logs as JSON and CSV (OUT/tune/<trial>/), not TensorBoard files
@@ -1126,12 +1150,9 @@ def run_sweep(sweep: Sweep) -> int:
                                                min_samples_required=3)  # fmt: skip
             else:
                 scheduler = FIFOScheduler()
-            sampler = optuna.samplers.TPESampler(seed=s["seed"], multivariate=True,
-                                                 n_startup_trials=s["startup_trials"])  # fmt: skip
-            search = OptunaSearch(sampler=sampler, points_to_evaluate=sweep.space.points() or None)
+            search = make_search(sweep.space, s["seed"], s["startup_trials"])
             tuner = tune.Tuner(
                 trainable,
-                param_space=sweep.space.tune_space(),
                 tune_config=tune.TuneConfig(
                     metric=SCORE,
                     mode="min",
