@@ -139,3 +139,51 @@ def params_from_mapping(cls: type, values: Any, what: str) -> Any:
     if unknown:
         raise TypeError(f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}")
     return cls(**dict(values))
+
+
+# ------------------------------------------------------------------------- memory
+def memory_limit() -> int:
+    """The bytes a process here may hold: the machine's physical memory, or the process's
+    address-space limit (``RLIMIT_AS``) when that is lower."""
+    import os
+
+    limit = 1 << 62
+    try:
+        limit = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY and 0 < soft < limit:
+            limit = soft
+    except (ImportError, OSError, ValueError):  # pragma: no cover - not POSIX
+        pass
+    return int(limit)
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as ``"1.5 GiB"``."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024.0 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024.0
+    return f"{n:.3g} PiB"  # pragma: no cover
+
+
+def check_memory(name: str, value: Any, nbytes: float, per_unit: float | None = None,
+                 what: str = "") -> None:  # fmt: skip
+    """Raise :class:`ParameterError` if ``nbytes`` (what ``name = value`` needs) cannot fit
+    in :func:`memory_limit`; ``per_unit`` (bytes per unit of ``value``) lets the message
+    say the largest value that fits."""
+    limit = memory_limit()
+    if nbytes <= limit:
+        return
+    largest = ""
+    if per_unit:
+        largest = f"; here {name} must lie in [1, {max(0, int(limit // per_unit))}] or so"
+    raise ParameterError(
+        f"{name} = {value!r} needs about {format_bytes(nbytes)}{' for ' + what if what else ''}, "
+        f"more than this machine allows a process ({format_bytes(limit)}){largest}"
+    )
