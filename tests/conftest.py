@@ -7,6 +7,7 @@ default run keeps to the nominal one.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -33,6 +34,22 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
         metafunc.parametrize("scenario_kwargs", [SCENARIOS[n].env_kwargs for n in names], ids=names)
 
 
+@functools.lru_cache(maxsize=64)
+def _rk4_constants(params: VehicleParams, control_period: float, substeps: int):
+    c = kernel.plant_vector(params)
+    cfg = np.zeros(kernel.n_cfg(substeps))
+    h = control_period / substeps
+    tc_ = params.thruster_time_constant
+    cfg[kernel.C_H] = h
+    cfg[kernel.C_SUBSTEPS] = substeps
+    for i in range(substeps):
+        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
+            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc_) if tc_ > 0 else 0.0
+    gl = c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4).tolist()
+    e = math.exp(-control_period / tc_) if tc_ > 0 else 0.0
+    return c, cfg, gl, e
+
+
 def rk4_period(
     params: VehicleParams,
     control_period: float,
@@ -47,22 +64,12 @@ def rk4_period(
     Returns the new 12-state and the lagged thrust at the end of the period (before the
     thrust gain), as :func:`rov_gym.kernel.step_one` computes them.
     """
-    c = kernel.plant_vector(params)
-    cfg = np.zeros(kernel.n_cfg(substeps))
-    h = control_period / substeps
-    tc_ = params.thruster_time_constant
-    cfg[kernel.C_H] = h
-    cfg[kernel.C_SUBSTEPS] = substeps
-    for i in range(substeps):
-        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
-            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc_) if tc_ > 0 else 0.0
-    gl = c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4)
-    cmd = np.asarray(command, dtype=float)
-    d = np.asarray(thrust0, dtype=float) - cmd
-    tc = tuple(float(sum(gl[r, j] * cmd[j] for j in range(4))) for r in range(6))
-    dt = tuple(float(sum(gl[r, j] * d[j] for j in range(4))) for r in range(6))
+    c, cfg, gl, e = _rk4_constants(params, float(control_period), int(substeps))
+    cmd = [float(x) for x in command]
+    d = [float(thrust0[j]) - cmd[j] for j in range(4)]
+    tc = tuple(float(sum(gl[r][j] * cmd[j] for j in range(4))) for r in range(6))
+    dt = tuple(float(sum(gl[r][j] * d[j] for j in range(4))) for r in range(6))
     new = kernel.rk4(c, tuple(float(x) for x in state), tc, dt, cfg, *map(float, current))
-    e = math.exp(-control_period / tc_) if tc_ > 0 else 0.0
     thrust = tuple(float(cmd[j] + (thrust0[j] - cmd[j]) * e) for j in range(4))
     return new, thrust
 
