@@ -5,7 +5,9 @@ with no CPUs (it schedules nothing) and N worker nodes of one CPU each, so that 
 episode runs on a worker node, as on a real cluster. The same leaderboard is run twice on
 each cluster: *cold* (every worker process starts, imports the project and loads the
 agents) and *warm* (the workers are reused). The local runner with one process is the
-reference, and every run's results are checked against it (timing columns aside)::
+reference, and every run's results are checked against it (timing columns aside). The
+warm run is repeated (``--repeat``) and the fastest kept, against the noise of a shared
+machine::
 
     python bench/ray_scale.py                          # pd, mpc, ppo on paper and current
     python bench/ray_scale.py --workers 1,2 --seeds 0-4 --json scale.json
@@ -47,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", default="paper,current")
     p.add_argument("--seeds", default="0-9")
     p.add_argument("--workers", default="1,2,4", help="worker nodes per cluster, comma list")
+    p.add_argument(
+        "--repeat", type=int, default=3, help="warm runs per cluster (the fastest is shown)"
+    )
     p.add_argument("--json", default=None, help="also write the figures to this file")
     args = p.parse_args(argv)
 
@@ -66,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     reference = _doc(run_leaderboard(agents, scenarios, seeds, workers=1, progress=False))
     local_s = time.perf_counter() - t0
+    load0 = os.getloadavg()[0]
     rows = []
     for n in counts:
         cluster = Cluster(
@@ -77,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         ray.init(address=cluster.address, log_to_driver=False)
         try:
             times, same = [], True
-            for _ in ("cold", "warm"):
+            for _ in range(1 + max(1, args.repeat)):
                 t0 = time.perf_counter()
                 board = run_leaderboard(agents, scenarios, seeds, progress=False, backend="ray")
                 times.append(time.perf_counter() - t0)
@@ -85,14 +91,20 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             ray.shutdown()
             cluster.shutdown()
-        rows.append({"workers": n, "cold_s": times[0], "warm_s": times[1], "identical": same})
-        print(f"{n} worker(s): cold {times[0]:.1f} s, warm {times[1]:.1f} s", file=sys.stderr)
+        warm = min(times[1:])
+        rows.append({"workers": n, "cold_s": times[0], "warm_s": warm, "warm_runs_s": times[1:],
+                     "identical": same, "load_average": os.getloadavg()[0]})  # fmt: skip
+        print(f"{n} worker(s): cold {times[0]:.1f} s, warm {', '.join(f'{t:.1f}' for t in times[1:])} s"
+              f" (load average {os.getloadavg()[0]:.1f})", file=sys.stderr)  # fmt: skip
 
     base = rows[0]
     print(f"{episodes} episodes ({args.agents} on {args.scenarios}, seeds {args.seeds}); "
-          f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the end")  # fmt: skip
+          f"{os.cpu_count()} cores; load average {load0:.1f} at the start, "
+          f"{os.getloadavg()[0]:.1f} at the end")  # fmt: skip
     print(f"local runner, 1 process: {local_s:.1f} s\n")
-    print("| workers | wall, cold (s) | speedup | wall, warm (s) | speedup | = local |")
+    print(
+        "| workers | wall, cold (s) | speedup | wall, warm (s), best of runs | speedup | = local |"
+    )
     print("|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['workers']} | {r['cold_s']:.1f} | {base['cold_s'] / r['cold_s']:.2f}x | "

@@ -43,8 +43,10 @@ def ray_session(workers: int = 1, address: str | None = None) -> Iterator[Any]:
             # it), and a joined cluster refuses num_cpus
             ray.init(log_to_driver=False, configure_logging=False)
         elif address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)  # fmt: skip
+            # "local": a new Ray of our own, even where `ray start` runs a cluster on this
+            # machine (which a plain ray.init joins, and then refuses num_cpus)
+            ray.init(address="local", num_cpus=workers, include_dashboard=False,
+                     log_to_driver=False, configure_logging=False)  # fmt: skip
         else:
             ray.init(address=address, log_to_driver=False, configure_logging=False)
         started = True

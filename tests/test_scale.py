@@ -142,7 +142,7 @@ def local_ray():
     """One local Ray of 2 CPUs, started once and shared by the tests that ask for it."""
     if _SESSION["kind"] != "local":
         _shutdown()
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
         _SESSION["kind"] = "local"
     return ray
 
@@ -423,6 +423,9 @@ def test_leaderboard_cli_joins_a_cluster_by_address(two_nodes, tmp_path):
     ray.shutdown()  # the command joins the cluster itself
     a, b = _cli_json(tmp_path, "pd,ppo", "0-3", "--address", address)
     assert without_timing(a) == without_timing(b)
+    # without --address: a Ray of its own, although a cluster runs on this machine
+    a, c = _cli_json(tmp_path / "own", "pd,ppo", "0-3")
+    assert without_timing(a) == without_timing(c)
 
 
 # ----------------------------------------------------------------------- sweeps

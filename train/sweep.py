@@ -941,7 +941,6 @@ def build_parser() -> argparse.ArgumentParser:
                    "--trials, 1 to 10)")  # fmt: skip
     p.add_argument("--max-failures", type=int, default=None,
                    help="retries of a trial whose worker or node died (default 2)")  # fmt: skip
-    p.add_argument("--no-progress", action="store_true", help="(accepted; trials never show bars)")
     return p
 
 
