@@ -23,6 +23,7 @@ docs/figures/reproduce --force``).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,6 +42,9 @@ from rov_gym.baselines.paper_protocol import (
     pooled,
 )
 
+#: The most evaluation episodes (each controller's records are kept for the figures: about
+#: 60 kB an episode, six controllers).
+MAX_EPISODES = 1000
 #: The PD sweep: K_p (N/m), K_d critically damped.
 PD_SWEEP = (5.0, 10.0, 15.0, 20.9, 30.0, 40.0, 60.0, 80.0, 160.0, 320.0)
 #: The MPC+PD sweep: the MPC's depth weight Q_z (1/m^2).
@@ -233,7 +237,15 @@ def _json_ready(result: dict[str, Any]) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``rov-reproduce``; returns the exit status (2 for bad input)."""
-    from rov_gym.cli_args import UsageError, exit_usage, positive_int
+    from rov_gym.cli_args import (
+        EXIT_FAILED,
+        EXIT_INTERRUPTED,
+        MAX_SEED,
+        UsageError,
+        bounded_int,
+        exit_usage,
+        positive_int,
+    )
     from rov_gym.outputs import OutputError, check_output_dir, staged_output
 
     parser = argparse.ArgumentParser(
@@ -241,11 +253,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Reproduce the paper's Tables II and III in two protocols.",
     )
     parser.add_argument(
-        "--episodes", default="10", help="evaluation episodes: seeds FIRST .. FIRST+N-1 (default 10)"
+        "--episodes",
+        default="10",
+        help=f"evaluation episodes: seeds FIRST .. FIRST+N-1 (default 10, at most {MAX_EPISODES})",
     )
-    parser.add_argument(
-        "--first-seed", default="0", help="first evaluation seed (default 0)"
-    )
+    parser.add_argument("--first-seed", default="0", help="first evaluation seed (default 0)")
     parser.add_argument(
         "--tune-seeds", default="3", help=f"tuning seeds taken from {list(TUNING_SEEDS)}"
     )
@@ -263,18 +275,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     args = parser.parse_args(argv)
     try:
-        n = positive_int(args.episodes, "--episodes", 10_000)
-        try:
-            first = int(args.first_seed)
-        except ValueError:
-            raise UsageError(f"--first-seed must be an integer >= 0, got {args.first_seed!r}") from None
-        if first < 0:
-            raise UsageError(f"--first-seed must be an integer >= 0, got {first}")
+        n = positive_int(args.episodes, "--episodes", MAX_EPISODES)
+        first = bounded_int(args.first_seed, "--first-seed", 0, MAX_SEED - n + 1)
         n_tune = positive_int(args.tune_seeds, "--tune-seeds", len(TUNING_SEEDS))
         seeds = list(range(first, first + n))
         tune = list(TUNING_SEEDS[:n_tune])
         if set(seeds) & set(tune):
-            raise UsageError(f"evaluation seeds {seeds} must not meet the tuning seeds {tune}")
+            raise UsageError(
+                f"evaluation seeds {first}-{first + n - 1} must not meet the tuning seeds {tune}"
+            )
         import qpsolvers
 
         if args.solver not in qpsolvers.available_solvers:
@@ -285,28 +294,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, OutputError) as e:
         return exit_usage("rov-reproduce", str(e))
     t0 = time.perf_counter()
-    paper = paper_protocol(seeds, args.solver)
-    fair = fair_protocol(seeds, tune, args.solver)
+    try:
+        paper = paper_protocol(seeds, args.solver)
+        fair = fair_protocol(seeds, tune, args.solver)
+    except KeyboardInterrupt:
+        print("rov-reproduce: interrupted; no file was written or changed", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(format_tables(paper, fair, len(seeds)))
     elapsed = time.perf_counter() - t0
     if out is None:
         print(f"{elapsed:.1f} s; no --out, no files written")
         return 0
-    with staged_output(out, "rov-reproduce", {"episodes": n, "solver": args.solver}) as tmp:
-        figures = [] if args.no_plots else plot(paper, fair, tmp)
-        result = {
-            "env_kwargs": PAPER_ENV_KWARGS,
-            "paper_tables": PAPER_TABLES,
-            "paper_improvements": PAPER_IMPROVEMENTS,
-            "evaluation_seeds": seeds,
-            "tuning_seeds": tune,
-            "solver": args.solver,
-            "paper_protocol": _json_ready(paper),
-            "fair_protocol": _json_ready(fair),
-            "figures": [p.name for p in figures],
-            "wall_time_s": elapsed,
-        }
-        write_json_atomic(tmp / "reproduce.json", result)
+    kept = f"{out} still holds the previous run, if any; nothing was changed"
+    try:
+        with staged_output(out, "rov-reproduce", {"episodes": n, "solver": args.solver}) as tmp:
+            figures = [] if args.no_plots else plot(paper, fair, tmp)
+            result = {
+                "env_kwargs": PAPER_ENV_KWARGS,
+                "paper_tables": PAPER_TABLES,
+                "paper_improvements": PAPER_IMPROVEMENTS,
+                "evaluation_seeds": seeds,
+                "tuning_seeds": tune,
+                "solver": args.solver,
+                "paper_protocol": _json_ready(paper),
+                "fair_protocol": _json_ready(fair),
+                "figures": [p.name for p in figures],
+                "wall_time_s": elapsed,
+            }
+            write_json_atomic(tmp / "reproduce.json", result)
+    except KeyboardInterrupt:
+        print(f"rov-reproduce: interrupted while writing; {kept}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as e:
+        reason = f"{e.strerror}: {e.filename}" if e.strerror else e
+        print(f"rov-reproduce: error: could not write the results ({reason}); {kept}",
+              file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
     print(f"wrote {out}: reproduce.json{''.join(', ' + p.name for p in figures)}; {elapsed:.1f} s")
     return 0
 

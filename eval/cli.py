@@ -24,6 +24,7 @@ from rov_gym.cli_args import (
     exit_usage,
     parse_seeds,
     positive_int,
+    worker_count,
 )
 from rov_gym.outputs import OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
@@ -155,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_list_text())
         return EXIT_OK
 
-    from rov_gym.eval.report import FORMATS, provenance, render_markdown, write_outputs
+    from rov_gym.eval.report import FORMATS, provenance, render_markdown
     from rov_gym.eval.runner import run_leaderboard
     from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
 
@@ -171,7 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if n is None:
                 n = SUITES[names[0]].seeds if names[0] in SUITES else 10
             seeds = list(range(n))
-        workers = positive_int(args.workers, "--workers", 4096)
+        workers = worker_count(args.workers, "--workers", args.backend)
         formats = tuple(_split([args.format]))
         bad = sorted(set(formats) - set(FORMATS))
         if bad or not formats:
@@ -193,14 +194,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             out = check_output_dir(args.out, force=args.force, flag="--out")
         if args.video is not None:
             video = check_output_dir(args.video, force=args.force, flag="--video")
-            if out is not None and video.resolve() == out.resolve():
-                raise UsageError("--video and --out must be different folders")
+            if out is not None and _overlap(out, video):
+                raise UsageError(
+                    "--video and --out must be different folders, neither inside the other "
+                    "(each is replaced whole)"
+                )
             try:
                 import rov_gym.eval.video  # noqa: F401
             except ImportError as e:
                 raise UsageError(
                     f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
                 ) from None
+        check_episode_memory(agents, scenarios, seeds, traces=args.traces)
     except (UnknownScenarioError, UnknownAgentError, UsageError, OutputError, ValueError) as e:
         return exit_usage(PROG, str(e))
     t0 = time.perf_counter()
@@ -224,25 +229,81 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
-    if out is not None:
-        with staged_output(out, PROG, details) as tmp:
-            written = write_outputs(board, tmp, formats, details)
-            if args.traces:
-                from rov_gym.eval.traces import write_traces
-
-                written += write_traces(board, tmp / "traces")
-        for path in written:
-            print(f"wrote {out / path.relative_to(tmp)}", file=sys.stderr)
-    if video is not None:
-        from rov_gym.eval.report import write_videos
-
-        with staged_output(video, PROG, details) as tmp:
-            written = write_videos(board, tmp)
-        for path in written:
-            print(f"wrote {video / path.relative_to(tmp)}", file=sys.stderr)
+    try:
+        lines = _write(board, out, video, formats, args.traces, details)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted while writing; {_kept(out, video)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (OSError, OutputError) as e:
+        reason = f"{e.strerror}: {e.filename}" if isinstance(e, OSError) and e.strerror else e
+        print(f"{PROG}: error: could not write the results ({reason}); {_kept(out, video)}",
+              file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
+    for line in lines:
+        print(line, file=sys.stderr)
     print(f"finished in {wall:.1f} s", file=sys.stderr)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK
+
+
+def _overlap(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` are the same folder or one lies inside the other."""
+    ra, rb = a.resolve(), b.resolve()
+    return ra == rb or ra in rb.parents or rb in ra.parents
+
+
+def _kept(out: Path | None, video: Path | None) -> str:
+    folders = " and ".join(str(p) for p in (out, video) if p is not None)
+    return f"{folders} still hold(s) the previous run, if any; nothing was changed"
+
+
+#: Bytes the leaderboard holds per episode (its metrics, and its row of the JSON document
+#: while that is written), and per step of an episode whose record is kept (``--traces``).
+EPISODE_BYTES = 4096
+RECORD_STEP_BYTES = 16 * 8 * 2
+
+
+def check_episode_memory(agents: Sequence, scenarios: Sequence, seeds: Sequence[int],
+                         traces: bool = False) -> None:  # fmt: skip
+    """Refuse, before any episode, a leaderboard whose episodes cannot fit in memory
+    (agents x training runs x scenarios x seeds; every step of each with ``--traces``)."""
+    from rov_gym.config import TaskConfig
+    from rov_gym.errors import check_memory
+
+    runs = sum(len(a.runs()) if hasattr(a, "runs") else 1 for a in agents)
+    per_seed = 0.0
+    for sc in scenarios:
+        steps = TaskConfig.from_kwargs(**dict(sc.env_kwargs)).n_steps if traces else 0
+        per_seed += runs * (EPISODE_BYTES + steps * RECORD_STEP_BYTES)
+    what = f"{runs} agent runs x {len(scenarios)} scenarios x {len(seeds)} seeds" + (
+        " with every step kept (--traces)" if traces else ""
+    )
+    check_memory("the number of seeds", len(seeds), per_seed * len(seeds), per_seed, what)
+
+
+def _write(board, out: Path | None, video: Path | None, formats: tuple, traces: bool,
+           details: dict) -> list[str]:  # fmt: skip
+    """Write --out and --video, each into a temporary sibling renamed into place only when
+    both are complete (rov_gym.outputs.staged_output); the lines to print."""
+    from contextlib import ExitStack
+
+    from rov_gym.eval.report import write_outputs, write_videos
+
+    lines = []
+    with ExitStack() as stack:
+        if out is not None:
+            tmp = stack.enter_context(staged_output(out, PROG, details))
+            written = write_outputs(board, tmp, formats, details)
+            if traces:
+                from rov_gym.eval.traces import write_traces
+
+                written += write_traces(board, tmp / "traces")
+            lines += [f"wrote {out / path.relative_to(tmp)}" for path in written]
+        if video is not None:
+            tmp = stack.enter_context(staged_output(video, PROG, details))
+            written = write_videos(board, tmp)
+            lines += [f"wrote {video / path.relative_to(tmp)}" for path in written]
+    return lines
 
 
 if __name__ == "__main__":  # pragma: no cover

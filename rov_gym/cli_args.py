@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 #: Exit statuses of the command lines.
@@ -68,15 +69,43 @@ def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
     return seeds
 
 
+def bounded_int(text: str, option: str, low: int, high: int) -> int:
+    """An integer in ``[low, high]`` from the command line, or a :class:`UsageError`
+    giving the range (``"1e3"``, ``"2.5"`` and ``"true"`` are not integers)."""
+    try:
+        value = int(str(text).strip())
+    except (TypeError, ValueError):
+        raise UsageError(f"{option} must be an integer in [{low}, {high}], got {text!r}") from None
+    if not low <= value <= high:
+        raise UsageError(f"{option} must be an integer in [{low}, {high}], got {value}")
+    return value
+
+
 def positive_int(text: str, option: str, high: int = 10**9) -> int:
     """An integer in ``[1, high]`` from the command line, or a :class:`UsageError`."""
+    return bounded_int(text, option, 1, high)
+
+
+#: Ray CPUs a command may ask for (a cluster's, not this machine's).
+MAX_RAY_WORKERS = 4096
+
+
+def max_local_workers() -> int:
+    """The most worker processes a command starts on this machine: 4 per CPU (each
+    process holds its own interpreter, numba and, for learned agents, torch)."""
+    return 4 * max(1, os.cpu_count() or 1)
+
+
+def worker_count(text: str, option: str = "--workers", backend: str = "local") -> int:
+    """``--workers``: processes on this machine (at most :func:`max_local_workers`) or,
+    with ``backend="ray"``, Ray CPUs (at most :data:`MAX_RAY_WORKERS`)."""
+    high = MAX_RAY_WORKERS if backend == "ray" else max_local_workers()
     try:
-        value = int(text)
-    except (TypeError, ValueError):
-        raise UsageError(f"{option} must be an integer in [1, {high}], got {text!r}") from None
-    if not 1 <= value <= high:
-        raise UsageError(f"{option} must be an integer in [1, {high}], got {value}")
-    return value
+        return bounded_int(text, option, 1, high)
+    except UsageError as e:
+        if backend == "ray":
+            raise
+        raise UsageError(f"{e} (4 processes per CPU of this machine)") from None
 
 
 def exit_usage(prog: str, message: str) -> int:

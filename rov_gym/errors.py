@@ -8,7 +8,10 @@ dataclasses, scenario options) is read by :func:`check_range` or :func:`check_in
 a finite real number (``bool`` and ``str`` are refused, so ``True`` or ``"60"`` never pass
 as numbers) inside a range whose bounds
 keep the memory and time a run needs finite. The message names the parameter, the
-value received and the range allowed, with its unit.
+value received and the range allowed, with its unit. Where the memory a value asks for
+depends on other values too (a batch of sub-envs, a replay buffer), :func:`check_memory`
+compares the estimate with what this machine (or the process's address-space limit)
+has, and refuses it with the estimate in the message before anything is allocated.
 """
 
 from __future__ import annotations
@@ -25,6 +28,14 @@ import numpy as np
 
 class ParameterError(ValueError):
     """A model, sensor, task or environment parameter is outside its allowed range."""
+
+
+class UnknownParameterError(ParameterError, TypeError):
+    """An unknown field of a parameter group, or a group that is not a mapping.
+
+    Both a ``ParameterError`` (``ValueError``) and, as Python reports unexpected keyword
+    arguments, a ``TypeError``: either ``except`` catches it.
+    """
 
 
 class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
@@ -133,11 +144,15 @@ def params_from_mapping(cls: type, values: Any, what: str) -> Any:
     if isinstance(values, cls):
         return values
     if not isinstance(values, Mapping):
-        raise TypeError(f"{what} parameters must be a mapping or {cls.__name__}, got {values!r}")
+        raise UnknownParameterError(
+            f"{what} parameters must be a mapping or {cls.__name__}, got {values!r}"
+        )
     known = {f.name for f in fields(cls)}
-    unknown = sorted(set(values) - known)
+    unknown = sorted(set(values) - known, key=str)
     if unknown:
-        raise TypeError(f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}")
+        raise UnknownParameterError(
+            f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}"
+        )
     return cls(**dict(values))
 
 

@@ -14,7 +14,8 @@ A command that writes results into a folder (``rov-leaderboard --out``, ``--vide
    the previous run first moved aside and then removed, so that the folder holds one
    run or the other, never a mix (a crash leaves the previous run, or no folder);
 3. removes, on its next start, temporary siblings that a killed run left behind
-   (:func:`remove_stale`: those whose process no longer exists).
+   (:func:`remove_stale`: those whose process no longer exists), and puts back a
+   previous run that a run killed between its two renames had moved aside.
 
 :class:`OutputError` (a ``ValueError``) carries a one-line message; the command lines
 print it and exit with status 2.
@@ -51,24 +52,45 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)
+
+
 def remove_stale(path: Path) -> list[Path]:
-    """Remove the temporary siblings ``.<name>.tmp-<pid>`` of ``path`` whose process is
-    gone (a run killed before it could rename its folder into place); return them."""
+    """Clean up after runs into ``path`` that were killed (SIGKILL, power loss); return the
+    temporaries removed.
+
+    Removes the temporary siblings ``.<name>.tmp-<pid>`` whose process is gone (a run
+    killed before it could rename its folder into place). A previous run moved aside as
+    ``.<name>.tmp-<pid>.old`` by a run killed between its two renames
+    (:func:`staged_output`) is put back in place when ``path`` is missing, so that a kill
+    at any moment leaves the previous run or the new one, never neither.
+    """
     path = Path(path)
-    removed = []
+    removed: list[Path] = []
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         return removed
     prefix = f".{path.name}.tmp-"
+    stale = []
     for p in parent.iterdir():
         if p.name.startswith(prefix):
+            pid_text, _, suffix = p.name[len(prefix) :].partition(".")
             try:
-                pid = int(p.name[len(prefix) :].split(".")[0])
+                pid = int(pid_text)
             except ValueError:
                 continue
             if not _pid_alive(pid):
-                shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
-                removed.append(p)
+                stale.append((suffix == "old", p))
+    for is_old, p in sorted(stale, key=lambda t: t[1].name):
+        if is_old and not os.path.lexists(path) and is_run(p):
+            os.replace(p, path)  # the previous run, back in place
+            continue
+        _remove(p)
+        removed.append(p)
     return removed
 
 
@@ -99,8 +121,9 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
         raise OutputError(
             f"{flag} {p}: not writable: cannot write in {existing} (permission denied)"
         )
+    remove_stale(p)  # a killed run's leftovers (and its moved-aside previous run) first
     if p.is_dir():
-        if not os.access(p, os.W_OK | os.X_OK):
+        if not os.access(p, os.R_OK | os.W_OK | os.X_OK):
             raise OutputError(f"{flag} {p}: not writable: the folder's permissions forbid it")
         if any(p.iterdir()):
             if not is_run(p):
@@ -113,7 +136,6 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
                     f"{flag} {p}: holds a previous run; pass --force to replace it"
                     + (" or --resume to continue it" if resumable else "")
                 )
-    remove_stale(p)
     return p
 
 
@@ -140,18 +162,22 @@ def staged_output(path: str | os.PathLike, command: str,
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
+    old = parent / f".{final.name}.tmp-{os.getpid()}.old"
     try:
         yield tmp
         write_marker(tmp, command, details)
-        old = None
+        moved = False
         if final.exists():
-            old = parent / f".{final.name}.tmp-{os.getpid()}.old"
             os.replace(final, old)
+            moved = True
+        # a kill here leaves the previous run as ``old``: remove_stale puts it back
         os.replace(tmp, final)
-        if old is not None:
+        if moved:
             shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        if old.exists() and not os.path.lexists(final):
+            os.replace(old, final)  # the previous run, back in place
         raise
 
 

@@ -31,6 +31,7 @@ try:
 except ImportError as e:  # pragma: no cover - optional dependency
     raise ImportError("rov_gym.sb3_vec needs stable-baselines3: pip install 'rov-gym[rl]'") from e
 
+from rov_gym.errors import ParameterError
 from rov_gym.vector import PoseiBoTDepthVectorEnv
 
 
@@ -66,6 +67,14 @@ class PoseiBoTSB3VecEnv(VecEnv):
     """
 
     def __init__(self, num_envs: int = 1, *, full_info: bool = True, **kwargs: Any) -> None:
+        if not isinstance(full_info, (bool, np.bool_)):
+            raise ParameterError(f"full_info must be True or False, got {full_info!r}")
+        if "autoreset_mode" in kwargs:
+            raise ParameterError(
+                "autoreset_mode is not an option of PoseiBoTSB3VecEnv: SB3 resets a finished "
+                "sub-env within the same step"
+            )
+        # num_envs and every env argument are validated by the batched env
         self.venv = PoseiBoTDepthVectorEnv(num_envs, autoreset_mode="same_step", **kwargs)
         self.full_info = bool(full_info)
         super().__init__(

@@ -32,11 +32,11 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds
+from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds, worker_count
 from rov_gym.outputs import OutputError, check_output_dir
 from rov_gym.train import hyperparams as hpmod
 from rov_gym.train.hyperparams import HyperparameterError
-from rov_gym.train.training import TrainConfig, TrainingError
+from rov_gym.train.training import TrainConfig, TrainingError, check_config
 
 PROG = "rov-train"
 DEFAULT_ENV = "PoseiBoT-Depth-v0"
@@ -46,10 +46,29 @@ def _positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"must be a positive integer in [1, 1e12], got {text!r}"
+        ) from None
     if not 1 <= value <= 10**12:
-        raise argparse.ArgumentTypeError(f"must be a positive integer (at most 1e12), got {value}")
+        raise argparse.ArgumentTypeError(f"must be a positive integer in [1, 1e12], got {value}")
     return value
+
+
+def _bounded(low: int, high: int):
+    """An argparse type: an integer in ``[low, high]`` (argparse exits 2 with the range)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer in [{low}, {high}], got {text!r}"
+            ) from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {value}")
+        return value
+
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,9 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--eval-episodes",
-        type=_positive_int,
+        type=_bounded(1, 100),
         default=None,
-        help="held-out seeds per evaluation, from 900 (5)",
+        help="held-out seeds per evaluation, from 900 (5; at most 100: seeds 900-999, apart "
+        "from the leaderboard's)",
     )
     p.add_argument(
         "--checkpoint-freq",
@@ -114,19 +134,22 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="steps between checkpoints (50000)",
     )
-    p.add_argument("--workers", type=_positive_int, default=1,
-                   help="with --seeds: runs at a time, in separate processes (default 1)")  # fmt: skip
+    p.add_argument("--workers", default="1",
+                   help="with --seeds: runs at a time, in separate processes (default 1; at "
+                   "most 4 per CPU), or Ray CPUs with --backend ray")  # fmt: skip
     p.add_argument(
         "--backend", choices=("local", "ray"), default="local",
         help="with --seeds: run each seed as a Ray task (pip install 'rov-gym[scale]')",
     )  # fmt: skip
     p.add_argument("--address", default=None, help="with --backend ray: the cluster to join")
-    p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
+    p.add_argument("--threads", type=_bounded(1, 1024), default=1,
+                   help="torch threads (default 1, at most 1024)")  # fmt: skip
     p.add_argument("--device", default="cpu", help="torch device: cpu (default), cuda, cuda:N")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     p.add_argument("--no-plot", action="store_true", help="no learning-curve PNG at the end")
-    p.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
+    p.add_argument("-v", "--verbose", type=_bounded(0, 2), default=0,
+                   help="SB3 verbosity (0, 1, 2)")  # fmt: skip
     return p
 
 
@@ -191,7 +214,11 @@ def check_device(device: str) -> str:
 
 def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None]:
     """Validate the command line into one TrainConfig (and the checkpoint to resume, if any)."""
-    from rov_gym.train.training import find_checkpoint, read_checkpoint_config
+    from rov_gym.train.training import (
+        find_checkpoint,
+        read_checkpoint_config,
+        verify_checkpoint,
+    )
 
     seed_arg = None
     if args.seed is not None:
@@ -206,6 +233,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
     saved: dict = {}
     if args.resume is not None:
         ckpt = find_checkpoint(args.resume)
+        verify_checkpoint(ckpt)  # plain data only, refused before any work
         saved = read_checkpoint_config(ckpt)["config"]
         for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed_arg)):
             if given is not None and given != saved[name]:
@@ -272,6 +300,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         device=check_device(args.device),
         verbose=args.verbose,
     )
+    check_config(config)  # step counts, seeds, and the buffers' memory, before any work
     return config, ckpt
 
 
@@ -293,7 +322,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.seeds is not None and args.resume is not None:
             raise TrainingError("--resume continues one run; resume each seed_<k> folder")
-        if (args.workers > 1 or args.backend == "ray") and args.seeds is None:
+        workers = worker_count(args.workers, "--workers", args.backend)
+        if (workers > 1 or args.backend == "ray") and args.seeds is None:
             raise TrainingError("--workers and --backend share out the runs of --seeds")
         if args.address is not None and args.backend != "ray":
             raise TrainingError("--address joins a Ray cluster; give --backend ray too")
@@ -306,14 +336,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         configs = [config]
         if args.seeds is not None:
             configs = seed_configs(config, parse_seeds(args.seeds))
+            for c in configs:
+                check_config(c)
     except (HyperparameterError, TrainingError, OutputError, UsageError) as e:
         return exit_usage(PROG, str(e))
-    if args.seeds is None:
-        run(config, resume_from=ckpt, force=args.force)
-        print(f"{PROG}: agent written to {config.out / 'best'} (best) and {config.out / 'final'}")
-        return 0
-    run_seeds(configs, workers=args.workers, backend=args.backend, address=args.address,
-              family=config.out, force=args.force)  # fmt: skip
+    try:
+        if args.seeds is None:
+            run(config, resume_from=ckpt, force=args.force)
+            print(f"{PROG}: agent written to {config.out / 'best'} (best) and "
+                  f"{config.out / 'final'}")  # fmt: skip
+            return 0
+        run_seeds(configs, workers=workers, backend=args.backend, address=args.address,
+                  family=config.out, force=args.force)  # fmt: skip
+    except TrainingError as e:  # what the checks above let through (the API checks again)
+        return exit_usage(PROG, str(e))
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; the checkpoints in {config.out} can be resumed with "
+              "--resume", file=sys.stderr)  # fmt: skip
+        return 130
     print(f"{PROG}: {len(configs)} runs in {config.out} (seed_<k>/best, seed_<k>/final)")
     return 0
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import inspect
+import math
 from collections.abc import Mapping, Sequence
 from functools import partial
 from pathlib import Path
@@ -166,6 +167,7 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
             f"unknown hyperparameter(s) {unknown} for {algo}; allowed: {sorted(allowed)}"
         )
     hp = dict(hyperparams)
+    _check_finite(hp)
     for key in ("policy_kwargs", "normalize"):
         if isinstance(hp.get(key), str):
             hp[key] = parse_literal(hp[key])
@@ -241,7 +243,10 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
                     f"each env_wrapper entry is 'rov_gym.wrappers.Name' or {{Name: {{kwargs}}}}, got {w!r}"
                 )
             ((name, kwargs),) = w.items()
+            # "TrimAction", or RL Zoo's import path "rov_gym.wrappers.TrimActionWrapper"
             short = str(name).rpartition(".")[2]
+            if short.endswith("Wrapper") and short[: -len("Wrapper")] in TRANSFORMS:
+                short = short[: -len("Wrapper")]
             if short not in TRANSFORMS:
                 raise HyperparameterError(
                     f"unknown env_wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
@@ -265,8 +270,62 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
     return hp
 
 
+def _check_finite(value: Any, where: str = "") -> None:
+    """Refuse NaN and infinity anywhere in the hyperparameters (YAML reads ``.inf`` and
+    ``.nan``): SB3 would start and fail mid-run, or train on NaN."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise HyperparameterError(f"{where or 'a hyperparameter'} must be finite, got {value!r}")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _check_finite(v, f"{where}[{i}]")
+
+
 def _positive_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+#: The hidden layers SB3 builds without ``net_arch``.
+_DEFAULT_NET = {"ppo": [64, 64, 64, 64], "sac": [256, 256, 256, 256], "td3": [400, 300, 400, 300]}
+
+
+def _hidden_units(algo: str, hp: Mapping[str, Any]) -> int:
+    arch = (hp.get("policy_kwargs") or {}).get("net_arch")
+    if arch is None:
+        return sum(_DEFAULT_NET[algo])
+    layers = [arch] if isinstance(arch, list) else list(arch.values())
+    return sum(int(x) for layer in layers for x in layer if isinstance(x, int))
+
+
+def memory_estimates(algo: str, hp: Mapping[str, Any], n_obs: int, n_act: int) -> list[tuple]:
+    """What the run's largest arrays need, as ``(name, value, bytes, bytes per unit, what)``:
+    PPO's rollout buffer (``n_steps`` x ``n_envs`` transitions), SAC's and TD3's replay
+    buffer (``buffer_size`` transitions, float32 as SB3 stores them) and a minibatch
+    through the networks (``batch_size``). Checked against the machine's memory before
+    anything is built (:func:`rov_gym.train.training.check_memory_fits`)."""
+    n_envs = int(hp.get("n_envs", 1))
+    hidden = _hidden_units(algo, hp)
+    out = []
+    if algo == "ppo":
+        n_steps = int(hp.get("n_steps", 2048))
+        per = 4 * n_envs * (n_obs + n_act + 6)  # obs, actions, rewards, returns, values, ...
+        what = f"the rollout buffer of n_steps x n_envs = {n_steps} x {n_envs} steps"
+        out.append(("n_steps", n_steps, n_steps * per, per, what))
+        batch = int(hp.get("batch_size", 64))
+    else:
+        size = int(hp.get("buffer_size", 1_000_000))
+        rows = max(size // n_envs, 1) * n_envs
+        obs_copies = 1 if hp.get("optimize_memory_usage") else 2
+        per = 4 * (obs_copies * n_obs + n_act + 3)  # obs (and next obs), action, r, done, timeout
+        what = f"the replay buffer of {rows} transitions ({per} bytes each)"
+        out.append(("buffer_size", size, rows * per, per, what))
+        batch = int(hp.get("batch_size", 256))
+    # a minibatch and the activations of its forward and backward passes through the networks
+    per = 4 * (2 * n_obs + n_act + 3 + 4 * hidden)
+    out.append(("batch_size", batch, batch * per, per, "one minibatch through the networks"))
+    return out
 
 
 def _linear(initial: float, progress_remaining: float) -> float:
@@ -280,8 +339,8 @@ def schedule_value(key: str, value: Any) -> Any:
             initial = float(value[4:])
         except ValueError as e:
             raise HyperparameterError(f"{key}: cannot read {value!r} as lin_<number>") from e
-        if not initial > 0:
-            raise HyperparameterError(f"{key}: {value!r} must start from a positive number")
+        if not (math.isfinite(initial) and initial > 0):
+            raise HyperparameterError(f"{key}: {value!r} must start from a positive finite number")
         return partial(_linear, initial)
     if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
         try:

@@ -49,8 +49,15 @@ import numpy as np
 from rov_gym.train import hyperparams as hpmod
 from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
 
-#: Seeds of the periodic evaluations: apart from the leaderboard's test seeds (1000-1009).
+#: Seeds of the periodic evaluations: apart from the leaderboard's seeds (0-9) and the
+#: test seeds of ``rov_gym.train.compare`` (1000-1009).
 EVAL_SEEDS = (900, 901, 902, 903, 904)
+#: The evaluation seeds a run may use: 900-999, so that the agent kept as ``best`` is never
+#: chosen on the seeds it is scored on.
+EVAL_SEED_RANGE = (900, 999)
+#: The largest step counts (``timesteps``, ``eval_freq``, ``checkpoint_freq``) and torch threads.
+MAX_TIMESTEPS = 10**12
+MAX_THREADS = 1024
 
 
 class TrainingError(ValueError):
@@ -369,20 +376,61 @@ def read_checkpoint_config(ckpt: Path) -> dict:
         raise TrainingError(f"--resume: cannot read {ckpt / 'state.json'} ({e})") from e
 
 
+def _read_policy(ckpt: Path) -> dict:
+    from safetensors import SafetensorError
+    from safetensors.torch import load as load_tensors
+
+    path = ckpt / "policy.safetensors"
+    try:
+        return load_tensors(path.read_bytes())
+    except (OSError, SafetensorError, ValueError, RuntimeError) as e:
+        raise TrainingError(
+            f"--resume: {path} is not a file rov-train wrote: it cannot be read as safetensors "
+            f"({type(e).__name__}); it was refused"
+        ) from None
+
+
+def _read_optimizers(ckpt: Path) -> Any:
+    import torch
+
+    path = ckpt / "optimizers.pt"
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # UnpicklingError, RuntimeError, EOFError, ...: never retried unsafely
+        # torch's own message advises weights_only=False, which would run the file's code:
+        # it is not passed on
+        raise TrainingError(
+            f"--resume: {path} is not a file rov-train wrote: it cannot be "
+            f"read as plain tensors ({type(e).__name__}); it was refused and nothing in it ran"
+        ) from None
+
+
+def verify_checkpoint(ckpt: Path) -> None:
+    """Read every file of the checkpoint ``ckpt`` as plain data (safetensors, torch with
+    ``weights_only=True``, ``.npz`` without pickles), so that ``--resume`` refuses a damaged
+    or malicious checkpoint with a :class:`TrainingError` before any work."""
+    _read_policy(ckpt)
+    _read_optimizers(ckpt)
+    path = ckpt / "replay_buffer.npz"
+    if path.is_file():
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                for name in data.files:
+                    data[name]  # noqa: B018  (object arrays are refused here)
+        except (OSError, ValueError, EOFError) as e:
+            raise TrainingError(
+                f"--resume: {path} cannot be read as plain arrays ({type(e).__name__}: {e}); "
+                "it was refused"
+            ) from None
+
+
 def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str) -> dict:
     """Restore weights, optimizers, replay buffer, normalization and counters into ``model``."""
     import torch
-    from safetensors.torch import load as load_tensors
 
     state = read_checkpoint_config(ckpt)
-    model.policy.load_state_dict(load_tensors((ckpt / "policy.safetensors").read_bytes()))
-    try:
-        extra = torch.load(ckpt / "optimizers.pt", map_location="cpu", weights_only=True)
-    except Exception as e:  # UnpicklingError, RuntimeError, EOFError, ...: never retried unsafely
-        raise TrainingError(
-            f"--resume: {ckpt / 'optimizers.pt'} is not a file rov-train wrote: it cannot be "
-            f"read as plain tensors ({type(e).__name__}); it was refused and nothing in it ran"
-        ) from None
+    model.policy.load_state_dict(_read_policy(ckpt))
+    extra = _read_optimizers(ckpt)
     for name, opt in _optimizers(algo, model).items():
         opt.load_state_dict(extra[name])
     if "log_ent_coef" in extra:
@@ -526,6 +574,56 @@ def record_run_totals(agent_dir: Path, timesteps: int, wall_time: float) -> None
     atomic_write_json(path, metadata)
 
 
+def check_config(config: TrainConfig) -> None:
+    """Raise :class:`TrainingError` for a config that cannot run to its end: step counts
+    and threads out of range, evaluation seeds outside :data:`EVAL_SEED_RANGE`, or arrays
+    (rollout or replay buffer, a minibatch) that do not fit in memory
+    (:func:`check_memory_fits`). ``rov-train`` and :func:`run` call it before any work."""
+    from rov_gym.errors import ParameterError, check_int
+
+    try:
+        for name in ("timesteps", "eval_freq", "checkpoint_freq", "n_threads"):
+            high = MAX_THREADS if name == "n_threads" else MAX_TIMESTEPS
+            check_int(name, getattr(config, name), low=1, high=high)
+        check_int("seed", config.seed, low=0, high=2**32 - 1)
+        lo, hi = EVAL_SEED_RANGE
+        seeds = list(config.eval_seeds)
+        if not seeds or len(seeds) != len(set(seeds)):
+            raise ParameterError(f"eval_seeds must be distinct seeds in [{lo}, {hi}], got {seeds}")
+        for s in seeds:
+            check_int("each of eval_seeds", s, low=lo, high=hi)
+    except ParameterError as e:
+        raise TrainingError(str(e)) from None
+    check_memory_fits(config)
+
+
+def check_memory_fits(config: TrainConfig) -> None:
+    """Raise :class:`TrainingError`, with the estimate, when the run's rollout or replay
+    buffer or a minibatch cannot fit in this machine's memory
+    (:func:`rov_gym.train.hyperparams.memory_estimates`)."""
+    import rov_gym  # noqa: F401
+    from rov_gym.errors import ParameterError, check_memory
+
+    try:
+        env = gym.make(config.env_id, **config.env_kwargs)
+    except gym.error.Error as e:
+        raise TrainingError(f"--env {config.env_id!r}: {e}") from e
+    except (TypeError, ValueError) as e:
+        raise TrainingError(f"the env rejects --env-kwargs {config.env_kwargs}: {e}") from e
+    try:
+        n_obs = int(np.prod(env.observation_space.shape))
+        n_act = int(np.prod(env.action_space.shape))
+    finally:
+        env.close()
+    for name, value, nbytes, per, what in hpmod.memory_estimates(
+        config.algo, config.hyperparams, n_obs, n_act
+    ):
+        try:
+            check_memory(name, value, nbytes, per, what)
+        except ParameterError as e:
+            raise TrainingError(str(e)) from None
+
+
 def prepare_output(out: Path, *, force: bool = False, resume: bool = False) -> None:
     """Make ``out`` the run's folder: checked (:func:`rov_gym.outputs.check_output_dir`), a
     previous run there removed with ``force``, marked as a run of rov-train; or TrainingError."""
@@ -560,6 +658,7 @@ def run(
     """
     from stable_baselines3.common.callbacks import CallbackList
 
+    check_config(config)
     prepare_output(config.out, force=force, resume=resume_from is not None)
     atomic_write_json(config.out / "config.json", config.to_json())
     model, env, vec_normalize = build(config)
@@ -640,8 +739,13 @@ def run_seeds(
     folder of the runs) is marked as a family of rov-train runs."""
     from rov_gym.outputs import write_marker
 
+    for c in configs:
+        check_config(c)
     if family is not None:
-        family.mkdir(parents=True, exist_ok=True)
+        # the whole family folder is one run: with force a previous run there (a family
+        # with other seeds, or a single run) goes first, so that no seed_<k> or best/ of
+        # it stays beside the new runs
+        prepare_output(family, force=force)
         write_marker(family, "rov-train", {"family": [c.seed for c in configs]})
     quiet = [replace(c, progress_bar=False) for c in configs] if len(configs) > 1 else configs
     if backend == "ray":
