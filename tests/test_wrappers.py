@@ -110,3 +110,25 @@ def test_one_env_and_the_batched_env_see_the_same_transforms():
             break
     else:
         pytest.fail("the sub-env never surfaced")
+
+
+def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
+    from rov_gym.train.hyperparams import HyperparameterError, load_defaults, validate
+
+    hp = validate("ppo", load_defaults("ppo", "PoseiBoT-Depth-v0"))
+    names = [s["name"] for s in hp["env_wrapper"]]
+    assert names == ["TrimAction", "RelativeObservation", "DiscountedTermination"]
+    # RL Zoo imports the same entries as Gymnasium wrappers of one env
+    import importlib
+
+    raw = load_defaults("ppo", "PoseiBoT-Depth-v0")["env_wrapper"]
+    env = gym.make("PoseiBoT-Depth-v0")
+    for entry in raw:
+        path, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
+        module, _, attr = path.rpartition(".")
+        env = getattr(importlib.import_module(module), attr)(env, **kwargs)
+    o, _ = env.reset(seed=0)
+    assert o.shape == env.observation_space.shape == (from_specs(SPECS, config()).observation(
+        gym.make("PoseiBoT-Depth-v0").reset(seed=0)[0]).shape)  # fmt: skip
+    with pytest.raises(HyperparameterError, match="unknown env_wrapper"):
+        validate("ppo", {**load_defaults("ppo", "PoseiBoT-Depth-v0"), "env_wrapper": ["os.system"]})

@@ -12,7 +12,8 @@ learning curves (the task cost on the held-out seeds) with seed bands::
     python -m rov_gym.train.ablation --plot runs/ablation    # the figures again
 
 Every variant is a ``rov-train`` run (:func:`rov_gym.train.training.run_seeds`) with the
-algorithm's YAML settings and the transforms of :mod:`rov_gym.wrappers` named below; the
+algorithm's YAML settings, except that the transforms of :mod:`rov_gym.wrappers` named below
+replace the YAML's ``env_wrapper`` (none: the raw task, as the env gives it); the
 summary (``OUT/<algo>-<suspect>.json``) holds each variant's final and best evaluations per
 seed, and ``OUT/<algo>-<suspect>.png`` the curves (median over seeds, band min to max).
 """
@@ -77,7 +78,8 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
         # their common baseline instead of training it again
         key = json.dumps([wrappers, overrides, list(extra), scenario], sort_keys=True)
         folder = out / algo / f"cfg-{hashlib.sha256(key.encode()).hexdigest()[:10]}"
-        hp = [f"env_wrapper={json.dumps(wrappers)}"] if wrappers else []
+        # the variant's transforms replace any the YAML file names (none: the raw task)
+        hp = [f"env_wrapper={json.dumps(wrappers)}"]
         hp += [f"{k}={json.dumps(v)}" for k, v in overrides.items()] + list(extra)
         argv = ["--algo", algo, "--seeds", ",".join(map(str, seeds)), "--timesteps",
                 str(timesteps), "--out", str(folder), "--workers", str(workers),
@@ -86,8 +88,7 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
             argv += ["--eval-freq", str(eval_freq)]
         if scenario:
             argv += ["--scenario", scenario]
-        if hp:
-            argv += ["--hyperparams", *hp]
+        argv += ["--hyperparams", *hp]
         if not all((folder / f"seed_{k}" / "final").exists() for k in seeds):
             if cli.main([*argv, "--force"] if folder.exists() else argv) != 0:
                 raise RuntimeError(f"the variant {name!r} could not be trained: {argv}")

@@ -1,11 +1,20 @@
 # PPO hyperparameters per environment, in the RL Baselines3 Zoo layout.
-# 64 sub-envs of the batched env (rov_gym.sb3_vec): rollouts of 64 x 256 steps, minibatches
-# of 2048, 5 epochs, a learning rate decaying linearly to zero (docs/training.md).
+# rov-train steps 64 sub-envs of the batched env (rov_gym.sb3_vec): rollouts of 64 x 256
+# steps, minibatches of 2048, 5 epochs, a learning rate decaying linearly to zero. The
+# learner sees the task through the transforms of rov_gym.wrappers (docs/training.md,
+# "Diagnosis"): thrust about the hover trim (+-20 N), errors and increments instead of
+# absolute depths, and the termination charge discounted as the learner discounts (named
+# by their import paths, so that RL Zoo wraps its envs the same way). The leaderboard
+# scores the agent on the unwrapped env.
 PoseiBoT-Depth-v0:
-  n_timesteps: 20000000
+  n_timesteps: 30000000
   policy: MlpPolicy
   n_envs: 64
   normalize: true
+  env_wrapper:
+    - rov_gym.wrappers.TrimActionWrapper: {scale: 20.0}
+    - rov_gym.wrappers.RelativeObservationWrapper
+    - rov_gym.wrappers.DiscountedTerminationWrapper: {gamma: 0.99}
   n_steps: 256
   batch_size: 2048
   n_epochs: 5
