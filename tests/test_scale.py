@@ -529,5 +529,8 @@ def test_a_killed_sweep_leaves_readable_tables_and_resumes(local_ray, tmp_path):
     assert sweep.main(["--resume", str(out), "--trials", "4"]) == 2  # its own settings only
     assert sweep.main(["--resume", str(out)]) == 0
     rows = sweep.read_rows(out)
-    assert len(rows) == 3 and all(r["state"] == "completed" for r in rows)
-    assert all(r["curve"][-1][0] == 320 for r in rows)
+    done = [r for r in rows if r["state"] == "completed"]
+    assert len(done) == 3 and all(r["curve"][-1][0] == 320 for r in done)
+    # a trial started after Tune last saved its state is drawn again under a new id
+    assert all(r["state"] == "lost" for r in rows if r not in done)
+    assert sweep.best_row(rows)["state"] == "completed"

@@ -79,6 +79,8 @@ TABLE = "trials"
 TRIALS_DIR = "trials"
 TUNE_DIR = "tune"
 BEST_FILE = "best.yaml"
+#: States of trials that are neither ranked nor candidates for best.yaml.
+UNRANKED = ("failed", "lost")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)?$")
 
 
@@ -665,6 +667,16 @@ def finish_row(row: dict, last: Mapping[str, Any] | None, scheduler: str) -> Non
         row["state"], row["why"] = "stopped", "stopped before its first evaluation"
 
 
+def mark_lost(rows: Any, known: set[str]) -> None:
+    """Mark the unfinished rows of trials that Tune no longer knows: a sweep killed before
+    Tune saved its state again loses the trials it had started since, and draws their
+    configurations anew (the searcher's state is restored too) under new ids."""
+    for row in rows:
+        if row["trial"] not in known and row["state"] in ("pending", "running"):
+            row["state"] = "lost"
+            row["why"] = "interrupted with the sweep, before Tune saved it; drawn again"
+
+
 def _last_line(text: str) -> str:
     lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
     return lines[-1] if lines else ""
@@ -672,7 +684,7 @@ def _last_line(text: str) -> str:
 
 def best_row(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any] | None:
     """The trial with the lowest score (ties: the earlier trial); None if none scored."""
-    scored = [r for r in rows if r.get("score") is not None and r["state"] != "failed"]
+    scored = [r for r in rows if r.get("score") is not None and r["state"] not in UNRANKED]
     if not scored:
         return None
     return min(scored, key=lambda r: (r["score"], r["number"]))
@@ -698,7 +710,7 @@ def _steps(t: Any) -> str:
 def render_markdown(info: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> str:
     """The trials table as Markdown: ranked by score, each trial's curve and failures below."""
     names = list(info.get("parameters", []))
-    ranked = sorted(rows, key=lambda r: (r.get("score") is None or r["state"] == "failed",
+    ranked = sorted(rows, key=lambda r: (r.get("score") is None or r["state"] in UNRANKED,
                                          r.get("score") or 0.0, r["number"]))  # fmt: skip
     lines = [
         f"# rov-sweep: {info.get('algo', '').upper()} on {info.get('env_id', '')}",
@@ -714,7 +726,7 @@ def render_markdown(info: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) 
     for i, r in enumerate(ranked, 1):
         hp = r.get("hyperparameters", {})
         cells = [
-            str(i) if r.get("score") is not None and r["state"] != "failed" else "",
+            str(i) if r.get("score") is not None and r["state"] not in UNRANKED else "",
             r["trial"],
             r["state"],
             _fmt(r.get("score")),
@@ -819,6 +831,7 @@ def _recorder(out: Path, info: dict, space_json: dict) -> Any:
         def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
             row = self._row(trial)
             row["state"] = "running"
+            mark_lost(self.rows.values(), {str(t.trial_id) for t in trials})
             self._write()
 
         def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict,
@@ -850,6 +863,7 @@ def _recorder(out: Path, info: dict, space_json: dict) -> Any:
             _say(f"trial {row['trial']}: {row['why']}")
 
         def on_experiment_end(self, trials: list, **info: Any) -> None:
+            mark_lost(self.rows.values(), {str(t.trial_id) for t in trials})
             self._write()
 
     return Recorder()
@@ -1125,6 +1139,8 @@ def run_sweep(sweep: Sweep) -> int:
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     # Tune's own result logs as JSON and CSV (OUT/tune/<trial>/), not TensorBoard files
     os.environ["TUNE_DISABLE_AUTO_CALLBACK_LOGGERS"] = "1"
+    # Tune's experiment state (what --resume restores) saved at least every 10 s
+    os.environ.setdefault("TUNE_GLOBAL_CHECKPOINT_S", "10")
     out = sweep.out.resolve()
     trial_settings = {"out": str(out), "timesteps": s["timesteps"],
                       "space": sweep.space.to_json(), "template": sweep.template}  # fmt: skip
@@ -1175,7 +1191,7 @@ def run_sweep(sweep: Sweep) -> int:
     rows = read_rows(out)
     best = best_row(rows)
     unfinished = [r for r in rows if r["state"] in ("pending", "running")]
-    if len(rows) < s["trials"] or unfinished:
+    if len([r for r in rows if r["state"] != "lost"]) < s["trials"] or unfinished:
         _say(f"the sweep stopped early; continue it with: {PROG} --resume {sweep.out}")
     if best is None:
         _say(f"no trial was scored; see {sweep.out / (TABLE + '.md')}")
