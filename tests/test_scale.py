@@ -98,6 +98,10 @@ def kill_once(guard: str, env):
     raise AssertionError("unreachable")
 
 
+def always_kill(env):
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 def tiny(name: str = "paper"):
     return get_scenario(name).with_overrides(episode_duration=3.0)
 
@@ -380,6 +384,16 @@ def test_a_worker_killed_mid_run_is_retried_and_changes_nothing(local_ray, tmp_p
     assert not on_ray.failures and len(on_ray.summaries) == 4
     a, b = report.json_document(local), report.json_document(on_ray)
     assert without_timing(a) == without_timing(b)
+
+
+@pytest.mark.slow
+def test_a_task_whose_retries_run_out_fails_its_episodes_only(local_ray):
+    agents = [AgentSpec("soft", "factory", factory=soft),
+              AgentSpec("doomed", "factory", factory=always_kill)]  # fmt: skip
+    board = run_leaderboard(agents, [tiny()], [0], progress=False, backend="ray")
+    assert [s.agent for s in board.summaries] == ["soft"]
+    [failure] = board.failures
+    assert failure.startswith("doomed on paper: seed 0:") and "after 3 retries" in failure
 
 
 @pytest.mark.slow
