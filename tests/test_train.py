@@ -323,6 +323,14 @@ def test_seeds_train_a_family_and_processes_give_the_same_weights(tmp_path):
 
     [fam] = resolve_agents([str(one)])
     assert fam.kind == "family" and len(fam.members) == 2
+    from rov_gym.train.ship import ship_family
+
+    shipped = tmp_path / "agents" / "tiny"
+    metas = ship_family(one, shipped)
+    assert sorted(p.name for p in shipped.iterdir()) == ["seed_0", "seed_1"]
+    assert [m["seed"] for m in metas] == [0, 1] and all("test_evaluation" in m for m in metas)
+    [shipped_fam] = resolve_agents([str(shipped)])
+    assert shipped_fam.kind == "family" and len(shipped_fam.members) == 2
     board = run_leaderboard([fam], [get_scenario("paper").with_overrides(episode_duration=2.0)],
                             [0, 1, 2], progress=False)  # fmt: skip
     stats = board.family(fam.name, "paper")
@@ -348,6 +356,11 @@ def test_an_agent_trained_through_wrappers_acts_on_the_raw_env(tmp_path):
     # the action is the env's: about the 2.15 N trim, within trim +- 20 N
     assert np.all(np.abs(actions * 100.0 - 2.15) <= 20.05)
     np.testing.assert_allclose(agent.predict(obs)[0], actions, atol=1e-6)  # batched too
+    from rov_gym.train.ship import ship
+
+    ship(out, tmp_path / "shipped")  # the wrappers travel with the shipped agent
+    again = load_agent(tmp_path / "shipped")
+    np.testing.assert_array_equal(np.array([again.predict(o)[0] for o in obs]), actions)
 
 
 def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):

@@ -1,11 +1,14 @@
 """Copy a run's best agent into the repository's shipped agents, with run totals and test figures.
 
 ``python -m rov_gym.train.ship RUN_DIR eval/agents/sac`` copies ``RUN_DIR/best`` (weights and JSON
-only), adds the whole run's step count and wall time to its metadata (``training.run_*``;
+only: the model, its normalization, its wrappers and its metadata), adds the whole run's step count and wall time to its metadata (``training.run_*``;
 from ``RUN_DIR/final`` or, for a run stopped before its budget, from its last
 evaluation, with a note saying so) and the figures on the leaderboard's test seeds
 1000-1009 (``test_evaluation``), checks that it loads with the safe loader, and replaces
 the destination atomically (a sibling folder renamed into place).
+
+A family (``rov-train --seeds``: ``RUN_DIR/seed_<k>/``) is shipped whole, each run's best
+as ``DEST/seed_<k>/``, which the leaderboard scores as one row.
 """
 
 from __future__ import annotations
@@ -21,11 +24,32 @@ from rov_gym.train.agent_io import (
     METADATA_FILE,
     MODEL_FILE,
     NORMALIZATION_FILE,
+    WRAPPERS_FILE,
     atomic_write_json,
     load_agent,
 )
 from rov_gym.train.compare import TEST_SEEDS, score_agent
 from rov_gym.train.training import record_run_totals
+
+
+def family_runs(run: Path) -> list[Path]:
+    """The ``seed_<k>`` run folders of a family folder, by seed (empty for a single run)."""
+    runs = [p for p in Path(run).glob("seed_*") if p.name[5:].isdigit() and (p / "best").is_dir()]
+    return sorted(runs, key=lambda p: int(p.name[5:]))
+
+
+def ship_family(run: Path, dest: Path) -> list[dict]:
+    """Ship every run of the family ``run`` as ``dest/seed_<k>``; replace ``dest`` at once."""
+    runs = family_runs(run)
+    if not runs:
+        raise ValueError(f"{run} holds no seed_<k>/best run folders")
+    tmp = dest.with_name(dest.name + ".new")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    metas = [ship(r, tmp / r.name) for r in runs]
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.rename(dest)
+    return metas
 
 
 def ship(run: Path, dest: Path) -> dict:
@@ -43,8 +67,9 @@ def ship(run: Path, dest: Path) -> dict:
     tmp = dest.with_name(dest.name + ".new")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    for name in (MODEL_FILE, NORMALIZATION_FILE, METADATA_FILE):
-        shutil.copyfile(run / "best" / name, tmp / name)
+    for name in (MODEL_FILE, NORMALIZATION_FILE, METADATA_FILE, WRAPPERS_FILE):
+        if name != WRAPPERS_FILE or (run / "best" / name).is_file():
+            shutil.copyfile(run / "best" / name, tmp / name)
     record_run_totals(tmp, steps, wall)
     agent = load_agent(tmp)
     figures = score_agent(agent, agent.metadata["env_kwargs"], TEST_SEEDS)
@@ -65,9 +90,13 @@ def ship(run: Path, dest: Path) -> dict:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: ``python -m rov_gym.train.ship RUN_DIR DEST``."""
     p = argparse.ArgumentParser(prog="python -m rov_gym.train.ship", description=__doc__)
-    p.add_argument("run", type=Path, help="a rov-train output folder")
+    p.add_argument("run", type=Path, help="a rov-train output folder (one run or a family)")
     p.add_argument("dest", type=Path, help="the agent folder to (re)place, e.g. eval/agents/sac")
     args = p.parse_args(argv)
+    if family_runs(args.run):
+        for r, meta in zip(family_runs(args.run), ship_family(args.run, args.dest), strict=True):
+            print(r.name, json.dumps({"timesteps": meta["timesteps"], **meta["test_evaluation"]}))
+        return 0
     meta = ship(args.run, args.dest)
     print(json.dumps({"timesteps": meta["timesteps"], **meta["test_evaluation"]}, indent=1))
     return 0
