@@ -766,6 +766,18 @@ def test_bad_training_input_exits_2_before_anything_is_written(argv, needle, tmp
 
 
 @needs_rl
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_validated_hyperparameters_validate_again_unchanged(algo):
+    # --resume validates the hyperparameters a run saved: the normalized env_wrapper specs
+    # ({"name", "kwargs"}) of the shipped PPO settings were refused, so no such run resumed
+    from rov_gym.train import hyperparams as hpmod
+
+    hp = hpmod.validate(algo, hpmod.load_defaults(algo, ENV_ID))
+    saved = json.loads(json.dumps(hp))  # as config.json and state.json hold them
+    assert hpmod.validate(algo, saved) == saved
+
+
+@needs_rl
 def test_cuda_on_a_machine_without_cuda_is_refused(tmp_path, capsys, no_training):
     # old: --device cuda on a CPU machine ran on the CPU and recorded "device": "cuda"
     import torch

@@ -238,6 +238,8 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
         for w in wrappers:
             if isinstance(w, str):
                 w = {w: {}}
+            if isinstance(w, dict) and set(w) == {"name", "kwargs"}:
+                w = {w["name"]: w["kwargs"]}  # the normalized form this function writes
             if not isinstance(w, dict) or len(w) != 1:
                 raise HyperparameterError(
                     f"each env_wrapper entry is 'rov_gym.wrappers.Name' or {{Name: {{kwargs}}}}, got {w!r}"
