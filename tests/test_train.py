@@ -69,8 +69,16 @@ def test_smoke_train_save_reload_same_actions(algo, tmp_path):
     assert agent.metadata["timesteps"] == model.num_timesteps
     assert agent.metadata["hyperparameters"]["policy_kwargs"]["net_arch"] == [16]
     obs = observations()
+    # the model acts on what the learner saw: the YAML's transforms, then the normalization
+    from rov_gym.wrappers import Pipeline
+
+    pipe = agent.pipeline or Pipeline()  # SAC and TD3 have none (their YAML names none)
+    seen = np.array([pipe.observation(o) for o in obs])
     expected = np.array(
-        [model.predict(vec_normalize.normalize_obs(o), deterministic=True)[0] for o in obs]
+        [
+            pipe.action(model.predict(vec_normalize.normalize_obs(o), deterministic=True)[0])
+            for o in seen
+        ]
     )
     got = np.array([agent.predict(o)[0] for o in obs])
     assert got.dtype == np.float32 and got.shape == (len(obs), 2)
@@ -79,7 +87,7 @@ def test_smoke_train_save_reload_same_actions(algo, tmp_path):
     np.testing.assert_allclose(batch, got, atol=1e-6)
     assert np.all(np.abs(got) <= 1.0)
     # the observation normalization is really applied: without it the actions change
-    raw = np.array([model.predict(o, deterministic=True)[0] for o in obs])
+    raw = np.array([pipe.action(model.predict(o, deterministic=True)[0]) for o in seen])
     assert not np.allclose(raw, expected)
 
 
