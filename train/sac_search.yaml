@@ -13,7 +13,7 @@ PoseiBoT-Depth-v0:
     tau: {choice: [0.005, 0.01, 0.02, 0.05]}
     learning_starts: {choice: [1000, 5000, 10000]}
     # the update-to-data ratio: gradient steps per env step = gradient_steps / train_freq
-    train_freq,gradient_steps: {choice: [[1, 1], [8, 8], [8, 4], [8, 2], [64, 64]]}
+    train_freq,gradient_steps: {choice: [[1, 1], [1, 2], [1, 4], [8, 8], [8, 4], [8, 2], [64, 64]]}
     policy_kwargs.net_arch: {choice: [[64, 64], [128, 128], [256, 256]]}
     policy_kwargs.log_std_init: {uniform: [-4.0, 0.0]}
     # reward normalization is a suspect of docs/training.md: with and without it
@@ -25,14 +25,15 @@ PoseiBoT-Depth-v0:
         - null
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
   start:
-    - learning_rate: 7.3e-4
+    - learning_rate: 3.0e-4
       batch_size: 256
-      gamma: 0.98
-      tau: 0.02
-      learning_starts: 5000
-      train_freq,gradient_steps: [8, 8]
-      policy_kwargs.net_arch: [128, 128]
+      gamma: 0.99
+      tau: 0.005
+      learning_starts: 10000
+      train_freq,gradient_steps: [1, 2]
+      policy_kwargs.net_arch: [256, 256]
       policy_kwargs.log_std_init: -3.0
-      normalize: true
-      env_wrapper: null
+      normalize: {norm_obs: true, norm_reward: false}
+      env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
