@@ -28,8 +28,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rov_gym.atomic import atomic_write, atomic_write_json
+from rov_gym.atomic import atomic_write_json
 from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds
+from rov_gym.train.plotting import baseline_costs
 
 PROG = "python -m rov_gym.train.ablation"
 _TRIM = {"TrimAction": {"scale": 20.0}}
@@ -115,51 +116,13 @@ def _collect(folder: Path, seeds: Sequence[int]) -> dict:
 
 def plot(summary: dict, path: Path, baselines: dict | None = None) -> Path:
     """Learning curves of every variant: the median over seeds and the min-max band."""
-    import matplotlib
+    from rov_gym.train.plotting import plot_seed_bands
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for name, variant in summary["variants"].items():
-        curves = [np.asarray(r["curve"]) for r in variant["runs"].values()]
-        n = min(len(c) for c in curves)
-        steps = curves[0][:n, 0]
-        costs = np.stack([c[:n, 1] for c in curves])
-        (line,) = ax.plot(steps, np.median(costs, axis=0), label=f"{name} ({len(curves)} seeds)")
-        ax.fill_between(steps, costs.min(axis=0), costs.max(axis=0), color=line.get_color(),
-                        alpha=0.2)  # fmt: skip
-    for name, value in (baselines or {}).items():
-        ax.axhline(value, color="gray", ls="--" if name == "pd" else ":", lw=1, label=name)
-    ax.set_yscale("log")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("task cost on the held-out seeds")
-    ax.set_title(f"{summary['algo'].upper()}: the {summary['suspect']} suspect")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
-    plt.close(fig)
-    return path
-
-
-def baseline_costs(seeds: Sequence[int] = tuple(range(900, 910))) -> dict:
-    """PD's and MPC's task cost on the evaluation seeds of the training runs (the lines)."""
-    import gymnasium as gym
-
-    from rov_gym.baselines import make_agent
-    from rov_gym.metrics import episode_metrics
-    from rov_gym.rollout import run_episode
-
-    out = {}
-    for name in ("pd", "mpc"):
-        env = gym.make("PoseiBoT-Depth-v0")
-        agent = make_agent(name, env)
-        costs = [episode_metrics(run_episode(agent, env, s), env.unwrapped.config).cost
-                 for s in seeds]  # fmt: skip
-        out[name] = float(sum(costs) / len(costs))
-    return out
+    groups = {
+        name: [r["curve"] for r in v["runs"].values()] for name, v in summary["variants"].items()
+    }
+    title = f"{summary['algo'].upper()}: the {summary['suspect']} suspect"
+    return plot_seed_bands(groups, path, title, baselines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -176,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--plot", type=Path, default=None, help="only redraw the figures of a folder")
     args = p.parse_args(argv)
     if args.plot is not None:
-        lines = baseline_costs()
+        lines = baseline_costs(None)
         for f in sorted(args.plot.glob("*.json")):
             print(f"wrote {plot(json.loads(f.read_text()), f.with_suffix('.png'), lines)}")
         return 0
@@ -188,7 +151,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exit_usage(PROG, str(e))
     summary = run_ablation(args.algo, args.suspect, seeds, args.timesteps, args.out,
                            args.workers, args.eval_freq, args.scenario, args.hyperparams)  # fmt: skip
-    path = plot(summary, args.out / f"{args.algo}-{args.suspect}.png", baseline_costs())
+    path = plot(
+        summary, args.out / f"{args.algo}-{args.suspect}.png", baseline_costs(args.scenario)
+    )
     for name, v in summary["variants"].items():
         finals = [r["final"] for r in v["runs"].values()]
         print(f"{name}: final task cost per seed {[round(x, 4) for x in finals]}")

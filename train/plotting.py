@@ -64,3 +64,109 @@ def plot_learning_curve(
     finally:
         plt.close(fig)
     return path
+
+
+def plot_seed_bands(
+    groups: Mapping[str, Sequence[Sequence[Sequence[float]]]],
+    path: str | os.PathLike,
+    title: str = "",
+    baselines: Mapping[str, float] | None = None,
+) -> Path:
+    """Learning curves of several groups of training runs (the variants of an ablation, or
+    agent families), each as the median over its runs and the band from min to max.
+
+    ``groups`` maps a label to its runs, a run being its ``(timesteps, cost)`` rows; the
+    runs of a group are cut to the evaluations they all have. ``baselines`` (by name, a
+    task cost on the same held-out seeds) are horizontal lines.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, runs in groups.items():
+        curves = [np.asarray(r, dtype=float)[:, :2] for r in runs]
+        n = min(len(c) for c in curves)
+        steps = curves[0][:n, 0]
+        costs = np.stack([c[:n, 1] for c in curves])
+        (line,) = ax.plot(steps, np.median(costs, axis=0), label=f"{label} ({len(curves)} seeds)")
+        ax.fill_between(steps, costs.min(axis=0), costs.max(axis=0), color=line.get_color(),
+                        alpha=0.2)  # fmt: skip
+    for name, value in (baselines or {}).items():
+        ax.axhline(value, color="gray", ls="--" if name == "pd" else ":", lw=1, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("task cost on the held-out seeds")
+    if title:
+        ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    try:
+        atomic_write(Path(path), lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
+def family_curves(folder: str | os.PathLike) -> list[list[tuple[int, float]]]:
+    """The ``(timesteps, cost)`` evaluations of every run ``seed_<k>`` of a family folder."""
+    import json
+
+    runs = sorted(
+        (p for p in Path(folder).glob("seed_*") if (p / "evaluations.json").is_file()),
+        key=lambda p: int(p.name[5:]) if p.name[5:].isdigit() else -1,
+    )
+    if not runs:
+        raise ValueError(f"{folder} holds no seed_<k>/evaluations.json")
+    return [
+        [
+            (int(r["timesteps"]), float(r["cost"]))
+            for r in json.loads((p / "evaluations.json").read_text())
+        ]
+        for p in runs
+    ]
+
+
+def baseline_costs(
+    scenario: str | None = None, seeds: Sequence[int] = tuple(range(900, 910))
+) -> dict:
+    """PD's and MPC's mean task cost on the training runs' held-out evaluation seeds (900
+    on), on a scenario (``None``: the env's defaults): the lines of the learning curves."""
+    import gymnasium as gym
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for name in ("pd", "mpc"):
+        env = gym.make("PoseiBoT-Depth-v0", **({"scenario": scenario} if scenario else {}))
+        agent = make_agent(name, env)
+        costs = [episode_metrics(run_episode(agent, env, s), env.unwrapped.config).cost
+                 for s in seeds]  # fmt: skip
+        out[name] = float(sum(costs) / len(costs))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m rov_gym.train.plotting FAMILY... --out PNG``: families' curves with bands."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m rov_gym.train.plotting", description=main.__doc__)
+    p.add_argument("families", nargs="+", type=Path, help="family folders (seed_<k>/ runs)")
+    p.add_argument("--out", type=Path, required=True, help="the PNG to write")
+    p.add_argument("--scenario", default=None, help="scenario of the PD and MPC lines")
+    p.add_argument("--title", default="")
+    args = p.parse_args(argv)
+    groups = {f.name: family_curves(f) for f in args.families}
+    print(f"wrote {plot_seed_bands(groups, args.out, args.title, baseline_costs(args.scenario))}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
