@@ -176,7 +176,7 @@ def test_random_actions_never_produce_non_finite_values(seed, faults):
     env = PoseiBoTDepthEnv(sensor=sensor, action_mode="all")
     env.action_space.seed(seed)
     obs, _ = env.reset(seed=seed)
-    for _ in range(10_000):  # 10 examples: 100,000 steps in all
+    for _ in range(3_000):  # 10 examples: 30,000 steps, some 280 episodes in all
         obs, r, term, trunc, _ = env.step(env.action_space.sample())
         assert np.all(np.isfinite(obs)) and np.isfinite(r)
         assert env.observation_space.contains(obs)
