@@ -55,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None, help="also write the figures to this file")
     args = p.parse_args(argv)
 
+    # Ray runs its workers at niceness 15 by default (its worker_niceness setting), the
+    # local runner's processes at the caller's: on a shared machine that alone would
+    # decide the comparison. The nodes started below inherit this environment.
+    os.environ.setdefault("RAY_worker_niceness", "0")
     import ray
     from ray.cluster_utils import Cluster
 
