@@ -117,7 +117,7 @@ def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
 
     hp = validate("ppo", load_defaults("ppo", "PoseiBoT-Depth-v0"))
     names = [s["name"] for s in hp["env_wrapper"]]
-    assert names == ["TrimAction", "RelativeObservation", "DiscountedTermination"]
+    assert names == ["TrimAction", "RelativeObservation", "DiscountedTermination", "RewardScale"]
     # RL Zoo imports the same entries as Gymnasium wrappers of one env
     import importlib
 

@@ -3,18 +3,20 @@
 # steps, minibatches of 2048, 5 epochs, a learning rate decaying linearly to zero. The
 # learner sees the task through the transforms of rov_gym.wrappers (docs/training.md,
 # "Diagnosis"): thrust about the hover trim (+-20 N), errors and increments instead of
-# absolute depths, and the termination charge discounted as the learner discounts (named
-# by their import paths, so that RL Zoo wraps its envs the same way). The leaderboard
-# scores the agent on the unwrapped env.
+# absolute depths, the termination charge discounted as the learner discounts, and the
+# reward divided by 10 instead of normalized by running return statistics (which the
+# early terminations inflate). They are named by their import paths, so that RL Zoo wraps
+# its envs the same way. The leaderboard scores the agent on the unwrapped env.
 PoseiBoT-Depth-v0:
-  n_timesteps: 30000000
+  n_timesteps: 10000000
   policy: MlpPolicy
   n_envs: 64
-  normalize: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
     - rov_gym.wrappers.TrimActionWrapper: {scale: 20.0}
     - rov_gym.wrappers.RelativeObservationWrapper
     - rov_gym.wrappers.DiscountedTerminationWrapper: {gamma: 0.99}
+    - rov_gym.wrappers.RewardScaleWrapper: {scale: 10.0}
   n_steps: 256
   batch_size: 2048
   n_epochs: 5
