@@ -683,27 +683,14 @@ def zoo_ppo(
 def test_rl_zoo_trains_with_the_shipped_conf_file(tmp_path):
     pytest.importorskip("rl_zoo3")
     run = zoo_ppo(tmp_path)
-    assert "Normalization activated: {'gamma': 0.99}" in run.notes["stdout"]  # normalize: true
+    # the file's normalize string (the line docs/clients.md gives Zoo users), read by the
+    # Zoo as VecNormalize's keyword arguments, and its transforms, imported by the Zoo
+    out = run.notes["stdout"]
+    assert "Normalization activated: {'norm_obs': True, 'norm_reward': False, 'gamma': 0.99}" in out
+    for name in ("TrimAction", "RelativeObservation", "DiscountedTermination", "RewardScale"):
+        assert f"rov_gym.wrappers.{name}Wrapper" in out
     assert (tmp_path / "ppo" / f"{ENV_ID}_1" / ENV_ID / "vecnormalize.pkl").is_file()
     check(run, 2 * zoo_rollout(REPO / "train" / "ppo.yaml", 8)[1])
-
-
-def test_rl_zoo_normalize_syntax_of_the_docs(tmp_path):
-    """The ``normalize:`` line docs/clients.md gives Zoo users is parsed as VecNormalize's
-    keyword arguments."""
-    pytest.importorskip("rl_zoo3")
-    import yaml
-
-    conf = yaml.safe_load((REPO / "train" / "ppo.yaml").read_text())
-    conf[ENV_ID]["normalize"] = "{'norm_obs': True, 'norm_reward': True}"
-    path = tmp_path / "ppo.yaml"
-    path.write_text(yaml.safe_dump(conf))
-    run = zoo_ppo(tmp_path / "logs", str(path))
-    assert (
-        "Normalization activated: {'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
-        in (run.notes["stdout"])
-    )
-    check(run, 2 * zoo_rollout(path, 8)[1])
 
 
 # ------------------------------------------------------------------ steps/s, by hand
