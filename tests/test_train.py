@@ -214,7 +214,9 @@ def test_parse_literal_reads_zoo_strings_and_refuses_code():
 def test_linear_schedule_and_yaml_defaults():
     for algo in hpmod.ALGOS:
         hp = hpmod.validate(algo, hpmod.load_defaults(algo, ENV_ID))
-        assert hp["normalize"] is True and isinstance(hp["policy_kwargs"], dict)
+        # observations normalized, rewards not (a fixed scale instead: docs/training.md)
+        assert hp["normalize"] == {"norm_obs": True, "norm_reward": False}, algo
+        assert isinstance(hp["policy_kwargs"], dict)
     lin = hpmod.schedule_value("learning_rate", "lin_3e-4")
     assert lin(1.0) == pytest.approx(3e-4) and lin(0.25) == pytest.approx(7.5e-5)
     assert hpmod.schedule_value("learning_rate", "1e-3") == 1e-3
