@@ -13,7 +13,8 @@ learning curves (the task cost on the held-out seeds) with seed bands::
 
 Every variant is a ``rov-train`` run (:func:`rov_gym.train.training.run_seeds`) with the
 algorithm's YAML settings, except that the transforms of :mod:`rov_gym.wrappers` named below
-replace the YAML's ``env_wrapper`` (none: the raw task, as the env gives it); the
+replace the YAML's ``env_wrapper`` (none: the raw task, as the env gives it) and the
+normalization is :data:`BASE` unless the variant sets its own; the
 summary (``OUT/<algo>-<suspect>.json``) holds each variant's final and best evaluations per
 seed, and ``OUT/<algo>-<suspect>.png`` the curves (median over seeds, band min to max).
 """
@@ -37,15 +38,19 @@ _TRIM = {"TrimAction": {"scale": 20.0}}
 _REL = "RelativeObservation"
 _DTERM = {"DiscountedTermination": {"gamma": 0.99}}
 
+_SCALED = {"RewardScale": {"scale": 10.0}}
+_OBS_ONLY = {"normalize": {"norm_obs": True, "norm_reward": False}}
+#: The normalization every variant starts from (observations and rewards, as the first
+#: shipped settings did); a variant's overrides replace it. Fixed here, not read from the
+#: YAML file, so that the ablation's runs stay what they were when the shipped settings move.
+BASE = {"normalize": True}
+
 #: Per suspect, the variants: name -> (env_wrapper list, other hyperparameter overrides).
 SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
     "reward": {
         "raw, normalized": ([], {}),
         "discounted termination, normalized": ([_DTERM], {}),
-        "discounted termination, scaled 1/10": (
-            [_DTERM, {"RewardScale": {"scale": 10.0}}],
-            {"normalize": {"norm_obs": True, "norm_reward": False}},
-        ),
+        "discounted termination, scaled 1/10": ([_DTERM, _SCALED], _OBS_ONLY),
     },
     "action": {
         "+-100 N about 0": ([], {}),
@@ -58,6 +63,10 @@ SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
     "all": {
         "raw": ([], {}),
         "trim action, relative observation, discounted termination": ([_TRIM, _REL, _DTERM], {}),
+        "the shipped transforms (also rewards scaled 1/10)": (
+            [_TRIM, _REL, _DTERM, _SCALED],
+            _OBS_ONLY,
+        ),
     },
 }
 
@@ -81,7 +90,7 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
         folder = out / algo / f"cfg-{hashlib.sha256(key.encode()).hexdigest()[:10]}"
         # the variant's transforms replace any the YAML file names (none: the raw task)
         hp = [f"env_wrapper={json.dumps(wrappers)}"]
-        hp += [f"{k}={json.dumps(v)}" for k, v in overrides.items()] + list(extra)
+        hp += [f"{k}={json.dumps(v)}" for k, v in {**BASE, **overrides}.items()] + list(extra)
         argv = ["--algo", algo, "--seeds", ",".join(map(str, seeds)), "--timesteps",
                 str(timesteps), "--out", str(folder), "--workers", str(workers),
                 "--no-progress", "--no-tensorboard", "--no-plot", "--eval-episodes", "10"]  # fmt: skip
