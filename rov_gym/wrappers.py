@@ -35,6 +35,13 @@ The transforms (docs/training.md has the ablations that chose them):
     steps (at most ``100 / (1 - gamma)``): leaving still never pays.
 :class:`RewardScale`
     The reward divided by a constant (instead of a running normalization).
+:class:`ActionRate`
+    A training-only charge on how fast the thrust commands move,
+    ``weight * sum_i (T_i(k) - T_i(k-1))^2`` (newtons): deterministic off-policy actors
+    otherwise learn a high-gain, chattering law whose thruster-to-thruster differences
+    rock the vehicle in pitch (docs/training.md). The env's own cost only charges thrust
+    size, ``thrust_weight * T^2``; with ``weight = thrust_weight`` a step change costs what
+    the same thrust would.
 """
 
 from __future__ import annotations
@@ -215,9 +222,65 @@ class RewardScale(Transform):
         return np.asarray(reward, dtype=np.float64) / self.scale
 
 
+class ActionRate(Transform):
+    """A charge of ``weight`` per squared newton of step-to-step thrust change.
+
+    Remembers the last action of the observations it sees (the env's own, so it must come
+    first in a list of wrappers) and charges the next action against it. Stateful, per
+    batch: one instance follows one env or one ``VecEnv`` (after an autoreset the reset
+    observation's last action is the reference, as it is for the env).
+
+    Parameters
+    ----------
+    weight:
+        Reward charged per N^2 of change, summed over the active thrusters (default 0.01,
+        the env's ``thrust_weight``).
+    n_act, limit:
+        The number of active thrusters and the thrust limit (N); taken from ``config``.
+    """
+
+    name = "ActionRate"
+
+    def __init__(self, weight: float = 0.01, n_act: int | None = None,
+                 limit: float | None = None, config: Any = None) -> None:  # fmt: skip
+        if not (isinstance(weight, (int, float)) and 0.0 <= weight < math.inf):
+            raise ValueError(f"ActionRate weight must be a number >= 0 per N^2, got {weight!r}")
+        if config is not None:
+            n_act = config.n_act if n_act is None else n_act
+            limit = float(config.vehicle.thrust_limit) if limit is None else limit
+        if n_act not in (2, 4) or limit is None:
+            raise ValueError("ActionRate needs n_act (2 or 4) and limit, or an env config")
+        self.weight, self.n_act, self.limit = float(weight), int(n_act), float(limit)
+        self._last: np.ndarray | None = None
+        self._charge: np.ndarray | None = None
+
+    def kwargs(self) -> dict:
+        return {"weight": self.weight, "n_act": self.n_act, "limit": self.limit}
+
+    def observation(self, obs: np.ndarray) -> np.ndarray:
+        self._last = np.array(obs[..., O.last_action(self.n_act)], dtype=np.float64)
+        return obs
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        if self._last is not None and self._last.shape == a.shape:
+            self._charge = self.weight * np.sum(((a - self._last) * self.limit) ** 2, axis=-1)
+        else:
+            self._charge = None
+        return action
+
+    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
+        r = np.asarray(reward, dtype=np.float64)
+        if self._charge is None:
+            return r
+        charge, self._charge = self._charge, None
+        return r - charge
+
+
 #: Every transform a hyperparameter file or an agent directory may name.
 TRANSFORMS = {
-    cls.name: cls for cls in (TrimAction, RelativeObservation, DiscountedTermination, RewardScale)
+    cls.name: cls
+    for cls in (TrimAction, RelativeObservation, DiscountedTermination, RewardScale, ActionRate)
 }
 
 
@@ -302,6 +365,9 @@ def _check_order(pipeline: Pipeline) -> None:
     # TrimAction maps the observation's last-action entries, which RelativeObservation moves:
     # it must come first
     names = [t.name for t in pipeline.transforms]
+    # ActionRate reads the env's own last action and sees the env's own action: first
+    if "ActionRate" in names and names.index("ActionRate") != 0:
+        raise ValueError("ActionRate must come first in the wrappers")
     if "TrimAction" in names and "RelativeObservation" in names:
         if names.index("TrimAction") > names.index("RelativeObservation"):
             raise ValueError("TrimAction must come before RelativeObservation in the wrappers")
@@ -341,6 +407,7 @@ TrimActionWrapper = _single("TrimAction")
 RelativeObservationWrapper = _single("RelativeObservation")
 DiscountedTerminationWrapper = _single("DiscountedTermination")
 RewardScaleWrapper = _single("RewardScale")
+ActionRateWrapper = _single("ActionRate")
 
 
 def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> Any:

@@ -11,6 +11,7 @@ from rov_gym import obs as O  # noqa: N812
 from rov_gym.dynamics import hover_trim
 from rov_gym.vehicle import DEFAULT_VEHICLE
 from rov_gym.wrappers import (
+    ActionRate,
     DiscountedTermination,
     RelativeObservation,
     TrimAction,
@@ -65,6 +66,41 @@ def test_discounted_termination_charges_the_learner_as_it_discounts():
     assert out[0] == -1.0
     assert out[1] == pytest.approx(-1.0 - 100.0 * (1 - 0.99**500) / 0.01)
     assert -1.0 - 100.0 / 0.01 <= out[1] < -1.0  # bounded, and leaving still costs
+
+
+def test_action_rate_charges_thrust_changes_in_newtons_after_every_reset():
+    env = Wrapped(
+        gym.make("PoseiBoT-Depth-v0"), [{"name": "ActionRate", "kwargs": {"weight": 0.01}}]
+    )
+    bare = gym.make("PoseiBoT-Depth-v0")
+    obs, _ = env.reset(seed=3)
+    bare.reset(seed=3)
+    last = obs[O.last_action(2)].astype(np.float64)
+    for a in ([0.1, 0.1], [0.1, 0.1], [0.3, -0.2]):
+        a = np.array(a, np.float32)
+        obs, r, *_ = env.step(a)
+        _, r_env, *_ = bare.step(a)
+        charge = 0.01 * np.sum(((a - last) * 100.0) ** 2)
+        assert r == pytest.approx(r_env - charge, rel=1e-9, abs=1e-9)
+        last = a.astype(np.float64)
+    # a reset forgets the previous episode's action: the reset observation is the reference
+    obs, _ = env.reset(seed=3)
+    bare.reset(seed=3)
+    a = np.array([0.3, -0.2], np.float32)
+    _, r, *_ = env.step(a)
+    _, r_env, *_ = bare.step(a)
+    expected = 0.01 * np.sum(((a - obs[O.last_action(2)]) * 100.0) ** 2)
+    assert r == pytest.approx(r_env - expected, rel=1e-9, abs=1e-9)
+    # batched: one charge per sub-env; it must read the env's units, so it comes first
+    t = ActionRate(0.02, config=config())
+    t.observation(np.zeros((3, 33), np.float32))
+    t.action(np.array([[0.0, 0.0], [0.1, 0.0], [0.0, -0.2]]))
+    np.testing.assert_allclose(t.reward(np.zeros(3), np.zeros(3, bool), np.zeros(3)),
+                               [0.0, -0.02 * 100.0, -0.02 * 400.0])  # fmt: skip
+    with pytest.raises(ValueError, match="ActionRate must come first"):
+        Wrapped(gym.make("PoseiBoT-Depth-v0"), [*SPECS[:1], {"name": "ActionRate"}])
+    with pytest.raises(ValueError, match="weight"):
+        ActionRate(-1.0, config=config())
 
 
 def test_specs_round_trip_and_refuse_unknown_names():
