@@ -100,10 +100,21 @@ def _trim(config: Any) -> np.ndarray:
 class TrimAction(Transform):
     """Actions about the hover trim, ``scale`` newtons per unit (module docstring).
 
+    With ``pitch_scale`` the two actions of the default task are modes rather than
+    thrusters, as a controller's allocation would have them: ``a[0]`` the common (heave)
+    thrust, ``scale`` newtons per unit on both, ``a[1]`` the differential (pitch) thrust,
+    ``+pitch_scale`` newtons per unit on T3 and ``-pitch_scale`` on T4,
+    ``T = T_trim + scale * a[0] +- pitch_scale * a[1]``. A small ``pitch_scale`` keeps an
+    actor's errors and its exploration noise from rocking the vehicle in pitch.
+
     Parameters
     ----------
     scale:
-        Newtons asked per unit of action (default 20 N).
+        Newtons asked per unit of action (default 20 N); with ``pitch_scale``, per unit of
+        the common mode.
+    pitch_scale:
+        Newtons of differential thrust per unit of ``a[1]`` (two active thrusters only);
+        ``None`` (default): one action per thruster.
     trim, limit:
         The trim thrusts of the active thrusters (N) and the env's thrust limit (N); taken
         from ``config`` (the env's :class:`~rov_gym.config.TaskConfig`) when given.
@@ -112,9 +123,13 @@ class TrimAction(Transform):
     name = "TrimAction"
 
     def __init__(self, scale: float = 20.0, trim: Sequence[float] | None = None,
-                 limit: float | None = None, config: Any = None) -> None:  # fmt: skip
-        if not (isinstance(scale, (int, float)) and 0.0 < scale <= 1e4):
-            raise ValueError(f"TrimAction scale must be a number in (0, 1e4] N, got {scale!r}")
+                 limit: float | None = None, pitch_scale: float | None = None,
+                 config: Any = None) -> None:  # fmt: skip
+        for label, value in (("scale", scale), ("pitch_scale", pitch_scale)):
+            if value is not None and not (isinstance(value, (int, float)) and 0.0 < value <= 1e4):
+                raise ValueError(
+                    f"TrimAction {label} must be a number in (0, 1e4] N, got {value!r}"
+                )
         if config is not None:
             trim = _trim(config) if trim is None else trim
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
@@ -123,19 +138,35 @@ class TrimAction(Transform):
         self.scale = float(scale)
         self.trim = np.asarray(trim, dtype=float)
         self.limit = float(limit)
+        self.pitch_scale = None if pitch_scale is None else float(pitch_scale)
+        if self.pitch_scale is not None and self.trim.size != 2:
+            raise ValueError("TrimAction pitch_scale needs two active thrusters (T3, T4)")
 
     def kwargs(self) -> dict:
-        return {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}
+        out = {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}
+        if self.pitch_scale is not None:
+            out["pitch_scale"] = self.pitch_scale
+        return out
 
     def action(self, action: np.ndarray) -> np.ndarray:
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        return np.clip((self.trim + self.scale * a) / self.limit, -1.0, 1.0).astype(np.float32)
+        if self.pitch_scale is None:
+            thrust = self.trim + self.scale * a
+        else:
+            common, diff = self.scale * a[..., :1], self.pitch_scale * a[..., 1:2]
+            thrust = self.trim + np.concatenate([common + diff, common - diff], axis=-1)
+        return np.clip(thrust / self.limit, -1.0, 1.0).astype(np.float32)
 
     def observation(self, obs: np.ndarray) -> np.ndarray:
         out = np.array(obs, dtype=np.float32, copy=True)
         n = self.trim.size
-        last = out[..., O.last_action(n)].astype(np.float64)
-        out[..., O.last_action(n)] = (last * self.limit - self.trim) / self.scale
+        about = out[..., O.last_action(n)].astype(np.float64) * self.limit - self.trim
+        if self.pitch_scale is None:
+            out[..., O.last_action(n)] = about / self.scale
+        else:
+            common = (about[..., 0] + about[..., 1]) / (2.0 * self.scale)
+            diff = (about[..., 0] - about[..., 1]) / (2.0 * self.pitch_scale)
+            out[..., O.last_action(n)] = np.stack([common, diff], axis=-1)
         return out
 
 

@@ -42,6 +42,21 @@ def test_trim_action_is_about_the_hover_trim():
     np.testing.assert_allclose(t.observation(obs)[O.last_action(2)], [0.5, -0.25], atol=1e-5)
 
 
+def test_trim_action_modes_are_common_and_differential_thrust():
+    t = TrimAction(10.0, pitch_scale=2.0, config=config())
+    trim = hover_trim(DEFAULT_VEHICLE)[2:4]
+    np.testing.assert_allclose(t.action(np.array([0.5, 0.0])), (trim + 5.0) / 100.0, rtol=1e-6)
+    np.testing.assert_allclose(
+        t.action(np.array([[0.0, 1.0]])), [(trim + [2.0, -2.0]) / 100.0], rtol=1e-6
+    )
+    obs = np.zeros(33, np.float32)
+    obs[O.last_action(2)] = t.action(np.array([0.3, -0.7]))
+    np.testing.assert_allclose(t.observation(obs)[O.last_action(2)], [0.3, -0.7], atol=1e-5)
+    assert from_specs([t.spec()]).transforms[0].pitch_scale == 2.0  # JSON round trip
+    with pytest.raises(ValueError, match="pitch_scale"):
+        TrimAction(10.0, pitch_scale=0.0, config=config())
+
+
 def test_relative_observation_keeps_what_the_dynamics_depend_on():
     env = gym.make("PoseiBoT-Depth-v0", preview_steps=3)
     obs, _ = env.reset(seed=0)
