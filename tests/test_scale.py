@@ -204,6 +204,17 @@ def test_shipped_search_spaces_load_and_their_start_is_the_shipped_settings(algo
     got = hpmod.validate(algo, hp)
     for key in ("learning_rate", "batch_size", "gamma"):
         assert got[key] == shipped[key]
+    # the start point sees the task through the shipped transforms and normalization
+    import gymnasium as gym
+
+    from rov_gym.wrappers import from_specs
+
+    config = gym.make("PoseiBoT-Depth-v0").unwrapped.config
+    assert (
+        from_specs(got.get("env_wrapper"), config).specs()
+        == from_specs(shipped.get("env_wrapper"), config).specs()
+    )
+    assert got.get("normalize") == shipped.get("normalize")
     names = {p.name for p in space.params}
     assert "env_wrapper" in names
     if algo != "ppo":

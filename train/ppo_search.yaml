@@ -4,6 +4,7 @@
 PoseiBoT-Depth-v0:
   fixed:
     n_envs: 64
+    normalize: "{'norm_obs': True, 'norm_reward': False}"
   space:
     # a number is a constant rate, lin_<x> decays linearly from x to zero
     learning_rate: {choice: [lin_1e-4, lin_3e-4, lin_1e-3, 1.0e-4, 3.0e-4]}
@@ -25,6 +26,8 @@ PoseiBoT-Depth-v0:
         - null
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+           {RewardScale: {scale: 10.0}}]
   start:
     - learning_rate: lin_3e-4
       n_steps: 256
@@ -36,4 +39,5 @@ PoseiBoT-Depth-v0:
       ent_coef: 1.0e-8
       policy_kwargs.net_arch: {pi: [64, 64], vf: [64, 64]}
       policy_kwargs.log_std_init: -1.0
-      env_wrapper: null
+      env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation,
+                    {DiscountedTermination: {gamma: 0.99}}, {RewardScale: {scale: 10.0}}]
