@@ -28,14 +28,15 @@ def test_variants_train_once_share_runs_and_plot(tmp_path, monkeypatch):
         assert sorted(runs) == ["0", "1"]
         assert all([c[0] for c in r["curve"]] == [64, 128] for r in runs.values())
         assert all(r["best"] <= r["final"] for r in runs.values())
-    # the raw variant ran without the transforms the YAML names, the other with its own
-    raw_cfg = json.loads((out / "ppo").glob("cfg-*/seed_0/config.json").__next__().read_text())
-    assert "env_wrapper" in raw_cfg["hyperparams"]
-    wrappers = {
-        tuple(w["name"] for w in json.loads(p.read_text())["hyperparams"]["env_wrapper"])
-        for p in (out / "ppo").glob("cfg-*/seed_0/config.json")
+    # each variant ran with its own transforms, not those the YAML names
+    configs = [json.loads(p.read_text()) for p in (out / "ppo").glob("cfg-*/seed_0/config.json")]
+    wrappers = {tuple(w["name"] for w in c["hyperparams"]["env_wrapper"]) for c in configs}
+    assert wrappers == {
+        ("DiscountedTermination", "RewardScale"),
+        ("TrimAction", "DiscountedTermination", "RewardScale"),
     }
-    assert wrappers == {(), ("TrimAction",)}
+    assert all(c["hyperparams"]["normalize"] == {"norm_obs": True, "norm_reward": False}
+               for c in configs)  # fmt: skip
     assert len(calls) == 2
     # "observation" shares its trimmed variant with "action": one new variant trains
     ablation.run_ablation("ppo", "observation", [0, 1], 128, out, **kw)

@@ -52,13 +52,15 @@ SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
         "discounted termination, normalized": ([_DTERM], {}),
         "discounted termination, scaled 1/10": ([_DTERM, _SCALED], _OBS_ONLY),
     },
+    # the action and observation suspects are tried once the reward is fixed: under the
+    # normalized raw reward every variant learns from a signal of about 1e-4 (docs/training.md)
     "action": {
-        "+-100 N about 0": ([], {}),
-        "+-20 N about the trim": ([_TRIM], {}),
+        "+-100 N about 0": ([_DTERM, _SCALED], _OBS_ONLY),
+        "+-20 N about the trim": ([_TRIM, _DTERM, _SCALED], _OBS_ONLY),
     },
     "observation": {
-        "raw observation": ([_TRIM], {}),
-        "errors and increments": ([_TRIM, _REL], {}),
+        "absolute observation": ([_TRIM, _DTERM, _SCALED], _OBS_ONLY),
+        "errors and increments": ([_TRIM, _REL, _DTERM, _SCALED], _OBS_ONLY),
     },
     "all": {
         "raw": ([], {}),
