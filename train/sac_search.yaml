@@ -26,14 +26,17 @@ PoseiBoT-Depth-v0:
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
+        - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+           {RewardScale: {scale: 10.0}}]
   start:
     - learning_rate: 3.0e-4
       batch_size: 256
       gamma: 0.99
       tau: 0.005
       learning_starts: 10000
-      train_freq,gradient_steps: [1, 2]
+      train_freq,gradient_steps: [1, 4]
       policy_kwargs.net_arch: [256, 256]
       policy_kwargs.log_std_init: -3.0
       normalize: {norm_obs: true, norm_reward: false}
-      env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
+      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+                    {RewardScale: {scale: 10.0}}]
