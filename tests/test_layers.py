@@ -150,3 +150,35 @@ def test_each_scenario_version_is_pinned_to_its_kwargs():
         assert (sc.version, sc.kwargs_hash) == (version, digest), (
             f"{name}: its kwargs changed (hash {sc.kwargs_hash}); raise its version and pin both"
         )
+
+
+def test_the_env_package_imports_only_its_declared_dependencies():
+    # every third-party module that rov_gym/*.py imports at module level (outside a
+    # try, a function or a class: the unconditional imports) belongs to a core dependency
+    # of rov-gym: numba was once imported this way without being declared
+    import re
+    from importlib import metadata
+
+    def core(dist: str) -> set[str]:
+        reqs = metadata.requires(dist) or []
+        return {re.split(r"[ <>=!;\[~]", r, maxsplit=1)[0].lower().replace("_", "-")
+                for r in reqs if "extra ==" not in r}  # fmt: skip
+
+    declared = core("rov-gym")
+    assert "numba" in declared
+    owners = metadata.packages_distributions()
+    stdlib = set(sys.stdlib_module_names)
+    undeclared = {}
+    for path in sorted((ROOT / "rov_gym").glob("*.py")):
+        for node in ast.parse(path.read_text()).body:  # module level only
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            for name in {n.split(".")[0] for n in names} - stdlib - {"rov_gym", "__future__"}:
+                dists = {d.lower().replace("_", "-") for d in owners.get(name, [name])}
+                if not dists & declared:
+                    undeclared.setdefault(name, []).append(path.name)
+    assert not undeclared, f"imported at module level but not a core dependency: {undeclared}"
