@@ -20,8 +20,10 @@ It prints, and writes as JSON (default ``bench/results.json``):
   ratio of each, beside PPO on Pendulum-v1 through ``DummyVecEnv``.
 
 Throughput figures are the best of alternating rounds (the least disturbed by other
-load on a shared machine); speeds are stated as ratios against a reference measured in
-the same run where the targets are (issues 12 and 13: docs/speed.md).
+load on a shared machine). Every figure is printed beside a reference measured in the same
+run (Pendulum-v1, ``SyncVectorEnv``, the interpreter's own memory); the targets of
+:data:`TARGETS` are a ratio for the single env and absolute for the rest (issues 12 and
+13; docs/speed.md).
 """
 
 from __future__ import annotations
@@ -50,6 +52,23 @@ sys.path.insert(0, str(HERE))
 from env_speed import steps_per_second  # noqa: E402  (bench/ is not a package)
 
 ENV_ID = "PoseiBoT-Depth-v0"
+
+
+def _numba_info() -> dict:
+    """numba's version and the threading layer its parallel kernel runs on."""
+    import numba
+
+    from rov_gym import kernel
+
+    out = {"version": numba.__version__}
+    try:
+        kernel.advance_parallel  # noqa: B018  (compiled on first use)
+        out["threading_layer"] = numba.threading_layer()
+    except (ValueError, AttributeError):  # no parallel function has run yet
+        out["threading_layer"] = os.environ.get("NUMBA_THREADING_LAYER", "default")
+    return out
+
+
 SECTIONS = ("single", "vector", "memory", "startup", "mpc", "leaderboard", "training")
 TARGETS = {
     "single_ratio": 1.0,
@@ -350,7 +369,7 @@ if which == "pendulum-ppo":
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
     env = VecMonitor(DummyVecEnv([lambda: gym.make("Pendulum-v1")] * 4))
     model = PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=10, seed=0, device="cpu")
-    info = {"settings": "SB3 PPO defaults, 4 DummyVecEnv envs"}
+    info = {"settings": "SB3 PPO defaults but n_steps=512, batch_size=64, 4 DummyVecEnv envs"}
 else:
     from rov_gym.train import hyperparams as hp
     from rov_gym.train.training import TrainConfig, build
@@ -421,6 +440,7 @@ def main(argv: list[str] | None = None) -> int:
             "python": platform.python_version(),
             "numpy": np.__version__,
             "gymnasium": gym.__version__,
+            "numba": _numba_info(),
             "cpu_count": os.cpu_count(),
             "load_average_at_start": os.getloadavg(),
             "platform": platform.platform(),
@@ -450,6 +470,7 @@ def main(argv: list[str] | None = None) -> int:
                   "td3": 4000 if quick else 40000, "pendulum-ppo": 2048 if quick else 16384}  # fmt: skip
         results["training"] = bench_training(rounds, budget)
     results["machine"]["load_average_at_end"] = os.getloadavg()
+    results["machine"]["numba"] = _numba_info()  # the threading layer is known once used
     results["total_wall_s"] = time.perf_counter() - t0
     write_json(Path(args.json), results)
     print(f"results written to {args.json} ({results['total_wall_s']:.0f} s)")
