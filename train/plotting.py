@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -131,19 +132,25 @@ def family_curves(folder: str | os.PathLike) -> list[list[tuple[int, float]]]:
 
 
 def baseline_costs(
-    scenario: str | None = None, seeds: Sequence[int] = tuple(range(900, 910))
+    scenario: str | None = None,
+    seeds: Sequence[int] = tuple(range(900, 910)),
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> dict:
     """PD's and MPC's mean task cost on the training runs' held-out evaluation seeds (900
-    on), on a scenario (``None``: the env's defaults): the lines of the learning curves."""
+    on), on a scenario or on env kwargs (neither: the env's defaults): the lines of the
+    learning curves."""
     import gymnasium as gym
 
     from rov_gym.baselines import make_agent
     from rov_gym.metrics import episode_metrics
     from rov_gym.rollout import run_episode
 
+    kwargs = dict(env_kwargs or {})
+    if scenario:
+        kwargs["scenario"] = scenario
     out = {}
     for name in ("pd", "mpc"):
-        env = gym.make("PoseiBoT-Depth-v0", **({"scenario": scenario} if scenario else {}))
+        env = gym.make("PoseiBoT-Depth-v0", **kwargs)
         agent = make_agent(name, env)
         costs = [episode_metrics(run_episode(agent, env, s), env.unwrapped.config).cost
                  for s in seeds]  # fmt: skip
@@ -158,11 +165,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m rov_gym.train.plotting", description=main.__doc__)
     p.add_argument("families", nargs="+", type=Path, help="family folders (seed_<k>/ runs)")
     p.add_argument("--out", type=Path, required=True, help="the PNG to write")
-    p.add_argument("--scenario", default=None, help="scenario of the PD and MPC lines")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help="scenario of the PD and MPC lines (default: the env the first family trained on)",
+    )
     p.add_argument("--title", default="")
     args = p.parse_args(argv)
     groups = {f.name: family_curves(f) for f in args.families}
-    print(f"wrote {plot_seed_bands(groups, args.out, args.title, baseline_costs(args.scenario))}")
+    env_kwargs = None
+    if args.scenario is None:
+        configs = sorted(args.families[0].glob("seed_*/config.json"))
+        if configs:
+            env_kwargs = json.loads(configs[0].read_text()).get("env_kwargs")
+    lines = baseline_costs(args.scenario, env_kwargs=env_kwargs)
+    print(f"wrote {plot_seed_bands(groups, args.out, args.title, lines)}")
     return 0
 
 
