@@ -224,19 +224,32 @@ def test_torch_file_read_with_weights_only(pristine, tmp_path):
 SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_shipped_agents_load_safely_and_record_their_training(algo):
-    agent = load_agent(SHIPPED / algo)
-    meta = agent.metadata
-    assert meta["algo"] == algo and meta["env_id"] == ENV_ID
-    assert meta["training"]["run_wall_time_s"] > 0
-    assert meta["training"]["run_timesteps"] >= meta["timesteps"] > 0
-    assert sorted(meta["test_evaluation"]["seeds"]) == list(range(1000, 1010))
-    assert sum(p.stat().st_size for p in (SHIPPED / algo).iterdir()) < 500_000
-    obs, _ = gym.make(ENV_ID).reset(seed=1000)
-    action, _ = agent.predict(obs)
-    assert action.shape == (2,) and action.dtype == np.float32
-    assert np.all(np.abs(action) <= 1.0)
+@pytest.mark.parametrize(
+    "family, algo", [("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo-randomized", "ppo")]
+)
+def test_shipped_families_load_safely_and_record_their_training(family, algo):
+    runs = sorted(p.name for p in (SHIPPED / family).iterdir())
+    if "metadata.json" in runs:  # a single agent, not yet a family
+        runs, family_of_five = ["."], False
+    else:
+        assert runs == [f"seed_{k}" for k in range(5)]  # five training seeds, nothing else
+        family_of_five = True
+    for k, name in enumerate(runs):
+        agent = load_agent(SHIPPED / family / name)
+        meta = agent.metadata
+        assert meta["algo"] == algo and meta["env_id"] == ENV_ID
+        assert meta["training"]["run_wall_time_s"] > 0
+        assert meta["training"]["run_timesteps"] >= meta["timesteps"] > 0
+        if family_of_five:
+            assert meta["seed"] == k
+            assert meta["hyperparameters"]["env_wrapper"]  # trained through the transforms
+            assert sorted(meta["test_evaluation"]["seeds"]) == list(range(1000, 1010))
+        files = [p for p in (SHIPPED / family / name).iterdir() if p.is_file()]
+        assert sum(p.stat().st_size for p in files) < 500_000
+        obs, _ = gym.make(ENV_ID).reset(seed=1000)
+        action, _ = agent.predict(obs)
+        assert action.shape == (2,) and action.dtype == np.float32
+        assert np.all(np.abs(action) <= 1.0)
 
 
 def test_shipped_ppo_tracks_depth_better_than_pd():
@@ -244,7 +257,7 @@ def test_shipped_ppo_tracks_depth_better_than_pd():
     from rov_gym.train.compare import score_agent
 
     seeds = (1000, 1001)
-    ppo = score_agent(load_agent(SHIPPED / "ppo"), {}, seeds)
+    ppo = score_agent(load_agent(SHIPPED / "ppo" / "seed_0"), {}, seeds)
     pd = score_agent(baselines.make_agent("pd", gym.make(ENV_ID)), {}, seeds)
-    assert ppo["mse_z"] < pd["mse_z"]
+    assert ppo["mse_z"] < pd["mse_z"] and ppo["cost"] < pd["cost"]
     assert ppo["terminations"] == 0
