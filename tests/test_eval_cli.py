@@ -246,7 +246,7 @@ def _board(tmp_path, name: str, *args: str) -> dict:
     for row in doc["rows"]:
         for key in [k for k in row if k.startswith("step_us")]:
             row.pop(key)  # timing: the batch's predict time, divided among its episodes
-        for ep in row["per_episode"]:
+        for ep in row["per_episode"] + row.get("per_run", []):
             ep.pop("step_us")
     return doc
 
@@ -279,17 +279,22 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
     batched = _board(tmp_path, "batched", *args, "--batched")
     [a], [b] = alone.pop("rows"), batched.pop("rows")
     assert alone == batched  # suite, seeds, scenarios, not_scored
-    assert a.keys() == b.keys() and a["episodes"] == 3
+    # the shipped ppo is a family: each of its training runs on each of the 3 seeds
+    assert a.keys() == b.keys() and a["episodes"] == 3 * a.get("runs", 1)
+    # float32 rounding of the batched forward pass, carried on by the closed loop over 600
+    # steps: up to about 1e-4 relative on one episode's depth MSE of 8e-5 m^2 (the PPO
+    # family), less on the means over episodes
+    REL, REL_EPISODE = 1e-4, 1e-3  # noqa: N806
     for key, value in a.items():
         if isinstance(value, float):
             # the batched forward pass rounds differently, and the closed loop carries it on
-            assert b[key] == pytest.approx(value, rel=1e-5), key
-        elif key == "per_episode":
+            assert b[key] == pytest.approx(value, rel=REL), key
+        elif key in ("per_episode", "per_run"):
             for ea, eb in zip(value, b[key], strict=True):
-                assert {k: pytest.approx(v, rel=1e-5) if isinstance(v, float) else v
+                assert {k: pytest.approx(v, rel=REL_EPISODE) if isinstance(v, float) else v
                         for k, v in ea.items()} == eb  # fmt: skip
         elif isinstance(value, list):
-            assert b[key] == pytest.approx(value, rel=1e-5), key
+            assert b[key] == pytest.approx(value, rel=REL), key
         else:
             assert b[key] == value, key
 
