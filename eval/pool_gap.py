@@ -9,6 +9,7 @@ degradation can be read off::
 
     python -m rov_gym.eval.pool_gap            # 10 seeds, about a minute on 2 cores
     python -m rov_gym.eval.pool_gap --episodes 3 --buoyancy 1.02
+    python -m rov_gym.eval.pool_gap --agents pd,ppo,td3 --episodes 3   # any agents, families too
 
 ``--buoyancy F`` adds a last row with the plant's buoyancy scaled by ``F``: the
 paper's pool thrusts (83-88 N RMS) are far above what tracking the dive needs,
@@ -50,21 +51,25 @@ def stages(buoyancy: float | None = None) -> list[tuple[str, dict]]:
 
 
 def score(agent_name: str, env_kwargs: dict, seeds: Sequence[int]) -> dict:
-    """Mean depth MSE, pitch MSE, vertical-thrust RMS and early ends over ``seeds``."""
+    """Mean task cost, depth MSE, pitch MSE, vertical-thrust RMS and early ends over
+    ``seeds``; ``agent_name`` is anything ``rov-leaderboard --agents`` takes (a family:
+    the mean over its training runs too)."""
     from rov_gym import PoseiBoTDepthEnv
-    from rov_gym.baselines import make_agent
+    from rov_gym.eval.specs import build_agent, resolve_agents
 
+    (spec,) = resolve_agents([agent_name])
     rows = []
-    for seed in seeds:
-        env = PoseiBoTDepthEnv(**env_kwargs)
-        rows.append(
-            episode_metrics(run_episode(make_agent(agent_name, env), env, seed), env.config)
-        )
+    for run in spec.runs():
+        for seed in seeds:
+            env = PoseiBoTDepthEnv(**env_kwargs)
+            rows.append(episode_metrics(run_episode(build_agent(run, env), env, seed), env.config))
     return {
+        "cost": float(np.mean([m.cost for m in rows])),
         "mse_z": float(np.mean([m.mse_z for m in rows])),
         "mse_pitch": float(np.mean([m.mse_pitch for m in rows])),
         "rms": float(np.mean([0.5 * (m.rms_t3 + m.rms_t4) for m in rows])),
         "early": sum(m.terminated for m in rows),
+        "episodes": len(rows),
     }
 
 
@@ -72,24 +77,39 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10, help="seeds 0..N-1 (default 10)")
     parser.add_argument(
+        "--agents",
+        default=",".join(AGENTS),
+        help="comma-separated agents as rov-leaderboard --agents takes them (default pd,mpc-pd)",
+    )
+    parser.add_argument(
         "--buoyancy", type=float, default=None, help="also a row with the plant's buoyancy x F"
     )
     args = parser.parse_args(argv)
     if not 1 <= args.episodes <= 100_000:
         parser.error(f"--episodes must be in [1, 100000], got {args.episodes}")
     seeds = range(args.episodes)
-    header = "| conditions | agent | MSE z (m²) | MSE pitch (deg²) | RMS T3/T4 (N) | early |"
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    from rov_gym.eval.specs import UnknownAgentError, resolve_agents
+
+    try:
+        resolve_agents(agents)
+    except (UnknownAgentError, ValueError) as e:
+        parser.error(str(e))
+    header = (
+        "| conditions | agent | task cost | MSE z (m²) | MSE pitch (deg²) | RMS T3/T4 (N) | early |"
+    )
     print(header)
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for label, kwargs in stages(args.buoyancy):
-        for agent in AGENTS:
+        for agent in agents:
             r = score(agent, kwargs, seeds)
             print(
-                f"| {label} | {agent} | {r['mse_z']:.4g} | {r['mse_pitch']:.4g} | "
-                f"{r['rms']:.3g} | {r['early']}/{len(seeds)} |"
+                f"| {label} | {agent} | {r['cost']:.4g} | {r['mse_z']:.4g} | "
+                f"{r['mse_pitch']:.4g} | {r['rms']:.3g} | {r['early']}/{r['episodes']} |"
             )
-    print("| paper's pool (Tables IV-V) | pd | 0.4869 | 0.1360 | 83.4 / 88.3 | |")
-    print("| paper's pool (Tables IV-V) | mpc-pd | 0.0969 | 0.1367 | 72.4 / 75.4 | |")
+    if {"pd", "mpc-pd"} & set(agents):
+        print("| paper's pool (Tables IV-V) | pd | | 0.4869 | 0.1360 | 83.4 / 88.3 | |")
+        print("| paper's pool (Tables IV-V) | mpc-pd | | 0.0969 | 0.1367 | 72.4 / 75.4 | |")
 
 
 if __name__ == "__main__":

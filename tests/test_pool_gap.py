@@ -26,3 +26,10 @@ def test_pool_conditions_degrade_pd_tracking():
     paper = score("pd", stages()[0][1] | short, [0])
     pool = score("pd", stages()[-1][1] | short, [0])
     assert pool["mse_z"] > paper["mse_z"]
+
+
+def test_a_learned_family_is_scored_over_its_runs():
+    short = {"episode_duration": 5.0}
+    r = score("ppo", stages()[0][1] | short, [0, 1])
+    assert r["episodes"] == 2 * 5  # five training runs, two seeds each
+    assert r["cost"] > 0.0 and r["early"] == 0
