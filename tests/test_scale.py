@@ -202,8 +202,8 @@ def test_shipped_search_spaces_load_and_their_start_is_the_shipped_settings(algo
     hp = space.hyperparameters(space.points()[0], 1000)
     shipped = hpmod.validate(algo, hpmod.load_defaults(algo, "PoseiBoT-Depth-v0"))
     got = hpmod.validate(algo, hp)
-    for key in ("learning_rate", "batch_size", "gamma"):
-        assert got[key] == shipped[key]
+    for key in ("learning_rate", "batch_size", "gamma", "ent_coef"):
+        assert got.get(key) == shipped.get(key)
     # the start point sees the task through the shipped transforms and normalization
     import gymnasium as gym
 

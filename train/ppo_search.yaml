@@ -14,7 +14,7 @@ PoseiBoT-Depth-v0:
     gamma: {choice: [0.98, 0.99, 0.995]}
     gae_lambda: {choice: [0.9, 0.95, 0.98]}
     clip_range: {choice: [0.1, 0.2, 0.3]}
-    ent_coef: {loguniform: [1.0e-8, 1.0e-2]}
+    ent_coef: {choice: [0.0, 1.0e-4, 1.0e-3, 1.0e-2]}
     policy_kwargs.net_arch:
       choice:
         - {pi: [64, 64], vf: [64, 64]}
@@ -36,7 +36,7 @@ PoseiBoT-Depth-v0:
       gamma: 0.99
       gae_lambda: 0.95
       clip_range: 0.2
-      ent_coef: 1.0e-8
+      ent_coef: 0.0
       policy_kwargs.net_arch: {pi: [64, 64], vf: [64, 64]}
       policy_kwargs.log_std_init: -1.0
       env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation,

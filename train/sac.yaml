@@ -7,7 +7,9 @@
 # 10 N per unit and differential (pitch) thrust 0.5 N per unit about the hover trim,
 # errors and increments, the discounted termination charge, rewards divided by 10.
 # Observations are normalized, rewards are not (a replay buffer would keep rewards scaled
-# by a running statistic that has since moved).
+# by a running statistic that has since moved). The entropy coefficient is tuned
+# automatically from 0.01 rather than SB3's 1.0: the scaled rewards are 0.01-0.1 per step,
+# which an entropy bonus starting at 1 drowns early in training (docs/training.md).
 PoseiBoT-Depth-v0:
   n_timesteps: 200000
   policy: MlpPolicy
@@ -26,5 +28,5 @@ PoseiBoT-Depth-v0:
   tau: 0.005
   train_freq: 1
   gradient_steps: 4
-  ent_coef: auto
+  ent_coef: auto_0.01
   policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-3)"

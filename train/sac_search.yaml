@@ -5,8 +5,9 @@
 PoseiBoT-Depth-v0:
   fixed:
     buffer_size: 300000
-    ent_coef: auto
   space:
+    # the entropy coefficient's starting value, tuned automatically from there
+    ent_coef: {choice: [auto, auto_0.1, auto_0.01]}
     learning_rate: {loguniform: [1.0e-4, 3.0e-3]}
     batch_size: {choice: [64, 128, 256, 512]}
     gamma: {choice: [0.95, 0.98, 0.99, 0.995]}
@@ -29,7 +30,8 @@ PoseiBoT-Depth-v0:
         - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
            {RewardScale: {scale: 10.0}}]
   start:
-    - learning_rate: 3.0e-4
+    - ent_coef: auto_0.01
+      learning_rate: 3.0e-4
       batch_size: 256
       gamma: 0.99
       tau: 0.005
