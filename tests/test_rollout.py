@@ -14,13 +14,13 @@ from rov_gym.scenarios import get_scenario
 def alone(agent, scenario, seed, **overrides):
     sc = get_scenario(scenario).with_overrides(**overrides)
     env = sc.make_env()
-    spec = resolve_agents([agent])[0]
+    spec = resolve_agents([agent])[0].runs()[0]  # a family: its first training run
     return episode_metrics(run_episode(build_agent(spec, env), env, seed), env.config)
 
 
 def batched(agent, scenario, seeds, **overrides):
     sc = get_scenario(scenario).with_overrides(**overrides)
-    spec = resolve_agents([agent])[0]
+    spec = resolve_agents([agent])[0].runs()[0]
     config = sc.make_env().config
     records = run_batch(lambda env: build_agent(spec, env), sc.env_kwargs, seeds)
     return [episode_metrics(r, config) for r in records]
@@ -204,10 +204,8 @@ def test_run_batch_acts_on_the_batch_for_pd_and_learned_agents_only():
     pd, mpc_pd, ppo = resolve_agents(["pd", "mpc-pd", "ppo"])
     assert isinstance(build_agent(pd, env).batched(3), BatchedPD)
     assert not hasattr(build_agent(mpc_pd, env), "batched")
-    assert build_agent(ppo, env).batched(3).predict_batch(np.zeros((3, 33), np.float32)).shape == (
-        3,
-        2,
-    )
+    learned = build_agent(ppo.runs()[0], env)  # the shipped ppo is a family: one of its runs
+    assert learned.batched(3).predict_batch(np.zeros((3, 33), np.float32)).shape == (3, 2)
 
 
 @pytest.mark.parametrize("agent", ["pd", "penalty-mpc"])
