@@ -24,6 +24,7 @@ import scipy.sparse as sp
 import rov_gym  # noqa: F401
 from rov_gym.baselines import make_agent
 from rov_gym.baselines.paper_protocol import PAPER_ENV_KWARGS, run_episode
+from rov_gym.metrics import episode_metrics
 
 VIOLENT_DIVE = {"start_depth": 0.5, "end_depth": 4.5, "start_time": 1.0, "duration": 2.0,
                 "blend_time": 1.0}  # fmt: skip
@@ -181,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         ("penalty-mpc", {}),
     ):
         agent = make_agent(name, dive, **extra)
-        ep = run_episode(agent, dive, 0)
+        ep = episode_metrics(run_episode(agent, dive, 0), dive.unwrapped.config)
         med, _ = _us(agent.stats.solve_times)
         label = f"{name} {extra.get('solver', '')} {extra.get('interface', '')}".strip()
         print(
