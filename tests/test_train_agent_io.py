@@ -229,21 +229,16 @@ SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 )
 def test_shipped_families_load_safely_and_record_their_training(family, algo):
     runs = sorted(p.name for p in (SHIPPED / family).iterdir())
-    if "metadata.json" in runs:  # a single agent, not yet a family
-        runs, family_of_five = ["."], False
-    else:
-        assert runs == [f"seed_{k}" for k in range(5)]  # five training seeds, nothing else
-        family_of_five = True
+    assert runs == [f"seed_{k}" for k in range(5)]  # five training seeds, nothing else
     for k, name in enumerate(runs):
         agent = load_agent(SHIPPED / family / name)
         meta = agent.metadata
         assert meta["algo"] == algo and meta["env_id"] == ENV_ID
         assert meta["training"]["run_wall_time_s"] > 0
         assert meta["training"]["run_timesteps"] >= meta["timesteps"] > 0
-        if family_of_five:
-            assert meta["seed"] == k
-            assert meta["hyperparameters"]["env_wrapper"]  # trained through the transforms
-            assert sorted(meta["test_evaluation"]["seeds"]) == list(range(1000, 1010))
+        assert meta["seed"] == k
+        assert meta["hyperparameters"]["env_wrapper"]  # trained through the transforms
+        assert sorted(meta["test_evaluation"]["seeds"]) == list(range(1000, 1010))
         files = [p for p in (SHIPPED / family / name).iterdir() if p.is_file()]
         assert sum(p.stat().st_size for p in files) < 500_000
         obs, _ = gym.make(ENV_ID).reset(seed=1000)
