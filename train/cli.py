@@ -42,33 +42,24 @@ PROG = "rov-train"
 DEFAULT_ENV = "PoseiBoT-Depth-v0"
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a positive integer in [1, 1e12], got {text!r}"
-        ) from None
-    if not 1 <= value <= 10**12:
-        raise argparse.ArgumentTypeError(f"must be a positive integer in [1, 1e12], got {value}")
-    return value
-
-
-def _bounded(low: int, high: int):
-    """An argparse type: an integer in ``[low, high]`` (argparse exits 2 with the range)."""
+def _bounded(low: int, high: int, wording: str | None = None):
+    """An argparse type: an integer in ``[low, high]`` (argparse exits 2 with the range,
+    ``wording`` in place of ``"an integer in [low, high]"`` when given)."""
+    allowed = wording or f"an integer in [{low}, {high}]"
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"must be an integer in [{low}, {high}], got {text!r}"
-            ) from None
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
         if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {value}")
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {value}")
         return value
 
     return parse
+
+
+_positive_int = _bounded(1, 10**12, "a positive integer in [1, 1e12]")
 
 
 def build_parser() -> argparse.ArgumentParser:
