@@ -58,13 +58,10 @@ def _numba_info() -> dict:
     """numba's version and the threading layer its parallel kernel runs on."""
     import numba
 
-    from rov_gym import kernel
-
     out = {"version": numba.__version__}
     try:
-        kernel.advance_parallel  # noqa: B018  (compiled on first use)
         out["threading_layer"] = numba.threading_layer()
-    except (ValueError, AttributeError):  # no parallel function has run yet
+    except ValueError:  # no parallel function has run yet in this process
         out["threading_layer"] = os.environ.get("NUMBA_THREADING_LAYER", "default")
     return out
 

@@ -114,8 +114,6 @@ def plot_seed_bands(
 
 def family_curves(folder: str | os.PathLike) -> list[list[tuple[int, float]]]:
     """The ``(timesteps, cost)`` evaluations of every run ``seed_<k>`` of a family folder."""
-    import json
-
     runs = sorted(
         (p for p in Path(folder).glob("seed_*") if (p / "evaluations.json").is_file()),
         key=lambda p: int(p.name[5:]) if p.name[5:].isdigit() else -1,
