@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rov_gym.eval.specs import AgentSpec, build_agent, resolve_agents
 from rov_gym.metrics import episode_metrics
 from rov_gym.rollout import run_episode
 from rov_gym.scenarios import get_scenario, merge_kwargs
@@ -50,14 +51,13 @@ def stages(buoyancy: float | None = None) -> list[tuple[str, dict]]:
     return out
 
 
-def score(agent_name: str, env_kwargs: dict, seeds: Sequence[int]) -> dict:
+def score(agent: str | AgentSpec, env_kwargs: dict, seeds: Sequence[int]) -> dict:
     """Mean task cost, depth MSE, pitch MSE, vertical-thrust RMS and early ends over
-    ``seeds``; ``agent_name`` is anything ``rov-leaderboard --agents`` takes (a family:
-    the mean over its training runs too)."""
+    ``seeds``; ``agent`` is anything ``rov-leaderboard --agents`` takes, or its resolved
+    spec (a family: the mean over its training runs too)."""
     from rov_gym import PoseiBoTDepthEnv
-    from rov_gym.eval.specs import build_agent, resolve_agents
 
-    (spec,) = resolve_agents([agent_name])
+    (spec,) = resolve_agents([agent]) if isinstance(agent, str) else (agent,)
     rows = []
     for run in spec.runs():
         for seed in seeds:
@@ -88,12 +88,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     if not 1 <= args.episodes <= 100_000:
         parser.error(f"--episodes must be in [1, 100000], got {args.episodes}")
     seeds = range(args.episodes)
-    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    from rov_gym.eval.specs import UnknownAgentError, resolve_agents
-
     try:
-        resolve_agents(agents)
-    except (UnknownAgentError, ValueError) as e:
+        agents = resolve_agents([a.strip() for a in args.agents.split(",") if a.strip()])
+    except ValueError as e:  # UnknownAgentError included
         parser.error(str(e))
     header = (
         "| conditions | agent | task cost | MSE z (m²) | MSE pitch (deg²) | RMS T3/T4 (N) | early |"
@@ -104,10 +101,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         for agent in agents:
             r = score(agent, kwargs, seeds)
             print(
-                f"| {label} | {agent} | {r['cost']:.4g} | {r['mse_z']:.4g} | "
+                f"| {label} | {agent.name} | {r['cost']:.4g} | {r['mse_z']:.4g} | "
                 f"{r['mse_pitch']:.4g} | {r['rms']:.3g} | {r['early']}/{r['episodes']} |"
             )
-    if {"pd", "mpc-pd"} & set(agents):
+    if {"pd", "mpc-pd"} & {a.name for a in agents}:
         print("| paper's pool (Tables IV-V) | pd | | 0.4869 | 0.1360 | 83.4 / 88.3 | |")
         print("| paper's pool (Tables IV-V) | mpc-pd | | 0.0969 | 0.1367 | 72.4 / 75.4 | |")
 
