@@ -187,13 +187,14 @@ def sysid_figures(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
 def tracking_trace_figures(folder: Path, agents: Sequence[str] = ("pd", "mpc-offset-free"),
                            episodes: int = 5, validation: int = 2) -> dict[str, Any]:  # fmt: skip
     """Log tracking episodes of ``mismatch`` (no designed excitation, as the leaderboard's
-    traces) with :class:`~rov_gym.baselines.sysid.TraceRecorder` and identify from them with
+    traces) with :func:`rov_gym.rollout.run_episode` and identify from them with
     ``rov-sysid --excitation leaderboard-traces``; the factors' errors per agent."""
     import json
 
     from rov_gym.baselines import make_agent
-    from rov_gym.baselines.sysid import TraceRecorder, write_trace
+    from rov_gym.baselines.sysid import log_meta
     from rov_gym.baselines.sysid import main as sysid_main
+    from rov_gym.rollout import run_episode, write_episode_log
     from rov_gym.scenarios import MISMATCH, get_scenario
 
     sc = get_scenario("mismatch")
@@ -202,18 +203,10 @@ def tracking_trace_figures(folder: Path, agents: Sequence[str] = ("pd", "mpc-off
         env = sc.make_env()
         agent = make_agent(name, env)
         traces = folder / "traces" / name
+        extra = {**log_meta(env), "agent": name, "scenario": sc.name}
         for seed in range(episodes + validation):
-            rec = TraceRecorder(env, sc.env_kwargs, {"agent": name, "scenario": sc.name})
-            obs, info = env.reset(seed=seed)
-            agent.reset()
-            rec.start(obs, info, seed)
-            while True:
-                action, _ = agent.predict(obs)
-                obs, reward, term, trunc, info = env.step(action)
-                rec.step(action, obs, reward, term, info)
-                if term or trunc:
-                    break
-            write_trace(traces / f"seed_{seed}.npz", rec.trace())
+            record = run_episode(agent, env, seed, record="full")
+            write_episode_log(traces / f"seed_{seed}.npz", record, sc.env_kwargs, extra)
         argv = ["--scenario", "mismatch", "--episodes", str(episodes), "--validation-episodes",
                 str(validation), "--excitation", "leaderboard-traces", "--traces", str(traces),
                 "--out", str(folder / f"sysid-{name}"), "--force"]  # fmt: skip

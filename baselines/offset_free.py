@@ -271,7 +271,7 @@ class EstimatingMPCAgent(MPCAgent):
         model_file = _resolve_model_file(model)
         model_env = env
         if model_file is not None:
-            from rov_gym.baselines.sysid import vehicle_from_identified
+            from rov_gym.baselines.identified import vehicle_from_identified
 
             model_env = ModelEnv(env, vehicle_from_identified(model_file))
             model = "heave"

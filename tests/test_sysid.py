@@ -12,8 +12,8 @@ from rov_gym.baselines import make_agent
 from rov_gym.baselines.sysid import (
     IDENTIFIED_FORMAT,
     SysIdError,
-    TraceRecorder,
     identify,
+    log_meta,
     main,
     nominal_parameters,
     read_trace,
@@ -21,6 +21,8 @@ from rov_gym.baselines.sysid import (
     vehicle_from_identified,
     write_trace,
 )
+from rov_gym.outputs import MARKER
+from rov_gym.rollout import run_episode, write_episode_log
 from rov_gym.scenarios import MISMATCH, get_scenario
 from rov_gym.vehicle import VehicleParams, perturb
 
@@ -159,22 +161,34 @@ def test_command_line_errors_are_one_line_with_status_2(tmp_path: Path, capsys) 
 def test_out_folder_is_refused_unless_forced_and_replaced_atomically(tmp_path: Path, capsys):
     traces = tmp_path / "traces"
     _logs(traces, 2)
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "keep.txt").write_text("mine")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "keep.txt").write_text("mine")
     argv = ["--scenario", "mismatch", "--episodes", "1", "--validation-episodes", "1",
-            "--excitation", "leaderboard-traces", "--traces", str(traces), "--out", str(out)]  # fmt: skip
-    assert main(argv) == 2
-    assert "not empty; pass --force" in capsys.readouterr().err
-    assert (out / "keep.txt").read_text() == "mine"
-    assert main([*argv, "--force"]) == 0
-    assert not (out / "keep.txt").exists()
-    doc = json.loads((out / "identified.json").read_text())
+            "--excitation", "leaderboard-traces", "--traces", str(traces)]  # fmt: skip
+    # a folder that rov-gym did not write is refused, with --force too, and kept as it is
+    for force in ([], ["--force"]):
+        assert main([*argv, "--out", str(mine), *force]) == 2
+        err = capsys.readouterr().err
+        assert "not written by rov-gym" in err and err.count("\n") == 1, err
+        assert sorted(p.name for p in mine.iterdir()) == ["keep.txt"]
+        assert (mine / "keep.txt").read_text() == "mine"
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 0
+    assert (out / MARKER).is_file()
+    first = (out / "identified.json").read_text()
+    # a previous run is refused without --force and replaced with it
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "holds a previous run; pass --force" in capsys.readouterr().err
+    (out / "identified.json").write_text("old")
+    assert main([*argv, "--out", str(out), "--force"]) == 0
+    assert (out / "identified.json").read_text() == first
+    doc = json.loads(first)
     assert doc["format"] == IDENTIFIED_FORMAT
     assert set(doc["factors"]) == set(MISMATCH)
     assert {"value", "se", "identifiable"} <= set(doc["factors"]["damping"])
     assert doc["validation"]["episodes"] == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "traces"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "out", "traces"]
 
 
 def test_identify_mismatch_from_excited_episodes_and_control_with_it(tmp_path: Path) -> None:
@@ -206,27 +220,29 @@ def test_identify_mismatch_from_excited_episodes_and_control_with_it(tmp_path: P
         make_agent(f"mpc-sysid:{tmp_path / 'missing'}", env)
 
 
-def test_recorder_writes_the_format_it_reads(tmp_path: Path) -> None:
+def test_rollout_logs_are_the_format_it_reads(tmp_path: Path) -> None:
     sc = get_scenario("mismatch")
     env = sc.make_env(episode_duration=3.0)
-    agent = make_agent("pd", env)
-    rec = TraceRecorder(env, sc.env_kwargs, {"agent": "pd", "scenario": "mismatch"})
-    obs, info = env.reset(seed=3)
-    rec.start(obs, info, 3)
-    first_state = info["state"].copy()
-    while True:
-        action, _ = agent.predict(obs)
-        obs, reward, term, trunc, info = env.step(action)
-        rec.step(action, obs, reward, term, info)
-        if term or trunc:
-            break
-    a = read_trace(write_trace(tmp_path / "e.npz", rec.trace()))
-    b = read_trace(write_trace(tmp_path / "e.json", rec.trace()))
-    np.testing.assert_array_equal(a.states, b.states)
-    np.testing.assert_array_equal(a.thrust, b.thrust)
-    np.testing.assert_array_equal(a.states[0], first_state)
-    np.testing.assert_array_equal(a.states[-1], info["state"])
-    assert a.steps == 30 and a.control_period == 0.1 and a.meta["agent"] == "pd"
-    with np.load(tmp_path / "e.npz", allow_pickle=False) as data:
+    record = run_episode(make_agent("pd", env), env, 3, record="full")
+    extra = {**log_meta(env), "agent": "pd", "scenario": "mismatch"}
+    path = write_episode_log(tmp_path / "e.npz", record, sc.env_kwargs, extra)
+    a = read_trace(path)
+    # the same log as JSON, and one without the configuration keys (rov-leaderboard --traces)
+    with np.load(path, allow_pickle=False) as data:
+        doc = {k: data[k] for k in data.files if k != "meta"}
+        doc["meta"] = json.loads(str(data["meta"]))
         assert set(data.files) == {"time", "depth", "depth_ref", "pitch", "thrust", "actions",
                                    "rewards", "observations", "states", "meta"}  # fmt: skip
+    b = read_trace(write_trace(tmp_path / "e.json", doc))
+    bare = write_episode_log(tmp_path / "bare.npz", record, sc.env_kwargs, {"agent": "pd"})
+    c = read_trace(bare)
+    for other in (b, c):
+        np.testing.assert_array_equal(a.states, other.states)
+        np.testing.assert_array_equal(a.thrust, other.thrust)
+        np.testing.assert_array_equal(a.commands(), other.commands())
+        assert (other.control_period, other.substeps, other.delay_steps) == (
+            a.control_period, a.substeps, a.delay_steps)  # fmt: skip
+        assert other.time_constant == a.time_constant
+    np.testing.assert_array_equal(a.states, record.states)
+    np.testing.assert_array_equal(a.thrust[1:], record.thrust)
+    assert a.steps == 30 and a.control_period == 0.1 and a.meta["agent"] == "pd"

@@ -1,0 +1,144 @@
+"""``rov-sysid``: the command line (log or read episodes, identify, validate, write).
+
+The output folder goes through :mod:`rov_gym.outputs`: checked before any work, written
+into a temporary sibling and renamed into place; ``--force`` replaces only a folder that
+a rov-gym command wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rov_gym.atomic import atomic_write_json, atomic_write_text
+from rov_gym.baselines.identified import SysIdError
+from rov_gym.baselines.sysid.excitation import EXCITATIONS, log_episodes
+from rov_gym.baselines.sysid.fit import identify
+from rov_gym.baselines.sysid.logs import find_traces, read_trace
+from rov_gym.baselines.sysid.plant import validate
+from rov_gym.baselines.sysid.report import identified_document, summary
+from rov_gym.outputs import OutputError, check_output_dir, staged_output
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit status 2
+        raise SysIdError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="rov-sysid",
+        description="Identify PoseiBoT's heave and pitch parameters from logged episodes "
+                    "(docs/baselines.md, 'System identification').",
+    )  # fmt: skip
+    p.add_argument("--scenario", required=True, help="leaderboard scenario (e.g. mismatch)")
+    p.add_argument("--episodes", type=int, required=True, help="episodes to fit on (>= 1)")
+    p.add_argument("--excitation", required=True, choices=EXCITATIONS,
+                   help="prbs or chirp: log excited episodes around a stabilising PD; "
+                        "leaderboard-traces: read the logs under --traces")  # fmt: skip
+    p.add_argument("--out", required=True,
+                   help="output folder (new, empty, or a previous rov-sysid run with --force)")  # fmt: skip
+    p.add_argument("--traces", help="folder of logs for --excitation leaderboard-traces")
+    p.add_argument("--validation-episodes", type=int, default=2,
+                   help="held-out episodes for the validation (default 2)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="first seed of the logged episodes")
+    p.add_argument(
+        "--control-period",
+        type=float,
+        default=None,
+        help="control period (s) the logs must have (default: the scenario's)",
+    )
+    p.add_argument("--force", action="store_true",
+                   help="replace a previous run in --out (never a folder rov-gym did not write)")  # fmt: skip
+    return p
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Everything ``rov-sysid`` does for parsed ``args``; returns the identified document."""
+    from rov_gym.scenarios import UnknownScenarioError, get_scenario
+
+    try:
+        sc = get_scenario(args.scenario)
+    except UnknownScenarioError as exc:
+        raise SysIdError(str(exc)) from None
+    if args.episodes < 1:
+        raise SysIdError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.validation_episodes < 0:
+        raise SysIdError(f"--validation-episodes must be >= 0, got {args.validation_episodes}")
+    asked = args.control_period
+    if asked is None:
+        asked = float(sc.env_kwargs.get("control_period", 0.1))
+    if not (asked > 0.0 and math.isfinite(asked)):
+        raise SysIdError(f"--control-period must be a number > 0 s, got {asked}")
+    if sc.env_kwargs.get("current"):
+        raise SysIdError(
+            f"scenario {sc.name!r} has a water current; the regressor uses the body velocity, "
+            "not the velocity relative to the water: identify in still water"
+        )
+    out = check_output_dir(args.out, force=args.force)
+    if args.excitation == "leaderboard-traces":
+        if not args.traces:
+            raise SysIdError("--excitation leaderboard-traces needs --traces DIR")
+    elif args.traces:
+        raise SysIdError(f"--traces is read only with --excitation leaderboard-traces, "
+                         f"not {args.excitation}")  # fmt: skip
+    total = args.episodes + args.validation_episodes
+    details = {"scenario": sc.name, "excitation": args.excitation}
+    with staged_output(out, "rov-sysid", details) as tmp:
+        if args.excitation == "leaderboard-traces":
+            paths = find_traces(args.traces, sc.name)
+            if len(paths) < total:
+                raise SysIdError(
+                    f"--traces {args.traces}: {len(paths)} logs of scenario {sc.name!r}, "
+                    f"{args.episodes} + {args.validation_episodes} (validation) needed"
+                )
+            paths = paths[:total]
+        else:
+            overrides = {} if args.control_period is None else {"control_period": asked}
+            paths = log_episodes(sc.name, range(args.seed, args.seed + total), args.excitation,
+                                 tmp / "logs", **overrides)  # fmt: skip
+        traces = [read_trace(p) for p in paths]
+        for tr in traces:
+            if abs(tr.control_period - asked) > 1e-9 * asked:
+                raise SysIdError(
+                    f"{tr.path}: logged with control_period {tr.control_period} s, but "
+                    f"{asked} s was asked (--control-period, default the scenario's)"
+                )
+        fit_on, held_out = traces[: args.episodes], traces[args.episodes :]
+        ident = identify(fit_on)
+        validation = validate(ident, held_out)
+        info = {
+            "scenario": sc.name,
+            "excitation": args.excitation,
+            "control_period": asked,
+            "episodes": [str(t.path.name) for t in fit_on],
+            "early_terminations": sum(bool(t.meta.get("terminated")) for t in traces),
+        }
+        doc = identified_document(ident, validation, info)
+        atomic_write_json(tmp / "identified.json", doc)
+        atomic_write_text(tmp / "summary.txt", summary(doc) + "\n")
+    return doc
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``rov-sysid``: exit status 0, or 2 with a one-line error (no traceback)."""
+    try:
+        args = _parser().parse_args(argv)
+        doc = run(args)
+    except (SysIdError, OutputError) as exc:
+        print(f"rov-sysid: error: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError, TypeError) as exc:
+        print(f"rov-sysid: error: {type(exc).__name__}: {exc}".replace("\n", " "), file=sys.stderr)
+        return 2
+    print(summary(doc))
+    print(f"wrote {Path(args.out) / 'identified.json'}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
