@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym import kernel, obs
+from rov_gym import obs
 from rov_gym.errors import ParameterError, check_array, check_int, check_range
+from rov_gym.kernel_layout import N_NORMALS, N_NORMALS_GM, task_constants
 from rov_gym.sensors import SensorParams, fused_depth_range, measurable_depth
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, check_factors, perturb
@@ -343,7 +344,7 @@ class TaskConfig:
             + self.pitch_weight * 180.0**2
             + self.thrust_weight * 4 * limit**2,
         )
-        put(self, "n_normals", kernel.N_NORMALS_GM if self.gauss_markov else kernel.N_NORMALS)
+        put(self, "n_normals", N_NORMALS_GM if self.gauss_markov else N_NORMALS)
         put(self, "faulty", self.sensor.dropout_rate > 0.0 or self.sensor.corrupt_rate > 0.0)
 
     # ----------------------------------------------------------------- helpers
@@ -385,52 +386,6 @@ class TaskConfig:
         return tuple(MISMATCH_FIELDS)
 
     def kernel_constants(self) -> np.ndarray:
-        """The task's constants as the vector ``cfg`` that :mod:`rov_gym.kernel` reads."""
-        k = kernel
-        cfg = np.zeros(k.n_cfg(self.substeps))
-        h = self.control_period / self.substeps
-        tc = self.vehicle.thruster_time_constant
-        cfg[k.C_H] = h
-        cfg[k.C_DECAY_END] = math.exp(-self.control_period / tc) if tc > 0.0 else 0.0
-        cfg[k.C_LIMIT] = float(self.vehicle.thrust_limit)
-        cfg[k.C_WZ] = self.depth_weight
-        cfg[k.C_WTH] = self.pitch_weight
-        cfg[k.C_WT] = self.thrust_weight
-        cfg[k.C_POOL] = self.pool_depth
-        cfg[k.C_PENALTY] = self.termination_penalty
-        cfg[k.C_NONFINITE] = self.nonfinite_cost
-        if self.current is not None:
-            cfg[k.C_VN], cfg[k.C_VE], cfg[k.C_VD] = self.current["velocity"]
-            if self.gauss_markov:
-                decay = math.exp(-self.control_period / self.current["gauss_markov_time"])
-                cfg[k.C_GM_DECAY] = decay
-                cfg[k.C_GM_DRIVE] = self.current["gauss_markov_std"] * math.sqrt(1.0 - decay**2)
-        s = self.sensor
-        cfg[k.C_SD], cfg[k.C_BIAS] = s.depth_noise_std, s.depth_bias
-        cfg[k.C_RES], cfg[k.C_TOP] = s.depth_resolution, s.max_depth
-        cfg[k.C_DROP], cfg[k.C_BAD] = s.dropout_rate, s.dropout_rate + s.corrupt_rate
-        cfg[k.C_SA], cfg[k.C_PB] = s.attitude_noise_std, s.pitch_bias
-        cfg[k.C_SR], cfg[k.C_SV] = s.rate_noise_std, s.velocity_noise_std
-        cfg[k.C_OBS_Z_LO] = self.observation_low[0]
-        cfg[k.C_OBS_Z_HI] = self.observation_high[0]
-        cfg[k.C_OBS_V], cfg[k.C_OBS_R] = VELOCITY_BOUND, RATE_BOUND
-        cfg[k.C_SUBSTEPS] = self.substeps
-        cfg[k.C_NSTEPS] = self.n_steps
-        cfg[k.C_PREVIEW] = self.preview_steps
-        cfg[k.C_DELAY] = self.delay_steps
-        cfg[k.C_NACT] = self.n_act
-        cfg[k.C_GM] = float(self.gauss_markov)
-        cfg[k.C_FAULTY] = float(self.faulty)
-        cfg[k.C_COMPENSATE] = float(s.attitude_compensation)
-        cfg[k.C_POSITIONS : k.C_POSITIONS + 12] = np.asarray(s.depth_positions).reshape(-1)
-        cfg[k.C_ACTIVE : k.C_ACTIVE + self.n_act] = self.active
-        cfg[k.C_SPREAD_Z] = self.initial_depth_spread
-        cfg[k.C_SPREAD_ANG] = np.radians(self.initial_angle_spread)
-        if self.gauss_markov:
-            cfg[k.C_GM_STD] = self.current["gauss_markov_std"]
-        # exp(-t / t_T) at each RK4 stage time: start, middle and end of each substep
-        if tc > 0.0:
-            for i in range(self.substeps):
-                for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
-                    cfg[k.C_DECAYS + 3 * i + j] = math.exp(-t / tc)
-        return cfg
+        """The task's constants as the vector ``cfg`` that :mod:`rov_gym.kernel` reads
+        (:func:`rov_gym.kernel_layout.task_constants`)."""
+        return task_constants(self)
