@@ -29,16 +29,19 @@ The training env is the project's batched env (:class:`rov_gym.sb3_vec.PoseiBoTS
 ``DummyVecEnv`` for any other registered id; the learner sees it through the transforms
 of the hyperparameters' ``env_wrapper`` (:mod:`rov_gym.wrappers`), which the agent
 directory records.
+
+The parts: this module holds the run's configuration (:class:`TrainConfig`), its checks,
+the model's construction and the run itself; the periodic evaluation is
+:mod:`rov_gym.train.evaluation`, the callbacks that run it and the checkpoints during
+training are :mod:`rov_gym.train.callbacks`, the checkpoint files
+:mod:`rov_gym.train.checkpoints` (their names are re-exported here).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -47,7 +50,41 @@ import gymnasium as gym
 import numpy as np
 
 from rov_gym.train import hyperparams as hpmod
-from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json, save_agent
+from rov_gym.train.agent_io import atomic_write_json
+from rov_gym.train.checkpoints import (
+    KEEP_CHECKPOINTS,
+    find_checkpoint,
+    load_checkpoint,
+    read_checkpoint_config,
+    save_checkpoint,
+    verify_checkpoint,
+)
+from rov_gym.train.errors import TrainingError
+from rov_gym.train.evaluation import EVAL_FIGURES, evaluate
+
+__all__ = [
+    "EVAL_FIGURES",
+    "EVAL_SEEDS",
+    "EVAL_SEED_RANGE",
+    "KEEP_CHECKPOINTS",
+    "MAX_THREADS",
+    "MAX_TIMESTEPS",
+    "TrainConfig",
+    "TrainingError",
+    "build",
+    "check_config",
+    "check_memory_fits",
+    "evaluate",
+    "find_checkpoint",
+    "load_checkpoint",
+    "prepare_output",
+    "read_checkpoint_config",
+    "record_run_totals",
+    "run",
+    "run_seeds",
+    "save_checkpoint",
+    "verify_checkpoint",
+]
 
 #: Seeds of the periodic evaluations: apart from the leaderboard's seeds (0-9) and the
 #: test seeds of ``rov_gym.train.compare`` (1000-1009).
@@ -58,10 +95,6 @@ EVAL_SEED_RANGE = (900, 999)
 #: The largest step counts (``timesteps``, ``eval_freq``, ``checkpoint_freq``) and torch threads.
 MAX_TIMESTEPS = 10**12
 MAX_THREADS = 1024
-
-
-class TrainingError(ValueError):
-    """A training run cannot start with the settings given."""
 
 
 @dataclass
@@ -105,74 +138,6 @@ class TrainConfig:
             return getattr(env.unwrapped, "config", None)
         finally:
             env.close()
-
-
-# ----------------------------------------------------------------------- evaluation
-class _PredictAgent:
-    """A ``predict(obs) -> action`` function in the agent shape the rollout layer runs."""
-
-    def __init__(self, predict: Callable[[np.ndarray], np.ndarray],
-                 reset: Callable[[], None] | None) -> None:  # fmt: skip
-        self._predict, self._reset = predict, reset
-
-    def reset(self) -> None:
-        if self._reset is not None:
-            self._reset()
-
-    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
-        return self._predict(obs), state
-
-
-#: The figures of an evaluation, averaged over its episodes (rov_gym.metrics' names).
-EVAL_FIGURES = ("cost", "mse_z", "mse_pitch", "rms_t3", "rms_t4", "rms_trim", "return")
-
-
-def evaluate(
-    predict: Callable[[np.ndarray], np.ndarray],
-    env_id: str,
-    env_kwargs: Mapping[str, Any],
-    seeds: Sequence[int],
-    reset: Callable[[], None] | None = None,
-) -> dict:
-    """Run one deterministic episode per seed and return the leaderboard's figures.
-
-    Parameters
-    ----------
-    predict
-        Maps one raw observation to one action.
-    env_id, env_kwargs
-        The environment to build with ``gym.make``.
-    seeds
-        One episode per seed (``env.reset(seed=s)``).
-    reset
-        Called at the start of every episode (an agent's ``reset``).
-
-    Returns
-    -------
-    dict
-        Each of :data:`EVAL_FIGURES` averaged over the episodes (the definitions of
-        :mod:`rov_gym.metrics`: ``mse_z`` in m^2 of the true depth, ``cost`` the task cost
-        the leaderboard ranks, ...), ``terminations`` (count) and ``episodes`` with the
-        per-seed figures.
-    """
-    import rov_gym  # noqa: F401  (registers the env)
-    from rov_gym.metrics import episode_metrics
-    from rov_gym.rollout import run_episode
-
-    env = gym.make(env_id, **dict(env_kwargs))
-    agent = _PredictAgent(predict, reset)
-    try:
-        episodes = [
-            episode_metrics(run_episode(agent, env, int(s)), env.unwrapped.config).as_dict()
-            for s in seeds
-        ]
-    finally:
-        env.close()
-    out = {k: float(np.mean([e[k] for e in episodes])) for k in EVAL_FIGURES}
-    out["terminations"] = int(sum(e["terminated"] for e in episodes))
-    out["episodes"] = episodes
-    return out
 
 
 # ----------------------------------------------------------------------- construction
@@ -252,309 +217,6 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
         **_algo_kwargs(config, env),
     )
     return model, env, vec_normalize
-
-
-def _predictor(model: Any, vec_normalize: Any | None, pipeline: Any = None) -> Callable:
-    """``obs -> action`` of the model on the env's own observations, as the saved agent acts:
-    the transforms, the observation normalization, the policy, the action transform."""
-
-    def predict(obs: np.ndarray) -> np.ndarray:
-        if pipeline:
-            obs = pipeline.observation(obs)
-        if vec_normalize is not None:
-            obs = vec_normalize.normalize_obs(obs)
-        action = model.predict(obs, deterministic=True)[0]
-        return pipeline.action(action) if pipeline else action
-
-    return predict
-
-
-# ----------------------------------------------------------------------- checkpoints
-def _optimizers(algo: str, model: Any) -> dict:
-    if algo == "ppo":
-        return {"policy": model.policy.optimizer}
-    opts = {"actor": model.actor.optimizer, "critic": model.critic.optimizer}
-    if algo == "sac" and getattr(model, "ent_coef_optimizer", None) is not None:
-        opts["ent_coef"] = model.ent_coef_optimizer
-    return opts
-
-
-def _vecnorm_state(vec_normalize: Any | None) -> dict | None:
-    if vec_normalize is None:
-        return None
-    from rov_gym.train.agent_io import normalization_to_json
-
-    state = normalization_to_json(vec_normalize)
-    state["returns"] = np.asarray(vec_normalize.returns, dtype=np.float64).tolist()
-    return state
-
-
-def save_checkpoint(
-    path: Path, config: TrainConfig, model: Any, vec_normalize: Any | None, wall_time: float
-) -> Path:
-    """Write the resumable training state to ``path`` (plain data only) and return it."""
-    import torch
-    from safetensors.torch import save as save_tensors
-
-    path.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
-    atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
-    extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
-    if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
-        extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
-    tmp = path / ".optimizers.pt.tmp"
-    torch.save(extra, tmp)
-    os.replace(tmp, path / "optimizers.pt")
-    buffer = getattr(model, "replay_buffer", None)
-    if buffer is not None:
-        arrays = {
-            name: getattr(buffer, name)
-            for name in ("observations", "actions", "rewards", "dones", "timeouts")
-        }
-        if not buffer.optimize_memory_usage:
-            arrays["next_observations"] = buffer.next_observations
-        arrays["pos_full"] = np.array([buffer.pos, int(buffer.full)], dtype=np.int64)
-        tmp = path / ".replay_buffer.npz.tmp"
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path / "replay_buffer.npz")
-    counters = {
-        "num_timesteps": int(model.num_timesteps),
-        "wall_time": float(wall_time),
-        "vec_normalize": _vecnorm_state(vec_normalize),
-        "config": config.to_json(),
-    }
-    atomic_write_json(path / "state.json", counters)
-    atomic_write_json(
-        path.parent / "latest.json", {"checkpoint": path.name, "num_timesteps": model.num_timesteps}
-    )
-    _prune_checkpoints(path.parent, keep=KEEP_CHECKPOINTS)
-    return path
-
-
-#: Checkpoint folders kept per run (the newest ones; a replay buffer makes each one large).
-KEEP_CHECKPOINTS = 2
-
-
-def _prune_checkpoints(folder: Path, keep: int) -> None:
-    """Remove all but the ``keep`` newest ``step_<n>`` folders (after latest.json moved on)."""
-    steps = []
-    for child in folder.iterdir():
-        name = child.name
-        if child.is_dir() and name.startswith("step_") and name[5:].isdigit():
-            steps.append((int(name[5:]), child))
-    for _, child in sorted(steps)[:-keep]:
-        shutil.rmtree(child, ignore_errors=True)
-
-
-def find_checkpoint(path: Path) -> Path:
-    """The checkpoint folder for ``--resume PATH``: a run folder (its latest) or a checkpoint."""
-    path = Path(path)
-    if (path / "state.json").is_file():
-        return path
-    latest = path / "checkpoints" / "latest.json"
-    if not latest.is_file():
-        raise TrainingError(
-            f"--resume {path}: no checkpoint there (expected {latest} or a checkpoint folder "
-            "with state.json)"
-        )
-    try:
-        name = json.loads(latest.read_text())["checkpoint"]
-    except (ValueError, KeyError, TypeError) as e:
-        raise TrainingError(f"--resume {path}: {latest} is malformed ({e})") from e
-    ckpt = latest.parent / str(name)
-    if ckpt.parent != latest.parent or not (ckpt / "state.json").is_file():
-        raise TrainingError(f"--resume {path}: {latest} names a missing checkpoint {name!r}")
-    return ckpt
-
-
-def read_checkpoint_config(ckpt: Path) -> dict:
-    """The saved ``state.json`` of a checkpoint folder."""
-    try:
-        return json.loads((ckpt / "state.json").read_text())
-    except (OSError, ValueError) as e:
-        raise TrainingError(f"--resume: cannot read {ckpt / 'state.json'} ({e})") from e
-
-
-def _read_policy(ckpt: Path) -> dict:
-    from safetensors import SafetensorError
-    from safetensors.torch import load as load_tensors
-
-    path = ckpt / "policy.safetensors"
-    try:
-        return load_tensors(path.read_bytes())
-    except (OSError, SafetensorError, ValueError, RuntimeError) as e:
-        raise TrainingError(
-            f"--resume: {path} is not a file rov-train wrote: it cannot be read as safetensors "
-            f"({type(e).__name__}); it was refused"
-        ) from None
-
-
-def _read_optimizers(ckpt: Path) -> Any:
-    import torch
-
-    path = ckpt / "optimizers.pt"
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # UnpicklingError, RuntimeError, EOFError, ...: never retried unsafely
-        # torch's own message advises weights_only=False, which would run the file's code:
-        # it is not passed on
-        raise TrainingError(
-            f"--resume: {path} is not a file rov-train wrote: it cannot be "
-            f"read as plain tensors ({type(e).__name__}); it was refused and nothing in it ran"
-        ) from None
-
-
-def verify_checkpoint(ckpt: Path) -> None:
-    """Read every file of the checkpoint ``ckpt`` as plain data (safetensors, torch with
-    ``weights_only=True``, ``.npz`` without pickles), so that ``--resume`` refuses a damaged
-    or malicious checkpoint with a :class:`TrainingError` before any work."""
-    _read_policy(ckpt)
-    _read_optimizers(ckpt)
-    path = ckpt / "replay_buffer.npz"
-    if path.is_file():
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                for name in data.files:
-                    data[name]  # noqa: B018  (object arrays are refused here)
-        except (OSError, ValueError, EOFError) as e:
-            raise TrainingError(
-                f"--resume: {path} cannot be read as plain arrays ({type(e).__name__}: {e}); "
-                "it was refused"
-            ) from None
-
-
-def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str) -> dict:
-    """Restore weights, optimizers, replay buffer, normalization and counters into ``model``."""
-    import torch
-
-    state = read_checkpoint_config(ckpt)
-    model.policy.load_state_dict(_read_policy(ckpt))
-    extra = _read_optimizers(ckpt)
-    for name, opt in _optimizers(algo, model).items():
-        opt.load_state_dict(extra[name])
-    if "log_ent_coef" in extra:
-        with torch.no_grad():
-            model.log_ent_coef.copy_(extra["log_ent_coef"])
-    buffer = getattr(model, "replay_buffer", None)
-    if buffer is not None and (ckpt / "replay_buffer.npz").is_file():
-        with np.load(ckpt / "replay_buffer.npz", allow_pickle=False) as data:
-            for name in data.files:
-                if name == "pos_full":
-                    buffer.pos, buffer.full = int(data[name][0]), bool(data[name][1])
-                else:
-                    getattr(buffer, name)[...] = data[name]
-    vn = state.get("vec_normalize")
-    if vec_normalize is not None and vn is not None:
-        vec_normalize.obs_rms.mean = np.array(vn["obs_mean"])
-        vec_normalize.obs_rms.var = np.array(vn["obs_var"])
-        vec_normalize.obs_rms.count = vn["obs_count"]
-        vec_normalize.ret_rms.mean = np.array(vn["ret_mean"])
-        vec_normalize.ret_rms.var = np.array(vn["ret_var"])
-        vec_normalize.ret_rms.count = vn["ret_count"]
-        vec_normalize.returns = np.array(vn["returns"])
-    model.num_timesteps = state["num_timesteps"]
-    return state
-
-
-# ----------------------------------------------------------------------- callbacks
-def _make_callback(
-    config: TrainConfig,
-    vec_normalize: Any | None,
-    history: list,
-    best: dict,
-    wall: dict,
-) -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from rov_gym.wrappers import from_specs
-
-    pipeline = from_specs(config.wrappers, config.task_config()) if config.wrappers else None
-
-    class EvalCheckpoint(BaseCallback):
-        """Periodic evaluation on held-out seeds (best agent kept) and periodic checkpoints."""
-
-        def _init_callback(self) -> None:
-            # the model's own counter: BaseCallback.num_timesteps is still 0 here (SB3 sets it
-            # in on_training_start, after this), which on a resumed run scheduled an
-            # evaluation at the resume step a second time
-            now = self.model.num_timesteps
-            self._next_eval = (now // config.eval_freq + 1) * config.eval_freq
-            self._next_ckpt = (now // config.checkpoint_freq + 1) * config.checkpoint_freq
-
-        def _on_step(self) -> bool:
-            return True
-
-        def _on_rollout_start(self) -> None:
-            # after the algorithm's update for the data collected so far, so that a
-            # checkpoint holds the weights that belong to its step count
-            now = self.model.num_timesteps
-            if now >= self._next_eval:
-                self._next_eval = (now // config.eval_freq + 1) * config.eval_freq
-                run_evaluation(self.model)
-            if now >= self._next_ckpt:
-                self._next_ckpt = (now // config.checkpoint_freq + 1) * config.checkpoint_freq
-                checkpoint(self.model)
-
-    def run_evaluation(model: Any) -> dict:
-        figures = evaluate(
-            _predictor(model, vec_normalize, pipeline),
-            config.env_id,
-            config.env_kwargs,
-            config.eval_seeds,
-        )
-        row = {k: v for k, v in figures.items() if k != "episodes"}
-        row["timesteps"] = int(model.num_timesteps)
-        row["wall_time"] = wall["offset"] + time.perf_counter() - wall["start"]
-        history.append(row)
-        atomic_write_json(config.out / "evaluations.json", history)
-        for key in EVAL_FIGURES:
-            model.logger.record(f"eval/{key}", row[key])
-        if best.get("cost") is None or row["cost"] < best["cost"]:
-            best.update(row)
-            _save(model, config.out / "best", row)
-        return row
-
-    def checkpoint(model: Any) -> None:
-        wall_time = wall["offset"] + time.perf_counter() - wall["start"]
-        save_checkpoint(
-            config.out / "checkpoints" / f"step_{model.num_timesteps}",
-            config,
-            model,
-            vec_normalize,
-            wall_time,
-        )
-
-    def _save(model: Any, where: Path, row: dict) -> None:
-        save_agent(
-            where,
-            algo=config.algo,
-            model=model,
-            vec_normalize=vec_normalize,
-            env_id=config.env_id,
-            env_kwargs=config.env_kwargs,
-            hyperparameters=config.hyperparams,
-            seed=config.seed,
-            timesteps=int(model.num_timesteps),
-            wrappers=pipeline.specs() if pipeline else [],
-            extra_metadata={
-                "evaluation": {**row, "seeds": list(config.eval_seeds)},
-                "training": {
-                    "budget_timesteps": config.timesteps,
-                    "wall_time_s": row["wall_time"],
-                    "n_threads": config.n_threads,
-                    "device": str(model.device),  # the device used, not the one asked for
-                    "n_envs": int(config.hyperparams.get("n_envs", 1)),
-                    "vectorized_env": type(model.get_env().unwrapped).__name__,
-                },
-            },
-        )
-
-    cb = EvalCheckpoint()
-    cb.run_evaluation = run_evaluation
-    cb.save_agent_to = _save
-    cb.checkpoint = checkpoint
-    return cb
 
 
 # ----------------------------------------------------------------------- the run
@@ -658,23 +320,23 @@ def run(
     """
     from stable_baselines3.common.callbacks import CallbackList
 
+    from rov_gym.train.callbacks import HeldOutEvaluation, PeriodicCheckpoint, RunClock
+    from rov_gym.wrappers import from_specs
+
     check_config(config)
     prepare_output(config.out, force=force, resume=resume_from is not None)
     atomic_write_json(config.out / "config.json", config.to_json())
     model, env, vec_normalize = build(config)
     history: list = []
-    wall = {"start": time.perf_counter(), "offset": 0.0}
+    clock = RunClock()
     if resume_from is not None:
         state = load_checkpoint(resume_from, model, vec_normalize, config.algo)
-        wall["offset"] = state.get("wall_time", 0.0)
+        clock.offset = state.get("wall_time", 0.0)
         evals = config.out / "evaluations.json"
         if evals.is_file():
             history = [
                 r for r in json.loads(evals.read_text()) if r["timesteps"] <= model.num_timesteps
             ]
-    best: dict = {}
-    if history:
-        best.update(min(history, key=lambda r: r["cost"]))
     done = int(model.num_timesteps)
     remaining = config.timesteps - done
     if remaining <= 0:
@@ -682,21 +344,24 @@ def run(
             f"the checkpoint is at {done} timesteps, which already reaches --timesteps "
             f"{config.timesteps}; ask for more"
         )
-    callback = _make_callback(config, vec_normalize, history, best, wall)
+    pipeline = from_specs(config.wrappers, config.task_config()) if config.wrappers else None
+    evaluation = HeldOutEvaluation(config, vec_normalize, pipeline, clock, history)
+    checkpoint = PeriodicCheckpoint(config, vec_normalize, clock)
     model.learn(
         total_timesteps=remaining,
-        callback=CallbackList([callback, *extra_callbacks]),
+        callback=CallbackList([evaluation, checkpoint, *extra_callbacks]),
         reset_num_timesteps=resume_from is None,
         progress_bar=config.progress_bar,
         tb_log_name=config.algo,
     )
+    history = evaluation.history
     if history and history[-1]["timesteps"] == model.num_timesteps:
         row = history[-1]
     else:
-        row = callback.run_evaluation(model)
-    callback.save_agent_to(model, config.out / "final", row)
-    callback.checkpoint(model)
-    total_wall = wall["offset"] + time.perf_counter() - wall["start"]
+        row = evaluation.evaluate(model)
+    evaluation.save_agent(model, config.out / "final", row)
+    checkpoint.save(model)
+    total_wall = clock.elapsed()
     for name in ("best", "final"):
         record_run_totals(config.out / name, int(model.num_timesteps), total_wall)
     env.close()

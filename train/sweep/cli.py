@@ -214,8 +214,8 @@ def _template(s: Mapping[str, Any], out: Path) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``rov-sweep``; returns the exit status (2 for bad input)."""
+    from rov_gym.train.errors import TrainingError
     from rov_gym.train.hyperparams import HyperparameterError
-    from rov_gym.train.training import TrainingError
 
     args = build_parser().parse_args(argv)
     try:

@@ -142,7 +142,9 @@ def _trial(config: dict, settings: dict) -> None:
     from ray import tune
 
     from rov_gym.train import hyperparams as hpmod
-    from rov_gym.train.training import TrainingError, find_checkpoint, read_checkpoint_config, run
+    from rov_gym.train.checkpoints import find_checkpoint, read_checkpoint_config
+    from rov_gym.train.errors import TrainingError
+    from rov_gym.train.training import run
 
     trial_id = tune.get_context().get_trial_id()
     out = Path(settings["out"]) / TRIALS_DIR / trial_id

@@ -1,0 +1,175 @@
+"""The callbacks of a training run, as stable-baselines3 callbacks combined by ``CallbackList``.
+
+:class:`HeldOutEvaluation` scores the policy every ``eval_freq`` steps on the held-out
+seeds (the leaderboard's figures, :mod:`rov_gym.train.evaluation`), keeps the best agent
+in ``OUT/best`` and the curve in ``OUT/evaluations.json``; :class:`PeriodicCheckpoint`
+writes the resumable state every ``checkpoint_freq`` steps (:mod:`rov_gym.train.checkpoints`).
+Both act at the start of a rollout, after the algorithm's update for the data collected so
+far, so that what they save holds the weights that belong to its step count; in
+``CallbackList([evaluation, checkpoint, ...])`` the evaluation comes first, as before.
+:class:`RunClock` is the run's wall time across resumes, which both record.
+
+SB3's own ``EvalCallback`` and ``CheckpointCallback`` are not used: the first scores the
+wrapped training env with SB3's return, the second writes cloudpickle files
+(:mod:`rov_gym.train.training`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from rov_gym.train.agent_io import atomic_write_json, save_agent
+from rov_gym.train.checkpoints import save_checkpoint
+from rov_gym.train.evaluation import EVAL_FIGURES, evaluate, predictor
+
+
+class RunClock:
+    """Wall time of a run (s) since it started, plus ``offset`` (the time of the runs it
+    resumes)."""
+
+    def __init__(self, offset: float = 0.0) -> None:
+        self.start = time.perf_counter()
+        self.offset = float(offset)
+
+    def elapsed(self) -> float:
+        """Seconds of the whole run so far."""
+        return self.offset + time.perf_counter() - self.start
+
+
+def _next(now: int, every: int) -> int:
+    """The first multiple of ``every`` after ``now``."""
+    return (now // every + 1) * every
+
+
+class HeldOutEvaluation(BaseCallback):
+    """Every ``config.eval_freq`` steps: the policy on ``config.eval_seeds``, best agent kept.
+
+    Parameters
+    ----------
+    config:
+        The run's :class:`rov_gym.train.training.TrainConfig`.
+    vec_normalize:
+        The training env's ``VecNormalize`` (its statistics normalize the observations and
+        are saved with the agent), or ``None``.
+    pipeline:
+        The learner's transforms (:func:`rov_gym.wrappers.from_specs`), or ``None``.
+    clock:
+        The run's :class:`RunClock`.
+    history:
+        The evaluations of the run so far (a resumed run's, up to its checkpoint): the
+        curve goes on from them and the best of them stays best until beaten.
+    """
+
+    def __init__(self, config: Any, vec_normalize: Any | None, pipeline: Any | None,
+                 clock: RunClock, history: Sequence[dict] = (), verbose: int = 0) -> None:  # fmt: skip
+        super().__init__(verbose)
+        self.config, self.vec_normalize, self.pipeline, self.clock = (
+            config, vec_normalize, pipeline, clock)  # fmt: skip
+        self.history: list[dict] = list(history)
+        self.best: dict | None = min(self.history, key=lambda r: r["cost"]) if history else None
+        self._next_eval = 0
+
+    def _init_callback(self) -> None:
+        # the model's own counter: BaseCallback.num_timesteps is still 0 here (SB3 sets it
+        # in on_training_start, after this), which on a resumed run scheduled an
+        # evaluation at the resume step a second time
+        self._next_eval = _next(self.model.num_timesteps, self.config.eval_freq)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        now = self.model.num_timesteps
+        if now >= self._next_eval:
+            self._next_eval = _next(now, self.config.eval_freq)
+            self.evaluate(self.model)
+
+    def evaluate(self, model: Any) -> dict:
+        """Score ``model`` now: append the row to ``evaluations.json`` and the logger, and
+        save it as ``best`` if its cost is the lowest so far; return the row."""
+        config = self.config
+        figures = evaluate(predictor(model, self.vec_normalize, self.pipeline), config.env_id,
+                           config.env_kwargs, config.eval_seeds)  # fmt: skip
+        row = {k: v for k, v in figures.items() if k != "episodes"}
+        row["timesteps"] = int(model.num_timesteps)
+        row["wall_time"] = self.clock.elapsed()
+        self.history.append(row)
+        atomic_write_json(config.out / "evaluations.json", self.history)
+        for key in EVAL_FIGURES:
+            model.logger.record(f"eval/{key}", row[key])
+        if self.best is None or row["cost"] < self.best["cost"]:
+            self.best = row
+            self.save_agent(model, config.out / "best", row)
+        return row
+
+    def save_agent(self, model: Any, where: Path, row: dict) -> None:
+        """Write ``model`` as an agent directory (:func:`rov_gym.train.agent_io.save_agent`)
+        with the evaluation ``row`` and the training details in its metadata."""
+        config = self.config
+        save_agent(
+            where,
+            algo=config.algo,
+            model=model,
+            vec_normalize=self.vec_normalize,
+            env_id=config.env_id,
+            env_kwargs=config.env_kwargs,
+            hyperparameters=config.hyperparams,
+            seed=config.seed,
+            timesteps=int(model.num_timesteps),
+            wrappers=self.pipeline.specs() if self.pipeline else [],
+            extra_metadata={
+                "evaluation": {**row, "seeds": list(config.eval_seeds)},
+                "training": {
+                    "budget_timesteps": config.timesteps,
+                    "wall_time_s": row["wall_time"],
+                    "n_threads": config.n_threads,
+                    "device": str(model.device),  # the device used, not the one asked for
+                    "n_envs": int(config.hyperparams.get("n_envs", 1)),
+                    "vectorized_env": type(model.get_env().unwrapped).__name__,
+                },
+            },
+        )
+
+
+class PeriodicCheckpoint(BaseCallback):
+    """Every ``config.checkpoint_freq`` steps: the resumable state in
+    ``OUT/checkpoints/step_<n>`` (:func:`rov_gym.train.checkpoints.save_checkpoint`).
+
+    Parameters
+    ----------
+    config:
+        The run's :class:`rov_gym.train.training.TrainConfig`.
+    vec_normalize:
+        The training env's ``VecNormalize`` (its statistics are saved), or ``None``.
+    clock:
+        The run's :class:`RunClock` (its time is saved, a resumed run goes on from it).
+    """
+
+    def __init__(self, config: Any, vec_normalize: Any | None, clock: RunClock,
+                 verbose: int = 0) -> None:  # fmt: skip
+        super().__init__(verbose)
+        self.config, self.vec_normalize, self.clock = config, vec_normalize, clock
+        self._next_ckpt = 0
+
+    def _init_callback(self) -> None:
+        self._next_ckpt = _next(self.model.num_timesteps, self.config.checkpoint_freq)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        now = self.model.num_timesteps
+        if now >= self._next_ckpt:
+            self._next_ckpt = _next(now, self.config.checkpoint_freq)
+            self.save(self.model)
+
+    def save(self, model: Any) -> Path:
+        """Write ``model``'s state now; return the checkpoint folder."""
+        where = self.config.out / "checkpoints" / f"step_{model.num_timesteps}"
+        return save_checkpoint(where, self.config, model, self.vec_normalize,
+                               self.clock.elapsed())  # fmt: skip
