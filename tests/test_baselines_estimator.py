@@ -34,10 +34,26 @@ NOISE_FREE = {
 def test_fused_depth_noise_from_the_sensor_model() -> None:
     plain = SensorParams(depth_noise_std=0.05, depth_resolution=0.0)
     assert fused_depth_std(plain) == pytest.approx(MIDDLE_TWO_OF_FOUR_STD * 0.05, rel=0.02)
-    # quantisation and faults only widen it; deterministic for a given seed
-    faulty = SensorParams(depth_noise_std=0.05, dropout_rate=0.05, corrupt_rate=0.02)
-    assert fused_depth_std(faulty) > fused_depth_std(plain)
-    assert fused_depth_std(faulty) == fused_depth_std(faulty)
+    # faults widen it; a fixed-seed Monte Carlo: the same seed gives the same number, another
+    # seed another draw of the same law
+    faulty = SensorParams(depth_noise_std=0.05, dropout_rate=0.05, corrupt_rate=0.1)
+    a, b = fused_depth_std(faulty, seed=0), fused_depth_std(faulty, seed=1)
+    assert fused_depth_std(faulty, seed=0) == a and a != b
+    assert a == pytest.approx(b, rel=0.02)
+    assert a > fused_depth_std(plain)
+    # the law its docstring states, drawn here independently: four readings, one corrupted
+    # with probability corrupt_rate into a uniform value over the range, the mean of the two
+    # middle ones (np.median of four), the samples with two or more corrupted left out
+    rng = np.random.default_rng(12345)
+    n, top = 200_000, faulty.max_depth
+    z = rng.uniform(0.3 * top, 0.7 * top, n)
+    readings = z[:, None] + 0.05 * rng.standard_normal((n, 4))
+    bad = rng.random((n, 4)) < faulty.corrupt_rate
+    readings = np.where(bad, rng.uniform(0.0, top, (n, 4)), readings)
+    keep = bad.sum(axis=1) <= 1
+    expected = np.sqrt(np.mean((np.median(readings, axis=1) - z)[keep] ** 2))
+    assert a == pytest.approx(expected, rel=0.02)
+    assert expected > 1.08 * fused_depth_std(plain)  # the faults' share is well above the tolerance
     coarse = SensorParams(depth_noise_std=0.0, depth_resolution=0.01)
     assert fused_depth_std(coarse) == pytest.approx(0.01 / np.sqrt(12.0))
 

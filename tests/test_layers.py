@@ -11,36 +11,82 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-#: Layers, lowest first, and the folders (installed as rov_gym.<name>) that make them.
-LAYERS = {"rov_gym": 0, "baselines": 1, "train": 2, "eval": 3}
-FOLDERS = {"rov_gym": ROOT / "rov_gym", "baselines": ROOT / "baselines",
-           "train": ROOT / "train", "eval": ROOT / "eval"}  # fmt: skip
+#: Layers, lowest first, and the folders (installed as rov_gym.<name>) that make them;
+#: ``bench/`` is a folder of scripts on top (not installed, its scripts import each other by
+#: their bare names).
+LAYERS = {"rov_gym": 0, "baselines": 1, "train": 2, "eval": 3, "bench": 4}
+FOLDERS = {name: ROOT / name for name in LAYERS}
 
 
 def module_layer(name: str) -> int | None:
     parts = name.split(".")
+    if parts[0] == "bench":
+        return LAYERS["bench"]
     if parts[0] != "rov_gym":
         return None
     return LAYERS.get(parts[1], 0) if len(parts) > 1 else 0
 
 
+def module_name(layer: str, path: Path) -> str:
+    """The import name of ``path`` in ``layer``'s folder: a package is named by its folder
+    (``baselines/sysid/__init__.py`` is ``rov_gym.baselines.sysid``), as an import names it."""
+    rel = path.relative_to(FOLDERS[layer]).with_suffix("").parts
+    if rel[-1] == "__init__":
+        rel = rel[:-1]
+    base = {"rov_gym": "rov_gym", "bench": "bench"}.get(layer, f"rov_gym.{layer}")
+    return ".".join((base, *rel))
+
+
 def imports_of(path: Path) -> set[str]:
+    """The modules ``path`` imports (anywhere in it): ``from P import x`` is an import of
+    ``P.x`` where that is a module, else of ``P`` (a name its ``__init__`` defines)."""
     tree = ast.parse(path.read_text())
+    bench = (
+        {p.stem for p in FOLDERS["bench"].glob("*.py")}
+        if path.parent == FOLDERS["bench"]
+        else set()
+    )
+    known = MODULES or {n for n, _, _ in modules()}
+
+    def named(name: str) -> str:
+        # a bench script imports another by its bare name (bench/ is on sys.path)
+        return f"bench.{name}" if name.split(".")[0] in bench else name
+
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
+            out |= {named(a.name) for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names}
+            module = named(node.module)
+            for a in node.names:
+                sub = f"{module}.{a.name}"
+                out.add(sub if sub in known else module)
     return out
 
 
 def modules():
+    """Every module of the layers, sub-packages included: (import name, layer, path)."""
     for layer, folder in FOLDERS.items():
-        for path in sorted(folder.glob("*.py")):
-            name = "rov_gym" if layer == "rov_gym" else f"rov_gym.{layer}"
-            yield f"{name}.{path.stem}", LAYERS[layer], path
+        for path in sorted(folder.rglob("*.py")):
+            yield module_name(layer, path), LAYERS[layer], path
+
+
+#: The import names of every module of the layers.
+MODULES: set[str] = set()
+MODULES |= {n for n, _, _ in modules()}
+
+
+def test_the_module_list_names_packages_as_imports_do():
+    names = {n for n, _, _ in modules()}
+    assert {"rov_gym", "rov_gym.baselines", "rov_gym.baselines.sysid",
+            "rov_gym.baselines.sysid.cli", "rov_gym.train.sweep", "bench.run_all"} <= names  # fmt: skip
+    assert not [n for n in names if n.endswith("__init__")]
+    assert imports_of(FOLDERS["bench"] / "run_all.py") >= {"bench.env_speed"}
+    # an import of a name a package defines is an edge to the package, of a submodule to it
+    imports = imports_of(FOLDERS["baselines"] / "sysid" / "cli.py")
+    assert {"rov_gym.baselines.identified", "rov_gym.outputs"} <= imports
+    assert "rov_gym.baselines" not in imports
+    assert "rov_gym.baselines" in imports_of(FOLDERS["eval"] / "specs.py")
 
 
 def test_no_module_imports_from_a_layer_above_it():
@@ -82,9 +128,9 @@ ENV_PRIVATE = {"_sim", "_action", "_ended", "_renderer", "_rngs", "_seeds", "_do
 
 def test_no_module_outside_the_env_reads_its_private_state():
     offenders = []
-    for name, _, path in modules():
-        if name in ("rov_gym.env", "rov_gym.vector"):
-            continue
+    for name, layer, path in modules():
+        if name in ("rov_gym.env", "rov_gym.vector") or layer == LAYERS["bench"]:
+            continue  # bench/ measures the env's internals on purpose
         for node in ast.walk(ast.parse(path.read_text())):
             if (
                 isinstance(node, ast.Attribute)

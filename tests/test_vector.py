@@ -146,15 +146,32 @@ def test_autoreset_modes_match_sync_vector_env(mode):
     assert np.array_equal(o1, o2)
     assert_same_infos(i1, i2)
     rng = np.random.default_rng(0)
-    finals = 0
+    finals = restarts = terminations = truncations = 0
+    ended = np.zeros(n, dtype=bool)
     for t in range(50):
         a = actions(t, n, 2, rng)
         r1, r2 = venv.step(a), sync.step(a)
         for x, y in zip(r1[:4], r2[:4]):
             assert np.array_equal(x, y), t
         assert_same_infos(r1[4], r2[4])
-        finals += int("final_obs" in r2[4])
-    assert mode == AutoresetMode.NEXT_STEP or finals >= 2
+        finals += int("final_obs" in r1[4])
+        if mode == AutoresetMode.NEXT_STEP and ended.any():
+            # the step after an episode's end is its reset: no reward, no end, the time at 0
+            restarts += 1
+            assert np.all(r1[1][ended] == 0.0) and not np.any(r1[2][ended] | r1[3][ended])
+            assert np.all(r1[4]["time"][ended] == 0.0)
+        ended = r1[2] | r1[3]
+        terminations += int(r1[2].sum())
+        truncations += int(r1[3].sum())
+    # episodes end both ways in the 50 steps compared, more than once each: surfaced
+    # (terminated; every 3rd sub-env is driven up) and at the end of their 20 steps
+    # (truncated), so both kinds of reset were compared (same-step: the final observations;
+    # next-step: the reset steps)
+    assert terminations >= 2 and truncations >= 2, (terminations, truncations)
+    if mode == AutoresetMode.SAME_STEP:
+        assert finals >= 2
+    else:
+        assert finals == 0 and restarts >= 2
 
 
 def test_disabled_autoreset_and_reset_mask():
