@@ -9,10 +9,10 @@ format's name and version, the error both sides raise, and the reader,
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
+from rov_gym.datafile import read_json
 from rov_gym.vehicle import VehicleParams
 
 #: The result format.
@@ -32,12 +32,7 @@ def vehicle_from_identified(path: str | os.PathLike) -> VehicleParams:
     path = Path(path)
     if path.is_dir():
         path = path / "identified.json"
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SysIdError(f"{path}: cannot be read: {exc.strerror or exc}") from None
-    except json.JSONDecodeError as exc:
-        raise SysIdError(f"{path} line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    doc = read_json(path, SysIdError)
     if not isinstance(doc, dict) or doc.get("format") != IDENTIFIED_FORMAT:
         raise SysIdError(f"{path}: not an identified.json written by rov-sysid")
     if doc.get("format_version") != IDENTIFIED_VERSION:

@@ -4,9 +4,10 @@
 seeds (the leaderboard's figures, :mod:`rov_gym.train.evaluation`), keeps the best agent
 in ``OUT/best`` and the curve in ``OUT/evaluations.json``; :class:`PeriodicCheckpoint`
 writes the resumable state every ``checkpoint_freq`` steps (:mod:`rov_gym.train.checkpoints`).
-Both act at the start of a rollout, after the algorithm's update for the data collected so
-far, so that what they save holds the weights that belong to its step count; in
-``CallbackList([evaluation, checkpoint, ...])`` the evaluation comes first, as before.
+Both are :class:`Periodic`: they act at the start of a rollout, after the algorithm's
+update for the data collected so far, so that what they save holds the weights that
+belong to its step count; in ``CallbackList([evaluation, checkpoint, ...])`` the
+evaluation comes first.
 :class:`RunClock` is the run's wall time across resumes, which both record.
 
 SB3's own ``EvalCallback`` and ``CheckpointCallback`` are not used: the first scores the
@@ -41,12 +42,43 @@ class RunClock:
         return self.offset + time.perf_counter() - self.start
 
 
-def _next(now: int, every: int) -> int:
-    """The first multiple of ``every`` after ``now``."""
-    return (now // every + 1) * every
+class Periodic(BaseCallback):
+    """Calls :meth:`act` at the first rollout start at or after each multiple of ``every``
+    steps (of the model's step count, which a resumed run continues).
+
+    The start of a rollout comes after the algorithm's update for the data collected so
+    far, so that what :meth:`act` saves holds the weights that belong to its step count.
+    """
+
+    def __init__(self, every: int, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.every = int(every)
+        self._due = 0
+
+    def _following(self, now: int) -> int:
+        return (now // self.every + 1) * self.every
+
+    def _init_callback(self) -> None:
+        # the model's own counter: BaseCallback.num_timesteps is still 0 here (SB3 sets it
+        # in on_training_start, after this), which on a resumed run scheduled an
+        # evaluation at the resume step a second time
+        self._due = self._following(self.model.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        now = self.model.num_timesteps
+        if now >= self._due:
+            self._due = self._following(now)
+            self.act(self.model)
+
+    def act(self, model: Any) -> Any:
+        """What the callback does when it is due."""
+        raise NotImplementedError
 
 
-class HeldOutEvaluation(BaseCallback):
+class HeldOutEvaluation(Periodic):
     """Every ``config.eval_freq`` steps: the policy on ``config.eval_seeds``, best agent kept.
 
     Parameters
@@ -67,27 +99,14 @@ class HeldOutEvaluation(BaseCallback):
 
     def __init__(self, config: Any, vec_normalize: Any | None, pipeline: Any | None,
                  clock: RunClock, history: Sequence[dict] = (), verbose: int = 0) -> None:  # fmt: skip
-        super().__init__(verbose)
+        super().__init__(config.eval_freq, verbose)
         self.config, self.vec_normalize, self.pipeline, self.clock = (
             config, vec_normalize, pipeline, clock)  # fmt: skip
         self.history: list[dict] = list(history)
         self.best: dict | None = min(self.history, key=lambda r: r["cost"]) if history else None
-        self._next_eval = 0
 
-    def _init_callback(self) -> None:
-        # the model's own counter: BaseCallback.num_timesteps is still 0 here (SB3 sets it
-        # in on_training_start, after this), which on a resumed run scheduled an
-        # evaluation at the resume step a second time
-        self._next_eval = _next(self.model.num_timesteps, self.config.eval_freq)
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_rollout_start(self) -> None:
-        now = self.model.num_timesteps
-        if now >= self._next_eval:
-            self._next_eval = _next(now, self.config.eval_freq)
-            self.evaluate(self.model)
+    def act(self, model: Any) -> dict:
+        return self.evaluate(model)
 
     def evaluate(self, model: Any) -> dict:
         """Score ``model`` now: append the row to ``evaluations.json`` and the logger, and
@@ -136,7 +155,7 @@ class HeldOutEvaluation(BaseCallback):
         )
 
 
-class PeriodicCheckpoint(BaseCallback):
+class PeriodicCheckpoint(Periodic):
     """Every ``config.checkpoint_freq`` steps: the resumable state in
     ``OUT/checkpoints/step_<n>`` (:func:`rov_gym.train.checkpoints.save_checkpoint`).
 
@@ -152,21 +171,11 @@ class PeriodicCheckpoint(BaseCallback):
 
     def __init__(self, config: Any, vec_normalize: Any | None, clock: RunClock,
                  verbose: int = 0) -> None:  # fmt: skip
-        super().__init__(verbose)
+        super().__init__(config.checkpoint_freq, verbose)
         self.config, self.vec_normalize, self.clock = config, vec_normalize, clock
-        self._next_ckpt = 0
 
-    def _init_callback(self) -> None:
-        self._next_ckpt = _next(self.model.num_timesteps, self.config.checkpoint_freq)
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_rollout_start(self) -> None:
-        now = self.model.num_timesteps
-        if now >= self._next_ckpt:
-            self._next_ckpt = _next(now, self.config.checkpoint_freq)
-            self.save(self.model)
+    def act(self, model: Any) -> Path:
+        return self.save(model)
 
     def save(self, model: Any) -> Path:
         """Write ``model``'s state now; return the checkpoint folder."""

@@ -51,6 +51,7 @@ import numpy as np
 
 from rov_gym.atomic import atomic_write_bytes, atomic_write_text
 from rov_gym.baselines.identified import SysIdError
+from rov_gym.datafile import read_json
 from rov_gym.vehicle import VehicleParams
 
 #: The log format this module reads (``meta.format`` and ``meta.format_version``).
@@ -138,13 +139,7 @@ class Trace:
 
 def _load(path: Path) -> dict[str, Any]:
     if path.suffix == ".json":
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise SysIdError(
-                f"{path} line {exc.lineno} column {exc.colno}: malformed or truncated JSON "
-                f"({exc.msg})"
-            ) from None
+        doc = read_json(path, SysIdError)
         if not isinstance(doc, dict):
             raise SysIdError(f"{path}: a JSON log must be an object with 'meta' and arrays")
         return doc

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from rov_gym.datafile import mapping_entry, read_yaml
 from rov_gym.train.sweep.layout import (
     SweepError,
 )
@@ -312,25 +313,13 @@ def load_search_space(
     SweepError
         Naming the file, the key and what is allowed.
     """
-    import yaml
 
     from rov_gym.train import hyperparams as hpmod
     from rov_gym.train.hyperparams import HyperparameterError
 
     path = Path(path) if path is not None else default_search_space_file(algo)
     where = str(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise SweepError(f"cannot read the search space {where}: {e.strerror or e}") from None
-    except yaml.YAMLError as e:
-        raise SweepError(f"{where} is not valid YAML: {e}") from None
-    if not isinstance(data, dict) or env_id not in data:
-        known = sorted(data) if isinstance(data, dict) else []
-        raise SweepError(f"{where} has no entry for env {env_id!r} (entries: {known})")
-    entry = data[env_id]
-    if not isinstance(entry, dict):
-        raise SweepError(f"{where}: the entry {env_id!r} must be a mapping of {list(ENTRY_KEYS)}")
+    entry = mapping_entry(read_yaml(path, SweepError), env_id, where, SweepError, ENTRY_KEYS)
     bad = sorted(set(map(str, entry)) - set(ENTRY_KEYS))
     if bad:
         raise SweepError(
