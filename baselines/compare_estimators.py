@@ -74,28 +74,19 @@ RUNS = {
 
 
 def episode_metrics(agent: Any, env: Any, seed: int) -> dict[str, float]:
-    """Run one episode of ``agent`` on ``env`` from ``seed``: the metrics of the module docstring."""
-    obs, info = env.reset(seed=seed)
-    agent.reset()
-    err, thrust, rewards, times = [], [], [], []
-    terminated = False
-    while True:
-        t0 = time.perf_counter()
-        action, _ = agent.predict(obs)
-        times.append(time.perf_counter() - t0)
-        obs, reward, terminated, truncated, info = env.step(action)
-        err.append(info["depth"] - info["depth_ref"])
-        thrust.append(info["thrust"][2:4])
-        rewards.append(reward)
-        if terminated or truncated:
-            break
+    """Run one episode of ``agent`` on ``env`` from ``seed`` (:func:`rov_gym.rollout.run_episode`):
+    the metrics of the module docstring."""
+    from rov_gym.rollout import run_episode
+
+    rec = run_episode(agent, env, seed)
+    err = rec.depth - rec.depth_ref
     return {
         "mse_z": float(np.mean(np.square(err))),
         "mean_ez": float(np.mean(err)),
-        "rms_thrust": float(np.sqrt(np.mean(np.square(thrust)))),
-        "cost": float(-np.mean(rewards)),
-        "step_us": float(np.median(times) * 1e6),
-        "terminated": bool(terminated),
+        "rms_thrust": float(np.sqrt(np.mean(np.square(rec.thrust[:, 2:4])))),
+        "cost": float(-np.mean(rec.rewards)),
+        "step_us": float(np.median(rec.step_seconds) * 1e6),
+        "terminated": bool(rec.terminated),
     }
 
 

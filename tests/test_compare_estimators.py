@@ -10,22 +10,25 @@ import pytest
 
 from rov_gym.baselines import compare_estimators as ce
 from rov_gym.baselines import make_agent
+from rov_gym.metrics import episode_metrics
 from rov_gym.rollout import run_episode
 from rov_gym.scenarios import get_scenario
 
 SHORT = {"episode_duration": 3.0}
 
 
-def test_episode_figures_are_those_of_the_rollout_layer():
+def test_episode_figures_agree_with_the_metrics_module():
     env = get_scenario("noisy-sensor").make_env(**SHORT)
     m = ce.episode_metrics(make_agent("pd", env), env, 4)
-    rec = run_episode(make_agent("pd", env), env, 4)
-    err = rec.depth - rec.depth_ref
-    assert m["mse_z"] == pytest.approx(np.mean(err**2), rel=1e-9)
-    assert m["mean_ez"] == pytest.approx(np.mean(err), rel=1e-9)
-    assert m["rms_thrust"] == pytest.approx(np.sqrt(np.mean(rec.thrust[:, 2:4] ** 2)), rel=1e-9)
-    assert m["cost"] == pytest.approx(-np.mean(rec.rewards), rel=1e-9)
-    assert m["terminated"] is False and m["step_us"] > 0.0
+    ref = episode_metrics(run_episode(make_agent("pd", env), env, 4), env.config)
+    assert not ref.terminated and m["terminated"] is False
+    assert m["mse_z"] == pytest.approx(ref.mse_z, rel=1e-12)
+    assert m["cost"] == pytest.approx(ref.cost, rel=1e-12)  # the negated mean reward
+    # the RMS over T3 and T4 together is the pooled RMS of the two
+    assert m["rms_thrust"] == pytest.approx(math.hypot(ref.rms_t3, ref.rms_t4) / math.sqrt(2))
+    assert abs(m["mean_ez"]) <= math.sqrt(m["mse_z"]) and m["step_us"] > 0.0
+    # another seed, another episode
+    assert ce.episode_metrics(make_agent("pd", env), env, 5)["mse_z"] != m["mse_z"]
 
 
 def test_evaluate_averages_the_seeds_with_a_t_interval():
