@@ -31,7 +31,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rov_gym.eval.specs import AgentRefused, AgentSpec, AgentUnavailable, check_agent, single_thread
+from rov_gym.eval.specs import (
+    AgentRefused,
+    AgentSpec,
+    AgentUnavailable,
+    check_agent,
+    check_picklable,
+    single_thread,
+)
 from rov_gym.eval.tasks import (
     EpisodeOutcome,
     Task,
@@ -160,6 +167,8 @@ def run_leaderboard(
         raise ValueError(f"seeds must be distinct, got {seeds}")
     if backend not in ("local", "ray"):
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if backend == "ray" or workers > 1:
+        check_picklable(agents, "Ray tasks" if backend == "ray" else f"{workers} worker processes")
     t_start = time.perf_counter()
     board = Leaderboard(suite, list(scenarios), seeds, [a.name for a in agents])
     usable = []

@@ -91,17 +91,22 @@ def builtin_agents() -> tuple[str, ...]:
 class AgentSpec:
     """How to build one agent in any process.
 
-    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env)``), ``"dir"``
-    (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one training
-    run each) or ``"factory"`` (``factory(env)``, a picklable callable: custom and
-    stand-in agents).
+    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env, **params)``),
+    ``"dir"`` (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one
+    training run each), ``"user"`` (``target``, a ``module:attr`` or ``file.py:attr`` named
+    on the command line or by an entry point, imported again in every process) or
+    ``"factory"`` (``factory(env, **params)``, a picklable callable: :func:`register_agent`
+    and stand-in agents). ``params`` are the ``?key=value`` parameters, as sorted pairs.
     """
 
     name: str
     kind: str
     path: str | None = None
-    factory: Callable[[Any], Any] | None = None
+    factory: Callable[..., Any] | None = None
     members: tuple = ()
+    target: str | None = None
+    params: tuple = ()
+    source: str | None = None
 
     def runs(self) -> list[AgentSpec]:
         """The single agents whose episodes this spec's row is made of (one, or a family's)."""
@@ -130,12 +135,31 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
         For a name that is neither built in nor an existing directory (the message lists
         the built-in names and says what a directory must hold).
     """
+    from rov_gym.eval.user_agents import (
+        entry_point_agents,
+        looks_like_target,
+        registered_agents,
+        split_parameters,
+    )
+
     specs: dict[str, AgentSpec] = {}
     builtin = builtin_agents()
+    registered, plugins = registered_agents(), entry_point_agents()
     for raw in names:
+        if not isinstance(raw, str):
+            raise UnknownAgentError(f"agent {raw!r}: an agent is named by a string")
         name = raw.strip()
         if not name:
             continue
+        if (
+            "?" in name
+            or looks_like_target(name.partition("?")[0])
+            or (name in registered or name in plugins)
+        ):
+            user = _user_spec(name, builtin, registered, plugins, split_parameters)
+            if user is not None:
+                specs.setdefault(user.name, user)
+                continue
         if name in classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
@@ -156,13 +180,59 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
                 )
             spec = _path_spec(_label(path, specs), path)
         else:
+            from rov_gym.eval.user_agents import suggestions
+
+            known = [*builtin, *registered, *plugins]
+            extra = [*registered, *plugins]
             raise UnknownAgentError(
-                f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
-                "or give the path of an agent directory (or a family folder of them) "
-                "written by rov-train"
+                f"unknown agent {name!r}{suggestions(name, known)} built-in agents: "
+                f"{', '.join(builtin)}"
+                + (f", registered or installed agents: {', '.join(extra)}" if extra else "")
+                + ", the path of an agent directory (or a family folder of them) written by "
+                "rov-train, or your controller as module:Class or file.py:Class "
+                "(docs/controllers.md)"
             )
         specs.setdefault(spec.name, spec)
     return list(specs.values())
+
+
+def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict,
+               split: Callable) -> AgentSpec | None:  # fmt: skip
+    """The spec of a user agent or of a built-in name with parameters; None for a name that
+    is not one (a ``module:attr`` that turns out to be a directory, ``mpc-sysid:DIR``)."""
+    from rov_gym.eval.user_agents import AgentTargetError, import_target, looks_like_target
+
+    base, params = split(raw)
+    pairs = tuple(sorted(params.items()))
+    if base in classical_agents() or base.startswith("mpc-sysid:"):
+        if not params:
+            return None
+        return AgentSpec(raw, "classical", params=pairs, target=base)
+    if base in registered:
+        return AgentSpec(raw, "factory", factory=registered[base], params=pairs, source=base)
+    if base in plugins:
+        import_target(plugins[base], base)  # a broken plugin is refused now, by name
+        return AgentSpec(raw, "user", target=plugins[base], params=pairs, source=base)
+    if base in builtin or Path(base).is_dir():
+        if params:
+            raise UnknownAgentError(
+                f"agent {raw!r}: parameters after '?' are for classical agents and your own "
+                "controllers, not for agent directories"
+            )
+        return None
+    if not looks_like_target(base):
+        from rov_gym.eval.user_agents import suggestions
+
+        raise UnknownAgentError(
+            f"unknown agent {base!r}"
+            f"{suggestions(base, [*builtin, *registered, *plugins])} parameters after '?' "
+            "follow a built-in name, a registered name or module:Class / file.py:Class"
+        )
+    try:
+        import_target(base, raw)
+    except AgentTargetError as e:
+        raise UnknownAgentError(str(e)) from None
+    return AgentSpec(raw, "user", target=base, params=pairs)
 
 
 def _path_spec(name: str, path: Path) -> AgentSpec:
@@ -243,7 +313,68 @@ def check_agent(spec: AgentSpec) -> dict:
             raise AgentUnavailable(
                 f"the classical agents need the mpc extra (pip install 'rov-gym[mpc]'): {e}"
             ) from e
+        info |= _classical_provenance(spec)
+    elif spec.kind in ("user", "factory"):
+        info |= _user_provenance(spec)
     return info
+
+
+def _classical_provenance(spec: AgentSpec) -> dict:
+    base = spec.target or spec.name
+    if base.startswith("mpc-sysid:"):
+        return {"agent": base, "parameters": dict(spec.params)}
+    from rov_gym.baselines import AGENT_NAMES, make_agent
+    from rov_gym.env import PoseiBoTDepthEnv
+
+    out: dict = {"agent": base, "parameters": dict(spec.params)}
+    if base in AGENT_NAMES:
+        try:
+            agent = make_agent(base, PoseiBoTDepthEnv(), **dict(spec.params))
+        except (TypeError, ValueError) as e:
+            raise AgentRefused(f"agent {spec.name!r}: {e}") from None
+        out = {"module": type(agent).__module__, "class": type(agent).__qualname__} | out
+    return out
+
+
+def _user_provenance(spec: AgentSpec) -> dict:
+    """``module``, ``class``, ``parameters`` (and ``path``, ``sha256`` for a file, ``entry_point``
+    for a package's agent) of a user agent; a named one is built once on a default env to
+    check its interface."""
+    from rov_gym.env import PoseiBoTDepthEnv
+    from rov_gym.eval.user_agents import AgentTargetError, check_interface, import_target
+
+    try:
+        if spec.kind == "user":
+            _, info = import_target(spec.target, spec.name)
+            if spec.source is not None:
+                info = {"entry_point": spec.source, "target": spec.target} | info
+        else:
+            f = spec.factory
+            info = {"module": getattr(f, "__module__", None),
+                    "class": getattr(f, "__qualname__", type(f).__name__)}  # fmt: skip
+            if spec.source is not None:
+                info["registered"] = spec.source
+        info["parameters"] = dict(spec.params)
+        if spec.kind == "user":  # a factory is only built in its episodes (it may be a stand-in)
+            check_interface(_build_user(spec, PoseiBoTDepthEnv(), checked=False), spec.name)
+    except AgentTargetError as e:
+        raise AgentRefused(str(e)) from None
+    except Exception as e:  # the user's constructor raised
+        raise AgentRefused(
+            f"agent {spec.name!r}: building it raised {type(e).__name__}: {e}"
+        ) from None
+    return info
+
+
+def _build_user(spec: AgentSpec, env: Any, checked: bool = True) -> Any:
+    from rov_gym.eval.user_agents import CheckedAgent, call_factory, import_target
+
+    if spec.kind == "user":
+        factory, _ = import_target(spec.target, spec.name)
+    else:
+        factory = spec.factory
+    agent = call_factory(factory, env, dict(spec.params), spec.name)
+    return CheckedAgent(agent, spec.name, env.action_space) if checked else agent
 
 
 def display_path(path: str) -> str:
@@ -286,9 +417,28 @@ def build_agent(spec: AgentSpec, env: Any) -> Any:
             from rov_gym.baselines import make_agent
         except ImportError as e:
             raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
-        return make_agent(spec.name, env)
+        return make_agent(spec.target or spec.name, env, **dict(spec.params))
     if spec.kind == "dir":
         return cached_agent(spec.path)
-    if spec.kind == "factory":
-        return spec.factory(env)
+    if spec.kind in ("factory", "user"):
+        return _build_user(spec, env)
     raise ValueError(f"cannot build a {spec.kind!r} spec directly; build its runs()")
+
+
+def check_picklable(specs: Sequence[AgentSpec], where: str) -> None:
+    """Refuse, in one line naming the agent, a factory that cannot be sent to ``where``
+    (worker processes or Ray tasks pickle it; named targets are imported there instead)."""
+    import pickle
+
+    for spec in specs:
+        if spec.kind != "factory":
+            continue
+        try:
+            pickle.dumps(spec.factory)
+        except Exception as e:
+            what = getattr(spec.factory, "__qualname__", type(spec.factory).__name__)
+            raise ValueError(
+                f"agent {spec.name!r}: its factory {what} cannot be pickled for {where} "
+                f"({type(e).__name__}); define it at module level, name it as module:Class "
+                "or file.py:Class, or run with workers=1"
+            ) from None
