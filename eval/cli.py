@@ -287,10 +287,15 @@ def _write(board, out: Path | None, video: Path | None, formats: tuple, traces: 
     both are complete (rov_gym.outputs.staged_output); the lines to print."""
     from contextlib import ExitStack
 
+    from rov_gym.eval.html import gif_links, write_html
     from rov_gym.eval.report import write_outputs, write_videos
 
     lines = []
     with ExitStack() as stack:
+        if video is not None:
+            vtmp = stack.enter_context(staged_output(video, PROG, details))
+            written = write_videos(board, vtmp)
+            lines += [f"wrote {video / path.relative_to(vtmp)}" for path in written]
         if out is not None:
             tmp = stack.enter_context(staged_output(out, PROG, details))
             written = write_outputs(board, tmp, formats, details)
@@ -298,11 +303,10 @@ def _write(board, out: Path | None, video: Path | None, formats: tuple, traces: 
                 from rov_gym.eval.traces import write_traces
 
                 written += write_traces(board, tmp / "traces")
-            lines += [f"wrote {out / path.relative_to(tmp)}" for path in written]
-        if video is not None:
-            tmp = stack.enter_context(staged_output(video, PROG, details))
-            written = write_videos(board, tmp)
-            lines += [f"wrote {video / path.relative_to(tmp)}" for path in written]
+            gifs = gif_links(vtmp, video, out, board.scenarios) if video is not None else {}
+            written.append(write_html(board, tmp, gifs))
+            out_lines = [f"wrote {out / path.relative_to(tmp)}" for path in written]
+            lines = out_lines + lines
     return lines
 
 

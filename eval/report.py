@@ -81,9 +81,12 @@ def _round(x: Any) -> Any:
 
 
 def fmt(x: float | None, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits, or ``n/a``."""
+    """A number with ``digits`` significant digits (a number of more integer digits is
+    printed whole, ``1194``, not ``1.19e+03``), or ``n/a``."""
     if x is None or not math.isfinite(x):
         return "n/a"
+    if abs(x) >= 10**digits and abs(x) < 1e15:
+        return f"{x:.0f}"
     return f"{x:.{digits}g}"
 
 
@@ -242,6 +245,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
             row = s.row()
             row["rank"] = rank
             row["per_episode"] = [e.as_dict() for e in s.per_episode]
+            row["provenance"] = dict(board.agent_info.get(s.agent, {}))
             fam = board.family(s.agent, s.scenario)
             if fam is not None:
                 row["runs"] = fam["runs"]
@@ -385,14 +389,21 @@ def _save_figure(fig: Any, path: Path) -> None:
 
 
 def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
-    """Per scenario: depth against time on the first seed (like the paper's Figs. 5 and 6)
-    and the error-effort plane (depth MSE against the RMS of T3 and T4 about the hover trim,
-    with intervals)."""
+    """Per scenario: the depth error from the reference against time on the first seed (the
+    paper's Figs. 5 and 6 show the depth itself) and the error-effort plane (depth MSE
+    against the RMS of T3 and T4 about the hover trim, with intervals and the task cost's
+    contours, :mod:`rov_gym.eval.html`); one colour per agent (:mod:`rov_gym.eval.colors`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator
 
+    from rov_gym.eval.colors import agent_colors
+    from rov_gym.eval.html import contour_levels, task_cost_weights
+
+    colors = agent_colors(s.agent for sc in board.scenarios for s in board.ranked(sc.name))
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
     out = Path(out_dir)
     written = []
     for sc in board.scenarios:
@@ -404,20 +415,20 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
         ]
         if traces:
             fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
-            ref = traces[0][1]
             for ax in (full, zoom):
-                ax.plot(ref.time, ref.depth_ref, "k--", lw=1.5, label="reference")
-                for agent, tr in traces:
-                    ax.plot(tr.time, tr.depth, lw=1.0, label=agent)
-                ax.invert_yaxis()
+                ax.axhline(0.0, color="k", ls="--", lw=1.0, label="reference")
+                for agent, tr in reversed(traces):  # the best drawn last, on top
+                    err = [z - r for z, r in zip(tr.depth, tr.depth_ref)]
+                    ax.plot(tr.time, err, lw=1.0, label=agent, color=colors[agent])
                 ax.set_xlabel("time (s)")
-                ax.set_ylabel("depth z (m)")
+                ax.set_ylabel("depth error z - z_ref (m, + deeper)")
                 ax.grid(alpha=0.3)
             zoom.set_xlim(14.0, 34.0)
             _zoom_ylim(zoom, traces, 14.0, 34.0)
-            full.set_title(f"{sc.label}: depth, seed {board.seeds[0]}")
+            full.set_title(f"{sc.label}: depth error from the reference, seed {board.seeds[0]}")
             zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
-            full.legend(fontsize=8, ncol=2)
+            handles, labels = full.get_legend_handles_labels()
+            full.legend(handles[::-1], labels[::-1], fontsize=8, ncol=2)
             fig.tight_layout()
             path = out / f"depth_{sc.name}.png"
             _save_figure(fig, path)
@@ -429,10 +440,11 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                 x, y = s.means["rms_trim"], s.means["mse_z"]
                 xe = _err(x, s.ci95["rms_trim"])
                 ye = _err(y, s.ci95["mse_z"])
-                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent)
+                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent,
+                            color=colors[s.agent])  # fmt: skip
                 # staggered labels: agents with nearly equal figures stay readable
                 ax.annotate(
-                    s.agent,
+                    f"{i + 1}. {s.agent}",
                     (x, y),
                     textcoords="offset points",
                     xytext=(6, 4 - 10 * (i % 3)),
@@ -452,9 +464,14 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                     )
             ax.set_xscale("log")
             ax.set_yscale("log")
+            _cost_contours(ax, sc, ranked, contour_levels, task_cost_weights)
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                axis.set_major_formatter(plain)
+                axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
             ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
             ax.set_ylabel("depth MSE (m²)")
-            ax.set_title(f"{sc.label}: error against effort (95 % intervals)")
+            ax.set_title(f"{sc.label}: error against effort (95 % intervals), ranked")
             ax.grid(alpha=0.3, which="both")
             fig.tight_layout()
             path = out / f"error_effort_{sc.name}.png"
@@ -462,6 +479,27 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
             plt.close(fig)
             written.append(path)
     return written
+
+
+def _cost_contours(ax: Any, sc: Any, ranked: list, levels_of: Any, weights_of: Any) -> None:
+    """Dashed lines of equal task cost (depth and thrust terms, :mod:`rov_gym.eval.html`)."""
+    import numpy as np
+
+    wz, wt, trim = weights_of(sc)
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    xs = np.geomspace(x0, x1, 200)
+    pts = [(s.means["rms_trim"], s.means["mse_z"]) for s in ranked]
+    for c in levels_of([wz * y + 2 * wt * (x**2 + trim**2) for x, y in pts if x > 0 and y > 0]):
+        ys = (c - 2 * wt * (xs**2 + trim**2)) / wz
+        ok = ys > 0
+        if ok.sum() > 1:
+            ax.plot(xs[ok], ys[ok], color="0.7", ls=":", lw=1.0, zorder=0)
+            k = int(np.flatnonzero(ok)[min(10, ok.sum() - 1)])
+            if y0 <= ys[k] <= y1:
+                ax.annotate(f"cost {c:g}", (xs[k], ys[k]), fontsize=7, color="0.5")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
 
 
 def _err(mean: float, ci: tuple[float, float] | None) -> list | None:
@@ -481,15 +519,14 @@ def _paper_rms(fig: dict) -> float | None:
 
 
 def _zoom_ylim(ax: Any, traces: list, t0: float, t1: float) -> None:
-    values = []
+    values = [0.0]
     for _, tr in traces:
         for t, z, r in zip(tr.time, tr.depth, tr.depth_ref, strict=False):
             if t0 <= t <= t1:
-                values += [z, r]
-    if values:
-        lo, hi = min(values), max(values)
-        pad = 0.05 * (hi - lo) + 1e-3
-        ax.set_ylim(hi + pad, lo - pad)  # depth grows downward
+                values.append(z - r)
+    lo, hi = min(values), max(values)
+    pad = 0.05 * (hi - lo) + 1e-3
+    ax.set_ylim(lo - pad, hi + pad)
 
 
 # ---------------------------------------------------------------------------- videos

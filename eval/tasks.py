@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from rov_gym.eval.specs import AgentSpec, build_agent, single_thread
@@ -29,6 +29,8 @@ class Trace:
     depth_ref: list
     thrust_t3: list
     thrust_t4: list
+    pitch: list = field(default_factory=list)
+    """True pitch (rad), when recorded."""
 
     @classmethod
     def of(cls, record: EpisodeRecord) -> Trace:
@@ -40,7 +42,9 @@ class Trace:
             [s["depth_ref"], *record.depth_ref.tolist()],
             [float(s["thrust"][2]), *record.thrust[:, 2].tolist()],
             [float(s["thrust"][3]), *record.thrust[:, 3].tolist()],
-        )
+            [float(s.get("pitch", record.pitch[0] if record.pitch.size else 0.0)),
+             *record.pitch.tolist()],
+        )  # fmt: skip
 
 
 @dataclass

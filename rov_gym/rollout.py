@@ -57,7 +57,7 @@ class EpisodeRecord:
     terminated: bool
     termination_reason: str
     start: dict
-    """``time``, ``depth``, ``depth_ref``, ``thrust`` after the reset."""
+    """``time``, ``depth``, ``depth_ref``, ``pitch``, ``thrust`` after the reset."""
     stats: dict = field(default_factory=dict)
     """Change of the agent's counters over the episode (:data:`STAT_KEYS` it has)."""
     observations: np.ndarray | None = None
@@ -89,6 +89,7 @@ class _Recorder:
             "time": float(info["time"]),
             "depth": float(info["depth"]),
             "depth_ref": float(info["depth_ref"]),
+            "pitch": float(info["pitch"]),
             "thrust": np.asarray(info["thrust"], dtype=float).copy(),
         }
         self.rows: dict[str, list] = {
