@@ -7,6 +7,10 @@
 
     board = run_leaderboard(resolve_agents(["pd", "mpc-pd"]), [get_scenario("paper")], range(5))
 
+The whole command, with its output-folder rules, is :func:`rov_gym.eval.run`
+(:mod:`rov_gym.eval.api`); :func:`rov_gym.eval.register_agent` names your own controller
+(:mod:`rov_gym.eval.user_agents`, docs/controllers.md).
+
 Submodules: :mod:`rov_gym.eval.specs` (the agents: names, folders, families),
 :mod:`rov_gym.eval.runner` (episodes in one or several processes),
 :mod:`rov_gym.eval.distributed` (the same on Ray), :mod:`rov_gym.eval.report` (tables,
@@ -17,10 +21,18 @@ and :mod:`rov_gym.metrics`.
 
 from __future__ import annotations
 
-__all__ = ["resolve_agents", "run_leaderboard"]
+__all__ = ["register_agent", "resolve_agents", "run", "run_leaderboard"]
 
 
 def __getattr__(name: str):  # imported on first use only
+    if name == "run":
+        from rov_gym.eval.api import run
+
+        return run
+    if name == "register_agent":
+        from rov_gym.eval.user_agents import register_agent
+
+        return register_agent
     if name == "resolve_agents":
         from rov_gym.eval.specs import resolve_agents
 

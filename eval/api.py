@@ -1,0 +1,133 @@
+"""``rov_gym.eval.run``: the whole ``rov-leaderboard`` command from Python, under its rules.
+
+The same names, checks and files as the command line: agents by name (built-in, a
+directory, ``module:Class``, ``file.py:Class``, an entry point, a registered name, with
+``?key=value`` parameters) or as :class:`~rov_gym.eval.specs.AgentSpec`; every error is
+raised before any episode runs, as a ``ValueError`` subclass with the command line's
+one-line message; ``out`` and ``video`` are checked as ``--out`` and ``--video`` are
+(a previous run is replaced only with ``force=True``; a folder rov-gym did not write is
+never touched), written whole into temporary siblings and renamed into place, and
+marked as runs of ``rov-leaderboard``, so that the command line accepts them later::
+
+    from rov_gym.eval import register_agent, run
+
+    register_agent("mine", MyController)
+    board = run(["pd", "mine?kp=40"], scenarios=["paper"], episodes=5, out="results")
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from rov_gym.cli_args import UsageError
+from rov_gym.eval.runner import Leaderboard
+
+
+def run(
+    agents: Iterable[Any] | None = None,
+    scenarios: Iterable[str] | None = None,
+    seeds: Sequence[int] | None = None,
+    *,
+    episodes: int | None = None,
+    out: str | os.PathLike | None = None,
+    force: bool = False,
+    formats: Sequence[str] | None = None,
+    video: str | os.PathLike | None = None,
+    traces: bool = False,
+    batched: bool = False,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = False,
+) -> Leaderboard:
+    """Score agents on scenarios and write the results, as ``rov-leaderboard`` does.
+
+    Parameters
+    ----------
+    agents : iterable of str or AgentSpec, optional
+        As ``--agents`` (default: every built-in agent).
+    scenarios : iterable of str, optional
+        Scenario or suite names, as ``--scenarios`` (default: the ``default`` suite).
+    seeds : sequence of int, optional
+        Evaluation seeds; or ``episodes`` (seeds 0 to N-1); default: the suite's count.
+    out, video : path, optional
+        As ``--out`` (md, csv, json, plots and ``index.html``) and ``--video``.
+    force : bool
+        Replace a previous run in ``out`` or ``video``.
+    formats : sequence of str, optional
+        What ``out`` receives (:data:`rov_gym.eval.report.FORMATS`, default all).
+    traces, batched, workers, backend, address, progress
+        As ``--traces``, ``--batched``, ``--workers``, ``--backend``, ``--address`` and the
+        progress bar.
+
+    Returns
+    -------
+    Leaderboard
+        Also in ``board.written``: the files written.
+
+    Raises
+    ------
+    ValueError
+        (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
+        command line's message, before any episode.
+    """
+    from rov_gym.eval.cli import _overlap, _write, check_episode_memory
+    from rov_gym.eval.report import FORMATS, provenance
+    from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
+    from rov_gym.outputs import check_output_dir
+    from rov_gym.scenarios import SUITES, resolve_scenarios
+
+    names = list(scenarios) if scenarios is not None else ["default"]
+    scs = resolve_scenarios(names)
+    given = list(agents) if agents is not None else list(builtin_agents())
+    specs: dict[str, AgentSpec] = {}
+    for a in given:
+        for spec in [a] if isinstance(a, AgentSpec) else resolve_agents([a]):
+            specs.setdefault(spec.name, spec)
+    if seeds is not None and episodes is not None:
+        raise UsageError("give seeds or episodes, not both")
+    if seeds is None:
+        if episodes is None:
+            episodes = SUITES[names[0]].seeds if names[0] in SUITES else 10
+        if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+            raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
+        seeds = list(range(episodes))
+    formats = tuple(FORMATS if formats is None else formats)
+    bad = sorted(set(formats) - set(FORMATS))
+    if bad or not formats:
+        raise UsageError(
+            f"formats {list(formats)}: unknown {bad}; choose from {', '.join(FORMATS)}"
+        )
+    if traces and out is None:
+        raise UsageError("traces are written into out/traces; give out too")
+    if address is not None and backend != "ray":
+        raise UsageError("address joins a Ray cluster; give backend='ray' too")
+    out_p = check_output_dir(out, force=force, flag="out") if out is not None else None
+    video_p = check_output_dir(video, force=force, flag="video") if video is not None else None
+    if out_p is not None and video_p is not None and _overlap(out_p, video_p):
+        raise UsageError("video and out must be different folders, neither inside the other")
+    check_episode_memory(list(specs.values()), scs, seeds, traces=traces)
+    t0 = time.perf_counter()
+    board = run_board(list(specs.values()), scs, seeds, workers=workers, progress=progress, suite="+".join(names),
+                      video=video_p is not None, batched=batched, keep_records=traces,
+                      backend=backend, address=address)  # fmt: skip
+    wall = time.perf_counter() - t0
+    call = ["rov_gym.eval.run", f"agents={list(specs)}", f"scenarios={names}",
+            f"seeds={list(seeds)}"]  # fmt: skip
+    details = provenance(call, wall)
+    board.written = [  # type: ignore[attr-defined]
+        Path(line.removeprefix("wrote "))
+        for line in _write(board, out_p, video_p, formats, traces, details)
+    ]
+    return board
+
+
+def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
+    """:func:`rov_gym.eval.runner.run_leaderboard` (a seam for tests)."""
+    from rov_gym.eval.runner import run_leaderboard
+
+    return run_leaderboard(*args, **kwargs)
