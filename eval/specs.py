@@ -211,7 +211,10 @@ def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict
     if base in registered:
         return AgentSpec(raw, "factory", factory=registered[base], params=pairs, source=base)
     if base in plugins:
-        import_target(plugins[base], base)  # a broken plugin is refused now, by name
+        try:
+            import_target(plugins[base], base)  # a broken plugin is refused now, by name
+        except AgentTargetError as e:
+            raise UnknownAgentError(f"{e} (entry point {base} = {plugins[base]})") from None
         return AgentSpec(raw, "user", target=plugins[base], params=pairs, source=base)
     if base in builtin or Path(base).is_dir():
         if params:
