@@ -50,8 +50,10 @@ def run(
     ----------
     agents : iterable of str or AgentSpec, optional
         As ``--agents`` (default: every built-in agent).
-    scenarios : iterable of str, optional
-        Scenario or suite names, as ``--scenarios`` (default: the ``default`` suite).
+    scenarios : iterable of str or Scenario, optional
+        Scenario or suite names, as ``--scenarios`` (default: the ``default`` suite), or
+        :class:`~rov_gym.scenarios.Scenario` objects (``get_scenario("paper")
+        .with_overrides(episode_duration=5.0)``).
     seeds : sequence of int, optional
         Evaluation seeds; or ``episodes`` (seeds 0 to N-1); default: the suite's count.
     out, video : path, optional
@@ -79,10 +81,15 @@ def run(
     from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
     from rov_gym.outputs import check_output_dir
-    from rov_gym.scenarios import SUITES, resolve_scenarios
+    from rov_gym.scenarios import SUITES, Scenario, resolve_scenarios
 
-    names = list(scenarios) if scenarios is not None else ["default"]
-    scs = resolve_scenarios(names)
+    given_sc = list(scenarios) if scenarios is not None else ["default"]
+    scs = []
+    for item in given_sc:
+        for sc in [item] if isinstance(item, Scenario) else resolve_scenarios([item]):
+            if sc.name not in {s.name for s in scs}:
+                scs.append(sc)
+    names = [sc if isinstance(sc, str) else sc.name for sc in given_sc]
     given = list(agents) if agents is not None else list(builtin_agents())
     specs: dict[str, AgentSpec] = {}
     for a in given:

@@ -1,0 +1,144 @@
+"""``index.html`` of ``rov-leaderboard --out`` in a real headless browser (issue 25).
+
+The page must work from the file system with no network: every table sorts by any
+column, every image loads, the agent toggles hide their traces and the console stays
+clean. Needs Debian's chromium and chromium-driver and selenium (``.ci/run`` installs
+them); skipped, with the reason, only outside CI (``CI`` unset) when they are missing.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from rov_gym.eval.colors import MIN_DISTANCE, PALETTE, agent_colors, rgb
+from rov_gym.eval.html import _Axis, contour_levels
+
+CONTROLLER = """
+import numpy as np
+
+class Stiff:
+    def __init__(self, env, kp=4.0):
+        self.kp = kp
+
+    def reset(self):
+        pass
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        u = float(np.clip(self.kp * (obs[12] - obs[0]) - obs[6] + 0.02, -1, 1))
+        return np.array([u, u], np.float32), state
+"""
+
+
+def test_twenty_distinct_colours():
+    assert len(set(PALETTE)) == 20
+    closest = min(math.dist(rgb(a), rgb(b)) for a, b in itertools.combinations(PALETTE, 2))
+    assert closest >= MIN_DISTANCE
+    names = [f"agent{i}" for i in range(20)]
+    assert len(set(agent_colors(names).values())) == 20
+
+
+def test_log_ticks_are_plain_numbers_and_contours_round():
+    ticks = [t for _, t in _Axis(0.0004, 0.03, 0, 100, log=True).ticks()]
+    assert ticks == ["0.0005", "0.001", "0.002", "0.005", "0.01", "0.02"]
+    assert contour_levels([0.2, 1.1]) == [0.1, 0.2, 0.5, 1, 2]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> Path:
+    """What ``rov-leaderboard --agents pd,FILE.py:Stiff?kp=4 --scenarios paper --out DIR
+    --video VDIR`` writes, on a 12 s paper episode (rov_gym.eval.run: the same files)."""
+    from rov_gym.eval.api import run
+    from rov_gym.scenarios import get_scenario
+
+    root = tmp_path_factory.mktemp("html")
+    ctrl = root / "stiff.py"
+    ctrl.write_text(CONTROLLER)
+    try:
+        import rov_gym.eval.video  # noqa: F401
+
+        video = root / "video"
+    except ImportError:
+        video = None
+    sc = get_scenario("paper").with_overrides(episode_duration=12.0)
+    board = run(["pd", f"{ctrl}:Stiff?kp=4"], [sc], episodes=2, out=root / "out", video=video)
+    assert not board.failures and len(board.summaries) == 2
+    return root / "out" / "index.html"
+
+
+def test_page_is_self_contained(report):
+    page = report.read_text("utf-8")
+    urls = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert urls and not [u for u in urls if re.match(r"[a-z]+:", u)]  # relative only
+    for u in urls:
+        assert (report.parent / u).is_file(), u
+    assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")
+    assert "https://" not in page
+    assert page.count("<table") == 1 and "leaderboard.json" in urls
+
+
+def _browser_or_skip():
+    from rov_gym.eval.browser import find_chromium
+
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        selenium_ok = False
+    else:
+        selenium_ok = True
+    if find_chromium() is None or not selenium_ok:
+        if os.environ.get("CI"):
+            pytest.fail("CI must run the browser test: apt-get install -y chromium "
+                        "chromium-driver and pip install selenium (.ci/run does)")  # fmt: skip
+        pytest.skip("no chromium/chromedriver or selenium here (CI installs them, .ci/run)")
+
+
+def test_page_in_a_headless_browser(report):
+    _browser_or_skip()
+    from selenium.webdriver.common.by import By
+
+    from rov_gym.eval.browser import chromium
+
+    doc = json.loads((report.parent / "leaderboard.json").read_text())
+    with chromium() as driver:
+        driver.get(report.resolve().as_uri())
+        # every image loads (the PNG plots and, with --video, the GIFs)
+        images = driver.execute_script(
+            "return Array.from(document.images).map(i => [i.getAttribute('src'),"
+            " i.complete && i.naturalWidth > 0]);"
+        )
+        assert len(images) >= 2 and all(ok for _, ok in images), images
+        if (report.parent.parent / "video").is_dir():
+            assert any(src.endswith(".gif") for src, _ in images)
+
+        def agents() -> list[str]:
+            rows = driver.find_elements(By.CSS_SELECTOR, "table.board tbody tr")
+            return [r.get_attribute("data-agent") for r in rows]
+
+        ranked = [r["agent"] for r in doc["rows"]]
+        assert agents() == ranked  # best first
+        headers = driver.find_elements(By.CSS_SELECTOR, "table.board th")
+        titles = [h.text for h in headers]
+        col = titles.index("MSE pitch (deg²)")
+        by_pitch = [r["agent"] for r in sorted(doc["rows"], key=lambda r: r["mse_pitch"])]
+        assert by_pitch != ranked  # so that the click must reorder
+        headers[col].click()
+        assert agents() == by_pitch
+        headers[col].click()
+        assert agents() == by_pitch[::-1]
+        headers[titles.index("agent")].click()
+        assert agents() == sorted(ranked)
+        # the toggle hides an agent's traces
+        box = driver.find_element(By.CSS_SELECTOR, "input.agent-toggle[data-agent='pd']")
+        series = driver.find_elements(By.CSS_SELECTOR, "g.series[data-agent='pd']")
+        assert len(series) == 3 and all(s.is_displayed() for s in series)
+        box.click()
+        assert not any(s.is_displayed() for s in series)
+        errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
+        assert errors == []
