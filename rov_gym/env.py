@@ -109,7 +109,7 @@ class PoseiBoTDepthEnv(gym.Env):
     | ``state`` | float64 (12,) | true ``[x y z phi theta psi u v w p q r]`` |
     | ``thrust`` | float64 (4,) | produced thrust T1..T4 (N) |
     | ``current`` | float64 (3,) | earth-frame current ``[V_N, V_E, V_D]`` now (m/s) |
-    | ``action_clipped`` | bool | the action was outside [-1, 1] and was clipped |
+    | ``action_clipped`` | bool (Python) | the action was outside [-1, 1] and was clipped |
     | ``termination_reason`` | int64 | 0 while the episode runs; why it terminated: 1 surfaced, 2 hit the floor, 3 non-finite state (the names: ``rov_gym.TERMINATION_REASONS[code]``) |
     | ``plant_factors`` | float64 (5,) | factors applied to the nominal plant this episode, in the order of ``env.unwrapped.factor_keys`` (``added_mass``, ``damping``, ``buoyancy``, ``center_of_buoyancy``, ``thrust_gain``) |
 
@@ -387,3 +387,8 @@ def make(scenario: str | None = None, **kwargs: Any) -> gym.Env:
         kwargs = scenario_kwargs(scenario, **kwargs)
     env = PoseiBoTDepthEnv(**kwargs)
     return gym.wrappers.TimeLimit(env, env.config.n_steps)
+
+
+# gym.make reads the render modes from its entry point's metadata (render_mode=
+# "rgb_array_list" then adds a RenderCollection over "rgb_array"): the class's
+make.metadata = PoseiBoTDepthEnv.metadata  # type: ignore[attr-defined]

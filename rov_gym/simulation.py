@@ -291,7 +291,9 @@ class Simulation:
             "state": s[_X].copy(),
             "thrust": s[_THRUST] * self.gain(i),
             "current": s[_CURRENT].copy(),
-            "action_clipped": o[kernel.O_CLIPPED] != 0.0,
+            # a Python bool: SyncVectorEnv stores it as a bool array (a numpy bool would
+            # become an object array there), as the batched env gives it
+            "action_clipped": bool(o[kernel.O_CLIPPED] != 0.0),
             "termination_reason": np.int64(o[kernel.O_REASON]),
             "plant_factors": self.factors[i].copy(),
         }

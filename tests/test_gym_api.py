@@ -34,7 +34,7 @@ SCHEMA = {
     "state": (np.ndarray, (12,), np.float64),
     "thrust": (np.ndarray, (4,), np.float64),
     "current": (np.ndarray, (3,), np.float64),
-    "action_clipped": (np.bool_, (), np.bool_),
+    "action_clipped": (bool, (), None),  # a Python bool: SyncVectorEnv keeps dtype bool
     "termination_reason": (np.int64, (), np.int64),  # rov_gym.TERMINATION_REASONS[code]
     "plant_factors": (np.ndarray, (5,), np.float64),  # in the order of factor_keys
 }
