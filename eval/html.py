@@ -58,6 +58,11 @@ def _num(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _short(name: str, n: int = 26) -> str:
+    """A label of at most ``n`` characters (the end of a long path kept)."""
+    return name if len(name) <= n else "…" + name[-(n - 1) :]
+
+
 def _stat(board: Leaderboard, s: Any, metric: str) -> tuple[float, Any]:
     fam = board.family(s.agent, s.scenario)
     if fam is not None:
@@ -85,7 +90,7 @@ def _table(board: Leaderboard, scenario: str, colors: dict) -> str:
             scale = 100.0 if m == "saturation" else 1.0
             text = _num(mean * scale)
             if ci is not None:
-                text += f" <small>[{_num(ci[0] * scale, 3)}, {_num(ci[1] * scale, 3)}]</small>"
+                text += f"<br><small>[{_num(ci[0] * scale, 3)}, {_num(ci[1] * scale, 3)}]</small>"
             v = mean if mean is not None and math.isfinite(mean) else ""
             tds.append(f'<td data-v="{v!r}">{text}</td>')
         tds.append(f'<td data-v="{s.early_terminations}">{s.early_terminations}/{s.episodes}</td>')
@@ -172,7 +177,7 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
         return ""
     log = min(values) > 0 and max(values) / min(values) > 20
     lo = min(values) / 1.5 if log else 0.0
-    x = _Axis(lo, max(values) * 1.1, _M["l"] + 90, _W - _M["r"], log=log)
+    x = _Axis(lo, max(values) * 1.1, _M["l"] + 110, _W - _M["r"], log=log)
     band = (_H - _M["t"] - _M["b"]) / max(1, len(ranked))
     parts = []
     for v, t in x.ticks():
@@ -182,8 +187,9 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
     for i, (s, (mean, ci)) in enumerate(zip(ranked, stats)):
         cy = _M["t"] + band * (i + 0.5)
         c = colors[s.agent]
-        parts.append(f'<g data-agent="{_e(s.agent)}"><text x="{_M["l"] + 85}" y="{cy + 4:.1f}" '
-                     f'text-anchor="end" class="tick">{i + 1}. {_e(s.agent)}</text>')  # fmt: skip
+        parts.append(f'<g data-agent="{_e(s.agent)}"><text x="{_M["l"] + 105}" y="{cy + 4:.1f}" '
+                     f'text-anchor="end" class="tick">{i + 1}. {_e(_short(s.agent))}<title>{_e(s.agent)}'
+                     "</title></text>")  # fmt: skip
         if math.isfinite(mean):
             h = min(16.0, band * 0.6)
             parts.append(f'<rect x="{x.a:.1f}" y="{cy - h / 2:.1f}" width="{max(0.5, x(mean) - x.a):.1f}" '
@@ -272,7 +278,7 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
                  f'cost {_num(s.means["cost"])}</title></circle>')  # fmt: skip
         g.append(
             f'<text x="{x(xv) + 7:.1f}" y="{y(yv) - 6:.1f}" class="tick">{rank}. '
-            f"{_e(s.agent)}</text></g>"
+            f"{_e(_short(s.agent))}</text></g>"
         )
         parts += g
     return _svg(parts)
@@ -391,10 +397,7 @@ def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> 
         sec.append(f'<div class="charts">{"".join(c for c in charts if c)}</div>')
         traces = trace_charts(board, sc, colors)
         if traces:
-            sec += [
-                f"<h3>First seed ({board.seeds[0]})</h3>",
-                f'<div class="charts">{traces}</div>',
-            ]
+            sec += [f"<h3>First seed ({board.seeds[0]}): the error from the reference</h3>", traces]
         figs = []
         for name in (f"depth_{sc.name}.png", f"error_effort_{sc.name}.png"):
             if (out_dir / name).is_file():

@@ -156,6 +156,80 @@ def baseline_costs(
     return out
 
 
+def baseline_figures(
+    env_id: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+    names: Sequence[str] = ("pd", "mpc"),
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Each classical agent's mean ``cost`` and ``mse_z`` on ``seeds`` of the env a run
+    trains on: the PD and MPC lines of its learning curve and the PD its best is held to.
+    An agent that cannot be built here (no MPC solver) is left out."""
+    import gymnasium as gym
+    import numpy as np
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for name in names:
+        env = gym.make(env_id, **dict(env_kwargs))
+        try:
+            agent = make_agent(name, env)
+        except (ImportError, ValueError, TypeError):
+            continue
+        figs = [episode_metrics(run_episode(agent, env, int(s)), env.unwrapped.config)
+                for s in seeds]  # fmt: skip
+        out[name.upper()] = {"cost": float(np.mean([f.cost for f in figs])),
+                             "mse_z": float(np.mean([f.mse_z for f in figs]))}  # fmt: skip
+        env.close()
+    return out
+
+
+def finish_run(config: Any, history: Sequence[Mapping[str, Any]], best: Mapping[str, Any],
+               num_timesteps: int) -> dict[str, dict[str, float]]:  # fmt: skip
+    """What ``rov-train`` says and draws at the end of a run (on stderr and in its folder).
+
+    - when the run took more steps than ``--timesteps`` (SB3 collects whole rollouts of
+      ``n_steps x n_envs``), a line saying so;
+    - PD (and, for the plot, MPC) on the run's evaluation seeds, and a warning when the
+      best evaluation's task cost is worse than PD's (docs/training.md, "Quick budget");
+    - ``learning_curve.png`` with the PD and MPC lines (unless ``config.plot`` is off).
+
+    Returns the baselines' figures (``{"PD": {"cost", "mse_z"}, "MPC": ...}``).
+    """
+    import sys
+
+    if num_timesteps != config.timesteps:
+        hp = config.hyperparams
+        unit = f"rollouts of n_steps x n_envs = {hp.get('n_steps', '?')} x {hp.get('n_envs', 1)}"
+        print(f"rov-train: ran {num_timesteps:,} steps for --timesteps {config.timesteps:,} "
+              f"({config.algo.upper()} trains in whole {unit} steps; the count was rounded up)",
+              file=sys.stderr)  # fmt: skip
+    names = ("pd", "mpc") if config.plot else ("pd",)
+    try:
+        lines = baseline_figures(config.env_id, config.env_kwargs, config.eval_seeds, names)
+    except Exception as e:  # a custom env id the classical agents cannot drive
+        print(f"rov-train: no PD/MPC reference on this env ({type(e).__name__}: {e})",
+              file=sys.stderr)  # fmt: skip
+        lines = {}
+    pd = lines.get("PD")
+    if pd is not None and best.get("cost") is not None and best["cost"] > pd["cost"]:
+        seeds = list(config.eval_seeds)
+        print(f"rov-train: warning: the best evaluation (task cost {best['cost']:.4g} at "
+              f"{best.get('timesteps', '?')} steps) is worse than PD's ({pd['cost']:.4g}) on the "
+              f"same seeds {seeds[0]}-{seeds[-1]}; train longer or with more sub-envs "
+              "(docs/training.md, 'Quick budget')", file=sys.stderr)  # fmt: skip
+    if config.plot and history:
+        try:
+            plot_learning_curve(history, config.out / "learning_curve.png",
+                                title=f"{config.algo.upper()} on {config.env_id}",
+                                baselines=lines)  # fmt: skip
+        except ImportError as e:  # matplotlib is the optional "plot" extra
+            print(f"rov-train: no learning curve: matplotlib is not installed ({e})",
+                  file=sys.stderr)  # fmt: skip
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rov_gym.train.plotting FAMILY... --out PNG``: families' curves with bands."""
     import argparse

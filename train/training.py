@@ -37,7 +37,6 @@ import json
 import os
 import shutil
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -700,17 +699,9 @@ def run(
     for name in ("best", "final"):
         record_run_totals(config.out / name, int(model.num_timesteps), total_wall)
     env.close()
-    if config.plot:
-        try:
-            from rov_gym.train.plotting import plot_learning_curve
+    from rov_gym.train.plotting import finish_run  # rounding note, PD check, learning curve
 
-            plot_learning_curve(
-                history,
-                config.out / "learning_curve.png",
-                title=f"{config.algo.upper()} on {config.env_id}",
-            )
-        except ImportError as e:  # matplotlib is the optional "plot" extra
-            warnings.warn(f"no learning curve: matplotlib is not installed ({e})", stacklevel=2)
+    finish_run(config, history, best, int(model.num_timesteps))
     return model
 
 
