@@ -58,7 +58,10 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="AGENT",
         help=f"built-in names ({', '.join(builtin_agents())}), agent directories written by "
-        "rov-train, or family folders of them (one agent per training seed), comma- or "
+        "rov-train, family folders of them (one agent per training seed), your own "
+        "controller as module:Class or path/to/file.py:Class, or a name an installed "
+        "package adds (entry-point group rov_gym.agents); parameters after '?', "
+        "'file.py:Class?kp=40&kd=12' (JSON scalars; docs/controllers.md); comma- or "
         "space-separated (default: every built-in agent)",
     )
     p.add_argument(
@@ -105,8 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out",
         type=Path,
-        help="folder for leaderboard.md/.csv/.json and the plots; it is replaced whole, "
-        "never mixed with an earlier run",
+        help="folder for leaderboard.md/.csv/.json, the plots and index.html (the results as "
+        "a page to browse offline); it is replaced whole, never mixed with an earlier run",
     )
     p.add_argument(
         "--format",
@@ -138,8 +141,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _list_text() -> str:
     from rov_gym.eval.specs import builtin_agents
+    from rov_gym.eval.user_agents import entry_point_agents, registered_agents
 
-    lines = ["agents: " + ", ".join(builtin_agents()), "", "scenarios:"]
+    lines = ["agents: " + ", ".join(builtin_agents())]
+    plugins = {**entry_point_agents(), **{n: "register_agent" for n in registered_agents()}}
+    if plugins:
+        lines.append("installed agents: " + ", ".join(f"{n} ({t})" for n, t in plugins.items()))
+    lines += ["", "scenarios:"]
     for sc in SCENARIOS.values():
         lines.append(f"  {sc.label}: {sc.description}")
     lines += ["", "suites:"]
