@@ -152,6 +152,19 @@ def _file_module_name(path: Path) -> str:
     return f"rov_gym_user_{stem}_{digest}"
 
 
+def _import_module(name: str) -> Any:
+    """``importlib.import_module``; a module not found is looked for in the working folder
+    too (appended to ``sys.path``, so that it shadows nothing), as ``python -m`` would."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        cwd = str(Path.cwd())
+        if e.name != name.split(".")[0] or cwd in sys.path or "" in sys.path:
+            raise
+        sys.path.append(cwd)
+        return importlib.import_module(name)
+
+
 def import_target(target: str, agent: str) -> tuple[Any, dict[str, Any]]:
     """Import ``module:attr`` or ``file.py:attr``; the object and its provenance.
 
@@ -182,7 +195,7 @@ def import_target(target: str, agent: str) -> tuple[Any, dict[str, Any]]:
         info = {"module": modname, "path": str(path), "sha256": file_sha256(path)}
     else:
         try:
-            module = importlib.import_module(head)
+            module = _import_module(head)
         except Exception as e:
             raise AgentTargetError(
                 f"agent {agent!r}: cannot import module {head!r} ({type(e).__name__}: {e}); "

@@ -112,6 +112,7 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         ".rov-gym-run.json",
+        "index.html",  # always: the page to browse (eval/html.py)
         "leaderboard.json",
         "leaderboard.md",
     ]
