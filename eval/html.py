@@ -58,7 +58,7 @@ def _num(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def _short(name: str, n: int = 26) -> str:
+def _short(name: str, n: int = 22) -> str:
     """A label of at most ``n`` characters (the end of a long path kept)."""
     return name if len(name) <= n else "…" + name[-(n - 1) :]
 
@@ -96,8 +96,8 @@ def _table(board: Leaderboard, scenario: str, colors: dict) -> str:
         tds.append(f'<td data-v="{s.early_terminations}">{s.early_terminations}/{s.episodes}</td>')
         rows.append(f'<tr data-agent="{_e(s.agent)}">{"".join(tds)}</tr>')
     return (
-        f'<table class="board" id="table-{_e(scenario)}"><thead><tr>{cells}</tr></thead>'
-        f"<tbody>{''.join(rows)}</tbody></table>"
+        f'<div class="scroll"><table class="board" id="table-{_e(scenario)}"><thead><tr>{cells}</tr></thead>'
+        f"<tbody>{''.join(rows)}</tbody></table></div>"
     )
 
 
@@ -277,7 +277,7 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
                  f"<title>{rank}. {_e(s.agent)}: MSE z {_num(yv)} m², RMS {_num(xv)} N, "
                  f'cost {_num(s.means["cost"])}</title></circle>')  # fmt: skip
         g.append(
-            f'<text x="{x(xv) + 7:.1f}" y="{y(yv) - 6:.1f}" class="tick">{rank}. '
+            f'<text x="{x(xv) + 7:.1f}" y="{y(yv) - 6 + 13 * ((rank - 1) % 3):.1f}" class="tick">{rank}. '
             f"{_e(_short(s.agent))}</text></g>"
         )
         parts += g
@@ -344,7 +344,7 @@ table.board th.asc::after{content:" ▲"}table.board th.desc::after{content:" �
 small{color:#777}.sw{display:inline-block;width:.8em;height:.8em;margin-right:.35em;border:1px solid #555}
 .charts{display:flex;flex-wrap:wrap;gap:1em}.tick{font-size:11px}.title{font-size:13px;font-weight:600}
 .contour-label{font-size:10px;fill:#999}.toggles label{margin-right:.8em;font-size:.9em;white-space:nowrap}
-.hidden{display:none}figure{margin:.5em}img{max-width:640px}
+.hidden{display:none}.scroll{overflow-x:auto}figure{margin:.5em}img{max-width:640px}
 """
 _JS = """
 document.querySelectorAll('table.board').forEach(function(table){
