@@ -29,6 +29,7 @@ from typing import Any
 
 from rov_gym.atomic import atomic_write_text
 from rov_gym.eval.colors import agent_colors
+from rov_gym.eval.plots import contour_levels, task_cost_weights
 from rov_gym.eval.runner import Leaderboard
 
 #: (metric, column title, unit) of the page's tables.
@@ -205,27 +206,6 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
     parts.append(f'<text x="{_M["l"]}" y="18" class="title">task cost (95 % interval'
                  f'{", log axis" if log else ""}); lower is better</text>')  # fmt: skip
     return _svg(parts)
-
-
-def task_cost_weights(scenario: Any) -> tuple[float, float, float]:
-    """(depth_weight, thrust_weight, hover trim per vertical thruster) of a scenario."""
-    from rov_gym.config import TaskConfig
-    from rov_gym.dynamics import hover_trim
-
-    cfg = TaskConfig.from_kwargs(**dict(scenario.env_kwargs))
-    trim = hover_trim(cfg.vehicle)
-    return float(cfg.depth_weight), float(cfg.thrust_weight), float(abs(trim[2:]).mean())
-
-
-def contour_levels(costs: Sequence[float]) -> list[float]:
-    """Round task costs (1, 2, 5 times a power of ten) from a third of the smallest of
-    ``costs`` to three times the largest."""
-    costs = [c for c in costs if c > 0 and math.isfinite(c)]
-    if not costs:
-        return []
-    lo, hi = min(costs) / 3, max(costs) * 3
-    return [f * 10.0**d for d in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
-            for f in (1, 2, 5) if lo <= f * 10.0**d <= hi]  # fmt: skip
 
 
 def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,6 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
     from matplotlib.ticker import FuncFormatter, LogLocator
 
     from rov_gym.eval.colors import agent_colors
-    from rov_gym.eval.html import contour_levels, task_cost_weights
 
     colors = agent_colors(s.agent for sc in board.scenarios for s in board.ranked(sc.name))
     plain = FuncFormatter(lambda v, _: f"{v:g}")
@@ -96,7 +96,7 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                     )
             ax.set_xscale("log")
             ax.set_yscale("log")
-            _cost_contours(ax, sc, ranked, contour_levels, task_cost_weights)
+            _cost_contours(ax, sc, ranked)
             for axis in (ax.xaxis, ax.yaxis):
                 axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
                 axis.set_major_formatter(plain)
@@ -113,16 +113,18 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
     return written
 
 
-def _cost_contours(ax: Any, sc: Any, ranked: list, levels_of: Any, weights_of: Any) -> None:
-    """Dashed lines of equal task cost (depth and thrust terms, :mod:`rov_gym.eval.html`)."""
+def _cost_contours(ax: Any, sc: Any, ranked: list) -> None:
+    """Dashed lines of equal task cost (depth and thrust terms, as on the web page)."""
     import numpy as np
 
-    wz, wt, trim = weights_of(sc)
+    wz, wt, trim = task_cost_weights(sc)
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
     xs = np.geomspace(x0, x1, 200)
     pts = [(s.means["rms_trim"], s.means["mse_z"]) for s in ranked]
-    for c in levels_of([wz * y + 2 * wt * (x**2 + trim**2) for x, y in pts if x > 0 and y > 0]):
+    for c in contour_levels(
+        [wz * y + 2 * wt * (x**2 + trim**2) for x, y in pts if x > 0 and y > 0]
+    ):
         ys = (c - 2 * wt * (xs**2 + trim**2)) / wz
         ok = ys > 0
         if ok.sum() > 1:
@@ -159,3 +161,24 @@ def _zoom_ylim(ax: Any, traces: list, t0: float, t1: float) -> None:
     lo, hi = min(values), max(values)
     pad = 0.05 * (hi - lo) + 1e-3
     ax.set_ylim(lo - pad, hi + pad)
+
+
+def contour_levels(costs: Sequence[float]) -> list[float]:
+    """Round task costs (1, 2, 5 times a power of ten) from a third of the smallest of
+    ``costs`` to three times the largest."""
+    costs = [c for c in costs if c > 0 and math.isfinite(c)]
+    if not costs:
+        return []
+    lo, hi = min(costs) / 3, max(costs) * 3
+    return [f * 10.0**d for d in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+            for f in (1, 2, 5) if lo <= f * 10.0**d <= hi]  # fmt: skip
+
+
+def task_cost_weights(scenario: Any) -> tuple[float, float, float]:
+    """(depth_weight, thrust_weight, hover trim per vertical thruster) of a scenario."""
+    from rov_gym.config import TaskConfig
+    from rov_gym.dynamics import hover_trim
+
+    cfg = TaskConfig.from_kwargs(**dict(scenario.env_kwargs))
+    trim = hover_trim(cfg.vehicle)
+    return float(cfg.depth_weight), float(cfg.thrust_weight), float(abs(trim[2:]).mean())

@@ -70,13 +70,11 @@ def register_agent(name: str, factory: Callable[..., Any], *, replace: bool = Fa
     replace : bool
         Replace an agent registered before under the same name.
     """
-    from rov_gym.eval.specs import builtin_agents
-
     if not isinstance(name, str) or not name or not set(name) <= _NAME_CHARS:
         raise AgentTargetError(
             f"register_agent: name {name!r} must be lower-case letters, digits and _-."
         )
-    if name in builtin_agents():
+    if name in _builtin_names():
         raise AgentTargetError(f"register_agent: {name!r} is a built-in agent; choose another name")
     if not callable(factory):
         raise AgentTargetError(f"register_agent({name!r}): the factory {factory!r} is not callable")
@@ -85,6 +83,16 @@ def register_agent(name: str, factory: Callable[..., Any], *, replace: bool = Fa
             f"register_agent: {name!r} is registered already; pass replace=True to replace it"
         )
     _REGISTERED[name] = factory
+
+
+def _builtin_names() -> set[str]:
+    """The classical agents' names and the shipped agents' folders (what
+    :func:`rov_gym.eval.specs.builtin_agents` lists, read here without importing it)."""
+    from rov_gym.baselines import AGENT_NAMES
+
+    shipped = Path(__file__).resolve().parent / "agents"
+    folders = {d.name for d in shipped.iterdir() if d.is_dir()} if shipped.is_dir() else set()
+    return set(AGENT_NAMES) | folders
 
 
 def unregister_agent(name: str) -> None:

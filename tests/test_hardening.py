@@ -406,7 +406,7 @@ def test_a_previous_run_is_refused_and_replaced_whole_with_force(previous, capsy
     assert tree(previous) == {**before, "depth_old.png": b"an earlier run's plot"}
     assert main([*PD_ARGS, "--seeds", "3", "--out", str(previous), "--format", "md",
                  "--force"]) == 0  # fmt: skip
-    assert sorted(tree(previous)) == [MARKER, "leaderboard.md"]
+    assert sorted(tree(previous)) == [MARKER, "index.html", "leaderboard.md"]
     assert "seeds 3 (1 episodes" in (previous / "leaderboard.md").read_text()
     assert temporaries(previous.parent, "board") == []
 

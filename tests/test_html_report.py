@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 
 from rov_gym.eval.colors import MIN_DISTANCE, PALETTE, agent_colors, rgb
-from rov_gym.eval.html import _Axis, contour_levels
+from rov_gym.eval.html import _Axis
+from rov_gym.eval.plots import contour_levels
 
 CONTROLLER = """
 import numpy as np
