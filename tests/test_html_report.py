@@ -143,3 +143,11 @@ def test_page_in_a_headless_browser(report):
         assert not any(s.is_displayed() for s in series)
         errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
         assert errors == []
+
+
+def test_large_figures_print_whole_like_the_others():
+    from rov_gym.eval.report import fmt, fmt_ci
+
+    # --batched's step_us printed "1194 [1.19e+03, 1.19e+03]" before
+    assert fmt_ci(1194.2, (1190.4, 1199.0)) == "1194 [1190, 1199]"
+    assert fmt(0.006517) == "0.006517" and fmt(12345.6) == "12346"

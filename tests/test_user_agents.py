@@ -275,3 +275,17 @@ def test_checked_agent_accepts_a_batch_of_one():
 
     with pytest.raises(AgentActionError, match="non-finite"):
         CheckedAgent(Nan(), "nan", spaces.Box(-1, 1, (2,))).predict(np.zeros(33))
+
+
+@pytest.mark.slow
+def test_a_file_controller_on_ray_gives_the_local_numbers(ctrl_file):
+    pytest.importorskip("ray")
+    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.scenarios import get_scenario
+
+    specs = resolve_agents([f"{ctrl_file}:PDFF?kp=4"])
+    sc = [get_scenario("paper").with_overrides(episode_duration=3.0)]
+    local = run_leaderboard(specs, sc, [0, 1], progress=False)
+    on_ray = run_leaderboard(specs, sc, [0, 1], progress=False, backend="ray", workers=2)
+    assert not on_ray.failures
+    assert local.summaries[0].means["cost"] == on_ray.summaries[0].means["cost"]
