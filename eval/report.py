@@ -81,9 +81,12 @@ def _round(x: Any) -> Any:
 
 
 def fmt(x: float | None, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits, or ``n/a``."""
+    """A number with ``digits`` significant digits (a number of more integer digits is
+    printed whole, ``1194``, not ``1.19e+03``), or ``n/a``."""
     if x is None or not math.isfinite(x):
         return "n/a"
+    if abs(x) >= 10**digits and abs(x) < 1e15:
+        return f"{x:.0f}"
     return f"{x:.{digits}g}"
 
 
@@ -242,6 +245,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
             row = s.row()
             row["rank"] = rank
             row["per_episode"] = [e.as_dict() for e in s.per_episode]
+            row["provenance"] = dict(board.agent_info.get(s.agent, {}))
             fam = board.family(s.agent, s.scenario)
             if fam is not None:
                 row["runs"] = fam["runs"]
@@ -380,116 +384,11 @@ def write_outputs(
 
 
 # ---------------------------------------------------------------------------- plots
-def _save_figure(fig: Any, path: Path) -> None:
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
-
-
 def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
-    """Per scenario: depth against time on the first seed (like the paper's Figs. 5 and 6)
-    and the error-effort plane (depth MSE against the RMS of T3 and T4 about the hover trim,
-    with intervals)."""
-    import matplotlib
+    """The PNG plots of every scenario (:func:`rov_gym.eval.plots.write_plots`)."""
+    from rov_gym.eval.plots import write_plots as _write_plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    written = []
-    for sc in board.scenarios:
-        ranked = board.ranked(sc.name)
-        traces = [
-            (s.agent, board.traces[(s.agent, sc.name)])
-            for s in ranked
-            if (s.agent, sc.name) in board.traces
-        ]
-        if traces:
-            fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
-            ref = traces[0][1]
-            for ax in (full, zoom):
-                ax.plot(ref.time, ref.depth_ref, "k--", lw=1.5, label="reference")
-                for agent, tr in traces:
-                    ax.plot(tr.time, tr.depth, lw=1.0, label=agent)
-                ax.invert_yaxis()
-                ax.set_xlabel("time (s)")
-                ax.set_ylabel("depth z (m)")
-                ax.grid(alpha=0.3)
-            zoom.set_xlim(14.0, 34.0)
-            _zoom_ylim(zoom, traces, 14.0, 34.0)
-            full.set_title(f"{sc.label}: depth, seed {board.seeds[0]}")
-            zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
-            full.legend(fontsize=8, ncol=2)
-            fig.tight_layout()
-            path = out / f"depth_{sc.name}.png"
-            _save_figure(fig, path)
-            plt.close(fig)
-            written.append(path)
-        if ranked:
-            fig, ax = plt.subplots(figsize=(7, 5))
-            for i, s in enumerate(ranked):
-                x, y = s.means["rms_trim"], s.means["mse_z"]
-                xe = _err(x, s.ci95["rms_trim"])
-                ye = _err(y, s.ci95["mse_z"])
-                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent)
-                # staggered labels: agents with nearly equal figures stay readable
-                ax.annotate(
-                    s.agent,
-                    (x, y),
-                    textcoords="offset points",
-                    xytext=(6, 4 - 10 * (i % 3)),
-                    fontsize=8,
-                )
-            for agent, fig_vals in (sc.paper_figures or {}).items():
-                px = _paper_rms(fig_vals)
-                if px is not None and "mse_z" in fig_vals:
-                    label = f"paper {PAPER_CONTROLLER_NAMES.get(agent, agent)}"
-                    ax.plot([px], [fig_vals["mse_z"]], "kx", ms=8)
-                    ax.annotate(
-                        label,
-                        (px, fig_vals["mse_z"]),
-                        textcoords="offset points",
-                        xytext=(5, -10),
-                        fontsize=8,
-                    )
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
-            ax.set_ylabel("depth MSE (m²)")
-            ax.set_title(f"{sc.label}: error against effort (95 % intervals)")
-            ax.grid(alpha=0.3, which="both")
-            fig.tight_layout()
-            path = out / f"error_effort_{sc.name}.png"
-            _save_figure(fig, path)
-            plt.close(fig)
-            written.append(path)
-    return written
-
-
-def _err(mean: float, ci: tuple[float, float] | None) -> list | None:
-    if ci is None:
-        return None
-    return [[max(mean - ci[0], 0.0)], [max(ci[1] - mean, 0.0)]]
-
-
-def _paper_rms(fig: dict) -> float | None:
-    # Table V's pool figures are RMS of the thrust itself, not about the trim: the 2 N
-    # trim is negligible beside 72-88 N, so they are placed on the same axis.
-    if "rms_trim" in fig:
-        return fig["rms_trim"]
-    if "rms_t3" in fig and "rms_t4" in fig:
-        return math.sqrt(0.5 * (fig["rms_t3"] ** 2 + fig["rms_t4"] ** 2))
-    return None
-
-
-def _zoom_ylim(ax: Any, traces: list, t0: float, t1: float) -> None:
-    values = []
-    for _, tr in traces:
-        for t, z, r in zip(tr.time, tr.depth, tr.depth_ref, strict=False):
-            if t0 <= t <= t1:
-                values += [z, r]
-    if values:
-        lo, hi = min(values), max(values)
-        pad = 0.05 * (hi - lo) + 1e-3
-        ax.set_ylim(hi + pad, lo - pad)  # depth grows downward
+    return _write_plots(board, out_dir)
 
 
 # ---------------------------------------------------------------------------- videos

@@ -112,6 +112,7 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         ".rov-gym-run.json",
+        "index.html",  # always: the page to browse (eval/html.py)
         "leaderboard.json",
         "leaderboard.md",
     ]
@@ -223,7 +224,7 @@ def test_a_previous_run_is_replaced_whole_only_with_force(tmp_path, capsys):
     assert main([*args, "--out", str(out)]) == EXIT_USAGE
     assert "--force" in capsys.readouterr().err
     assert main([*args, "--out", str(out), "--format", "md", "--force"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "leaderboard.md"]
+    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "index.html", "leaderboard.md"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".board.tmp")]
 
 
