@@ -21,6 +21,7 @@ from typing import IO, Any
 
 from rov_gym.atomic import atomic_write, atomic_write_text
 from rov_gym.eval.runner import Leaderboard
+from rov_gym.eval.verdict import row_extras, verdict_csv, verdict_document, verdict_markdown
 from rov_gym.metrics import METRICS, TIMING_METRICS, UNITS, Summary
 from rov_gym.scenarios import PAPER_CONTROLLER_NAMES
 
@@ -210,6 +211,9 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
         if side is not None:
             title = f"Beside the paper ({sc.paper_tables})"
             out += ["", f"### {title}" if not terminal else title + ":", "", side]
+    verdict = verdict_markdown(board, terminal)  # rov_gym.eval.verdict
+    if verdict:
+        out += ["", verdict.rstrip("\n")]
     learned = {n: i for n, i in board.agent_info.items() if i.get("kind") == "dir"}
     if learned:
         out += ["", "Learned agents:" if terminal else "## Learned agents", ""]
@@ -250,6 +254,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
                     ci = fam["iqm_ci95"][m]
                     row[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
                 row["per_run"] = fam["per_run"]
+            row |= row_extras(board, s)  # worst_run, cost_mean, final (rov_gym.eval.verdict)
             rows.append(row)
     return _round(
         {
@@ -276,6 +281,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
                 for sc in board.scenarios
             ],
             "rows": rows,
+            "verdict": verdict_document(board),
             "agents": {name: dict(info) for name, info in board.agent_info.items()},
             "not_scored": dict(board.not_scored),
             "failures": list(board.failures),
@@ -367,13 +373,18 @@ def write_outputs(
         written.append(out / "leaderboard.md")
     if "csv" in formats:
         atomic_write_text(out / "leaderboard.csv", csv_text(board))
-        written.append(out / "leaderboard.csv")
+        atomic_write_text(out / "verdict.csv", verdict_csv(board))
+        written += [out / "leaderboard.csv", out / "verdict.csv"]
     if "json" in formats:
         write_json(out / "leaderboard.json", board, provenance)
         written.append(out / "leaderboard.json")
     if "plots" in formats:
         try:
             written += write_plots(board, out)
+            from rov_gym.eval.profile import write_profile
+
+            profile = write_profile(board, out / "performance_profile.png")
+            written += [profile] if profile is not None else []
         except ImportError as e:  # matplotlib is the plot extra; the tables are written
             print(f"rov-leaderboard: no plots: {e} (pip install 'rov-gym[plot]')", file=sys.stderr)
     return written

@@ -72,6 +72,7 @@ class Leaderboard:
     traces: dict = field(default_factory=dict)
     snapshots: dict = field(default_factory=dict)
     records: dict = field(default_factory=dict)
+    finals: dict = field(default_factory=dict)
     wall_s: float = 0.0
 
     def ranked(self, scenario: str) -> list[Summary]:
@@ -81,6 +82,11 @@ class Leaderboard:
     def family(self, agent: str, scenario: str) -> dict | None:
         """The training-run statistics of a family row (None for a single agent)."""
         return self.families.get((agent, scenario))
+
+    def final(self, agent: str, scenario: str) -> dict | None:
+        """The ``final/`` agents' figures beside a row's ``best/`` (None without them):
+        ``summary`` (a :class:`~rov_gym.metrics.Summary`) and, for a family, ``family``."""
+        return self.finals.get((agent, scenario))
 
 
 def family_statistics(runs: dict[str, list[EpisodeMetrics]]) -> dict:
@@ -99,7 +105,16 @@ def family_statistics(runs: dict[str, list[EpisodeMetrics]]) -> dict:
         row |= {m: float(np.mean(table[m][j])) for m in METRICS}
         row["early_terminations"] = sum(e.terminated for e in runs[r])
         per_run.append(row)
-    return {"runs": len(names), "iqm": iqm, "iqm_ci95": ci, "per_run": per_run}
+    worst = max(per_run, key=lambda r: (r["cost"], r["run"]))
+    return {
+        "runs": len(names),
+        "iqm": iqm,
+        "iqm_ci95": ci,
+        "per_run": per_run,
+        "worst": worst,
+        "cost_by_run": table["cost"],
+        "seeds": sorted(e.seed for e in runs[names[0]]),
+    }
 
 
 def run_leaderboard(
@@ -172,6 +187,17 @@ def run_leaderboard(
             board.not_scored[spec.name] = f"unavailable: {e}"
         else:
             usable.append(spec)
+    finals = {}  # the final/ agents beside best/ rows: scored as hidden rows, not ranked
+    for spec in list(usable):
+        extra = spec.final_spec()
+        if extra is not None:
+            try:
+                check_agent(extra)
+            except (AgentRefused, AgentUnavailable) as e:
+                board.not_scored[extra.name] = f"refused: {e}"
+            else:
+                finals[extra.name] = spec.name
+                usable.append(extra)
     tasks = []
     for sc in scenarios:
         for spec in usable:
@@ -193,6 +219,7 @@ def run_leaderboard(
     else:
         outcomes = _execute(tasks, workers, progress)
     _collect(board, usable, outcomes)
+    _set_finals_aside(board, finals)
     board.wall_s = time.perf_counter() - t_start
     return board
 
@@ -231,6 +258,21 @@ def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[Episode
                 board.families[key] = family_statistics(runs)
         rows.sort(key=lambda s: (_score(board, specs[s.agent], s), s.agent))
         board.summaries.extend(rows)
+
+
+def _set_finals_aside(board: Leaderboard, finals: dict[str, str]) -> None:
+    """Move the rows of the ``final/`` specs out of the ranking into ``board.finals``."""
+    kept = []
+    for s in board.summaries:
+        if s.agent not in finals:
+            kept.append(s)
+            continue
+        entry = {"summary": s}
+        fam = board.families.pop((s.agent, s.scenario), None)
+        if fam is not None:
+            entry["family"] = fam
+        board.finals[(finals[s.agent], s.scenario)] = entry
+    board.summaries = kept
 
 
 def _score(board: Leaderboard, spec: AgentSpec, s: Summary) -> float:

@@ -55,22 +55,42 @@ def is_agent_dir(path: Path) -> bool:
     return (path / METADATA).is_file()
 
 
-def family_members(path: Path) -> list[Path]:
+def is_run_dir(path: Path) -> bool:
+    """A ``rov-train`` run folder: not itself an agent directory, holding a ``best/`` agent
+    (and, once the run finished, a ``final/`` one)."""
+    return path.is_dir() and not is_agent_dir(path) and is_agent_dir(path / "best")
+
+
+def family_members(path: Path, final: bool = False) -> list[Path]:
     """The agent directories of a family folder, sorted by name; empty if ``path`` is not one.
 
     A member is a sub-folder that is an agent directory (the shipped families:
     ``eval/agents/ppo/seed_0``), or a run folder of ``rov-train --seeds`` whose ``best``
-    agent is taken (``runs/ppo/seed_0/best``).
+    agent is taken (``runs/ppo/seed_0/best``; its ``final`` agent with ``final=True``, a
+    run without one left out). An agent directory or a single run folder (its ``best/``
+    and ``final/`` are one run, not two) is not a family.
     """
-    if not path.is_dir() or is_agent_dir(path):
+    if not path.is_dir() or is_agent_dir(path) or is_run_dir(path):
         return []
     members = []
     for p in sorted(path.iterdir()):
         if p.is_dir() and is_agent_dir(p):
             members.append(p)
-        elif p.is_dir() and is_agent_dir(p / "best"):
-            members.append(p / "best")
+        elif is_run_dir(p):
+            pick = p / ("final" if final else "best")
+            if is_agent_dir(pick):
+                members.append(pick)
     return members
+
+
+def final_members(members: Sequence[Path | str]) -> list[Path]:
+    """The ``final/`` agents beside the ``best/`` members of a family or a run, where they
+    exist (the shipped families hold no run folders, so none)."""
+    out = []
+    for m in map(Path, members):
+        if m.name == "best" and is_agent_dir(m.parent / "final"):
+            out.append(m.parent / "final")
+    return out
 
 
 def builtin_agents() -> tuple[str, ...]:
@@ -102,12 +122,28 @@ class AgentSpec:
     path: str | None = None
     factory: Callable[[Any], Any] | None = None
     members: tuple = ()
+    finals: tuple = ()
+    """The ``final/`` agents of a run folder or of a family's run folders, scored beside
+    the row (``best/``) and reported with it, not ranked."""
 
     def runs(self) -> list[AgentSpec]:
         """The single agents whose episodes this spec's row is made of (one, or a family's)."""
         if self.kind != "family":
             return [self]
         return [AgentSpec(self.name, "dir", m) for m in self.members]
+
+    def final_spec(self) -> AgentSpec | None:
+        """The spec that scores :attr:`finals` (named ``<name> final/``), or None."""
+        if not self.finals:
+            return None
+        name = f"{self.name} {FINAL_SUFFIX}"
+        if self.kind == "family":
+            return AgentSpec(name, "family", self.path, members=self.finals)
+        return AgentSpec(name, "dir", self.finals[0])
+
+
+#: What the name of a ``final/`` spec ends with (:meth:`AgentSpec.final_spec`).
+FINAL_SUFFIX = "final/"
 
 
 def _label(path: Path, taken: dict) -> str:
@@ -121,8 +157,12 @@ def _label(path: Path, taken: dict) -> str:
     return label if label not in taken and label not in builtin_agents() else str(path)
 
 
-def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
+def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]:
     """Agent specs for built-in names and agent or family paths, in order, without repeats.
+
+    A ``rov-train`` run folder is one agent: its ``best/`` (``final/`` with ``final=True``),
+    with its ``final/`` scored beside it (:attr:`AgentSpec.finals`); a folder of run
+    folders is a family of their ``best/`` (or ``final/``) agents.
 
     Raises
     ------
@@ -139,7 +179,7 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
         if name in classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
-            spec = _path_spec(name, SHIPPED_DIR / name)
+            spec = _path_spec(name, SHIPPED_DIR / name, final)
         elif os.sep in name or "/" in name or Path(name).exists():
             path = Path(name)
             if path.suffix.lower() == ".zip":
@@ -154,7 +194,7 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
                     f"agent directory {name!r} does not exist (or is not a directory); "
                     f"built-in agents: {', '.join(builtin)}"
                 )
-            spec = _path_spec(_label(path, specs), path)
+            spec = _path_spec(_label(path, specs), path, final)
         else:
             raise UnknownAgentError(
                 f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
@@ -165,10 +205,28 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
     return list(specs.values())
 
 
-def _path_spec(name: str, path: Path) -> AgentSpec:
-    members = family_members(path)
+def _path_spec(name: str, path: Path, final: bool = False) -> AgentSpec:
+    if is_run_dir(path):
+        if final:
+            if not is_agent_dir(path / "final"):
+                raise UnknownAgentError(
+                    f"run folder {display_path(str(path))} has no final/ agent (the run did not "
+                    "finish); score its best/ without --final"
+                )
+            return AgentSpec(name, "dir", str(path / "final"))
+        finals = tuple(str(m) for m in final_members([path / "best"]))
+        return AgentSpec(name, "dir", str(path / "best"), finals=finals)
+    members = family_members(path, final)
     if members:
-        return AgentSpec(name, "family", str(path), members=tuple(str(m) for m in members))
+        finals = () if final else tuple(str(m) for m in final_members(members))
+        return AgentSpec(
+            name, "family", str(path), members=tuple(str(m) for m in members), finals=finals
+        )
+    if final and family_members(path):
+        raise UnknownAgentError(
+            f"family {display_path(str(path))} has no run folder with a final/ agent; score "
+            "its best/ agents without --final"
+        )
     return AgentSpec(name, "dir", str(path))
 
 
@@ -219,7 +277,8 @@ def check_agent(spec: AgentSpec) -> dict:
     -------
     dict
         ``kind``, and for directories and families ``path``, ``algo``, ``trained_on`` (the
-        scenario whose env kwargs the agent was trained with), and for families ``runs``
+        scenario whose env kwargs the agent was trained with), ``env_kwargs`` (those
+        kwargs, a family's first run's), and for families ``runs``
         (how many training runs).
 
     Raises
@@ -233,6 +292,7 @@ def check_agent(spec: AgentSpec) -> dict:
         info["path"] = display_path(spec.path)
         info["algo"] = meta.get("algo")
         info["trained_on"] = trained_on(meta.get("env_kwargs"))
+        info["env_kwargs"] = meta.get("env_kwargs")
         if spec.kind == "family":
             info["runs"] = len(metas)
             info["seeds"] = [m.get("seed") for m in metas]

@@ -106,3 +106,95 @@ def stratified_bootstrap_ci(
     stats = iqm(means, axis=1)
     lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
     return value, (float(lo), float(hi))
+
+
+# ------------------------------------------------------------- probability of improvement
+def _pairwise_wins(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``S[i, j, s]``: 1 where ``x[i, s] < y[j, s]``, 0.5 where equal, 0 where greater."""
+    a, b = x[:, None, :], y[None, :, :]
+    return (a < b).astype(float) + 0.5 * (a == b)
+
+
+def probability_of_improvement(
+    x: Sequence[Sequence[float]],
+    y: Sequence[Sequence[float]],
+    level: float = 0.95,
+    resamples: int = RESAMPLES,
+) -> tuple[float, tuple[float, float] | None]:
+    """The probability that ``x`` improves on ``y`` when lower is better, paired by seed,
+    and its stratified-bootstrap interval.
+
+    rliable's probability of improvement (Agarwal et al., NeurIPS 2021, Sec. 4.3) is the
+    Mann-Whitney statistic of two algorithms' runs on a task. For costs, lower is better,
+    so it counts the pairs where ``x`` is *lower*; pairing the episodes by evaluation seed
+    ``s`` gives
+
+    .. math::
+
+        P(X < Y) = \\frac{1}{m k e} \\sum_{i=1}^{m} \\sum_{j=1}^{k} \\sum_{s=1}^{e}
+            S(x_{i,s}, y_{j,s}),\\qquad
+        S(a, b) = \\begin{cases} 1 & a < b \\\\ 1/2 & a = b \\\\ 0 & a > b \\end{cases}
+
+    over the ``m`` runs of ``x``, the ``k`` runs of ``y`` and the ``e`` seeds both were
+    scored on. 0.5 is a tie; 1.0 means every run of ``x`` beat every run of ``y`` on every
+    seed.
+
+    Parameters
+    ----------
+    x, y:
+        ``(runs, seeds)`` tables of per-episode costs, column ``s`` of both on the same
+        evaluation seed (a classical agent is one run).
+    level:
+        Coverage of the interval.
+    resamples:
+        Bootstrap resamples.
+
+    Returns
+    -------
+    (P(X < Y), (lo, hi))
+        The interval is the percentile interval of the statistic recomputed on resamples
+        that draw the runs of ``x``, the runs of ``y`` and the seeds (the same seeds for
+        both: the pairing is kept) with replacement, each independently; ``None`` when
+        there is nothing to resample (one run each and one seed).
+    """
+    a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] == 0 or a.shape[1] != b.shape[1]:
+        raise ValueError(
+            f"x and y must be (runs, seeds) tables on the same seeds, got {a.shape} and {b.shape}"
+        )
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError("probability of improvement: the costs must be finite")
+    wins = _pairwise_wins(a, b)
+    value = float(wins.mean())
+    m, k, e = wins.shape
+    if m == k == e == 1:
+        return value, None
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+
+    def counts(n: int) -> np.ndarray:  # (resamples, n): how often each index was drawn
+        draws = rng.integers(0, n, (resamples, n))
+        rows = np.repeat(np.arange(resamples), n)
+        out = np.zeros((resamples, n))
+        np.add.at(out, (rows, draws.ravel()), 1.0)
+        return out
+
+    # integer counts and wins in halves: sums are exact, so a sweep gives exactly 1.0 or 0.0
+    total = np.einsum("bi,bj,bs,ijs->b", counts(m), counts(k), counts(e), wins)
+    stats = total / (m * k * e)
+    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    return value, (float(lo), float(hi))
+
+
+# ----------------------------------------------------------------- performance profiles
+def performance_profile(scores: Sequence[float], thresholds: Sequence[float]) -> np.ndarray:
+    """The fraction of ``scores`` at or below each threshold (lower is better).
+
+    rliable's score distribution (Agarwal et al. 2021, Sec. 4.1) for costs:
+    :math:`\\hat F(\\tau) = \\frac{1}{N} \\sum_{n} [x_n \\le \\tau]`, one score per run
+    and task.
+    """
+    x = np.sort(np.asarray(scores, dtype=float).ravel())
+    if x.size == 0:
+        raise ValueError("no scores")
+    t = np.asarray(thresholds, dtype=float)
+    return np.searchsorted(x, t, side="right") / x.size

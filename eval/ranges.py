@@ -1,0 +1,224 @@
+"""What a learned agent was trained on, and which evaluation scenarios lie inside it.
+
+A learned agent's ``metadata.json`` records the env kwargs it trained with. Those kwargs
+define a *training distribution*: some conditions are fixed (the sensor, the control
+period, the water), some are drawn per episode from a range (``randomize``: each plant
+factor uniform in ``mismatch · [1 - h, 1 + h]``; ``random_dive``: the LSPB's parameters;
+any option given as a ``[lo, hi]`` pair). An evaluation scenario lies *inside* it when
+every one of its conditions is one the training could draw: each plant factor (or its
+own randomization box) inside the training box, its dive inside the dive ranges (or the
+same dive when the dives were not drawn), an episode no longer than the training
+episodes, and everything else equal. The verdict lists
+this beside each learned agent, so that a learned win on a scenario that lies inside its
+training distribution is not read as generalisation (``ppo-randomized``'s box has the
+``mismatch`` plant factors as corners).
+
+Both configurations are compared after :meth:`rov_gym.config.TaskConfig.from_kwargs`,
+so the env's defaults fill in what neither names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from rov_gym.config import TaskConfig
+
+#: Relative tolerance of the comparisons (a box edge given as 1 + 0.3 is 1.3).
+TOL = 1e-9
+#: Fields compared by the plant and dive rules, not one by one.
+_RULED = {"mismatch", "randomize", "random_dive", "trajectory"}
+#: Fields of a configuration derived from the others (never compared).
+_DERIVED = {f.name for f in dataclasses.fields(TaskConfig) if not f.init}
+#: Names used in the text, with the unit of the value.
+_LABELS = {
+    "added_mass": "added mass",
+    "damping": "damping",
+    "buoyancy": "buoyancy",
+    "center_of_buoyancy": "metacentric height",
+    "thrust_gain": "thrust gain",
+    "start_depth": ("start depth", "m"),
+    "end_depth": ("end depth", "m"),
+    "start_time": ("start time", "s"),
+    "duration": ("duration", "s"),
+    "blend_fraction": ("blend fraction", ""),
+}
+
+
+def _le(a: float, b: float) -> bool:
+    return a <= b + TOL * max(1.0, abs(a), abs(b))
+
+
+def _inside(inner: tuple[float, float], outer: tuple[float, float]) -> bool:
+    return _le(outer[0], inner[0]) and _le(inner[1], outer[1])
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def plant_box(config: TaskConfig) -> dict[str, tuple[float, float]]:
+    """Each plant factor's range over the episodes of ``config`` (a fixed one as ``(v, v)``).
+
+    A factor is ``mismatch[key] · (1 + randomize[key] · d)``, ``d`` uniform in [-1, 1]
+    (:mod:`rov_gym.simulation`), so its range is ``mismatch · [1 - h, 1 + h]``.
+    """
+    out = {}
+    for key in sorted(set(config.mismatch) | set(config.randomize)):
+        m = float(config.mismatch.get(key, 1.0))
+        h = float(config.randomize.get(key, 0.0))
+        out[key] = (m * (1.0 - h), m * (1.0 + h))
+    return out
+
+
+def dive_box(config: TaskConfig) -> dict[str, tuple[float, float]]:
+    """The LSPB's parameter ranges over the episodes (the fixed dive as ``(v, v)``)."""
+    if config.random_dive is not None:
+        return {k: (float(v[0]), float(v[1])) for k, v in config.random_dive.items()}
+    t = config.trajectory
+    fixed = {
+        "start_depth": t.start_depth,
+        "end_depth": t.end_depth,
+        "start_time": t.start_time,
+        "duration": t.duration,
+        "blend_fraction": t.blend_time / (0.5 * t.duration),
+    }
+    return {k: (float(v), float(v)) for k, v in fixed.items()}
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return value
+
+
+def _flat(prefix: str, value: Any, out: dict) -> None:
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _flat(f"{prefix}.{k}" if prefix else str(k), v, out)
+    else:
+        out[prefix] = value
+
+
+def _other_fields(config: TaskConfig) -> dict[str, Any]:
+    out: dict = {}
+    for f in dataclasses.fields(config):
+        if f.name not in _RULED and f.name not in _DERIVED:
+            _flat(f.name, _plain(getattr(config, f.name)), out)
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isclose(float(a), float(b), rel_tol=TOL, abs_tol=TOL)
+    return a == b
+
+
+def _is_range(v: Any) -> bool:
+    return (isinstance(v, (list, tuple)) and len(v) == 2
+            and all(isinstance(x, (int, float)) for x in v))  # fmt: skip
+
+
+def compare(train_kwargs: Mapping[str, Any], eval_kwargs: Mapping[str, Any]) -> list[str]:
+    """Why the scenario of ``eval_kwargs`` lies outside the training distribution of
+    ``train_kwargs``: one short reason per condition that differs; empty when inside."""
+    t = TaskConfig.from_kwargs(**dict(train_kwargs))
+    e = TaskConfig.from_kwargs(**dict(eval_kwargs))
+    reasons = []
+    tp, ep = plant_box(t), plant_box(e)
+    for key in sorted(set(tp) | set(ep)):
+        box, got = tp.get(key, (1.0, 1.0)), ep.get(key, (1.0, 1.0))
+        if not _inside(got, box):
+            reasons.append(f"{_LABELS.get(key, key)} x{_span(got)} not in x{_span(box)}")
+    td, ed = dive_box(t), dive_box(e)
+    for key in td:
+        if not _inside(ed[key], td[key]):
+            name, unit = _LABELS[key]
+            reasons.append(f"dive {name} {_span(ed[key], unit)} not in {_span(td[key], unit)}")
+    to, eo = _other_fields(t), _other_fields(e)
+    for key in sorted(set(to) | set(eo)):
+        a, b = to.get(key), eo.get(key)
+        if key == "episode_duration" and a is not None and b is not None and _le(b, a):
+            continue  # a shorter episode is a prefix of the training episodes
+        if _is_range(a) and isinstance(b, (int, float)) and not isinstance(b, bool):
+            if not _inside((float(b), float(b)), (float(a[0]), float(a[1]))):
+                reasons.append(f"{key} {_g(b)} not in [{_g(a[0])}, {_g(a[1])}]")
+        elif not _same(a, b):
+            reasons.append(f"{key} {_show(b)} (trained: {_show(a)})")
+    return reasons
+
+
+def _span(r: tuple[float, float], unit: str = "") -> str:
+    u = f" {unit}" if unit else ""
+    return f"{_g(r[0])}{u}" if _same(r[0], r[1]) else f"[{_g(r[0])}, {_g(r[1])}]{u}"
+
+
+def _show(v: Any) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, float):
+        return _g(v)
+    return str(v)
+
+
+def describe(train_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """The training distribution of ``train_kwargs`` as data: ``plant`` (factor ranges),
+    ``dive`` (the LSPB's parameter ranges) and ``randomized`` (the names of what is drawn
+    per episode), and one line of ``text``."""
+    t = TaskConfig.from_kwargs(**dict(train_kwargs))
+    plant, dive = plant_box(t), dive_box(t)
+    drawn = [k for k, r in plant.items() if not _same(r[0], r[1])]
+    drawn_dive = [k for k, r in dive.items() if not _same(r[0], r[1])]
+    ranges = [k for k, v in _other_fields(t).items() if _is_range(v)]
+    parts = []
+    if drawn:
+        parts.append("plant " + ", ".join(f"{_LABELS.get(k, k)} x{_span(plant[k])}"
+                                          for k in drawn))  # fmt: skip
+    fixed_plant = [k for k in plant if k not in drawn]
+    if fixed_plant:
+        parts.append("fixed plant " + ", ".join(f"{_LABELS.get(k, k)} x{_span(plant[k])}"
+                                                for k in fixed_plant))  # fmt: skip
+    if drawn_dive:
+        parts.append("dives " + ", ".join(
+            f"{_LABELS[k][0]} {_span(dive[k], _LABELS[k][1])}" for k in drawn_dive))  # fmt: skip
+    else:
+        parts.append("the fixed dive " + ", ".join(
+            f"{_LABELS[k][0]} {_span(dive[k], _LABELS[k][1])}" for k in dive))  # fmt: skip
+    for k in ranges:
+        parts.append(f"{k} {_span(tuple(_other_fields(t)[k]))}")
+    if not (drawn or drawn_dive or ranges):
+        parts.insert(0, "nothing drawn per episode")
+    return {
+        "plant": {k: list(v) for k, v in plant.items()},
+        "dive": {k: list(v) for k, v in dive.items()},
+        "randomized": drawn + [f"random_dive.{k}" for k in drawn_dive] + ranges,
+        "text": "; ".join(parts),
+    }
+
+
+def scenarios_inside(train_kwargs: Mapping[str, Any] | None, scenarios: Any) -> dict[str, Any]:
+    """:func:`describe` of ``train_kwargs`` with ``inside`` (the names of the scenarios that
+    lie inside the training distribution) and ``outside`` (name: reasons) for
+    ``scenarios``; ``{"unknown": ...}`` when the kwargs were not recorded or are invalid."""
+    if train_kwargs is None:
+        return {"unknown": "the agent's metadata records no env kwargs"}
+    try:
+        out = describe(train_kwargs)
+    except (TypeError, ValueError) as e:
+        return {"unknown": f"the recorded env kwargs are not valid here: {e}"}
+    out["inside"], out["outside"] = [], {}
+    for sc in scenarios:
+        reasons = compare(train_kwargs, sc.env_kwargs)
+        if reasons:
+            out["outside"][sc.name] = reasons
+        else:
+            out["inside"].append(sc.name)
+    return out
