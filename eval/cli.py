@@ -127,6 +127,13 @@ def build_parser() -> argparse.ArgumentParser:
         "true states) into --out/traces, in the format rov-sysid reads",
     )
     p.add_argument(
+        "--final",
+        action="store_true",
+        help="score the final/ agent of each rov-train run folder (and of a family's run "
+        "folders) as the row, instead of its best/ (by default final/ is scored beside "
+        "best/, where present, and reported in the JSON and the family table)",
+    )
+    p.add_argument(
         "--force", action="store_true", help="replace a previous run in --out or --video"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -164,7 +171,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     suite = "+".join(names)
     try:
         scenarios = resolve_scenarios(names)
-        agents = resolve_agents(_split(args.agents) or list(builtin_agents()))
+        agents = resolve_agents(_split(args.agents) or list(builtin_agents()), final=args.final)
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:

@@ -148,13 +148,26 @@ def _poi_text(row: dict) -> str:
 
 
 def verdict_markdown(board: Any, terminal: bool = False) -> str:
-    """The verdict section: the table, the training distributions and the family figures."""
+    """The verdict section: the table (when both sides were scored), the training
+    distributions (when a learned agent was) and the family figures (when a family was)."""
+    rows = verdict_rows(board)
+    ranges = training_ranges(board)
+    out: list[str] = []
+    if any(r["best_classical"] and r["best_learned"] for r in rows):
+        out += _verdict_table(rows, ranges, terminal)
+    if ranges:
+        out += ["", "Training distributions:" if terminal else "### Training distributions", ""]
+        out += _ranges_lines(ranges)
+    fam = family_markdown(board)
+    if fam:
+        title = "Families over their runs:" if terminal else "### Families over their runs"
+        out += ["", title, "", fam]
+    return "\n".join(out).lstrip("\n") + "\n" if out else ""
+
+
+def _verdict_table(rows: list[dict], ranges: dict, terminal: bool) -> list[str]:
     from rov_gym.eval.report import markdown_table
 
-    rows = verdict_rows(board)
-    if not any(r["best_classical"] and r["best_learned"] for r in rows):
-        return ""
-    ranges = training_ranges(board)
     header = ["scenario", "best classical", "cost", "best learned", "cost", "learned/classical",
               "P(learned < classical) [95 %]", "learned trained on it"]  # fmt: skip
     lines = []
@@ -174,8 +187,11 @@ def verdict_markdown(board: Any, terminal: bool = False) -> str:
             ]
         )
     head = "Verdict:" if terminal else "## Verdict"
-    out = [head, "", markdown_table(header, lines), "", RATIO + "; " + DIRECTION + "."]
-    out += ["", "Training distributions:" if terminal else "### Training distributions", ""]
+    return [head, "", markdown_table(header, lines), "", RATIO + "; " + DIRECTION + "."]
+
+
+def _ranges_lines(ranges: dict) -> list[str]:
+    out = []
     for name, entry in ranges.items():
         if "unknown" in entry:
             out.append(f"- {name}: {entry['unknown']}")
@@ -189,11 +205,7 @@ def verdict_markdown(board: Any, terminal: bool = False) -> str:
             )
             + "."  # fmt: skip
         )
-    fam = family_markdown(board)
-    if fam:
-        out += ["", "Families over their runs:" if terminal else "### Families over their runs",
-                "", fam]  # fmt: skip
-    return "\n".join(out) + "\n"
+    return out
 
 
 def verdict_csv(board: Any) -> str:

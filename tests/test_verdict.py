@@ -1,0 +1,303 @@
+"""The verdict: probability of improvement, training distributions, family figures, final/.
+
+The statistics are checked on hand-built cases whose values are worked out by hand; the
+leaderboard parts on a hand-built board (no episode runs) or on 3 s stand-in episodes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rov_gym.eval import report
+from rov_gym.eval.ranges import compare, scenarios_inside
+from rov_gym.eval.runner import Leaderboard, family_statistics
+from rov_gym.eval.specs import AgentSpec, resolve_agents
+from rov_gym.eval.verdict import training_ranges, verdict_csv, verdict_rows
+from rov_gym.metrics import EpisodeMetrics, summarize
+from rov_gym.scenarios import get_scenario
+from rov_gym.stats import performance_profile, probability_of_improvement
+
+SHIPPED = Path(__file__).resolve().parent.parent / "eval" / "agents"
+
+
+# ----------------------------------------------------------------------- statistics
+def test_probability_of_improvement_of_a_hand_built_case():
+    # run 0: 1 < 2, 1 < 2, 3 > 2 -> 1, 1, 0; run 1: 1 < 2, 2 = 2, 2 = 2 -> 1, 1/2, 1/2
+    x = [[1.0, 1.0, 3.0], [1.0, 2.0, 2.0]]
+    y = [[2.0, 2.0, 2.0]]
+    poi, ci = probability_of_improvement(x, y)
+    assert poi == pytest.approx(4.0 / 6.0, abs=1e-15)
+    assert ci[0] <= poi <= ci[1] and ci[0] < ci[1]
+    # the same values, the same interval, bit for bit
+    assert probability_of_improvement(x, y) == (poi, ci)
+    # a wider coverage gives an interval that holds the narrower one
+    _, wide = probability_of_improvement(x, y, level=0.99)
+    assert wide[0] <= ci[0] and ci[1] <= wide[1]
+
+
+def test_a_dominated_agent_has_probability_one_or_zero():
+    better = [[0.1, 0.2, 0.3], [0.15, 0.25, 0.35]]
+    worse = [[1.0, 2.0, 3.0]]
+    assert probability_of_improvement(better, worse) == (1.0, (1.0, 1.0))
+    assert probability_of_improvement(worse, better) == (0.0, (0.0, 0.0))
+    assert probability_of_improvement([[1.0]], [[1.0]]) == (0.5, None)
+
+
+def test_the_comparison_is_paired_by_seed():
+    # on each seed x is cheaper (1 < 2, 10 < 11): paired, that is a sure improvement; an
+    # unpaired Mann-Whitney over all seed pairs would give 3/4 (10 > 2)
+    assert probability_of_improvement([[1.0, 10.0]], [[2.0, 11.0]])[0] == 1.0
+
+
+def test_probability_of_improvement_refuses_tables_on_different_seeds():
+    with pytest.raises(ValueError, match="same seeds"):
+        probability_of_improvement([[1.0, 2.0]], [[1.0, 2.0, 3.0]])
+    with pytest.raises(ValueError, match="finite"):
+        probability_of_improvement([[np.nan, 2.0]], [[1.0, 2.0]])
+
+
+def test_performance_profile_counts_scores_at_or_below_each_threshold():
+    got = performance_profile([0.5, 1.0, 2.0, 4.0], [0.4, 1.0, 3.0, 4.0])
+    assert got.tolist() == [0.0, 0.5, 0.75, 1.0]
+
+
+# ------------------------------------------------------------- a hand-built board
+def _episodes(costs, seeds=(0, 1, 2)):
+    return [
+        EpisodeMetrics(s, 10, float(c), 0.0, 0.0, 1.0, 1.0, 0.5, 0.1, 0.0, False, "", 1.0, -c)
+        for s, c in zip(seeds, costs, strict=True)
+    ]
+
+
+def hand_board() -> Leaderboard:
+    """``mpc`` (classical) 1.0 on every seed, ``pd`` 2.0; a family ``fam`` of three runs
+    (costs per seed below) and a single learned agent ``one`` at 3.0."""
+    sc = get_scenario("paper")
+    board = Leaderboard("custom", [sc], [0, 1, 2], ["mpc", "pd", "fam", "one"])
+    runs = {
+        "r0": _episodes([0.5, 0.5, 2.0]),  # mean 1.0
+        "r1": _episodes([0.8, 1.0, 0.9]),  # mean 0.9
+        "r2": _episodes([4.0, 4.0, 4.0]),  # mean 4.0: the worst run
+    }
+    pooled = [e for r in runs.values() for e in r]
+    board.summaries = [
+        summarize("fam", "paper", 1, pooled),
+        summarize("mpc", "paper", 1, _episodes([1.0, 1.0, 1.0])),
+        summarize("pd", "paper", 1, _episodes([2.0, 2.0, 2.0])),
+        summarize("one", "paper", 1, _episodes([3.0, 3.0, 3.0])),
+    ]
+    board.families[("fam", "paper")] = family_statistics(runs)
+    ppo_r = json.loads((SHIPPED / "ppo-randomized" / "seed_0" / "metadata.json").read_text())
+    board.agent_info = {
+        "mpc": {"kind": "classical"},
+        "pd": {"kind": "classical"},
+        "fam": {"kind": "family", "runs": 3, "env_kwargs": ppo_r["env_kwargs"]},
+        "one": {"kind": "dir", "env_kwargs": {}},
+    }
+    return board
+
+
+def test_verdict_of_a_hand_built_board():
+    [row] = verdict_rows(hand_board())
+    assert row["best_classical"] == "mpc" and row["classical_cost"] == 1.0
+    # the family's IQM of its run means (1.0, 0.9, 4.0): int(0.25 * 3) = 0 trimmed: 1.9667
+    assert row["best_learned"] == "fam" and row["learned_runs"] == 3
+    assert row["learned_cost"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
+    assert row["ratio"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
+    # against mpc's 1.0: r0 wins 2 of 3 seeds, r1 wins 2 and ties 1 (2.5), r2 none: 4.5 / 9
+    assert row["poi"] == pytest.approx(4.5 / 9)
+    lo, hi = row["poi_ci95"]
+    assert lo <= row["poi"] <= hi and row["paired_seeds"] == 3
+
+
+def test_family_rows_carry_mean_iqm_and_worst_run():
+    board = hand_board()
+    doc = report.json_document(board)
+    fam = next(r for r in doc["rows"] if r["agent"] == "fam")
+    assert fam["cost_mean"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
+    assert fam["cost_iqm"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
+    assert fam["worst_run"]["run"] == "r2" and fam["worst_run"]["cost"] == 4.0
+    assert "final" not in fam  # no final/ was scored
+    md = report.render_markdown(board)
+    assert "## Verdict" in md and "### Families over their runs" in md
+    assert "4 (r2)" in md  # the worst run and its name
+    assert doc["verdict"]["rows"][0]["poi"] == pytest.approx(0.5)
+
+
+def test_verdict_csv_has_one_line_per_scenario():
+    rows = list(csv.DictReader(io.StringIO(verdict_csv(hand_board()))))
+    assert len(rows) == 1
+    assert rows[0]["best_classical"] == "mpc" and rows[0]["best_learned"] == "fam"
+    assert float(rows[0]["poi"]) == pytest.approx(0.5)
+    assert float(rows[0]["poi_ci95_lo"]) <= 0.5 <= float(rows[0]["poi_ci95_hi"])
+
+
+def test_performance_profile_normalises_by_the_best_classical_agent(tmp_path):
+    pytest.importorskip("matplotlib")
+    from rov_gym.eval.profile import normalised_scores, profile_curves, write_profile
+
+    board = hand_board()
+    scores = normalised_scores(board)
+    assert scores["mpc"][0].tolist() == [1.0] and scores["pd"][0].tolist() == [2.0]
+    assert scores["fam"][0].tolist() == pytest.approx([1.0, 0.9, 4.0])
+    curves = profile_curves(board, np.array([0.95, 1.0, 3.0]))
+    assert curves["fam"]["fraction"].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])
+    assert curves["mpc"]["fraction"].tolist() == [0.0, 1.0, 1.0] and "lo" not in curves["mpc"]
+    assert np.all(curves["fam"]["lo"] <= curves["fam"]["fraction"])
+    assert np.all(curves["fam"]["fraction"] <= curves["fam"]["hi"])
+    png = write_profile(board, tmp_path / "p.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ------------------------------------------------------------- training ranges
+def _kwargs(family: str) -> dict:
+    return json.loads((SHIPPED / family / "seed_0" / "metadata.json").read_text())["env_kwargs"]
+
+
+def test_mismatch_lies_inside_ppo_randomized_training_box_and_pool_does_not():
+    default = [get_scenario(n) for n in
+               ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive")]  # fmt: skip
+    r = scenarios_inside(_kwargs("ppo-randomized"), default)
+    assert r["inside"] == ["paper", "mismatch", "unseen-dive"]
+    assert r["plant"]["added_mass"] == pytest.approx([0.7, 1.3])
+    assert r["dive"]["start_depth"] == [0.5, 4.0]
+    assert any(x.startswith("control_period 0.2") for x in r["outside"]["pool"])
+    assert any(x.startswith("actuation_delay 0.2") for x in r["outside"]["pool"])
+    assert not any("damping" in x for x in r["outside"]["pool"])  # 1.5: the box's edge
+    assert any(x.startswith("current.velocity") for x in r["outside"]["current"])
+    # the nominal-plant families: mismatch is outside them
+    ppo = scenarios_inside(_kwargs("ppo"), default)
+    assert ppo["inside"] == ["paper", "unseen-dive"]
+    assert "added mass x1.3 not in x1" in ppo["outside"]["mismatch"]
+
+
+def test_a_dive_outside_the_drawn_ranges_and_a_longer_episode_are_outside():
+    train = _kwargs("ppo")
+    paper = dict(get_scenario("paper").env_kwargs)
+    assert compare(train, paper) == []
+    deep = {**paper, "trajectory": {**paper["trajectory"], "end_depth": 4.5}}
+    assert compare(train, deep) == ["dive end depth 4.5 m not in [0.5, 4] m"]
+    assert compare(train, {**paper, "episode_duration": 30.0}) == []  # a prefix
+    assert compare(train, {**paper, "episode_duration": 90.0}) == [
+        "episode_duration 90 (trained: 60)"
+    ]
+
+
+def test_training_ranges_of_the_board_name_each_learned_agent():
+    ranges = training_ranges(hand_board())
+    assert set(ranges) == {"fam", "one"}
+    assert "mismatch" not in ranges["fam"]["inside"]  # the board holds paper only
+    assert ranges["fam"]["inside"] == ["paper"]
+    assert "unknown" not in ranges["one"]
+    assert "nothing drawn" in ranges["one"]["text"]
+
+
+# ------------------------------------------------------------- run folders, final/
+def _dir(path: Path) -> Path:
+    path.mkdir(parents=True)
+    (path / "metadata.json").write_text("{}")
+    return path
+
+
+def test_a_run_folder_is_one_agent_and_a_folder_of_them_a_family(tmp_path):
+    run = tmp_path / "ppo-small"
+    _dir(run / "best")
+    _dir(run / "final")
+    [spec] = resolve_agents([str(run)])
+    assert spec.kind == "dir" and spec.path == str(run / "best")
+    assert spec.finals == (str(run / "final"),) and len(spec.runs()) == 1
+    [spec] = resolve_agents([str(run)], final=True)
+    assert spec.kind == "dir" and spec.path == str(run / "final") and spec.finals == ()
+    fam = tmp_path / "fam"
+    for k in (0, 1):
+        _dir(fam / f"seed_{k}" / "best")
+    _dir(fam / "seed_0" / "final")  # seed_1 stopped before its end
+    [spec] = resolve_agents([str(fam)])
+    assert spec.kind == "family"
+    assert spec.members == (str(fam / "seed_0" / "best"), str(fam / "seed_1" / "best"))
+    assert spec.finals == (str(fam / "seed_0" / "final"),)
+    [spec] = resolve_agents([str(fam)], final=True)
+    assert spec.members == (str(fam / "seed_0" / "final"),)
+
+
+def test_final_without_a_final_agent_is_a_clear_error(tmp_path):
+    from rov_gym.eval.specs import UnknownAgentError
+
+    run = tmp_path / "cut"
+    _dir(run / "best")
+    with pytest.raises(UnknownAgentError, match="no final/ agent"):
+        resolve_agents([str(run)], final=True)
+
+
+def _tiny_agent(path: Path, seed: int) -> Path:
+    agent_io = pytest.importorskip("rov_gym.train.agent_io")
+    sb3 = pytest.importorskip("stable_baselines3")
+    import torch
+
+    torch.set_num_threads(1)
+    env = get_scenario("paper").with_overrides(episode_duration=3.0).make_env()
+    model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=32, seed=seed,
+                    policy_kwargs={"net_arch": [8]}, device="cpu")  # fmt: skip
+    return agent_io.save_agent(path, algo="ppo", model=model, vec_normalize=None,
+                               env_id="PoseiBoT-Depth-v0", env_kwargs={}, hyperparameters={},
+                               seed=seed, timesteps=0)  # fmt: skip
+
+
+def test_final_agents_are_scored_beside_best_and_not_ranked(tmp_path):
+    from rov_gym.eval.runner import run_leaderboard
+
+    run = tmp_path / "run"
+    _tiny_agent(run / "best", 0)
+    _tiny_agent(run / "final", 1)
+    fam = tmp_path / "fam"
+    for k in (0, 1):
+        _tiny_agent(fam / f"seed_{k}" / "best", 10 + k)
+        _tiny_agent(fam / f"seed_{k}" / "final", 20 + k)
+    sc = get_scenario("paper").with_overrides(episode_duration=3.0)
+    specs = resolve_agents([str(run), str(fam)])
+    board = run_leaderboard(specs, [sc], [0, 1], progress=False)
+    assert [s.agent for s in board.ranked("paper")] != []
+    assert {s.agent for s in board.ranked("paper")} == {"run", "fam"}  # final/ not ranked
+    doc = report.json_document(board)
+    rows = {r["agent"]: r for r in doc["rows"]}
+    assert rows["run"]["final"]["episodes"] == 2 and "runs" not in rows["run"]
+    assert rows["fam"]["final"]["runs"] == 2 and len(rows["fam"]["final"]["per_run"]) == 2
+    # the final/ figures are those of the final/ agent scored on its own
+    alone = run_leaderboard(resolve_agents([str(run / "final")]), [sc], [0, 1], progress=False)
+    final = board.final("run", "paper")["summary"].means
+    assert {k: v for k, v in final.items() if k != "step_us"} == {
+        k: v for k, v in alone.summaries[0].means.items() if k != "step_us"
+    }
+    assert rows["run"]["final"]["cost"] == pytest.approx(
+        alone.summaries[0].means["cost"], rel=1e-9
+    )  # fmt: skip (10 digits)
+    assert rows["run"]["cost"] != rows["run"]["final"]["cost"]  # best/ is another policy
+    assert "final/ IQM [95 %]" in report.render_markdown(board)
+
+
+def test_a_factory_agent_is_on_neither_side_of_the_verdict():
+    board = hand_board()
+    board.agent_info["mpc"] = {"kind": "factory"}
+    [row] = verdict_rows(board)
+    assert row["best_classical"] == "pd"
+
+
+def test_without_a_classical_agent_the_verdict_says_so():
+    board = hand_board()
+    for name in ("mpc", "pd"):
+        board.agent_info[name] = {"kind": "factory"}
+    [row] = verdict_rows(board)
+    assert row["best_classical"] is None and row["poi"] is None and row["ratio"] is None
+    assert "## Verdict" not in report.render_markdown(board)
+
+
+def test_specs_keep_the_kind_for_a_plain_agent_directory(tmp_path):
+    one = _dir(tmp_path / "agent")
+    [spec] = resolve_agents([str(one)])
+    assert spec == AgentSpec("agent", "dir", str(one))
