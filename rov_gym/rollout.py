@@ -8,9 +8,14 @@ computed from the :class:`EpisodeRecord` they return by :mod:`rov_gym.metrics`.
 An agent is anything with stable-baselines3's ``predict(obs, state, episode_start,
 deterministic) -> (action, state)`` and a ``reset()``. For :func:`run_batch` an agent may
 also offer ``batched(n)``: an object acting on ``n`` episodes at once, with
-``predict_batch(observations, episode_start) -> actions`` (``(n, n_act)``); the PD and
-the learned agents do. Otherwise each episode of the batch gets its own agent from the
-factory given.
+``predict_batch(observations, episode_start) -> actions`` (``(n, n_act)``), which keeps
+the batch's policy state itself (cleared by its ``reset()`` and where ``episode_start``
+is True); the PD and the learned agents do. Otherwise each episode of the batch gets its
+own agent from the factory given.
+
+Policy state follows stable-baselines3: the state ``predict`` returns is passed back at
+the episode's next step, ``state=None`` and ``episode_start`` True at its first step,
+False after; so a recurrent policy or one that integrates its error is scored as it acts.
 """
 
 from __future__ import annotations
@@ -235,6 +240,7 @@ def run_batch(
             for a in agents:
                 a.reset()
         befores = [_stats(a) for a in agents]
+        states: list = [None] * n  # each episode's policy state, carried from step to step
         full = record == "full"
         recs = [
             _Recorder(s, base.config.n_steps, _row(info, i), obs[i], full)
@@ -251,8 +257,9 @@ def run_batch(
             else:
                 actions = np.zeros((n, *shape), dtype=np.float32)
                 for i in np.flatnonzero(~done).tolist():
-                    a, _ = agents[i].predict(obs[i], episode_start=np.array([start]),
-                                             deterministic=True)  # fmt: skip
+                    a, states[i] = agents[i].predict(obs[i], state=states[i],
+                                                     episode_start=np.array([start]),
+                                                     deterministic=True)  # fmt: skip
                     actions[i] = np.asarray(a, dtype=np.float32).reshape(shape)
             actions = actions.reshape(n, *shape)
             share = (clock() - t0) / max(1, int((~done).sum()))

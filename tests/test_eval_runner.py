@@ -298,5 +298,6 @@ def test_without_matplotlib_the_tables_are_still_written(tmp_path, monkeypatch, 
         "leaderboard.csv",
         "leaderboard.json",
         "leaderboard.md",
+        "verdict.csv",
     ]
     assert "no plots" in capsys.readouterr().err

@@ -487,7 +487,8 @@ class LearnedAgent:
         -------
         (action, state)
             ``action`` has shape ``(n_act,)`` or ``(k, n_act)``, float32, inside the
-            action space; ``state`` is passed through (the policy has none).
+            action space; ``state`` is the policy's state for the next step (passed
+            through by a memoryless policy), reset where ``episode_start`` is True.
         """
         obs = np.asarray(observation, dtype=np.float32)
         if obs.ndim not in (1, 2):
@@ -500,8 +501,10 @@ class LearnedAgent:
                 f"observation must have shape ({n},) or (k, {n}) (after the agent's wrappers), "
                 f"got {obs.shape}"
             )
-        action, _ = self.policy.predict(
-            self.normalize_observation(obs), deterministic=deterministic
+        # the policy's own state (a recurrent policy's hidden state; SB3's memoryless
+        # policies pass it through) goes back to the caller, episode_start with it
+        action, state = self.policy.predict(
+            self.normalize_observation(obs), state, episode_start, deterministic=deterministic
         )
         action = np.clip(action, self.action_space.low, self.action_space.high)
         if self.pipeline:
@@ -521,13 +524,18 @@ class _BatchedLearnedAgent:
 
     def __init__(self, agent: LearnedAgent, n: int) -> None:
         self.agent, self.n = agent, int(n)
+        self.state: Any = None
 
     def reset(self, mask: Any = None) -> None:
-        """The policy has no memory: nothing to clear."""
+        """Start of the batch's episodes: the policy state is cleared (the policy also
+        clears it where ``episode_start`` is True)."""
+        self.state = None
 
     def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
-        """``(n, n_act)`` actions for ``(n, n_obs)`` observations."""
-        return self.agent.predict(observations, deterministic=True)[0]
+        """``(n, n_act)`` actions for ``(n, n_obs)`` observations; the batch's policy state
+        is carried from one call to the next."""
+        action, self.state = self.agent.predict(observations, self.state, episode_start)
+        return action
 
 
 def _build_policy(algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> Any:
