@@ -171,7 +171,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     suite = "+".join(names)
     try:
         scenarios = resolve_scenarios(names)
-        agents = resolve_agents(_split(args.agents) or list(builtin_agents()), final=args.final)
+        agents = resolve_agents(_split(args.agents) or list(builtin_agents()))
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:
@@ -212,6 +212,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise UsageError(
                     f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
                 ) from None
+        if args.final:
+            from rov_gym.eval.specs import use_final
+
+            agents = use_final(agents)
         check_episode_memory(agents, scenarios, seeds, traces=args.traces)
     except (UnknownScenarioError, UnknownAgentError, UsageError, OutputError, ValueError) as e:
         return exit_usage(PROG, str(e))

@@ -122,15 +122,17 @@ class AgentSpec:
     path: str | None = None
     factory: Callable[[Any], Any] | None = None
     members: tuple = ()
-    finals: tuple = ()
-    """The ``final/`` agents of a run folder or of a family's run folders, scored beside
-    the row (``best/``) and reported with it, not ranked."""
 
     def runs(self) -> list[AgentSpec]:
         """The single agents whose episodes this spec's row is made of (one, or a family's)."""
         if self.kind != "family":
             return [self]
         return [AgentSpec(self.name, "dir", m) for m in self.members]
+
+    # (a field, declared here, after the others: the last in the constructor's order)
+    finals: tuple = ()
+    """The ``final/`` agents of a run folder or of a family's run folders, scored beside
+    the row (``best/``) and reported with it, not ranked."""
 
     def final_spec(self) -> AgentSpec | None:
         """The spec that scores :attr:`finals` (named ``<name> final/``), or None."""
@@ -179,7 +181,7 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
         if name in classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
-            spec = _path_spec(name, SHIPPED_DIR / name, final)
+            spec = _folder_spec(name, SHIPPED_DIR / name, final)
         elif os.sep in name or "/" in name or Path(name).exists():
             path = Path(name)
             if path.suffix.lower() == ".zip":
@@ -194,7 +196,7 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
                     f"agent directory {name!r} does not exist (or is not a directory); "
                     f"built-in agents: {', '.join(builtin)}"
                 )
-            spec = _path_spec(_label(path, specs), path, final)
+            spec = _folder_spec(_label(path, specs), path, final)
         else:
             raise UnknownAgentError(
                 f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
@@ -205,7 +207,16 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
     return list(specs.values())
 
 
-def _path_spec(name: str, path: Path, final: bool = False) -> AgentSpec:
+def _path_spec(name: str, path: Path) -> AgentSpec:
+    members = family_members(path)
+    if members:
+        return AgentSpec(name, "family", str(path), members=tuple(str(m) for m in members))
+    return AgentSpec(name, "dir", str(path))
+
+
+def _folder_spec(name: str, path: Path, final: bool = False) -> AgentSpec:
+    """The spec of a run folder (one agent), of a family with ``final/`` agents beside its
+    ``best/`` ones or scored instead of them (``final``), else :func:`_path_spec`'s."""
     if is_run_dir(path):
         if final:
             if not is_agent_dir(path / "final"):
@@ -217,17 +228,42 @@ def _path_spec(name: str, path: Path, final: bool = False) -> AgentSpec:
         finals = tuple(str(m) for m in final_members([path / "best"]))
         return AgentSpec(name, "dir", str(path / "best"), finals=finals)
     members = family_members(path, final)
-    if members:
-        finals = () if final else tuple(str(m) for m in final_members(members))
-        return AgentSpec(
-            name, "family", str(path), members=tuple(str(m) for m in members), finals=finals
-        )
-    if final and family_members(path):
+    if final and not members and family_members(path):
         raise UnknownAgentError(
             f"family {display_path(str(path))} has no run folder with a final/ agent; score "
             "its best/ agents without --final"
         )
-    return AgentSpec(name, "dir", str(path))
+    finals = () if final else tuple(str(m) for m in final_members(members))
+    if members and (final or finals):
+        return AgentSpec(
+            name, "family", str(path), members=tuple(str(m) for m in members), finals=finals
+        )
+    return _path_spec(name, path)
+
+
+def use_final(specs: Sequence[AgentSpec]) -> list[AgentSpec]:
+    """``specs`` with every run folder's and family's ``final/`` agents as the row instead
+    of their ``best/`` ones (``rov-leaderboard --final``); other agents as they are.
+
+    Raises
+    ------
+    UnknownAgentError
+        For a run folder or a family none of whose runs has a ``final/`` agent.
+    """
+    out = []
+    for spec in specs:
+        path = None if spec.path is None else Path(spec.path)
+        if (
+            spec.kind == "dir"
+            and path is not None
+            and path.name == "best"
+            and (is_run_dir(path.parent))
+        ):
+            spec = _folder_spec(spec.name, path.parent, final=True)
+        elif spec.kind == "family" and any(Path(m).name == "best" for m in spec.members):
+            spec = _folder_spec(spec.name, path, final=True)
+        out.append(spec)
+    return out
 
 
 # ------------------------------------------------------------------------- loading

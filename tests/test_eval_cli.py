@@ -278,6 +278,8 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
     alone = _board(tmp_path, "alone", *args)
     batched = _board(tmp_path, "batched", *args, "--batched")
     [a], [b] = alone.pop("rows"), batched.pop("rows")
+    [va], [vb] = alone.pop("verdict")["rows"], batched.pop("verdict")["rows"]
+    assert vb["learned_cost"] == pytest.approx(va["learned_cost"], rel=1e-4)
     assert alone == batched  # suite, seeds, scenarios, not_scored
     # the shipped ppo is a family: each of its training runs on each of the 3 seeds
     assert a.keys() == b.keys() and a["episodes"] == 3 * a.get("runs", 1)

@@ -527,13 +527,12 @@ class _BatchedLearnedAgent:
         self.state: Any = None
 
     def reset(self, mask: Any = None) -> None:
-        """Start of the batch's episodes: the policy state is cleared (the policy also
-        clears it where ``episode_start`` is True)."""
-        self.state = None
+        """The policy has no memory: nothing to clear."""
 
     def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
         """``(n, n_act)`` actions for ``(n, n_obs)`` observations; the batch's policy state
-        is carried from one call to the next."""
+        is carried from one call to the next (the policy clears it where ``episode_start``
+        is True, as SB3's recurrent policies do)."""
         action, self.state = self.agent.predict(observations, self.state, episode_start)
         return action
 
