@@ -263,22 +263,30 @@ def family_markdown(board: Any) -> str:
     return markdown_table(header, lines) if lines else ""
 
 
+def _untimed(row: dict) -> dict:
+    """``row`` without its timing figures (only a row's own keys carry those: the rest of
+    the document is the same on a rerun)."""
+    from rov_gym.metrics import TIMING_METRICS
+
+    return {k: v for k, v in row.items() if k not in TIMING_METRICS}
+
+
 def _figures(fam: dict | None, summary: Any) -> dict:
-    from rov_gym.metrics import METRICS
+    from rov_gym.metrics import METRICS, TIMING_METRICS
 
     out: dict = {"episodes": summary.episodes}
-    for m in METRICS:
+    for m in (m for m in METRICS if m not in TIMING_METRICS):
         out[m] = summary.means[m]
         ci = summary.ci95[m]
         out[f"{m}_ci95"] = None if ci is None else list(ci)
     if fam is not None:
         out["runs"] = fam["runs"]
-        for m in METRICS:
+        for m in (m for m in METRICS if m not in TIMING_METRICS):
             out[f"{m}_iqm"] = fam["iqm"][m]
             ci = fam["iqm_ci95"][m]
             out[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
-        out["worst_run"] = fam["worst"]
-        out["per_run"] = fam["per_run"]
+        out["worst_run"] = _untimed(fam["worst"])
+        out["per_run"] = [_untimed(r) for r in fam["per_run"]]
     return out
 
 
@@ -286,12 +294,12 @@ def row_extras(board: Any, s: Any) -> dict:
     """What a JSON row gets beside the ranking's figures: a family's ``worst_run`` (its run
     of highest mean task cost, every metric) and ``cost_mean`` (the mean over runs of the
     runs' means), and ``final`` (the ``final/`` agents' figures, as a row has them) where
-    they were scored."""
+    they were scored; timing figures (``step_us``) only at the row's own level."""
     out: dict = {}
     fam = board.family(s.agent, s.scenario)
     if fam is not None:
         out["cost_mean"] = float(np.mean([r["cost"] for r in fam["per_run"]]))
-        out["worst_run"] = fam["worst"]
+        out["worst_run"] = _untimed(fam["worst"])
     fin = board.final(s.agent, s.scenario)
     if fin is not None:
         out["final"] = _figures(fin.get("family"), fin["summary"])

@@ -291,6 +291,9 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
         if isinstance(value, float):
             # the batched forward pass rounds differently, and the closed loop carries it on
             assert b[key] == pytest.approx(value, rel=REL), key
+        elif key == "worst_run":
+            assert {k: pytest.approx(v, rel=REL) if isinstance(v, float) else v
+                    for k, v in value.items()} == b[key]  # fmt: skip
         elif key in ("per_episode", "per_run"):
             for ea, eb in zip(value, b[key], strict=True):
                 assert {k: pytest.approx(v, rel=REL_EPISODE) if isinstance(v, float) else v
