@@ -211,7 +211,7 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
         if side is not None:
             title = f"Beside the paper ({sc.paper_tables})"
             out += ["", f"### {title}" if not terminal else title + ":", "", side]
-    verdict = verdict_markdown(board, terminal)  # rov_gym.eval.verdict
+    verdict = verdict_markdown(board, markdown_table, terminal)  # rov_gym.eval.verdict
     if verdict:
         out += ["", verdict.rstrip("\n")]
     learned = {n: i for n, i in board.agent_info.items() if i.get("kind") == "dir"}

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -147,27 +148,26 @@ def _poi_text(row: dict) -> str:
     return text
 
 
-def verdict_markdown(board: Any, terminal: bool = False) -> str:
+def verdict_markdown(board: Any, table: Callable[..., str], terminal: bool = False) -> str:
     """The verdict section: the table (when both sides were scored), the training
-    distributions (when a learned agent was) and the family figures (when a family was)."""
+    distributions (when a learned agent was) and the family figures (when a family was).
+    ``table(header, rows)`` draws a table (``rov_gym.eval.report.markdown_table``)."""
     rows = verdict_rows(board)
     ranges = training_ranges(board)
     out: list[str] = []
     if any(r["best_classical"] and r["best_learned"] for r in rows):
-        out += _verdict_table(rows, ranges, terminal)
+        out += _verdict_table(rows, ranges, table, terminal)
     if ranges:
         out += ["", "Training distributions:" if terminal else "### Training distributions", ""]
         out += _ranges_lines(ranges)
-    fam = family_markdown(board)
+    fam = family_markdown(board, table)
     if fam:
         title = "Families over their runs:" if terminal else "### Families over their runs"
         out += ["", title, "", fam]
     return "\n".join(out).lstrip("\n") + "\n" if out else ""
 
 
-def _verdict_table(rows: list[dict], ranges: dict, terminal: bool) -> list[str]:
-    from rov_gym.eval.report import markdown_table
-
+def _verdict_table(rows: list[dict], ranges: dict, table: Callable, terminal: bool) -> list[str]:
     header = ["scenario", "best classical", "cost", "best learned", "cost", "learned/classical",
               "P(learned < classical) [95 %]", "learned trained on it"]  # fmt: skip
     lines = []
@@ -187,7 +187,7 @@ def _verdict_table(rows: list[dict], ranges: dict, terminal: bool) -> list[str]:
             ]
         )
     head = "Verdict:" if terminal else "## Verdict"
-    return [head, "", markdown_table(header, lines), "", RATIO + "; " + DIRECTION + "."]
+    return [head, "", table(header, lines), "", RATIO + "; " + DIRECTION + "."]
 
 
 def _ranges_lines(ranges: dict) -> list[str]:
@@ -240,11 +240,9 @@ def _run_name(path: str) -> str:
     return f"{p.parent.name}/{p.name}" if p.name in ("best", "final") else p.name
 
 
-def family_markdown(board: Any) -> str:
+def family_markdown(board: Any, table: Callable[..., str]) -> str:
     """Task cost of every family (and run with a ``final/``) per scenario: IQM [95 %],
     mean and worst run, for ``best/`` and, where it was scored, ``final/``."""
-    from rov_gym.eval.report import markdown_table
-
     header = ["scenario", "agent", "runs", "IQM [95 %]", "mean", "worst run"]
     with_final = bool(board.finals)
     if with_final:
@@ -260,7 +258,7 @@ def family_markdown(board: Any) -> str:
                 line += (_fam_cells(fin.get("family"), fin["summary"]) if fin
                          else ["not scored"] * 3)  # fmt: skip
             lines.append(line)
-    return markdown_table(header, lines) if lines else ""
+    return table(header, lines) if lines else ""
 
 
 def _untimed(row: dict) -> dict:

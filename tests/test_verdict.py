@@ -301,3 +301,27 @@ def test_specs_keep_the_kind_for_a_plain_agent_directory(tmp_path):
     one = _dir(tmp_path / "agent")
     [spec] = resolve_agents([str(one)])
     assert spec == AgentSpec("agent", "dir", str(one))
+
+
+def test_the_command_scores_a_run_folder_as_one_row_with_final_beside_it(tmp_path, capsys):
+    from rov_gym.eval.cli import main
+
+    run = tmp_path / "ppo-small"
+    _tiny_agent(run / "best", 0)
+    _tiny_agent(run / "final", 1)
+    args = ["--agents", f"pd,{run}", "--scenarios", "paper", "--seeds", "0-1", "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "a"), "--format", "json,csv"]) == 0
+    doc = json.loads((tmp_path / "a" / "leaderboard.json").read_text())
+    rows = {r["agent"]: r for r in doc["rows"]}
+    assert set(rows) == {"pd", "ppo-small"} and "runs" not in rows["ppo-small"]
+    assert rows["ppo-small"]["episodes"] == 2 and rows["ppo-small"]["final"]["episodes"] == 2
+    assert doc["agents"]["ppo-small"]["path"].endswith("ppo-small/best")
+    [v] = list(csv.DictReader((tmp_path / "a" / "verdict.csv").open()))
+    assert v["best_classical"] == "pd" and v["best_learned"] == "ppo-small"
+    assert v["learned_runs"] == "1" and v["paired_seeds"] == "2"
+    # --final: the final/ agent is the row, and its figures are the ones reported beside
+    assert main([*args, "--final", "--out", str(tmp_path / "b"), "--format", "json"]) == 0
+    other = json.loads((tmp_path / "b" / "leaderboard.json").read_text())
+    row = next(r for r in other["rows"] if r["agent"] == "ppo-small")
+    assert row["cost"] == rows["ppo-small"]["final"]["cost"] and "final" not in row
+    capsys.readouterr()
