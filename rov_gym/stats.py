@@ -136,8 +136,8 @@ def probability_of_improvement(
         S(a, b) = \\begin{cases} 1 & a < b \\\\ 1/2 & a = b \\\\ 0 & a > b \\end{cases}
 
     over the ``m`` runs of ``x``, the ``k`` runs of ``y`` and the ``e`` seeds both were
-    scored on. 0.5 is a tie; 1.0 means every run of ``x`` beat every run of ``y`` on every
-    seed.
+    scored on: rliable's statistic with the seeds as its tasks. 0.5 is a tie; 1.0 means
+    every run of ``x`` beat every run of ``y`` on every seed.
 
     Parameters
     ----------
