@@ -7,8 +7,9 @@ factor uniform in ``mismatch · [1 - h, 1 + h]``; ``random_dive``: the LSPB's pa
 any option given as a ``[lo, hi]`` pair). An evaluation scenario lies *inside* it when
 every one of its conditions is one the training could draw: each plant factor (or its
 own randomization box) inside the training box, its dive inside the dive ranges (or the
-same dive when the dives were not drawn), an episode no longer than the training
-episodes, and everything else equal. The verdict lists
+same dive when the dives were not drawn), its control period and actuation delay inside
+the ranges the training drew them from (``randomize_loop``) or equal to the fixed ones, an
+episode no longer than the training episodes, and everything else equal. The verdict lists
 this beside each learned agent, so that a learned win on a scenario that lies inside its
 training distribution is not read as generalisation (``ppo-randomized``'s box has the
 ``mismatch`` plant factors as corners).
@@ -28,8 +29,12 @@ from rov_gym.config import TaskConfig
 
 #: Relative tolerance of the comparisons (a box edge given as 1 + 0.3 is 1.3).
 TOL = 1e-9
-#: Fields compared by the plant and dive rules, not one by one.
-_RULED = {"mismatch", "randomize", "random_dive", "trajectory"}
+#: Fields compared by the plant, dive and loop rules, not one by one.
+_RULED = {"mismatch", "randomize", "random_dive", "trajectory", "control_period",
+          "actuation_delay", "randomize_loop"}  # fmt: skip
+#: The loop's conditions, the option that draws them per episode (``randomize_loop``:
+#: each uniform in its ``[lo, hi]``, the delay rounded to whole periods) and their units.
+LOOP = {"control_period": "s", "actuation_delay": "s"}
 #: Fields of a configuration derived from the others (never compared).
 _DERIVED = {f.name for f in dataclasses.fields(TaskConfig) if not f.init}
 #: Names used in the text, with the unit of the value.
@@ -88,6 +93,25 @@ def dive_box(config: TaskConfig) -> dict[str, tuple[float, float]]:
     return {k: (float(v), float(v)) for k, v in fixed.items()}
 
 
+def loop_box(config: Any) -> dict[str, tuple[float, float]]:
+    """The control period's and the actuation delay's ranges over the episodes (s): the
+    ``randomize_loop`` ranges where the config draws them, else the fixed values."""
+    drawn = getattr(config, "randomize_loop", None) or {}
+    out = {}
+    for key in LOOP:
+        r = drawn.get(key)
+        v = float(getattr(config, key))
+        out[key] = (float(r[0]), float(r[1])) if r is not None else (v, v)
+    return out
+
+
+def loop_reasons(train: Any, evaluated: Any) -> list[str]:
+    """Why the loop of ``evaluated`` is not one that ``train`` draws (empty when it is)."""
+    tl, el = loop_box(train), loop_box(evaluated)
+    return [f"{k} {_span(el[k], LOOP[k])} not in {_span(tl[k], LOOP[k])}"
+            for k in LOOP if not _inside(el[k], tl[k])]  # fmt: skip
+
+
 def _plain(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
@@ -143,6 +167,7 @@ def compare(train_kwargs: Mapping[str, Any], eval_kwargs: Mapping[str, Any]) -> 
         if not _inside(ed[key], td[key]):
             name, unit = _LABELS[key]
             reasons.append(f"dive {name} {_span(ed[key], unit)} not in {_span(td[key], unit)}")
+    reasons += loop_reasons(t, e)
     to, eo = _other_fields(t), _other_fields(e)
     for key in sorted(set(to) | set(eo)):
         a, b = to.get(key), eo.get(key)
@@ -178,6 +203,8 @@ def describe(train_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     drawn = [k for k, r in plant.items() if not _same(r[0], r[1])]
     drawn_dive = [k for k, r in dive.items() if not _same(r[0], r[1])]
     ranges = [k for k, v in _other_fields(t).items() if _is_range(v)]
+    loop = loop_box(t)
+    drawn_loop = [k for k, r in loop.items() if not _same(r[0], r[1])]
     parts = []
     if drawn:
         parts.append("plant " + ", ".join(f"{_LABELS.get(k, k)} x{_span(plant[k])}"
@@ -192,14 +219,20 @@ def describe(train_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     else:
         parts.append("the fixed dive " + ", ".join(
             f"{_LABELS[k][0]} {_span(dive[k], _LABELS[k][1])}" for k in dive))  # fmt: skip
+    parts.append("loop " + ", ".join(f"{k.replace('_', ' ')} {_span(loop[k], LOOP[k])}"
+                                     for k in LOOP))  # fmt: skip
     for k in ranges:
         parts.append(f"{k} {_span(tuple(_other_fields(t)[k]))}")
-    if not (drawn or drawn_dive or ranges):
+    if not (drawn or drawn_dive or ranges or drawn_loop):
         parts.insert(0, "nothing drawn per episode")
     return {
         "plant": {k: list(v) for k, v in plant.items()},
         "dive": {k: list(v) for k, v in dive.items()},
-        "randomized": drawn + [f"random_dive.{k}" for k in drawn_dive] + ranges,
+        "loop": {k: list(v) for k, v in loop.items()},
+        "randomized": drawn
+        + [f"random_dive.{k}" for k in drawn_dive]
+        + [f"randomize_loop.{k}" for k in drawn_loop]
+        + ranges,
         "text": "; ".join(parts),
     }
 

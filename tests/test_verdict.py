@@ -325,3 +325,22 @@ def test_the_command_scores_a_run_folder_as_one_row_with_final_beside_it(tmp_pat
     row = next(r for r in other["rows"] if r["agent"] == "ppo-small")
     assert row["cost"] == rows["ppo-small"]["final"]["cost"] and "final" not in row
     capsys.readouterr()
+
+
+def test_a_loop_drawn_per_episode_holds_the_pool_loop_and_a_fixed_one_does_not():
+    from types import SimpleNamespace
+
+    from rov_gym.eval.ranges import loop_reasons
+
+    fixed = SimpleNamespace(control_period=0.1, actuation_delay=0.0, randomize_loop=None)
+    drawn = SimpleNamespace(control_period=0.1, actuation_delay=0.0,
+                            randomize_loop={"control_period": [0.1, 0.25],
+                                            "actuation_delay": [0.0, 0.3]})  # fmt: skip
+    pool = SimpleNamespace(control_period=0.2, actuation_delay=0.2)
+    assert loop_reasons(drawn, pool) == []
+    assert loop_reasons(fixed, pool) == [
+        "control_period 0.2 s not in 0.1 s",
+        "actuation_delay 0.2 s not in 0 s",
+    ]
+    slow = SimpleNamespace(control_period=0.5, actuation_delay=0.0)
+    assert loop_reasons(drawn, slow) == ["control_period 0.5 s not in [0.1, 0.25] s"]
