@@ -314,8 +314,10 @@ def check_agent(spec: AgentSpec) -> dict:
     dict
         ``kind``, and for directories and families ``path``, ``algo``, ``trained_on`` (the
         scenario whose env kwargs the agent was trained with), ``env_kwargs`` (those
-        kwargs, a family's first run's), and for families ``runs``
-        (how many training runs).
+        kwargs, a family's first run's), for families ``runs`` (how many training runs),
+        and where the metadata records the figures of a run's ``final/`` agent (a shipped
+        agent, ``train/ship.py``) ``recorded_evaluations``: per run its ``seed``, ``best``
+        (its ``test_evaluation``) and ``final`` (its ``final_evaluation``).
 
     Raises
     ------
@@ -332,6 +334,13 @@ def check_agent(spec: AgentSpec) -> dict:
         if spec.kind == "family":
             info["runs"] = len(metas)
             info["seeds"] = [m.get("seed") for m in metas]
+        if any(m.get("final_evaluation") for m in metas):
+            # a shipped run's final/ agent is not shipped, its figures are (train/ship.py)
+            info["recorded_evaluations"] = [
+                {"seed": m.get("seed"), "best": m.get("test_evaluation"),
+                 "final": m.get("final_evaluation")}
+                for m in metas
+            ]  # fmt: skip
     elif spec.kind == "classical":
         try:
             from rov_gym.baselines import make_agent  # noqa: F401

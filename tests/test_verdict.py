@@ -344,3 +344,24 @@ def test_a_loop_drawn_per_episode_holds_the_pool_loop_and_a_fixed_one_does_not()
     ]
     slow = SimpleNamespace(control_period=0.5, actuation_delay=0.0)
     assert loop_reasons(drawn, slow) == ["control_period 0.5 s not in [0.1, 0.25] s"]
+
+
+def test_a_shipped_family_s_recorded_final_figures_are_in_the_json(tmp_path):
+    from rov_gym.eval.specs import check_agent
+
+    fam = tmp_path / "fam"
+    for k in (0, 1):
+        path = _tiny_agent(fam / f"seed_{k}", k)
+        meta = json.loads((path / "metadata.json").read_text())
+        meta["test_evaluation"] = {"cost": 0.2 + k, "seeds": [1000]}
+        if k == 0:  # seed_1's run stopped before its end: no final agent
+            meta["final_evaluation"] = {"timesteps": 64, "test": {"cost": 0.5, "seeds": [1000]}}
+        (path / "metadata.json").write_text(json.dumps(meta))
+    [spec] = resolve_agents([str(fam)])
+    info = check_agent(spec)
+    rec = info["recorded_evaluations"]
+    assert [r["seed"] for r in rec] == [0, 1]
+    assert rec[0]["final"]["test"]["cost"] == 0.5 and rec[1]["final"] is None
+    assert [r["best"]["cost"] for r in rec] == [0.2, 1.2]
+    plain = _tiny_agent(tmp_path / "plain", 3)  # nothing recorded: no key
+    assert "recorded_evaluations" not in check_agent(resolve_agents([str(plain)])[0])
