@@ -309,7 +309,8 @@ def test_the_command_scores_a_run_folder_as_one_row_with_final_beside_it(tmp_pat
     run = tmp_path / "ppo-small"
     _tiny_agent(run / "best", 0)
     _tiny_agent(run / "final", 1)
-    args = ["--agents", f"pd,{run}", "--scenarios", "paper", "--seeds", "0-1", "--no-progress"]
+    args = ["--agents", f"pd,{run}", "--scenarios", "paper", "--seeds", "0,1", "--workers", "1",
+            "--no-progress"]  # fmt: skip
     assert main([*args, "--out", str(tmp_path / "a"), "--format", "json,csv"]) == 0
     doc = json.loads((tmp_path / "a" / "leaderboard.json").read_text())
     rows = {r["agent"]: r for r in doc["rows"]}
