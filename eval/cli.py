@@ -130,6 +130,13 @@ def build_parser() -> argparse.ArgumentParser:
         "true states) into --out/traces, in the format rov-sysid reads",
     )
     p.add_argument(
+        "--final",
+        action="store_true",
+        help="score the final/ agent of each rov-train run folder (and of a family's run "
+        "folders) as the row, instead of its best/ (by default final/ is scored beside "
+        "best/, where present, and reported in the JSON and the family table)",
+    )
+    p.add_argument(
         "--force", action="store_true", help="replace a previous run in --out or --video"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -213,6 +220,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise UsageError(
                     f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
                 ) from None
+        if args.final:
+            from rov_gym.eval.specs import use_final
+
+            agents = use_final(agents)
         check_episode_memory(agents, scenarios, seeds, traces=args.traces)
     except (UnknownScenarioError, UnknownAgentError, UsageError, OutputError, ValueError) as e:
         return exit_usage(PROG, str(e))
