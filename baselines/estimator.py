@@ -66,6 +66,7 @@ import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import EnvConfig
+from rov_gym.baselines.innovations import InnovationMonitor
 from rov_gym.baselines.linearize import (
     VERTICAL_THRUSTERS,
     depth_pitch_model,
@@ -86,6 +87,11 @@ MEASUREMENTS = ("depth", "pitch", "w", "q")
 MEASUREMENT_INDEX = (O.DEPTH, O.PITCH, O.W, O.Q)
 #: Standard deviation of the mean of the two middle of four standard normals.
 MIDDLE_TWO_OF_FOUR_STD = 0.5463
+#: The instruments' nominal specification (the sensor model's defaults: 2 cm per pressure
+#: sensor, no faults, the AHRS and DVL/IMU noise of the datasheet values in
+#: :mod:`rov_gym.sensors`): what a filter is designed from when it is not told a scenario's
+#: true noise and fault rates (reading those is an oracle).
+NOMINAL_SENSOR = SensorParams()
 
 
 def fused_depth_std(sensor: SensorParams, samples: int = 40000, seed: int = 0) -> float:
@@ -176,6 +182,7 @@ def linear_model(
     damping: bool = False,
     lag: bool = True,
     disturbance: bool = False,
+    w0: float = 0.0,
 ) -> LinearModel:
     """The linearizer's model of ``channel``, with lag and optionally a constant input disturbance.
 
@@ -203,15 +210,17 @@ def linear_model(
         Model the thrusters' first-order lag as states.
     disturbance:
         Append the constant input disturbance states.
+    w0:
+        Heave speed (m/s) the damping is linearized about (with ``damping`` only).
     """
     if channel == "heave":
-        a, b = heave_model(vehicle, damping=damping)
+        a, b = heave_model(vehicle, w0, damping=damping)
         force = b.copy()  # the input is the heave force itself
         names = ["z", "w"]
         lag_names = ["Z"]
         dist_names = ["Z_d"]
     elif channel == "depth-pitch":
-        a, b = depth_pitch_model(vehicle, damping=damping)
+        a, b = depth_pitch_model(vehicle, w0, damping=damping)
         lmap = vehicle.thrust_map[np.ix_([2, 4], list(VERTICAL_THRUSTERS))]
         force = b @ np.linalg.inv(lmap)  # columns: heave force Z, pitch moment M
         names = ["z", "theta", "w", "q"]
@@ -499,6 +508,7 @@ class HeavePitchEstimator:
         self._c = c
         self.rejections = 0
         self.updates = 0
+        self.monitor = InnovationMonitor(MEASUREMENTS)
         self.reset()
 
     def reset(self) -> None:
@@ -507,6 +517,7 @@ class HeavePitchEstimator:
         # the env starts with zero thrust and an empty delay queue (zero commands)
         self._queue: deque = deque([-self.trim[2:4]] * self.delay_steps)
         self.last_input = -self.trim[2:4].copy()
+        self.monitor.clear()
 
     def measurement(self, obs: np.ndarray) -> np.ndarray:
         """``[depth, pitch, w, q]`` from the observation (biases removed if calibrated)."""
@@ -537,6 +548,7 @@ class HeavePitchEstimator:
             kf.update(y)
             self.updates += 1
             self.rejections += int(kf.rejected[0])
+            self.monitor.record(kf.innovation, ~kf.rejected)
         return kf.x.copy()
 
     def value(self, name: str) -> float:
@@ -563,3 +575,8 @@ class HeavePitchEstimator:
             "depth_rejected": bool(kf.rejected[0]),
             "depth_rejections": self.rejections,
         }
+
+    def innovation_statistics(self) -> dict[str, Any]:
+        """This episode's innovation consistency per measurement: NIS, lag-1 autocorrelation
+        and the Ljung-Box whiteness test (:mod:`rov_gym.baselines.innovations`)."""
+        return self.monitor.statistics()

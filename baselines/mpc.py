@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -53,14 +53,14 @@ import scipy.sparse as sp
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
-from rov_gym.baselines.linearize import (
-    depth_pitch_model,
-    discretize,
-    heave_allocation,
-    heave_model,
-    trim_thrust,
-    with_thruster_lag,
+from rov_gym.baselines.condensed import (  # noqa: F401  (re-exported: the MPC's names)
+    MODELS,
+    CondensedMPC,
+    PredictionModel,
+    build_model,
 )
+from rov_gym.baselines.estimator import delay_steps_of
+from rov_gym.baselines.linearize import heave_allocation, trim_thrust
 from rov_gym.baselines.pd import (
     DEFAULT_PITCH_KI,
     DEFAULT_PITCH_KP,
@@ -70,7 +70,6 @@ from rov_gym.baselines.pd import (
     vertical_rate,
 )
 
-MODELS = ("heave", "depth-pitch")
 #: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
 INTERFACES = ("qpsolvers", "direct")
 #: qpsolvers backends that use an initial guess (their qpsolvers interface documents warm starts).
@@ -80,166 +79,16 @@ WARM_START_SOLVERS = frozenset(
 )  # fmt: skip
 
 
+def cruise_speed_of(env: Any) -> float:
+    """|cruise velocity| (m/s) of the env's configured dive (0 when it has none)."""
+    config = getattr(getattr(env, "unwrapped", env), "config", None)
+    trajectory = getattr(config, "trajectory", None)
+    return abs(float(getattr(trajectory, "cruise_velocity", 0.0) or 0.0))
+
+
 def available_solvers() -> list[str]:
     """The QP solvers qpsolvers can use here."""
     return list(qpsolvers.available_solvers)
-
-
-@dataclass
-class PredictionModel:
-    """A discrete LTI prediction model ``s+ = A s + B u`` with what the MPC needs to use it."""
-
-    a: np.ndarray
-    b: np.ndarray
-    outputs: np.ndarray
-    """Rows selecting the weighted outputs (depth and depth rate, pitch and pitch rate)."""
-    output_names: tuple
-    allocation: np.ndarray
-    """4 x n_u map from the input deviation to thrusts T1..T4 (N)."""
-    lag_states: slice
-    """Where the produced-input states sit in ``s`` (empty without lag)."""
-    depth_row: int
-    rate_row: int
-    heave_mass: float
-
-
-def build_model(config: EnvConfig, model: str, damping: bool, lag: bool) -> PredictionModel:
-    """The ZOH-discretized linear model for ``model`` (see the module docstring)."""
-    p = config.vehicle
-    if model == "heave":
-        a, b = heave_model(p, damping=damping)  # states z, w; input Z
-        alloc = np.zeros((4, 1))
-        alloc[[2, 3], 0] = heave_allocation(p)
-        out_rows, names = [0, 1], ("z", "w")
-    elif model == "depth-pitch":
-        a, b = depth_pitch_model(p, damping=damping)  # states z, theta, w, q; inputs T3, T4
-        alloc = np.zeros((4, 2))
-        alloc[2, 0] = alloc[3, 1] = 1.0
-        out_rows, names = [0, 2, 1, 3], ("z", "w", "theta", "q")
-    else:
-        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
-    n = a.shape[0]
-    tc = p.thruster_time_constant if lag else 0.0
-    a, b = with_thruster_lag(a, b, tc)
-    ad, bd = discretize(a, b, config.control_period)
-    sel = np.zeros((len(out_rows), ad.shape[0]))
-    sel[np.arange(len(out_rows)), out_rows] = 1.0
-    m33 = p.mass - p.added_mass[2]
-    return PredictionModel(
-        ad, bd, sel, names, alloc, slice(n, ad.shape[0]) if tc > 0 else slice(n, n), 0, 1, m33
-    )
-
-
-class CondensedMPC:
-    """The condensed matrices of eqs. (6)-(10) for one model, horizon and weighting.
-
-    Decision vector ``U = [u_0; ...; u_{N_C-1}]`` (input deviations from trim, N).
-    """
-
-    def __init__(
-        self,
-        model: PredictionModel,
-        horizon: int,
-        control_horizon: int,
-        output_weights: np.ndarray,
-        input_weight: float,
-        rate_weight: float,
-        input_lower: np.ndarray,
-        input_upper: np.ndarray,
-        rate_limit: float | None,
-        output_bounds: dict[str, tuple[float, float]] | None,
-    ) -> None:
-        if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
-            raise ValueError(f"horizon (N_P) must be an integer >= 1, got {horizon!r}")
-        if not (isinstance(control_horizon, (int, np.integer)) and 1 <= control_horizon <= horizon):
-            raise ValueError(
-                f"control_horizon (N_C) must be an integer in [1, N_P={horizon}], "
-                f"got {control_horizon!r}"
-            )
-        a, b, c = model.a, model.b, model.outputs
-        ns, nu = b.shape
-        ny = c.shape[0]
-        npp, nc = int(horizon), int(control_horizon)
-        self.model, self.np, self.nc, self.nu, self.ny = model, npp, nc, nu, ny
-        # prediction S = Phi s0 + Gamma U, inputs held after N_C (move blocking)
-        phi = np.zeros((npp * ns, ns))
-        gamma = np.zeros((npp * ns, nc * nu))
-        ap = np.eye(ns)
-        powers = [ap]
-        for _ in range(npp):
-            ap = a @ ap
-            powers.append(ap)
-        for i in range(npp):  # row block i predicts s_{i+1}
-            phi[i * ns : (i + 1) * ns] = powers[i + 1]
-            for j in range(i + 1):
-                col = min(j, nc - 1)
-                gamma[i * ns : (i + 1) * ns, col * nu : (col + 1) * nu] += powers[i - j] @ b
-        cbar = np.kron(np.eye(npp), c)
-        qbar = np.kron(np.eye(npp), np.diag(output_weights))
-        self.phi_y, self.gamma_y = cbar @ phi, cbar @ gamma  # predicted outputs
-        nbar = input_weight * np.eye(nc * nu)
-        diff = np.eye(nc * nu) - np.eye(nc * nu, k=-nu)  # Delta U = D U - E u_{-1}
-        e_prev = np.zeros((nc * nu, nu))
-        e_prev[:nu] = np.eye(nu)
-        rbar = rate_weight * np.eye(nc * nu)
-        self.p = self.gamma_y.T @ qbar @ self.gamma_y + nbar + diff.T @ rbar @ diff
-        self.p = 0.5 * (self.p + self.p.T)
-        self.h_s = self.gamma_y.T @ qbar @ self.phi_y
-        self.h_y = self.gamma_y.T @ qbar
-        self.h_r = nbar
-        self.h_p = diff.T @ rbar @ e_prev
-        # constraints (eq. 10): box on U, rows for Delta U and Y
-        self.lb = np.tile(np.asarray(input_lower, float), nc)
-        self.ub = np.tile(np.asarray(input_upper, float), nc)
-        self.diff, self.e_prev, self.rate_limit = diff, e_prev, rate_limit
-        self.output_bounds: list[tuple[np.ndarray, np.ndarray, float, float]] = []
-        g_rows, self._h_const, self._h_prev, self._h_state = [], [], [], []
-        if rate_limit is not None:
-            if not (rate_limit > 0.0 and math.isfinite(rate_limit)):
-                raise ValueError(f"rate_limit must be a finite number > 0 N, got {rate_limit!r}")
-            for sign in (1.0, -1.0):
-                g_rows.append(sign * diff)
-                self._h_const.append(np.full(nc * nu, rate_limit))
-                self._h_prev.append(sign * e_prev)
-                self._h_state.append(np.zeros((nc * nu, ns)))
-        for name, (lo, hi) in (output_bounds or {}).items():
-            if name not in model.output_names:
-                raise ValueError(
-                    f"output_bounds key {name!r} is not an output; known: {model.output_names}"
-                )
-            k = model.output_names.index(name)
-            rows = slice(k, npp * ny, ny)
-            self.output_bounds.append((self.gamma_y[rows], self.phi_y[rows], float(lo), float(hi)))
-            for sign, bound in ((1.0, hi), (-1.0, -lo)):
-                if math.isfinite(bound):
-                    g_rows.append(sign * self.gamma_y[rows])
-                    self._h_const.append(np.full(npp, float(bound)))
-                    self._h_prev.append(np.zeros((npp, nu)))
-                    self._h_state.append(-sign * self.phi_y[rows])
-        if g_rows:
-            self.g = np.vstack(g_rows)
-            self.h_const = np.concatenate(self._h_const)
-            self.h_prev = np.vstack(self._h_prev)
-            self.h_state = np.vstack(self._h_state)
-        else:
-            self.g = None
-        self.n_var = nc * nu
-
-    def linear_term(
-        self, s0: np.ndarray, ry: np.ndarray, ru: np.ndarray, u_prev: np.ndarray
-    ) -> np.ndarray:
-        """``q`` of the condensed cost for state ``s0``, references ``R_y``, ``R_u``, last input."""
-        return self.h_s @ s0 - self.h_y @ ry - self.h_r @ ru - self.h_p @ u_prev
-
-    def rhs(self, s0: np.ndarray, u_prev: np.ndarray) -> np.ndarray | None:
-        """``h`` of ``G U <= h`` for the current state and last input (None without rows)."""
-        if self.g is None:
-            return None
-        return self.h_const + self.h_prev @ u_prev + self.h_state @ s0
-
-    def cost(self, u: np.ndarray, q: np.ndarray) -> float:
-        """The condensed cost ``1/2 U' P U + q' U`` (constant terms left out)."""
-        return float(0.5 * u @ self.p @ u + q @ u)
 
 
 class MPCAgent(ThrustAgent):
@@ -264,7 +113,11 @@ class MPCAgent(ThrustAgent):
     model:
         ``"heave"`` (paper) or ``"depth-pitch"``.
     damping:
-        Include the plant's linear damping in the prediction model (the paper neglects it).
+        Include the plant's damping in the prediction model (the paper neglects it),
+        linearized about ``linearization_speed``.
+    linearization_speed:
+        Heave speed (m/s) the damping is linearized about; default (None): the speed of the
+        configured dive's cruise (its linear segment), where the drag matters.
     thruster_lag:
         Model the first-order thruster lag.
     rate_limit:
@@ -300,6 +153,7 @@ class MPCAgent(ThrustAgent):
         move_weight: float = 1.0,
         model: str = "heave",
         damping: bool = False,
+        linearization_speed: float | None = None,
         thruster_lag: bool = True,
         rate_limit: float | None = None,
         output_bounds: dict[str, tuple[float, float]] | None = None,
@@ -342,7 +196,17 @@ class MPCAgent(ThrustAgent):
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.model_name = model
-        self.model = build_model(cfg, model, damping, thruster_lag)
+        if linearization_speed is None:
+            linearization_speed = cruise_speed_of(env)
+        if not (math.isfinite(linearization_speed) and linearization_speed >= 0.0):
+            raise ValueError(
+                f"linearization_speed must be a finite number >= 0 m/s, got {linearization_speed!r}"
+            )
+        self.linearization_speed = float(linearization_speed) if damping else 0.0
+        self.model = build_model(cfg, model, damping, thruster_lag, self.linearization_speed)
+        # the actuation delay (control periods from an action to the thrusters): a property
+        # of the controller's own loop, known by design; the plan starts after the queue
+        self.delay_steps = delay_steps_of(env, cfg.control_period)
         self.trim = trim_thrust(cfg.vehicle)
         alloc = self.model.allocation
         # input box from the thrust limits: T = trim + alloc u within +-(limit - margin)
@@ -383,6 +247,12 @@ class MPCAgent(ThrustAgent):
             env, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
         )
         self._pinv_alloc = np.linalg.pinv(alloc)
+        # thrusts T1..T4 -> the model's input: the heave row of the thrust map for the heave
+        # model (the heave force T3 and T4 make, whatever the pitch loop added to them), the
+        # vertical thrusters themselves for the depth-pitch model
+        self._thrust_to_input = (
+            cfg.vehicle.thrust_map[[2], :].copy() if model == "heave" else self._pinv_alloc
+        )
         self._heave_split = np.zeros(4)
         self._heave_split[[2, 3]] = heave_allocation(cfg.vehicle)
         # the input reference r_u: a heave force as the model's inputs
@@ -427,6 +297,8 @@ class MPCAgent(ThrustAgent):
         self._plan_age = 0
         self._u_last: np.ndarray | None = None
         self._produced = np.zeros(4)  # the env starts with zero thrust
+        # commands sent but not yet at the thrusters (the env's delay queue starts with zeros)
+        self._in_flight: deque = deque([np.zeros(4)] * self.delay_steps)
         if self.pd is not None:
             self.pd.reset()
         if self.pitch is not None:
@@ -437,7 +309,7 @@ class MPCAgent(ThrustAgent):
     def _state(self, obs: np.ndarray) -> np.ndarray:
         """The model's state from the observation and the tracked produced thrust."""
         z, zdot = obs[O.DEPTH], vertical_rate(obs)
-        lag = self._pinv_alloc @ (self._produced - self.trim)
+        lag = self._thrust_to_input @ (self._produced - self.trim)
         if self.model_name == "heave":
             base = [z, zdot]
         else:
@@ -453,7 +325,8 @@ class MPCAgent(ThrustAgent):
         (one-sided at its ends), and ``r_u`` is the heave force ``(m - Z_wdot) z_ref''``
         that accelerates the vehicle along the reference, as the model's inputs.
         """
-        ref = self.config.reference(obs, self.qp.np + 1)
+        d = self.delay_steps  # shifted by the actuation delay, as the step's cost is
+        ref = self.config.reference(obs, self.qp.np + 1 + d)[d:]
         return self._ref_to_y @ ref, self._ref_to_u @ ref
 
     def _reference_maps(self) -> None:
@@ -523,24 +396,41 @@ class MPCAgent(ThrustAgent):
         )  # fmt: skip
         return x, flag > 0
 
+    def _through_delay(self, s0: np.ndarray) -> np.ndarray:
+        """``s0`` propagated through the commands in flight: the state when this step's
+        command reaches the thrusters, ``s_d = A^d s_0 + sum_i A^{d-1-i} B u_i``."""
+        if not self.delay_steps:
+            return s0
+        n = self.model.a.shape[0]
+        s = s0.copy()
+        for command in self._in_flight:
+            s[:n] = self.model.a @ s[:n] + self.model.b @ (
+                self._thrust_to_input @ (command - self.trim)
+            )
+        return s
+
     def thrust(self, obs: np.ndarray) -> np.ndarray:
         """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
         cfg, qp = self.config, self.qp
+        applied = cfg.previous_command(obs)
+        if self.delay_steps:
+            self._in_flight.append(applied)
+            applied = self._in_flight.popleft()
         # the produced thrust after the last command (the env's first-order lag, exactly)
-        self._produced = self._decay * self._produced + (1.0 - self._decay) * cfg.previous_command(
-            obs
-        )
+        self._produced = self._decay * self._produced + (1.0 - self._decay) * applied
         t0 = time.perf_counter()
-        s0 = self._state(obs)
+        s0 = self._through_delay(self._state(obs))
         # Delta u (eq. 9) is the move of the MPC's own input: the loops added after it
         # (PD, PI) are not the MPC's moves; the observed previous command is used only when
         # the MPC has no previous input of its own (episode start, after a PD fallback)
         if self._u_last is None:
-            u_prev = self._pinv_alloc @ (cfg.previous_command(obs) - self.trim)
+            u_prev = self._thrust_to_input @ (cfg.previous_command(obs) - self.trim)
         else:
             u_prev = self._u_last
         # q = H_s s0 - H_y R_y - H_r R_u - H_p u_prev with R_y, R_u linear in the preview
-        q = qp.h_s @ s0 - self._h_ref @ cfg.reference(obs, qp.np + 1) - qp.h_p @ u_prev
+        # with a delay of d steps the plan's first move acts from step k + d: the preview shifted
+        d = self.delay_steps
+        q = qp.h_s @ s0 - self._h_ref @ cfg.reference(obs, qp.np + 1 + d)[d:] - qp.h_p @ u_prev
         h = qp.rhs(s0, u_prev)
         plan, status = self._solve(q, h, s0, u_prev)
         elapsed = time.perf_counter() - t0

@@ -299,7 +299,8 @@ class EstimatingMPCAgent(MPCAgent):
         )
         lag = kwargs.get("thruster_lag", _MPC_DEFAULTS["thruster_lag"])
         mpc_lm = linear_model(cfg.vehicle, cfg.control_period, model, damping=damping, lag=lag,
-                              disturbance=self.disturbance)  # fmt: skip
+                              disturbance=self.disturbance,
+                              w0=self.linearization_speed)  # fmt: skip
         n = self.model.a.shape[0]
         if not (np.allclose(mpc_lm.a[:n, :n], self.model.a) and
                 np.allclose(mpc_lm.b[:n], self.model.b)):  # fmt: skip
