@@ -1,8 +1,9 @@
 """The discrete LQ regulator with preview (``lqr-preview``): the MPC's problem without constraints.
 
-Same prediction model (the linearizer's heave channel with the thruster lag, exact ZOH),
-same preview of the reference, same weights and horizons as
-:class:`~rov_gym.baselines.mpc.MPCAgent`, and no constraint: the condensed cost
+Same prediction model (the linearizer's depth-and-pitch channel with the thruster lag,
+exact ZOH), same preview of the reference, same weights and horizon as
+:class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` (``mpc-task``: the task cost as the
+stage cost, the textbook LQ design), and no constraint: the condensed cost
 ``1/2 U^T P U + q^T U`` with ``q = H_s s_0 - H_ref r - H_p u_{-1}`` has the minimizer
 
 .. math::  U^* = -P^{-1} q = -P^{-1} (H_s s_0 - H_{ref} r - H_p u_{-1}),
@@ -24,10 +25,10 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from rov_gym.baselines.mpc import MPCAgent
+from rov_gym.baselines.task_mpc import TaskCostMPCAgent
 
 
-class LQRPreviewAgent(MPCAgent):
+class LQRPreviewAgent(TaskCostMPCAgent):
     """The unconstrained LQ regulator with preview on the MPC's model (module docstring).
 
     Parameters
@@ -35,8 +36,8 @@ class LQRPreviewAgent(MPCAgent):
     env:
         A PoseiBoT-Depth env.
     **kwargs:
-        Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes except ``solver``,
-        ``rate_limit`` and ``output_bounds`` (the regulator has no constraint).
+        Everything :class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` takes except
+        ``solver``, ``rate_limit`` and ``output_bounds`` (the regulator has no constraint).
     """
 
     name = "lqr-preview"

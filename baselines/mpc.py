@@ -70,6 +70,8 @@ from rov_gym.baselines.pd import (
     vertical_rate,
 )
 
+#: What the input reference r_u of eq. (8) is (MPCAgent's ``input_reference``).
+INPUT_REFERENCES = ("feedforward", "trim")
 #: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
 INTERFACES = ("qpsolvers", "direct")
 #: qpsolvers backends that use an initial guess (their qpsolvers interface documents warm starts).
@@ -132,6 +134,10 @@ class MPCAgent(ThrustAgent):
         The paper's PI pitch loop (used with ``model="heave"``).
     solver_options:
         Keyword options passed to the solver through qpsolvers.
+    input_reference:
+        ``r_u`` of eq. (8): ``"feedforward"`` (the force that accelerates the vehicle along
+        the reference, default) or ``"trim"`` (``r_u = 0``: eq. (8) weighs the thrust's
+        deviation from the hover trim).
     interface:
         ``"qpsolvers"`` (default) or ``"direct"``: DAQP's own ``daqp.solve`` on the same
         dense QP, skipping qpsolvers' per-call conversions (``solver="daqp"`` only).
@@ -165,6 +171,7 @@ class MPCAgent(ThrustAgent):
         pitch_limit: float = 5.0,
         solver_options: dict[str, Any] | None = None,
         interface: str = "qpsolvers",
+        input_reference: str = "feedforward",
     ) -> None:
         self.config = cfg = EnvConfig.from_env(env)
         if interface not in INTERFACES:
@@ -172,6 +179,11 @@ class MPCAgent(ThrustAgent):
         if interface == "direct" and solver != "daqp":
             raise ValueError(f"interface='direct' exists for solver 'daqp' only, got {solver!r}")
         self.interface = interface
+        if input_reference not in INPUT_REFERENCES:
+            raise ValueError(
+                f"input_reference must be one of {INPUT_REFERENCES}, got {input_reference!r}"
+            )
+        self.input_reference = input_reference
         if solver not in qpsolvers.available_solvers:
             raise ValueError(
                 f"solver {solver!r} is not installed for qpsolvers; available: "
@@ -340,8 +352,13 @@ class MPCAgent(ThrustAgent):
         heave = self.model.heave_mass * (grad @ grad)[: qp.nc]
         self._ref_to_y = to_y.reshape(qp.np * qp.ny, n)
         self._ref_to_u = np.einsum("in,j->ijn", heave, self._input_split).reshape(-1, n)
+        offset = np.zeros(qp.nu)
+        if self.input_reference == "trim":
+            # r_u = 0: eq. (8) weighs the thrust's deviation from the hover trim
+            self._ref_to_u = np.zeros_like(self._ref_to_u)
         # the condensed cost's linear term then needs one product with the preview
         self._h_ref = qp.h_y @ self._ref_to_y + qp.h_r @ self._ref_to_u
+        self._q_const = -qp.h_r @ np.tile(offset, qp.nc)
 
     def _solve(
         self, q: np.ndarray, h: np.ndarray | None, s0: np.ndarray, u_prev: np.ndarray
@@ -431,6 +448,7 @@ class MPCAgent(ThrustAgent):
         # with a delay of d steps the plan's first move acts from step k + d: the preview shifted
         d = self.delay_steps
         q = qp.h_s @ s0 - self._h_ref @ cfg.reference(obs, qp.np + 1 + d)[d:] - qp.h_p @ u_prev
+        q = q + self._q_const
         h = qp.rhs(s0, u_prev)
         plan, status = self._solve(q, h, s0, u_prev)
         elapsed = time.perf_counter() - t0

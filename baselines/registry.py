@@ -28,6 +28,7 @@ AGENT_NAMES = (
     "pid-ff",
     "pid-ff-kf",
     "lqr-preview",
+    "mpc-task",
     "mpc-kf",
     "mpc-offset-free",
 )
@@ -140,6 +141,7 @@ for _name, _module, _cls in (
     ("pid-ff", "pid_ff", "PIDFFAgent"),
     ("pid-ff-kf", "pid_ff", "PIDFFKFAgent"),
     ("lqr-preview", "lqr", "LQRPreviewAgent"),
+    ("mpc-task", "task_mpc", "TaskCostMPCAgent"),
     ("mpc-kf", "offset_free", "EstimatingMPCAgent"),
     ("mpc-offset-free", "offset_free", "OffsetFreeMPCAgent"),
 ):

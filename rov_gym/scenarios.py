@@ -122,6 +122,21 @@ UNSEEN_DIVE = {
     "duration": 30.0,
     "blend_time": 8.0,
 }
+#: ``heavy-payload``: 15 kg of payload (the vehicle's mass 85 -> 100 kg at the same
+#: displaced volume, so it is 143 N heavy in water and the hover trim is 71.5 N per vertical
+#: thruster, leaving 28.5 N of the 100 N limit upwards), and a fast ascent: 4.0 m to 0.5 m
+#: in 6 s with 1.5 s blends (cruise 0.78 m/s), which needs more upward thrust than is left.
+HEAVY_PAYLOAD = {
+    "vehicle": {"mass": 100.0},
+    "trajectory": {
+        "start_depth": 4.0,
+        "end_depth": 0.5,
+        "start_time": 5.0,
+        "duration": 6.0,
+        "blend_time": 1.5,
+    },
+    "episode_duration": 30.0,
+}
 
 
 def merge_kwargs(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict:
@@ -279,6 +294,18 @@ SCENARIOS: dict[str, Scenario] = {
             {"trajectory": UNSEEN_DIVE},
         ),
         _scenario(
+            "heavy-payload",
+            1,
+            "Constraints that bind: the vehicle carries 15 kg of payload (mass 100 kg, "
+            "143 N heavy in water; the agents' nominal model knows it, so the hover trim is "
+            "71.5 N per vertical thruster and 28.5 N of the 100 N limit is left upwards) and "
+            "ascends fast, 4.0 m to 0.5 m in 6 s with 1.5 s blends (cruise 0.78 m/s), which "
+            "asks for more upward thrust than the thrusters have; 30 s episodes. The thrust "
+            "limits bind for every agent that tries to follow: it tells a constrained MPC "
+            "from a regulator that is clipped by its actuators.",
+            HEAVY_PAYLOAD,
+        ),
+        _scenario(
             "randomized",
             1,
             "Domain randomization for training robust agents: each episode draws the plant "
@@ -319,10 +346,11 @@ SUITES: dict[str, Suite] = {
     for s in (
         Suite(
             "default",
-            ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive"),
+            ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive",
+             "heavy-payload"),
             10,
-            "the paper's simulation test, the four robustness scenarios and an unseen dive, "
-            "10 seeds each",
+            "the paper's simulation test, the four robustness scenarios, an unseen dive and "
+            "the heavy payload where the thrust limits bind, 10 seeds each",
         ),
         Suite("paper", ("paper",), 10, "the paper's simulation test, 10 seeds"),
         Suite(
