@@ -18,6 +18,11 @@ from rov_gym import obs as obs_layout
 from rov_gym.config import ACTION_MODES
 
 
+#: Relative excess over the thrust limit below which a command counts as at the limit, not
+#: beyond it (a QP solution on its bound may exceed it by a few units in the last place).
+CLIP_TOLERANCE = 1e-9
+
+
 @runtime_checkable
 class Agent(Protocol):
     """What every agent offers (classical or learned).
@@ -238,7 +243,7 @@ class ThrustAgent:
         thrust = self.thrust(obs)
         self.stats.steps += 1
         excess = float(np.max(np.abs(thrust)) - self.config.thrust_limit)
-        if excess > 0.0:
+        if excess > CLIP_TOLERANCE * self.config.thrust_limit:  # not a solver's last ulp
             self.stats.clipped += 1
             self.stats.max_violation = max(self.stats.max_violation, excess)
         action = self.config.action(thrust)

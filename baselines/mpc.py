@@ -69,6 +69,7 @@ from rov_gym.baselines.pd import (
     PitchPI,
     vertical_rate,
 )
+from rov_gym.baselines.tuned import tuned_defaults
 
 #: What the input reference r_u of eq. (8) is (MPCAgent's ``input_reference``).
 INPUT_REFERENCES = ("feedforward", "trim")
@@ -105,13 +106,14 @@ class MPCAgent(ThrustAgent):
     horizon, control_horizon:
         ``N_P`` and ``N_C`` in control steps.
     depth_weight, rate_weight_output:
-        ``Q`` on depth (N^2/m^2 scale, 1/m^2) and on depth rate (1/(m/s)^2).
+        ``Q`` on depth (N^2/m^2 scale, 1/m^2) and on depth rate (1/(m/s)^2); the depth
+        weight's default is the tuning protocol's (``baselines/data/tuned.json``).
     pitch_weight, pitch_rate_weight:
         ``Q`` on pitch and pitch rate (``model="depth-pitch"`` only).
     input_weight:
         ``N``: weight on the input's distance from its reference (eq. 8), 1/N^2.
     move_weight:
-        ``R``: weight on input moves (eq. 9), 1/N^2.
+        ``R``: weight on input moves (eq. 9), 1/N^2; default: the tuning protocol's.
     model:
         ``"heave"`` (paper) or ``"depth-pitch"``.
     damping:
@@ -151,12 +153,12 @@ class MPCAgent(ThrustAgent):
         solver: str = "clarabel",
         horizon: int = 20,
         control_horizon: int = 5,
-        depth_weight: float = 1.0e4,
+        depth_weight: float | None = None,
         rate_weight_output: float = 0.0,
         pitch_weight: float = 1.0e3,
         pitch_rate_weight: float = 0.0,
         input_weight: float = 1.0e-3,
-        move_weight: float = 1.0,
+        move_weight: float | None = None,
         model: str = "heave",
         damping: bool = False,
         linearization_speed: float | None = None,
@@ -174,6 +176,13 @@ class MPCAgent(ThrustAgent):
         input_reference: str = "feedforward",
     ) -> None:
         self.config = cfg = EnvConfig.from_env(env)
+        tuned = tuned_defaults("mpc")
+        depth_weight = float(tuned["depth_weight"] if depth_weight is None else depth_weight)
+        move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
+        #: The cost weights in use (the tuning protocol's unless given).
+        self.weights = {"depth_weight": depth_weight, "rate_weight_output": rate_weight_output,
+                        "pitch_weight": pitch_weight, "pitch_rate_weight": pitch_rate_weight,
+                        "input_weight": input_weight, "move_weight": move_weight}  # fmt: skip
         if interface not in INTERFACES:
             raise ValueError(f"interface must be one of {INTERFACES}, got {interface!r}")
         if interface == "direct" and solver != "daqp":

@@ -345,6 +345,8 @@ class EstimatingMPCAgent(MPCAgent):
         )
 
         def arg(name: str) -> Any:
+            if name in self.weights:
+                return self.weights[name]
             return kwargs.get(name, _MPC_DEFAULTS[name])
 
         weights = np.array([float(arg(_OUTPUT_WEIGHT_ARGS[k])) for k in base.output_names])

@@ -11,8 +11,8 @@ deviation from the hover trim ``Z_0``:
            + K_p e_k + K_d (\\dot z_{ref,k} - \\dot z_k) + K_i I_k, \\qquad e_k = z_{ref,k} - z_k,
 
 with ``d(w) = (Z_w + Z_{w|w|} |w|) w`` the nominal heave drag, the reference rate and
-acceleration from central differences of the preview, ``\\ell`` a lead (s) covering the
-thrusters' lag and the actuation delay, and the derivative term on the **measured**
+acceleration from central differences of the preview (so read one period ahead at the
+least), ``\\ell`` a lead (s) covering the thrusters' lag and the actuation delay, and the derivative term on the **measured**
 heave rate (``\\dot z`` from the body velocities and attitude, eq. 1), not on a
 difference of the noisy depth. Anti-windup as :mod:`rov_gym.baselines.pid`: conditional
 integration, the integral term alone kept below the heave force that saturates a
@@ -139,9 +139,10 @@ class PIDFFAgent(ThrustAgent):
     def feedforward_force(self, ref: np.ndarray) -> float:
         """``(m - Z_wdot) z_ref'' + d(z_ref')`` (N) at ``lead`` seconds ahead, from the preview."""
         dt = self.config.control_period
-        rate = np.gradient(ref, dt)
-        acc = np.gradient(rate, dt)
-        t = np.arange(ref.size, dtype=float)
+        # central differences at the interior points (one period ahead at the least)
+        rate = (ref[2:] - ref[:-2]) / (2.0 * dt)
+        acc = (ref[2:] - 2.0 * ref[1:-1] + ref[:-2]) / (dt * dt)
+        t = np.arange(1, ref.size - 1, dtype=float)
         v = float(np.interp(self._lead_steps, t, rate))
         a = float(np.interp(self._lead_steps, t, acc))
         lin, quad = self._drag

@@ -78,7 +78,7 @@ class TaskCostMPCAgent(MPCAgent):
         fixed = sorted(set(kwargs) & set(FIXED))
         if fixed:
             raise TypeError(f"{self.name} takes its cost from the task; drop {', '.join(fixed)}")
-        tuned = tuned_defaults("mpc-task")
+        tuned = tuned_defaults(self.name)
         horizon = int(tuned["horizon"] if horizon is None else horizon)
         move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
         super().__init__(

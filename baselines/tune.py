@@ -1,0 +1,270 @@
+"""One tuning protocol for every classical agent (``python -m rov_gym.baselines.tune --out DIR``).
+
+The protocol
+------------
+*Objective*: the leaderboard's task cost (:mod:`rov_gym.metrics`: the env's reward
+weights on depth error, pitch and thrust), the same figure every agent is ranked by.
+*Episodes*: tuning seeds :data:`TUNING_SEEDS` (1000 and up; the leaderboard's seeds start
+at 0) on tuning scenarios :data:`TUNING_SCENARIOS`, variants that are none of the
+leaderboard's: another dive, an ascent on a mismatched plant behind a slower loop with a
+delay and sensor faults, and a heavy vehicle's fast ascent where the thrust limits bind.
+*Score of a setting*: the geometric mean over the tuning scenarios of the mean task cost
+over the tuning seeds (scale-free: a scenario whose cost is 100 weighs as much as one
+whose cost is 0.2).
+*Search*: a staged grid (:data:`SEARCH`): each stage tries every combination of its
+values with the other settings at the best found so far; the same number of candidates
+order of magnitude for every agent (24 to 42). ``pid-ff-kf`` starts from ``pid-ff``'s
+result. The filters of ``pid-ff-kf`` are designed from the nominal sensor specification
+(:data:`rov_gym.baselines.estimator.NOMINAL_SENSOR`), never from a scenario's true noise.
+
+Outputs
+-------
+``--out DIR`` receives ``tune.json`` (every candidate's settings and costs) and
+``tune.md`` (the tables docs/baselines.md shows), replaced whole (``--force`` over a
+previous run). ``--write-defaults`` also rewrites ``baselines/data/tuned.json``, the
+settings the agents read (:mod:`rov_gym.baselines.tuned`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from rov_gym.scenarios import PAPER_ENV_KWARGS, merge_kwargs
+
+#: Seeds of the tuning episodes (disjoint from the leaderboard's 0..N-1).
+TUNING_SEEDS = (1000, 1001)
+#: The tuning scenarios (env keyword arguments), none of them a leaderboard scenario.
+TUNING_SCENARIOS: dict[str, dict[str, Any]] = {
+    "tune-dive": merge_kwargs(PAPER_ENV_KWARGS, {
+        "trajectory": {"start_depth": 1.0, "end_depth": 4.0, "start_time": 3.0,
+                       "duration": 30.0, "blend_time": 8.0},
+        "episode_duration": 45.0,
+    }),
+    "tune-ascent-mismatch": merge_kwargs(PAPER_ENV_KWARGS, {
+        "trajectory": {"start_depth": 3.5, "end_depth": 1.0, "start_time": 5.0,
+                       "duration": 25.0, "blend_time": 6.0},
+        "episode_duration": 40.0,
+        "control_period": 0.2,
+        "actuation_delay": 0.2,
+        "sensor": {"depth_noise_std": 0.03, "dropout_rate": 0.03, "corrupt_rate": 0.01},
+        "mismatch": {"added_mass": 1.15, "damping": 0.85, "buoyancy": 1.002,
+                     "thrust_gain": 0.92},
+    }),
+    "tune-heavy": merge_kwargs(PAPER_ENV_KWARGS, {
+        "vehicle": {"mass": 97.0},
+        "trajectory": {"start_depth": 3.8, "end_depth": 0.8, "start_time": 4.0,
+                       "duration": 7.0, "blend_time": 1.75},
+        "episode_duration": 25.0,
+    }),
+}  # fmt: skip
+#: Where each agent's search starts.
+START: dict[str, dict[str, Any]] = {
+    "pid-ff": {"kp": 200.0, "kd": 330.0, "ki": 20.0, "lead": 0.1,
+               "pitch_kp": 5.0, "pitch_kd": 2.0, "pitch_ki": 2.0},
+    "pid-ff-kf": {"force_noise": 4.0, "moment_noise": 0.5},
+    "mpc": {"depth_weight": 1.0e4, "move_weight": 1.0},
+    "mpc-task": {"horizon": 20, "move_weight": 1.0e-3},
+    "lqr-preview": {"horizon": 20, "move_weight": 1.0e-3},
+}  # fmt: skip
+#: The staged grids: per agent, stages of {setting: candidate values}.
+SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
+    "pid-ff": [
+        {"kp": (50.0, 100.0, 200.0, 400.0), "kd": (100.0, 200.0, 330.0, 500.0)},
+        {"ki": (0.0, 10.0, 20.0, 40.0, 80.0), "lead": (0.0, 0.1, 0.2, 0.3, 0.5)},
+        {"pitch_kp": (5.0, 15.0), "pitch_kd": (0.0, 2.0, 5.0)},
+    ],
+    "pid-ff-kf": [
+        {"force_noise": (1.0, 2.0, 4.0, 8.0, 16.0), "moment_noise": (0.2, 0.5, 1.0)},
+        {"kp": (0.5, 1.0, 2.0), "kd": (0.7, 1.0, 1.4)},  # factors on pid-ff's gains
+    ],
+    "mpc": [
+        {"depth_weight": (3.0e3, 1.0e4, 3.0e4, 1.0e5), "move_weight": (0.1, 0.3, 1.0, 3.0)},
+    ],
+    "mpc-task": [
+        {"horizon": (10, 20, 30), "move_weight": (1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1)},
+    ],
+    "lqr-preview": [
+        {"horizon": (10, 20, 30), "move_weight": (1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1)},
+    ],
+}
+#: The agents the protocol tunes, in order (pid-ff-kf needs pid-ff's result).
+AGENTS = tuple(SEARCH)
+#: Settings of pid-ff-kf's second stage that are factors on pid-ff's tuned gains.
+_FACTORS = ("kp", "kd")
+
+
+def episode_costs(name: str, settings: dict[str, Any], seeds: Sequence[int]) -> dict[str, float]:
+    """Mean task cost over ``seeds`` of agent ``name`` with ``settings``, per tuning scenario."""
+    import gymnasium as gym
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for scenario, kwargs in TUNING_SCENARIOS.items():
+        env = gym.make("PoseiBoT-Depth-v0", disable_env_checker=True, **kwargs)
+        agent = make_agent(name, env, **settings)
+        config = env.unwrapped.config
+        costs = [episode_metrics(run_episode(agent, env, s), config).cost for s in seeds]
+        out[scenario] = float(np.mean(costs))
+        env.close()
+    return out
+
+
+def score(costs: dict[str, float]) -> float:
+    """The protocol's score: the geometric mean of the per-scenario mean costs."""
+    return float(math.exp(np.mean([math.log(c) for c in costs.values()])))
+
+
+def _agent_settings(name: str, current: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+    """The constructor settings of a candidate (pid-ff-kf: pid-ff's gains times factors)."""
+    if name != "pid-ff-kf":
+        return dict(current)
+    out = {**base, **{k: v for k, v in current.items() if k not in _FACTORS}}
+    for k in _FACTORS:
+        out[k] = base[k] * current.get(k, 1.0)
+    return out
+
+
+def tune_agent(name: str, seeds: Sequence[int], base: dict[str, Any] | None = None,
+               log: Any = None) -> dict[str, Any]:  # fmt: skip
+    """Run the staged search for ``name``: ``{"settings", "score", "costs", "candidates"}``."""
+    current = dict(START[name])
+    if name == "pid-ff-kf":
+        current.update({k: 1.0 for k in _FACTORS})
+    seen: dict[str, dict[str, Any]] = {}
+    best: dict[str, Any] | None = None
+    for stage in SEARCH[name]:
+        keys = list(stage)
+        for values in itertools.product(*(stage[k] for k in keys)):
+            cand = {**current, **dict(zip(keys, values))}
+            key = repr(sorted(cand.items()))
+            if key not in seen:
+                settings = _agent_settings(name, cand, base or {})
+                costs = episode_costs(name, settings, seeds)
+                seen[key] = {"search": cand, "settings": settings, "costs": costs,
+                             "score": score(costs)}  # fmt: skip
+                if log:
+                    log(f"{name} {cand} -> {seen[key]['score']:.5g}")
+            row = seen[key]
+            if best is None or row["score"] < best["score"]:
+                best = row
+        current = dict(best["search"])
+    assert best is not None
+    return {"settings": best["settings"], "score": best["score"], "costs": best["costs"],
+            "candidates": list(seen.values())}  # fmt: skip
+
+
+def run(agents: Sequence[str], seeds: Sequence[int], log: Any = None) -> dict[str, Any]:
+    """Tune ``agents`` (pid-ff before pid-ff-kf); the protocol's whole result as JSON values."""
+    from rov_gym.baselines.tuned import tuned_defaults
+
+    results: dict[str, Any] = {}
+    for name in agents:
+        base = None
+        if name == "pid-ff-kf":
+            base = results["pid-ff"]["settings"] if "pid-ff" in results else {
+                k: v for k, v in tuned_defaults("pid-ff").items()}  # fmt: skip
+        results[name] = tune_agent(name, seeds, base, log)
+    return {"seeds": list(seeds), "scenarios": list(TUNING_SCENARIOS), "agents": results}
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _score(v: float) -> str:
+    return f"{v:.5g}"
+
+
+def format_tables(result: dict[str, Any]) -> str:
+    """Markdown: the chosen settings per agent, then each agent's candidates by score."""
+    names = result["scenarios"]
+    lines = [f"Tuning seeds {result['seeds']}; scenarios {', '.join(names)}; score = geometric "
+             "mean of the per-scenario mean task cost.", "",
+             "| agent | chosen settings | score | " + " | ".join(names) + " |",
+             "|---|---|---|" + "---|" * len(names)]  # fmt: skip
+    for agent, r in result["agents"].items():
+        settings = ", ".join(f"{k}={_fmt(v)}" for k, v in r["settings"].items())
+        lines.append(f"| `{agent}` | {settings} | {_score(r['score'])} | "
+                     + " | ".join(f"{r['costs'][n]:.4g}" for n in names) + " |")  # fmt: skip
+    for agent, r in result["agents"].items():
+        keys = list(r["candidates"][0]["search"])
+        lines += ["", f"`{agent}`: {len(r['candidates'])} candidates, best five", "",
+                  "| " + " | ".join(keys) + " | score |", "|" + "---|" * (len(keys) + 1)]  # fmt: skip
+        for c in sorted(r["candidates"], key=lambda c: c["score"])[:5]:
+            lines.append("| " + " | ".join(_fmt(c["search"][k]) for k in keys)
+                         + f" | {_score(c['score'])} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def defaults_file(result: dict[str, Any], previous: dict[str, Any]) -> dict[str, Any]:
+    """``tuned.json``'s content: the chosen settings, previous entries of agents not tuned now."""
+    agents = dict(previous.get("agents", {}))
+    for agent, r in result["agents"].items():
+        agents[agent] = {"settings": r["settings"], "score": r["score"], "costs": r["costs"]}
+    return {"protocol": "python -m rov_gym.baselines.tune (docs/baselines.md, 'One tuning "
+            f"protocol'): task cost, seeds {result['seeds']}, scenarios "
+            f"{', '.join(result['scenarios'])}", "agents": agents}  # fmt: skip
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (module docstring)."""
+    import json
+
+    from rov_gym.atomic import atomic_write_json, atomic_write_text
+    from rov_gym.baselines.tuned import TUNED_FILE
+    from rov_gym.outputs import check_output_dir, staged_output
+
+    parser = argparse.ArgumentParser(prog="python -m rov_gym.baselines.tune",
+                                     description=__doc__.splitlines()[0])  # fmt: skip
+    parser.add_argument("--out", required=True, help="folder for tune.json and tune.md")
+    parser.add_argument("--agents", default=",".join(AGENTS),
+                        help=f"comma-separated, from {', '.join(AGENTS)} (default: all)")  # fmt: skip
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        default=len(TUNING_SEEDS),
+        help=f"how many of the tuning seeds {list(TUNING_SEEDS)} (default: all)",
+    )
+    parser.add_argument(
+        "--write-defaults",
+        action="store_true",
+        help=f"also rewrite {TUNED_FILE.name}, the settings the agents read",
+    )
+    parser.add_argument("--force", action="store_true", help="replace a previous run in --out")
+    parser.add_argument("--quiet", action="store_true", help="no per-candidate lines")
+    args = parser.parse_args(argv)
+    agents = [a for a in args.agents.split(",") if a]
+    unknown = [a for a in agents if a not in AGENTS]
+    if unknown:
+        parser.error(f"--agents: unknown {', '.join(unknown)}; known: {', '.join(AGENTS)}")
+    if not 1 <= args.seeds <= len(TUNING_SEEDS):
+        parser.error(f"--seeds must be in [1, {len(TUNING_SEEDS)}], got {args.seeds}")
+    try:
+        check_output_dir(args.out, force=args.force)
+    except ValueError as exc:
+        parser.error(str(exc))
+    t0 = time.perf_counter()
+    result = run(agents, TUNING_SEEDS[: args.seeds], log=None if args.quiet else print)
+    result["seconds"] = round(time.perf_counter() - t0, 1)
+    with staged_output(args.out, "python -m rov_gym.baselines.tune") as tmp:
+        atomic_write_json(tmp / "tune.json", result)
+        atomic_write_text(tmp / "tune.md", format_tables(result))
+    if args.write_defaults:
+        previous = json.loads(TUNED_FILE.read_text()) if TUNED_FILE.is_file() else {}
+        atomic_write_json(TUNED_FILE, defaults_file(result, previous), indent=1)
+    print(format_tables(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,238 @@
+"""The registry, pid-ff, pid-ff-kf, lqr-preview, mpc-task, and the fixes of issue 22.
+
+Each fix has its test here: the MPC's actuation-delay model, the heave-row thrust map,
+the damping linearized about the cruise speed, the filters' innovation statistics.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rov_gym  # noqa: F401
+from rov_gym.baselines import AGENT_NAMES, make_agent, register, registered_names
+from rov_gym.baselines.innovations import autocorrelation, chi2_quantile_95, ljung_box
+from rov_gym.baselines.pd import PDAgent
+from rov_gym.metrics import episode_metrics
+from rov_gym.rollout import run_episode
+from rov_gym.scenarios import SUITES, get_scenario
+
+QUIET = {"sensor": {"depth_noise_std": 0.0, "attitude_noise_std": 0.0,
+                    "rate_noise_std": 0.0, "velocity_noise_std": 0.0}}  # fmt: skip
+
+
+def _cost(name, env, seeds=(0,), **kw):
+    agent = make_agent(name, env, **kw)
+    cfg = env.unwrapped.config
+    return [episode_metrics(run_episode(agent, env, s), cfg) for s in seeds]
+
+
+# ---------------------------------------------------------------- registry
+def test_register_adds_a_name_make_agent_builds_and_clashes_are_refused():
+    register("test-stiff-pd", lambda env, **kw: PDAgent(env, kp=80.0, **kw), replace=True)
+    env = gym.make("PoseiBoT-Depth-v0")
+    agent = make_agent("test-stiff-pd", env, kd=50.0)
+    assert (agent.pd.kp, agent.pd.kd) == (80.0, 50.0)
+    assert "test-stiff-pd" in registered_names()
+    with pytest.raises(ValueError, match="already registered"):
+        register("test-stiff-pd", lambda env: None)
+    with pytest.raises(ValueError, match="unknown agent 'nope'.*pid-ff"):
+        make_agent("nope", env)
+    with pytest.raises(ValueError, match="without spaces"):
+        register("a b", lambda env: None)
+
+
+def test_a_prefix_family_gets_its_argument():
+    register("test-kp:", lambda env, arg, **kw: PDAgent(env, kp=float(arg), **kw), replace=True)
+    agent = make_agent("test-kp:33", gym.make("PoseiBoT-Depth-v0"))
+    assert agent.pd.kp == 33.0
+
+
+def test_the_new_agents_are_built_in_and_on_the_default_leaderboard():
+    from rov_gym.eval.specs import builtin_agents
+
+    for name in ("pid-ff", "pid-ff-kf", "lqr-preview", "mpc-task"):
+        assert name in AGENT_NAMES and name in builtin_agents()
+
+
+def test_the_agents_read_their_defaults_from_the_tuned_file():
+    from rov_gym.baselines.tuned import tuned_defaults
+
+    env = gym.make("PoseiBoT-Depth-v0")
+    pid = make_agent("pid-ff", env)
+    tuned = tuned_defaults("pid-ff")
+    assert (pid.kp, pid.kd, pid.ki, pid.lead) == (
+        tuned["kp"], tuned["kd"], tuned["ki"], tuned["lead"])  # fmt: skip
+    mpc = make_agent("mpc", env)
+    assert mpc.weights["depth_weight"] == tuned_defaults("mpc")["depth_weight"]
+    assert make_agent("lqr-preview", env).qp.np == tuned_defaults("lqr-preview")["horizon"]
+
+
+# ---------------------------------------------------------------- pid-ff
+def test_pid_ff_feedforward_is_the_heave_model_along_the_reference():
+    env = gym.make("PoseiBoT-Depth-v0")
+    agent = make_agent("pid-ff", env, lead=0.2)
+    dt = agent.config.control_period
+    t = np.arange(25) * dt
+    ref = 1.0 + 0.5 * 0.2 * t**2  # constant acceleration 0.2 m/s^2
+    v = 0.2 * 0.2  # the reference rate 0.2 s ahead
+    p = agent.config.vehicle
+    expected = agent.heave_mass * 0.2 + (p.linear_damping[2] + p.quadratic_damping[2] * abs(v)) * v
+    assert agent.feedforward_force(ref) == pytest.approx(expected, rel=1e-6)
+
+
+def test_pid_ff_feedforward_cuts_the_tracking_error_on_a_quiet_sensor():
+    env = gym.make("PoseiBoT-Depth-v0", **QUIET)
+    with_ff = _cost("pid-ff", env)[0].mse_z
+    without = _cost("pid-ff", env, feedforward=False)[0].mse_z
+    assert with_ff < 0.5 * without
+
+
+def test_pid_ff_kf_filters_with_the_nominal_sensor_not_the_scenarios():
+    from rov_gym.baselines.estimator import NOMINAL_SENSOR, measurement_std
+
+    env = get_scenario("noisy-sensor").make_env()
+    agent = make_agent("pid-ff-kf", env)
+    assert np.allclose(agent.estimator.std, measurement_std(NOMINAL_SENSOR))
+
+
+# ---------------------------------------------------------------- LQ and task-cost MPC
+def test_lqr_preview_is_the_task_mpc_where_no_constraint_binds():
+    env = get_scenario("paper").make_env()
+    lqr, mpc = make_agent("lqr-preview", env), make_agent("mpc-task", env, solver="daqp")
+    obs, _ = env.reset(seed=3)
+    lqr.reset(), mpc.reset()
+    for _ in range(80):
+        a, _ = lqr.predict(obs)
+        b, _ = mpc.predict(obs)
+        assert np.allclose(a, b, atol=1e-5)
+        obs, *_ = env.step(b)
+
+
+def test_lqr_preview_gains_reproduce_its_first_move():
+    env = get_scenario("paper").make_env()
+    lqr = make_agent("lqr-preview", env)
+    g = lqr.gains()
+    rng = np.random.default_rng(0)
+    s0 = rng.normal(size=lqr.qp.h_s.shape[1])
+    ref = rng.normal(size=g["K_r"].shape[1])
+    u_prev = rng.normal(size=lqr.qp.nu)
+    q = lqr.qp.h_s @ s0 - lqr._h_ref @ ref - lqr.qp.h_p @ u_prev + lqr._q_const
+    plan, _ = lqr._solve(q, None, s0, u_prev)
+    first = scipy_first = plan[: lqr.qp.nu]
+    const = np.linalg.solve(lqr.qp.p, -lqr._q_const)[: lqr.qp.nu]
+    assert np.allclose(first, -g["K_s"] @ s0 + g["K_r"] @ ref + g["K_u"] @ u_prev + const)
+    del scipy_first
+
+
+def test_on_heavy_payload_the_constrained_mpc_saturates_without_clipping():
+    env = get_scenario("heavy-payload").make_env()
+    mpc = make_agent("mpc-task", env, solver="daqp")
+    rec = run_episode(mpc, env, 0)
+    saturated = float((np.abs(rec.actions).max(axis=1) >= 0.999).mean())
+    assert saturated > 0.05
+    assert mpc.stats["clipped"] == 0 and mpc.stats["fallbacks"] == 0
+    lqr = make_agent("lqr-preview", env)
+    run_episode(lqr, env, 0)
+    assert lqr.stats["clipped"] > 0  # the regulator asks for more than the thrusters have
+
+
+def test_heavy_payload_is_in_the_default_suite():
+    assert "heavy-payload" in SUITES["default"].scenarios
+
+
+# ---------------------------------------------------------------- fixes
+@pytest.mark.parametrize("delay", [0.1, 0.2])
+def test_mpc_tracks_the_produced_thrust_through_the_delay_queue(delay):
+    env = gym.make("PoseiBoT-Depth-v0", actuation_delay=delay, **QUIET)
+    agent = make_agent("mpc", env, solver="daqp")
+    blind = make_agent("mpc", env, solver="daqp")
+    blind.delay_steps = 0  # the old MPC: the last command taken as already applied
+    blind.reset()
+    assert agent.delay_steps == round(delay / 0.1)
+    obs, _ = env.reset(seed=0)
+    agent.reset()
+    true_prev, err, blind_err = None, 0.0, 0.0
+    for _ in range(80):
+        action, _ = agent.predict(obs)
+        blind.predict(obs)
+        if true_prev is not None:
+            err = max(err, float(np.abs(agent._produced - true_prev).max()))
+            blind_err = max(blind_err, float(np.abs(blind._produced - true_prev).max()))
+        obs, _, _, _, info = env.step(action)
+        true_prev = info["thrust"].copy()
+    assert err < 1e-9
+    assert blind_err > 0.1
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.5])
+def test_mpc_delay_compensation_lowers_the_cost_under_delay(delay):
+    # on the model with the drag (damping=True): the propagation through the queue is then
+    # as good as the model (with the damping-free model it inherits its drag error)
+    env = gym.make("PoseiBoT-Depth-v0", actuation_delay=delay, **QUIET)
+    compensated = _cost("mpc", env, solver="daqp", damping=True)[0]
+    agent = make_agent("mpc", env, solver="daqp", damping=True)
+    agent.delay_steps = 0
+    agent.reset()
+    blind = episode_metrics(run_episode(agent, env, 0), env.unwrapped.config)
+    assert compensated.cost < blind.cost
+    assert compensated.rms_trim < blind.rms_trim
+    if delay == 0.5:  # beyond what the blind MPC's loop tolerates
+        assert blind.cost > 10 * compensated.cost
+
+
+def test_heave_mpc_takes_the_heave_force_from_the_heave_row_of_the_thrust_map():
+    env = gym.make("PoseiBoT-Depth-v0")
+    agent = make_agent("mpc", env)
+    lmap = agent.config.vehicle.thrust_map
+    agent._produced = agent.trim + np.array([0.0, 0.0, 3.0, -1.0])  # pitch loop: T3 != T4
+    obs = np.zeros(agent.config.n_obs)
+    s = agent._state(obs)
+    assert s[agent.model.lag_states][0] == pytest.approx(lmap[2, 2] * 3.0 - lmap[2, 3] * 1.0)
+    pinv = float((np.linalg.pinv(agent.model.allocation) @ np.array([0, 0, 3.0, -1.0]))[0])
+    assert abs(pinv - 2.0) > 0.01  # what pinv(alloc) made of it: not the heave force
+
+
+def test_damping_is_linearized_about_the_cruise_speed():
+    env = get_scenario("paper").make_env()
+    agent = make_agent("mpc", env, damping=True, thruster_lag=False)
+    v = abs(env.config.trajectory.cruise_velocity)
+    assert agent.linearization_speed == pytest.approx(v)
+    p = agent.config.vehicle
+    from rov_gym.baselines.linearize import heave_model
+
+    a, _ = heave_model(p, v, damping=True)
+    m33 = p.mass - p.added_mass[2]
+    assert a[1, 1] == pytest.approx(-(p.linear_damping[2] + 2 * p.quadratic_damping[2] * v) / m33,
+                                    rel=1e-5)  # fmt: skip
+    a0, _ = heave_model(p, 0.0, damping=True)
+    assert a[1, 1] < a0[1, 1]  # the quadratic slope the old w0 = 0 missed
+    assert make_agent("mpc", env).linearization_speed == 0.0  # no damping: no speed
+
+
+# ---------------------------------------------------------------- innovations
+def test_ljung_box_accepts_white_noise_and_rejects_a_correlated_sequence():
+    rng = np.random.default_rng(0)
+    white = rng.standard_normal(600)
+    ar = np.zeros(600)
+    for k in range(1, 600):
+        ar[k] = -0.45 * ar[k - 1] + white[k]
+    threshold = chi2_quantile_95(10)
+    assert threshold == pytest.approx(18.307, abs=1e-3)
+    assert ljung_box(white) < threshold < ljung_box(ar)
+    assert autocorrelation(ar, 1)[0] < -0.3
+
+
+def test_estimator_reports_nis_and_whiteness_of_its_innovations():
+    env = get_scenario("paper").make_env()
+    agent = make_agent("pid-ff-kf", env)
+    run_episode(agent, env, 0)
+    stats = agent.estimator.innovation_statistics()
+    assert set(stats) == {"depth", "pitch", "w", "q"}
+    for channel in ("depth", "w"):
+        s = stats[channel]
+        assert s["n"] > 500
+        assert 0.3 < s["nis"] < 3.0
+        assert s["threshold"] == pytest.approx(18.307, abs=1e-3)
+        assert s["white"] == (s["ljung_box"] < s["threshold"])
