@@ -17,7 +17,6 @@ import numpy as np
 from rov_gym import obs as obs_layout
 from rov_gym.config import ACTION_MODES
 
-
 #: Relative excess over the thrust limit below which a command counts as at the limit, not
 #: beyond it (a QP solution on its bound may exceed it by a few units in the last place).
 CLIP_TOLERANCE = 1e-9

@@ -66,6 +66,7 @@ import numpy as np
 import qpsolvers
 
 from rov_gym.baselines.estimator import (
+    NOMINAL_SENSOR,
     HeavePitchEstimator,
     LinearModel,
     delay_steps_of,
@@ -73,6 +74,7 @@ from rov_gym.baselines.estimator import (
     sensor_of,
 )
 from rov_gym.baselines.mpc import CondensedMPC, MPCAgent, PredictionModel
+from rov_gym.baselines.tuned import tuned_defaults
 
 #: MPCAgent's defaults (so that this module restates none of them).
 _MPC_DEFAULTS = {
@@ -87,16 +89,15 @@ _OUTPUT_WEIGHT_ARGS = {
     "theta": "pitch_weight",
     "q": "pitch_rate_weight",
 }
-#: Defaults of the filter (see HeavePitchEstimator), chosen on seeds 100-102 of ``paper``,
-#: ``noisy-sensor`` and ``mismatch`` (docs/baselines.md), never on the evaluation seeds 0-9.
-#: Without a disturbance model the EKF pays (its model has the drag the MPC's lacks) and a
-#: large force noise keeps the estimate near the measurements when the plant differs; with
-#: the disturbance model the filter must run on the MPC's own model (the disturbance is
-#: what that model misses), so the KF, and a smaller force noise leave the rest to ``d``.
+#: The filter's kind: without a disturbance model the EKF (its model has the drag the MPC's
+#: lacks); with the disturbance model the filter must run on the MPC's own model (the
+#: disturbance is what that model misses), so the KF. The force and moment noises are the
+#: tuning protocol's (``baselines/data/tuned.json``, :mod:`rov_gym.baselines.tune`).
 DEFAULT_ESTIMATOR = {False: "ekf", True: "kf"}
-DEFAULT_FORCE_NOISE = {False: 16.0, True: 2.0}
-DEFAULT_MOMENT_NOISE = 0.5
 DEFAULT_DISTURBANCE_NOISE = (0.3, 0.05)
+#: Where the filter's measurement noise comes from: the instruments' nominal specification,
+#: or (an oracle) the scenario's own sensor model with its true noise and fault rates.
+SENSOR_MODELS = ("nominal", "scenario")
 
 
 class TargetCalculator:
@@ -244,10 +245,19 @@ class EstimatingMPCAgent(MPCAgent):
         ``"kf"`` (Kalman filter on the MPC's linear model) or ``"ekf"`` (nonlinear damping
         and restoring moment). Default: ``"ekf"`` without the disturbance model, ``"kf"``
         with it (:data:`DEFAULT_ESTIMATOR`).
-    force_noise:
-        The filter's force noise (N); default 16 without, 2 with the disturbance model.
-    moment_noise, disturbance_noise, depth_gate, calibrated:
+    force_noise, moment_noise:
+        The filter's force (N) and moment (N m) noise; default: the tuning protocol's
+        (``mpc-kf``'s, or ``mpc-offset-free``'s with the disturbance model).
+    disturbance_noise, depth_gate:
         The filter's tuning (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`).
+    calibrated:
+        Remove the scenario's configured depth and pitch biases (a known calibration: an
+        oracle's knowledge, off by default).
+    sensor_model:
+        ``"nominal"`` (default): the filter's measurement noise from the instruments'
+        nominal specification (:data:`~rov_gym.baselines.estimator.NOMINAL_SENSOR`);
+        ``"scenario"``: from the scenario's true sensor model, noise and fault rates (an
+        oracle, for comparison only).
     **kwargs:
         Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes.
     """
@@ -262,12 +272,16 @@ class EstimatingMPCAgent(MPCAgent):
         disturbance: bool = False,
         estimator: str | None = None,
         force_noise: float | None = None,
-        moment_noise: float = DEFAULT_MOMENT_NOISE,
+        moment_noise: float | None = None,
         disturbance_noise: tuple[float, float] = DEFAULT_DISTURBANCE_NOISE,
         depth_gate: float = 4.0,
         calibrated: bool = False,
+        sensor_model: str = "nominal",
         **kwargs: Any,
     ) -> None:
+        if sensor_model not in SENSOR_MODELS:
+            raise ValueError(f"sensor_model must be one of {SENSOR_MODELS}, got {sensor_model!r}")
+        self.sensor_model = sensor_model
         model_file = _resolve_model_file(model)
         model_env = env
         if model_file is not None:
@@ -282,21 +296,25 @@ class EstimatingMPCAgent(MPCAgent):
         self._s0: np.ndarray | None = None
         super().__init__(model_env, model=model, damping=damping, **kwargs)
         cfg = self.config
+        tuned = tuned_defaults("mpc-offset-free" if self.disturbance else "mpc-kf")
+        force_noise = tuned["force_noise"] if force_noise is None else force_noise
+        moment_noise = tuned["moment_noise"] if moment_noise is None else moment_noise
         self.estimator = HeavePitchEstimator(
             cfg,
-            sensor_of(env),
+            NOMINAL_SENSOR if sensor_model == "nominal" else sensor_of(env),
             kind=DEFAULT_ESTIMATOR[self.disturbance] if estimator is None else estimator,
             damping=damping,
             disturbance=self.disturbance,
             delay_steps=delay_steps_of(env, cfg.control_period),
-            force_noise=DEFAULT_FORCE_NOISE[self.disturbance]
-            if force_noise is None
-            else force_noise,
-            moment_noise=moment_noise,
+            force_noise=float(force_noise),
+            moment_noise=float(moment_noise),
             disturbance_noise=tuple(disturbance_noise),
             depth_gate=depth_gate,
-            calibrated=calibrated,
         )
+        if calibrated:  # the scenario's configured biases, removed from the measurements
+            sensor = sensor_of(env)
+            self.estimator.offsets[0], self.estimator.offsets[1] = (
+                sensor.depth_bias, sensor.pitch_bias)  # fmt: skip
         lag = kwargs.get("thruster_lag", _MPC_DEFAULTS["thruster_lag"])
         mpc_lm = linear_model(cfg.vehicle, cfg.control_period, model, damping=damping, lag=lag,
                               disturbance=self.disturbance,

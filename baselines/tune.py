@@ -72,20 +72,22 @@ START: dict[str, dict[str, Any]] = {
     "mpc": {"depth_weight": 1.0e4, "move_weight": 1.0},
     "mpc-task": {"horizon": 20, "move_weight": 1.0e-3},
     "lqr-preview": {"horizon": 20, "move_weight": 1.0e-3},
+    "mpc-kf": {"force_noise": 16.0, "moment_noise": 0.5},
+    "mpc-offset-free": {"force_noise": 2.0, "moment_noise": 0.5},
 }  # fmt: skip
 #: The staged grids: per agent, stages of {setting: candidate values}.
 SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
     "pid-ff": [
-        {"kp": (50.0, 100.0, 200.0, 400.0), "kd": (100.0, 200.0, 330.0, 500.0)},
-        {"ki": (0.0, 10.0, 20.0, 40.0, 80.0), "lead": (0.0, 0.1, 0.2, 0.3, 0.5)},
+        {"kp": (25.0, 50.0, 100.0, 200.0, 400.0), "kd": (100.0, 200.0, 330.0, 500.0)},
+        {"ki": (0.0, 10.0, 20.0, 40.0, 80.0), "lead": (0.1, 0.2, 0.35, 0.5, 0.7)},
         {"pitch_kp": (5.0, 15.0), "pitch_kd": (0.0, 2.0, 5.0)},
     ],
     "pid-ff-kf": [
-        {"force_noise": (1.0, 2.0, 4.0, 8.0, 16.0), "moment_noise": (0.2, 0.5, 1.0)},
+        {"force_noise": (1.0, 4.0, 16.0, 64.0), "moment_noise": (0.03, 0.1, 0.5)},
         {"kp": (0.5, 1.0, 2.0), "kd": (0.7, 1.0, 1.4)},  # factors on pid-ff's gains
     ],
     "mpc": [
-        {"depth_weight": (3.0e3, 1.0e4, 3.0e4, 1.0e5), "move_weight": (0.1, 0.3, 1.0, 3.0)},
+        {"depth_weight": (3.0e3, 1.0e4, 3.0e4, 1.0e5), "move_weight": (0.3, 1.0, 3.0, 10.0)},
     ],
     "mpc-task": [
         {"horizon": (10, 20, 30), "move_weight": (1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1)},
@@ -93,7 +95,15 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
     "lqr-preview": [
         {"horizon": (10, 20, 30), "move_weight": (1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1)},
     ],
+    "mpc-kf": [
+        {"force_noise": (0.5, 1.0, 2.0, 4.0, 16.0), "moment_noise": (0.03, 0.1, 0.5)},
+    ],
+    "mpc-offset-free": [
+        {"force_noise": (0.5, 1.0, 2.0, 4.0), "moment_noise": (0.03, 0.1, 0.5)},
+    ],
 }
+#: The filtering agents whose innovation statistics the protocol reports.
+FILTERED = ("pid-ff-kf", "mpc-kf", "mpc-offset-free")
 #: The agents the protocol tunes, in order (pid-ff-kf needs pid-ff's result).
 AGENTS = tuple(SEARCH)
 #: Settings of pid-ff-kf's second stage that are factors on pid-ff's tuned gains.
@@ -127,7 +137,7 @@ def score(costs: dict[str, float]) -> float:
 def _agent_settings(name: str, current: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
     """The constructor settings of a candidate (pid-ff-kf: pid-ff's gains times factors)."""
     if name != "pid-ff-kf":
-        return dict(current)
+        return {**base, **current}
     out = {**base, **{k: v for k, v in current.items() if k not in _FACTORS}}
     for k in _FACTORS:
         out[k] = base[k] * current.get(k, 1.0)
@@ -169,12 +179,35 @@ def run(agents: Sequence[str], seeds: Sequence[int], log: Any = None) -> dict[st
 
     results: dict[str, Any] = {}
     for name in agents:
-        base = None
+        base: dict[str, Any] = {}
         if name == "pid-ff-kf":
-            base = results["pid-ff"]["settings"] if "pid-ff" in results else {
-                k: v for k, v in tuned_defaults("pid-ff").items()}  # fmt: skip
+            base = results["pid-ff"]["settings"] if "pid-ff" in results else tuned_defaults(
+                "pid-ff")  # fmt: skip
+        elif name in ("mpc-kf", "mpc-offset-free"):  # on the MPC's tuned weights
+            base = results["mpc"]["settings"] if "mpc" in results else tuned_defaults("mpc")
         results[name] = tune_agent(name, seeds, base, log)
-    return {"seeds": list(seeds), "scenarios": list(TUNING_SCENARIOS), "agents": results}
+    innovations = {name: innovation_report(name, results[name]["settings"], seeds[0])
+                   for name in agents if name in FILTERED}  # fmt: skip
+    return {"seeds": list(seeds), "scenarios": list(TUNING_SCENARIOS), "agents": results,
+            "innovations": innovations}  # fmt: skip
+
+
+def innovation_report(name: str, settings: dict[str, Any], seed: int) -> dict[str, Any]:
+    """The filter's innovation statistics (NIS, lag-1 autocorrelation, Ljung-Box Q(10)) per
+    tuning scenario, one episode each (:meth:`HeavePitchEstimator.innovation_statistics`)."""
+    import gymnasium as gym
+
+    from rov_gym.baselines import make_agent
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for scenario, kwargs in TUNING_SCENARIOS.items():
+        env = gym.make("PoseiBoT-Depth-v0", disable_env_checker=True, **kwargs)
+        agent = make_agent(name, env, **settings)
+        run_episode(agent, env, seed)
+        out[scenario] = agent.estimator.innovation_statistics()
+        env.close()
+    return out
 
 
 def _fmt(v: Any) -> str:
@@ -203,6 +236,16 @@ def format_tables(result: dict[str, Any]) -> str:
         for c in sorted(r["candidates"], key=lambda c: c["score"])[:5]:
             lines.append("| " + " | ".join(_fmt(c["search"][k]) for k in keys)
                          + f" | {_score(c['score'])} |")  # fmt: skip
+    if result.get("innovations"):
+        lines += ["", "Innovations of the chosen filters (seed "
+                  f"{result['seeds'][0]}): NIS / lag-1 autocorrelation / Ljung-Box Q(10) "
+                  "(white below 18.31)", "",
+                  "| agent | scenario | depth | pitch | w | q |", "|---|---|---|---|---|---|"]  # fmt: skip
+        for agent, per in result["innovations"].items():
+            for scenario, st in per.items():
+                cells = [f"{st[c]['nis']:.2f} / {st[c]['lag1']:+.2f} / {st[c]['ljung_box']:.1f}"
+                         for c in ("depth", "pitch", "w", "q")]  # fmt: skip
+                lines.append(f"| `{agent}` | {scenario} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
