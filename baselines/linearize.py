@@ -159,7 +159,8 @@ def depth_pitch_model(
     """``(A, B)`` for state ``[z, theta, w, q]`` and input ``[T3, T4] - trim`` (N).
 
     The pitch rows keep the restoring moment of the metacentric height (the pitch
-    stiffness ``W * BG``); heave and pitch are coupled only through the inputs.
+    stiffness ``B * BG``, the buoyancy times the metacentric height); heave and pitch are
+    coupled only through the inputs.
     """
     s0, tau0 = operating_point(params, w0)
     a, b = jacobians(params, s0, tau0, damping=damping)

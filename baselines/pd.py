@@ -34,9 +34,9 @@ from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim
 #: K_d = 2 sqrt(K_p (m - Z_wdot)) critically damped on the appendix's heave mass.
 DEFAULT_KP = 20.9
 DEFAULT_KD = 106.85
-#: Pitch PI defaults (N m/rad, N m/(rad s)). The restoring moment (stiffness W*BG, about
-#: 17 N m/rad) already holds pitch; the PI only removes a steady inclination (time constant
-#: of the integral about W*BG / K_i = 8 s). Stiffer gains (30, 10) excite the lightly damped
+#: Pitch PI defaults (N m/rad, N m/(rad s)). The restoring moment (stiffness B*BG, the
+#: buoyancy times the metacentric height, about 17 N m/rad) already holds pitch; the PI only
+#: removes a steady inclination (time constant of the integral about B*BG / K_i = 8 s). Stiffer gains (30, 10) excite the lightly damped
 #: pitch mode through the 0.1 s sampling and thruster lag: with 30 % less damping than
 #: nominal they made pitch oscillate by several degrees (docs/baselines.md).
 DEFAULT_PITCH_KP = 5.0

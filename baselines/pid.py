@@ -6,7 +6,8 @@ Depth law, about the hover trim as :mod:`rov_gym.baselines.pd`:
            I_k = I_{k-1} + e_k\\, \\Delta t \\ \\text{(conditionally)}, \\qquad e_k = z_{ref,k} - \\hat z_k.
 
 The PD has no integral action, so a buoyancy or thrust-gain error leaves it a standing
-offset (``mismatch``: 0.27 m). The integral removes it (Astrom and Hagglund,
+offset (``mismatch``, seeds 0-9: the vehicle 0.26 m shallower than the reference over the
+final hold, 0.30 m on average over the episode). The integral removes it (Astrom and Hagglund,
 *Advanced PID Control*, 2006, sec. 3.5). Anti-windup by conditional integration
 (Astrom and Hagglund, sec. 3.5, "conditional integration"): the integral only moves
 while the command it produces is inside the thrust limits, or when the error would

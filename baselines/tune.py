@@ -13,8 +13,13 @@ over the tuning seeds (scale-free: a scenario whose cost is 100 weighs as much a
 whose cost is 0.2).
 *Search*: a staged grid (:data:`SEARCH`): each stage tries every combination of its
 values with the other settings at the best found so far; the same number of candidates
-order of magnitude for every agent (24 to 42). ``pid-ff-kf`` starts from ``pid-ff``'s
-result. The filters of ``pid-ff-kf`` are designed from the nominal sensor specification
+order of magnitude for every agent (12 to 50). ``pid-ff-kf`` starts from ``pid-ff``'s
+result, ``mpc-kf`` and ``mpc-offset-free`` from ``mpc``'s weights.
+*Filters*: a stage that sets only a filter's force and moment noise is chosen for the
+filter's consistency instead (:func:`whiteness`: the heave-rate and pitch-rate
+innovations' Ljung-Box statistic over its 95 % threshold, geometric mean over the
+tuning episodes), since the filter's job is a white innovation, not a low cost by accident. The
+filters are designed from the nominal sensor specification
 (:data:`rov_gym.baselines.estimator.NOMINAL_SENSOR`), never from a scenario's true noise.
 
 Outputs
@@ -83,7 +88,7 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
         {"pitch_kp": (5.0, 15.0), "pitch_kd": (0.0, 2.0, 5.0)},
     ],
     "pid-ff-kf": [
-        {"force_noise": (1.0, 4.0, 16.0, 64.0), "moment_noise": (0.03, 0.1, 0.5)},
+        {"force_noise": (0.25, 1.0, 4.0, 16.0), "moment_noise": (0.03, 0.1, 0.5)},
         {"kp": (0.5, 1.0, 2.0), "kd": (0.7, 1.0, 1.4)},  # factors on pid-ff's gains
     ],
     "mpc": [
@@ -96,37 +101,56 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
         {"horizon": (10, 20, 30), "move_weight": (1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1)},
     ],
     "mpc-kf": [
-        {"force_noise": (0.5, 1.0, 2.0, 4.0, 16.0), "moment_noise": (0.03, 0.1, 0.5)},
+        {"force_noise": (0.25, 0.5, 1.0, 2.0, 4.0, 16.0), "moment_noise": (0.03, 0.1, 0.5)},
     ],
     "mpc-offset-free": [
-        {"force_noise": (0.5, 1.0, 2.0, 4.0), "moment_noise": (0.03, 0.1, 0.5)},
+        {"force_noise": (0.25, 0.5, 1.0, 2.0, 4.0), "moment_noise": (0.03, 0.1, 0.5)},
     ],
 }
 #: The filtering agents whose innovation statistics the protocol reports.
 FILTERED = ("pid-ff-kf", "mpc-kf", "mpc-offset-free")
+#: The filters' own settings: a stage of only these is chosen by :func:`whiteness`.
+FILTER_SETTINGS = ("force_noise", "moment_noise")
+#: The measurements whose innovations the force and moment noises shape.
+WHITENESS_CHANNELS = ("w", "q")
 #: The agents the protocol tunes, in order (pid-ff-kf needs pid-ff's result).
 AGENTS = tuple(SEARCH)
 #: Settings of pid-ff-kf's second stage that are factors on pid-ff's tuned gains.
 _FACTORS = ("kp", "kd")
 
 
-def episode_costs(name: str, settings: dict[str, Any], seeds: Sequence[int]) -> dict[str, float]:
-    """Mean task cost over ``seeds`` of agent ``name`` with ``settings``, per tuning scenario."""
+def episode_costs(
+    name: str, settings: dict[str, Any], seeds: Sequence[int]
+) -> tuple[dict[str, float], float | None]:
+    """Mean task cost over ``seeds`` of agent ``name`` with ``settings``, per tuning scenario,
+    and for a filtering agent its whiteness score (:func:`whiteness`; None otherwise)."""
     import gymnasium as gym
 
     from rov_gym.baselines import make_agent
     from rov_gym.metrics import episode_metrics
     from rov_gym.rollout import run_episode
 
-    out = {}
+    out, white = {}, []
     for scenario, kwargs in TUNING_SCENARIOS.items():
         env = gym.make("PoseiBoT-Depth-v0", disable_env_checker=True, **kwargs)
         agent = make_agent(name, env, **settings)
         config = env.unwrapped.config
-        costs = [episode_metrics(run_episode(agent, env, s), config).cost for s in seeds]
+        costs = []
+        for s in seeds:
+            costs.append(episode_metrics(run_episode(agent, env, s), config).cost)
+            if name in FILTERED:
+                st = agent.estimator.innovation_statistics()
+                white += [st[c]["ljung_box"] / st[c]["threshold"] for c in WHITENESS_CHANNELS]
         out[scenario] = float(np.mean(costs))
         env.close()
-    return out
+    return out, (whiteness(white) if white else None)
+
+
+def whiteness(q_over_threshold: Sequence[float]) -> float:
+    """The filters' objective: the geometric mean over episodes and the heave-rate and
+    pitch-rate channels of Ljung-Box ``Q(10)`` over its 95 % threshold (below 1: white;
+    geometric, so that one episode far from white does not decide alone)."""
+    return float(np.exp(np.mean(np.log(q_over_threshold))))
 
 
 def score(costs: dict[str, float]) -> float:
@@ -154,23 +178,26 @@ def tune_agent(name: str, seeds: Sequence[int], base: dict[str, Any] | None = No
     best: dict[str, Any] | None = None
     for stage in SEARCH[name]:
         keys = list(stage)
+        stage_best: dict[str, Any] | None = None
         for values in itertools.product(*(stage[k] for k in keys)):
             cand = {**current, **dict(zip(keys, values))}
             key = repr(sorted(cand.items()))
             if key not in seen:
                 settings = _agent_settings(name, cand, base or {})
-                costs = episode_costs(name, settings, seeds)
+                costs, white = episode_costs(name, settings, seeds)
                 seen[key] = {"search": cand, "settings": settings, "costs": costs,
-                             "score": score(costs)}  # fmt: skip
+                             "score": score(costs), "whiteness": white}  # fmt: skip
                 if log:
-                    log(f"{name} {cand} -> {seen[key]['score']:.5g}")
+                    log(f"{name} {cand} -> {seen[key]['score']:.5g} (whiteness {white})")
             row = seen[key]
-            if best is None or row["score"] < best["score"]:
-                best = row
+            objective = "whiteness" if set(keys) <= set(FILTER_SETTINGS) else "score"
+            if stage_best is None or row[objective] < stage_best[objective]:
+                stage_best = row
+        best = stage_best
         current = dict(best["search"])
     assert best is not None
     return {"settings": best["settings"], "score": best["score"], "costs": best["costs"],
-            "candidates": list(seen.values())}  # fmt: skip
+            "whiteness": best["whiteness"], "candidates": list(seen.values())}  # fmt: skip
 
 
 def run(agents: Sequence[str], seeds: Sequence[int], log: Any = None) -> dict[str, Any]:
@@ -231,11 +258,15 @@ def format_tables(result: dict[str, Any]) -> str:
                      + " | ".join(f"{r['costs'][n]:.4g}" for n in names) + " |")  # fmt: skip
     for agent, r in result["agents"].items():
         keys = list(r["candidates"][0]["search"])
-        lines += ["", f"`{agent}`: {len(r['candidates'])} candidates, best five", "",
-                  "| " + " | ".join(keys) + " | score |", "|" + "---|" * (len(keys) + 1)]  # fmt: skip
-        for c in sorted(r["candidates"], key=lambda c: c["score"])[:5]:
+        filt = r.get("whiteness") is not None
+        order = "whiteness" if agent in ("mpc-kf", "mpc-offset-free") else "score"
+        lines += ["", f"`{agent}`: {len(r['candidates'])} candidates, best five by {order}", "",
+                  "| " + " | ".join(keys) + " | score |" + (" whiteness |" if filt else ""),
+                  "|" + "---|" * (len(keys) + 1 + filt)]  # fmt: skip
+        for c in sorted(r["candidates"], key=lambda c: c[order])[:5]:
             lines.append("| " + " | ".join(_fmt(c["search"][k]) for k in keys)
-                         + f" | {_score(c['score'])} |")  # fmt: skip
+                         + f" | {_score(c['score'])} |"
+                         + (f" {c['whiteness']:.3f} |" if filt else ""))  # fmt: skip
     if result.get("innovations"):
         lines += ["", "Innovations of the chosen filters (seed "
                   f"{result['seeds'][0]}): NIS / lag-1 autocorrelation / Ljung-Box Q(10) "

@@ -236,3 +236,43 @@ def test_estimator_reports_nis_and_whiteness_of_its_innovations():
         assert 0.3 < s["nis"] < 3.0
         assert s["threshold"] == pytest.approx(18.307, abs=1e-3)
         assert s["white"] == (s["ljung_box"] < s["threshold"])
+
+
+# ---------------------------------------------------------------- tuning protocol
+def test_the_tuning_episodes_are_disjoint_from_the_leaderboards():
+    from rov_gym.baselines import tune
+    from rov_gym.scenarios import SCENARIOS, canonical_json
+
+    assert min(tune.TUNING_SEEDS) >= 1000
+    leaderboard = {canonical_json(s.env_kwargs) for s in SCENARIOS.values()}
+    for kwargs in tune.TUNING_SCENARIOS.values():
+        assert canonical_json(kwargs) not in leaderboard
+
+
+def test_the_protocol_score_is_scale_free_and_the_filters_stages_use_whiteness():
+    from rov_gym.baselines import tune
+
+    a = tune.score({"x": 0.2, "y": 100.0})
+    b = tune.score({"x": 0.2 * 1.1, "y": 100.0})
+    c = tune.score({"x": 0.2, "y": 100.0 * 1.1})
+    assert b == pytest.approx(c) and b == pytest.approx(a * 1.1**0.5)
+    assert tune.whiteness([0.5, 2.0]) == pytest.approx(1.0)
+    for name in ("mpc-kf", "mpc-offset-free"):
+        assert set(tune.SEARCH[name][0]) <= set(tune.FILTER_SETTINGS)
+    assert set(tune.SEARCH) >= {"pid-ff", "pid-ff-kf", "lqr-preview", "mpc", "mpc-task"}
+
+
+def test_tuned_file_holds_every_tuned_agent_and_defaults_file_keeps_the_others():
+    import json
+
+    from rov_gym.baselines import tune
+    from rov_gym.baselines.tuned import TUNED_FILE
+
+    data = json.loads(TUNED_FILE.read_text())
+    assert set(tune.AGENTS) <= set(data["agents"])
+    fake = {"seeds": [1000], "scenarios": ["s"],
+            "agents": {"mpc": {"settings": {"depth_weight": 1.0}, "score": 2.0,
+                               "costs": {"s": 2.0}}}}  # fmt: skip
+    merged = tune.defaults_file(fake, data)
+    assert merged["agents"]["mpc"]["settings"] == {"depth_weight": 1.0}
+    assert merged["agents"]["pid-ff"] == data["agents"]["pid-ff"]
