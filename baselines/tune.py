@@ -15,10 +15,11 @@ whose cost is 0.2).
 values with the other settings at the best found so far; the same number of candidates
 order of magnitude for every agent (12 to 50). ``pid-ff-kf`` starts from ``pid-ff``'s
 result, ``mpc-kf`` and ``mpc-offset-free`` from ``mpc``'s weights.
-*Filters*: a stage that sets only a filter's force and moment noise is chosen for the
-filter's consistency instead (:func:`whiteness`: the heave-rate and pitch-rate
-innovations' Ljung-Box statistic over its 95 % threshold, geometric mean over the
-tuning episodes), since the filter's job is a white innovation, not a low cost by accident. The
+*Filters*: a stage that sets only a filter's force and moment noise chooses, among the
+settings within 1 % of the stage's lowest score (:data:`FILTER_COST_SLACK`), the one whose
+innovations are whitest (:func:`whiteness`: the heave-rate and pitch-rate innovations'
+Ljung-Box statistic over its 95 % threshold, geometric mean over the tuning episodes):
+a consistent filter at the task's cost, not the cheapest filter whatever its innovations. The
 filters are designed from the nominal sensor specification
 (:data:`rov_gym.baselines.estimator.NOMINAL_SENSOR`), never from a scenario's true noise.
 
@@ -111,6 +112,9 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
 FILTERED = ("pid-ff-kf", "mpc-kf", "mpc-offset-free")
 #: The filters' own settings: a stage of only these is chosen by :func:`whiteness`.
 FILTER_SETTINGS = ("force_noise", "moment_noise")
+#: How much higher than the stage's best score a filter setting may cost and still be
+#: chosen for whiter innovations.
+FILTER_COST_SLACK = 0.01
 #: The measurements whose innovations the force and moment noises shape.
 WHITENESS_CHANNELS = ("w", "q")
 #: The agents the protocol tunes, in order (pid-ff-kf needs pid-ff's result).
@@ -146,6 +150,16 @@ def episode_costs(
     return out, (whiteness(white) if white else None)
 
 
+def choose(rows: Sequence[dict[str, Any]], filters: bool) -> dict[str, Any]:
+    """A stage's choice: the lowest score; for a filter stage, the whitest innovations among
+    the candidates within :data:`FILTER_COST_SLACK` of the stage's lowest score."""
+    low = min(r["score"] for r in rows)
+    if not filters:
+        return min(rows, key=lambda r: r["score"])
+    eligible = [r for r in rows if r["score"] <= (1.0 + FILTER_COST_SLACK) * low]
+    return min(eligible, key=lambda r: r["whiteness"])
+
+
 def whiteness(q_over_threshold: Sequence[float]) -> float:
     """The filters' objective: the geometric mean over episodes and the heave-rate and
     pitch-rate channels of Ljung-Box ``Q(10)`` over its 95 % threshold (below 1: white;
@@ -178,7 +192,7 @@ def tune_agent(name: str, seeds: Sequence[int], base: dict[str, Any] | None = No
     best: dict[str, Any] | None = None
     for stage in SEARCH[name]:
         keys = list(stage)
-        stage_best: dict[str, Any] | None = None
+        stage_rows: list[dict[str, Any]] = []
         for values in itertools.product(*(stage[k] for k in keys)):
             cand = {**current, **dict(zip(keys, values))}
             key = repr(sorted(cand.items()))
@@ -189,11 +203,8 @@ def tune_agent(name: str, seeds: Sequence[int], base: dict[str, Any] | None = No
                              "score": score(costs), "whiteness": white}  # fmt: skip
                 if log:
                     log(f"{name} {cand} -> {seen[key]['score']:.5g} (whiteness {white})")
-            row = seen[key]
-            objective = "whiteness" if set(keys) <= set(FILTER_SETTINGS) else "score"
-            if stage_best is None or row[objective] < stage_best[objective]:
-                stage_best = row
-        best = stage_best
+            stage_rows.append(seen[key])
+        best = choose(stage_rows, filters=set(keys) <= set(FILTER_SETTINGS))
         current = dict(best["search"])
     assert best is not None
     return {"settings": best["settings"], "score": best["score"], "costs": best["costs"],

@@ -276,3 +276,12 @@ def test_tuned_file_holds_every_tuned_agent_and_defaults_file_keeps_the_others()
     merged = tune.defaults_file(fake, data)
     assert merged["agents"]["mpc"]["settings"] == {"depth_weight": 1.0}
     assert merged["agents"]["pid-ff"] == data["agents"]["pid-ff"]
+
+
+def test_a_filter_stage_takes_the_whitest_setting_within_the_cost_slack():
+    from rov_gym.baselines.tune import FILTER_COST_SLACK, choose
+
+    rows = [{"score": 1.0, "whiteness": 3.0}, {"score": 1.0 + FILTER_COST_SLACK / 2, "whiteness": 1.2},
+            {"score": 1.5, "whiteness": 0.9}]  # fmt: skip
+    assert choose(rows, filters=True) is rows[1]
+    assert choose(rows, filters=False) is rows[0]

@@ -156,11 +156,16 @@ def test_last_info_exposes_estimate_and_covariance(name: str) -> None:
     assert agent.last_info["estimate"]["z"] == pytest.approx(obs[0])
 
 
-def test_noise_covariances_follow_the_env_configuration() -> None:
+def test_noise_covariances_come_from_the_nominal_spec_unless_the_oracle_is_asked() -> None:
     quiet = make_agent("mpc-kf", gym.make("PoseiBoT-Depth-v0"), solver="daqp")
-    noisy = make_agent(
+    nominal = make_agent(
         "mpc-kf", gym.make("PoseiBoT-Depth-v0", scenario="noisy-sensor"), solver="daqp"
     )
+    assert np.array_equal(nominal.estimator.std, quiet.estimator.std)  # designed once
+    noisy = make_agent(
+        "mpc-kf", gym.make("PoseiBoT-Depth-v0", scenario="noisy-sensor"), solver="daqp",
+        sensor_model="scenario",
+    )  # fmt: skip
     assert noisy.estimator.std[0] > 2.0 * quiet.estimator.std[0]
     assert noisy.estimator.std[1] == pytest.approx(0.0087)
     # the biases are only removed on request (a known calibration)
