@@ -18,6 +18,14 @@ import numpy as np
 
 #: The agents compared by default: the constrained MPCs, the regulator, the PIDs.
 AGENTS = ("mpc-task", "lqr-preview", "mpc", "mpc-pd", "pid-ff", "pd")
+#: A second constrained/unconstrained pair on the MPC's own (tuned) weights: the
+#: pitch-aware model (no loop added after it, so no thrust margin) with its hard limits, and
+#: the same cost without them (the penalty MPC with zero penalty is the unconstrained LQ).
+VARIANTS: dict[str, tuple[str, dict]] = {
+    "mpc-dp-limits": ("mpc", {"model": "depth-pitch", "thrust_margin": 0.0}),
+    "mpc-dp-unconstrained": ("penalty-mpc", {"model": "depth-pitch",
+                                                     "penalty_weight": 0.0}),
+}  # fmt: skip
 
 
 def constraint_rows(agents: Sequence[str], scenario: str, seeds: Sequence[int]) -> list[dict]:
@@ -30,7 +38,8 @@ def constraint_rows(agents: Sequence[str], scenario: str, seeds: Sequence[int]) 
     rows = []
     for name in agents:
         env = get_scenario(scenario).make_env()
-        agent = make_agent(name, env)
+        base, overrides = VARIANTS.get(name, (name, {}))
+        agent = make_agent(base, env, **overrides)
         cfg = env.config
         metrics, clipped, worst = [], 0, 0.0
         for s in seeds:
@@ -72,7 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m rov_gym.baselines.constraints",
                                      description=__doc__.splitlines()[0])  # fmt: skip
-    parser.add_argument("--agents", default=",".join(AGENTS), help="comma-separated agents")
+    parser.add_argument("--agents", default=",".join(AGENTS + tuple(VARIANTS)),
+                        help="comma-separated agents (and the variants "
+                        f"{', '.join(VARIANTS)})")  # fmt: skip
     parser.add_argument("--scenario", default="heavy-payload", help="a scenario name")
     parser.add_argument("--seeds", default="0-9", help="seeds (0-9, 3,7 ...)")
     args = parser.parse_args(argv)
