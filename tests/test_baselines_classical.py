@@ -226,14 +226,14 @@ def test_ljung_box_accepts_white_noise_and_rejects_a_correlated_sequence():
 
 def test_estimator_reports_nis_and_whiteness_of_its_innovations():
     env = get_scenario("paper").make_env()
-    agent = make_agent("pid-ff-kf", env)
+    agent = make_agent("mpc-kf", env, solver="daqp")
     run_episode(agent, env, 0)
     stats = agent.estimator.innovation_statistics()
     assert set(stats) == {"depth", "pitch", "w", "q"}
-    for channel in ("depth", "w"):
+    for channel in ("depth", "pitch", "w", "q"):
         s = stats[channel]
         assert s["n"] > 500
-        assert 0.3 < s["nis"] < 3.0
+        assert 0.5 < s["nis"] < 2.0  # the tuned filter is near consistent on paper
         assert s["threshold"] == pytest.approx(18.307, abs=1e-3)
         assert s["white"] == (s["ljung_box"] < s["threshold"])
 
