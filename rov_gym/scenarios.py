@@ -346,8 +346,15 @@ SUITES: dict[str, Suite] = {
     for s in (
         Suite(
             "default",
-            ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive",
-             "heavy-payload"),
+            (
+                "paper",
+                "noisy-sensor",
+                "current",
+                "mismatch",
+                "pool",
+                "unseen-dive",
+                "heavy-payload",
+            ),
             10,
             "the paper's simulation test, the four robustness scenarios, an unseen dive and "
             "the heavy payload where the thrust limits bind, 10 seeds each",
