@@ -52,7 +52,9 @@ folder): the MPC and the filter then use the identified plant
 (:func:`rov_gym.baselines.sysid.vehicle_from_identified`), with its damping, in
 produced-thrust units (the identified thrust gain scales the thrust limit, so that
 commands stay in the thrusters' units). ``make_agent("mpc-sysid:DIR", env)`` is
-``mpc-kf`` built that way.
+``mpc-kf`` built that way. ``rov-sysid`` fits its model to the logged true states (an
+oracle's data, which no controller on the vehicle has), so ``mpc-sysid`` is labelled as
+identified from the true state wherever its figures appear.
 """
 
 from __future__ import annotations

@@ -65,6 +65,7 @@ TUNING_SCENARIOS: dict[str, dict[str, Any]] = {
     }),
     "tune-heavy": merge_kwargs(PAPER_ENV_KWARGS, {
         "vehicle": {"mass": 97.0},
+        "thrust_weight": 0.001,
         "trajectory": {"start_depth": 3.8, "end_depth": 0.8, "start_time": 4.0,
                        "duration": 7.0, "blend_time": 1.75},
         "episode_duration": 25.0,

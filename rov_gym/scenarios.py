@@ -126,8 +126,12 @@ UNSEEN_DIVE = {
 #: displaced volume, so it is 143 N heavy in water and the hover trim is 71.5 N per vertical
 #: thruster, leaving 28.5 N of the 100 N limit upwards), and a fast ascent: 4.0 m to 0.5 m
 #: in 6 s with 1.5 s blends (cruise 0.78 m/s), which needs more upward thrust than is left.
+#: The task's thrust weight is a tenth of the others' (0.001 per N^2): the 71.5 N that
+#: every controller must hold all episode would otherwise cost 102 a step, drown the rest
+#: of the score and make surfacing early (100 a lost step) cheaper than staying.
 HEAVY_PAYLOAD = {
     "vehicle": {"mass": 100.0},
+    "thrust_weight": 0.001,
     "trajectory": {
         "start_depth": 4.0,
         "end_depth": 0.5,
@@ -300,7 +304,9 @@ SCENARIOS: dict[str, Scenario] = {
             "143 N heavy in water; the agents' nominal model knows it, so the hover trim is "
             "71.5 N per vertical thruster and 28.5 N of the 100 N limit is left upwards) and "
             "ascends fast, 4.0 m to 0.5 m in 6 s with 1.5 s blends (cruise 0.78 m/s), which "
-            "asks for more upward thrust than the thrusters have; 30 s episodes. The thrust "
+            "asks for more upward thrust than the thrusters have; 30 s episodes; the task's "
+            "thrust weight is 0.001 per N^2 (a tenth), so that the weight held all episode "
+            "does not drown the score nor make an early surfacing cheaper than staying. The thrust "
             "limits bind for every agent that tries to follow: it tells a constrained MPC "
             "from a regulator that is clipped by its actuators.",
             HEAVY_PAYLOAD,

@@ -136,7 +136,7 @@ PINNED_VERSIONS = {
     "mismatch": (1, "a8e9acb52bbb"),
     "pool": (1, "a1aed5b5f4a7"),
     "unseen-dive": (1, "db657da08015"),
-    "heavy-payload": (1, "7214e5898e55"),
+    "heavy-payload": (1, "c5d20619ad2d"),
     "randomized": (1, "c9121ea6a04e"),
     "random-dive": (1, "750e7f22debf"),
 }
