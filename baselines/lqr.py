@@ -47,7 +47,7 @@ class LQRPreviewAgent(TaskCostMPCAgent):
             if kwargs.get(key) is not None and key in kwargs:
                 raise TypeError(f"lqr-preview has no {key}: it is the unconstrained regulator")
             kwargs.pop(key, None)
-        super().__init__(env, **kwargs)
+        super().__init__(env, solver="clarabel", **kwargs)  # never called: no QP
 
     def _prepare_solver_data(self) -> None:
         self._factor = scipy.linalg.cho_factor(self.qp.p)

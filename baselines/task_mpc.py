@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import qpsolvers
+
 from rov_gym.baselines.mpc import MPCAgent
 from rov_gym.baselines.tuned import tuned_defaults
 
@@ -60,6 +62,8 @@ class TaskCostMPCAgent(MPCAgent):
         ``R`` of eq. (9) (1/N^2); default: the tuning protocol's.
     thrust_margin:
         Newtons kept under the limit (default 0).
+    solver:
+        The QP solver; default DAQP where installed (the ``solvers`` extra), else Clarabel.
     **kwargs:
         The rest of :class:`~rov_gym.baselines.mpc.MPCAgent`'s arguments (solver,
         damping, thruster_lag, rate_limit, output_bounds, ...).
@@ -73,6 +77,7 @@ class TaskCostMPCAgent(MPCAgent):
         horizon: int | None = None,
         move_weight: float | None = None,
         thrust_margin: float = 0.0,
+        solver: str | None = None,
         **kwargs: Any,
     ) -> None:
         fixed = sorted(set(kwargs) & set(FIXED))
@@ -81,8 +86,11 @@ class TaskCostMPCAgent(MPCAgent):
         tuned = tuned_defaults(self.name)
         horizon = int(tuned["horizon"] if horizon is None else horizon)
         move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
+        if solver is None:  # the 40-variable dense QP: DAQP's active set is the quick one
+            solver = "daqp" if "daqp" in qpsolvers.available_solvers else "clarabel"
         super().__init__(
             env,
+            solver=solver,
             horizon=horizon,
             control_horizon=horizon,
             move_weight=move_weight,
