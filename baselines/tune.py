@@ -7,7 +7,8 @@ weights on depth error, pitch and thrust), the same figure every agent is ranked
 *Episodes*: tuning seeds :data:`TUNING_SEEDS` (1000 and up; the leaderboard's seeds start
 at 0) on tuning scenarios :data:`TUNING_SCENARIOS`, variants that are none of the
 leaderboard's: another dive, an ascent on a mismatched plant behind a slower loop with a
-delay and sensor faults, and a heavy vehicle's fast ascent where the thrust limits bind.
+delay and sensor faults, a dive with noisy, faulty instruments in a weak current, and a
+heavy vehicle's fast ascent where the thrust limits bind.
 *Score of a setting*: the geometric mean over the tuning scenarios of the mean task cost
 over the tuning seeds (scale-free: a scenario whose cost is 100 weighs as much as one
 whose cost is 0.2).
@@ -62,6 +63,14 @@ TUNING_SCENARIOS: dict[str, dict[str, Any]] = {
         "sensor": {"depth_noise_std": 0.03, "dropout_rate": 0.03, "corrupt_rate": 0.01},
         "mismatch": {"added_mass": 1.15, "damping": 0.85, "buoyancy": 1.002,
                      "thrust_gain": 0.92},
+    }),
+    "tune-noisy": merge_kwargs(PAPER_ENV_KWARGS, {
+        "trajectory": {"start_depth": 0.8, "end_depth": 3.0, "start_time": 4.0,
+                       "duration": 35.0, "blend_time": 9.0},
+        "episode_duration": 50.0,
+        "sensor": {"depth_noise_std": 0.04, "depth_bias": 0.01, "dropout_rate": 0.03,
+                   "corrupt_rate": 0.01, "attitude_noise_std": 0.006},
+        "current": {"velocity": [0.05, 0.0, -0.03]},
     }),
     "tune-heavy": merge_kwargs(PAPER_ENV_KWARGS, {
         "vehicle": {"mass": 97.0},
