@@ -128,14 +128,17 @@ def test_lqr_preview_gains_reproduce_its_first_move():
 
 def test_on_heavy_payload_the_constrained_mpc_saturates_without_clipping():
     env = get_scenario("heavy-payload").make_env()
+    cfg = env.config
     mpc = make_agent("mpc-task", env, solver="daqp")
     rec = run_episode(mpc, env, 0)
     saturated = float((np.abs(rec.actions).max(axis=1) >= 0.999).mean())
     assert saturated > 0.05
     assert mpc.stats["clipped"] == 0 and mpc.stats["fallbacks"] == 0
     lqr = make_agent("lqr-preview", env)
-    run_episode(lqr, env, 0)
+    lqr_rec = run_episode(lqr, env, 0)
     assert lqr.stats["clipped"] > 0  # the regulator asks for more than the thrusters have
+    # the same cost: handling the limits is what the constrained MPC gains
+    assert episode_metrics(rec, cfg).cost < episode_metrics(lqr_rec, cfg).cost
 
 
 def test_heavy_payload_is_in_the_default_suite():
