@@ -288,3 +288,20 @@ def test_a_filter_stage_takes_the_whitest_setting_within_the_cost_slack():
             {"score": 1.5, "whiteness": 0.9}]  # fmt: skip
     assert choose(rows, filters=True) is rows[1]
     assert choose(rows, filters=False) is rows[0]
+
+
+def test_the_commands_refuse_bad_input_with_one_line(capsys, tmp_path):
+    from rov_gym.baselines import constraints, tune
+
+    with pytest.raises(SystemExit) as exc:
+        tune.main(["--out", str(tmp_path / "t"), "--agents", "pid-ff,nope"])
+    assert exc.value.code == 2
+    assert "unknown nope" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        tune.main(["--out", str(tmp_path / "t"), "--seeds", "9"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        constraints.main(["--agents", "nope", "--seeds", "0"])
+    assert exc.value.code == 2
+    assert "unknown agent 'nope'" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()  # nothing written on refused input
