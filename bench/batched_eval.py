@@ -93,13 +93,13 @@ def _compare(a: Path, b: Path) -> tuple[dict, list[str]]:
 
 
 def time_leaderboard(extra: list[str], rounds: int = 1) -> None:
-    """Print the wall time of ``rov-leaderboard`` with and without ``--batched`` (the best
+    """Print the wall time of ``rov-leaderboard`` with ``--no-batched`` and ``--batched`` (the best
     of ``rounds`` alternating runs of each), and how far apart their results are."""
     with tempfile.TemporaryDirectory() as tmp:
         alone_dir, batched_dir = Path(tmp, "alone"), Path(tmp, "batched")
         alone = batched = math.inf
         for _ in range(rounds):
-            alone = min(alone, _leaderboard(extra, alone_dir))
+            alone = min(alone, _leaderboard(extra + ["--no-batched"], alone_dir))
             batched = min(batched, _leaderboard(extra + ["--batched"], batched_dir))
         worst, reranked = _compare(alone_dir / "leaderboard.json", batched_dir / "leaderboard.json")
     args = " ".join(extra) or "(default suite)"

@@ -14,7 +14,8 @@ It prints, and writes as JSON (default ``bench/results.json``):
 - the first ``gym.make`` + ``reset`` + ``step`` in a fresh process, with numba's cache
   cold (an empty ``NUMBA_CACHE_DIR``: the kernel is compiled) and warm;
 - MPC per-step solve time per solver (``bench/mpc_speed.py``, when present);
-- the wall time of the default leaderboard (``rov-leaderboard``, and with ``--batched``);
+- the wall time of the default leaderboard (``rov-leaderboard``, batched by default, and
+  with ``--no-batched``: one env per episode);
 - training steps/s of ``rov-train``'s own setup (the batched env, the YAML settings of
   ``train/<algo>.yaml``, one torch thread) for PPO, SAC and TD3, with the update-to-data
   ratio of each, beside PPO on Pendulum-v1 through ``DummyVecEnv``.
@@ -75,6 +76,7 @@ TARGETS = {
     "memory_mb_1024": 50.0,
     "warm_start_s": 2.0,
     "ppo_steps_per_s": 15_000,
+    "leaderboard_s": 60.0,
 }
 
 
@@ -291,13 +293,13 @@ def bench_mpc(episodes: int, timeout: float) -> dict[str, Any]:
 
 
 def bench_leaderboard(timeout: float) -> dict[str, Any]:
-    """Wall time of the default ``rov-leaderboard``, one env per episode and ``--batched``."""
+    """Wall time of the default ``rov-leaderboard`` (batched) and with ``--no-batched``."""
     exe = shutil.which("rov-leaderboard")
     if exe is None:
         print("default leaderboard          not available (no rov-leaderboard console script)")
         return {"available": False}
     walls: dict[str, float] = {}
-    for mode, extra in (("per_episode", []), ("batched", ["--batched"])):
+    for mode, extra in (("batched", []), ("per_episode", ["--no-batched"])):
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
             try:
@@ -316,10 +318,17 @@ def bench_leaderboard(timeout: float) -> dict[str, Any]:
             return {"available": False, "reason": proc.stderr[-2000:]}
     ratio = walls["per_episode"] / walls["batched"]
     print(
-        f"default leaderboard          {walls['per_episode']:>8.1f} s wall (rov-leaderboard), "
-        f"{walls['batched']:.1f} s with --batched (x{ratio:.2f})"
+        f"default leaderboard          {walls['batched']:>8.1f} s wall (rov-leaderboard), "
+        f"{walls['per_episode']:.1f} s with --no-batched (x{ratio:.2f}) "
+        f"{_verdict(walls['batched'], TARGETS['leaderboard_s'], below=True)}"
     )
-    return {"available": True, "wall_s": walls["per_episode"], "batched_wall_s": walls["batched"]}
+    return {
+        "available": True,
+        "wall_s": walls["batched"],
+        "per_episode_wall_s": walls["per_episode"],
+        "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
+    }
 
 
 _STARTUP_CHILD = r"""

@@ -81,13 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--batched",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=True,
         help="score each (agent, scenario) with all its seeds in one batched env "
-        "(rov_gym.vector) instead of one env per episode; --workers then shares out these "
-        "batches. The results equal the per-episode runner's bit for bit for classical "
-        "agents, and for learned agents up to the float32 rounding of a batched forward "
-        "pass (docs/leaderboard.md); step_us is the batch's predict time divided among its "
-        "episodes",
+        "(rov_gym.vector; the default) or, with --no-batched, one env per episode; "
+        "--workers shares out these batches. Both give the same results bit for bit "
+        "(docs/leaderboard.md); batched, step_us is the batch's predict time divided among "
+        "its episodes",
     )
     p.add_argument(
         "--backend",

@@ -9,12 +9,12 @@ in the rollout layer (:func:`rov_gym.rollout.run_episode`, and
 :func:`rov_gym.rollout.run_batch` with ``batched=True``) and every figure comes from
 :mod:`rov_gym.metrics`.
 
-With ``batched=True`` each (agent, scenario) runs all its seeds together in the batched
-env (the workers then take whole batches): the same numbers for classical agents; for
-learned agents the same up to the float32 rounding of a batched forward pass (about
-1e-7 relative per action), which the closed loop carries into the metrics
-(docs/leaderboard.md). A batch that raises is rerun episode by episode, so failures are
-reported exactly as without it.
+By default (``batched=True``) each (agent, scenario) runs all its seeds together in the
+batched env (the workers then take whole batches), with the same numbers as one episode
+at a time: the batched env steps each sub-env as the single env steps, the batched PD is
+the PD's arithmetic, and a learned MLP policy acts in float64, each observation alone
+(:mod:`rov_gym.train.inference`), so its action does not depend on the batch. A batch
+that raises is rerun episode by episode, so failures are reported exactly as without it.
 
 An agent family (a folder of agent directories, one per training seed) is one row: its
 metrics are computed over training runs x evaluation seeds, and the row also carries
@@ -111,7 +111,7 @@ def run_leaderboard(
     progress: bool = True,
     suite: str = "custom",
     video: bool = False,
-    batched: bool = False,
+    batched: bool = True,
     keep_records: bool = False,
     backend: str = "local",
     address: str | None = None,
@@ -135,8 +135,8 @@ def run_leaderboard(
     video : bool
         Also collect snapshots of the first seed's episodes (for ``rov_gym.eval.video``).
     batched : bool
-        Run each (agent run, scenario) with all its seeds in one batched env instead of
-        one env per episode (see the module docstring).
+        Run each (agent run, scenario) with all its seeds in one batched env (default)
+        instead of one env per episode; the figures are the same (module docstring).
     keep_records : bool
         Keep every episode's full record (observations, true states, actions, thrusts)
         in ``Leaderboard.records``, keyed by (agent, run, scenario, seed).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -262,8 +263,8 @@ def test_batched_json_equals_the_per_episode_json_for_classical_agents(tmp_path,
         "--workers",
         "1",
     )
-    alone = _board(tmp_path, "alone", *args)
-    batched = _board(tmp_path, "batched", *args, "--batched")
+    alone = _board(tmp_path, "alone", *args, "--no-batched")
+    batched = _board(tmp_path, "batched", *args)  # the default
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in alone["rows"]] == [
         ("mpc-pd", "paper", 3),
         ("pd", "paper", 3),
@@ -273,30 +274,17 @@ def test_batched_json_equals_the_per_episode_json_for_classical_agents(tmp_path,
     assert batched == alone
 
 
-def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, capsys):
-    args = ("--agents", "ppo", "--scenarios", "paper", "--episodes", "3", "--workers", "1")
-    alone = _board(tmp_path, "alone", *args)
+def test_batched_json_of_learned_agents_equals_the_per_episode_json(tmp_path, capsys):
+    # a family (ppo: its five training runs) and single agent directories of SAC and TD3,
+    # on two scenarios: the float64 action path acts on each observation alone
+    shipped = Path(__file__).resolve().parents[1] / "eval" / "agents"
+    agents = ",".join(["ppo", str(shipped / "sac" / "seed_0"), str(shipped / "td3" / "seed_1")])
+    args = ("--agents", agents, "--scenarios", "paper,current", "--episodes", "3",
+            "--workers", "1")  # fmt: skip
+    alone = _board(tmp_path, "alone", *args, "--no-batched")
     batched = _board(tmp_path, "batched", *args, "--batched")
-    [a], [b] = alone.pop("rows"), batched.pop("rows")
-    assert alone == batched  # suite, seeds, scenarios, not_scored
-    # the shipped ppo is a family: each of its training runs on each of the 3 seeds
-    assert a.keys() == b.keys() and a["episodes"] == 3 * a.get("runs", 1)
-    # float32 rounding of the batched forward pass, carried on by the closed loop over 600
-    # steps: up to about 1e-4 relative on one episode's depth MSE of 8e-5 m^2 (the PPO
-    # family), less on the means over episodes
-    REL, REL_EPISODE = 1e-4, 1e-3  # noqa: N806
-    for key, value in a.items():
-        if isinstance(value, float):
-            # the batched forward pass rounds differently, and the closed loop carries it on
-            assert b[key] == pytest.approx(value, rel=REL), key
-        elif key in ("per_episode", "per_run"):
-            for ea, eb in zip(value, b[key], strict=True):
-                assert {k: pytest.approx(v, rel=REL_EPISODE) if isinstance(v, float) else v
-                        for k, v in ea.items()} == eb  # fmt: skip
-        elif isinstance(value, list):
-            assert b[key] == pytest.approx(value, rel=REL), key
-        else:
-            assert b[key] == value, key
+    assert len(alone["rows"]) == 6 and alone["rows"][0]["episodes"] in (3, 15)
+    assert batched == alone
 
 
 def test_batched_json_does_not_depend_on_the_workers(tmp_path, capsys):

@@ -60,7 +60,11 @@ def test_round_trip_gives_the_models_actions(tmp_path, algo, normalize):
         want = model.predict(vn.normalize_obs(obs) if vn else obs, deterministic=True)[0]
         got, state = agent.predict(obs)
         assert state is None and got.dtype == np.float32
-        np.testing.assert_array_equal(got, want.astype(np.float32))
+        # the saved weights in torch give the model's action bit for bit; the agent acts
+        # through the float64 path (train/inference.py), the same action to float32 rounding
+        x = agent.normalize_observation(obs)
+        np.testing.assert_array_equal(agent.policy.predict(x, deterministic=True)[0], want)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
         obs, *_ = env.step(got)
     files = sorted(p.name for p in path.iterdir())
     assert files == ["metadata.json", "model.safetensors", "normalization.json"]

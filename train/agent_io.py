@@ -37,6 +37,7 @@ import numpy as np
 
 from rov_gym.atomic import atomic_write_bytes
 from rov_gym.atomic import atomic_write_json as _atomic_write_json
+from rov_gym.train.inference import mlp_actor
 
 FORMAT_NAME = "rov-gym-agent"
 FORMAT_VERSION = 1
@@ -434,7 +435,9 @@ class LearnedAgent:
 
     Build it with :func:`load_agent`. ``predict`` applies the saved observation
     normalization, runs the policy and returns an action in the environment's action
-    space (float32).
+    space (float32). A deterministic action of an MLP policy is computed in float64 by
+    :mod:`rov_gym.train.inference`, each row alone, so a batch gives every observation
+    the action it gets alone.
 
     Attributes
     ----------
@@ -463,6 +466,8 @@ class LearnedAgent:
                 np.asarray(normalization["obs_var"], dtype=np.float64) + normalization["epsilon"]
             )
             self._clip = float(normalization["clip_obs"])
+        # the deterministic action in float64, one row at a time (train/inference.py)
+        self._actor = mlp_actor(str(metadata.get("algo")), policy)
 
     def normalize_observation(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the policy saw it during training (VecNormalize's formula)."""
@@ -500,9 +505,13 @@ class LearnedAgent:
                 f"observation must have shape ({n},) or (k, {n}) (after the agent's wrappers), "
                 f"got {obs.shape}"
             )
-        action, _ = self.policy.predict(
-            self.normalize_observation(obs), deterministic=deterministic
-        )
+        if deterministic and self._actor is not None:
+            x = self.normalize_observation(obs)
+            action = self._actor(x.reshape(-1, n)).reshape(*x.shape[:-1], -1)
+        else:
+            action, _ = self.policy.predict(
+                self.normalize_observation(obs), deterministic=deterministic
+            )
         action = np.clip(action, self.action_space.low, self.action_space.high)
         if self.pipeline:
             action = self.pipeline.action(action)
