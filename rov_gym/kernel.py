@@ -470,22 +470,20 @@ def step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg
 
 
 @njit(cache=True, error_model="numpy")
-def advance(
-    mask, fresh, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
-):
-    """:func:`step_one` for every sub-env ``i`` with ``mask[i]``, one after another, and
-    :func:`fresh_reset` for those with ``fresh[i]`` instead (a next-step autoreset in the
-    same pass)."""
+def advance(mask, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out):
+    """:func:`step_one` for every sub-env ``i`` with ``mask[i]``, one after another.
+
+    Next-step autoresets run in a call of their own (:func:`fresh_resets`): with
+    :func:`fresh_reset` in this loop, every step ran about 25 % slower (docs/speed.md).
+    """
     for i in range(mask.shape[0]):
         if mask[i]:
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
-        elif fresh[i]:
-            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def advance_parallel(
-    mask, fresh, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
+    mask, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out
 ):
     """:func:`advance` with the sub-envs shared among numba's threads (``prange``).
 
@@ -496,5 +494,10 @@ def advance_parallel(
         i = np.int64(j)  # prange's index may be unsigned; the row arithmetic wants int64
         if mask[i]:
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
-        elif fresh[i]:
-            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def fresh_resets_parallel(idx, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out):
+    """:func:`fresh_resets` on numba's threads (the sub-envs ``idx`` are distinct)."""
+    for j in prange(idx.shape[0]):
+        fresh_reset(idx[j], sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)

@@ -101,7 +101,6 @@ class Simulation:
         self.obs = np.zeros((n, c.n_obs), dtype=np.float32)
         self.out = np.zeros((n, kernel.N_OUT))
         self._all = np.ones(n, dtype=bool)
-        self._none = np.zeros(n, dtype=bool)
         self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
 
     # ------------------------------------------------------------------ reset
@@ -229,17 +228,27 @@ class Simulation:
         ``actions`` is a C-contiguous float64 ``(n, n_act)`` array of finite values (rows
         of sub-envs not stepped are ignored). Each sub-env draws from the generator it
         was last reset with. The sub-envs where ``fresh`` is True (and ``mask`` False)
-        are reset in the same pass instead, as :meth:`reset` would with their own
-        generators (the caller checks :meth:`fresh_resets_ok`). The results are in
+        are reset instead, right after the step's pass (``kernel.fresh_resets``), as
+        :meth:`reset` would with their own generators (the caller checks
+        :meth:`fresh_resets_ok`). The results are in
         :attr:`obs` and :attr:`out` (``kernel.O_*`` columns).
         """
         self._check_ready(mask)
         run = kernel.advance_parallel if self.parallel else kernel.advance
         run(
-            self._all if mask is None else mask, self._none if fresh is None else fresh,
-            actions, self.sim, self.k, self.queue, self.normals, self.uniforms, self.gens,
-            self.plant_rows, self.ref, self.cfg, self.obs, self.out,
+            self._all if mask is None else mask, actions, self.sim, self.k, self.queue,
+            self.normals, self.uniforms, self.gens, self.plant_rows, self.ref, self.cfg,
+            self.obs, self.out,
         )  # fmt: skip
+        if fresh is not None and mask is not None:
+            idx = np.flatnonzero(fresh & ~mask)
+            if idx.size:
+                parallel = self.parallel and idx.size >= PARALLEL_RESET_MIN
+                reset = kernel.fresh_resets_parallel if parallel else kernel.fresh_resets
+                reset(
+                    idx, self.sim, self.k, self.queue, self.normals, self.uniforms, self.gens,
+                    self.ref, self.cfg, self.obs, self.out,
+                )  # fmt: skip
 
     def step_one(self, actions: np.ndarray, rng: np.random.Generator) -> None:
         """:meth:`step` of a simulation of one sub-env, drawing from ``rng`` (the single
@@ -249,7 +258,7 @@ class Simulation:
                 self._check_ready(None)
             self.use_generator(0, rng)
         kernel.advance(
-            self._all, self._none, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
+            self._all, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
             self.gens, self.plant_rows, self.ref, self.cfg, self.obs, self.out,
         )  # fmt: skip
 
