@@ -1,0 +1,290 @@
+"""Time to solution: PPO from scratch until its task cost on ``paper`` is within 1.1x MPC's.
+
+Run ``python bench/time_to_solution.py`` (``--help`` for options). For each training seed
+(default 0, 1, 2) it trains PPO on the ``paper`` scenario with the settings of a YAML file
+(default ``train/ppo_fast.yaml``, the fast preset; ``--config train/ppo.yaml`` for the
+shipped settings), through ``rov-train``'s own construction (:func:`rov_gym.train.training.build`:
+the batched env, the transforms, VecNormalize, one torch thread). After every
+``--eval-freq`` env steps (at the end of a rollout, the policy just updated) it scores
+the deterministic policy on the held-out seeds (default 900-909, those of the training
+runs' learning curves) of ``paper``, all at once in the batched env, with the
+leaderboard's task cost (:mod:`rov_gym.metrics`), and stops at the first evaluation whose
+mean cost is at most ``--factor`` (1.1) times MPC's on the same seeds. The wall time
+counts everything from building the model to that evaluation, evaluations included.
+
+It prints, and writes as JSON (default ``bench/results_time_to_solution.json``): per seed
+the wall time, the env steps, the cost reached and the time spent evaluating; the median
+wall time over the seeds; PD's and MPC's costs on the same seeds; the CPU count and the
+load average before and after (the machine may be shared: the load says how much).
+
+``--profile K`` instead runs K PPO iterations of the same settings and prints where an
+iteration's time goes: the rollout (the policy's forward passes, the batched env, the
+transforms and VecNormalize), GAE, and the update (forward and backward passes, the
+optimizer, the rest of SB3's loop).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import rov_gym
+from rov_gym.atomic import atomic_write_json
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+DEFAULT_CONFIG = ROOT / "train" / "ppo_fast.yaml"
+SCENARIO = "paper"
+TARGET_S = 180.0
+
+
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else []
+
+
+def _cores() -> dict:
+    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    return {"cpu_count": os.cpu_count(), "usable_cpus": affinity}
+
+
+def _train_config(config_file: Path, seed: int, max_steps: int, out: Path) -> Any:
+    from rov_gym.scenarios import get_scenario
+    from rov_gym.train import hyperparams as hpmod
+    from rov_gym.train.training import TrainConfig
+
+    hp = hpmod.validate("ppo", hpmod.load_defaults("ppo", rov_gym.ENV_ID, config_file))
+    return TrainConfig(
+        algo="ppo", env_id=rov_gym.ENV_ID, seed=seed, timesteps=max_steps, out=out,
+        env_kwargs=dict(get_scenario(SCENARIO).env_kwargs), hyperparams=hp,
+        progress_bar=False, tensorboard=False, plot=False, n_threads=1,
+    )  # fmt: skip
+
+
+class _BatchPolicy:
+    """The training model's deterministic policy as a batched agent for ``run_batch``: the
+    agent's transforms, the observation normalization, the policy, the action transform."""
+
+    def __init__(self, model: Any, vec_normalize: Any, pipeline: Any) -> None:
+        self.model, self.vec_normalize, self.pipeline = model, vec_normalize, pipeline
+
+    def batched(self, n: int) -> _BatchPolicy:
+        return self
+
+    def reset(self, mask: Any = None) -> None:
+        """Memoryless."""
+
+    def predict_batch(self, obs: np.ndarray, episode_start: Any = None) -> np.ndarray:
+        x = self.pipeline.observation(obs) if self.pipeline else obs
+        if self.vec_normalize is not None:
+            x = self.vec_normalize.normalize_obs(x)
+        action = self.model.predict(x, deterministic=True)[0]
+        return self.pipeline.action(action) if self.pipeline else action
+
+
+def task_cost(policy: _BatchPolicy, seeds: list[int]) -> float:
+    """Mean task cost of ``policy`` on ``paper`` over ``seeds`` (one batched run)."""
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_batch
+    from rov_gym.scenarios import get_scenario
+
+    scenario = get_scenario(SCENARIO)
+    records = run_batch(lambda env: policy, dict(scenario.env_kwargs), seeds)
+    config = scenario.make_env().config
+    return float(np.mean([episode_metrics(r, config).cost for r in records]))
+
+
+def baseline_costs(seeds: list[int]) -> dict:
+    """PD's and MPC's mean task cost on ``paper`` over ``seeds`` (the leaderboard's agents)."""
+    from rov_gym.train.plotting import baseline_costs as costs
+
+    return costs(SCENARIO, seeds)
+
+
+def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: list[int],
+          max_steps: int) -> dict:  # fmt: skip
+    """Train one seed until the cost on ``seeds`` is at most ``target``; its figures."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from rov_gym.train.training import build
+    from rov_gym.wrappers import from_specs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        config = _train_config(config_file, seed, max_steps, Path(tmp))
+        t0 = time.perf_counter()
+        model, _, vec_normalize = build(config)
+        pipeline = from_specs(config.wrappers, config.task_config())
+        policy = _BatchPolicy(model, vec_normalize, pipeline)
+        curve: list[list[float]] = []
+        state = {"solved": False, "last": 0, "eval_s": 0.0}
+
+        class StopAtTarget(BaseCallback):
+            """Evaluate at the start of a rollout (after an update); stop once solved."""
+
+            def _on_rollout_start(self) -> None:
+                if self.num_timesteps - state["last"] < eval_freq or state["solved"]:
+                    return
+                state["last"] = self.num_timesteps
+                te = time.perf_counter()
+                cost = task_cost(policy, seeds)
+                state["eval_s"] += time.perf_counter() - te
+                curve.append([self.num_timesteps, cost, time.perf_counter() - t0])
+                state["solved"] = cost <= target
+
+            def _on_step(self) -> bool:
+                return not state["solved"]
+
+        model.learn(total_timesteps=max_steps, callback=StopAtTarget())
+        wall = time.perf_counter() - t0
+    solved = bool(state["solved"])
+    steps, cost = (curve[-1][0], curve[-1][1]) if curve else (model.num_timesteps, float("nan"))
+    return {
+        "seed": seed,
+        "solved": solved,
+        "wall_s": wall if solved else None,
+        "env_steps": int(steps) if solved else None,
+        "cost": cost,
+        "eval_s": state["eval_s"],
+        "trained_steps": int(model.num_timesteps),
+        "trained_wall_s": wall,
+        "curve": curve,
+    }
+
+
+def profile(config_file: Path, iterations: int) -> dict:
+    """Where ``iterations`` PPO iterations spend their time (cProfile, cumulative seconds)."""
+    from rov_gym.train.training import build
+
+    with tempfile.TemporaryDirectory() as tmp:
+        hp_steps = _train_config(config_file, 0, 1, Path(tmp)).hyperparams
+        per_iter = hp_steps["n_envs"] * hp_steps.get("n_steps", 2048)
+        config = _train_config(config_file, 0, per_iter * (iterations + 1), Path(tmp))
+        model, _, _ = build(config)
+        model.learn(total_timesteps=per_iter)  # first iteration: lazy allocations, numba
+        prof = cProfile.Profile()
+        t = time.perf_counter()
+        prof.enable()
+        model.learn(total_timesteps=per_iter * iterations, reset_num_timesteps=False)
+        prof.disable()
+        wall = time.perf_counter() - t
+    stats = pstats.Stats(prof)
+    table = stats.stats  # type: ignore[attr-defined]
+
+    def cum(module_part: str, name: str) -> float:
+        return sum(v[3] for (f, _, fn), v in table.items() if module_part in f and fn == name)
+
+    parts = {
+        "rollout (collect_rollouts)": cum("on_policy_algorithm", "collect_rollouts"),
+        "  policy forward in the rollout": cum("policies", "forward"),
+        "  batched env step (PoseiBoTSB3VecEnv.step_wait)": cum("sb3_vec", "step_wait"),
+        "  VecNormalize step": cum("vec_normalize", "step_wait")
+        - cum("rov_gym/wrappers", "step_wait"),
+        "  transforms step (rov_gym.wrappers)": cum("rov_gym/wrappers", "step_wait")
+        - cum("vec_monitor", "step_wait"),
+        "  GAE (compute_returns_and_advantage)": cum("buffers", "compute_returns_and_advantage"),
+        "update (PPO.train)": cum("ppo/ppo", "train"),
+        "  forward (evaluate_actions)": cum("policies", "evaluate_actions"),
+        "  backward": cum("torch/_tensor", "backward"),
+        "  optimizer step": cum("torch/optim", "step") or cum("optimizer", "wrapper"),
+        "  gradient clipping": cum("clip_grad", "clip_grad_norm_"),
+        "  minibatch sampling (RolloutBuffer.get)": cum("buffers", "get"),
+    }
+    steps = per_iter * iterations
+    print(f"{iterations} PPO iterations of {per_iter} env steps ({config_file.name}): "
+          f"{wall:.2f} s, {steps / wall:,.0f} env-steps/s; load average {_load()}")  # fmt: skip
+    for name, s in parts.items():
+        print(f"  {name:<52} {s:7.2f} s  {100 * s / wall:5.1f} %")
+    return {"wall_s": wall, "env_steps": steps, "parts_s": parts, "load_average": _load(),
+            **_cores()}  # fmt: skip
+
+
+def _seeds(text: str) -> list[int]:
+    from rov_gym.cli_args import parse_seeds
+
+    return list(parse_seeds(text))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="PPO YAML settings")
+    p.add_argument("--seeds", default="0-2", help="training seeds (default 0-2)")
+    p.add_argument("--eval-seeds", default="900-909", help="held-out seeds of paper")
+    p.add_argument("--eval-freq", type=int, default=250_000, help="env steps between evaluations")
+    p.add_argument("--factor", type=float, default=1.1, help="stop at this multiple of MPC's cost")
+    p.add_argument("--max-steps", type=int, default=10_000_000, help="give up after these")
+    p.add_argument("--json", type=Path, default=HERE / "results_time_to_solution.json")
+    p.add_argument("--profile", type=int, default=0, metavar="K",
+                   help="profile K PPO iterations instead")  # fmt: skip
+    args = p.parse_args(argv)
+    for name in ("eval_freq", "max_steps"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1")
+    if not args.factor > 0:
+        p.error("--factor must be > 0")
+    if not args.config.is_file():
+        p.error(f"--config {args.config}: no such file")
+    import torch
+
+    torch.set_num_threads(1)
+    if args.profile:
+        result = {"profile": profile(args.config, args.profile), "config": str(args.config)}
+        atomic_write_json(args.json, result)
+        return 0
+    seeds, eval_seeds = _seeds(args.seeds), _seeds(args.eval_seeds)
+    load_before = _load()
+    t = time.perf_counter()
+    base = baseline_costs(eval_seeds)
+    base_s = time.perf_counter() - t
+    target = args.factor * base["mpc"]
+    print(f"paper, seeds {args.eval_seeds}: PD {base['pd']:.4f}, MPC {base['mpc']:.4f}; "
+          f"target {target:.4f} ({args.factor}x MPC); {_cores()}, load {load_before}")  # fmt: skip
+    runs = []
+    for s in seeds:
+        r = solve(args.config, s, target, args.eval_freq, eval_seeds, args.max_steps)
+        runs.append(r)
+        if r["solved"]:
+            print(f"seed {s}: {r['wall_s']:.1f} s, {r['env_steps']:,} env steps, cost "
+                  f"{r['cost']:.4f} (evaluations {r['eval_s']:.1f} s)")  # fmt: skip
+        else:
+            print(f"seed {s}: not within {args.factor}x MPC after {r['trained_steps']:,} steps "
+                  f"({r['trained_wall_s']:.1f} s; last cost {r['cost']:.4f})")  # fmt: skip
+    walls = [r["wall_s"] if r["solved"] else float("inf") for r in runs]
+    median = statistics.median(walls)
+    verdict = "met" if median <= TARGET_S else "NOT met"
+    print(f"median wall time to {args.factor}x MPC: {median:.1f} s over {len(runs)} seeds "
+          f"(target <= {TARGET_S:.0f} s: {verdict}); load average now {_load()}")  # fmt: skip
+    atomic_write_json(
+        args.json,
+        {
+            "config": str(args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT)
+                          else args.config),
+            "scenario": SCENARIO,
+            "eval_seeds": eval_seeds,
+            "factor": args.factor,
+            "pd_cost": base["pd"],
+            "mpc_cost": base["mpc"],
+            "target_cost": target,
+            "baselines_s": base_s,
+            "runs": runs,
+            "median_wall_s": median if np.isfinite(median) else None,
+            "target_s": TARGET_S,
+            "load_average_before": load_before,
+            "load_average_after": _load(),
+            **_cores(),
+            "python": sys.version.split()[0],
+        },
+    )  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
