@@ -2,8 +2,7 @@
 
 Run ``python bench/time_to_solution.py`` (``--help`` for options). For each training seed
 (default 0, 1, 2) it trains PPO on the ``paper`` scenario with the settings of a YAML file
-(default ``train/ppo_fast.yaml``, the fast preset; ``--config train/ppo.yaml`` for the
-shipped settings), through ``rov-train``'s own construction (:func:`rov_gym.train.training.build`:
+(default ``train/ppo.yaml``, the shipped settings; ``--config`` another), through ``rov-train``'s own construction (:func:`rov_gym.train.training.build`:
 the batched env, the transforms, VecNormalize, one torch thread). After every
 ``--eval-freq`` env steps (at the end of a rollout, the policy just updated) it scores
 the deterministic policy on the held-out seeds (default 900-909, those of the training
@@ -43,7 +42,7 @@ from rov_gym.atomic import atomic_write_json
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-DEFAULT_CONFIG = ROOT / "train" / "ppo_fast.yaml"
+DEFAULT_CONFIG = ROOT / "train" / "ppo.yaml"
 SCENARIO = "paper"
 TARGET_S = 180.0
 
@@ -218,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="PPO YAML settings")
     p.add_argument("--seeds", default="0-2", help="training seeds (default 0-2)")
     p.add_argument("--eval-seeds", default="900-909", help="held-out seeds of paper")
-    p.add_argument("--eval-freq", type=int, default=250_000, help="env steps between evaluations")
+    p.add_argument("--eval-freq", type=int, default=131_072, help="env steps between evaluations")
     p.add_argument("--factor", type=float, default=1.1, help="stop at this multiple of MPC's cost")
     p.add_argument("--max-steps", type=int, default=10_000_000, help="give up after these")
     p.add_argument("--json", type=Path, default=HERE / "results_time_to_solution.json")
