@@ -971,7 +971,10 @@ def test_an_sb3_model_with_vecnormalize_reaches_the_leaderboard_through_export(t
     obs, _ = env.reset(seed=3)
     for _ in range(5):  # the saved normalization is applied as VecNormalize applies it
         expected = model.predict(venv.normalize_obs(obs), deterministic=True)[0]
-        np.testing.assert_array_equal(agent.predict(obs)[0], expected.astype(np.float32))
+        x = agent.normalize_observation(obs)  # the saved weights act as the model does...
+        np.testing.assert_array_equal(agent.policy.predict(x, deterministic=True)[0], expected)
+        # ...and the agent's float64 action path (train/inference.py) to float32 rounding
+        np.testing.assert_allclose(agent.predict(obs)[0], expected, rtol=0, atol=1e-6)
         obs, *_ = env.step(expected)
     # OUT follows the output-folder rules: refused, then replaced whole with --force
     (out / "stale.txt").write_text("from an earlier export")
