@@ -12,7 +12,10 @@ mean cost is at most ``--factor`` (1.1) times MPC's on the same seeds. The wall 
 counts everything from building the model to that evaluation, evaluations included.
 
 It prints, and writes as JSON (default ``bench/results_time_to_solution.json``): per seed
-the wall time, the env steps, the cost reached and the time spent evaluating; the median
+the wall time, the CPU time of this process (training is single-threaded below numba's
+``PARALLEL_MIN`` sub-envs with one torch thread, so on an idle machine the two agree;
+on a shared one the CPU time is the figure the load does not inflate), the env steps,
+the cost reached and the time spent evaluating; the median
 wall time over the seeds; PD's and MPC's costs on the same seeds; the CPU count and the
 load average before and after (the machine may be shared: the load says how much).
 
@@ -119,7 +122,7 @@ def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: li
 
     with tempfile.TemporaryDirectory() as tmp:
         config = _train_config(config_file, seed, max_steps, Path(tmp))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model, _, vec_normalize = build(config)
         pipeline = from_specs(config.wrappers, config.task_config())
         policy = _BatchPolicy(model, vec_normalize, pipeline)
@@ -143,7 +146,7 @@ def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: li
                 return not state["solved"]
 
         model.learn(total_timesteps=max_steps, callback=StopAtTarget())
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     solved = bool(state["solved"])
     steps, cost = (curve[-1][0], curve[-1][1]) if curve else (model.num_timesteps, float("nan"))
     return {
@@ -152,6 +155,7 @@ def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: li
         "wall_s": wall if solved else None,
         "env_steps": int(steps) if solved else None,
         "cost": cost,
+        "cpu_s": cpu if solved else None,
         "eval_s": state["eval_s"],
         "trained_steps": int(model.num_timesteps),
         "trained_wall_s": wall,
@@ -251,16 +255,18 @@ def main(argv: list[str] | None = None) -> int:
         r = solve(args.config, s, target, args.eval_freq, eval_seeds, args.max_steps)
         runs.append(r)
         if r["solved"]:
-            print(f"seed {s}: {r['wall_s']:.1f} s, {r['env_steps']:,} env steps, cost "
-                  f"{r['cost']:.4f} (evaluations {r['eval_s']:.1f} s)")  # fmt: skip
+            print(f"seed {s}: {r['wall_s']:.1f} s ({r['cpu_s']:.1f} s of CPU), {r['env_steps']:,} "
+                  f"env steps, cost {r['cost']:.4f} (evaluations {r['eval_s']:.1f} s)")  # fmt: skip
         else:
             print(f"seed {s}: not within {args.factor}x MPC after {r['trained_steps']:,} steps "
                   f"({r['trained_wall_s']:.1f} s; last cost {r['cost']:.4f})")  # fmt: skip
     walls = [r["wall_s"] if r["solved"] else float("inf") for r in runs]
     median = statistics.median(walls)
+    cpu_median = statistics.median(r["cpu_s"] if r["solved"] else float("inf") for r in runs)
     verdict = "met" if median <= TARGET_S else "NOT met"
     print(f"median wall time to {args.factor}x MPC: {median:.1f} s over {len(runs)} seeds "
-          f"(target <= {TARGET_S:.0f} s: {verdict}); load average now {_load()}")  # fmt: skip
+          f"(target <= {TARGET_S:.0f} s: {verdict}), median CPU time {cpu_median:.1f} s; "
+          f"load average now {_load()}")  # fmt: skip
     atomic_write_json(
         args.json,
         {
@@ -275,6 +281,7 @@ def main(argv: list[str] | None = None) -> int:
             "baselines_s": base_s,
             "runs": runs,
             "median_wall_s": median if np.isfinite(median) else None,
+            "median_cpu_s": cpu_median if np.isfinite(cpu_median) else None,
             "target_s": TARGET_S,
             "load_average_before": load_before,
             "load_average_after": _load(),

@@ -19,15 +19,12 @@ everywhere at once), fill it in the packer, read it in the kernel by its name.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from rov_gym import obs
 from rov_gym.vehicle import VehicleParams
-
-if TYPE_CHECKING:
-    from rov_gym.config import TaskConfig
 
 #: Steps of random draws taken from a sub-env's generator at once.
 BLOCK = 64
@@ -245,9 +242,10 @@ def plant_vector(params: VehicleParams) -> np.ndarray:
     return pack(PLANT, values, _P["_size"])
 
 
-def task_constants(config: TaskConfig) -> np.ndarray:
+def task_constants(config: Any) -> np.ndarray:
     """The task's constants as the vector ``cfg`` laid out as :data:`TASK`
-    (``n_cfg(config.substeps)`` floats)."""
+    (``n_cfg(config.substeps)`` floats); ``config`` is a :class:`rov_gym.config.TaskConfig`
+    (not imported here: the configuration imports this module)."""
     h = config.control_period / config.substeps
     tc = config.vehicle.thruster_time_constant
     s = config.sensor

@@ -82,9 +82,10 @@ def test_smoke_train_save_reload_same_actions(algo, tmp_path):
     )
     got = np.array([agent.predict(o)[0] for o in obs])
     assert got.dtype == np.float32 and got.shape == (len(obs), 2)
-    np.testing.assert_array_equal(got, expected.astype(np.float32))
+    # the agent acts in float64 (train/inference.py): the model's float32 action to rounding
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6)
     batch, _ = agent.predict(obs)
-    np.testing.assert_allclose(batch, got, atol=1e-6)
+    np.testing.assert_array_equal(batch, got)  # a row acts alone, in a batch or not
     assert np.all(np.abs(got) <= 1.0)
     # the observation normalization is really applied: without it the actions change
     raw = np.array([pipe.action(model.predict(o, deterministic=True)[0]) for o in seen])
@@ -386,9 +387,11 @@ def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):
     assert export([str(tmp_path / "mine.zip"), str(tmp_path / "mine")]) == 0
     agent = load_agent(tmp_path / "mine")
     obs = observations(3)
-    np.testing.assert_array_equal(
+    np.testing.assert_allclose(  # the float64 action path: the model's action to rounding
         np.array([agent.predict(o)[0] for o in obs]),
-        np.array([model.predict(o, deterministic=True)[0] for o in obs]).astype(np.float32),
+        np.array([model.predict(o, deterministic=True)[0] for o in obs]),
+        rtol=0,
+        atol=1e-6,
     )
     rc = leaderboard(["--agents", str(tmp_path / "mine"), "--scenarios", "paper", "--seeds",
                       "0", "--no-progress"])  # fmt: skip
