@@ -225,7 +225,11 @@ def test_a_previous_run_is_replaced_whole_only_with_force(tmp_path, capsys):
     assert main([*args, "--out", str(out)]) == EXIT_USAGE
     assert "--force" in capsys.readouterr().err
     assert main([*args, "--out", str(out), "--format", "md", "--force"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "index.html", "leaderboard.md"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".rov-gym-run.json",
+        "index.html",
+        "leaderboard.md",
+    ]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".board.tmp")]
 
 

@@ -186,9 +186,17 @@ def _layers_of(modules: list) -> list | None:
     return [tuple(x) for x in layers] or None
 
 
+#: The stable-baselines3 policy class of each algorithm that :func:`mlp_actor` reads.
+_POLICY_CLASS = {"ppo": "ActorCriticPolicy", "sac": "SACPolicy", "td3": "TD3Policy"}
+
+
 def mlp_actor(algo: str, policy: Any) -> MLPActor | None:
     """The :class:`MLPActor` of a stable-baselines3 ``policy`` of ``algo`` ("ppo", "sac",
     "td3"), or None where the policy is not a plain MLP on a flat observation."""
+    # only the plain SB3 policies: a subclass (a recurrent policy's LSTM, a stand-in) may
+    # act on more than the layers read here
+    if type(policy).__name__ != _POLICY_CLASS.get(algo):
+        return None
     space = policy.action_space
     if not hasattr(space, "low") or len(getattr(policy.observation_space, "shape", ())) != 1:
         return None
