@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from rov_gym import obs as obs_layout
 from rov_gym.config import ACTION_MODES
+from rov_gym.sensors import SensorParams
 
 #: Relative excess over the thrust limit below which a command counts as at the limit, not
 #: beyond it (a QP solution on its bound may exceed it by a few units in the last place).
@@ -139,10 +140,11 @@ def starts_episode(episode_start: Any) -> bool:
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """What an agent may read from the env at construction: configuration, never state.
+    """The task configuration a controller is built from: configuration, never state.
 
-    Built by :meth:`from_env` from ``env.unwrapped``; everything else an agent uses
-    comes from the observations.
+    Built by :meth:`from_env` from ``env.unwrapped`` (its :class:`~rov_gym.config.TaskConfig`);
+    everything else an agent uses comes from the observations. A controller whose model is
+    another vehicle (an identified plant) is built from :meth:`with_vehicle`'s copy.
     """
 
     vehicle: Any
@@ -161,6 +163,14 @@ class EnvConfig:
     """Observation size."""
     active: tuple
     """Indices (into T1..T4) of the thrusters the actions command."""
+    sensor: SensorParams = field(default_factory=SensorParams)
+    """The task's sensor model (an oracle's knowledge; the filters use the nominal one)."""
+    delay_steps: int = 0
+    """Control periods from an action to the thrusters (the task's ``actuation_delay``)."""
+    cruise_speed: float = 0.0
+    """|cruise velocity| (m/s) of the task's dive (0 when it has none)."""
+    cost_weights: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The task cost's ``(depth_weight, pitch_weight, thrust_weight)`` (the reward's)."""
 
     @classmethod
     def from_env(cls, env: Any) -> EnvConfig:
@@ -182,6 +192,10 @@ class EnvConfig:
             )
         active = ACTION_MODES[u.action_mode]
         n_act = len(active)
+        task = getattr(u, "config", None)
+        sensor = getattr(task, "sensor", None)
+        delay = float(getattr(task, "actuation_delay", 0.0) or 0.0)
+        cruise = getattr(getattr(task, "trajectory", None), "cruise_velocity", 0.0)
         return cls(
             vehicle=u.vehicle,
             control_period=float(u.control_period),
@@ -191,7 +205,27 @@ class EnvConfig:
             n_act=n_act,
             n_obs=obs_layout.size(n_act, int(u.preview_steps)),
             active=active,
+            sensor=sensor if isinstance(sensor, SensorParams) else SensorParams(),
+            delay_steps=int(round(delay / float(u.control_period))),
+            cruise_speed=abs(float(cruise or 0.0)),
+            cost_weights=tuple(
+                float(getattr(task, k, 0.0))
+                for k in ("depth_weight", "pitch_weight", "thrust_weight")
+            ),
         )
+
+    @classmethod
+    def of(cls, source: Any) -> EnvConfig:
+        """``source`` itself when it is an :class:`EnvConfig`, else :meth:`from_env` of it."""
+        return source if isinstance(source, cls) else cls.from_env(source)
+
+    def with_vehicle(self, vehicle: Any) -> EnvConfig:
+        """The same task with ``vehicle`` as the controller's model (an identified plant).
+
+        The thrust limit is the model's (an identified thrust gain scales it, so that
+        commands stay in the thrusters' units).
+        """
+        return replace(self, vehicle=vehicle, thrust_limit=float(vehicle.thrust_limit))
 
     def reference(self, obs: np.ndarray, n: int) -> np.ndarray:
         """Reference depths now and at the next ``n`` steps (m), held at the last preview value."""

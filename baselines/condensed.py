@@ -1,6 +1,7 @@
 """The MPC's prediction model and its condensed QP (eqs. 6-10), built once per agent.
 
-:func:`build_model` is the linearizer's model, ZOH-discretized with the thruster lag;
+:func:`build_model` is the linearizer's model, ZOH-discretized with the thruster lag (an
+:class:`~rov_gym.baselines.lti.LTIModel`);
 :class:`CondensedMPC` turns the cost and constraints over the horizons into
 ``1/2 U' P U + q' U`` subject to ``G U <= h`` (see :mod:`rov_gym.baselines.mpc`).
 """
@@ -8,7 +9,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,32 +20,18 @@ from rov_gym.baselines.linearize import (
     heave_model,
     with_thruster_lag,
 )
+from rov_gym.baselines.lti import LTIModel
 
 MODELS = ("heave", "depth-pitch")
 
 
-@dataclass
-class PredictionModel:
-    """A discrete LTI prediction model ``s+ = A s + B u`` with what the MPC needs to use it."""
-
-    a: np.ndarray
-    b: np.ndarray
-    outputs: np.ndarray
-    """Rows selecting the weighted outputs (depth and depth rate, pitch and pitch rate)."""
-    output_names: tuple
-    allocation: np.ndarray
-    """4 x n_u map from the input deviation to thrusts T1..T4 (N)."""
-    lag_states: slice
-    """Where the produced-input states sit in ``s`` (empty without lag)."""
-    depth_row: int
-    rate_row: int
-    heave_mass: float
-
-
 def build_model(
     config: EnvConfig, model: str, damping: bool, lag: bool, w0: float = 0.0
-) -> PredictionModel:
-    """The ZOH-discretized linear model for ``model`` (see the module docstring).
+) -> LTIModel:
+    """The MPC's ZOH-discretized linear model for ``model`` (see the module docstring).
+
+    Its outputs ``C`` select depth and depth rate (and pitch and pitch rate for
+    ``"depth-pitch"``), the weighted outputs of eq. (7).
 
     With ``damping`` the drag is linearized about the heave speed ``w0`` (m/s): the
     Jacobian's slope ``Z_w + 2 Z_w|w| |w0|`` (without damping ``w0`` changes nothing).
@@ -56,11 +42,13 @@ def build_model(
         alloc = np.zeros((4, 1))
         alloc[[2, 3], 0] = heave_allocation(p)
         out_rows, names = [0, 1], ("z", "w")
+        states, lag_names = ["z", "w"], ["Z"]
     elif model == "depth-pitch":
         a, b = depth_pitch_model(p, w0, damping=damping)  # states z, theta, w, q; inputs T3, T4
         alloc = np.zeros((4, 2))
         alloc[2, 0] = alloc[3, 1] = 1.0
         out_rows, names = [0, 2, 1, 3], ("z", "w", "theta", "q")
+        states, lag_names = ["z", "theta", "w", "q"], ["T3", "T4"]
     else:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
     n = a.shape[0]
@@ -69,10 +57,10 @@ def build_model(
     ad, bd = discretize(a, b, config.control_period)
     sel = np.zeros((len(out_rows), ad.shape[0]))
     sel[np.arange(len(out_rows)), out_rows] = 1.0
-    m33 = p.mass - p.added_mass[2]
-    return PredictionModel(
-        ad, bd, sel, names, alloc, slice(n, ad.shape[0]) if tc > 0 else slice(n, n), 0, 1, m33
-    )
+    return LTIModel(
+        ad, bd, sel, float(config.control_period), tuple(states + lag_names if tc > 0 else states),
+        names, model, n, slice(n, ad.shape[0]) if tc > 0 else slice(n, n), allocation=alloc,
+    )  # fmt: skip
 
 
 class CondensedMPC:
@@ -83,7 +71,7 @@ class CondensedMPC:
 
     def __init__(
         self,
-        model: PredictionModel,
+        model: LTIModel,
         horizon: int,
         control_horizon: int,
         output_weights: np.ndarray,
@@ -101,7 +89,7 @@ class CondensedMPC:
                 f"control_horizon (N_C) must be an integer in [1, N_P={horizon}], "
                 f"got {control_horizon!r}"
             )
-        a, b, c = model.a, model.b, model.outputs
+        a, b, c = model.a, model.b, model.c
         ns, nu = b.shape
         ny = c.shape[0]
         npp, nc = int(horizon), int(control_horizon)

@@ -59,7 +59,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -75,13 +74,12 @@ from rov_gym.baselines.linearize import (
     trim_thrust,
     with_thruster_lag,
 )
+from rov_gym.baselines.lti import CHANNELS, LTIModel
 from rov_gym.sensors import SensorParams
 from rov_gym.vehicle import VehicleParams
 
 #: Estimator kinds.
 KINDS = ("kf", "ekf")
-#: Channels a :class:`LinearModel` can describe.
-CHANNELS = ("heave", "depth-pitch")
 #: What the estimator measures, and where the observation holds it.
 MEASUREMENTS = ("depth", "pitch", "w", "q")
 MEASUREMENT_INDEX = (O.DEPTH, O.PITCH, O.W, O.Q)
@@ -147,33 +145,6 @@ def measurement_std(sensor: SensorParams) -> np.ndarray:
     return np.maximum(std, 1e-6)
 
 
-@dataclass(frozen=True)
-class LinearModel:
-    """A discrete heave or heave-and-pitch model ``x+ = A x + B u + G f`` (module docstring).
-
-    ``f`` is a force (heave, and pitch moment for ``"depth-pitch"``) held over the step;
-    with a disturbance model its columns also drive the disturbance states, which then
-    sit at the end of ``x``.
-    """
-
-    a: np.ndarray
-    b: np.ndarray
-    g: np.ndarray
-    """Zero-order-hold map of a held force (N) and moment (N m) into ``x``."""
-    names: tuple
-    channel: str
-    n_base: int
-    """Size of the mechanical state (2 or 4)."""
-    lag: slice
-    """Where the produced-input (lag) states sit (empty without lag)."""
-    disturbance: slice
-    """Where the disturbance states sit (empty without a disturbance model)."""
-
-    @property
-    def n(self) -> int:
-        return self.a.shape[0]
-
-
 def linear_model(
     vehicle: VehicleParams,
     control_period: float,
@@ -183,7 +154,7 @@ def linear_model(
     lag: bool = True,
     disturbance: bool = False,
     w0: float = 0.0,
-) -> LinearModel:
+) -> LTIModel:
     """The linearizer's model of ``channel``, with lag and optionally a constant input disturbance.
 
     Built from :func:`~rov_gym.baselines.linearize.heave_model` or
@@ -251,7 +222,10 @@ def linear_model(
         gd = np.vstack([gd, np.zeros((nf, nf))])
         names += dist_names
         dist_slice = slice(n, n + nf)
-    return LinearModel(ad, bd, gd, tuple(names), channel, n0, lag_slice, dist_slice)
+    c = np.zeros((n0, ad.shape[0]))
+    c[np.arange(n0), np.arange(n0)] = 1.0  # outputs: the mechanical states
+    return LTIModel(ad, bd, c, float(control_period), tuple(names), tuple(names[:n0]), channel,
+                    n0, lag_slice, dist_slice, g=gd)  # fmt: skip
 
 
 class KalmanFilter:
@@ -357,7 +331,7 @@ class ExtendedKalmanFilter(KalmanFilter):
         self.p = fx @ self.p @ fx.T + self.q
 
 
-def nonlinear_forces(vehicle: VehicleParams, model: LinearModel, damping_in_model: bool) -> Any:
+def nonlinear_forces(vehicle: VehicleParams, model: LTIModel, damping_in_model: bool) -> Any:
     """``f(x) -> (f, df/dx)``: the nominal heave and pitch forces a linear model leaves out.
 
     Heave: ``-(Z_w w + Z_w|w| |w| w)`` (only the quadratic part when the linear model keeps
@@ -371,7 +345,7 @@ def nonlinear_forces(vehicle: VehicleParams, model: LinearModel, damping_in_mode
     lin_q = 0.0 if damping_in_model else dl[4]
     quad_w, quad_q = dq[2], dq[4]
     zbb = vehicle.center_of_buoyancy[2] * vehicle.buoyancy  # z_B B (N m), < 0 when B above G
-    iz, it, iw, iq = (model.names.index(s) for s in ("z", "theta", "w", "q"))
+    iz, it, iw, iq = (model.state_names.index(s) for s in ("z", "theta", "w", "q"))
     del iz
     n = model.n
     f = np.zeros(2)
@@ -387,22 +361,6 @@ def nonlinear_forces(vehicle: VehicleParams, model: LinearModel, damping_in_mode
         return f, jac
 
     return force
-
-
-def sensor_of(env: Any) -> SensorParams:
-    """The sensor model an agent may read from ``env`` (its configuration), or the default."""
-    u = getattr(env, "unwrapped", env)
-    config = getattr(u, "config", None)
-    sensor = getattr(config, "sensor", None)
-    return sensor if isinstance(sensor, SensorParams) else SensorParams()
-
-
-def delay_steps_of(env: Any, control_period: float) -> int:
-    """Control periods from an action to the thrusters (the env's ``actuation_delay``)."""
-    u = getattr(env, "unwrapped", env)
-    config = getattr(u, "config", None)
-    delay = float(getattr(config, "actuation_delay", 0.0) or 0.0)
-    return int(round(delay / control_period))
 
 
 class HeavePitchEstimator:
@@ -473,7 +431,7 @@ class HeavePitchEstimator:
             config.vehicle, config.control_period, "depth-pitch", damping=damping,
             disturbance=disturbance,
         )  # fmt: skip
-        self.names = m.names
+        self.names = m.state_names
         self.trim = trim_thrust(config.vehicle)
         self.delay_steps = int(delay_steps)
         self.std = measurement_std(sensor)
@@ -482,7 +440,7 @@ class HeavePitchEstimator:
             self.offsets[0], self.offsets[1] = sensor.depth_bias, sensor.pitch_bias
         c = np.zeros((4, m.n))
         for row, name in enumerate(("z", "theta", "w", "q")):
-            c[row, m.names.index(name)] = 1.0
+            c[row, m.state_names.index(name)] = 1.0
         n_mech = m.lag.stop  # mechanical and lag states
         q = np.zeros((m.n, m.n))
         g = m.g[:n_mech]
@@ -501,7 +459,7 @@ class HeavePitchEstimator:
             )
         self._p0 = np.zeros((m.n, m.n))
         for row, name in enumerate(("z", "theta", "w", "q")):
-            self._p0[m.names.index(name), m.names.index(name)] = self.std[row] ** 2
+            self._p0[m.state_names.index(name), m.state_names.index(name)] = self.std[row] ** 2
         self._p0[m.lag, m.lag] = 1e-6 * np.eye(m.lag.stop - m.lag.start)
         if disturbance:
             self._p0[m.disturbance, m.disturbance] = np.diag(np.square(disturbance_prior))

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.task_mpc import TaskCostMPCAgent
 
 
@@ -33,8 +34,9 @@ class LQRPreviewAgent(TaskCostMPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     **kwargs:
         Everything :class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` takes except
         ``solver``, ``rate_limit`` and ``output_bounds`` (the regulator has no constraint).
@@ -42,12 +44,12 @@ class LQRPreviewAgent(TaskCostMPCAgent):
 
     name = "lqr-preview"
 
-    def __init__(self, env: Any, **kwargs: Any) -> None:
+    def __init__(self, config: EnvConfig | Any, **kwargs: Any) -> None:
         for key in ("solver", "rate_limit", "output_bounds", "interface"):
             if kwargs.get(key) is not None and key in kwargs:
                 raise TypeError(f"lqr-preview has no {key}: it is the unconstrained regulator")
             kwargs.pop(key, None)
-        super().__init__(env, solver="clarabel", **kwargs)  # never called: no QP
+        super().__init__(config, solver="clarabel", **kwargs)  # never called: no QP
 
     def _prepare_solver_data(self) -> None:
         self._factor = scipy.linalg.cho_factor(self.qp.p)

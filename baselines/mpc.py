@@ -56,10 +56,8 @@ from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.condensed import (  # noqa: F401  (re-exported: the MPC's names)
     MODELS,
     CondensedMPC,
-    PredictionModel,
     build_model,
 )
-from rov_gym.baselines.estimator import delay_steps_of
 from rov_gym.baselines.linearize import heave_allocation, trim_thrust
 from rov_gym.baselines.pd import (
     DEFAULT_PITCH_KI,
@@ -82,13 +80,6 @@ WARM_START_SOLVERS = frozenset(
 )  # fmt: skip
 
 
-def cruise_speed_of(env: Any) -> float:
-    """|cruise velocity| (m/s) of the env's configured dive (0 when it has none)."""
-    config = getattr(getattr(env, "unwrapped", env), "config", None)
-    trajectory = getattr(config, "trajectory", None)
-    return abs(float(getattr(trajectory, "cruise_velocity", 0.0) or 0.0))
-
-
 def available_solvers() -> list[str]:
     """The QP solvers qpsolvers can use here."""
     return list(qpsolvers.available_solvers)
@@ -99,8 +90,9 @@ class MPCAgent(ThrustAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (vehicle, control period, limits, preview read at construction).
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     solver:
         Any name in ``qpsolvers.available_solvers`` (default ``"clarabel"``).
     horizon, control_horizon:
@@ -149,7 +141,7 @@ class MPCAgent(ThrustAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         solver: str = "clarabel",
         horizon: int = 20,
         control_horizon: int = 5,
@@ -175,7 +167,7 @@ class MPCAgent(ThrustAgent):
         interface: str = "qpsolvers",
         input_reference: str = "feedforward",
     ) -> None:
-        self.config = cfg = EnvConfig.from_env(env)
+        self.config = cfg = EnvConfig.of(config)
         tuned = tuned_defaults("mpc")
         depth_weight = float(tuned["depth_weight"] if depth_weight is None else depth_weight)
         move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
@@ -218,16 +210,18 @@ class MPCAgent(ThrustAgent):
         self.solver_options = dict(solver_options or {})
         self.model_name = model
         if linearization_speed is None:
-            linearization_speed = cruise_speed_of(env)
+            linearization_speed = cfg.cruise_speed
         if not (math.isfinite(linearization_speed) and linearization_speed >= 0.0):
             raise ValueError(
                 f"linearization_speed must be a finite number >= 0 m/s, got {linearization_speed!r}"
             )
         self.linearization_speed = float(linearization_speed) if damping else 0.0
         self.model = build_model(cfg, model, damping, thruster_lag, self.linearization_speed)
+        #: The heave mass ``m - Z_wdot`` (kg) that turns the reference's acceleration into r_u.
+        self.heave_mass = cfg.vehicle.mass - cfg.vehicle.added_mass[2]
         # the actuation delay (control periods from an action to the thrusters): a property
         # of the controller's own loop, known by design; the plan starts after the queue
-        self.delay_steps = delay_steps_of(env, cfg.control_period)
+        self.delay_steps = cfg.delay_steps
         self.trim = trim_thrust(cfg.vehicle)
         alloc = self.model.allocation
         # input box from the thrust limits: T = trim + alloc u within +-(limit - margin)
@@ -265,7 +259,7 @@ class MPCAgent(ThrustAgent):
         )
         self.pitch = PitchPI(cfg, pitch_kp, pitch_ki, pitch_limit) if model == "heave" else None
         self._fallback_pd = PDAgent(
-            env, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
+            cfg, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
         )
         self._pinv_alloc = np.linalg.pinv(alloc)
         # thrusts T1..T4 -> the model's input: the heave row of the thrust map for the heave
@@ -335,9 +329,7 @@ class MPCAgent(ThrustAgent):
             base = [z, zdot]
         else:
             base = [z, obs[O.PITCH], zdot, obs[O.Q]]
-        return np.concatenate(
-            [base, lag[: self.model.lag_states.stop - self.model.lag_states.start]]
-        )
+        return np.concatenate([base, lag[: self.model.lag.stop - self.model.lag.start]])
 
     def references(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``R_y`` (outputs over N_P) and ``R_u`` (inputs over N_C) from the preview.
@@ -358,7 +350,7 @@ class MPCAgent(ThrustAgent):
         to_y = np.zeros((qp.np, qp.ny, n))
         to_y[:, 0, :] = np.eye(n)[1 : qp.np + 1]
         to_y[:, 1, :] = grad[1 : qp.np + 1]
-        heave = self.model.heave_mass * (grad @ grad)[: qp.nc]
+        heave = self.heave_mass * (grad @ grad)[: qp.nc]
         self._ref_to_y = to_y.reshape(qp.np * qp.ny, n)
         self._ref_to_u = np.einsum("in,j->ijn", heave, self._input_split).reshape(-1, n)
         offset = np.zeros(qp.nu)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.mpc import MPCAgent
 from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP
 
@@ -45,8 +46,9 @@ class MPCPDAgent(MPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     pd_gains:
         ``(kp, kd)`` of the added depth PD (N/m, N s/m).
     **kwargs:
@@ -57,9 +59,9 @@ class MPCPDAgent(MPCAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         pd_gains: tuple[float, float] = DEFAULT_MPC_PD_GAINS,
         thrust_margin: float = 15.0,
         **kwargs: Any,
     ) -> None:
-        super().__init__(env, pd_gains=tuple(pd_gains), thrust_margin=thrust_margin, **kwargs)
+        super().__init__(config, pd_gains=tuple(pd_gains), thrust_margin=thrust_margin, **kwargs)

@@ -49,7 +49,8 @@ plants), while the input disturbance model passes it (tested).
 
 ``model`` may also be the path of an ``identified.json`` written by ``rov-sysid`` (or its
 folder): the MPC and the filter then use the identified plant
-(:func:`rov_gym.baselines.sysid.vehicle_from_identified`), with its damping, in
+(:func:`rov_gym.baselines.identified.vehicle_from_identified`, handed to the MPC as
+data: :meth:`~rov_gym.baselines.base.EnvConfig.with_vehicle`), with its damping, in
 produced-thrust units (the identified thrust gain scales the thrust limit, so that
 commands stay in the thrusters' units). ``make_agent("mpc-sysid:DIR", env)`` is
 ``mpc-kf`` built that way. ``rov-sysid`` fits its model to the logged true states (an
@@ -67,15 +68,14 @@ from typing import Any
 import numpy as np
 import qpsolvers
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.estimator import (
     NOMINAL_SENSOR,
     HeavePitchEstimator,
-    LinearModel,
-    delay_steps_of,
     linear_model,
-    sensor_of,
 )
-from rov_gym.baselines.mpc import CondensedMPC, MPCAgent, PredictionModel
+from rov_gym.baselines.lti import LTIModel
+from rov_gym.baselines.mpc import CondensedMPC, MPCAgent
 from rov_gym.baselines.tuned import tuned_defaults
 
 #: MPCAgent's defaults (so that this module restates none of them).
@@ -189,27 +189,6 @@ class TargetCalculator:
         return x[: self.n], x[self.n :], "constrained"
 
 
-class ModelEnv:
-    """An env as an agent reads it, with another vehicle as its model (an identified plant).
-
-    Only the configuration is read through it (:class:`~rov_gym.baselines.base.EnvConfig`);
-    it is never stepped.
-    """
-
-    def __init__(self, env: Any, vehicle: Any) -> None:
-        self._env = getattr(env, "unwrapped", env)
-        self.vehicle = vehicle
-
-    @property
-    def unwrapped(self) -> ModelEnv:
-        return self
-
-    def __getattr__(self, name: str) -> Any:
-        if name.startswith("_"):
-            raise AttributeError(name)
-        return getattr(self._env, name)
-
-
 def _resolve_model_file(model: Any) -> Path | None:
     """The identified.json ``model`` names (a file or its folder), or None for a model name."""
     if isinstance(model, Path) or (
@@ -232,8 +211,9 @@ class EstimatingMPCAgent(MPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (configuration and sensor model read at construction).
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     model:
         ``"heave"`` (default), ``"depth-pitch"``, or the path of an ``identified.json``
         (or its folder) from ``rov-sysid``: the heave model of the identified plant.
@@ -268,7 +248,7 @@ class EstimatingMPCAgent(MPCAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         model: str | Path = "heave",
         damping: bool | None = None,
         disturbance: bool = False,
@@ -284,37 +264,38 @@ class EstimatingMPCAgent(MPCAgent):
         if sensor_model not in SENSOR_MODELS:
             raise ValueError(f"sensor_model must be one of {SENSOR_MODELS}, got {sensor_model!r}")
         self.sensor_model = sensor_model
+        task = EnvConfig.of(config)
         model_file = _resolve_model_file(model)
-        model_env = env
-        if model_file is not None:
+        model_config = task
+        if model_file is not None:  # the identified plant is the model: passed as data
             from rov_gym.baselines.identified import vehicle_from_identified
 
-            model_env = ModelEnv(env, vehicle_from_identified(model_file))
+            model_config = task.with_vehicle(vehicle_from_identified(model_file))
             model = "heave"
             damping = True if damping is None else damping
         damping = bool(damping) if damping is not None else False
         self.model_file = model_file
         self.disturbance = bool(disturbance)
         self._s0: np.ndarray | None = None
-        super().__init__(model_env, model=model, damping=damping, **kwargs)
+        super().__init__(model_config, model=model, damping=damping, **kwargs)
         cfg = self.config
         tuned = tuned_defaults("mpc-offset-free" if self.disturbance else "mpc-kf")
         force_noise = tuned["force_noise"] if force_noise is None else force_noise
         moment_noise = tuned["moment_noise"] if moment_noise is None else moment_noise
         self.estimator = HeavePitchEstimator(
             cfg,
-            NOMINAL_SENSOR if sensor_model == "nominal" else sensor_of(env),
+            NOMINAL_SENSOR if sensor_model == "nominal" else task.sensor,
             kind=DEFAULT_ESTIMATOR[self.disturbance] if estimator is None else estimator,
             damping=damping,
             disturbance=self.disturbance,
-            delay_steps=delay_steps_of(env, cfg.control_period),
+            delay_steps=task.delay_steps,
             force_noise=float(force_noise),
             moment_noise=float(moment_noise),
             disturbance_noise=tuple(disturbance_noise),
             depth_gate=depth_gate,
         )
         if calibrated:  # the scenario's configured biases, removed from the measurements
-            sensor = sensor_of(env)
+            sensor = task.sensor
             self.estimator.offsets[0], self.estimator.offsets[1] = (
                 sensor.depth_bias, sensor.pitch_bias)  # fmt: skip
         lag = kwargs.get("thruster_lag", _MPC_DEFAULTS["thruster_lag"])
@@ -332,36 +313,33 @@ class EstimatingMPCAgent(MPCAgent):
         self.reset()
 
     # ----------------------------------------------------------------- set-up
-    def _state_map(self, mpc_lm: LinearModel) -> np.ndarray:
+    def _state_map(self, mpc_lm: LTIModel) -> np.ndarray:
         """Matrix from the estimator's state to the MPC model's state (and disturbance)."""
         est = self.estimator.model
-        names = mpc_lm.names
+        names = mpc_lm.state_names
         out = np.zeros((len(names), est.n))
         lmap = self.config.vehicle.thrust_map
         for i, name in enumerate(names):
             if name == "Z":  # the heave model's lag state: the produced heave force
-                out[i, est.names.index("T3")] = lmap[2, 2]
-                out[i, est.names.index("T4")] = lmap[2, 3]
+                out[i, est.state_names.index("T3")] = lmap[2, 2]
+                out[i, est.state_names.index("T4")] = lmap[2, 3]
             else:
-                out[i, est.names.index(name)] = 1.0
+                out[i, est.state_names.index(name)] = 1.0
         return out
 
-    def _augment(self, mpc_lm: LinearModel, kwargs: dict) -> None:
+    def _augment(self, mpc_lm: LTIModel, kwargs: dict) -> None:
         """Rebuild the condensed QP on the disturbance-augmented model; add the target."""
         base, old = self.model, self.qp
         nd = mpc_lm.disturbance.stop - mpc_lm.disturbance.start
         n = base.a.shape[0]
         nu = old.nu
-        aug = PredictionModel(
-            mpc_lm.a,
-            mpc_lm.b,
-            np.hstack([base.outputs, np.zeros((base.outputs.shape[0], nd))]),
-            base.output_names,
-            base.allocation,
-            base.lag_states,
-            base.depth_row,
-            base.rate_row,
-            base.heave_mass,
+        aug = base.replace(
+            a=mpc_lm.a,
+            b=mpc_lm.b,
+            c=np.hstack([base.c, np.zeros((base.c.shape[0], nd))]),
+            state_names=base.state_names + mpc_lm.state_names[n:],
+            disturbance=mpc_lm.disturbance,
+            g=mpc_lm.g,
         )
 
         def arg(name: str) -> Any:
@@ -386,7 +364,7 @@ class EstimatingMPCAgent(MPCAgent):
         tracked_names = ("z",) if self.model_name == "heave" else ("z", "theta")
         tracked = np.zeros((len(tracked_names), n))
         for i, name in enumerate(tracked_names):
-            tracked[i, mpc_lm.names.index(name)] = 1.0
+            tracked[i, mpc_lm.state_names.index(name)] = 1.0
         self.target = TargetCalculator(
             mpc_lm.a[:n, :n], mpc_lm.b[:n], mpc_lm.a[:n, n:], tracked, old.lb[:nu], old.ub[:nu],
             solver=self.solver,
@@ -410,7 +388,7 @@ class EstimatingMPCAgent(MPCAgent):
         s = self._to_mpc @ x
         target_info: dict[str, Any] = {}
         if self.target is not None:
-            nd = s.size - self.model.lag_states.stop
+            nd = s.size - self.model.lag.stop
             d = s[-nd:]
             self._target_setpoint[0] = self.config.reference(obs, 0)[0]
             x_s, u_s, status = self.target(d, self._target_setpoint)
@@ -429,20 +407,21 @@ class OffsetFreeMPCAgent(EstimatingMPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     **kwargs:
         Everything :class:`EstimatingMPCAgent` takes (``disturbance`` is always True).
     """
 
     name = "mpc-offset-free"
 
-    def __init__(self, env: Any, **kwargs: Any) -> None:
+    def __init__(self, config: EnvConfig | Any, **kwargs: Any) -> None:
         if "disturbance" in kwargs and not kwargs["disturbance"]:
             raise ValueError("mpc-offset-free always has its disturbance model; use mpc-kf "
                              "for the MPC with the filter alone")  # fmt: skip
         kwargs.pop("disturbance", None)
-        super().__init__(env, disturbance=True, **kwargs)
+        super().__init__(config, disturbance=True, **kwargs)
 
 
 def detectability_rank(a: np.ndarray, bd: np.ndarray, c: np.ndarray, cd: np.ndarray) -> int:
@@ -455,7 +434,6 @@ def detectability_rank(a: np.ndarray, bd: np.ndarray, c: np.ndarray, cd: np.ndar
 
 __all__ = [
     "EstimatingMPCAgent",
-    "ModelEnv",
     "OffsetFreeMPCAgent",
     "TargetCalculator",
     "detectability_rank",

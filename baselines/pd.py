@@ -116,9 +116,9 @@ class PDAgent(ThrustAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env; its vehicle, control period, action mode and thrust
-        limit are read at construction.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     kp, kd:
         Depth gains (N/m, N s/m). Defaults: the paper-protocol calibration.
     derivative:
@@ -131,7 +131,7 @@ class PDAgent(ThrustAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         kp: float = DEFAULT_KP,
         kd: float = DEFAULT_KD,
         derivative: str = "difference",
@@ -139,7 +139,7 @@ class PDAgent(ThrustAgent):
         pitch_ki: float = DEFAULT_PITCH_KI,
         pitch_limit: float = 5.0,
     ) -> None:
-        self.config = EnvConfig.from_env(env)
+        self.config = EnvConfig.of(config)
         self.pd = DepthPD(self.config, kp, kd, derivative)
         self.pitch = PitchPI(self.config, pitch_kp, pitch_ki, pitch_limit)
         self.trim = trim_thrust(self.config.vehicle)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.mpc import MPCAgent
 
 
@@ -34,8 +35,9 @@ class PenaltyMPCAgent(MPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     penalty_weight:
         ``p`` of eq. (11), the penalty at a limit (the same scale as the cost ``J``).
     **kwargs:
@@ -44,13 +46,15 @@ class PenaltyMPCAgent(MPCAgent):
 
     name = "penalty-mpc"
 
-    def __init__(self, env: Any, penalty_weight: float = 1.0e3, **kwargs: Any) -> None:
+    def __init__(
+        self, config: EnvConfig | Any, penalty_weight: float = 1.0e3, **kwargs: Any
+    ) -> None:
         if "solver" in kwargs:
             raise TypeError("penalty-mpc has no QP solver to choose: each step is a linear solve")
         if not (math.isfinite(penalty_weight) and penalty_weight >= 0.0):
             raise ValueError(f"penalty_weight must be a finite number >= 0, got {penalty_weight!r}")
         self.penalty_weight = float(penalty_weight)
-        super().__init__(env, **kwargs)
+        super().__init__(config, **kwargs)
 
     def _prepare_solver_data(self) -> None:
         qp, p = self.qp, self.penalty_weight

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP, PDAgent
 
 #: Integral gain (N/(m s)): ``K_p omega_n / 3`` with ``omega_n = sqrt(K_p / 136.57 kg)``.
@@ -41,8 +42,9 @@ class PIDAgent(PDAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     ki:
         Integral gain (N/(m s)), >= 0; 0 gives the PD exactly.
     kp, kd, derivative, pitch_kp, pitch_ki, pitch_limit:
@@ -53,7 +55,7 @@ class PIDAgent(PDAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         ki: float = DEFAULT_KI,
         kp: float = DEFAULT_KP,
         kd: float = DEFAULT_KD,
@@ -62,7 +64,7 @@ class PIDAgent(PDAgent):
     ) -> None:
         if not (math.isfinite(ki) and ki >= 0.0):
             raise ValueError(f"ki must be a finite number >= 0, got {ki!r}")
-        super().__init__(env, kp=kp, kd=kd, derivative=derivative, **kwargs)
+        super().__init__(config, kp=kp, kd=kd, derivative=derivative, **kwargs)
         self.ki = float(ki)
         self.integral = 0.0
         # the integral term alone may reach at most the heave force that saturates a thruster

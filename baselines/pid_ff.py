@@ -78,8 +78,9 @@ class PIDFFAgent(ThrustAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (vehicle, control period, limits and preview read at construction).
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     kp, kd, ki:
         Depth gains (N/m, N s/m, N/(m s)). Default: the tuning protocol's.
     lead:
@@ -96,7 +97,7 @@ class PIDFFAgent(ThrustAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         kp: float | None = None,
         kd: float | None = None,
         ki: float | None = None,
@@ -111,7 +112,7 @@ class PIDFFAgent(ThrustAgent):
         given = {"kp": kp, "kd": kd, "ki": ki, "lead": lead, "pitch_kp": pitch_kp,
                  "pitch_kd": pitch_kd, "pitch_ki": pitch_ki}  # fmt: skip
         g = {k: _check_gain(k, tuned[k] if v is None else v) for k, v in given.items()}
-        self.config = cfg = EnvConfig.from_env(env)
+        self.config = cfg = EnvConfig.of(config)
         self.kp, self.kd, self.ki, self.lead = g["kp"], g["kd"], g["ki"], g["lead"]
         self.feedforward = bool(feedforward)
         p = cfg.vehicle
@@ -182,8 +183,9 @@ class PIDFFKFAgent(PIDFFAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     force_noise, moment_noise, depth_gate:
         The filter's tuning (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`);
         default: the tuning protocol's.
@@ -195,7 +197,7 @@ class PIDFFKFAgent(PIDFFAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         force_noise: float | None = None,
         moment_noise: float | None = None,
         depth_gate: float = 4.0,
@@ -204,16 +206,15 @@ class PIDFFKFAgent(PIDFFAgent):
         from rov_gym.baselines.estimator import (
             NOMINAL_SENSOR,
             HeavePitchEstimator,
-            delay_steps_of,
         )
 
-        super().__init__(env, **kwargs)
+        super().__init__(config, **kwargs)
         tuned = tuned_defaults(self.name)
         self.estimator = HeavePitchEstimator(
             self.config,
             NOMINAL_SENSOR,
             kind="kf",
-            delay_steps=delay_steps_of(env, self.config.control_period),
+            delay_steps=self.config.delay_steps,
             force_noise=_check_gain(
                 "force_noise", tuned["force_noise"] if force_noise is None else force_noise
             ),  # fmt: skip

@@ -28,6 +28,7 @@ from typing import Any
 
 import qpsolvers
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.mpc import MPCAgent
 from rov_gym.baselines.tuned import tuned_defaults
 
@@ -36,14 +37,14 @@ FIXED = ("depth_weight", "pitch_weight", "input_weight", "rate_weight_output",
          "pitch_rate_weight", "input_reference", "model", "control_horizon", "pd_gains")  # fmt: skip
 
 
-def task_weights(env: Any) -> dict[str, float]:
-    """The MPC weights equal to the env's task cost (module docstring)."""
-    config = getattr(env, "unwrapped", env).config
+def task_weights(config: EnvConfig | Any) -> dict[str, float]:
+    """The MPC weights equal to the task cost of ``config`` (or of an env; module docstring)."""
+    depth, pitch, thrust = EnvConfig.of(config).cost_weights
     deg = 180.0 / math.pi
     return {
-        "depth_weight": 2.0 * float(config.depth_weight),
-        "pitch_weight": 2.0 * float(config.pitch_weight) * deg * deg,
-        "input_weight": 2.0 * float(config.thrust_weight),
+        "depth_weight": 2.0 * depth,
+        "pitch_weight": 2.0 * pitch * deg * deg,
+        "input_weight": 2.0 * thrust,
         "rate_weight_output": 0.0,
         "pitch_rate_weight": 0.0,
     }
@@ -54,8 +55,9 @@ class TaskCostMPCAgent(MPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (its task weights, vehicle and limits read at construction).
+    config:
+        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
+        PoseiBoT-Depth env whose configuration is read now.
     horizon:
         ``N_P = N_C`` (steps); default: the tuning protocol's.
     move_weight:
@@ -73,7 +75,7 @@ class TaskCostMPCAgent(MPCAgent):
 
     def __init__(
         self,
-        env: Any,
+        config: EnvConfig | Any,
         horizon: int | None = None,
         move_weight: float | None = None,
         thrust_margin: float = 0.0,
@@ -89,7 +91,7 @@ class TaskCostMPCAgent(MPCAgent):
         if solver is None:  # the 40-variable dense QP: DAQP's active set is the quick one
             solver = "daqp" if "daqp" in qpsolvers.available_solvers else "clarabel"
         super().__init__(
-            env,
+            config,
             solver=solver,
             horizon=horizon,
             control_horizon=horizon,
@@ -97,6 +99,6 @@ class TaskCostMPCAgent(MPCAgent):
             thrust_margin=thrust_margin,
             model="depth-pitch",
             input_reference="trim",
-            **task_weights(env),
+            **task_weights(config),
             **kwargs,
         )

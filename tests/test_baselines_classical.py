@@ -192,7 +192,7 @@ def test_heave_mpc_takes_the_heave_force_from_the_heave_row_of_the_thrust_map():
     agent._produced = agent.trim + np.array([0.0, 0.0, 3.0, -1.0])  # pitch loop: T3 != T4
     obs = np.zeros(agent.config.n_obs)
     s = agent._state(obs)
-    assert s[agent.model.lag_states][0] == pytest.approx(lmap[2, 2] * 3.0 - lmap[2, 3] * 1.0)
+    assert s[agent.model.lag][0] == pytest.approx(lmap[2, 2] * 3.0 - lmap[2, 3] * 1.0)
     pinv = float((np.linalg.pinv(agent.model.allocation) @ np.array([0, 0, 3.0, -1.0]))[0])
     assert abs(pinv - 2.0) > 0.01  # what pinv(alloc) made of it: not the heave force
 

@@ -60,7 +60,7 @@ def test_fused_depth_noise_from_the_sensor_model() -> None:
 
 @pytest.mark.parametrize("channel", ["heave", "depth-pitch"])
 @pytest.mark.parametrize("damping", [False, True])
-def test_linear_model_is_the_mpcs_prediction_model(channel: str, damping: bool) -> None:
+def test_the_filters_and_the_mpcs_constructions_give_one_model(channel: str, damping: bool) -> None:
     env = gym.make("PoseiBoT-Depth-v0")
     cfg = EnvConfig.from_env(env)
     pm = build_model(cfg, channel, damping, True)
@@ -98,7 +98,7 @@ def test_estimate_error_goes_to_zero_on_a_noise_free_linear_plant(disturbance: b
     est = HeavePitchEstimator(cfg, env.unwrapped.config.sensor, disturbance=disturbance)
     m, kf = est.model, est.filter
     x0 = np.zeros(m.n)
-    x0[m.names.index("z")] = 2.0
+    x0[m.state_names.index("z")] = 2.0
     if disturbance:
         x0[m.disturbance] = [6.0, -0.4]  # unknown constant disturbance: N, N m
     kf.reset(np.zeros(m.n) + 0.1, np.diag(np.full(m.n, 25.0)))
@@ -122,7 +122,7 @@ def test_ekf_converges_on_its_noise_free_nonlinear_model() -> None:
         return m.a @ x + m.b @ u + m.g @ f
 
     x0 = np.zeros(m.n)
-    x0[m.names.index("z")], x0[m.names.index("theta")] = 2.0, 0.2
+    x0[m.state_names.index("z")], x0[m.state_names.index("theta")] = 2.0, 0.2
     kf.reset(np.zeros(m.n), np.diag(np.full(m.n, 25.0)))
     errors = _simulate_and_filter(kf, m.a, m.b, kf.c, x0, 300, plant)
     assert errors[-1] < 1e-6

@@ -36,7 +36,7 @@ def _linear_closed_loop(agent, env, d: np.ndarray, steps: int, set_point: float 
     a, b, g = plant.a[:n, :n], plant.b[:n], plant.a[:n, n:]
     trim = trim_thrust(cfg.vehicle)[2:4]
     x = np.zeros(n)
-    x[plant.names.index("z")] = set_point - 0.3
+    x[plant.state_names.index("z")] = set_point - 0.3
     x[plant.lag] = -trim  # the env starts with zero thrust
     obs = np.zeros(cfg.n_obs)
     obs[O.preview(cfg.n_act)] = set_point
