@@ -21,8 +21,7 @@ from rov_gym.baselines.linearize import (
     with_thruster_lag,
 )
 from rov_gym.baselines.lti import LTIModel
-
-MODELS = ("heave", "depth-pitch")
+from rov_gym.baselines.settings import MODELS
 
 
 def build_model(

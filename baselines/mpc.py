@@ -60,19 +60,19 @@ from rov_gym.baselines.condensed import (  # noqa: F401  (re-exported: the MPC's
 )
 from rov_gym.baselines.linearize import heave_allocation, trim_thrust
 from rov_gym.baselines.pd import (
-    DEFAULT_PITCH_KI,
-    DEFAULT_PITCH_KP,
     DepthPD,
     PDAgent,
     PitchPI,
     vertical_rate,
 )
-from rov_gym.baselines.tuned import tuned_defaults
+from rov_gym.baselines.settings import (  # noqa: F401  (re-exported: the MPC's choices)
+    INPUT_REFERENCES,
+    INTERFACES,
+    MPCSettings,
+    own_keywords,
+)
+from rov_gym.errors import ParameterError
 
-#: What the input reference r_u of eq. (8) is (MPCAgent's ``input_reference``).
-INPUT_REFERENCES = ("feedforward", "trim")
-#: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
-INTERFACES = ("qpsolvers", "direct")
 #: qpsolvers backends that use an initial guess (their qpsolvers interface documents warm starts).
 WARM_START_SOLVERS = frozenset(
     {"cvxopt", "daqp", "highs", "hpipm", "kvxopt", "mosek", "osqp", "proxqp", "pyqpmad",
@@ -93,6 +93,11 @@ class MPCAgent(ThrustAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
+    settings:
+        A :class:`~rov_gym.baselines.settings.MPCSettings` (default: its defaults).
+    **overrides:
+        Fields of :class:`~rov_gym.baselines.settings.MPCSettings` replaced over ``settings``
+        (an unknown one is a one-line error listing the allowed ones); they are:
     solver:
         Any name in ``qpsolvers.available_solvers`` (default ``"clarabel"``).
     horizon, control_horizon:
@@ -142,79 +147,36 @@ class MPCAgent(ThrustAgent):
     def __init__(
         self,
         config: EnvConfig | Any,
-        solver: str = "clarabel",
-        horizon: int = 20,
-        control_horizon: int = 5,
-        depth_weight: float | None = None,
-        rate_weight_output: float = 0.0,
-        pitch_weight: float = 1.0e3,
-        pitch_rate_weight: float = 0.0,
-        input_weight: float = 1.0e-3,
-        move_weight: float | None = None,
-        model: str = "heave",
-        damping: bool = False,
-        linearization_speed: float | None = None,
-        thruster_lag: bool = True,
-        rate_limit: float | None = None,
-        output_bounds: dict[str, tuple[float, float]] | None = None,
-        thrust_margin: float = 5.0,
-        pd_gains: tuple[float, float] | None = None,
-        pd_derivative: str = "difference",
-        pitch_kp: float = DEFAULT_PITCH_KP,
-        pitch_ki: float = DEFAULT_PITCH_KI,
-        pitch_limit: float = 5.0,
-        solver_options: dict[str, Any] | None = None,
-        interface: str = "qpsolvers",
-        input_reference: str = "feedforward",
+        settings: MPCSettings | None = None,
+        **overrides: Any,
     ) -> None:
+        #: The settings in use (validated; the tuning protocol's weights unless given).
+        self.settings = st = MPCSettings.build(
+            settings, overrides, agent=self.name, extra=own_keywords(type(self))
+        )
         self.config = cfg = EnvConfig.of(config)
-        tuned = tuned_defaults("mpc")
-        depth_weight = float(tuned["depth_weight"] if depth_weight is None else depth_weight)
-        move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
         #: The cost weights in use (the tuning protocol's unless given).
-        self.weights = {"depth_weight": depth_weight, "rate_weight_output": rate_weight_output,
-                        "pitch_weight": pitch_weight, "pitch_rate_weight": pitch_rate_weight,
-                        "input_weight": input_weight, "move_weight": move_weight}  # fmt: skip
-        if interface not in INTERFACES:
-            raise ValueError(f"interface must be one of {INTERFACES}, got {interface!r}")
-        if interface == "direct" and solver != "daqp":
-            raise ValueError(f"interface='direct' exists for solver 'daqp' only, got {solver!r}")
-        self.interface = interface
-        if input_reference not in INPUT_REFERENCES:
-            raise ValueError(
-                f"input_reference must be one of {INPUT_REFERENCES}, got {input_reference!r}"
+        self.weights = st.weights
+        if st.thrust_margin >= cfg.thrust_limit:
+            raise ParameterError(
+                f"thrust_margin must be below the thrust limit {cfg.thrust_limit} N, "
+                f"got {st.thrust_margin}"
             )
-        self.input_reference = input_reference
-        if solver not in qpsolvers.available_solvers:
-            raise ValueError(
-                f"solver {solver!r} is not installed for qpsolvers; available: "
-                f"{sorted(qpsolvers.available_solvers)}"
-            )
-        for nm, v in (
-            ("depth_weight", depth_weight),
-            ("rate_weight_output", rate_weight_output),
-            ("pitch_weight", pitch_weight),
-            ("pitch_rate_weight", pitch_rate_weight),
-            ("input_weight", input_weight),
-            ("thrust_margin", thrust_margin),
-        ):
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{nm} must be a finite number >= 0, got {v!r}")
-        if not (math.isfinite(move_weight) and move_weight > 0.0):
-            raise ValueError(f"move_weight (R) must be a finite number > 0, got {move_weight!r}")
-        if thrust_margin >= cfg.thrust_limit:
-            raise ValueError(
-                f"thrust_margin must be below the thrust limit {cfg.thrust_limit} N, got {thrust_margin}"
-            )
-        self.solver = solver
-        self.solver_options = dict(solver_options or {})
-        self.model_name = model
+        self.interface, self.input_reference = st.interface, st.input_reference
+        self.solver = st.solver
+        self.solver_options = dict(st.solver_options or {})
+        self.model_name = model = st.model
+        damping, thruster_lag, thrust_margin = st.damping, st.thruster_lag, st.thrust_margin
+        depth_weight, rate_weight_output = st.depth_weight, st.rate_weight_output
+        pitch_weight, pitch_rate_weight = st.pitch_weight, st.pitch_rate_weight
+        input_weight, move_weight = st.input_weight, st.move_weight
+        horizon, control_horizon = st.horizon, st.control_horizon
+        rate_limit, output_bounds = st.rate_limit, st.output_bounds
+        pd_gains, pd_derivative = st.pd_gains, st.pd_derivative
+        pitch_kp, pitch_ki, pitch_limit = st.pitch_kp, st.pitch_ki, st.pitch_limit
+        linearization_speed = st.linearization_speed
         if linearization_speed is None:
             linearization_speed = cfg.cruise_speed
-        if not (math.isfinite(linearization_speed) and linearization_speed >= 0.0):
-            raise ValueError(
-                f"linearization_speed must be a finite number >= 0 m/s, got {linearization_speed!r}"
-            )
         self.linearization_speed = float(linearization_speed) if damping else 0.0
         self.model = build_model(cfg, model, damping, thruster_lag, self.linearization_speed)
         #: The heave mass ``m - Z_wdot`` (kg) that turns the reference's acceleration into r_u.

@@ -60,8 +60,8 @@ identified from the true state wherever its figures appear.
 
 from __future__ import annotations
 
-import inspect
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -76,14 +76,14 @@ from rov_gym.baselines.estimator import (
 )
 from rov_gym.baselines.lti import LTIModel
 from rov_gym.baselines.mpc import CondensedMPC, MPCAgent
+from rov_gym.baselines.settings import (  # noqa: F401  (SENSOR_MODELS re-exported)
+    SENSOR_MODELS,
+    EstimatingMPCSettings,
+    own_keywords,
+)
 from rov_gym.baselines.tuned import tuned_defaults
+from rov_gym.errors import ParameterError
 
-#: MPCAgent's defaults (so that this module restates none of them).
-_MPC_DEFAULTS = {
-    k: p.default
-    for k, p in inspect.signature(MPCAgent.__init__).parameters.items()
-    if p.default is not inspect.Parameter.empty
-}
 #: Which MPCAgent weight goes with each predicted output.
 _OUTPUT_WEIGHT_ARGS = {
     "z": "depth_weight",
@@ -96,10 +96,7 @@ _OUTPUT_WEIGHT_ARGS = {
 #: disturbance is what that model misses), so the KF. The force and moment noises are the
 #: tuning protocol's (``baselines/data/tuned.json``, :mod:`rov_gym.baselines.tune`).
 DEFAULT_ESTIMATOR = {False: "ekf", True: "kf"}
-DEFAULT_DISTURBANCE_NOISE = (0.3, 0.05)
-#: Where the filter's measurement noise comes from: the instruments' nominal specification,
-#: or (an oracle) the scenario's own sensor model with its true noise and fault rates.
-SENSOR_MODELS = ("nominal", "scenario")
+DEFAULT_DISTURBANCE_NOISE = EstimatingMPCSettings.disturbance_noise
 
 
 class TargetCalculator:
@@ -214,6 +211,11 @@ class EstimatingMPCAgent(MPCAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
+    settings:
+        An :class:`~rov_gym.baselines.settings.EstimatingMPCSettings` (default: its defaults).
+    **overrides:
+        Its fields, replaced over ``settings``: the MPC's
+        (:class:`~rov_gym.baselines.mpc.MPCAgent`) and these:
     model:
         ``"heave"`` (default), ``"depth-pitch"``, or the path of an ``identified.json``
         (or its folder) from ``rov-sysid``: the heave model of the identified plant.
@@ -240,8 +242,6 @@ class EstimatingMPCAgent(MPCAgent):
         nominal specification (:data:`~rov_gym.baselines.estimator.NOMINAL_SENSOR`);
         ``"scenario"``: from the scenario's true sensor model, noise and fault rates (an
         oracle, for comparison only).
-    **kwargs:
-        Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes.
     """
 
     name = "mpc-kf"
@@ -249,24 +249,16 @@ class EstimatingMPCAgent(MPCAgent):
     def __init__(
         self,
         config: EnvConfig | Any,
-        model: str | Path = "heave",
-        damping: bool | None = None,
-        disturbance: bool = False,
-        estimator: str | None = None,
-        force_noise: float | None = None,
-        moment_noise: float | None = None,
-        disturbance_noise: tuple[float, float] = DEFAULT_DISTURBANCE_NOISE,
-        depth_gate: float = 4.0,
-        calibrated: bool = False,
-        sensor_model: str = "nominal",
-        **kwargs: Any,
+        settings: EstimatingMPCSettings | None = None,
+        **overrides: Any,
     ) -> None:
-        if sensor_model not in SENSOR_MODELS:
-            raise ValueError(f"sensor_model must be one of {SENSOR_MODELS}, got {sensor_model!r}")
-        self.sensor_model = sensor_model
+        st = EstimatingMPCSettings.build(
+            settings, overrides, agent=self.name, extra=own_keywords(type(self))
+        )
+        self.sensor_model = sensor_model = st.sensor_model
         task = EnvConfig.of(config)
-        model_file = _resolve_model_file(model)
-        model_config = task
+        model_file = _resolve_model_file(st.model)
+        model_config, model, damping = task, st.model, st.damping
         if model_file is not None:  # the identified plant is the model: passed as data
             from rov_gym.baselines.identified import vehicle_from_identified
 
@@ -275,10 +267,16 @@ class EstimatingMPCAgent(MPCAgent):
             damping = True if damping is None else damping
         damping = bool(damping) if damping is not None else False
         self.model_file = model_file
-        self.disturbance = bool(disturbance)
+        self.disturbance = bool(st.disturbance)
         self._s0: np.ndarray | None = None
-        super().__init__(model_config, model=model, damping=damping, **kwargs)
+        super().__init__(model_config, replace(st, model=model, damping=damping))
         cfg = self.config
+        estimator, force_noise, moment_noise = st.estimator, st.force_noise, st.moment_noise
+        disturbance_noise, depth_gate, calibrated = (
+            st.disturbance_noise,
+            st.depth_gate,
+            st.calibrated,
+        )
         tuned = tuned_defaults("mpc-offset-free" if self.disturbance else "mpc-kf")
         force_noise = tuned["force_noise"] if force_noise is None else force_noise
         moment_noise = tuned["moment_noise"] if moment_noise is None else moment_noise
@@ -298,7 +296,7 @@ class EstimatingMPCAgent(MPCAgent):
             sensor = task.sensor
             self.estimator.offsets[0], self.estimator.offsets[1] = (
                 sensor.depth_bias, sensor.pitch_bias)  # fmt: skip
-        lag = kwargs.get("thruster_lag", _MPC_DEFAULTS["thruster_lag"])
+        lag = self.settings.thruster_lag
         mpc_lm = linear_model(cfg.vehicle, cfg.control_period, model, damping=damping, lag=lag,
                               disturbance=self.disturbance,
                               w0=self.linearization_speed)  # fmt: skip
@@ -309,7 +307,7 @@ class EstimatingMPCAgent(MPCAgent):
         self._to_mpc = self._state_map(mpc_lm)
         self.target: TargetCalculator | None = None
         if self.disturbance:
-            self._augment(mpc_lm, kwargs)
+            self._augment(mpc_lm)
         self.reset()
 
     # ----------------------------------------------------------------- set-up
@@ -327,7 +325,7 @@ class EstimatingMPCAgent(MPCAgent):
                 out[i, est.state_names.index(name)] = 1.0
         return out
 
-    def _augment(self, mpc_lm: LTIModel, kwargs: dict) -> None:
+    def _augment(self, mpc_lm: LTIModel) -> None:
         """Rebuild the condensed QP on the disturbance-augmented model; add the target."""
         base, old = self.model, self.qp
         nd = mpc_lm.disturbance.stop - mpc_lm.disturbance.start
@@ -343,9 +341,7 @@ class EstimatingMPCAgent(MPCAgent):
         )
 
         def arg(name: str) -> Any:
-            if name in self.weights:
-                return self.weights[name]
-            return kwargs.get(name, _MPC_DEFAULTS[name])
+            return getattr(self.settings, name)
 
         weights = np.array([float(arg(_OUTPUT_WEIGHT_ARGS[k])) for k in base.output_names])
         qp = CondensedMPC(
@@ -410,18 +406,23 @@ class OffsetFreeMPCAgent(EstimatingMPCAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
-    **kwargs:
-        Everything :class:`EstimatingMPCAgent` takes (``disturbance`` is always True).
+    settings, **overrides:
+        As :class:`EstimatingMPCAgent` takes them (``disturbance`` is always True).
     """
 
     name = "mpc-offset-free"
 
-    def __init__(self, config: EnvConfig | Any, **kwargs: Any) -> None:
-        if "disturbance" in kwargs and not kwargs["disturbance"]:
-            raise ValueError("mpc-offset-free always has its disturbance model; use mpc-kf "
-                             "for the MPC with the filter alone")  # fmt: skip
-        kwargs.pop("disturbance", None)
-        super().__init__(config, disturbance=True, **kwargs)
+    def __init__(
+        self,
+        config: EnvConfig | Any,
+        settings: EstimatingMPCSettings | None = None,
+        **overrides: Any,
+    ) -> None:
+        if "disturbance" in overrides and not overrides["disturbance"]:
+            raise ParameterError("mpc-offset-free always has its disturbance model; use mpc-kf "
+                                 "for the MPC with the filter alone")  # fmt: skip
+        overrides["disturbance"] = True
+        super().__init__(config, settings, **overrides)
 
 
 def detectability_rank(a: np.ndarray, bd: np.ndarray, c: np.ndarray, cd: np.ndarray) -> int:

@@ -28,20 +28,14 @@ import numpy as np
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent, starts_episode
 from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
-
-#: PD defaults: the paper-protocol calibration (docs/calibration.md,
-#: ``python -m rov_gym.baselines.paper_protocol --calibrate``): K_p for the paper's depth MSE,
-#: K_d = 2 sqrt(K_p (m - Z_wdot)) critically damped on the appendix's heave mass.
-DEFAULT_KP = 20.9
-DEFAULT_KD = 106.85
-#: Pitch PI defaults (N m/rad, N m/(rad s)). The restoring moment (stiffness B*BG, the
-#: buoyancy times the metacentric height, about 17 N m/rad) already holds pitch; the PI only
-#: removes a steady inclination (time constant of the integral about B*BG / K_i = 8 s). Stiffer gains (30, 10) excite the lightly damped
-#: pitch mode through the 0.1 s sampling and thruster lag: with 30 % less damping than
-#: nominal they made pitch oscillate by several degrees (docs/baselines.md).
-DEFAULT_PITCH_KP = 5.0
-DEFAULT_PITCH_KI = 2.0
-DERIVATIVES = ("difference", "velocity")
+from rov_gym.baselines.settings import (  # noqa: F401  (re-exported: the PD's defaults)
+    DEFAULT_KD,
+    DEFAULT_KP,
+    DEFAULT_PITCH_KI,
+    DEFAULT_PITCH_KP,
+    DERIVATIVES,
+    PDSettings,
+)
 
 
 def vertical_rate(obs: np.ndarray) -> float:
@@ -119,29 +113,31 @@ class PDAgent(ThrustAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
-    kp, kd:
-        Depth gains (N/m, N s/m). Defaults: the paper-protocol calibration.
-    derivative:
-        ``"difference"`` (backward difference of the measured error) or ``"velocity"``.
-    pitch_kp, pitch_ki:
-        Pitch PI gains (N m/rad, N m/(rad s)); 0 and 0 switch the loop off.
-    pitch_limit:
-        Largest thrust (N) the pitch loop adds to a thruster.
+    settings:
+        A :class:`~rov_gym.baselines.settings.PDSettings` (default: its defaults).
+    **overrides:
+        Its fields, replaced over ``settings``: ``kp``, ``kd`` (depth gains, N/m, N s/m;
+        defaults: the paper-protocol calibration), ``derivative`` (``"difference"``, the
+        backward difference of the measured error, or ``"velocity"``), ``pitch_kp``,
+        ``pitch_ki`` (pitch PI gains, N m/rad, N m/(rad s); 0 and 0 switch the loop off) and
+        ``pitch_limit`` (largest thrust, N, the pitch loop adds to a thruster).
     """
+
+    name = "pd"
+    #: The settings type of this agent.
+    settings_class: type[PDSettings] = PDSettings
 
     def __init__(
         self,
         config: EnvConfig | Any,
-        kp: float = DEFAULT_KP,
-        kd: float = DEFAULT_KD,
-        derivative: str = "difference",
-        pitch_kp: float = DEFAULT_PITCH_KP,
-        pitch_ki: float = DEFAULT_PITCH_KI,
-        pitch_limit: float = 5.0,
+        settings: PDSettings | None = None,
+        **overrides: Any,
     ) -> None:
+        #: The settings in use (validated).
+        self.settings = st = self.settings_class.build(settings, overrides, agent=self.name)
         self.config = EnvConfig.of(config)
-        self.pd = DepthPD(self.config, kp, kd, derivative)
-        self.pitch = PitchPI(self.config, pitch_kp, pitch_ki, pitch_limit)
+        self.pd = DepthPD(self.config, st.kp, st.kd, st.derivative)
+        self.pitch = PitchPI(self.config, st.pitch_kp, st.pitch_ki, st.pitch_limit)
         self.trim = trim_thrust(self.config.vehicle)
         self._heave = np.zeros(4)
         self._heave[[2, 3]] = heave_allocation(self.config.vehicle)

@@ -31,10 +31,8 @@ import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import EnvConfig
-from rov_gym.baselines.pd import DEFAULT_KD, DEFAULT_KP, PDAgent
-
-#: Integral gain (N/(m s)): ``K_p omega_n / 3`` with ``omega_n = sqrt(K_p / 136.57 kg)``.
-DEFAULT_KI = round(DEFAULT_KP * math.sqrt(DEFAULT_KP / 136.5692) / 3.0, 2)
+from rov_gym.baselines.pd import PDAgent
+from rov_gym.baselines.settings import DEFAULT_KI, PIDSettings  # noqa: F401  (DEFAULT_KI re-exported)
 
 
 class PIDAgent(PDAgent):
@@ -45,26 +43,21 @@ class PIDAgent(PDAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
-    ki:
-        Integral gain (N/(m s)), >= 0; 0 gives the PD exactly.
-    kp, kd, derivative, pitch_kp, pitch_ki, pitch_limit:
-        As :class:`~rov_gym.baselines.pd.PDAgent`.
+    settings, **overrides:
+        A :class:`~rov_gym.baselines.settings.PIDSettings` and its fields replaced over it:
+        those of :class:`~rov_gym.baselines.pd.PDAgent` and ``ki``, the integral gain
+        (N/(m s)), >= 0 (0 gives the PD exactly).
     """
 
     name = "pid"
 
+    settings_class = PIDSettings
+
     def __init__(
-        self,
-        config: EnvConfig | Any,
-        ki: float = DEFAULT_KI,
-        kp: float = DEFAULT_KP,
-        kd: float = DEFAULT_KD,
-        derivative: str = "difference",
-        **kwargs: Any,
+        self, config: EnvConfig | Any, settings: PIDSettings | None = None, **overrides: Any
     ) -> None:
-        if not (math.isfinite(ki) and ki >= 0.0):
-            raise ValueError(f"ki must be a finite number >= 0, got {ki!r}")
-        super().__init__(config, kp=kp, kd=kd, derivative=derivative, **kwargs)
+        super().__init__(config, settings, **overrides)
+        ki = self.settings.ki
         self.ki = float(ki)
         self.integral = 0.0
         # the integral term alone may reach at most the heave force that saturates a thruster

@@ -39,6 +39,7 @@ from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 from rov_gym.baselines.pd import vertical_rate
+from rov_gym.baselines.settings import PIDFFSettings, own_keywords
 from rov_gym.baselines.tuned import tuned_defaults
 
 
@@ -81,6 +82,10 @@ class PIDFFAgent(ThrustAgent):
     config:
         The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
         PoseiBoT-Depth env whose configuration is read now.
+    settings:
+        A :class:`~rov_gym.baselines.settings.PIDFFSettings` (default: its defaults).
+    **overrides:
+        Its fields, replaced over ``settings``:
     kp, kd, ki:
         Depth gains (N/m, N s/m, N/(m s)). Default: the tuning protocol's.
     lead:
@@ -98,30 +103,25 @@ class PIDFFAgent(ThrustAgent):
     def __init__(
         self,
         config: EnvConfig | Any,
-        kp: float | None = None,
-        kd: float | None = None,
-        ki: float | None = None,
-        lead: float | None = None,
-        feedforward: bool = True,
-        pitch_kp: float | None = None,
-        pitch_kd: float | None = None,
-        pitch_ki: float | None = None,
-        pitch_limit: float = 5.0,
+        settings: PIDFFSettings | None = None,
+        **overrides: Any,
     ) -> None:
-        tuned = tuned_defaults(self.name)
-        given = {"kp": kp, "kd": kd, "ki": ki, "lead": lead, "pitch_kp": pitch_kp,
-                 "pitch_kd": pitch_kd, "pitch_ki": pitch_ki}  # fmt: skip
-        g = {k: _check_gain(k, tuned[k] if v is None else v) for k, v in given.items()}
+        st = PIDFFSettings.build(
+            settings, overrides, agent=self.name, extra=own_keywords(type(self))
+        )
+        #: The settings in use: every gain resolved (the tuning protocol's unless given).
+        self.settings = st = st.resolved(self.name)
         self.config = cfg = EnvConfig.of(config)
-        self.kp, self.kd, self.ki, self.lead = g["kp"], g["kd"], g["ki"], g["lead"]
-        self.feedforward = bool(feedforward)
+        self.kp, self.kd, self.ki, self.lead = st.kp, st.kd, st.ki, st.lead
+        self.feedforward = bool(st.feedforward)
+        pitch_limit = st.pitch_limit
         p = cfg.vehicle
         self.heave_mass = p.mass - p.added_mass[2]
         self._drag = (p.linear_damping[2], p.quadratic_damping[2])
         self.trim = trim_thrust(p)
         self._heave = np.zeros(4)
         self._heave[[2, 3]] = heave_allocation(p)
-        self.pitch = PitchPID(cfg, g["pitch_kp"], g["pitch_kd"], g["pitch_ki"], pitch_limit)
+        self.pitch = PitchPID(cfg, st.pitch_kp, st.pitch_kd, st.pitch_ki, pitch_limit)
         saturating_force = cfg.thrust_limit / float(np.max(np.abs(self._heave)))
         self._integral_limit = saturating_force / self.ki if self.ki > 0.0 else math.inf
         dt = cfg.control_period
@@ -189,8 +189,8 @@ class PIDFFKFAgent(PIDFFAgent):
     force_noise, moment_noise, depth_gate:
         The filter's tuning (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`);
         default: the tuning protocol's.
-    **kwargs:
-        Everything :class:`PIDFFAgent` takes.
+    settings, **overrides:
+        As :class:`PIDFFAgent` takes them (the gains' defaults: this agent's tuned entry).
     """
 
     name = "pid-ff-kf"
@@ -198,17 +198,19 @@ class PIDFFKFAgent(PIDFFAgent):
     def __init__(
         self,
         config: EnvConfig | Any,
+        settings: PIDFFSettings | None = None,
+        *,
         force_noise: float | None = None,
         moment_noise: float | None = None,
         depth_gate: float = 4.0,
-        **kwargs: Any,
+        **overrides: Any,
     ) -> None:
         from rov_gym.baselines.estimator import (
             NOMINAL_SENSOR,
             HeavePitchEstimator,
         )
 
-        super().__init__(config, **kwargs)
+        super().__init__(config, settings, **overrides)
         tuned = tuned_defaults(self.name)
         self.estimator = HeavePitchEstimator(
             self.config,
