@@ -106,12 +106,13 @@ class AgentSettings:
     ) -> S:
         """``settings`` (default: the defaults) with ``overrides`` applied, all validated.
 
+        Without ``settings`` this is ``cls(**overrides)``; with it, the fields it already
+        holds (defaults it resolved included) stay unless overridden.
+
         ``extra`` names the keywords the agent itself takes besides the fields (they are
         listed as allowed in the error for an unknown key).
         """
-        if settings is None:
-            settings = cls()
-        elif not isinstance(settings, cls):
+        if settings is not None and not isinstance(settings, cls):
             raise ParameterError(
                 f"settings of {agent or cls.__name__} must be a {cls.__name__}, "
                 f"got {type(settings).__name__}"
@@ -123,6 +124,8 @@ class AgentSettings:
                 f"unrecognized keywords for agent {agent or cls.__name__!r}: {unknown}; "
                 f"allowed: {', '.join(sorted({*cls.allowed(), *extra}))}"
             )
+        if settings is None:  # the defaults: a field left None is resolved with the overrides
+            return cls(**overrides)
         return replace(settings, **overrides) if overrides else settings
 
 

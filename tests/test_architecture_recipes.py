@@ -4,6 +4,7 @@ option and a metric."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import inspect
 import io
 import re
@@ -14,14 +15,17 @@ import numpy as np
 import pytest
 
 from rov_gym import obs
+from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
+from rov_gym.baselines.settings import AgentSettings
 from rov_gym.config import TaskConfig
 from rov_gym.dynamics import hover_trim
 from rov_gym.env import PoseiBoTDepthEnv
-from rov_gym.errors import ParameterError
+from rov_gym.errors import ParameterError, check_range
 from rov_gym.eval import report
 from rov_gym.eval.runner import run_leaderboard
 from rov_gym.eval.specs import AgentSpec
-from rov_gym.metrics import METRICS, UNITS, EpisodeMetrics, Summary
+from rov_gym.metrics import METRICS, UNITS, EpisodeMetrics, Summary, episode_metrics
+from rov_gym.rollout import run_episode
 from rov_gym.scenarios import (
     PAPER_ENV_KWARGS,
     SCENARIOS,
@@ -69,16 +73,81 @@ def test_the_doc_names_each_recipe_test():
 
 
 def test_a_controller_is_scored_on_the_leaderboard():
-    scenarios = [get_scenario("paper").with_overrides(**SHORT)]
-    agents = [AgentSpec("depth-hold", "factory", factory=DepthHold),
-              AgentSpec("idle", "factory", factory=Idle)]  # fmt: skip
-    board = run_leaderboard(agents, scenarios, [0, 1], progress=False)
+    from rov_gym.eval import register_agent, run
+    from rov_gym.eval.user_agents import unregister_agent
+
+    register_agent("recipe-depth-hold", DepthHold, replace=True)
+    register_agent("recipe-idle", Idle, replace=True)
+    try:
+        board = run(["recipe-depth-hold?kp=40", "recipe-idle"], scenarios=["paper"],
+                    episodes=2, progress=False)  # fmt: skip
+    finally:
+        unregister_agent("recipe-depth-hold")
+        unregister_agent("recipe-idle")
     rows = {s.agent: s for s in board.summaries}
-    assert set(rows) == {"depth-hold", "idle"} and not board.failures
-    assert rows["depth-hold"].episodes == 2 and rows["depth-hold"].seeds == (0, 1)
+    assert set(rows) == {"recipe-depth-hold?kp=40", "recipe-idle"} and not board.failures
+    hold = rows["recipe-depth-hold?kp=40"]
+    assert hold.episodes == 2 and board.agent_info["recipe-depth-hold?kp=40"]["parameters"] == {
+        "kp": 40
+    }
     # it tracks the dive: far better than doing nothing
-    assert rows["depth-hold"].means["mse_z"] < 0.5 * rows["idle"].means["mse_z"]
-    assert board.ranked("paper")[0].agent == "depth-hold"
+    assert hold.means["mse_z"] < 0.5 * rows["recipe-idle"].means["mse_z"]
+    assert board.ranked("paper")[0].agent == "recipe-depth-hold?kp=40"
+
+
+@dataclasses.dataclass(frozen=True)
+class HoldSettings(AgentSettings):
+    """The settings of the recipe's classical controller: a depth gain, checked."""
+
+    kp: float = 40.0
+    kd: float | None = None  # None: critically damped on the heave mass, from kp
+
+    def __post_init__(self) -> None:
+        check_range("kp", self.kp, low=0.0)
+        if self.kd is None:
+            object.__setattr__(self, "kd", 2.0 * (self.kp * 136.57) ** 0.5)
+
+
+class HoldAgent(ThrustAgent):
+    """The recipe's classical controller: built from the task configuration and its settings."""
+
+    name = "recipe-hold"
+
+    def __init__(self, config, settings: HoldSettings | None = None, **overrides) -> None:
+        self.settings = HoldSettings.build(settings, overrides, agent=self.name)
+        self.config = EnvConfig.of(config)
+        self.trim = hover_trim(self.config.vehicle)
+        self.stats = AgentStats()
+
+    def reset(self) -> None:
+        pass
+
+    def thrust(self, o: np.ndarray) -> np.ndarray:
+        error = self.config.reference(o, 0)[0] - o[obs.DEPTH]
+        force = self.settings.kp * error - self.settings.kd * o[obs.W]
+        return self.trim + np.array([0.0, 0.0, 0.5, 0.5]) * force
+
+
+def test_a_classical_controller_is_built_from_its_settings_and_registered():
+    from rov_gym.baselines import make_agent, register
+    from rov_gym.baselines.registry import _FACTORIES
+
+    register("recipe-hold", HoldAgent, replace=True)
+    try:
+        env = PoseiBoTDepthEnv(**SHORT)
+        agent = make_agent("recipe-hold", env, kp=60.0)
+        assert agent.settings == HoldSettings(kp=60.0) and agent.settings.kd > 0.0
+        with pytest.raises(TypeError, match=r"unrecognized keywords .*\['ki'\]; allowed: kd, kp"):
+            make_agent("recipe-hold", env, ki=1.0)
+        with pytest.raises(ParameterError, match="kp must lie in"):
+            make_agent("recipe-hold", env, kp=-1.0)
+        record = run_episode(agent, env, seed=0)
+        idle = run_episode(Idle(env), env, seed=0)
+        assert record.n_steps == idle.n_steps > 0
+        assert (episode_metrics(record, env.config).mse_z
+                < 0.5 * episode_metrics(idle, env.config).mse_z)  # fmt: skip
+    finally:
+        _FACTORIES.pop("recipe-hold", None)
 
 
 def test_a_scenario_is_found_by_name_and_scored(monkeypatch):
