@@ -15,6 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from rov_gym import obs as obs_layout
+from rov_gym.baselines.settings import AgentSettings, own_keywords
 from rov_gym.config import ACTION_MODES
 from rov_gym.sensors import SensorParams
 
@@ -36,12 +37,9 @@ class Agent(Protocol):
     """
 
     def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]: ...
+        self, observation: np.ndarray, state: Any = None,
+        episode_start: Any = None, deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...  # fmt: skip
 
     def reset(self) -> None: ...
 
@@ -255,6 +253,17 @@ class ThrustAgent:
 
     config: EnvConfig
     stats: AgentStats
+    #: The agent's name (``make_agent``'s) and its settings type (a subclass of
+    #: :class:`~rov_gym.baselines.settings.AgentSettings`).
+    name: str = ""
+    settings_class: type[AgentSettings] = AgentSettings
+
+    def build_settings(self, settings: Any, overrides: Mapping[str, Any]) -> Any:
+        """``settings`` with the keyword ``overrides``, validated: :meth:`AgentSettings.build`
+        for this agent's settings type, naming the agent and its own keywords in errors."""
+        return self.settings_class.build(
+            settings, overrides, agent=self.name, extra=own_keywords(type(self))
+        )
 
     def thrust(self, obs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -263,12 +272,9 @@ class ThrustAgent:
         raise NotImplementedError
 
     def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
+        self, observation: np.ndarray, state: Any = None,
+        episode_start: Any = None, deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:  # fmt: skip
         """The action for one observation (stable-baselines3 signature); ``state`` is unused."""
         if starts_episode(episode_start):
             self.reset()

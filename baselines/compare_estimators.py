@@ -35,6 +35,16 @@ import numpy as np
 
 #: Sensor overrides of the diagnostic rows: ``noisy-sensor``'s sensors without their biases.
 NO_BIAS = {"depth_bias": 0.0, "pitch_bias": 0.0}
+#: The rows of the scenarios whose sensors have no bias to calibrate.
+_NOMINAL_SENSOR_RUNS = (
+    ("mpc", "mpc", {}),
+    ("mpc-kf", "mpc-kf", {}),
+    ("mpc-kf, KF", "mpc-kf", {"estimator": "kf"}),
+    ("mpc-offset-free", "mpc-offset-free", {}),
+    ("mpc-offset-free, EKF", "mpc-offset-free", {"estimator": "ekf"}),
+    ("pd", "pd", {}),
+    ("pid", "pid", {}),
+)
 #: (label, agent name, keyword overrides; ``"env"``: env overrides) per scenario.
 RUNS = {
     "noisy-sensor": [
@@ -52,24 +62,8 @@ RUNS = {
         ("mpc-kf, sensors without bias", "mpc-kf", {"env": {"sensor": NO_BIAS}}),
         ("mpc-offset-free, sensors without bias", "mpc-offset-free", {"env": {"sensor": NO_BIAS}}),
     ],
-    "paper": [
-        ("mpc", "mpc", {}),
-        ("mpc-kf", "mpc-kf", {}),
-        ("mpc-kf, KF", "mpc-kf", {"estimator": "kf"}),
-        ("mpc-offset-free", "mpc-offset-free", {}),
-        ("mpc-offset-free, EKF", "mpc-offset-free", {"estimator": "ekf"}),
-        ("pd", "pd", {}),
-        ("pid", "pid", {}),
-    ],
-    "mismatch": [
-        ("mpc", "mpc", {}),
-        ("mpc-kf", "mpc-kf", {}),
-        ("mpc-kf, KF", "mpc-kf", {"estimator": "kf"}),
-        ("mpc-offset-free", "mpc-offset-free", {}),
-        ("mpc-offset-free, EKF", "mpc-offset-free", {"estimator": "ekf"}),
-        ("pd", "pd", {}),
-        ("pid", "pid", {}),
-    ],
+    "paper": list(_NOMINAL_SENSOR_RUNS),
+    "mismatch": list(_NOMINAL_SENSOR_RUNS),
 }
 
 

@@ -35,8 +35,7 @@ class LQRPreviewAgent(TaskCostMPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        Read as :class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` reads it.
     **kwargs:
         Everything :class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` takes except
         ``solver``, ``rate_limit`` and ``output_bounds`` (the regulator has no constraint).

@@ -91,8 +91,8 @@ class MPCAgent(ThrustAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        The task (:class:`~rov_gym.baselines.base.EnvConfig` or an env): vehicle, control
+        period, limits, preview and actuation delay are read at construction.
     settings:
         A :class:`~rov_gym.baselines.settings.MPCSettings` (default: its defaults).
     **overrides:
@@ -143,17 +143,13 @@ class MPCAgent(ThrustAgent):
     """
 
     name = "mpc"
+    settings_class: type[MPCSettings] = MPCSettings
 
     def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: MPCSettings | None = None,
-        **overrides: Any,
+        self, config: EnvConfig | Any, settings: MPCSettings | None = None, **overrides: Any
     ) -> None:
         #: The settings in use (validated; the tuning protocol's weights unless given).
-        self.settings = st = MPCSettings.build(
-            settings, overrides, agent=self.name, extra=own_keywords(type(self))
-        )
+        self.settings = st = self.build_settings(settings, overrides)
         self.config = cfg = EnvConfig.of(config)
         #: The cost weights in use (the tuning protocol's unless given).
         self.weights = st.weights

@@ -47,8 +47,7 @@ class MPCPDAgent(MPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        The task, as the MPC reads it.
     pd_gains:
         ``(kp, kd)`` of the added depth PD (N/m, N s/m).
     **kwargs:

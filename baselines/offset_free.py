@@ -209,8 +209,7 @@ class EstimatingMPCAgent(MPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        The task (EnvConfig or env); its sensor model and delay go to the filter.
     settings:
         An :class:`~rov_gym.baselines.settings.EstimatingMPCSettings` (default: its defaults).
     **overrides:
@@ -245,16 +244,12 @@ class EstimatingMPCAgent(MPCAgent):
     """
 
     name = "mpc-kf"
+    settings_class = EstimatingMPCSettings
 
     def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: EstimatingMPCSettings | None = None,
-        **overrides: Any,
+        self, config: Any, settings: EstimatingMPCSettings | None = None, **overrides: Any
     ) -> None:
-        st = EstimatingMPCSettings.build(
-            settings, overrides, agent=self.name, extra=own_keywords(type(self))
-        )
+        st = self.build_settings(settings, overrides)
         self.sensor_model = sensor_model = st.sensor_model
         task = EnvConfig.of(config)
         model_file = _resolve_model_file(st.model)
@@ -404,8 +399,7 @@ class OffsetFreeMPCAgent(EstimatingMPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        As for :class:`EstimatingMPCAgent`.
     settings, **overrides:
         As :class:`EstimatingMPCAgent` takes them (``disturbance`` is always True).
     """
@@ -413,10 +407,7 @@ class OffsetFreeMPCAgent(EstimatingMPCAgent):
     name = "mpc-offset-free"
 
     def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: EstimatingMPCSettings | None = None,
-        **overrides: Any,
+        self, config: Any, settings: EstimatingMPCSettings | None = None, **overrides: Any
     ) -> None:
         if "disturbance" in overrides and not overrides["disturbance"]:
             raise ParameterError("mpc-offset-free always has its disturbance model; use mpc-kf "

@@ -79,6 +79,11 @@ PAPER_PD_GAINS = {"kp": DEFAULT_KP, "kd": DEFAULT_KD}
 TUNING_SEEDS = (1000, 1001, 1002, 1003, 1004)
 
 
+def _read(part: str, name: str) -> property:
+    """A read-only attribute ``name`` of the episode's ``part`` (``record`` or ``metrics``)."""
+    return property(lambda self: getattr(getattr(self, part), name), doc=f"``{part}.{name}``")
+
+
 @dataclass
 class Episode:
     """One episode of the protocol: its record (:mod:`rov_gym.rollout`) and its figures
@@ -87,51 +92,23 @@ class Episode:
     record: EpisodeRecord
     metrics: EpisodeMetrics
 
-    @property
-    def seed(self) -> int:
-        return self.metrics.seed
-
-    @property
-    def time(self) -> np.ndarray:
-        return self.record.time
-
-    @property
-    def depth(self) -> np.ndarray:
-        return self.record.depth
-
-    @property
-    def depth_ref(self) -> np.ndarray:
-        return self.record.depth_ref
-
-    @property
-    def pitch(self) -> np.ndarray:
-        return self.record.pitch
-
-    @property
-    def thrust(self) -> np.ndarray:
-        return self.record.thrust
-
-    @property
-    def mse_z(self) -> float:
-        return self.metrics.mse_z
+    seed = _read("metrics", "seed")
+    time = _read("record", "time")
+    depth = _read("record", "depth")
+    depth_ref = _read("record", "depth_ref")
+    pitch = _read("record", "pitch")
+    thrust = _read("record", "thrust")
+    mse_z = _read("metrics", "mse_z")
 
     @property
     def rms_t3_t4(self) -> float:
         """Table III's "T3-T4" RMS: the leaderboard's ``rms_trim`` (about the hover trim)."""
         return self.metrics.rms_trim
 
-    @property
-    def cost(self) -> float:
-        """Mean per-step task cost (the env's weights; the leaderboard's figure)."""
-        return self.metrics.cost
-
-    @property
-    def terminated(self) -> bool:
-        return self.metrics.terminated
-
-    @property
-    def stats(self) -> dict:
-        return self.record.stats
+    #: Mean per-step task cost (the env's weights; the leaderboard's figure).
+    cost = _read("metrics", "cost")
+    terminated = _read("metrics", "terminated")
+    stats = _read("record", "stats")
 
     def summary(self) -> dict[str, Any]:
         """The figures as JSON values."""

@@ -111,8 +111,8 @@ class PDAgent(ThrustAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        The task configuration or an env; its vehicle, control period, action mode and
+        thrust limit are read at construction.
     settings:
         A :class:`~rov_gym.baselines.settings.PDSettings` (default: its defaults).
     **overrides:
@@ -124,18 +124,12 @@ class PDAgent(ThrustAgent):
     """
 
     name = "pd"
-    #: The settings type of this agent.
     settings_class: type[PDSettings] = PDSettings
 
-    def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: PDSettings | None = None,
-        **overrides: Any,
-    ) -> None:
-        #: The settings in use (validated).
-        self.settings = st = self.settings_class.build(settings, overrides, agent=self.name)
+    def __init__(self, config: Any, settings: PDSettings | None = None, **overrides: Any) -> None:
         self.config = EnvConfig.of(config)
+        #: The settings in use (validated).
+        self.settings = st = self.build_settings(settings, overrides)
         self.pd = DepthPD(self.config, st.kp, st.kd, st.derivative)
         self.pitch = PitchPI(self.config, st.pitch_kp, st.pitch_ki, st.pitch_limit)
         self.trim = trim_thrust(self.config.vehicle)

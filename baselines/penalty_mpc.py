@@ -36,8 +36,7 @@ class PenaltyMPCAgent(MPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        An :class:`~rov_gym.baselines.base.EnvConfig` (or an env).
     penalty_weight:
         ``p`` of eq. (11), the penalty at a limit (the same scale as the cost ``J``).
     **kwargs:

@@ -41,8 +41,7 @@ class PIDAgent(PDAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        What :class:`~rov_gym.baselines.pd.PDAgent` reads.
     settings, **overrides:
         A :class:`~rov_gym.baselines.settings.PIDSettings` and its fields replaced over it:
         those of :class:`~rov_gym.baselines.pd.PDAgent` and ``ki``, the integral gain

@@ -39,14 +39,7 @@ from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 from rov_gym.baselines.pd import vertical_rate
-from rov_gym.baselines.settings import PIDFFSettings, own_keywords
-from rov_gym.baselines.tuned import tuned_defaults
-
-
-def _check_gain(name: str, v: float) -> float:
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-    return float(v)
+from rov_gym.baselines.settings import PIDFFKFSettings, PIDFFSettings
 
 
 class PitchPID:
@@ -80,8 +73,7 @@ class PIDFFAgent(ThrustAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        The task configuration (or an env): vehicle, drag, limits, preview.
     settings:
         A :class:`~rov_gym.baselines.settings.PIDFFSettings` (default: its defaults).
     **overrides:
@@ -99,18 +91,13 @@ class PIDFFAgent(ThrustAgent):
     """
 
     name = "pid-ff"
+    settings_class: type[PIDFFSettings] = PIDFFSettings
 
     def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: PIDFFSettings | None = None,
-        **overrides: Any,
+        self, config: Any, settings: PIDFFSettings | None = None, **overrides: Any
     ) -> None:
-        st = PIDFFSettings.build(
-            settings, overrides, agent=self.name, extra=own_keywords(type(self))
-        )
         #: The settings in use: every gain resolved (the tuning protocol's unless given).
-        self.settings = st = st.resolved(self.name)
+        self.settings = st = self.build_settings(settings, overrides).resolved(self.name)
         self.config = cfg = EnvConfig.of(config)
         self.kp, self.kd, self.ki, self.lead = st.kp, st.kd, st.ki, st.lead
         self.feedforward = bool(st.feedforward)
@@ -184,46 +171,30 @@ class PIDFFKFAgent(PIDFFAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
-    force_noise, moment_noise, depth_gate:
-        The filter's tuning (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`);
-        default: the tuning protocol's.
-    settings, **overrides:
-        As :class:`PIDFFAgent` takes them (the gains' defaults: this agent's tuned entry).
+        As for :class:`PIDFFAgent`; the filter reads the actuation delay too.
+    settings, **kw:
+        A :class:`~rov_gym.baselines.settings.PIDFFKFSettings` and its fields: those of
+        :class:`PIDFFAgent` (their defaults: this agent's tuned entry) and the filter's
+        ``force_noise``, ``moment_noise`` (default: the tuning protocol's) and
+        ``depth_gate`` (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`).
     """
 
     name = "pid-ff-kf"
+    settings_class = PIDFFKFSettings
 
-    def __init__(
-        self,
-        config: EnvConfig | Any,
-        settings: PIDFFSettings | None = None,
-        *,
-        force_noise: float | None = None,
-        moment_noise: float | None = None,
-        depth_gate: float = 4.0,
-        **overrides: Any,
-    ) -> None:
-        from rov_gym.baselines.estimator import (
-            NOMINAL_SENSOR,
-            HeavePitchEstimator,
-        )
+    def __init__(self, config: Any, settings: PIDFFKFSettings | None = None, **kw: Any) -> None:
+        from rov_gym.baselines.estimator import NOMINAL_SENSOR, HeavePitchEstimator
 
-        super().__init__(config, settings, **overrides)
-        tuned = tuned_defaults(self.name)
+        super().__init__(config, settings, **kw)
+        st = self.settings
         self.estimator = HeavePitchEstimator(
             self.config,
             NOMINAL_SENSOR,
             kind="kf",
             delay_steps=self.config.delay_steps,
-            force_noise=_check_gain(
-                "force_noise", tuned["force_noise"] if force_noise is None else force_noise
-            ),  # fmt: skip
-            moment_noise=_check_gain(
-                "moment_noise", tuned["moment_noise"] if moment_noise is None else moment_noise
-            ),  # fmt: skip
-            depth_gate=depth_gate,
+            force_noise=st.force_noise,
+            moment_noise=st.moment_noise,
+            depth_gate=st.depth_gate,
         )
 
     def reset(self) -> None:

@@ -182,14 +182,38 @@ class PIDFFSettings(AgentSettings):
     pitch_ki: float | None = None
     pitch_limit: float = 5.0
 
+    #: The fields a None of which is the tuning protocol's value.
+    _tuned = ("kp", "kd", "ki", "lead", "pitch_kp", "pitch_kd", "pitch_ki")
+
     def resolved(self, agent: str) -> PIDFFSettings:
         """The settings with every None gain taken from ``agent``'s tuned entry, checked."""
         tuned = tuned_defaults(agent)
         gains = {}
-        for name in ("kp", "kd", "ki", "lead", "pitch_kp", "pitch_kd", "pitch_ki"):
+        for name in self._tuned:
             value = getattr(self, name)
             gains[name] = _nonneg(name, tuned[name] if value is None else value)
         return replace(self, **gains)
+
+
+@dataclass(frozen=True)
+class PIDFFKFSettings(PIDFFSettings):
+    """:class:`PIDFFSettings` plus the Kalman filter's tuning (``pid-ff-kf``).
+
+    ``force_noise`` (N) and ``moment_noise`` (N m), None: the tuning protocol's;
+    ``depth_gate``: the depth innovation's gate (standard deviations, > 0).
+    """
+
+    _tuned = (*PIDFFSettings._tuned, "force_noise", "moment_noise")
+
+    force_noise: float | None = None
+    moment_noise: float | None = None
+    depth_gate: float = 4.0
+
+    def __post_init__(self) -> None:
+        if not (self.depth_gate > 0.0):
+            raise ParameterError(
+                f"depth_gate must be > 0 (inf for no gate), got {self.depth_gate!r}"
+            )
 
 
 @dataclass(frozen=True)

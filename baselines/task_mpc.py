@@ -56,8 +56,7 @@ class TaskCostMPCAgent(MPCAgent):
     Parameters
     ----------
     config:
-        The task configuration (:class:`~rov_gym.baselines.base.EnvConfig`), or a
-        PoseiBoT-Depth env whose configuration is read now.
+        Its task weights, vehicle and limits are read at construction (an EnvConfig or env).
     horizon:
         ``N_P = N_C`` (steps); default: the tuning protocol's.
     move_weight:
