@@ -76,7 +76,12 @@ def registered_names() -> tuple[str, ...]:
 
 
 def make_agent(name: str, env: Any, **overrides: Any) -> Any:
-    """Build the classical agent ``name`` for ``env``; keyword overrides go to its constructor.
+    """Build the classical agent ``name`` for ``env``; keyword overrides go to its settings.
+
+    A built-in agent is built from the task configuration of ``env``
+    (:class:`~rov_gym.baselines.base.EnvConfig`) plus its settings object
+    (:mod:`rov_gym.baselines.settings`): ``make_agent("pd", env, kp=60)`` is
+    ``PDAgent(EnvConfig.from_env(env), PDSettings(kp=60))``.
 
     Parameters
     ----------
@@ -87,14 +92,19 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Any:
     env:
         A PoseiBoT-Depth env (wrapped or not); its configuration is read now.
     **overrides:
-        Constructor arguments, e.g. ``kp=60`` for ``"pd"``, ``solver="daqp"`` for the MPCs.
+        Fields of the agent's settings, e.g. ``kp=60`` for ``"pd"``, ``solver="daqp"`` for
+        the MPCs.
 
     Raises
     ------
     UnknownClassicalAgentError
         (a ValueError) for an unknown ``name``.
     TypeError
-        For an argument the agent does not take.
+        For an argument the agent does not take (a built-in agent raises
+        :class:`~rov_gym.errors.UnknownParameterError`, a TypeError and a ValueError, whose
+        one line lists the allowed keys).
+    ValueError
+        For a setting out of its range (:class:`~rov_gym.errors.ParameterError`).
     """
     factory = _FACTORIES.get(name) if isinstance(name, str) else None
     args: tuple = ()
@@ -119,8 +129,11 @@ def _lazy(module: str, cls: str, **preset: Any) -> Callable[..., Any]:
     """A factory importing ``rov_gym.baselines.<module>.<cls>`` when first called."""
 
     def factory(env: Any, **overrides: Any) -> Any:
+        from rov_gym.baselines.base import EnvConfig
+
         agent_cls = getattr(importlib.import_module(f"rov_gym.baselines.{module}"), cls)
-        return agent_cls(env, **{**preset, **overrides})
+        # built from the task configuration the env holds; the overrides map onto settings
+        return agent_cls(EnvConfig.of(env), **{**preset, **overrides})
 
     factory.__name__ = f"make_{cls}"
     return factory

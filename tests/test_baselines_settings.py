@@ -90,6 +90,7 @@ def test_a_settings_object_and_the_same_overrides_build_the_same_agent(env) -> N
     by_keys = make_agent("mpc", env, solver="daqp", horizon=12, control_horizon=4)
     assert by_object.settings == by_keys.settings
     np.testing.assert_array_equal(by_object.qp.p, by_keys.qp.p)
+    assert make_agent("pd", env, kp=60).settings == PDAgent(cfg, PDSettings(kp=60)).settings
     pd = PDAgent(cfg, PDSettings(kp=60.0), kd=10.0)  # overrides go over the object
     assert (pd.settings.kp, pd.settings.kd) == (60.0, 10.0)
     with pytest.raises(ParameterError, match="must be a PDSettings"):
