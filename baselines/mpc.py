@@ -56,37 +56,28 @@ from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.condensed import (  # noqa: F401  (re-exported: the MPC's names)
     MODELS,
     CondensedMPC,
-    PredictionModel,
     build_model,
 )
-from rov_gym.baselines.estimator import delay_steps_of
 from rov_gym.baselines.linearize import heave_allocation, trim_thrust
 from rov_gym.baselines.pd import (
-    DEFAULT_PITCH_KI,
-    DEFAULT_PITCH_KP,
     DepthPD,
     PDAgent,
     PitchPI,
     vertical_rate,
 )
-from rov_gym.baselines.tuned import tuned_defaults
+from rov_gym.baselines.settings import (  # noqa: F401  (re-exported: the MPC's choices)
+    INPUT_REFERENCES,
+    INTERFACES,
+    MPCSettings,
+    own_keywords,
+)
+from rov_gym.errors import ParameterError
 
-#: What the input reference r_u of eq. (8) is (MPCAgent's ``input_reference``).
-INPUT_REFERENCES = ("feedforward", "trim")
-#: How the QP reaches the solver: through qpsolvers, or DAQP's own call (the fastest path).
-INTERFACES = ("qpsolvers", "direct")
 #: qpsolvers backends that use an initial guess (their qpsolvers interface documents warm starts).
 WARM_START_SOLVERS = frozenset(
     {"cvxopt", "daqp", "highs", "hpipm", "kvxopt", "mosek", "osqp", "proxqp", "pyqpmad",
      "qpalm", "qpoases", "qpswift", "scs", "sip"}
 )  # fmt: skip
-
-
-def cruise_speed_of(env: Any) -> float:
-    """|cruise velocity| (m/s) of the env's configured dive (0 when it has none)."""
-    config = getattr(getattr(env, "unwrapped", env), "config", None)
-    trajectory = getattr(config, "trajectory", None)
-    return abs(float(getattr(trajectory, "cruise_velocity", 0.0) or 0.0))
 
 
 def available_solvers() -> list[str]:
@@ -99,8 +90,14 @@ class MPCAgent(ThrustAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (vehicle, control period, limits, preview read at construction).
+    config:
+        The task (:class:`~rov_gym.baselines.base.EnvConfig` or an env): vehicle, control
+        period, limits, preview and actuation delay are read at construction.
+    settings:
+        A :class:`~rov_gym.baselines.settings.MPCSettings` (default: its defaults).
+    **overrides:
+        Fields of :class:`~rov_gym.baselines.settings.MPCSettings` replaced over ``settings``
+        (an unknown one is a one-line error listing the allowed ones); they are:
     solver:
         Any name in ``qpsolvers.available_solvers`` (default ``"clarabel"``).
     horizon, control_horizon:
@@ -146,88 +143,43 @@ class MPCAgent(ThrustAgent):
     """
 
     name = "mpc"
+    settings_class: type[MPCSettings] = MPCSettings
 
     def __init__(
-        self,
-        env: Any,
-        solver: str = "clarabel",
-        horizon: int = 20,
-        control_horizon: int = 5,
-        depth_weight: float | None = None,
-        rate_weight_output: float = 0.0,
-        pitch_weight: float = 1.0e3,
-        pitch_rate_weight: float = 0.0,
-        input_weight: float = 1.0e-3,
-        move_weight: float | None = None,
-        model: str = "heave",
-        damping: bool = False,
-        linearization_speed: float | None = None,
-        thruster_lag: bool = True,
-        rate_limit: float | None = None,
-        output_bounds: dict[str, tuple[float, float]] | None = None,
-        thrust_margin: float = 5.0,
-        pd_gains: tuple[float, float] | None = None,
-        pd_derivative: str = "difference",
-        pitch_kp: float = DEFAULT_PITCH_KP,
-        pitch_ki: float = DEFAULT_PITCH_KI,
-        pitch_limit: float = 5.0,
-        solver_options: dict[str, Any] | None = None,
-        interface: str = "qpsolvers",
-        input_reference: str = "feedforward",
+        self, config: EnvConfig | Any, settings: MPCSettings | None = None, **overrides: Any
     ) -> None:
-        self.config = cfg = EnvConfig.from_env(env)
-        tuned = tuned_defaults("mpc")
-        depth_weight = float(tuned["depth_weight"] if depth_weight is None else depth_weight)
-        move_weight = float(tuned["move_weight"] if move_weight is None else move_weight)
+        #: The settings in use (validated; the tuning protocol's weights unless given).
+        self.settings = st = self.build_settings(settings, overrides)
+        self.config = cfg = EnvConfig.of(config)
         #: The cost weights in use (the tuning protocol's unless given).
-        self.weights = {"depth_weight": depth_weight, "rate_weight_output": rate_weight_output,
-                        "pitch_weight": pitch_weight, "pitch_rate_weight": pitch_rate_weight,
-                        "input_weight": input_weight, "move_weight": move_weight}  # fmt: skip
-        if interface not in INTERFACES:
-            raise ValueError(f"interface must be one of {INTERFACES}, got {interface!r}")
-        if interface == "direct" and solver != "daqp":
-            raise ValueError(f"interface='direct' exists for solver 'daqp' only, got {solver!r}")
-        self.interface = interface
-        if input_reference not in INPUT_REFERENCES:
-            raise ValueError(
-                f"input_reference must be one of {INPUT_REFERENCES}, got {input_reference!r}"
+        self.weights = st.weights
+        if st.thrust_margin >= cfg.thrust_limit:
+            raise ParameterError(
+                f"thrust_margin must be below the thrust limit {cfg.thrust_limit} N, "
+                f"got {st.thrust_margin}"
             )
-        self.input_reference = input_reference
-        if solver not in qpsolvers.available_solvers:
-            raise ValueError(
-                f"solver {solver!r} is not installed for qpsolvers; available: "
-                f"{sorted(qpsolvers.available_solvers)}"
-            )
-        for nm, v in (
-            ("depth_weight", depth_weight),
-            ("rate_weight_output", rate_weight_output),
-            ("pitch_weight", pitch_weight),
-            ("pitch_rate_weight", pitch_rate_weight),
-            ("input_weight", input_weight),
-            ("thrust_margin", thrust_margin),
-        ):
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{nm} must be a finite number >= 0, got {v!r}")
-        if not (math.isfinite(move_weight) and move_weight > 0.0):
-            raise ValueError(f"move_weight (R) must be a finite number > 0, got {move_weight!r}")
-        if thrust_margin >= cfg.thrust_limit:
-            raise ValueError(
-                f"thrust_margin must be below the thrust limit {cfg.thrust_limit} N, got {thrust_margin}"
-            )
-        self.solver = solver
-        self.solver_options = dict(solver_options or {})
-        self.model_name = model
+        self.interface, self.input_reference = st.interface, st.input_reference
+        self.solver = st.solver
+        self.solver_options = dict(st.solver_options or {})
+        self.model_name = model = st.model
+        damping, thruster_lag, thrust_margin = st.damping, st.thruster_lag, st.thrust_margin
+        depth_weight, rate_weight_output = st.depth_weight, st.rate_weight_output
+        pitch_weight, pitch_rate_weight = st.pitch_weight, st.pitch_rate_weight
+        input_weight, move_weight = st.input_weight, st.move_weight
+        horizon, control_horizon = st.horizon, st.control_horizon
+        rate_limit, output_bounds = st.rate_limit, st.output_bounds
+        pd_gains, pd_derivative = st.pd_gains, st.pd_derivative
+        pitch_kp, pitch_ki, pitch_limit = st.pitch_kp, st.pitch_ki, st.pitch_limit
+        linearization_speed = st.linearization_speed
         if linearization_speed is None:
-            linearization_speed = cruise_speed_of(env)
-        if not (math.isfinite(linearization_speed) and linearization_speed >= 0.0):
-            raise ValueError(
-                f"linearization_speed must be a finite number >= 0 m/s, got {linearization_speed!r}"
-            )
+            linearization_speed = cfg.cruise_speed
         self.linearization_speed = float(linearization_speed) if damping else 0.0
         self.model = build_model(cfg, model, damping, thruster_lag, self.linearization_speed)
+        #: The heave mass ``m - Z_wdot`` (kg) that turns the reference's acceleration into r_u.
+        self.heave_mass = cfg.vehicle.mass - cfg.vehicle.added_mass[2]
         # the actuation delay (control periods from an action to the thrusters): a property
         # of the controller's own loop, known by design; the plan starts after the queue
-        self.delay_steps = delay_steps_of(env, cfg.control_period)
+        self.delay_steps = cfg.delay_steps
         self.trim = trim_thrust(cfg.vehicle)
         alloc = self.model.allocation
         # input box from the thrust limits: T = trim + alloc u within +-(limit - margin)
@@ -265,7 +217,7 @@ class MPCAgent(ThrustAgent):
         )
         self.pitch = PitchPI(cfg, pitch_kp, pitch_ki, pitch_limit) if model == "heave" else None
         self._fallback_pd = PDAgent(
-            env, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
+            cfg, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
         )
         self._pinv_alloc = np.linalg.pinv(alloc)
         # thrusts T1..T4 -> the model's input: the heave row of the thrust map for the heave
@@ -335,9 +287,7 @@ class MPCAgent(ThrustAgent):
             base = [z, zdot]
         else:
             base = [z, obs[O.PITCH], zdot, obs[O.Q]]
-        return np.concatenate(
-            [base, lag[: self.model.lag_states.stop - self.model.lag_states.start]]
-        )
+        return np.concatenate([base, lag[: self.model.lag.stop - self.model.lag.start]])
 
     def references(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``R_y`` (outputs over N_P) and ``R_u`` (inputs over N_C) from the preview.
@@ -358,7 +308,7 @@ class MPCAgent(ThrustAgent):
         to_y = np.zeros((qp.np, qp.ny, n))
         to_y[:, 0, :] = np.eye(n)[1 : qp.np + 1]
         to_y[:, 1, :] = grad[1 : qp.np + 1]
-        heave = self.model.heave_mass * (grad @ grad)[: qp.nc]
+        heave = self.heave_mass * (grad @ grad)[: qp.nc]
         self._ref_to_y = to_y.reshape(qp.np * qp.ny, n)
         self._ref_to_u = np.einsum("in,j->ijn", heave, self._input_split).reshape(-1, n)
         offset = np.zeros(qp.nu)

@@ -49,7 +49,8 @@ plants), while the input disturbance model passes it (tested).
 
 ``model`` may also be the path of an ``identified.json`` written by ``rov-sysid`` (or its
 folder): the MPC and the filter then use the identified plant
-(:func:`rov_gym.baselines.sysid.vehicle_from_identified`), with its damping, in
+(:func:`rov_gym.baselines.identified.vehicle_from_identified`, handed to the MPC as
+data: :meth:`~rov_gym.baselines.base.EnvConfig.with_vehicle`), with its damping, in
 produced-thrust units (the identified thrust gain scales the thrust limit, so that
 commands stay in the thrusters' units). ``make_agent("mpc-sysid:DIR", env)`` is
 ``mpc-kf`` built that way. ``rov-sysid`` fits its model to the logged true states (an
@@ -59,31 +60,30 @@ identified from the true state wherever its figures appear.
 
 from __future__ import annotations
 
-import inspect
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import qpsolvers
 
+from rov_gym.baselines.base import EnvConfig
 from rov_gym.baselines.estimator import (
     NOMINAL_SENSOR,
     HeavePitchEstimator,
-    LinearModel,
-    delay_steps_of,
     linear_model,
-    sensor_of,
 )
-from rov_gym.baselines.mpc import CondensedMPC, MPCAgent, PredictionModel
+from rov_gym.baselines.lti import LTIModel
+from rov_gym.baselines.mpc import CondensedMPC, MPCAgent
+from rov_gym.baselines.settings import (  # noqa: F401  (SENSOR_MODELS re-exported)
+    SENSOR_MODELS,
+    EstimatingMPCSettings,
+    own_keywords,
+)
 from rov_gym.baselines.tuned import tuned_defaults
+from rov_gym.errors import ParameterError
 
-#: MPCAgent's defaults (so that this module restates none of them).
-_MPC_DEFAULTS = {
-    k: p.default
-    for k, p in inspect.signature(MPCAgent.__init__).parameters.items()
-    if p.default is not inspect.Parameter.empty
-}
 #: Which MPCAgent weight goes with each predicted output.
 _OUTPUT_WEIGHT_ARGS = {
     "z": "depth_weight",
@@ -96,10 +96,7 @@ _OUTPUT_WEIGHT_ARGS = {
 #: disturbance is what that model misses), so the KF. The force and moment noises are the
 #: tuning protocol's (``baselines/data/tuned.json``, :mod:`rov_gym.baselines.tune`).
 DEFAULT_ESTIMATOR = {False: "ekf", True: "kf"}
-DEFAULT_DISTURBANCE_NOISE = (0.3, 0.05)
-#: Where the filter's measurement noise comes from: the instruments' nominal specification,
-#: or (an oracle) the scenario's own sensor model with its true noise and fault rates.
-SENSOR_MODELS = ("nominal", "scenario")
+DEFAULT_DISTURBANCE_NOISE = EstimatingMPCSettings.disturbance_noise
 
 
 class TargetCalculator:
@@ -189,27 +186,6 @@ class TargetCalculator:
         return x[: self.n], x[self.n :], "constrained"
 
 
-class ModelEnv:
-    """An env as an agent reads it, with another vehicle as its model (an identified plant).
-
-    Only the configuration is read through it (:class:`~rov_gym.baselines.base.EnvConfig`);
-    it is never stepped.
-    """
-
-    def __init__(self, env: Any, vehicle: Any) -> None:
-        self._env = getattr(env, "unwrapped", env)
-        self.vehicle = vehicle
-
-    @property
-    def unwrapped(self) -> ModelEnv:
-        return self
-
-    def __getattr__(self, name: str) -> Any:
-        if name.startswith("_"):
-            raise AttributeError(name)
-        return getattr(self._env, name)
-
-
 def _resolve_model_file(model: Any) -> Path | None:
     """The identified.json ``model`` names (a file or its folder), or None for a model name."""
     if isinstance(model, Path) or (
@@ -232,8 +208,13 @@ class EstimatingMPCAgent(MPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (configuration and sensor model read at construction).
+    config:
+        The task (EnvConfig or env); its sensor model and delay go to the filter.
+    settings:
+        An :class:`~rov_gym.baselines.settings.EstimatingMPCSettings` (default: its defaults).
+    **overrides:
+        Its fields, replaced over ``settings``: the MPC's
+        (:class:`~rov_gym.baselines.mpc.MPCAgent`) and these:
     model:
         ``"heave"`` (default), ``"depth-pitch"``, or the path of an ``identified.json``
         (or its folder) from ``rov-sysid``: the heave model of the identified plant.
@@ -260,64 +241,57 @@ class EstimatingMPCAgent(MPCAgent):
         nominal specification (:data:`~rov_gym.baselines.estimator.NOMINAL_SENSOR`);
         ``"scenario"``: from the scenario's true sensor model, noise and fault rates (an
         oracle, for comparison only).
-    **kwargs:
-        Everything :class:`~rov_gym.baselines.mpc.MPCAgent` takes.
     """
 
     name = "mpc-kf"
+    settings_class = EstimatingMPCSettings
 
     def __init__(
-        self,
-        env: Any,
-        model: str | Path = "heave",
-        damping: bool | None = None,
-        disturbance: bool = False,
-        estimator: str | None = None,
-        force_noise: float | None = None,
-        moment_noise: float | None = None,
-        disturbance_noise: tuple[float, float] = DEFAULT_DISTURBANCE_NOISE,
-        depth_gate: float = 4.0,
-        calibrated: bool = False,
-        sensor_model: str = "nominal",
-        **kwargs: Any,
+        self, config: Any, settings: EstimatingMPCSettings | None = None, **overrides: Any
     ) -> None:
-        if sensor_model not in SENSOR_MODELS:
-            raise ValueError(f"sensor_model must be one of {SENSOR_MODELS}, got {sensor_model!r}")
-        self.sensor_model = sensor_model
-        model_file = _resolve_model_file(model)
-        model_env = env
-        if model_file is not None:
+        st = self.build_settings(settings, overrides)
+        self.sensor_model = sensor_model = st.sensor_model
+        task = EnvConfig.of(config)
+        model_file = _resolve_model_file(st.model)
+        model_config, model, damping = task, st.model, st.damping
+        if model_file is not None:  # the identified plant is the model: passed as data
             from rov_gym.baselines.identified import vehicle_from_identified
 
-            model_env = ModelEnv(env, vehicle_from_identified(model_file))
+            model_config = task.with_vehicle(vehicle_from_identified(model_file))
             model = "heave"
             damping = True if damping is None else damping
         damping = bool(damping) if damping is not None else False
         self.model_file = model_file
-        self.disturbance = bool(disturbance)
+        self.disturbance = bool(st.disturbance)
         self._s0: np.ndarray | None = None
-        super().__init__(model_env, model=model, damping=damping, **kwargs)
+        super().__init__(model_config, replace(st, model=model, damping=damping))
         cfg = self.config
+        estimator, force_noise, moment_noise = st.estimator, st.force_noise, st.moment_noise
+        disturbance_noise, depth_gate, calibrated = (
+            st.disturbance_noise,
+            st.depth_gate,
+            st.calibrated,
+        )
         tuned = tuned_defaults("mpc-offset-free" if self.disturbance else "mpc-kf")
         force_noise = tuned["force_noise"] if force_noise is None else force_noise
         moment_noise = tuned["moment_noise"] if moment_noise is None else moment_noise
         self.estimator = HeavePitchEstimator(
             cfg,
-            NOMINAL_SENSOR if sensor_model == "nominal" else sensor_of(env),
+            NOMINAL_SENSOR if sensor_model == "nominal" else task.sensor,
             kind=DEFAULT_ESTIMATOR[self.disturbance] if estimator is None else estimator,
             damping=damping,
             disturbance=self.disturbance,
-            delay_steps=delay_steps_of(env, cfg.control_period),
+            delay_steps=task.delay_steps,
             force_noise=float(force_noise),
             moment_noise=float(moment_noise),
             disturbance_noise=tuple(disturbance_noise),
             depth_gate=depth_gate,
         )
         if calibrated:  # the scenario's configured biases, removed from the measurements
-            sensor = sensor_of(env)
+            sensor = task.sensor
             self.estimator.offsets[0], self.estimator.offsets[1] = (
                 sensor.depth_bias, sensor.pitch_bias)  # fmt: skip
-        lag = kwargs.get("thruster_lag", _MPC_DEFAULTS["thruster_lag"])
+        lag = self.settings.thruster_lag
         mpc_lm = linear_model(cfg.vehicle, cfg.control_period, model, damping=damping, lag=lag,
                               disturbance=self.disturbance,
                               w0=self.linearization_speed)  # fmt: skip
@@ -328,46 +302,41 @@ class EstimatingMPCAgent(MPCAgent):
         self._to_mpc = self._state_map(mpc_lm)
         self.target: TargetCalculator | None = None
         if self.disturbance:
-            self._augment(mpc_lm, kwargs)
+            self._augment(mpc_lm)
         self.reset()
 
     # ----------------------------------------------------------------- set-up
-    def _state_map(self, mpc_lm: LinearModel) -> np.ndarray:
+    def _state_map(self, mpc_lm: LTIModel) -> np.ndarray:
         """Matrix from the estimator's state to the MPC model's state (and disturbance)."""
         est = self.estimator.model
-        names = mpc_lm.names
+        names = mpc_lm.state_names
         out = np.zeros((len(names), est.n))
         lmap = self.config.vehicle.thrust_map
         for i, name in enumerate(names):
             if name == "Z":  # the heave model's lag state: the produced heave force
-                out[i, est.names.index("T3")] = lmap[2, 2]
-                out[i, est.names.index("T4")] = lmap[2, 3]
+                out[i, est.state_names.index("T3")] = lmap[2, 2]
+                out[i, est.state_names.index("T4")] = lmap[2, 3]
             else:
-                out[i, est.names.index(name)] = 1.0
+                out[i, est.state_names.index(name)] = 1.0
         return out
 
-    def _augment(self, mpc_lm: LinearModel, kwargs: dict) -> None:
+    def _augment(self, mpc_lm: LTIModel) -> None:
         """Rebuild the condensed QP on the disturbance-augmented model; add the target."""
         base, old = self.model, self.qp
         nd = mpc_lm.disturbance.stop - mpc_lm.disturbance.start
         n = base.a.shape[0]
         nu = old.nu
-        aug = PredictionModel(
-            mpc_lm.a,
-            mpc_lm.b,
-            np.hstack([base.outputs, np.zeros((base.outputs.shape[0], nd))]),
-            base.output_names,
-            base.allocation,
-            base.lag_states,
-            base.depth_row,
-            base.rate_row,
-            base.heave_mass,
+        aug = base.replace(
+            a=mpc_lm.a,
+            b=mpc_lm.b,
+            c=np.hstack([base.c, np.zeros((base.c.shape[0], nd))]),
+            state_names=base.state_names + mpc_lm.state_names[n:],
+            disturbance=mpc_lm.disturbance,
+            g=mpc_lm.g,
         )
 
         def arg(name: str) -> Any:
-            if name in self.weights:
-                return self.weights[name]
-            return kwargs.get(name, _MPC_DEFAULTS[name])
+            return getattr(self.settings, name)
 
         weights = np.array([float(arg(_OUTPUT_WEIGHT_ARGS[k])) for k in base.output_names])
         qp = CondensedMPC(
@@ -386,7 +355,7 @@ class EstimatingMPCAgent(MPCAgent):
         tracked_names = ("z",) if self.model_name == "heave" else ("z", "theta")
         tracked = np.zeros((len(tracked_names), n))
         for i, name in enumerate(tracked_names):
-            tracked[i, mpc_lm.names.index(name)] = 1.0
+            tracked[i, mpc_lm.state_names.index(name)] = 1.0
         self.target = TargetCalculator(
             mpc_lm.a[:n, :n], mpc_lm.b[:n], mpc_lm.a[:n, n:], tracked, old.lb[:nu], old.ub[:nu],
             solver=self.solver,
@@ -410,7 +379,7 @@ class EstimatingMPCAgent(MPCAgent):
         s = self._to_mpc @ x
         target_info: dict[str, Any] = {}
         if self.target is not None:
-            nd = s.size - self.model.lag_states.stop
+            nd = s.size - self.model.lag.stop
             d = s[-nd:]
             self._target_setpoint[0] = self.config.reference(obs, 0)[0]
             x_s, u_s, status = self.target(d, self._target_setpoint)
@@ -429,20 +398,22 @@ class OffsetFreeMPCAgent(EstimatingMPCAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
-    **kwargs:
-        Everything :class:`EstimatingMPCAgent` takes (``disturbance`` is always True).
+    config:
+        As for :class:`EstimatingMPCAgent`.
+    settings, **overrides:
+        As :class:`EstimatingMPCAgent` takes them (``disturbance`` is always True).
     """
 
     name = "mpc-offset-free"
 
-    def __init__(self, env: Any, **kwargs: Any) -> None:
-        if "disturbance" in kwargs and not kwargs["disturbance"]:
-            raise ValueError("mpc-offset-free always has its disturbance model; use mpc-kf "
-                             "for the MPC with the filter alone")  # fmt: skip
-        kwargs.pop("disturbance", None)
-        super().__init__(env, disturbance=True, **kwargs)
+    def __init__(
+        self, config: Any, settings: EstimatingMPCSettings | None = None, **overrides: Any
+    ) -> None:
+        if "disturbance" in overrides and not overrides["disturbance"]:
+            raise ParameterError("mpc-offset-free always has its disturbance model; use mpc-kf "
+                                 "for the MPC with the filter alone")  # fmt: skip
+        overrides["disturbance"] = True
+        super().__init__(config, settings, **overrides)
 
 
 def detectability_rank(a: np.ndarray, bd: np.ndarray, c: np.ndarray, cd: np.ndarray) -> int:
@@ -455,7 +426,6 @@ def detectability_rank(a: np.ndarray, bd: np.ndarray, c: np.ndarray, cd: np.ndar
 
 __all__ = [
     "EstimatingMPCAgent",
-    "ModelEnv",
     "OffsetFreeMPCAgent",
     "TargetCalculator",
     "detectability_rank",

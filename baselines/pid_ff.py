@@ -39,13 +39,7 @@ from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
 from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 from rov_gym.baselines.pd import vertical_rate
-from rov_gym.baselines.tuned import tuned_defaults
-
-
-def _check_gain(name: str, v: float) -> float:
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-    return float(v)
+from rov_gym.baselines.settings import PIDFFKFSettings, PIDFFSettings
 
 
 class PitchPID:
@@ -78,8 +72,12 @@ class PIDFFAgent(ThrustAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env (vehicle, control period, limits and preview read at construction).
+    config:
+        The task configuration (or an env): vehicle, drag, limits, preview.
+    settings:
+        A :class:`~rov_gym.baselines.settings.PIDFFSettings` (default: its defaults).
+    **overrides:
+        Its fields, replaced over ``settings``:
     kp, kd, ki:
         Depth gains (N/m, N s/m, N/(m s)). Default: the tuning protocol's.
     lead:
@@ -93,34 +91,24 @@ class PIDFFAgent(ThrustAgent):
     """
 
     name = "pid-ff"
+    settings_class: type[PIDFFSettings] = PIDFFSettings
 
     def __init__(
-        self,
-        env: Any,
-        kp: float | None = None,
-        kd: float | None = None,
-        ki: float | None = None,
-        lead: float | None = None,
-        feedforward: bool = True,
-        pitch_kp: float | None = None,
-        pitch_kd: float | None = None,
-        pitch_ki: float | None = None,
-        pitch_limit: float = 5.0,
+        self, config: Any, settings: PIDFFSettings | None = None, **overrides: Any
     ) -> None:
-        tuned = tuned_defaults(self.name)
-        given = {"kp": kp, "kd": kd, "ki": ki, "lead": lead, "pitch_kp": pitch_kp,
-                 "pitch_kd": pitch_kd, "pitch_ki": pitch_ki}  # fmt: skip
-        g = {k: _check_gain(k, tuned[k] if v is None else v) for k, v in given.items()}
-        self.config = cfg = EnvConfig.from_env(env)
-        self.kp, self.kd, self.ki, self.lead = g["kp"], g["kd"], g["ki"], g["lead"]
-        self.feedforward = bool(feedforward)
+        #: The settings in use: every gain resolved (the tuning protocol's unless given).
+        self.settings = st = self.build_settings(settings, overrides).resolved(self.name)
+        self.config = cfg = EnvConfig.of(config)
+        self.kp, self.kd, self.ki, self.lead = st.kp, st.kd, st.ki, st.lead
+        self.feedforward = bool(st.feedforward)
+        pitch_limit = st.pitch_limit
         p = cfg.vehicle
         self.heave_mass = p.mass - p.added_mass[2]
         self._drag = (p.linear_damping[2], p.quadratic_damping[2])
         self.trim = trim_thrust(p)
         self._heave = np.zeros(4)
         self._heave[[2, 3]] = heave_allocation(p)
-        self.pitch = PitchPID(cfg, g["pitch_kp"], g["pitch_kd"], g["pitch_ki"], pitch_limit)
+        self.pitch = PitchPID(cfg, st.pitch_kp, st.pitch_kd, st.pitch_ki, pitch_limit)
         saturating_force = cfg.thrust_limit / float(np.max(np.abs(self._heave)))
         self._integral_limit = saturating_force / self.ki if self.ki > 0.0 else math.inf
         dt = cfg.control_period
@@ -182,45 +170,31 @@ class PIDFFKFAgent(PIDFFAgent):
 
     Parameters
     ----------
-    env:
-        A PoseiBoT-Depth env.
-    force_noise, moment_noise, depth_gate:
-        The filter's tuning (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`);
-        default: the tuning protocol's.
-    **kwargs:
-        Everything :class:`PIDFFAgent` takes.
+    config:
+        As for :class:`PIDFFAgent`; the filter reads the actuation delay too.
+    settings, **kw:
+        A :class:`~rov_gym.baselines.settings.PIDFFKFSettings` and its fields: those of
+        :class:`PIDFFAgent` (their defaults: this agent's tuned entry) and the filter's
+        ``force_noise``, ``moment_noise`` (default: the tuning protocol's) and
+        ``depth_gate`` (:class:`~rov_gym.baselines.estimator.HeavePitchEstimator`).
     """
 
     name = "pid-ff-kf"
+    settings_class = PIDFFKFSettings
 
-    def __init__(
-        self,
-        env: Any,
-        force_noise: float | None = None,
-        moment_noise: float | None = None,
-        depth_gate: float = 4.0,
-        **kwargs: Any,
-    ) -> None:
-        from rov_gym.baselines.estimator import (
-            NOMINAL_SENSOR,
-            HeavePitchEstimator,
-            delay_steps_of,
-        )
+    def __init__(self, config: Any, settings: PIDFFKFSettings | None = None, **kw: Any) -> None:
+        from rov_gym.baselines.estimator import NOMINAL_SENSOR, HeavePitchEstimator
 
-        super().__init__(env, **kwargs)
-        tuned = tuned_defaults(self.name)
+        super().__init__(config, settings, **kw)
+        st = self.settings
         self.estimator = HeavePitchEstimator(
             self.config,
             NOMINAL_SENSOR,
             kind="kf",
-            delay_steps=delay_steps_of(env, self.config.control_period),
-            force_noise=_check_gain(
-                "force_noise", tuned["force_noise"] if force_noise is None else force_noise
-            ),  # fmt: skip
-            moment_noise=_check_gain(
-                "moment_noise", tuned["moment_noise"] if moment_noise is None else moment_noise
-            ),  # fmt: skip
-            depth_gate=depth_gate,
+            delay_steps=self.config.delay_steps,
+            force_noise=st.force_noise,
+            moment_noise=st.moment_noise,
+            depth_gate=st.depth_gate,
         )
 
     def reset(self) -> None:
