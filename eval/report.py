@@ -149,6 +149,26 @@ def scenario_table(board: Leaderboard, scenario: str) -> str:
     return markdown_table(header, rows, fixed=timing)
 
 
+def cost_summary_table(board: Leaderboard) -> str:
+    """Task cost of every agent on every scenario in one table (a family's IQM over its runs),
+    with its 95 % interval; the lowest cost of each scenario in bold. Agents in the order of
+    the run's agent list."""
+    by_cell = {(s.agent, s.scenario): s for s in board.summaries}
+    agents = list(dict.fromkeys(s.agent for s in board.summaries))
+    # ranked() lists a scenario's rows by the ranking cost (a family by its IQM)
+    best = {sc.name: board.ranked(sc.name)[0] for sc in board.scenarios if board.ranked(sc.name)}
+    rows = []
+    for agent in agents:
+        cells = []
+        for sc in board.scenarios:
+            s = by_cell.get((agent, sc.name))
+            cell = "" if s is None else _cell(board, s, "cost")
+            cells.append(f"**{cell}**" if s is not None and best.get(sc.name) is s else cell)
+        runs = [f["runs"] for sc in board.scenarios if (f := board.family(agent, sc.name))]
+        rows.append([f"{agent} x{runs[0]} runs" if runs else agent, *cells])
+    return markdown_table(["task cost", *(f"`{sc.name}`" for sc in board.scenarios)], rows)
+
+
 def paper_table(board: Leaderboard, scenario: Any) -> str | None:
     """Our figures beside the paper's (Tables II-III or IV-V), or None without paper figures."""
     figures = scenario.paper_figures
@@ -205,6 +225,8 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
         f"({len(board.seeds)} episodes per agent and scenario). Agents {RANKING}. "
         f"{INTERVALS}."
     )
+    if not terminal and len(board.scenarios) > 1:
+        out += ["", "## Task cost by scenario", "", cost_summary_table(board)]
     for sc in board.scenarios:
         out += ["", f"## {sc.label}" if not terminal else f"Scenario {sc.label}", ""]
         if not terminal:

@@ -301,3 +301,24 @@ def test_without_matplotlib_the_tables_are_still_written(tmp_path, monkeypatch, 
         "verdict.csv",
     ]
     assert "no plots" in capsys.readouterr().err
+
+
+def test_the_cost_summary_has_each_agent_on_each_scenario_and_marks_the_best():
+    scenarios = [tiny("paper"), tiny("noisy-sensor")]
+    board = run_leaderboard(AGENTS, scenarios, [0, 1], workers=1, progress=False)
+    table = report.cost_summary_table(board)
+    lines = table.splitlines()
+    assert [c.strip() for c in lines[0].split("|")[1:-1]] == [
+        "task cost", "`paper`", "`noisy-sensor`"
+    ]  # fmt: skip
+    body = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in lines[2:]}  # fmt: skip
+    assert sorted(body) == sorted(a.name for a in AGENTS)
+    for j, sc in enumerate(scenarios):
+        ranked = board.ranked(sc.name)
+        for s in ranked:
+            cell = body[s.agent][j]
+            assert cell.strip("*") == report.fmt_ci(s.means["cost"], s.ci95["cost"])
+            # bold exactly on the scenario's lowest task cost
+            assert cell.startswith("**") == (s is ranked[0])
+    assert "## Task cost by scenario" in report.render_markdown(board)
