@@ -16,6 +16,7 @@ periods of actuation delay.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,10 +25,16 @@ from typing import Any
 import numpy as np
 
 from rov_gym import kernel, obs
-from rov_gym.errors import ParameterError, check_array, check_int, check_range
+from rov_gym.errors import ParameterError, check_array, check_int, check_keys, check_range
 from rov_gym.sensors import SensorParams, fused_depth_range, measurable_depth
 from rov_gym.trajectory import LSPB
-from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, check_factors, perturb
+from rov_gym.vehicle import (
+    MISMATCH_FIELDS,
+    VehicleParams,
+    check_factors,
+    check_randomized_extremes,
+    perturb,
+)
 
 #: Action modes: which thrusters (indices into T1..T4) the action commands.
 ACTION_MODES = {"vertical": (2, 3), "all": (0, 1, 2, 3)}
@@ -58,11 +65,7 @@ def episode_steps(episode_duration: float = 60.0, control_period: float = 0.1) -
 def _check_current(current: Any) -> dict | None:
     if current is None:
         return None
-    if not isinstance(current, Mapping):
-        raise ParameterError(f"current must be a mapping with keys {CURRENT_KEYS}, got {current!r}")
-    unknown = sorted(set(current) - set(CURRENT_KEYS))
-    if unknown:
-        raise ParameterError(f"current has unknown keys {unknown}; allowed: {list(CURRENT_KEYS)}")
+    check_keys("current", current, CURRENT_KEYS, error=ParameterError)
     velocity = check_array(
         "current.velocity (earth-frame [V_N, V_E, V_D])",
         current.get("velocity", (0.0, 0.0, 0.0)),
@@ -89,15 +92,7 @@ def _check_current(current: Any) -> dict | None:
 def _check_random_dive(option: Any, trajectory: LSPB) -> dict | None:
     if option is None:
         return None
-    if not isinstance(option, Mapping):
-        raise ParameterError(
-            f"random_dive must be a mapping of {list(RANDOM_DIVE_KEYS)} to [lo, hi], got {option!r}"
-        )
-    unknown = sorted(set(option) - set(RANDOM_DIVE_KEYS))
-    if unknown:
-        raise ParameterError(
-            f"random_dive has unknown keys {unknown}; allowed: {list(RANDOM_DIVE_KEYS)}"
-        )
+    check_keys("random_dive", option, RANDOM_DIVE_KEYS, error=ParameterError)
     fixed = {
         "start_depth": trajectory.start_depth,
         "end_depth": trajectory.end_depth,
@@ -334,6 +329,7 @@ class TaskConfig:
         put(self, "observation_low", low)
         put(self, "observation_high", high)
         put(self, "plant", perturb(self.vehicle, self.mismatch))
+        check_randomized_extremes(self.vehicle, self.mismatch, self.randomize)
         put(self, "termination_penalty", self.depth_weight * 1.0)
         limit = float(self.vehicle.thrust_limit)
         put(
@@ -434,3 +430,26 @@ class TaskConfig:
                 for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
                     cfg[k.C_DECAYS + 3 * i + j] = math.exp(-t / tc)
         return cfg
+
+
+#: The env's keyword arguments, declared once: the parameters of
+#: :meth:`TaskConfig.from_kwargs` (the single and the batched env take these, and
+#: ``render_mode``).
+ENV_KWARGS: tuple[str, ...] = tuple(inspect.signature(TaskConfig.from_kwargs).parameters)
+
+
+class ConfigAttributes:
+    """Mixin of the envs: the task's arguments and derived values (``vehicle``,
+    ``control_period``, ``n_steps``, ...) read through from ``self.config`` (a
+    :class:`TaskConfig`), for names the object itself lacks."""
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_") or name == "config":
+            raise AttributeError(name)
+        try:
+            config = object.__getattribute__(self, "config")
+            return getattr(config, name)
+        except AttributeError:
+            raise AttributeError(
+                f"{type(self).__name__!r} object has no attribute {name!r}"
+            ) from None

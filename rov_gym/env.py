@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import inspect
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rov_gym.config import ACTION_MODES, CURRENT_KEYS, TaskConfig
-from rov_gym.errors import ParameterError, ResetNeeded
+from rov_gym.config import ACTION_MODES, CURRENT_KEYS, ENV_KWARGS, ConfigAttributes, TaskConfig
+from rov_gym.errors import ParameterError, ResetNeeded, check_actions, check_keys, check_seed
 from rov_gym.kernel import O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from rov_gym.obs import INSTRUMENT_NAMES
-from rov_gym.sensors import SensorParams
 from rov_gym.simulation import Simulation
 from rov_gym.state import TERMINATION_REASONS, SimState
 from rov_gym.trajectory import LSPB
@@ -25,7 +24,7 @@ __all__ = ["ACTION_MODES", "CURRENT_KEYS", "INSTRUMENT_NAMES", "PoseiBoTDepthEnv
 RESET_OPTIONS = ("trajectory",)
 
 
-class PoseiBoTDepthEnv(gym.Env):
+class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
     """Depth tracking with the PoseiBoT ROV (Molero, Dunia, Cappelletto, Fernandez).
 
     ## Description
@@ -179,50 +178,10 @@ class PoseiBoTDepthEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
-    def __init__(
-        self,
-        vehicle: VehicleParams | Mapping[str, Any] | None = None,
-        sensor: SensorParams | Mapping[str, Any] | None = None,
-        trajectory: LSPB | Mapping[str, Any] | None = None,
-        episode_duration: float = 60.0,
-        control_period: float = 0.1,
-        substeps: int = 1,
-        action_mode: str = "vertical",
-        preview_steps: int = 20,
-        depth_weight: float = 100.0,
-        pitch_weight: float = 0.04,
-        thrust_weight: float = 0.01,
-        initial_depth_spread: float = 0.05,
-        initial_angle_spread: float = 1.0,
-        pool_depth: float = 5.0,
-        current: Mapping[str, Any] | None = None,
-        mismatch: Mapping[str, float] | None = None,
-        randomize: Mapping[str, float] | None = None,
-        actuation_delay: float = 0.0,
-        random_dive: Mapping[str, Any] | None = None,
-        render_mode: str | None = None,
-    ) -> None:
-        self.config = config = TaskConfig.from_kwargs(
-            vehicle=vehicle,
-            sensor=sensor,
-            trajectory=trajectory,
-            episode_duration=episode_duration,
-            control_period=control_period,
-            substeps=substeps,
-            action_mode=action_mode,
-            preview_steps=preview_steps,
-            depth_weight=depth_weight,
-            pitch_weight=pitch_weight,
-            thrust_weight=thrust_weight,
-            initial_depth_spread=initial_depth_spread,
-            initial_angle_spread=initial_angle_spread,
-            pool_depth=pool_depth,
-            current=current,
-            mismatch=mismatch,
-            randomize=randomize,
-            actuation_delay=actuation_delay,
-            random_dive=random_dive,
-        )
+    def __init__(self, *, render_mode: str | None = None, **kwargs: Any) -> None:
+        # the task's keyword arguments are declared once, by TaskConfig.from_kwargs
+        check_keys("PoseiBoT-Depth-v0", kwargs, ENV_KWARGS)
+        self.config = config = TaskConfig.from_kwargs(**kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -246,18 +205,6 @@ class PoseiBoTDepthEnv(gym.Env):
         self._ended: str | None = "call reset() before step()"
 
     # ------------------------------------------------------ configuration, read-only
-    def __getattr__(self, name: str) -> Any:
-        # the task's arguments and derived values (vehicle, control_period, n_steps, ...)
-        # read through from the config; only reached for names the env itself lacks
-        if name.startswith("_") or name == "config":
-            raise AttributeError(name)
-        try:
-            return getattr(self.config, name)
-        except AttributeError:
-            raise AttributeError(
-                f"{type(self).__name__!r} object has no attribute {name!r}"
-            ) from None
-
     @property
     def plant(self) -> VehicleParams:
         """The simulated plant of the current episode (nominal times mismatch, randomized)."""
@@ -296,19 +243,14 @@ class PoseiBoTDepthEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode (see the class docstring); ``options`` may hold ``"trajectory"``."""
-        super().reset(seed=seed)
+        check_seed("reset(seed=...)", seed)
         trajectory = None
         if options is not None:
-            if not isinstance(options, Mapping):
-                raise ParameterError(f"options must be a dict, got {options!r}")
-            unknown = sorted(set(options) - set(RESET_OPTIONS))
-            if unknown:
-                raise ParameterError(
-                    f"reset(options=...) has unknown keys {unknown}; allowed: {list(RESET_OPTIONS)}"
-                )
+            check_keys("reset(options=...)", options, RESET_OPTIONS, error=ParameterError)
             if options.get("trajectory") is not None:
                 trajectory = LSPB.from_mapping(options["trajectory"])
                 self.config.check_dive(trajectory, "options['trajectory']")
+        super().reset(seed=None if seed is None else int(seed))
         self._sim.reset([0], [self.np_random], trajectory)
         self._ended = None
         if self.render_mode == "human":
@@ -318,14 +260,8 @@ class PoseiBoTDepthEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._ended is not None:
             raise ResetNeeded(self._ended)
-        if np.shape(action) != self.action_space.shape:
-            raise ValueError(
-                f"action must have shape {self.action_space.shape} ({self.config.action_mode!r} "
-                f"mode: {'[T3, T4]' if self.config.action_mode == 'vertical' else '[T1, T2, T3, T4]'}), "
-                f"got shape {np.shape(action)}"
-            )
         a = self._action
-        a[0] = action
+        a[0] = check_actions("action", action, self.action_space.shape, self.config.action_mode)
         sim = self._sim
         sim.step_one(a, self.np_random)
         out = sim.out[0]
@@ -368,6 +304,23 @@ class PoseiBoTDepthEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _signature() -> inspect.Signature:
+    # what inspect and the docs show: the keyword arguments TaskConfig.from_kwargs declares
+    keyword = inspect.Parameter.KEYWORD_ONLY
+    task = [
+        p.replace(kind=keyword)
+        for p in inspect.signature(TaskConfig.from_kwargs).parameters.values()
+    ]
+    return inspect.Signature(
+        [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *task,
+         inspect.Parameter("render_mode", keyword, default=None, annotation="str | None")],
+        return_annotation="None",
+    )  # fmt: skip
+
+
+PoseiBoTDepthEnv.__init__.__signature__ = _signature()  # type: ignore[attr-defined]
 
 
 def make(scenario: str | None = None, **kwargs: Any) -> gym.Env:

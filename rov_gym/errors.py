@@ -135,6 +135,66 @@ def check_array(
     return arr
 
 
+#: The largest seed ``reset(seed=...)`` takes (numpy's SeedSequence takes any non-negative
+#: int; this keeps seeds JSON-safe). The command lines take fewer: ``rov_gym.cli_args``.
+MAX_RESET_SEED = 2**63 - 1
+
+
+def check_keys(
+    what: str, values: Any, allowed: Any, *, error: type[ParameterError] | None = None
+) -> Mapping:
+    """``values`` if it is a mapping whose keys all lie in ``allowed``, else a one-line error.
+
+    The one check of unknown keys: the message names the group (``what``), the unknown
+    keys and the allowed ones, in the order ``allowed`` gives them. ``error`` is the
+    class raised (default :class:`UnknownParameterError`, both a ``ValueError`` and a
+    ``TypeError``).
+    """
+    cls = UnknownParameterError if error is None else error
+    allowed = list(allowed)
+    if not isinstance(values, Mapping):
+        raise cls(f"{what} must be a mapping with keys from {allowed}, got {values!r}")
+    unknown = sorted((k for k in values if k not in allowed), key=str)
+    if unknown:
+        raise cls(f"{what} has unknown keys {unknown}; allowed: {allowed}")
+    return values
+
+
+def check_seed(name: str, value: Any, *, high: int = MAX_RESET_SEED) -> int | None:
+    """``None`` or an integer seed in ``[0, high]``; anything else is a :class:`ParameterError`
+    (a bool, a float such as 1.5, a string, a negative number)."""
+    if value is None:
+        return None
+    return check_int(name, value, low=0, high=high)
+
+
+def check_actions(name: str, value: Any, shape: tuple[int, ...], action_mode: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (the env's actions), or a :class:`ParameterError`.
+
+    Real numbers only: strings, bools, complex numbers (whose imaginary part numpy would
+    drop), objects and ragged lists are refused in one line naming the shape and the
+    thrusters of ``action_mode``. Finiteness is the kernel's check (it changes nothing then).
+    """
+    thrusters = "[T3, T4]" if action_mode == "vertical" else "[T1, T2, T3, T4]"
+    what = f"{name} must be real numbers of shape {shape} ({action_mode!r} mode: {thrusters})"
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{what}, got a ragged or non-numeric {type(value).__name__}"
+        ) from None
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"{what}, got dtype {arr.dtype} ({_short(value)})")
+    if arr.shape != shape:
+        raise ParameterError(f"{what}, got shape {arr.shape}")
+    return arr
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def params_from_mapping(cls: type, values: Any, what: str) -> Any:
     """An instance of the parameter dataclass ``cls`` from ``None`` (the defaults), an
     instance (returned as is) or a mapping of field overrides; unknown keys are a
@@ -147,12 +207,7 @@ def params_from_mapping(cls: type, values: Any, what: str) -> Any:
         raise UnknownParameterError(
             f"{what} parameters must be a mapping or {cls.__name__}, got {values!r}"
         )
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(values) - known, key=str)
-    if unknown:
-        raise UnknownParameterError(
-            f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}"
-        )
+    check_keys(what, values, sorted(f.name for f in fields(cls) if f.init))
     return cls(**dict(values))
 
 

@@ -31,6 +31,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from rov_gym.errors import ParameterError
+
 #: The paper's Tables II (MSE z, m^2) and III (RMS T3-T4 about the trim, N), simulation.
 PAPER_TABLES: dict[str, dict[str, float]] = {
     "PD": {"mse_z": 0.0066, "rms_t3_t4": 4.1139},
@@ -140,8 +142,11 @@ def canonical_json(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"))
 
 
-class UnknownScenarioError(KeyError):
-    """A scenario or suite name that is not defined; the message lists the known ones."""
+class UnknownScenarioError(ParameterError, KeyError):
+    """A scenario or suite name that is not defined; the message lists the known ones.
+
+    A :class:`~rov_gym.errors.ParameterError` (``ValueError``) like every other bad
+    argument, and still a ``KeyError`` for code that catches that."""
 
     def __str__(self) -> str:  # KeyError would print the message quoted
         return str(self.args[0])

@@ -42,8 +42,16 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from rov_gym.config import MAX_STEPS, TaskConfig
-from rov_gym.errors import ParameterError, check_int, check_memory
+from rov_gym.config import ENV_KWARGS, MAX_STEPS, ConfigAttributes, TaskConfig
+from rov_gym.errors import (
+    MAX_RESET_SEED,
+    ParameterError,
+    check_actions,
+    check_int,
+    check_keys,
+    check_memory,
+    check_seed,
+)
 from rov_gym.simulation import Simulation
 from rov_gym.state import SimState
 from rov_gym.trajectory import LSPB
@@ -87,7 +95,7 @@ def _masked(values: dict[str, Any], present: np.ndarray) -> dict[str, Any]:
     return out
 
 
-class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
+class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
     """N PoseiBoT depth-tracking tasks stepped together by the compiled kernel.
 
     Every sub-env is :class:`~rov_gym.env.PoseiBoTDepthEnv` with the same
@@ -170,6 +178,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             from rov_gym.scenarios import scenario_kwargs
 
             kwargs = scenario_kwargs(scenario, **kwargs)
+        check_keys("PoseiBoT-Depth-v0", kwargs, ENV_KWARGS)
         self._kwargs = dict(kwargs)
         self.config = config = TaskConfig.from_kwargs(**kwargs)
         per_env = bytes_per_sub_env(config)
@@ -203,17 +212,6 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         self._views: dict[int, _SubEnvView] = {}
 
     # ------------------------------------------------------ configuration, read-only
-    def __getattr__(self, name: str) -> Any:
-        # the task's arguments and derived values (vehicle, control_period, n_steps, ...)
-        if name.startswith("_") or name == "config":
-            raise AttributeError(name)
-        try:
-            return getattr(self.config, name)
-        except AttributeError:
-            raise AttributeError(
-                f"{type(self).__name__!r} object has no attribute {name!r}"
-            ) from None
-
     @property
     def sim_state(self) -> SimState:
         """Every sub-env's true state (fields with a leading sub-env axis)."""
@@ -253,28 +251,31 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
         n = self.num_envs
         if seed is None:
             seeds = None
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            first = check_seed("reset(seed=...)", seed, high=MAX_RESET_SEED - (n - 1))
+            seeds = [first + i for i in range(n)]
         else:
+            if isinstance(seed, (str, bytes, bool, np.bool_)) or not isinstance(seed, Sequence):
+                raise ParameterError(
+                    f"reset(seed=...) must be None, an int or a list of num_envs={n} seeds, "
+                    f"got {seed!r}"
+                )
             seeds = list(seed)
             if len(seeds) != n:
-                raise ValueError(
-                    f"seed must be None, an int or a list of num_envs={n} seeds, "
+                raise ParameterError(
+                    f"reset(seed=...) must be None, an int or a list of num_envs={n} seeds, "
                     f"got a list of length {len(seeds)}"
                 )
+            seeds = [check_seed(f"reset(seed=...)[{i}]", s) for i, s in enumerate(seeds)]
         options = {} if options is None else options
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ParameterError(
-                f"reset(options=...) has unknown keys {unknown}; allowed: {list(RESET_OPTIONS)}"
-            )
+        check_keys("reset(options=...)", options, RESET_OPTIONS, error=ParameterError)
         mask = options.get("reset_mask")
         if mask is None:
             idx = np.arange(n)
         else:
             mask = np.asarray(mask)
             if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
-                raise ValueError(
+                raise ParameterError(
                     f"options['reset_mask'] must be a bool array of shape ({n},) with at least "
                     f"one True, got {mask!r}"
                 )
@@ -302,14 +303,7 @@ class PoseiBoTDepthVectorEnv(gym.vector.VectorEnv):
             raise gym.error.ResetNeeded("call reset() before step()")
         n, n_act = self.num_envs, self.config.n_act
         a = self._actions
-        if np.shape(actions) != (n, n_act):
-            raise ValueError(
-                f"actions must have shape {(n, n_act)} (num_envs, n_act) for "
-                f"{self.config.action_mode!r} mode "
-                f"({'[T3, T4]' if self.config.action_mode == 'vertical' else '[T1, T2, T3, T4]'} "
-                f"per sub-env), got shape {np.shape(actions)}"
-            )
-        a[:] = actions
+        a[:] = check_actions("actions", actions, (n, n_act), self.config.action_mode)
         mode = self.autoreset_mode
         if mode == AutoresetMode.DISABLED and self._done.any():
             raise RuntimeError(

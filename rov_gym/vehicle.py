@@ -22,7 +22,13 @@ from typing import Any
 import numpy as np
 
 from rov_gym.added_mass import Spheroid, fit_spheroid, spheroid_added_mass
-from rov_gym.errors import ParameterError, check_array, check_range, params_from_mapping
+from rov_gym.errors import (
+    ParameterError,
+    check_array,
+    check_keys,
+    check_range,
+    params_from_mapping,
+)
 
 #: Inertia tensor about the CG (kg m^2), the paper's appendix, as printed.
 PAPER_INERTIA = (
@@ -99,6 +105,11 @@ class VehicleParams:
 
     Sequences may be given as lists (for example from JSON); they are stored
     as tuples so that the dataclass stays hashable and immutable.
+
+    The water density is not a field: the fields that depend on it (``added_mass``,
+    ``buoyancy``, ``quadratic_damping`` and the translational ``linear_damping``, all
+    proportional to it) hold their fresh-water values (1000 kg/m^3, the paper's pool);
+    for another fluid give those fields (for sea water, 1025 kg/m^3, times 1.025).
     """
 
     mass: float = 85.0
@@ -111,9 +122,6 @@ class VehicleParams:
     """Added-mass derivatives (X_udot, Y_vdot, Z_wdot, K_pdot, M_qdot, N_rdot), kg and
     kg m^2, all <= 0. Default: the prolate spheroid that gives the appendix's M_r
     (m - X_udot = 113.0572, m - Z_wdot = 136.5692), see :mod:`rov_gym.added_mass`."""
-
-    rho: float = RHO_FRESH_WATER
-    """Water density (kg/m^3). Default fresh water: the paper's tests are in a pool."""
 
     gravity: float = GRAVITY
     """Gravitational acceleration (m/s^2)."""
@@ -169,7 +177,6 @@ class VehicleParams:
         # model stays finite in double precision
         check_range("thrust_gain", self.thrust_gain, low=0.0, low_inclusive=False, high=10.0)
         check_range("mass", self.mass, low=0.0, low_inclusive=False, high=1e6, unit="kg")
-        check_range("rho", self.rho, low=0.0, low_inclusive=False, high=1e4, unit="kg/m^3")
         check_range("gravity", self.gravity, low=0.0, low_inclusive=False, high=100.0, unit="m/s^2")
         check_range("buoyancy", self.buoyancy, low=0.0, high=1e8, unit="N")
         check_range(
@@ -268,13 +275,7 @@ def check_factors(
     high_inclusive: bool,
 ) -> dict:
     """Validate a mapping of MISMATCH_FIELDS keys to numbers within bounds; name bad entries."""
-    if not isinstance(factors, Mapping):
-        raise ParameterError(f"{option} must be a mapping of {sorted(MISMATCH_FIELDS)} to numbers")
-    unknown = sorted(set(factors) - set(MISMATCH_FIELDS))
-    if unknown:
-        raise ParameterError(
-            f"{option} has unknown keys {unknown}; allowed: {sorted(MISMATCH_FIELDS)}"
-        )
+    check_keys(option, factors, sorted(MISMATCH_FIELDS), error=ParameterError)
     return {
         k: check_range(
             f"{option}.{k}",
@@ -302,6 +303,34 @@ def perturb(params: VehicleParams, factors: Mapping[str, float]) -> VehicleParam
             else:
                 changes[name] = value * factor
     return replace(params, **changes) if changes else params
+
+
+def check_randomized_extremes(
+    vehicle: VehicleParams, mismatch: Mapping[str, float], randomize: Mapping[str, float]
+) -> None:
+    """Raise :class:`ParameterError` unless every plant ``randomize`` can draw is valid.
+
+    A drawn factor of key ``k`` is ``mismatch[k] * (1 + randomize[k] * d)`` with ``d``
+    uniform in ``[-1, 1]``; each field a key scales is checked on its own and monotonically
+    in its factor, so the plants at ``d = -1`` and ``d = +1`` of each key (the others at
+    their mismatch) are the worst cases. Checked when the task is built, not found by a draw.
+    """
+    for key in sorted(randomize):
+        spread = randomize[key]
+        if spread == 0.0:
+            continue
+        base = mismatch.get(key, 1.0)
+        for end, d in (("low", -1.0), ("high", 1.0)):
+            factor = base * (1.0 + spread * d)
+            try:
+                perturb(vehicle, {**mismatch, key: factor})
+            except ParameterError as e:
+                raise ParameterError(
+                    f"randomize.{key} = {spread} (times mismatch {base}) lets the plant's factor "
+                    f"reach {factor:.6g} at the {end} end of its range [{base * (1 - spread):.6g}, "
+                    f"{base * (1 + spread):.6g}], where {e}; narrow randomize.{key} or change "
+                    "the vehicle"
+                ) from None
 
 
 #: The nominal plant.

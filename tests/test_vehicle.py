@@ -62,5 +62,5 @@ def test_bad_parameter_names_itself(kwargs, name):
 
 
 def test_unknown_vehicle_key_is_type_error():
-    with pytest.raises(TypeError, match="unrecognized vehicle parameters"):
+    with pytest.raises(TypeError, match="vehicle has unknown keys"):
         VehicleParams.from_mapping({"mas": 80.0})
