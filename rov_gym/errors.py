@@ -71,7 +71,7 @@ def check_range(
     interval = _interval(low, high, low_inclusive, high_inclusive)
     if not _is_real(value):
         raise ParameterError(
-            f"{name} must be a number in {interval}{suffix}, got {value!r} ({type(value).__name__})"
+            f"{name} must be a number in {interval}{suffix}, got {_short(value)} ({type(value).__name__})"
         )
     v = float(value)
     bad = v != v  # NaN
@@ -81,7 +81,7 @@ def check_range(
         bad |= v > high if high_inclusive else v >= high
     bad |= math.isinf(v)  # no parameter may be infinite
     if bad:
-        raise ParameterError(f"{name} must lie in {interval}{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must lie in {interval}{suffix}, got {_short(value)}")
     return v
 
 
@@ -93,11 +93,11 @@ def check_int(name: str, value: Any, *, low: int, high: int, unit: str = "") -> 
     suffix = f" {unit}" if unit else ""
     if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)):
         raise ParameterError(
-            f"{name} must be an integer in [{low}, {high}]{suffix}, got {value!r} "
+            f"{name} must be an integer in [{low}, {high}]{suffix}, got {_short(value)} "
             f"({type(value).__name__})"
         )
     if not low <= int(value) <= high:
-        raise ParameterError(f"{name} must lie in [{low}, {high}]{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must lie in [{low}, {high}]{suffix}, got {_short(value)}")
     return int(value)
 
 

@@ -46,7 +46,7 @@ The transforms (docs/training.md has the ablations that chose them):
 
 from __future__ import annotations
 
-import math
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -54,9 +54,37 @@ import gymnasium as gym
 import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
+from rov_gym.config import MAX_STEPS
+from rov_gym.errors import ParameterError, check_array, check_int, check_keys, check_range
 
 #: Bound of every entry of a transformed observation whose layout or scale changed.
 OBSERVATION_BOUND = 1e4
+#: Largest thrust limit (N) a transform takes: the env's own bound (VehicleParams).
+MAX_LIMIT = 1e150
+#: Largest reward weight a transform takes: the env's own bound on its weights.
+MAX_WEIGHT = 1e6
+#: Largest magnitude a transform may add to one step's reward, so that it stays finite.
+MAX_CHARGE = 1e300
+#: Numbers of action entries (active thrusters) a PoseiBoT-Depth task has.
+N_ACT_CHOICES = (2, 4)
+
+
+def _n_act(owner: str, n_act: Any, config: Any) -> int:
+    """``n_act`` checked (2 or 4) and, with an env ``config``, equal to the env's."""
+    n = check_int(f"{owner} n_act", n_act, low=min(N_ACT_CHOICES), high=max(N_ACT_CHOICES))
+    if n not in N_ACT_CHOICES:
+        raise ParameterError(f"{owner} n_act must be one of {list(N_ACT_CHOICES)}, got {n_act!r}")
+    if config is not None and n != config.n_act:
+        raise ParameterError(
+            f"{owner} n_act = {n} does not match the env it wraps, which has {config.n_act} "
+            f"action entries ({config.action_mode!r} mode)"
+        )
+    return n
+
+
+def _limit(owner: str, limit: Any) -> float:
+    return check_range(f"{owner} limit", limit, low=0.0, low_inclusive=False, high=MAX_LIMIT,
+                       unit="N")  # fmt: skip
 
 
 class Transform:
@@ -125,22 +153,31 @@ class TrimAction(Transform):
     def __init__(self, scale: float = 20.0, trim: Sequence[float] | None = None,
                  limit: float | None = None, pitch_scale: float | None = None,
                  config: Any = None) -> None:  # fmt: skip
-        for label, value in (("scale", scale), ("pitch_scale", pitch_scale)):
-            if value is not None and not (isinstance(value, (int, float)) and 0.0 < value <= 1e4):
-                raise ValueError(
-                    f"TrimAction {label} must be a number in (0, 1e4] N, got {value!r}"
-                )
+        self.scale = check_range("TrimAction scale", scale, low=0.0, low_inclusive=False,
+                                 high=1e4, unit="N")  # fmt: skip
+        if pitch_scale is not None:
+            pitch_scale = check_range("TrimAction pitch_scale", pitch_scale, low=0.0,
+                                      low_inclusive=False, high=1e4, unit="N")  # fmt: skip
         if config is not None:
             trim = _trim(config) if trim is None else trim
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
         if trim is None or limit is None:
-            raise ValueError("TrimAction needs trim and limit, or an env config to take them from")
-        self.scale = float(scale)
-        self.trim = np.asarray(trim, dtype=float)
-        self.limit = float(limit)
-        self.pitch_scale = None if pitch_scale is None else float(pitch_scale)
+            raise ParameterError(
+                "TrimAction needs trim and limit, or an env config to take them from"
+            )
+        self.limit = _limit("TrimAction", limit)
+        size = len(trim) if isinstance(trim, (list, tuple, np.ndarray)) else -1
+        if size not in N_ACT_CHOICES or (config is not None and size != config.n_act):
+            want = "2 or 4" if config is None else str(config.n_act)
+            raise ParameterError(
+                f"TrimAction trim must hold one thrust (N) per active thruster of the env it "
+                f"wraps ({want} numbers), got {trim!r}"
+            )
+        self.trim = check_array("TrimAction trim", trim, (size,), low=-self.limit,
+                                high=self.limit, unit="N (within +-limit)")  # fmt: skip
+        self.pitch_scale = pitch_scale
         if self.pitch_scale is not None and self.trim.size != 2:
-            raise ValueError("TrimAction pitch_scale needs two active thrusters (T3, T4)")
+            raise ParameterError("TrimAction pitch_scale needs two active thrusters (T3, T4)")
 
     def kwargs(self) -> dict:
         out = {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}
@@ -177,9 +214,9 @@ class RelativeObservation(Transform):
 
     def __init__(self, n_act: int | None = None, config: Any = None) -> None:
         n_act = config.n_act if n_act is None and config is not None else n_act
-        if not isinstance(n_act, int) or n_act not in (2, 4):
-            raise ValueError(f"RelativeObservation needs n_act 2 or 4, got {n_act!r}")
-        self.n_act = n_act
+        if n_act is None:
+            raise ParameterError("RelativeObservation needs n_act (2 or 4), or an env config")
+        self.n_act = _n_act("RelativeObservation", n_act, config)
 
     def kwargs(self) -> dict:
         return {"n_act": self.n_act}
@@ -209,18 +246,20 @@ class DiscountedTermination(Transform):
 
     def __init__(self, gamma: float = 0.99, depth_weight: float | None = None,
                  n_steps: int | None = None, config: Any = None) -> None:  # fmt: skip
-        if not (isinstance(gamma, (int, float)) and 0.0 < gamma < 1.0):
-            raise ValueError(f"DiscountedTermination gamma must lie in (0, 1), got {gamma!r}")
+        gamma = check_range("DiscountedTermination gamma", gamma, low=0.0, high=1.0,
+                            low_inclusive=False, high_inclusive=False)  # fmt: skip
         if config is not None:
             depth_weight = config.depth_weight if depth_weight is None else depth_weight
             n_steps = config.n_steps if n_steps is None else n_steps
         if depth_weight is None or n_steps is None:
-            raise ValueError("DiscountedTermination needs depth_weight and n_steps, or a config")
-        self.gamma, self.depth_weight, self.n_steps = (
-            float(gamma),
-            float(depth_weight),
-            int(n_steps),
-        )
+            raise ParameterError(
+                "DiscountedTermination needs depth_weight and n_steps, or a config"
+            )
+        self.gamma = gamma
+        # the env's own bounds: the charge, depth_weight * n_steps, stays finite
+        self.depth_weight = check_range("DiscountedTermination depth_weight", depth_weight,
+                                        low=0.0, high=MAX_WEIGHT, unit="m^-2")  # fmt: skip
+        self.n_steps = check_int("DiscountedTermination n_steps", n_steps, low=1, high=MAX_STEPS)
 
     def kwargs(self) -> dict:
         return {"gamma": self.gamma, "depth_weight": self.depth_weight, "n_steps": self.n_steps}
@@ -242,9 +281,9 @@ class RewardScale(Transform):
     name = "RewardScale"
 
     def __init__(self, scale: float = 1.0, config: Any = None) -> None:
-        if not (isinstance(scale, (int, float)) and 0.0 < scale < math.inf):
-            raise ValueError(f"RewardScale scale must be a positive number, got {scale!r}")
-        self.scale = float(scale)
+        # a reward of the env is at most about 1e12 in size (weights <= 1e6): divided by at
+        # least 1e-6 it stays finite
+        self.scale = check_range("RewardScale scale", scale, low=1e-6, high=1e12)
 
     def kwargs(self) -> dict:
         return {"scale": self.scale}
@@ -274,14 +313,22 @@ class ActionRate(Transform):
 
     def __init__(self, weight: float = 0.01, n_act: int | None = None,
                  limit: float | None = None, config: Any = None) -> None:  # fmt: skip
-        if not (isinstance(weight, (int, float)) and 0.0 <= weight < math.inf):
-            raise ValueError(f"ActionRate weight must be a number >= 0 per N^2, got {weight!r}")
+        weight = check_range("ActionRate weight", weight, low=0.0, high=MAX_WEIGHT,
+                             unit="per N^2")  # fmt: skip
         if config is not None:
             n_act = config.n_act if n_act is None else n_act
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
-        if n_act not in (2, 4) or limit is None:
-            raise ValueError("ActionRate needs n_act (2 or 4) and limit, or an env config")
-        self.weight, self.n_act, self.limit = float(weight), int(n_act), float(limit)
+        if n_act is None or limit is None:
+            raise ParameterError("ActionRate needs n_act (2 or 4) and limit, or an env config")
+        self.weight, self.n_act = weight, _n_act("ActionRate", n_act, config)
+        self.limit = _limit("ActionRate", limit)
+        worst = self.weight * self.n_act * (2.0 * self.limit) ** 2  # every command end to end
+        if worst > MAX_CHARGE:
+            raise ParameterError(
+                f"ActionRate weight * n_act * (2 limit)^2 = {worst:.3g} must be at most "
+                f"{MAX_CHARGE:g}, so that the charge stays finite (weight {weight!r}, "
+                f"limit {limit!r} N)"
+            )
         self._last: np.ndarray | None = None
         self._charge: np.ndarray | None = None
 
@@ -319,31 +366,38 @@ def from_specs(specs: Sequence[Mapping[str, Any]] | None, config: Any = None) ->
     """The pipeline of ``specs`` (``[{"name": ..., "kwargs": {...}}, ...]`` or RL Zoo's
     ``[{"rov_gym.wrappers.Name": {...}}, ...]``); ``config`` fills the parameters a spec
     leaves out. Unknown names and keywords raise ``ValueError`` naming what is allowed."""
+    if specs is not None and (
+        isinstance(specs, (str, bytes, Mapping)) or not isinstance(specs, Sequence)
+    ):
+        raise ParameterError(f"wrappers must be a list of wrapper specs, got {specs!r}")
     out = []
     for raw in specs or ():
         if not isinstance(raw, Mapping):
-            raise ValueError(f"a wrapper must be a mapping, got {raw!r}")
+            raise ParameterError(f"a wrapper must be a mapping, got {raw!r}")
         if "name" in raw:
-            name, kwargs = raw["name"], dict(raw.get("kwargs") or {})
+            check_keys("a wrapper spec", raw, ("name", "kwargs"), error=ParameterError)
+            name, kwargs = raw["name"], raw.get("kwargs")
         elif len(raw) == 1:
             ((name, kwargs),) = raw.items()
-            kwargs = dict(kwargs or {})
         else:
-            raise ValueError(
+            raise ParameterError(
                 f"a wrapper is {{'name': ..., 'kwargs': ...}} or {{name: kwargs}}, got {raw!r}"
             )
-        short = str(name).rpartition(".")[2]
-        if short not in TRANSFORMS or (
-            name != short and not str(name).startswith("rov_gym.wrappers.")
-        ):
-            raise ValueError(
+        if not isinstance(name, str):
+            raise ParameterError(f"a wrapper's name must be a string, got {name!r}")
+        short = name.rpartition(".")[2]
+        if short not in TRANSFORMS or (name != short and not name.startswith("rov_gym.wrappers.")):
+            raise ParameterError(
                 f"unknown wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
             )
-        try:
-            out.append(TRANSFORMS[short](**kwargs, config=config))
-        except TypeError as e:
-            raise ValueError(f"wrapper {short}: {e}") from None
-    return Pipeline(out)
+        cls = TRANSFORMS[short]
+        allowed = [p for p in inspect.signature(cls).parameters if p != "config"]
+        kwargs = check_keys(f"wrapper {short} kwargs", {} if kwargs is None else kwargs,
+                            allowed, error=ParameterError)  # fmt: skip
+        out.append(cls(**dict(kwargs), config=config))
+    pipeline = Pipeline(out)
+    _check_order(pipeline)
+    return pipeline
 
 
 class Pipeline:
@@ -398,10 +452,21 @@ def _check_order(pipeline: Pipeline) -> None:
     names = [t.name for t in pipeline.transforms]
     # ActionRate reads the env's own last action and sees the env's own action: first
     if "ActionRate" in names and names.index("ActionRate") != 0:
-        raise ValueError("ActionRate must come first in the wrappers")
+        raise ParameterError("ActionRate must come first in the wrappers")
     if "TrimAction" in names and "RelativeObservation" in names:
         if names.index("TrimAction") > names.index("RelativeObservation"):
-            raise ValueError("TrimAction must come before RelativeObservation in the wrappers")
+            raise ParameterError("TrimAction must come before RelativeObservation in the wrappers")
+
+
+def _config_of(env: Any) -> Any:
+    from rov_gym.config import TaskConfig
+
+    config = getattr(getattr(env, "unwrapped", None), "config", None)
+    if not isinstance(config, TaskConfig):
+        raise ParameterError(
+            f"rov_gym.wrappers wrap PoseiBoT-Depth-v0 envs only, got {type(env).__name__}"
+        )
+    return config
 
 
 class Wrapped(gym.Wrapper):
@@ -409,8 +474,7 @@ class Wrapped(gym.Wrapper):
 
     def __init__(self, env: gym.Env, specs: Sequence[Mapping[str, Any]]) -> None:
         super().__init__(env)
-        self.pipeline = from_specs(specs, env.unwrapped.config)
-        _check_order(self.pipeline)
+        self.pipeline = from_specs(specs, _config_of(env))
         self.observation_space = self.pipeline.observation_space(env.observation_space)
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict]:
@@ -446,7 +510,6 @@ def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> A
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
     pipeline = from_specs(specs, config)
-    _check_order(pipeline)
 
     class VecWrapped(VecEnvWrapper):
         """The transforms of ``specs`` on every sub-env at once (terminal observations too)."""
