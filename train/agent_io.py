@@ -26,8 +26,6 @@ and the problem, because the leaderboard loads agents that other people send.
 
 from __future__ import annotations
 
-import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -37,6 +35,18 @@ import numpy as np
 
 from rov_gym.atomic import atomic_write_bytes
 from rov_gym.atomic import atomic_write_json as _atomic_write_json
+from rov_gym.train.agent_checks import (
+    POLICY_KWARGS,
+    AgentFormatError,
+    check_normalization,
+    check_tensors,
+    fail,
+    parse_space,
+    policy_kwargs,
+    read_json,
+    read_tensors,
+    require,
+)
 
 FORMAT_NAME = "rov-gym-agent"
 FORMAT_VERSION = 1
@@ -46,43 +56,11 @@ NORMALIZATION_FILE = "normalization.json"
 METADATA_FILE = "metadata.json"
 WRAPPERS_FILE = "wrappers.json"
 ALGOS = ("ppo", "sac", "td3")
-#: Activation functions a saved policy may name (torch.nn class names).
-ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
-#: Policy constructor arguments that matter for acting, with the JSON types they may have.
-_POLICY_KWARGS: dict[str, dict[str, tuple[type, ...]]] = {
-    "ppo": {
-        "net_arch": (list, dict),
-        "activation_fn": (str,),
-        "ortho_init": (bool,),
-        "use_sde": (bool,),
-        "log_std_init": (int, float),
-        "full_std": (bool,),
-        "use_expln": (bool,),
-        "squash_output": (bool,),
-        "share_features_extractor": (bool,),
-    },
-    "sac": {
-        "net_arch": (list, dict),
-        "activation_fn": (str,),
-        "use_sde": (bool,),
-        "log_std_init": (int, float),
-        "use_expln": (bool,),
-        "clip_mean": (int, float),
-        "n_critics": (int,),
-        "share_features_extractor": (bool,),
-    },
-    "td3": {
-        "net_arch": (list, dict),
-        "activation_fn": (str,),
-        "n_critics": (int,),
-        "share_features_extractor": (bool,),
-    },
-}
+#: The env ids an agent may have been trained on.
+ENV_IDS = ("PoseiBoT-Depth-v0",)
+#: Policy constructor arguments that matter for acting (:mod:`rov_gym.train.agent_checks`).
+_POLICY_KWARGS = POLICY_KWARGS
 _PICKLE_SUFFIXES = (".pkl", ".pickle", ".zip", ".cloudpickle", ".joblib")
-
-
-class AgentFormatError(ValueError):
-    """An agent directory is missing a file, or a file is malformed or inconsistent."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -275,160 +253,6 @@ def save_agent(
 
 
 # --------------------------------------------------------------------------- loading
-def _fail(path: Path, problem: str) -> AgentFormatError:
-    return AgentFormatError(f"{path}: {problem}")
-
-
-def _looks_like_pickle(path: Path) -> bool:
-    with open(path, "rb") as f:
-        head = f.read(2)
-    # pickle protocols 2-5 start with PROTO (0x80) and the protocol number
-    return len(head) == 2 and head[0] == 0x80 and 2 <= head[1] <= 5
-
-
-def _read_json(path: Path) -> Any:
-    if not path.is_file():
-        raise _fail(path, "file is missing")
-    if _looks_like_pickle(path):
-        raise _fail(path, "is a pickle file where JSON data is expected; pickles are never loaded")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise _fail(path, f"is not UTF-8 text ({e})") from e
-
-    def reject_constant(name: str) -> None:
-        raise ValueError(f"non-finite number {name}")
-
-    try:
-        return json.loads(text, parse_constant=reject_constant)
-    except ValueError as e:
-        raise _fail(path, f"is not valid JSON ({e})") from e
-
-
-def _require(path: Path, data: Mapping, key: str, types: tuple[type, ...]) -> Any:
-    if key not in data:
-        raise _fail(path, f"missing key {key!r}")
-    value = data[key]
-    if isinstance(value, bool) and bool not in types:
-        raise _fail(path, f"{key!r} must be {'/'.join(t.__name__ for t in types)}, got a bool")
-    if not isinstance(value, types):
-        raise _fail(
-            path,
-            f"{key!r} must be {'/'.join(t.__name__ for t in types)}, got {type(value).__name__}",
-        )
-    return value
-
-
-def _finite_vector(path: Path, data: Mapping, key: str, n: int, positive: bool = False):
-    value = _require(path, data, key, (list,))
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise _fail(path, f"{key!r} must be a list of numbers ({e})") from e
-    if arr.shape != (n,):
-        raise _fail(path, f"{key!r} must have {n} entries, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise _fail(path, f"{key!r} has non-finite values")
-    if positive and np.any(arr < 0):
-        raise _fail(path, f"{key!r} must be non-negative")
-    return arr
-
-
-def _parse_space(path: Path, data: Mapping, key: str) -> Any:
-    from gymnasium import spaces
-
-    spec = _require(path, data, key, (dict,))
-    shape = _require(path, spec, "shape", (list,))
-    if len(shape) != 1 or not isinstance(shape[0], int) or isinstance(shape[0], bool):
-        raise _fail(path, f"{key}.shape must be [n] with an integer n, got {shape}")
-    if not 1 <= shape[0] <= 100_000:
-        raise _fail(path, f"{key}.shape must be [n] with 1 <= n <= 100000, got {shape}")
-    n = shape[0]
-    low = _finite_vector(path, spec, "low", n)
-    high = _finite_vector(path, spec, "high", n)
-    if np.any(low > high):
-        raise _fail(path, f"{key}: low must not exceed high")
-    return spaces.Box(low.astype(np.float32), high.astype(np.float32), (n,), np.float32)
-
-
-def _check_net_arch(path: Path, net_arch: Any) -> None:
-    def layers(v: Any, where: str) -> None:
-        if not isinstance(v, list) or not all(
-            isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 4096 for x in v
-        ):
-            raise _fail(path, f"{where} must be a list of layer sizes in [1, 4096], got {v!r}")
-
-    if isinstance(net_arch, dict):
-        unknown = set(net_arch) - {"pi", "vf", "qf"}
-        if unknown:
-            raise _fail(path, f"net_arch has unknown keys {sorted(unknown)} (allowed: pi, vf, qf)")
-        for k, v in net_arch.items():
-            layers(v, f"net_arch[{k!r}]")
-    else:
-        layers(net_arch, "net_arch")
-
-
-def _policy_kwargs(path: Path, algo: str, raw: Mapping) -> dict:
-    import torch.nn as nn
-
-    allowed = _POLICY_KWARGS[algo]
-    unknown = sorted(set(raw) - set(allowed))
-    if unknown:
-        raise _fail(
-            path,
-            f"policy_kwargs has unknown keys {unknown} (allowed for {algo}: {sorted(allowed)})",
-        )
-    kwargs = {}
-    for key, value in raw.items():
-        _require(path, raw, key, allowed[key])
-        if isinstance(value, float) and not math.isfinite(value):
-            raise _fail(path, f"policy_kwargs.{key} must be finite")
-        if key == "net_arch":
-            _check_net_arch(path, value)
-        if key == "activation_fn":
-            if value not in ACTIVATIONS:
-                raise _fail(
-                    path, f"activation_fn {value!r} is not one of the allowed {list(ACTIVATIONS)}"
-                )
-            value = getattr(nn, value)
-        kwargs[key] = value
-    return kwargs
-
-
-def _read_tensors(directory: Path) -> tuple[Path, dict]:
-    import torch
-
-    st = directory / MODEL_FILE
-    pt = directory / TORCH_MODEL_FILE
-    if st.is_file():
-        from safetensors import SafetensorError
-        from safetensors.torch import load as load_tensors
-
-        if _looks_like_pickle(st):
-            raise _fail(st, "is a pickle file where safetensors data is expected")
-        try:
-            return st, load_tensors(st.read_bytes())
-        except (SafetensorError, ValueError, RuntimeError, OSError) as e:
-            raise _fail(st, f"is not a valid safetensors file ({e})") from e
-    if pt.is_file():
-        try:
-            data = torch.load(pt, map_location="cpu", weights_only=True)
-        except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
-            # torch's own message advises weights_only=False, which would run the file's code:
-            # it is not passed on
-            raise _fail(
-                pt,
-                f"cannot be read as plain tensors ({type(e).__name__}); it was refused without "
-                "running anything in it. Re-export the agent with save_agent (safetensors)",
-            ) from None
-        if not isinstance(data, dict) or not all(
-            isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in data.items()
-        ):
-            raise _fail(pt, "must hold a dict of named tensors")
-        return pt, data
-    raise _fail(st, f"file is missing (nor is there a {TORCH_MODEL_FILE})")
-
-
 class LearnedAgent:
     """A trained policy loaded from an agent directory, with the ``predict`` shape of SB3.
 
@@ -545,95 +369,100 @@ def _build_policy(algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> An
     return policy.to("cpu")
 
 
+def _task_config(path: Path, metadata: Mapping) -> Any:
+    """The env's own validation of the recorded ``env_id`` and ``env_kwargs``."""
+    from rov_gym.config import ENV_KWARGS, TaskConfig
+    from rov_gym.errors import check_keys
+
+    env_id = require(path, metadata, "env_id", (str,))
+    if env_id not in ENV_IDS:
+        raise fail(path, f"'env_id' must be one of {list(ENV_IDS)}, got {env_id!r}")
+    env_kwargs = require(path, metadata, "env_kwargs", (dict,))
+    try:
+        check_keys("env_kwargs", env_kwargs, ENV_KWARGS)
+        return TaskConfig.from_kwargs(**env_kwargs)
+    except (ValueError, TypeError) as e:
+        raise fail(path, f"env_kwargs are refused by {env_id}: {e}") from None
+
+
 def load_agent(path: str | os.PathLike) -> LearnedAgent:
     """Load an agent directory written by :func:`save_agent`; nothing is unpickled.
+
+    Every file is checked before anything is built from it
+    (:mod:`rov_gym.train.agent_checks`): regular files only, size caps before reading,
+    depth-limited finite JSON, the env's own validation of ``env_kwargs``, a bounded
+    policy, the wrappers checked against the env, tensors finite in float32.
 
     Raises
     ------
     AgentFormatError
-        A file is missing, is not what it should be (a pickle, invalid JSON or
-        safetensors), lacks keys, has tensors of the wrong shape or non-finite values.
+        (a ``ValueError``) naming the file and the problem, in one line.
     """
-    import torch
-
     directory = Path(path)
     if not directory.is_dir():
         raise AgentFormatError(f"{directory}: agent directory does not exist")
     for f in sorted(directory.iterdir()):
         if f.suffix.lower() in _PICKLE_SUFFIXES:
-            raise _fail(f, "pickle-type files are not accepted in an agent directory; remove it")
+            raise fail(f, "pickle-type files are not accepted in an agent directory; remove it")
 
     meta_path = directory / METADATA_FILE
-    metadata = _read_json(meta_path)
+    metadata = read_json(meta_path)
     if not isinstance(metadata, dict):
-        raise _fail(meta_path, f"must hold a JSON object, got {type(metadata).__name__}")
+        raise fail(meta_path, f"must hold a JSON object, got {type(metadata).__name__}")
     if metadata.get("format") != FORMAT_NAME:
-        raise _fail(meta_path, f"'format' must be {FORMAT_NAME!r}, got {metadata.get('format')!r}")
-    version = _require(meta_path, metadata, "format_version", (int,))
+        raise fail(meta_path, f"'format' must be {FORMAT_NAME!r}, got {metadata.get('format')!r}")
+    version = require(meta_path, metadata, "format_version", (int,))
     if version > FORMAT_VERSION:
-        raise _fail(
+        raise fail(
             meta_path, f"format_version {version} is newer than this loader's ({FORMAT_VERSION})"
         )
-    algo = _require(meta_path, metadata, "algo", (str,))
+    algo = require(meta_path, metadata, "algo", (str,))
     if algo not in ALGOS:
-        raise _fail(meta_path, f"'algo' must be one of {list(ALGOS)}, got {algo!r}")
-    _require(meta_path, metadata, "env_id", (str,))
-    _require(meta_path, metadata, "env_kwargs", (dict,))
-    policy_spec = _require(meta_path, metadata, "policy", (dict,))
-    raw_kwargs = _require(meta_path, policy_spec, "policy_kwargs", (dict,))
-    kwargs = _policy_kwargs(meta_path, algo, raw_kwargs)
-    obs_space = _parse_space(meta_path, metadata, "observation_space")
-    act_space = _parse_space(meta_path, metadata, "action_space")
+        raise fail(meta_path, f"'algo' must be one of {list(ALGOS)}, got {algo!r}")
+    config = _task_config(meta_path, metadata)
+    obs_space = parse_space(meta_path, metadata, "observation_space")
+    act_space = parse_space(meta_path, metadata, "action_space")
+    n_obs, n_act = obs_space.shape[0], act_space.shape[0]
+    policy_spec = require(meta_path, metadata, "policy", (dict,))
+    raw_kwargs = require(meta_path, policy_spec, "policy_kwargs", (dict,))
+    kwargs = policy_kwargs(meta_path, algo, raw_kwargs, n_obs, n_act)
 
     norm_path = directory / NORMALIZATION_FILE
-    normalization = _read_json(norm_path)
+    normalization = read_json(norm_path)
     if not isinstance(normalization, dict):
-        raise _fail(norm_path, f"must hold a JSON object, got {type(normalization).__name__}")
-    if _require(norm_path, normalization, "norm_obs", (bool,)):
-        n = obs_space.shape[0]
-        _finite_vector(norm_path, normalization, "obs_mean", n)
-        _finite_vector(norm_path, normalization, "obs_var", n, positive=True)
-        for key in ("clip_obs", "epsilon"):
-            v = _require(norm_path, normalization, key, (int, float))
-            if not (math.isfinite(v) and v > 0):
-                raise _fail(norm_path, f"{key!r} must be a positive finite number, got {v}")
+        raise fail(norm_path, f"must hold a JSON object, got {type(normalization).__name__}")
+    if require(norm_path, normalization, "norm_obs", (bool,)):
+        check_normalization(norm_path, normalization, obs_space)
 
+    pipeline = _read_pipeline(directory / WRAPPERS_FILE, config)
+    expected_obs = pipeline.observation_size(config.n_obs) if pipeline else config.n_obs
+    if (n_obs, n_act) != (expected_obs, config.n_act):
+        raise fail(
+            meta_path,
+            f"the policy's spaces ({n_obs} observations, {n_act} actions) do not match the "
+            f"env of env_kwargs through its wrappers ({expected_obs}, {config.n_act})",
+        )
+    model_path, tensors = read_tensors(directory, MODEL_FILE, TORCH_MODEL_FILE)
     try:
         policy = _build_policy(algo, obs_space, act_space, kwargs)
     except (TypeError, ValueError, RuntimeError) as e:
-        raise _fail(meta_path, f"policy cannot be built from these settings ({e})") from e
-    model_path, tensors = _read_tensors(directory)
-    expected = _acting_state_dict(algo, policy)
-    missing = sorted(set(expected) - set(tensors))
-    extra = sorted(set(tensors) - set(expected))
-    if missing or extra:
-        raise _fail(
-            model_path,
-            f"tensor names do not match the policy: missing {missing}, unexpected {extra}",
-        )
-    for key, ref in expected.items():
-        t = tensors[key]
-        if tuple(t.shape) != tuple(ref.shape):
-            raise _fail(
-                model_path,
-                f"tensor {key!r} has shape {tuple(t.shape)}, expected {tuple(ref.shape)}",
-            )
-        if not t.is_floating_point():
-            raise _fail(model_path, f"tensor {key!r} must be floating point, got {t.dtype}")
-        if not bool(torch.isfinite(t).all()):
-            raise _fail(model_path, f"tensor {key!r} has non-finite values")
-    policy.load_state_dict({k: v.float() for k, v in tensors.items()}, strict=False)
+        raise fail(meta_path, f"policy cannot be built from these settings ({e})") from None
+    weights = check_tensors(model_path, tensors, _acting_state_dict(algo, policy))
+    policy.load_state_dict(weights, strict=False)
     policy.set_training_mode(False)
-    pipeline = None
-    wrappers_path = directory / WRAPPERS_FILE
-    if wrappers_path.exists():
-        from rov_gym.wrappers import from_specs
+    return LearnedAgent(directory, metadata, normalization, policy, pipeline or None)
 
-        specs = _read_json(wrappers_path)
-        if not isinstance(specs, list):
-            raise _fail(wrappers_path, f"must hold a JSON list, got {type(specs).__name__}")
-        try:
-            pipeline = from_specs(specs)  # names from a fixed registry, numbers only
-        except ValueError as e:
-            raise _fail(wrappers_path, str(e)) from e
-    return LearnedAgent(directory, metadata, normalization, policy, pipeline)
+
+def _read_pipeline(path: Path, config: Any) -> Any:
+    """The agent's transforms of ``wrappers.json`` (an empty pipeline without the file)."""
+    from rov_gym.wrappers import Pipeline, from_specs
+
+    if not os.path.lexists(path):  # a dangling or looping link exists: read_json refuses it
+        return Pipeline()
+    specs = read_json(path)
+    if not isinstance(specs, list):
+        raise fail(path, f"must hold a JSON list, got {type(specs).__name__}")
+    try:
+        return from_specs(specs, config)  # names from a fixed registry, numbers only
+    except ValueError as e:
+        raise fail(path, str(e)) from None
