@@ -20,12 +20,15 @@ from rov_gym.cli_args import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     SEED_FORMS,
+    Parser,
     UsageError,
     exit_usage,
+    nonempty,
     parse_seeds,
     positive_int,
     worker_count,
 )
+from rov_gym.cli_args import names as split_names
 from rov_gym.outputs import OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
@@ -34,19 +37,12 @@ PROG = "rov-leaderboard"
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
-def _split(values: Sequence[str] | None) -> list[str]:
-    out = []
-    for v in values or ():
-        out += [p.strip() for p in v.split(",") if p.strip()]
-    return out
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
     from rov_gym.eval.report import FORMATS
     from rov_gym.eval.specs import builtin_agents
 
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog=PROG,
         description=(
             "Score classical and learned agents on PoseiBoT-Depth-v0 over a seeded suite "
@@ -104,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--out",
-        type=Path,
+        type=str,
         help="folder for leaderboard.md/.csv/.json and the plots; it is replaced whole, "
         "never mixed with an earlier run",
     )
@@ -115,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--video",
-        type=Path,
+        type=str,
         metavar="DIR",
         help="also write a video of each agent's first-seed episode and a side-by-side per "
         "scenario into DIR",
@@ -160,20 +156,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.eval.runner import run_leaderboard
     from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
 
-    names = _split(args.scenarios) or ["default"]
-    suite = "+".join(names)
     try:
+        # an empty value ("", ",", "default,,") is refused, never read as "the default"
+        names = split_names(args.scenarios, "--scenarios") or ["default"]
+        suite = "+".join(names)
         scenarios = resolve_scenarios(names)
-        agents = resolve_agents(_split(args.agents) or list(builtin_agents()))
+        agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:
-            n = positive_int(args.episodes, "--episodes", 100_000) if args.episodes else None
+            n = (
+                None
+                if args.episodes is None
+                else positive_int(args.episodes, "--episodes", 100_000)
+            )
             if n is None:
                 n = SUITES[names[0]].seeds if names[0] in SUITES else 10
             seeds = list(range(n))
         workers = worker_count(args.workers, "--workers", args.backend)
-        formats = tuple(_split([args.format]))
+        formats = tuple(split_names(args.format, "--format"))
+        nonempty(args.address, "--address")
         bad = sorted(set(formats) - set(FORMATS))
         if bad or not formats:
             raise UsageError(

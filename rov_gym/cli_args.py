@@ -1,23 +1,40 @@
 """Command-line arguments every rov-gym command reads the same way, and how errors end.
 
+The one argument-parsing module of the command lines (``rov-leaderboard``, ``rov-train``,
+``rov-sweep``, ``rov-sysid``, ``rov-reproduce``):
+
 - :func:`parse_seeds`: one syntax for a set of seeds everywhere (``rov-leaderboard
   --seeds``, ``rov-train --seeds``): ``7`` is seed 7, ``0-4`` seeds 0 to 4 inclusive,
   ``3,7,11`` those seeds; ranges and single seeds combine (``0-2,9``). A *count* of
-  episodes is always a separate option (``--episodes N``: seeds 0 to N - 1).
-- :class:`UsageError` and :func:`exit_usage`: a user error is one line on stderr and exit
-  status 2, never a traceback.
+  episodes is always a separate option (``--episodes N``: seeds 0 to N - 1). One seed
+  range, ``[0, 2**32 - 1]`` (:data:`MAX_SEED`, what numpy's legacy seeding, which
+  stable-baselines3 and Ray Tune use, accepts), for every command; :func:`parse_seed`
+  reads one.
+- :func:`bounded_int` and :func:`bounded_float`: the one bounded-number reader, and
+  :func:`integer` / :func:`number`, the same as argparse types.
+- :func:`names`: comma- or space-separated names, an empty one refused (``""``, ``","``,
+  ``"default,,"``); :func:`nonempty` and :func:`output_path` for single values.
+- :class:`Parser`: ``argparse.ArgumentParser`` whose errors are one line in the same
+  format as every other refusal.
+- :class:`UsageError` and :func:`exit_usage`: a user error is one line on stderr,
+  ``PROG: error: OPTION must ..., got ...``, and exit status 2, never a traceback.
 """
 
 from __future__ import annotations
 
+import argparse
+import math
 import os
+import re
 import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
 
 #: Exit statuses of the command lines.
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-#: The largest seed accepted (numpy's SeedSequence takes any non-negative int; this keeps
-#: seed lists printable and JSON-safe).
-MAX_SEED = 2**63 - 1
+#: The largest seed a command line accepts: numpy's legacy ``np.random.seed`` (which
+#: stable-baselines3's ``set_random_seed`` and Ray Tune call) takes ``[0, 2**32 - 1]``.
+MAX_SEED = 2**32 - 1
 #: At most this many seeds in one list.
 MAX_SEEDS = 100_000
 
@@ -61,7 +78,7 @@ def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
     except ValueError:
         raise UsageError(f"{option} {text!r} is not valid; use {SEED_FORMS}") from None
     if min(seeds) < 0 or max(seeds) > MAX_SEED:
-        raise UsageError(f"{option} {text!r}: seeds must lie in [0, 2**63 - 1]")
+        raise UsageError(f"{option} {text!r}: seeds must lie in [0, {MAX_SEED}] (2**32 - 1)")
     if len(seeds) > MAX_SEEDS:
         raise UsageError(f"{option} {text!r}: more than {MAX_SEEDS} seeds")
     if len(set(seeds)) != len(seeds):
@@ -69,15 +86,36 @@ def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
     return seeds
 
 
+def parse_seed(text: str, option: str = "--seed") -> int:
+    """One seed in ``[0, MAX_SEED]`` (the same range as :func:`parse_seeds`)."""
+    return bounded_int(text, option, 0, MAX_SEED)
+
+
 def bounded_int(text: str, option: str, low: int, high: int) -> int:
     """An integer in ``[low, high]`` from the command line, or a :class:`UsageError`
-    giving the range (``"1e3"``, ``"2.5"`` and ``"true"`` are not integers)."""
-    try:
-        value = int(str(text).strip())
-    except (TypeError, ValueError):
-        raise UsageError(f"{option} must be an integer in [{low}, {high}], got {text!r}") from None
+    giving the range (``"1e3"``, ``"2.5"``, ``""`` and ``"true"`` are not integers)."""
+    raw = str(text).strip()
+    if not re.fullmatch(r"[+-]?\d{1,40}", raw):
+        raise UsageError(f"{option} must be an integer in [{low}, {high}], got {text!r}")
+    value = int(raw)
     if not low <= value <= high:
         raise UsageError(f"{option} must be an integer in [{low}, {high}], got {value}")
+    return value
+
+
+def bounded_float(text: str, option: str, low: float, high: float, *,
+                  low_inclusive: bool = True, high_inclusive: bool = True) -> float:  # fmt: skip
+    """A finite number in the interval given, or a :class:`UsageError` giving it."""
+    interval = f"{'[' if low_inclusive else '('}{low:g}, {high:g}{']' if high_inclusive else ')'}"
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        raise UsageError(f"{option} must be a number in {interval}, got {text!r}") from None
+    inside = (low <= value if low_inclusive else low < value) and (
+        value <= high if high_inclusive else value < high
+    )
+    if not (math.isfinite(value) and inside):
+        raise UsageError(f"{option} must be a number in {interval}, got {text!r}")
     return value
 
 
@@ -109,6 +147,98 @@ def worker_count(text: str, option: str = "--workers", backend: str = "local") -
 
 
 def exit_usage(prog: str, message: str) -> int:
-    """Print ``prog: error: message`` on stderr and return :data:`EXIT_USAGE`."""
-    print(f"{prog}: error: {message}", file=sys.stderr)
+    """Print ``prog: error: message`` on stderr, on one line, and return :data:`EXIT_USAGE`."""
+    print(f"{prog}: error: {' '.join(str(message).split())}", file=sys.stderr)
     return EXIT_USAGE
+
+
+# ------------------------------------------------------------------------ names, paths
+def names(values: Sequence[str] | str | None, option: str) -> list[str] | None:
+    """The names of comma- or space-separated ``values`` (``None`` when the option was not
+    given); an empty name (``""``, ``","``, ``"a,,b"``) is a :class:`UsageError`."""
+    if values is None:
+        return None
+    out: list[str] = []
+    for value in [values] if isinstance(values, str) else values:
+        parts = [p.strip() for p in str(value).split(",")]
+        if not all(parts):
+            raise UsageError(
+                f"{option} {value!r} holds an empty name; give NAME[,NAME...] (or leave "
+                f"{option} out for the default)"
+            )
+        out += parts
+    if not out:
+        raise UsageError(f"{option} needs at least one name")
+    return out
+
+
+def nonempty(text: str | None, option: str) -> str | None:
+    """``text`` stripped (``None`` stays ``None``), or a :class:`UsageError` if it is empty."""
+    if text is None:
+        return None
+    if not str(text).strip():
+        raise UsageError(f"{option} must not be empty")
+    return str(text).strip()
+
+
+def output_path(text: str | os.PathLike | None, option: str = "--out") -> str | None:
+    """An output location as given, checked as text: not empty, and a valid file name
+    (UTF-8, no NUL), so that it can be written into JSON and a marker file before work.
+    Whether it can be written is :func:`rov_gym.outputs.check_output_dir`'s check."""
+    if text is None:
+        return None
+    raw = os.fspath(text)
+    if isinstance(raw, bytes):
+        raw = os.fsdecode(raw)
+    if not raw.strip():
+        raise UsageError(f"{option} must not be empty; give a folder")
+    try:
+        raw.encode("utf-8")
+    except UnicodeEncodeError:
+        raise UsageError(
+            f"{option} {ascii(raw)}: the name is not valid UTF-8; choose a name that is"
+        ) from None
+    if "\0" in raw:
+        raise UsageError(f"{option} {ascii(raw)}: a file name cannot hold a NUL byte")
+    return raw
+
+
+# ---------------------------------------------------------------------- argparse glue
+def integer(low: int, high: int) -> Any:
+    """An argparse type: an integer in ``[low, high]`` (:func:`bounded_int`)."""
+
+    def parse(text: str) -> int:
+        try:
+            return bounded_int(text, "", low, high)
+        except UsageError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+    parse.__name__ = f"integer in [{low}, {high}]"
+    return parse
+
+
+def number(low: float, high: float, **inclusive: bool) -> Any:
+    """An argparse type: a finite number in ``[low, high]`` (:func:`bounded_float`)."""
+
+    def parse(text: str) -> float:
+        try:
+            return bounded_float(text, "", low, high, **inclusive)
+        except UsageError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+    parse.__name__ = f"number in [{low}, {high}]"
+    return parse
+
+
+class Parser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors are one line, ``PROG: error: OPTION must
+    ..., got ...``, with exit status 2: the format of every other refusal
+    (:func:`exit_usage`), with no usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        # argparse says "argument --x/-x: must be ..."; the option's own name reads better
+        m = re.match(r"argument ([^:/ ]+)(?:/[^:]+)?: (.*)", message, re.DOTALL)
+        if m:
+            message = f"{m.group(1)} {m.group(2)}"
+        message = " ".join(message.split())
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")

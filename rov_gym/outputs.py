@@ -108,7 +108,17 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
     previous run and neither ``force`` nor ``resume`` is given (``resumable``: the
     command has a ``--resume``, which the message then offers).
     """
-    p = Path(path)
+    raw = os.fsdecode(os.fspath(path))
+    if not raw.strip():
+        raise OutputError(f"{flag} must not be empty; give a folder")
+    try:
+        raw.encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(
+            f"{flag} {ascii(raw)}: the name is not valid UTF-8 (the results record it in "
+            "JSON); choose a name that is"
+        ) from None
+    p = Path(raw)
     if p.exists() and not p.is_dir():
         raise OutputError(f"{flag} {p}: is a file, not a folder; choose a folder")
     parent = p.parent if str(p.parent) else Path(".")
@@ -121,6 +131,7 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
         raise OutputError(
             f"{flag} {p}: not writable: cannot write in {existing} (permission denied)"
         )
+    _probe(existing, p, flag)
     remove_stale(p)  # a killed run's leftovers (and its moved-aside previous run) first
     if p.is_dir():
         if not os.access(p, os.R_OK | os.W_OK | os.X_OK):
@@ -137,6 +148,23 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
                     + (" or --resume to continue it" if resumable else "")
                 )
     return p
+
+
+def _probe(folder: Path, path: Path, flag: str) -> None:
+    """Create and remove a folder in ``folder``, named as a temporary of ``path`` (so that
+    :func:`remove_stale` would find one a kill left): ``os.access`` says yes on read-only
+    or virtual file systems (``/sys``, ``/proc``) where nothing can be created."""
+    probe = folder / f".{path.name or 'out'}.tmp-{os.getpid()}.probe"
+    try:
+        probe.mkdir()
+        probe.rmdir()
+    except FileExistsError:
+        _remove(probe)
+    except OSError as e:
+        raise OutputError(
+            f"{flag} {path}: not writable: cannot create a folder in {folder} "
+            f"({e.strerror or type(e).__name__})"
+        ) from None
 
 
 def write_marker(folder: Path, command: str, details: dict[str, Any] | None = None) -> None:

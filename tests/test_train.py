@@ -150,8 +150,8 @@ def _main_exit(argv, capsys) -> tuple[int, str]:
     [
         (["--algo", "a2c"], "invalid choice"),
         (["--algo", "ppo", "--hyperparams", "learning_rte=0.1"], "learning_rte"),
-        (["--algo", "ppo", "--timesteps", "0"], "positive integer"),
-        (["--algo", "ppo", "--timesteps", "-5"], "positive integer"),
+        (["--algo", "ppo", "--timesteps", "0"], "an integer in [1, "),
+        (["--algo", "ppo", "--timesteps", "-5"], "an integer in [1, "),
         (["--algo", "sac", "--env-kwargs", "{preview_steps: 3"], "not valid JSON"),
         (["--algo", "sac", "--env-kwargs", '{"preview_steps": -1}'], "preview_steps"),
         (["--algo", "td3", "--hyperparams", "policy_kwargs=__import__('os')"], "not allowed"),

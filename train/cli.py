@@ -32,7 +32,17 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds, worker_count
+from rov_gym.cli_args import (
+    SEED_FORMS,
+    Parser,
+    UsageError,
+    exit_usage,
+    integer,
+    nonempty,
+    output_path,
+    parse_seeds,
+    worker_count,
+)
 from rov_gym.outputs import OutputError, check_output_dir
 from rov_gym.train import hyperparams as hpmod
 from rov_gym.train.hyperparams import HyperparameterError
@@ -42,29 +52,14 @@ PROG = "rov-train"
 DEFAULT_ENV = "PoseiBoT-Depth-v0"
 
 
-def _bounded(low: int, high: int, wording: str | None = None):
-    """An argparse type: an integer in ``[low, high]`` (argparse exits 2 with the range,
-    ``wording`` in place of ``"an integer in [low, high]"`` when given)."""
-    allowed = wording or f"an integer in [{low}, {high}]"
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be {allowed}, got {value}")
-        return value
-
-    return parse
-
-
-_positive_int = _bounded(1, 10**12, "a positive integer in [1, 1e12]")
+#: Step counts (timesteps, frequencies) a run may ask for.
+MAX_STEP_COUNT = 10**12
+_positive_int = integer(1, MAX_STEP_COUNT)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rov-train``."""
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog=PROG,
         description="Train a stable-baselines3 agent (PPO, SAC, TD3) on PoseiBoT-Depth-v0.",
     )
@@ -81,9 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="total environment steps of the run (default: n_timesteps of the YAML file)",
     )
-    p.add_argument(
-        "--out", type=Path, default=None, help="output folder (required unless --resume)"
-    )
+    p.add_argument("--out", type=str, default=None, help="output folder (required unless --resume)")
     p.add_argument("--force", action="store_true", help="replace a previous run in --out")
     p.add_argument(
         "--env-kwargs",
@@ -104,17 +97,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--config",
-        type=Path,
+        type=str,
         default=None,
         help="YAML file instead of train/<algo>.yaml (e.g. the best.yaml of rov-sweep)",
     )
-    p.add_argument("--resume", type=Path, default=None, help="run folder or checkpoint to continue")
+    p.add_argument("--resume", type=str, default=None, help="run folder or checkpoint to continue")
     p.add_argument(
         "--eval-freq", type=_positive_int, default=None, help="steps between evaluations (10000)"
     )
     p.add_argument(
         "--eval-episodes",
-        type=_bounded(1, 100),
+        type=integer(1, 100),
         default=None,
         help="held-out seeds per evaluation, from 900 (5; at most 100: seeds 900-999, apart "
         "from the leaderboard's)",
@@ -133,13 +126,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --seeds: run each seed as a Ray task (pip install 'rov-gym[scale]')",
     )  # fmt: skip
     p.add_argument("--address", default=None, help="with --backend ray: the cluster to join")
-    p.add_argument("--threads", type=_bounded(1, 1024), default=1,
+    p.add_argument("--threads", type=integer(1, 1024), default=1,
                    help="torch threads (default 1, at most 1024)")  # fmt: skip
     p.add_argument("--device", default="cpu", help="torch device: cpu (default), cuda, cuda:N")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     p.add_argument("--no-plot", action="store_true", help="no learning-curve PNG at the end")
-    p.add_argument("-v", "--verbose", type=_bounded(0, 2), default=0,
+    p.add_argument("-v", "--verbose", type=integer(0, 2), default=0,
                    help="SB3 verbosity (0, 1, 2)")  # fmt: skip
     return p
 
@@ -203,8 +196,26 @@ def check_device(device: str) -> str:
     raise TrainingError(f"--device {name!r} is not a device here; use cpu, cuda or cuda:N")
 
 
+def check_text_arguments(args: argparse.Namespace) -> None:
+    """Refuse empty values (never read as "the default" or "the current folder") and
+    output names that cannot be written; ``--out``, ``--config`` and ``--resume`` become
+    Paths. Raises :class:`~rov_gym.cli_args.UsageError`."""
+    for option in ("env", "scenario", "env_kwargs", "device", "address", "seed", "seeds"):
+        nonempty(getattr(args, option, None), "--" + option.replace("_", "-"))
+    out = output_path(args.out, "--out")
+    args.out = None if out is None else Path(out)
+    for option in ("config", "resume"):
+        value = getattr(args, option)
+        value = nonempty(None if value is None else str(value), f"--{option}")
+        setattr(args, option, None if value is None else Path(value))
+
+
 def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None]:
     """Validate the command line into one TrainConfig (and the checkpoint to resume, if any)."""
+    try:
+        check_text_arguments(args)
+    except UsageError as e:
+        raise TrainingError(str(e)) from None
     from rov_gym.train.training import (
         find_checkpoint,
         read_checkpoint_config,
@@ -311,6 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.train.training import run, run_seeds
 
     try:
+        check_text_arguments(args)
         if args.seeds is not None and args.resume is not None:
             raise TrainingError("--resume continues one run; resume each seed_<k> folder")
         workers = worker_count(args.workers, "--workers", args.backend)
