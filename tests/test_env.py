@@ -186,3 +186,91 @@ def test_random_actions_never_produce_non_finite_values(seed, faults):
 
 def test_registered_on_import():
     assert rov_gym.ENV_ID in gym.registry
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+def _one_line_refusal(call) -> str:
+    """``call()`` must raise a one-line ParameterError; its message."""
+    with pytest.raises(ParameterError) as exc:
+        call()
+    message = str(exc.value)
+    assert message and "\n" not in message
+    return message
+
+
+def test_an_unknown_scenario_is_a_parameter_error_and_still_a_key_error():
+    from rov_gym.scenarios import UnknownScenarioError
+
+    with pytest.raises(ParameterError, match="unknown scenario 'bogus'; known scenarios"):
+        gym.make("PoseiBoT-Depth-v0", scenario="bogus")
+    assert issubclass(UnknownScenarioError, KeyError) and issubclass(
+        UnknownScenarioError, ValueError
+    )
+    try:
+        rov_gym.scenarios.get_scenario("bogus")
+    except KeyError as e:  # code that catches KeyError still does
+        assert str(e).startswith("unknown scenario 'bogus'")  # printed unquoted
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle, inside",
+    [
+        # 4 of 10 resets used to fail with "thrust_gain must lie in (0.0, 10.0], got 14.49"
+        ({"vehicle": {"thrust_gain": 9.0}, "randomize": {"thrust_gain": 0.5}},
+         "randomize.thrust_gain = 0.5", {"thrust_gain": 0.11}),
+        ({"mismatch": {"thrust_gain": 8.0}, "randomize": {"thrust_gain": 0.3}},
+         "randomize.thrust_gain = 0.3 (times mismatch 8.0)", {"thrust_gain": 0.25}),
+        ({"vehicle": {"linear_damping": [9e7] * 6}, "randomize": {"damping": 0.5}},
+         "randomize.damping = 0.5", {"damping": 0.11}),
+    ],
+)  # fmt: skip
+def test_randomization_is_checked_at_its_extremes_when_the_env_is_built(kwargs, needle, inside):
+    message = _one_line_refusal(lambda: PoseiBoTDepthEnv(**kwargs))
+    assert needle in message and "at the high end of its range" in message
+    env = PoseiBoTDepthEnv(**{**kwargs, "randomize": inside})  # just inside: every reset works
+    for seed in range(20):
+        env.reset(seed=seed)
+
+
+def test_the_water_density_is_no_longer_a_silent_parameter():
+    # vehicle={"rho": ...} was validated, then never used: it is refused by name now
+    message = _one_line_refusal(lambda: PoseiBoTDepthEnv(vehicle={"rho": 1025.0}))
+    assert "unknown keys ['rho']" in message
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "abc", True, 2**63, np.float64(3.0)])
+def test_bad_reset_seeds_are_parameter_errors(seed):
+    env = gym.make("PoseiBoT-Depth-v0")
+    assert "reset(seed=...)" in _one_line_refusal(lambda: env.reset(seed=seed))
+    env.reset(seed=np.int64(3))  # numpy integers are integers
+
+
+@pytest.mark.parametrize("options", [5, "trajectory", [1], {"bogus": 1}])
+def test_bad_reset_options_are_parameter_errors(options):
+    env = gym.make("PoseiBoT-Depth-v0")
+    assert "reset(options=...)" in _one_line_refusal(lambda: env.reset(options=options))
+
+
+@pytest.mark.parametrize(
+    "action", [[0.1 + 1j, 0.0], ["a", "b"], [[0.1], [0.1, 0.2]], [True, False], [0.0, 0.0, 0.0],
+               None, {"a": 1}],
+)  # fmt: skip
+def test_actions_must_be_real_numbers_of_the_action_shape(action):
+    env = gym.make("PoseiBoT-Depth-v0")
+    env.reset(seed=0)
+    before = env.unwrapped.sim_state.state.copy()
+    message = _one_line_refusal(lambda: env.step(action))
+    assert "action must be real numbers of shape (2,)" in message
+    np.testing.assert_array_equal(env.unwrapped.sim_state.state, before)  # nothing moved
+
+
+def test_unknown_env_kwargs_are_refused_naming_the_allowed_ones():
+    message = _one_line_refusal(lambda: PoseiBoTDepthEnv(preview_step=3))
+    assert "unknown keys ['preview_step']" in message and "'preview_steps'" in message
+    import inspect
+
+    # the env's signature is the one declaration, TaskConfig.from_kwargs's
+    from rov_gym.config import ENV_KWARGS
+
+    params = inspect.signature(PoseiBoTDepthEnv).parameters
+    assert list(params) == [*ENV_KWARGS, "render_mode"]

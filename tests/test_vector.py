@@ -354,3 +354,53 @@ def test_long_runs_out_of_phase_match_sync_vector_env(mode):
             assert_same_infos(i1, i2)
         resets += int(done.sum())
     assert resets >= 20
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+@pytest.mark.parametrize(
+    "seed, needle",
+    [(True, "reset(seed=...) must be None, an int or a list"), (-1, "reset(seed=...)"),
+     (1.5, "reset(seed=...) must be None"), ("abc", "reset(seed=...) must be None"),
+     ([0, 1], "a list of length 2"), ([0, -1, 2], "reset(seed=...)[1]"),
+     (2**63 - 2, "reset(seed=...)")],
+)  # fmt: skip
+def test_bad_seeds_are_parameter_errors_as_in_the_single_env(seed, needle):
+    from rov_gym.errors import ParameterError
+
+    envs = PoseiBoTDepthVectorEnv(3)
+    with pytest.raises(ParameterError) as exc:
+        envs.reset(seed=seed)
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("options", [5, "reset_mask", {"bogus": 1}, {"reset_mask": [1, 0, 1]}])
+def test_bad_reset_options_are_parameter_errors_as_in_the_single_env(options):
+    from rov_gym.errors import ParameterError
+
+    envs = PoseiBoTDepthVectorEnv(3)
+    with pytest.raises(ParameterError, match=r"reset\(options=...\)|reset_mask"):
+        envs.reset(options=options)
+
+
+@pytest.mark.parametrize(
+    "actions", [np.zeros((3, 2), complex), [["a", "b"]] * 3, [[0.0], [0.0, 0.0], [0.0, 0.0]],
+                np.zeros((3, 4)), np.zeros((3, 2), bool)],
+)  # fmt: skip
+def test_bad_actions_are_parameter_errors_naming_the_shape(actions):
+    from rov_gym.errors import ParameterError
+
+    envs = PoseiBoTDepthVectorEnv(3)
+    envs.reset(seed=0)
+    with pytest.raises(ParameterError, match=r"actions must be real numbers of shape \(3, 2\)"):
+        envs.step(actions)
+
+
+def test_the_batched_env_refuses_what_the_single_env_refuses_at_construction():
+    from rov_gym.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="randomize.thrust_gain"):
+        PoseiBoTDepthVectorEnv(2, vehicle={"thrust_gain": 10.0}, randomize={"thrust_gain": 0.5})
+    with pytest.raises(ParameterError, match="unknown keys"):
+        PoseiBoTDepthVectorEnv(2, preview_step=3)
+    with pytest.raises(ParameterError, match="unknown scenario"):
+        PoseiBoTDepthVectorEnv(2, scenario="bogus")

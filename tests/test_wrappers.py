@@ -183,3 +183,79 @@ def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
         gym.make("PoseiBoT-Depth-v0").reset(seed=0)[0]).shape)  # fmt: skip
     with pytest.raises(HyperparameterError, match="unknown env_wrapper"):
         validate("ppo", {**load_defaults("ppo", "PoseiBoT-Depth-v0"), "env_wrapper": ["os.system"]})
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+def _refused(call, needle: str) -> None:
+    from rov_gym.errors import ParameterError
+
+    with pytest.raises(ParameterError) as exc:
+        call()
+    assert needle in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "name, kwargs, needle",
+    [
+        ("TrimAction", {"limit": -100}, "TrimAction limit must lie in (0.0"),  # inverted thrust
+        ("TrimAction", {"limit": 0}, "TrimAction limit"),  # bang-bang
+        ("TrimAction", {"limit": float("nan")}, "TrimAction limit"),
+        ("TrimAction", {"limit": float("inf")}, "TrimAction limit"),
+        ("TrimAction", {"trim": [float("nan"), 1.0]}, "TrimAction trim must be finite"),
+        ("TrimAction", {"trim": [1e308, 1.0]}, "within +-limit"),
+        ("TrimAction", {"trim": [1.0, 1.0, 1.0]}, "per active thruster of the env it wraps (2"),
+        ("TrimAction", {"trim": [1.0, 1.0, 1.0, 1.0]}, "(2 numbers)"),
+        ("TrimAction", {"scale": True}, "TrimAction scale must be a number"),
+        ("TrimAction", {"scale": "20"}, "TrimAction scale must be a number"),
+        ("DiscountedTermination", {"n_steps": float("inf")}, "n_steps must be an integer"),
+        ("DiscountedTermination", {"n_steps": 10**300}, "n_steps must lie in [1, 1000000]"),
+        ("DiscountedTermination", {"n_steps": -5}, "n_steps must lie in [1, 1000000]"),
+        ("DiscountedTermination", {"depth_weight": -100}, "depth_weight must lie in [0.0"),
+        ("DiscountedTermination", {"depth_weight": float("nan")}, "depth_weight"),
+        ("DiscountedTermination", {"depth_weight": 1e308}, "depth_weight must lie in"),
+        ("RewardScale", {"scale": 1e-320}, "RewardScale scale must lie in [1e-06"),
+        ("ActionRate", {"weight": 1e308}, "ActionRate weight must lie in"),
+        ("ActionRate", {"limit": float("nan")}, "ActionRate limit"),
+        ("ActionRate", {"weight": 1e6, "limit": 1e150}, "so that the charge stays finite"),
+        ("RelativeObservation", {"n_act": 4}, "does not match the env it wraps"),
+        ("ActionRate", {"n_act": 4}, "does not match the env it wraps"),
+        ("RelativeObservation", {"n_act": "2"}, "n_act must be an integer"),
+        ("RelativeObservation", {"n_act": 3}, "n_act must be one of [2, 4]"),
+    ],
+)
+def test_every_wrapper_kwarg_is_range_checked_against_the_env_it_wraps(name, kwargs, needle):
+    env = gym.make("PoseiBoT-Depth-v0")
+    _refused(lambda: Wrapped(env, [{"name": name, "kwargs": kwargs}]), needle)
+
+
+@pytest.mark.parametrize(
+    "specs, needle",
+    [
+        ([{"name": "TrimAction", "kwargs": [1, 2]}], "kwargs must be a mapping"),
+        ([{"name": "TrimAction", "kwargs": 5}], "kwargs must be a mapping"),
+        ([{"name": "TrimAction", "kwargs": {"scael": 2}}], "unknown keys ['scael']"),
+        ([{"name": "TrimAction", "kwargs": {}, "extra": 1}], "unknown keys ['extra']"),
+        ([{"name": 5}], "name must be a string"),
+        ("TrimAction", "must be a list of wrapper specs"),
+        ([{"name": "RelativeObservation"}, {"name": "TrimAction"}], "must come before"),
+    ],
+)
+def test_bad_specs_are_one_line_refusals(specs, needle):
+    _refused(lambda: from_specs(specs, config()), needle)
+
+
+def test_np_float32_is_a_number_and_accepted_values_give_finite_rewards():
+    env = Wrapped(gym.make("PoseiBoT-Depth-v0"), [
+        {"name": "TrimAction", "kwargs": {"scale": np.float32(20)}},
+        {"name": "DiscountedTermination", "kwargs": {"depth_weight": 1e6}},
+        {"name": "RewardScale", "kwargs": {"scale": 1e-6}},
+    ])  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    assert np.all(np.isfinite(obs))
+    for _ in range(5):
+        obs, r, *_ = env.step(np.ones(2, np.float32))
+        assert np.isfinite(r) and np.all(np.isfinite(obs))
+
+
+def test_only_poseibot_envs_are_wrapped():
+    _refused(lambda: Wrapped(gym.make("CartPole-v1"), []), "PoseiBoT-Depth-v0 envs only")

@@ -159,7 +159,7 @@ def _env_kwargs(args: argparse.Namespace) -> dict:
     return kwargs
 
 
-def _check_env(env_id: str, env_kwargs: dict) -> None:
+def _check_env(env_id: str, env_kwargs: dict, wrappers: list | None = None) -> None:
     import gymnasium as gym
 
     import rov_gym  # noqa: F401
@@ -170,7 +170,15 @@ def _check_env(env_id: str, env_kwargs: dict) -> None:
         raise TrainingError(f"--env {env_id!r}: {e}") from e
     except (TypeError, ValueError) as e:
         raise TrainingError(f"the env rejects --env-kwargs {env_kwargs}: {e}") from e
-    env.close()
+    try:
+        if wrappers:  # each transform checked against the env it will wrap, before work
+            from rov_gym.wrappers import Wrapped
+
+            Wrapped(env, wrappers)
+    except ValueError as e:
+        raise TrainingError(f"env_wrapper: {e}") from None
+    finally:
+        env.close()
 
 
 def check_device(device: str) -> str:
@@ -279,7 +287,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
             raise TrainingError(f"timesteps must be a positive integer, got {timesteps!r}")
         hp["n_timesteps"] = timesteps  # what the run is asked for, recorded with the agent
         out = args.out
-        _check_env(env_id, env_kwargs)
+        _check_env(env_id, env_kwargs, hp.get("env_wrapper"))
     config = TrainConfig(
         algo=algo,
         env_id=env_id,
