@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import shutil
 from pathlib import Path
@@ -256,3 +257,143 @@ def test_shipped_ppo_tracks_depth_better_than_pd():
     pd = score_agent(baselines.make_agent("pd", gym.make(ENV_ID)), {}, seeds)
     assert ppo["mse_z"] < pd["mse_z"] and ppo["cost"] < pd["cost"]
     assert ppo["terminations"] == 0
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents" / "ppo" / "seed_0"
+GIB2 = 2 * 1024**3
+
+
+def _sparse(p: Path, name: str) -> None:
+    with open(p / name, "ab") as f:  # 2 GB that take no disk: nothing may read them whole
+        f.truncate(GIB2)
+
+
+def _wrappers(p: Path, edit) -> None:
+    _edit_json(p / "wrappers.json", edit)
+
+
+def _float64_tensor(p: Path) -> None:
+    import torch
+
+    tensors = safetensors_torch.load_file(p / "model.safetensors")
+    key = "action_net.bias"
+    tensors[key] = tensors[key].to(torch.float64)
+    tensors[key][0] = 1e300  # finite in float64, inf in the float32 the policy holds
+    safetensors_torch.save_file(tensors, p / "model.safetensors")
+
+
+def _big_arch(p: Path) -> None:
+    _edit_json(
+        p / "metadata.json",
+        lambda d: d["policy"]["policy_kwargs"].update(net_arch={"pi": [4096] * 12, "vf": [64]}),
+    )
+
+
+def _symlink(p: Path, target: str) -> None:
+    (p / "wrappers.json").unlink()
+    (p / "wrappers.json").symlink_to(target)
+
+
+HARDENING = {
+    "metadata nested 200,000 deep": (
+        lambda p: (p / "metadata.json").write_text("[" * 200_000), "metadata.json", "levels deep"
+    ),
+    "wrappers with 1e400": (
+        lambda p: (p / "wrappers.json").write_text('[{"name": "RewardScale", "kwargs": '
+                                                   '{"scale": 1e400}}]'),
+        "wrappers.json", "does not fit a float64",
+    ),
+    "sparse 2 GB metadata": (lambda p: _sparse(p, "metadata.json"), "metadata.json", "bytes, more"),
+    "sparse 2 GB wrappers": (lambda p: _sparse(p, "wrappers.json"), "wrappers.json", "bytes, more"),
+    "sparse 2 GB weights": (
+        lambda p: _sparse(p, "model.safetensors"), "model.safetensors", "bytes, more"
+    ),
+    "wrapper kwargs a list": (
+        lambda p: _wrappers(p, lambda d: d[0].update(kwargs=[1, 2])), "wrappers.json",
+        "kwargs must be a mapping",
+    ),
+    "wrapper limit 0": (
+        lambda p: _wrappers(p, lambda d: d[0]["kwargs"].update(limit=0)), "wrappers.json",
+        "TrimAction limit",
+    ),
+    "wrapper limit -100": (
+        lambda p: _wrappers(p, lambda d: d[0]["kwargs"].update(limit=-100)), "wrappers.json",
+        "TrimAction limit",
+    ),
+    "wrapper trim 1e308": (
+        lambda p: _wrappers(p, lambda d: d[0]["kwargs"].update(trim=[1e308, 1.0])),
+        "wrappers.json", "within +-limit",
+    ),
+    "wrapper n_act 4": (
+        lambda p: _wrappers(p, lambda d: d[1]["kwargs"].update(n_act=4)), "wrappers.json",
+        "does not match the env",
+    ),
+    "wrappers in an order Wrapped refuses": (
+        lambda p: _wrappers(p, lambda d: d.reverse()), "wrappers.json", "must come",
+    ),
+    "float64 weight inf in float32": (_float64_tensor, "model.safetensors", "non-finite values in float32"),
+    "env_kwargs mass -1": (
+        lambda p: _edit_json(p / "metadata.json", lambda d: d["env_kwargs"].update(vehicle={"mass": -1})),
+        "metadata.json", "env_kwargs are refused by PoseiBoT-Depth-v0: mass must lie in",
+    ),
+    "env_kwargs unknown key": (
+        lambda p: _edit_json(p / "metadata.json", lambda d: d["env_kwargs"].update(mass=-1)),
+        "metadata.json", "unknown keys ['mass']",
+    ),
+    "env_id CartPole": (
+        lambda p: _edit_json(p / "metadata.json", lambda d: d.update(env_id="CartPole-v1")),
+        "metadata.json", "'env_id' must be one of ['PoseiBoT-Depth-v0']",
+    ),
+    "epsilon 1e-320": (
+        lambda p: _edit_json(p / "normalization.json", lambda d: d.update(epsilon=1e-320)),
+        "normalization.json", "'epsilon' must be a number in [1e-12, 1]",
+    ),
+    "obs_mean 1e308": (
+        lambda p: _edit_json(p / "normalization.json", lambda d: d["obs_mean"].__setitem__(0, 1e308)),
+        "normalization.json", "inside the observation space",
+    ),
+    "obs_var 1e308": (
+        lambda p: _edit_json(p / "normalization.json", lambda d: d["obs_var"].__setitem__(0, 1e308)),
+        "normalization.json", "'obs_var'[0]",
+    ),
+    "dangling wrappers symlink": (lambda p: _symlink(p, "nowhere.json"), "wrappers.json", "symbolic link"),
+    "looping wrappers symlink": (lambda p: _symlink(p, "wrappers.json"), "wrappers.json", "symbolic link"),
+    "symlink to a good file": (
+        lambda p: (shutil.copy(p / "wrappers.json", p / "w.json"), _symlink(p, "w.json")),
+        "wrappers.json", "symbolic link",
+    ),
+    "FIFO as metadata": (
+        lambda p: ((p / "metadata.json").unlink(), os.mkfifo(p / "metadata.json")),
+        "metadata.json", "not a regular file",
+    ),
+    "12 x 4096 layers": (_big_arch, "metadata.json", "it was not built"),
+    "policy spaces unlike the env's": (
+        lambda p: _edit_json(p / "metadata.json", lambda d: d["env_kwargs"].update(preview_steps=3)),
+        "metadata.json", "do not match the env of env_kwargs",
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(HARDENING))
+def test_hostile_agent_dirs_are_refused_in_one_line_before_any_policy_is_built(
+    tmp_path, case, monkeypatch
+):
+    import rov_gym.train.agent_io as agent_io
+
+    damage, file_name, needle = HARDENING[case]
+    path = tmp_path / "agent"
+    shutil.copytree(SHIPPED, path)
+    load_agent(path)  # intact before the damage
+    damage(path)
+    if case != "float64 weight inf in float32":  # the one check made on the built policy
+
+        def never(*a, **k):
+            raise AssertionError("a policy was built")
+
+        monkeypatch.setattr(agent_io, "_build_policy", never)
+    with pytest.raises(AgentFormatError) as exc:
+        load_agent(path)
+    message = str(exc.value)
+    assert file_name in message and needle in message, message
+    assert "\n" not in message and isinstance(exc.value, ValueError)
