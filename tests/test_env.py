@@ -1,17 +1,25 @@
 """PoseiBoT-Depth-v0 as a Gymnasium environment."""
 
+import math
 import pickle
+import re
 import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from child_limits import child_json, limited_python
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rov_gym
 from rov_gym import TERMINATION_REASONS, ParameterError, PoseiBoTDepthEnv
+from rov_gym.cli_args import EXIT_USAGE
+from rov_gym.errors import ResetNeeded
+
+ENV_ID = "PoseiBoT-Depth-v0"
+PD_ARGS = ["--agents", "pd", "--scenarios", "paper", "--no-progress"]
 
 
 def rollout(env, seed, steps=200, action_seed=0):
@@ -274,3 +282,223 @@ def test_unknown_env_kwargs_are_refused_naming_the_allowed_ones():
 
     params = inspect.signature(PoseiBoTDepthEnv).parameters
     assert list(params) == [*ENV_KWARGS, "render_mode"]
+
+
+# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ===================================================================== env arguments
+# memory-heavy values, each with the range its message must give
+ENV_CASES = {
+    "substeps=10**9": ("make", {"substeps": 10**9}, "substeps must lie in [1, 1000]"),
+    "episode_duration=1e9": (
+        "make", {"episode_duration": 1e9}, "episode_duration must lie in [0.1, 10000000.0] s"
+    ),
+    "episode_duration/control_period=1e9 steps": (
+        "make", {"episode_duration": 1e6, "control_period": 1e-3}, "at most 1000000 steps"
+    ),
+    "control_period=1e-9": (
+        "make", {"control_period": 1e-9}, "control_period must lie in [0.001, 10.0] s"
+    ),
+    "preview_steps=10**9": ("make", {"preview_steps": 10**9}, "preview_steps must lie in [0, 1000]"),
+    "actuation_delay=1e5 periods": (
+        "make", {"episode_duration": 1e5, "actuation_delay": 1e4}, "at most 1000 control periods"
+    ),
+    "num_envs=10**9": ("vector", {"num_envs": 10**9}, "num_envs must lie in [1, 1000000]"),
+    "num_envs=10**6 under 2 GiB": (
+        "vector", {"num_envs": 10**6}, "num_envs = 1000000 needs about"
+    ),
+    "num_envs=2000 with a drawn dive of 10**6 steps": (
+        "vector",
+        {"num_envs": 2000, "episode_duration": 1e5, "random_dive": {"end_depth": [1.0, 3.0]}},
+        "num_envs = 2000 needs about",
+    ),
+    "max_episode_steps=10**12": (
+        "vector", {"num_envs": 1, "max_episode_steps": 10**12},
+        "max_episode_steps must lie in [1, 1000000]",
+    ),
+    "rov-leaderboard --episodes 10**9": (
+        "leaderboard", ["--episodes", str(10**9), *PD_ARGS], "--episodes must be an integer in [1, 100000]"
+    ),
+    "rov-leaderboard --seeds 0-99999 --traces": (
+        "leaderboard", ["--seeds", "0-99999", "--traces", "--out", "board", *PD_ARGS],
+        "the number of seeds = 100000 needs about",
+    ),
+    "rov-reproduce --episodes 10**6": (
+        "reproduce", ["--episodes", str(10**6)], "--episodes must be an integer in [1, 1000]"
+    ),
+}  # fmt: skip
+
+ENV_CHILD = """
+import contextlib, importlib.util, io, json, sys
+out = {"imported_first": "rov_gym" in sys.modules}
+import gymnasium as gym
+env = gym.make("rov_gym:PoseiBoT-Depth-v0")  # no `import rov_gym` before
+obs, _ = env.reset(seed=0)
+out["make"] = [type(env.unwrapped).__name__, list(obs.shape), env.spec.max_episode_steps]
+names = ("train", "eval", "baselines", "rov_gym.train", "rov_gym.eval", "rov_gym.baselines")
+out["found"] = {n: importlib.util.find_spec(n) is not None for n in names}
+from rov_gym.errors import ParameterError
+from rov_gym.vector import PoseiBoTDepthVectorEnv
+
+def attempt(kind, args):
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            if kind == "make":
+                gym.make("PoseiBoT-Depth-v0", **args)
+            elif kind == "vector":
+                PoseiBoTDepthVectorEnv(**args)
+            elif kind == "leaderboard":
+                from rov_gym.eval.cli import main
+                return ["exit", main(args), err.getvalue()]
+            elif kind == "reproduce":
+                from rov_gym.baselines.reproduce import main
+                return ["exit", main(args), err.getvalue()]
+    except ParameterError as e:
+        return ["ParameterError", 2, str(e)]
+    except BaseException as e:
+        return [type(e).__name__, None, str(e)[:500]]
+    return ["accepted", None, ""]
+
+out["cases"] = {name: attempt(kind, args) for name, (kind, args) in CASES.items()}
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def env_child(tmp_path_factory) -> dict:
+    """One child under RLIMIT_AS, in a folder outside the checkout: gym.make without
+    importing rov_gym first, which names are importable, and every case of ENV_CASES."""
+    cases = {name: (kind, args) for name, (kind, args, _) in ENV_CASES.items()}
+    code = f"CASES = {cases!r}\n" + ENV_CHILD
+    return child_json(limited_python(code, tmp_path_factory.mktemp("env-child")))
+
+
+@pytest.mark.parametrize("case", list(ENV_CASES))
+def test_memory_heavy_values_are_refused_with_their_range(env_child, case):
+    # old: substeps=10**9 ate 24 GB, episode_duration=1e9 or control_period=1e-9 tried to
+    # allocate 74-447 GiB; the batched env's num_envs and the counts had no memory check
+    kind, value, message = env_child["cases"][case]
+    needle = ENV_CASES[case][2]
+    assert kind in ("ParameterError", "exit") and value == EXIT_USAGE, (kind, message)
+    assert needle in message
+    if "needs about" in needle:  # the memory estimate, and the largest value that fits here
+        assert "GiB" in message or "TiB" in message
+        assert re.search(r"must lie in \[1, \d+\] or so", message), message
+
+
+def test_gym_make_with_the_module_prefix_needs_no_import(env_child):
+    # gym.make("rov_gym:PoseiBoT-Depth-v0") imports the package itself
+    assert env_child["imported_first"] is False
+    assert env_child["make"] == ["PoseiBoTDepthEnv", [33], 600]
+
+
+def test_the_distribution_installs_no_top_level_train_eval_or_baselines(env_child):
+    # old: the package installed top-level modules train, eval and baselines
+    found = env_child["found"]
+    assert not any(found[n] for n in ("train", "eval", "baselines")), found
+    assert all(found[f"rov_gym.{n}"] for n in ("train", "eval", "baselines")), found
+
+
+def test_an_infinite_episode_duration_is_a_parameter_error():
+    # old: episode_duration=inf gave an OverflowError
+    with pytest.raises(ParameterError, match=r"episode_duration must lie in \[0.1, 10000000.0\] s"):
+        gym.make(ENV_ID, episode_duration=math.inf)
+
+
+def test_an_infinite_weight_is_refused_and_the_largest_keep_rewards_finite():
+    # old: thrust_weight=inf gave NaN rewards
+    for name in ("depth_weight", "pitch_weight", "thrust_weight"):
+        with pytest.raises(ParameterError, match=rf"{name} must lie in \[0.0, 1000000.0\]"):
+            gym.make(ENV_ID, **{name: math.inf})
+        with pytest.raises(ParameterError, match=name):
+            gym.make(ENV_ID, **{name: math.nan})
+    env = gym.make(ENV_ID, depth_weight=1e6, pitch_weight=1e6, thrust_weight=1e6)
+    env.reset(seed=0)
+    for action in ([1.0, 1.0], [-1.0, 1.0], [1.0, -1.0]):
+        _, reward, terminated, truncated, _ = env.step(np.array(action, np.float32))
+        assert math.isfinite(reward)
+        if terminated or truncated:
+            break
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"episode_duration": True}, "episode_duration must be a number in [0.1, 10000000.0] s, got True"),
+        ({"episode_duration": "60"}, "episode_duration must be a number in [0.1, 10000000.0] s, got '60'"),
+        ({"preview_steps": "20"}, "preview_steps must be an integer in [0, 1000], got '20'"),
+        ({"substeps": 2.0}, "substeps must be an integer in [1, 1000], got 2.0"),
+        ({"vehicle": {"mass": "85"}}, "mass must be a number in (0.0, 1000000.0] kg, got '85'"),
+        ({"vehicle": {"mass": True}}, "mass must be a number"),
+        ({"trajectory": {"blend_time": "5"}}, "blend_time (at most duration/2"),
+        ({"trajectory": {"start_time": 1e300}}, "start_time must lie in [0.0, 1000000.0] s"),
+        ({"sensor": {"max_depth": "5"}}, "max_depth must be a number in (0.0, 10000.0] m"),
+        ({"action_mode": ["all"]}, "action_mode must be one of"),
+        ({"mismatch": {"buoyancy": "1.1"}}, "mismatch.buoyancy must be a number"),
+        ({"current": {"velocity": ["0.1", 0, 0]}}, "must hold numbers"),
+        ({"vehicle": [85.0]}, "vehicle parameters must be a mapping"),
+    ],
+)  # fmt: skip
+def test_bools_and_strings_are_never_numbers(kwargs, needle):
+    # old: episode_duration=True or "60" were accepted as numbers while preview_steps="20"
+    # was rejected, and vehicle={"mass": "85"} gave "TypeError: can't multiply sequence"
+    with pytest.raises(ParameterError) as info:
+        gym.make(ENV_ID, **kwargs)
+    assert needle in str(info.value)
+
+
+def test_a_reference_deeper_than_the_sensors_reach_is_refused():
+    # old: pool_depth=10 with a reference to 8 m was accepted though the fused depth stopped
+    # at 4.8 m (the 5 m sensors' range less their 0.2 m mounting depth)
+    with pytest.raises(ParameterError, match=r"trajectory.end_depth = 8.0 m .* = 4.8 m"):
+        gym.make(ENV_ID, pool_depth=10.0, trajectory={"end_depth": 8.0})
+    with pytest.raises(ParameterError, match="random_dive.end_depth"):
+        gym.make(ENV_ID, pool_depth=10.0, random_dive={"end_depth": [1.0, 8.0]})
+    env = gym.make(ENV_ID)
+    with pytest.raises(ParameterError, match=r"options\['trajectory'\].end_depth"):
+        env.reset(options={"trajectory": {"end_depth": 4.9}})
+
+
+def test_the_depth_observation_reaches_a_deep_reference_with_deep_sensors():
+    # old: with sensor.max_depth=10 the depth observation stopped at 6.0 m, its fixed bound
+    env = gym.make(ENV_ID, pool_depth=10.0, trajectory={"start_depth": 7.5, "end_depth": 8.0},
+                   sensor={"max_depth": 10.0, "depth_noise_std": 0.0})  # fmt: skip
+    assert env.observation_space.high[0] == pytest.approx(9.8)
+    env.reset(seed=0)
+    env.unwrapped.set_state([0.0, 0.0, 8.0] + [0.0] * 9)
+    obs, *_ = env.step(np.zeros(2, np.float32))
+    assert obs[0] == pytest.approx(8.0, abs=0.02)
+    assert env.observation_space.contains(obs)
+
+
+def test_stepping_an_ended_episode_raises_reset_needed():
+    # old: stepping after termination kept charging about -58,875 per step with no warning
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.unwrapped.set_state([0.0, 0.0, -0.5] + [0.0] * 9)  # above the surface
+    _, reward, terminated, _, _ = env.step(np.zeros(2, np.float32))
+    assert terminated and reward < -1e4  # the remaining steps charged once
+    for _ in range(2):
+        with pytest.raises(ResetNeeded, match=r"call reset\(\)"):
+            env.step(np.zeros(2, np.float32))
+    with pytest.raises(gym.error.ResetNeeded):  # the Gymnasium class too
+        env.step(np.zeros(2, np.float32))
+    env.reset(seed=1)
+    env.step(np.zeros(2, np.float32))  # a reset starts over
+    short = gym.make(ENV_ID, episode_duration=0.2)
+    short.reset(seed=0)
+    assert short.step(np.zeros(2, np.float32))[3] is False
+    assert short.step(np.zeros(2, np.float32))[3] is True
+    with pytest.raises(ResetNeeded, match="truncated"):
+        short.unwrapped.step(np.zeros(2, np.float32))
+
+
+def test_unknown_reset_options_are_refused():
+    # old: reset(options=...) silently ignored unknown options
+    env = gym.make(ENV_ID)
+    with pytest.raises(ParameterError, match=r"unknown keys \['seed'\]; allowed: \['trajectory'\]"):
+        env.reset(options={"seed": 3})
+    envs = gym.make_vec(ENV_ID, num_envs=2)
+    with pytest.raises(ParameterError, match=r"unknown keys \['mask'\]"):
+        envs.reset(options={"mask": [True, False]})
+    env.reset(options={"trajectory": None})  # the allowed key, unset

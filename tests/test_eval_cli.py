@@ -3,13 +3,23 @@
 from __future__ import annotations
 
 import json
+import os
+import re
+import signal
+from pathlib import Path
 
+import numpy as np
 import pytest
+from child_limits import limited_python, temporaries, tree
 
-from rov_gym.cli_args import EXIT_USAGE, UsageError, parse_seeds
+import rov_gym  # noqa: F401
+from rov_gym.cli_args import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, UsageError, parse_seeds
 from rov_gym.eval.cli import main
 from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+from rov_gym.outputs import MARKER, check_output_dir
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, get_scenario
+
+PD_ARGS = ["--agents", "pd", "--scenarios", "paper", "--no-progress"]
 
 BUILTIN_AGENTS = builtin_agents()
 
@@ -228,7 +238,6 @@ def test_a_previous_run_is_replaced_whole_only_with_force(tmp_path, capsys):
 
 
 def test_a_killed_runs_temporary_folder_is_removed_on_the_next_start(tmp_path):
-    from rov_gym.outputs import check_output_dir
 
     stale = tmp_path / ".board.tmp-999999999"  # no such process
     stale.mkdir()
@@ -305,3 +314,293 @@ def test_batched_json_does_not_depend_on_the_workers(tmp_path, capsys):
     two = _board(tmp_path, "two", *args, "--workers", "2")
     assert [r["agent"] for r in one["rows"]] == ["ppo", "pd"]
     assert one == two
+
+
+# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ================================================================ leaderboard output
+@pytest.fixture(scope="module")
+def board(tmp_path_factory) -> Path:
+    """A leaderboard run of PD on three seeds (md, csv and json): a 'previous run'."""
+    from rov_gym.eval.cli import main
+
+    out = tmp_path_factory.mktemp("board") / "board"
+    assert main([*PD_ARGS, "--seeds", "0-2", "--out", str(out), "--format", "md,csv,json"]) == 0
+    return out
+
+
+@pytest.fixture
+def previous(board, tmp_path) -> Path:
+    """A copy of the module's run, to be overwritten (or not) by a test."""
+    import shutil
+
+    copy = tmp_path / "board"
+    shutil.copytree(board, copy)
+    return copy
+
+
+@pytest.fixture
+def no_episodes(monkeypatch):
+    """rov-leaderboard's episodes replaced by a failure: the checks must come first."""
+    import rov_gym.eval.runner as runner
+
+    def never(*args, **kwargs):
+        raise AssertionError("episodes ran before the output check")
+
+    monkeypatch.setattr(runner, "run_leaderboard", never)
+
+
+@pytest.mark.parametrize("flag", ["--out", "--video"])
+def test_leaderboard_onto_a_file_exits_2_before_any_episode(tmp_path, capsys, no_episodes, flag):
+    # old: --out (or --video) onto an existing file scored everything, then a traceback
+    from rov_gym.eval.cli import main
+
+    (tmp_path / "file").write_text("keep")
+    assert main([*PD_ARGS, flag, str(tmp_path / "file")]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert f"{flag} {tmp_path / 'file'}: is a file" in err and "Traceback" not in err
+    assert main([*PD_ARGS, flag, str(tmp_path / "file" / "under")]) == EXIT_USAGE
+    assert "not writable" in capsys.readouterr().err
+    assert (tmp_path / "file").read_text() == "keep"
+
+
+def _read_only_parent(tmp_path: Path) -> Path:
+    """A folder this process cannot write: a chmod 555 folder, or for root (who ignores
+    permissions) a read-only file system, if there is one."""
+    if os.geteuid() != 0:
+        ro = tmp_path / "read-only"
+        ro.mkdir()
+        ro.chmod(0o555)
+        return ro
+    for candidate in ("/proc/sys", "/sys"):
+        if os.path.isdir(candidate) and not os.access(candidate, os.W_OK):
+            return Path(candidate)
+    pytest.skip("running as root, which ignores permissions, and no read-only file system")
+
+
+@pytest.mark.parametrize("flag", ["--out", "--video"])
+def test_leaderboard_into_a_read_only_folder_exits_2_before_any_episode(
+    tmp_path, capsys, no_episodes, flag
+):
+    from rov_gym.eval.cli import main
+
+    ro = _read_only_parent(tmp_path)
+    try:
+        assert main([*PD_ARGS, flag, str(ro / "board")]) == EXIT_USAGE
+        err = capsys.readouterr().err
+        assert "not writable" in err and "permission denied" in err and "Traceback" not in err
+        assert not (ro / "board").exists()
+    finally:
+        if ro.is_relative_to(tmp_path):
+            ro.chmod(0o755)
+
+
+def test_out_and_video_must_not_nest(tmp_path, capsys, no_episodes):
+    # each folder is replaced whole: one inside the other would be deleted or mixed
+    from rov_gym.eval.cli import main
+
+    for out, video in (("a", "a"), ("a", "a/videos"), ("b/board", "b")):
+        rc = main([*PD_ARGS, "--out", str(tmp_path / out), "--video", str(tmp_path / video)])
+        assert rc == EXIT_USAGE and "neither inside the other" in capsys.readouterr().err
+
+
+def test_a_previous_run_is_refused_and_replaced_whole_with_force(previous, capsys):
+    # old: --out over an earlier run mixed them (plots of earlier runs stayed beside a new
+    # leaderboard.md)
+    from rov_gym.eval.cli import main
+
+    before = tree(previous)
+    (previous / "depth_old.png").write_bytes(b"an earlier run's plot")
+    assert main([*PD_ARGS, "--seeds", "3", "--out", str(previous)]) == EXIT_USAGE
+    assert "holds a previous run; pass --force" in capsys.readouterr().err
+    assert tree(previous) == {**before, "depth_old.png": b"an earlier run's plot"}
+    assert main([*PD_ARGS, "--seeds", "3", "--out", str(previous), "--format", "md",
+                 "--force"]) == 0  # fmt: skip
+    assert sorted(tree(previous)) == [MARKER, "leaderboard.md"]
+    assert "seeds 3 (1 episodes" in (previous / "leaderboard.md").read_text()
+    assert temporaries(previous.parent, "board") == []
+
+
+def test_a_failure_while_writing_leaves_the_previous_run_and_no_temporary(
+    previous, capsys, monkeypatch
+):
+    import rov_gym.eval.report as report
+    from rov_gym.eval.cli import main
+
+    before = tree(previous)
+    real = report.write_outputs
+
+    def disk_full(board, out_dir, formats, details):
+        real(board, out_dir, ("md",), details)  # part of the new run is written, then
+        raise OSError(28, "No space left on device", str(Path(out_dir) / "leaderboard.csv"))
+
+    monkeypatch.setattr(report, "write_outputs", disk_full)
+    rc = main([*PD_ARGS, "--seeds", "4", "--out", str(previous), "--force"])
+    err = capsys.readouterr().err
+    assert rc == EXIT_FAILED and "could not write the results (No space left on device" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert tree(previous) == before and temporaries(previous.parent, "board") == []
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "write_outputs", interrupted)
+    assert main([*PD_ARGS, "--seeds", "4", "--out", str(previous), "--force"]) == EXIT_INTERRUPTED
+    assert "interrupted while writing" in capsys.readouterr().err
+    assert tree(previous) == before and temporaries(previous.parent, "board") == []
+
+
+KILLED_CHILD = """
+import os, signal, sys
+from pathlib import Path
+import rov_gym.eval.report as report
+import rov_gym.outputs as outputs
+real_write, real_replace = report.write_outputs, os.replace
+
+def write_then_die(board, out_dir, formats, details):
+    real_write(board, out_dir, ("md", "csv"), details)  # new md and csv written
+    os.kill(os.getpid(), signal.SIGKILL)
+
+def die_between_renames(src, dst, *a, **k):
+    if Path(src).name.endswith(f".tmp-{os.getpid()}") and Path(dst).name == "board":
+        os.kill(os.getpid(), signal.SIGKILL)  # the previous run moved aside, the new not in
+    return real_replace(src, dst, *a, **k)
+
+if MODE == "writing":
+    report.write_outputs = write_then_die
+else:
+    os.replace = die_between_renames
+from rov_gym.eval.cli import main
+sys.exit(main(ARGS))
+"""
+
+
+@pytest.mark.parametrize("mode", ["writing", "between the renames"])
+def test_a_sigkill_while_writing_never_loses_or_mixes_the_previous_run(previous, mode):
+    # old: a SIGKILL during the write phase left new md/csv/json beside the previous run's
+    # plots and a stray .tmp file that a rerun did not remove
+    from rov_gym.eval.cli import main
+
+    before = tree(previous)
+    args = [*PD_ARGS, "--seeds", "5", "--out", str(previous), "--force", "--format", "md,csv"]
+    code = f"MODE = {mode!r}\nARGS = {args!r}\n" + KILLED_CHILD
+    proc = limited_python(code, previous.parent)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    if mode == "writing":
+        assert tree(previous) == before  # untouched: the new files are in the temporary
+    else:
+        assert not previous.exists()  # moved aside as .board.tmp-<pid>.old
+    assert temporaries(previous.parent, "board")  # what the killed run left
+    # the next start cleans up (and puts the previous run back) before anything else
+    assert main([*PD_ARGS, "--seeds", "5", "--out", str(previous)]) == EXIT_USAGE
+    assert tree(previous) == before
+    assert temporaries(previous.parent, "board") == []
+
+
+def test_format_without_out_is_refused(capsys, no_episodes):
+    # old: --format csv without --out wrote nothing, silently
+    from rov_gym.eval.cli import main
+
+    assert main([*PD_ARGS, "--format", "csv"]) == EXIT_USAGE
+    assert "give --out DIR too" in capsys.readouterr().err
+
+
+def test_workers_are_bounded(capsys, no_episodes):
+    from rov_gym.cli_args import max_local_workers
+    from rov_gym.eval.cli import main
+
+    for value in ("0", str(max_local_workers() + 1), "2.5", "true"):
+        assert main([*PD_ARGS, "--workers", value]) == EXIT_USAGE
+        assert f"--workers must be an integer in [1, {max_local_workers()}]" in (
+            capsys.readouterr().err
+        )
+
+
+def test_one_seed_syntax(monkeypatch, capsys):
+    # old: --seeds 7 meant seeds 0-6 while "7," meant seed 7
+    import rov_gym.eval.runner as runner
+    from rov_gym.eval.cli import main
+
+    asked = []
+
+    def record(agents, scenarios, seeds, **kwargs):
+        asked.append(list(seeds))
+        raise KeyboardInterrupt  # no episode needed
+
+    monkeypatch.setattr(runner, "run_leaderboard", record)
+    assert main([*PD_ARGS, "--seeds", "7"]) == EXIT_INTERRUPTED
+    assert main([*PD_ARGS, "--episodes", "7"]) == EXIT_INTERRUPTED
+    assert asked == [[7], list(range(7))]
+    assert parse_seeds("7") == [7] and parse_seeds("0-2,9") == [0, 1, 2, 9]
+    assert main([*PD_ARGS, "--seeds", "7,"]) == EXIT_USAGE
+
+
+def test_csv_headers_carry_units_and_saturation_is_a_fraction(board):
+    # old: the CSV's saturation is a fraction while the md shows percent, and the CSV
+    # headers carried no units
+    import csv
+
+    from rov_gym.eval.report import fmt_ci
+
+    head = next(csv.reader((board / "leaderboard.csv").open()))
+    for column in ("mse_z [m^2]", "mse_pitch [deg^2]", "rms_t3 [N]", "max_abs_ez [m]",
+                   "saturation [fraction]", "saturation_ci95_lo [fraction]", "step_us [us]"):  # fmt: skip
+        assert column in head
+    assert "saturated" in (board / "leaderboard.md").read_text()
+    assert fmt_ci(0.25, (0.1, 0.4), percent=True) == "25 [10, 40] %"
+
+
+def test_intervals_respect_the_support_of_the_quantity(board):
+    # old: 95 % intervals of quantities that cannot be negative had negative lower bounds
+    from rov_gym.metrics import METRICS
+    from rov_gym.stats import bootstrap_mean_ci
+
+    mean, (lo, hi) = bootstrap_mean_ci([0.0, 0.0, 0.0, 0.0, 10.0])  # a t interval: < 0
+    assert mean == 2.0 and 0.0 <= lo <= mean <= hi <= 10.0
+    doc = json.loads((board / "leaderboard.json").read_text())
+    for row in doc["rows"]:
+        for m in METRICS:
+            ci = row[f"{m}_ci95"]
+            values = [e[m] for e in row["per_episode"]]
+            if ci is not None and min(values) >= 0.0:
+                assert ci[0] >= 0.0, (m, ci)
+            if ci is not None:
+                assert min(values) - 1e-12 <= ci[0] <= ci[1] <= max(values) + 1e-12, (m, ci)
+
+
+def test_the_json_records_provenance_and_every_episode(board):
+    # old: the JSON recorded no commit, timestamp or per-episode values
+    import time
+
+    doc = json.loads((board / "leaderboard.json").read_text())
+    run = doc["run"]
+    assert run["rov_gym"] == rov_gym.__version__
+    assert run["command"][0] == "rov-leaderboard" and "--seeds" in run["command"]
+    time.strptime(run["created"], "%Y-%m-%dT%H:%M:%S%z")
+    root = Path(rov_gym.__file__).resolve().parent.parent
+    if (root / ".git").exists():
+        assert re.fullmatch(r"[0-9a-f]{40}(\+modified)?", run["commit"]), run["commit"]
+    [row] = doc["rows"]
+    assert [e["seed"] for e in row["per_episode"]] == [0, 1, 2]
+    assert row["mse_z"] == pytest.approx(np.mean([e["mse_z"] for e in row["per_episode"]]))
+
+
+def test_a_user_agent_called_best_is_labelled_with_its_run(tmp_path):
+    # old: a user agent showed up as `best`
+    from rov_gym.eval.specs import resolve_agents
+
+    for name in ("best", "final"):
+        (tmp_path / "my-sac" / name).mkdir(parents=True)
+        (tmp_path / "my-sac" / name / "metadata.json").write_text("{}")
+    specs = resolve_agents([str(tmp_path / "my-sac" / "best"), str(tmp_path / "my-sac" / "final")])
+    assert [s.name for s in specs] == ["my-sac/best", "my-sac/final"]
+
+
+def test_an_sb3_zip_offered_as_an_agent_says_how_to_convert_it(tmp_path, capsys):
+    # old: "unknown agent" without saying why
+    from rov_gym.eval.cli import main
+
+    (tmp_path / "model.zip").write_bytes(b"PK\x03\x04")
+    assert main(["--agents", str(tmp_path / "model.zip"), "--no-progress"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "pickled" in err and "python -m rov_gym.train.export_sb3" in err
+    assert "unknown agent" not in err

@@ -12,13 +12,22 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("safetensors")
 
+import importlib.util
+import re
+
+import pytest
+from child_limits import child_json, limited_python, tree
+
 import rov_gym  # noqa: E402, F401
+from rov_gym.cli_args import EXIT_USAGE
+from rov_gym.outputs import MARKER, write_marker
 from rov_gym.train import cli  # noqa: E402
 from rov_gym.train import hyperparams as hpmod  # noqa: E402
 from rov_gym.train.agent_io import load_agent  # noqa: E402
 from rov_gym.train.training import TrainConfig, run  # noqa: E402
 
 ENV_ID = "PoseiBoT-Depth-v0"
+
 TINY = {
     "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 32, "n_epochs": 2},
     "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000},
@@ -393,3 +402,287 @@ def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):
     rc = leaderboard(["--agents", str(tmp_path / "mine"), "--scenarios", "paper", "--seeds",
                       "0", "--no-progress"])  # fmt: skip
     assert rc == 0 and "| mine " in capsys.readouterr().out
+
+
+# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ============================================================================ training
+needs_rl = pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None, reason="needs rov-gym[rl]"
+)
+
+TINY_ARGV = ["--algo", "ppo", "--timesteps", "64", "--eval-freq", "32", "--eval-episodes", "1",
+        "--no-progress", "--no-tensorboard", "--no-plot", "--hyperparams", "n_envs=1",
+        "n_steps=32", "batch_size=32", "n_epochs=1", "policy_kwargs={net_arch: [8]}",
+        "--env-kwargs", '{"episode_duration": 2.0}']  # fmt: skip
+
+
+@pytest.fixture
+def no_training(monkeypatch):
+    import rov_gym.train.training as training
+
+    def never(*args, **kwargs):
+        raise AssertionError("training started")
+
+    monkeypatch.setattr(training, "run", never)
+    monkeypatch.setattr(training, "_run_one", never)
+
+
+def train_main(argv, capsys) -> tuple[int, str]:
+    from rov_gym.train import cli
+
+    try:
+        code = cli.main(argv)
+    except SystemExit as e:  # argparse's own errors: status 2 and the usage line
+        code = e.code
+    return code, capsys.readouterr().err
+
+
+@needs_rl
+def test_rov_train_refuses_to_overwrite_a_previous_run(tmp_path, capsys, no_training):
+    # old: rov-train --out DIR on an existing run overwrote it silently
+    out = tmp_path / "run"
+    (out / "best").mkdir(parents=True)
+    write_marker(out, "rov-train")
+    (out / "best" / "model.safetensors").write_bytes(b"the previous agent")
+    before = tree(out)
+    code, err = train_main([*TINY_ARGV, "--out", str(out)], capsys)
+    assert code == EXIT_USAGE and "holds a previous run; pass --force" in err and "--resume" in err
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "notes.txt").write_text("not a run")
+    code, err = train_main([*TINY_ARGV, "--out", str(other), "--force"], capsys)
+    assert code == EXIT_USAGE and "not written by rov-gym" in err  # --force deletes no one's files
+    assert tree(out) == before and (other / "notes.txt").exists()
+
+
+@needs_rl
+def test_force_on_a_family_leaves_nothing_of_the_previous_run(tmp_path, capsys, monkeypatch):
+    # a family with more seeds (or a single run's best/) must not stay beside the new runs
+    import rov_gym.train.training as training
+
+    family = tmp_path / "family"
+    for k in range(4):
+        (family / f"seed_{k}" / "best").mkdir(parents=True)
+    (family / "best").mkdir()
+    write_marker(family, "rov-train", {"family": [0, 1, 2, 3]})
+    trained = []
+
+    def fake_run_one(config, force):
+        trained.append(config.seed)
+        (config.out / "best").mkdir(parents=True)
+        return {"seed": config.seed}
+
+    monkeypatch.setattr(training, "_run_one", fake_run_one)
+    code, err = train_main([*TINY_ARGV, "--seeds", "0-1", "--out", str(family), "--force"], capsys)
+    assert code == 0, err
+    assert trained == [0, 1]
+    assert sorted(p.name for p in family.iterdir()) == [MARKER, "seed_0", "seed_1"]
+    assert json.loads((family / MARKER).read_text())["family"] == [0, 1]
+
+
+@needs_rl
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--hyperparams", "gamma=2"], "gamma must be a number in (0.0, 1.0], got 2"),
+        (["--hyperparams", "gamma=true"], "gamma must be a number"),
+        (["--hyperparams", "learning_rate=.inf"], "learning_rate must be finite"),
+        (["--hyperparams", "learning_rate=lin_inf"], "positive finite number"),
+        (["--hyperparams", "ent_coef=.nan"], "ent_coef must be finite"),
+        (["--hyperparams", "n_envs=4097"], "n_envs must be an integer in [1, 4096]"),
+        (["--device", "banana"], "--device 'banana' is not a device here"),
+        (["--seed", "-1"], "--seed '-1': seeds must lie in"),
+        (["--seed", str(2**40)], "seeds must lie in [0, 4294967295]"),
+        (["--eval-episodes", "101"], "--eval-episodes must be an integer in [1, 100]"),
+        (["--threads", "0"], "--threads must be an integer in [1, 1024]"),
+        (["--checkpoint-freq", "0"], "--checkpoint-freq must be an integer in [1, 1000000000000], got 0"),
+        (["--eval-freq", "1e3"], "--eval-freq must be an integer in [1, 1000000000000], got '1e3'"),
+        (["--seeds", "0-1", "--workers", "100000"], "--workers must be an integer in [1, "),
+        (["--env-kwargs", '{"episode_duration": "60"}'], "episode_duration must be a number"),
+    ],
+)  # fmt: skip
+def test_bad_training_input_exits_2_before_anything_is_written(argv, needle, tmp_path, capsys,
+                                                               no_training):  # fmt: skip
+    # old: gamma=2 crashed mid-training with a NaN error leaving files behind; --device
+    # banana and --seed -1 gave tracebacks
+    out = tmp_path / "run"
+    code, err = train_main([*TINY_ARGV, *argv, "--out", str(out)], capsys)
+    assert code == EXIT_USAGE and needle in err, err
+    assert "Traceback" not in err and not out.exists()
+
+
+@needs_rl
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_validated_hyperparameters_validate_again_unchanged(algo):
+    # --resume validates the hyperparameters a run saved: the normalized env_wrapper specs
+    # ({"name", "kwargs"}) of the shipped PPO settings were refused, so no such run resumed
+    from rov_gym.train import hyperparams as hpmod
+
+    hp = hpmod.validate(algo, hpmod.load_defaults(algo, ENV_ID))
+    saved = json.loads(json.dumps(hp))  # as config.json and state.json hold them
+    assert hpmod.validate(algo, saved) == saved
+
+
+@needs_rl
+def test_cuda_on_a_machine_without_cuda_is_refused(tmp_path, capsys, no_training):
+    # old: --device cuda on a CPU machine ran on the CPU and recorded "device": "cuda"
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    code, err = train_main([*TINY_ARGV, "--device", "cuda", "--out", str(tmp_path / "run")], capsys)
+    assert code == EXIT_USAGE and "this machine has no CUDA device" in err
+
+
+TRAIN_CASES = {
+    "n_envs=100000": (["--hyperparams", "n_envs=100000"], "n_envs must be an integer in [1, 4096]"),
+    "buffer_size=10**10": (
+        ["--algo", "sac", "--hyperparams", f"buffer_size={10**10}"], "buffer_size must be an integer in [1, 1e9]"
+    ),
+    "buffer_size=10**9": (
+        ["--algo", "sac", "--hyperparams", f"buffer_size={10**9}"], "buffer_size = 1000000000 needs about"
+    ),
+    "batch_size=10**9": (
+        ["--algo", "td3", "--hyperparams", f"batch_size={10**9}"], "batch_size = 1000000000 needs about"
+    ),
+    "n_steps=10**7 x 64 envs": (
+        ["--hyperparams", f"n_steps={10**7}", "n_envs=64"], "n_steps = 10000000 needs about"
+    ),
+    "--eval-episodes 10**9": (["--eval-episodes", str(10**9)], "must be an integer in [1, 100]"),
+    "--timesteps 10**13": (["--timesteps", str(10**13)], "must be an integer in [1, 1000000000000]"),
+    "PoseiBoTSB3VecEnv(10**9)": ("sb3", "num_envs must lie in [1, 1000000]"),
+    "PoseiBoTSB3VecEnv(10**6) under 2 GiB": ("sb3", "num_envs = 1000000 needs about"),
+}  # fmt: skip
+
+TRAIN_CHILD = """
+import contextlib, io, json, sys
+import rov_gym.train.training as training
+from rov_gym.errors import ParameterError
+from rov_gym.train import cli
+
+def never(*a, **k):
+    raise RuntimeError("training started")
+
+training.run = training._run_one = never
+
+def attempt(name, argv):
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            if argv == "sb3":
+                from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+                PoseiBoTSB3VecEnv(10**9 if "10**9" in name else 10**6)
+                return ["accepted", None, ""]
+            return ["exit", cli.main(argv), err.getvalue()]
+    except SystemExit as e:
+        return ["exit", e.code, err.getvalue()]
+    except ParameterError as e:
+        return ["ParameterError", 2, str(e)]
+    except BaseException as e:
+        return [type(e).__name__, None, str(e)[:500]]
+
+print(json.dumps({name: attempt(name, argv) for name, argv in CASES.items()}))
+"""
+
+
+@pytest.fixture(scope="module")
+def train_child(tmp_path_factory) -> dict:
+    folder = tmp_path_factory.mktemp("train-child")
+    cases = {}
+    for name, (extra, _) in TRAIN_CASES.items():
+        if extra == "sb3":
+            cases[name] = "sb3"
+            continue
+        argv = [*TINY_ARGV, *extra, "--out", str(folder / "run")]
+        if "--algo" in extra:  # the algorithm named by the case, its own hyperparameters
+            argv = ["--algo", extra[1], *TINY_ARGV[2:11], *extra[2:], "--out", str(folder / "run")]
+        cases[name] = argv
+    return child_json(limited_python(f"CASES = {cases!r}\n" + TRAIN_CHILD, folder))
+
+
+@needs_rl
+@pytest.mark.parametrize("case", list(TRAIN_CASES))
+def test_memory_heavy_training_values_exit_2_with_their_range(train_child, case):
+    # old: n_envs=100000 hung; a replay buffer larger than the machine was allocated
+    kind, code, message = train_child[case]
+    needle = TRAIN_CASES[case][1]
+    assert kind in ("exit", "ParameterError") and code == EXIT_USAGE, (kind, message)
+    assert needle in message and "Traceback" not in message
+    if "needs about" in needle:
+        assert re.search(r"must lie in \[1, \d+\] or so", message), message
+
+
+def _tiny_model(tmp_path: Path):
+    from stable_baselines3 import PPO
+
+    env = gym.make(ENV_ID, episode_duration=2.0)
+    return PPO("MlpPolicy", env, n_steps=32, batch_size=32, seed=0, device="cpu",
+               policy_kwargs={"net_arch": [8]})  # fmt: skip
+
+
+class _Payload:
+    """A pickle that would create a file when unpickled (weights_only=False)."""
+
+    def __init__(self, flag: Path) -> None:
+        self.flag = flag
+
+    def __reduce__(self):
+        return (open, (str(self.flag), "w"))
+
+
+@needs_rl
+def test_a_malicious_optimizers_file_is_refused_in_one_line(tmp_path, capsys, no_training):
+    # old: refused with an UnpicklingError traceback; torch's hint to re-run with
+    # weights_only=False was passed on
+    import torch
+
+    from rov_gym.train.training import TrainConfig, save_checkpoint
+
+    run_dir = tmp_path / "run"
+    config = TrainConfig(algo="ppo", env_id=ENV_ID, seed=0, timesteps=64, out=run_dir,
+                         env_kwargs={"episode_duration": 2.0},
+                         hyperparams={"n_envs": 1, "n_steps": 32, "batch_size": 32})  # fmt: skip
+    ckpt = save_checkpoint(run_dir / "checkpoints" / "step_32", config, _tiny_model(tmp_path),
+                           None, 1.0)  # fmt: skip
+    write_marker(run_dir, "rov-train")
+    flag = tmp_path / "code-ran"
+    torch.save({"policy": _Payload(flag)}, ckpt / "optimizers.pt")
+    code, err = train_main(["--resume", str(run_dir), "--timesteps", "96", "--no-progress"], capsys)
+    assert code == EXIT_USAGE and "optimizers.pt is not a file rov-train wrote" in err
+    assert "nothing in it ran" in err and "weights_only=False" not in err
+    assert "Traceback" not in err and not flag.exists()
+
+
+@needs_rl
+def test_a_malicious_model_pt_in_an_agent_dir_is_refused_without_the_unsafe_hint(tmp_path):
+    import torch
+
+    from rov_gym.train.agent_io import AgentFormatError, load_agent, save_agent
+
+    agent = save_agent(tmp_path / "agent", algo="ppo", model=_tiny_model(tmp_path),
+                       vec_normalize=None, env_id=ENV_ID, env_kwargs={}, hyperparameters={},
+                       seed=0, timesteps=0)  # fmt: skip
+    (agent / "model.safetensors").unlink()
+    flag = tmp_path / "code-ran"
+    torch.save({"w": _Payload(flag)}, agent / "model.pt")
+    with pytest.raises(AgentFormatError) as info:
+        load_agent(agent)
+    assert "refused without running anything" in str(info.value)
+    assert "weights_only=False" not in str(info.value) and not flag.exists()
+
+
+@needs_rl
+@pytest.mark.slow
+def test_resume_adds_no_duplicate_evaluation_and_records_the_device_used(tmp_path, capsys):
+    # old: each --resume added a duplicate evaluation; --device cuda recorded "cuda"
+    out = tmp_path / "run"
+    code, err = train_main([*TINY_ARGV, "--checkpoint-freq", "32", "--out", str(out)], capsys)
+    assert code == 0, err
+    for total in ("96", "128"):
+        code, err = train_main(["--resume", str(out), "--timesteps", total, "--no-progress",
+                                "--no-tensorboard", "--no-plot"], capsys)  # fmt: skip
+        assert code == 0, err
+    steps = [r["timesteps"] for r in json.loads((out / "evaluations.json").read_text())]
+    assert steps == [32, 64, 96, 128]
+    meta = json.loads((out / "final" / "metadata.json").read_text())
+    assert meta["training"]["device"] == "cpu"

@@ -7,6 +7,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import rov_gym  # noqa: F401  (registers the env)
 from rov_gym import PoseiBoTDepthEnv
+from rov_gym.errors import ParameterError
 from rov_gym.vector import PoseiBoTDepthVectorEnv
 
 SCENARIOS = {
@@ -404,3 +405,19 @@ def test_the_batched_env_refuses_what_the_single_env_refuses_at_construction():
         PoseiBoTDepthVectorEnv(2, preview_step=3)
     with pytest.raises(ParameterError, match="unknown scenario"):
         PoseiBoTDepthVectorEnv(2, scenario="bogus")
+
+
+# -------------------- moved from tests/test_hardening.py (issue 18's items)
+def test_the_batched_env_checks_its_own_arguments():
+    from rov_gym.vector import PoseiBoTDepthVectorEnv
+
+    for kwargs, needle in (
+        ({"num_envs": True}, "num_envs must be an integer in [1, 1000000], got True"),
+        ({"num_envs": "8"}, "num_envs must be an integer"),
+        ({"num_envs": 2, "max_episode_steps": 0}, "max_episode_steps must lie in [1, 1000000]"),
+        ({"num_envs": 2, "max_episode_steps": 5.0}, "max_episode_steps must be an integer"),
+        ({"num_envs": 2, "parallel": "yes"}, "parallel must be None, True or False"),
+    ):
+        with pytest.raises(ParameterError) as info:
+            PoseiBoTDepthVectorEnv(**kwargs)
+        assert needle in str(info.value)
