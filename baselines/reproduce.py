@@ -22,7 +22,6 @@ docs/figures/reproduce --force``).
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Sequence
@@ -241,6 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         EXIT_FAILED,
         EXIT_INTERRUPTED,
         MAX_SEED,
+        Parser,
         UsageError,
         bounded_int,
         exit_usage,
@@ -248,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     from rov_gym.outputs import OutputError, check_output_dir, staged_output
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="rov-reproduce",
         description="Reproduce the paper's Tables II and III in two protocols.",
     )
@@ -266,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=str,
         default=None,
         help="folder for reproduce.json and the figures (replaced whole; without --out "
         "the tables are only printed). The project's own figures are docs/figures/reproduce",

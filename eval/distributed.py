@@ -20,8 +20,10 @@ end; ``--address auto`` or ``ray://HOST:PORT`` joins a running cluster.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
+import shutil
 import tempfile
 from collections.abc import Sequence
 from dataclasses import replace
@@ -40,15 +42,36 @@ _AGENT_FILES = ("metadata.json", "normalization.json", "model.safetensors", "mod
 
 def pack_agent(path: str) -> dict[str, bytes]:
     """The files of an agent directory as bytes, by name (only the agent's own files)."""
+    from rov_gym.train.agent_checks import MAX_JSON_BYTES, MAX_MODEL_BYTES, regular_file
+
     out = {}
     for name in _AGENT_FILES:
         f = Path(path) / name
-        if f.is_file():
+        cap = MAX_JSON_BYTES if name.endswith(".json") else MAX_MODEL_BYTES
+        if regular_file(f, cap, required=False) is not None:  # no links, size-capped
             out[name] = f.read_bytes()
     return out
 
 
 _UNPACKED: dict[str, str] = {}  # digest of the packed files -> folder on this worker
+#: Unpacked agents live in ``<tmp>/rov-gym-agent-<pid>-<random>``: removed when the worker
+#: exits, and by the next worker on this machine if it was killed.
+_UNPACK_PREFIX = "rov-gym-agent-"
+
+
+def _remove_unpacked() -> None:
+    for folder in _UNPACKED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _UNPACKED.clear()
+
+
+def _remove_stale_unpacked() -> None:
+    from rov_gym.outputs import pid_alive
+
+    for p in Path(tempfile.gettempdir()).glob(f"{_UNPACK_PREFIX}*-*"):
+        pid = p.name[len(_UNPACK_PREFIX) :].partition("-")[0]
+        if pid.isdigit() and not pid_alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
 
 
 def _digest(files: dict[str, bytes]) -> str:
@@ -70,7 +93,10 @@ def unpack_agent(path: str, files: dict[str, bytes]) -> str:
         for name in files:
             if name not in _AGENT_FILES:  # only the agent format's own files
                 raise ValueError(f"unexpected file {name!r} in a packed agent")
-        folder = Path(tempfile.mkdtemp(prefix="rov-gym-agent-"))
+        if not _UNPACKED:  # first agent of this worker: the folders of dead workers go
+            _remove_stale_unpacked()
+            atexit.register(_remove_unpacked)
+        folder = Path(tempfile.mkdtemp(prefix=f"{_UNPACK_PREFIX}{os.getpid()}-"))
         for name, data in files.items():
             (folder / name).write_bytes(data)
         _UNPACKED[key] = str(folder)

@@ -42,7 +42,8 @@ class OutputError(ValueError):
     """An output location that cannot be used; the message says why and what to do."""
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -83,7 +84,7 @@ def remove_stale(path: Path) -> list[Path]:
                 pid = int(pid_text)
             except ValueError:
                 continue
-            if not _pid_alive(pid):
+            if not pid_alive(pid):
                 stale.append((suffix == "old", p))
     for is_old, p in sorted(stale, key=lambda t: t[1].name):
         if is_old and not os.path.lexists(path) and is_run(p):
