@@ -604,3 +604,35 @@ def test_an_sb3_zip_offered_as_an_agent_says_how_to_convert_it(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "pickled" in err and "python -m rov_gym.train.export_sb3" in err
     assert "unknown agent" not in err
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--out", os.fsdecode(b"results\xff")], "not valid UTF-8"),  # died in json.dump
+        (["--out", ""], "--out must not be empty"),  # ran, then could not write
+        (["--out", "/sys/newdir"], "not writable"),
+        (["--video", ""], "--video must not be empty"),
+        (["--episodes", ""], "--episodes must be an integer"),  # ran the defaults
+        (["--agents", ""], "--agents '' holds an empty name"),
+        (["--scenarios", ""], "--scenarios '' holds an empty name"),
+        (["--scenarios", ","], "holds an empty name"),
+        (["--scenarios", "default,,"], "holds an empty name"),
+        (["--format", ""], "--format '' holds an empty name"),
+        (["--seeds", ""], "--seeds '' is not valid"),
+        (["--episodes", "3", "--backend", "ray", "--address", ""], "--address must not be empty"),
+    ],
+)
+def test_empty_and_unwritable_values_exit_2_before_any_episode(argv, needle, tmp_path, capsys,
+                                                               no_episodes, monkeypatch):  # fmt: skip
+    from rov_gym.eval.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    args = [*argv, "--no-progress"]
+    if "--agents" not in argv:
+        args += ["--agents", "pd"]
+    assert main(args) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []  # nothing written, not even in the current folder

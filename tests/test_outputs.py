@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+
+import pytest
 from child_limits import temporaries
 
 import rov_gym  # noqa: F401
@@ -25,3 +28,23 @@ def test_check_output_dir_puts_back_a_run_moved_aside_by_a_killed_command(tmp_pa
     check_output_dir(tmp_path / "board", force=True)
     assert temporaries(tmp_path, "board") == []
     assert (tmp_path / "board" / "leaderboard.md").read_text() == "the previous run"
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+@pytest.mark.parametrize(
+    "path, needle",
+    [("", "must not be empty"), ("/sys/newdir", "not writable"), ("/proc/1/x", "not writable"),
+     (os.fsdecode(b"/tmp/results\xff"), "not valid UTF-8")],
+)  # fmt: skip
+def test_output_folders_that_cannot_be_written_are_refused_before_work(path, needle):
+    from rov_gym.outputs import OutputError
+
+    if path.startswith(("/sys", "/proc")) and not os.path.isdir(path.rsplit("/", 1)[0]):
+        pytest.skip("no such file system here")
+    with pytest.raises(OutputError, match=needle):
+        check_output_dir(path)
+
+
+def test_the_writability_probe_leaves_nothing_behind(tmp_path):
+    check_output_dir(tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []

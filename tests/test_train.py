@@ -686,3 +686,28 @@ def test_resume_adds_no_duplicate_evaluation_and_records_the_device_used(tmp_pat
     assert steps == [32, 64, 96, 128]
     meta = json.loads((out / "final" / "metadata.json").read_text())
     assert meta["training"]["device"] == "cpu"
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+@needs_rl
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--out", ""], "--out must not be empty"),  # trained into the current folder
+        (["--out", "run", "--config", ""], "--config must not be empty"),
+        (["--out", "run", "--env", ""], "--env must not be empty"),
+        (["--out", "run", "--seed", ""], "--seed must not be empty"),
+        (["--out", "run", "--config", "bad.yaml"], "is not valid YAML at line 3, column 9"),
+        (["--out", "run", "--hyperparams", "env_wrapper=[{TrimAction: {limit: -100}}]"],
+         "env_wrapper: TrimAction limit must lie in (0.0"),
+        (["--out", "run", "--hyperparams", "env_wrapper=[{RelativeObservation: {n_act: 4}}]"],
+         "does not match the env it wraps"),
+    ],
+)  # fmt: skip
+def test_empty_values_and_bad_files_exit_2_in_one_line(argv, needle, tmp_path, capsys,
+                                                       no_training, monkeypatch):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.yaml").write_text("PoseiBoT-Depth-v0:\n  gamma: [0.9\n  n_envs: 2\n")
+    code, err = train_main(["--algo", "ppo", *argv], capsys)
+    assert code == EXIT_USAGE and needle in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]  # nothing written
