@@ -45,10 +45,10 @@ FAST_BUDGET = {"env": 40, "vector": 10, "wrappers": 30, "agents": 8, "leaderboar
 SLOW_BUDGET = {
     "env": 12_000,
     "vector": 1_000,
-    "wrappers": 5_000,
-    "agents": 1_200,
-    "leaderboard": 1_000,
-    "train": 400,
+    "wrappers": 4_000,
+    "agents": 600,
+    "leaderboard": 1_500,
+    "train": 1_500,
 }
 #: Inputs drawn so far, per entry point (what the last slow test checks).
 DRAWN: Counter = Counter()
@@ -369,9 +369,15 @@ def damage(draw):
 
 def _apply(folder: Path, name: str, kind: str, where: int, value) -> None:
     path = folder / name
+    if path.stat().st_size > 1 << 24:  # made sparse by an earlier damage: leave it so
+        return
     data = path.read_bytes()
+    if kind in ("json", "number") and name.endswith(".json"):
+        try:  # an earlier damage may have broken the JSON already: leave it so
+            doc = json.loads(data)
+        except ValueError:
+            return
     if kind == "json" and name.endswith(".json"):
-        doc = json.loads(data)
         paths = list(_json_paths(doc))
         doc = _set(doc, paths[where % len(paths)], value if (where % len(paths)) else (
             value if value is not _DELETE else None))  # fmt: skip
