@@ -21,7 +21,6 @@ seed, and ``OUT/<algo>-<suspect>.png`` the curves (median over seeds, band min t
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import sys
@@ -30,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.atomic import atomic_write_json
-from rov_gym.cli_args import SEED_FORMS, UsageError, exit_usage, parse_seeds
+from rov_gym.cli_args import SEED_FORMS, Parser, UsageError, exit_usage, integer, parse_seeds
 from rov_gym.train.plotting import baseline_costs
 
 PROG = "python -m rov_gym.train.ablation"
@@ -137,13 +136,13 @@ def plot(summary: dict, path: Path, baselines: dict | None = None) -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p = Parser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
     p.add_argument("--suspect", choices=tuple(SUSPECTS), default="reward")
     p.add_argument("--seeds", default="0-2", help=SEED_FORMS)
-    p.add_argument("--timesteps", type=int, default=6_000_000)
-    p.add_argument("--eval-freq", type=int, default=None)
-    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--timesteps", type=integer(1, 10**12), default=6_000_000)
+    p.add_argument("--eval-freq", type=integer(1, 10**12), default=None)
+    p.add_argument("--workers", type=integer(1, 4096), default=1)
     p.add_argument("--scenario", default=None)
     p.add_argument("--hyperparams", nargs="*", default=[], help="extra overrides for every variant")
     p.add_argument("--out", type=Path, default=Path("runs/ablation"))

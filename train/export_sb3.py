@@ -21,14 +21,13 @@ takes their JSON). Its env keyword arguments are recorded from ``--scenario`` an
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rov_gym.cli_args import exit_usage
+from rov_gym.cli_args import Parser, exit_usage
 from rov_gym.outputs import OutputError, check_output_dir, staged_output
 
 PROG = "python -m rov_gym.train.export_sb3"
@@ -107,7 +106,7 @@ def export(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p = Parser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("model", type=Path, help="the SB3 .zip (loaded with SB3: trusted files only)")
     p.add_argument("out", type=Path, help="the agent directory to write")
     p.add_argument("--vecnormalize", type=Path, default=None, help="VecNormalize .pkl, if any")
