@@ -33,6 +33,8 @@ from rov_gym.errors import check_range, params_from_mapping
 #: Largest depth (m) and time (s) of an LSPB.
 MAX_DEPTH = 1e3
 MAX_TIME = 1e6
+#: The shortest blend (s): the blend acceleration ``v / t_b`` stays finite above it.
+MIN_BLEND = 1e-9
 
 
 @dataclass(frozen=True)
@@ -65,11 +67,13 @@ class LSPB:
         check_range("end_depth", self.end_depth, low=0.0, high=MAX_DEPTH, unit="m")
         check_range("start_time", self.start_time, low=0.0, high=MAX_TIME, unit="s")
         duration = check_range(
-            "duration", self.duration, low=0.0, low_inclusive=False, high=MAX_TIME, unit="s"
+            "duration", self.duration, low=2 * MIN_BLEND, high=MAX_TIME, unit="s"
         )
+        # a blend shorter than MIN_BLEND makes the blend acceleration v / t_b overflow
+        # (5e-324 s gave a NaN reference)
         check_range(
             "blend_time (at most duration/2, or no time is left to reach end_depth)",
-            self.blend_time, low=0.0, low_inclusive=False, high=0.5 * duration, unit="s",
+            self.blend_time, low=MIN_BLEND, high=0.5 * duration, unit="s",
         )  # fmt: skip
 
     @classmethod

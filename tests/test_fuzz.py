@@ -92,18 +92,23 @@ WILD = st.one_of(
 )
 
 
+def mostly(good, bad, odds: int = 8):
+    """``good`` ``odds`` times in ``odds + 1``, else ``bad`` (``one_of`` would give each half)."""
+    return st.integers(0, odds).flatmap(lambda i: bad if i == 0 else good)
+
+
 def near(low: float, high: float):
-    """Mostly values in ``[low, high]`` (so that many configurations are accepted), some wild."""
-    return st.one_of(st.floats(low, high), st.floats(low, high), WILD)
+    """Mostly values in ``[low, high]``, so that many configurations are accepted and run."""
+    return mostly(st.floats(low, high), WILD)
 
 
 def near_int(low: int, high: int):
-    return st.one_of(st.integers(low, high), st.integers(low, high), WILD)
+    return mostly(st.integers(low, high), WILD)
 
 
 def vectors(n: int, low: float, high: float):
-    return st.one_of(st.lists(st.floats(low, high), min_size=n, max_size=n),
-                     st.lists(WILD, max_size=n + 1), WILD)  # fmt: skip
+    return mostly(st.lists(st.floats(low, high), min_size=n, max_size=n),
+                  st.one_of(st.lists(WILD, max_size=n + 1), WILD))  # fmt: skip
 
 
 FACTOR_KEYS = ["added_mass", "damping", "buoyancy", "center_of_buoyancy", "thrust_gain"]
@@ -118,7 +123,6 @@ VEHICLE = {
     "linear_damping": vectors(6, 0.0, 1e8),
     "quadratic_damping": vectors(6, 0.0, 1e8),
     "center_of_buoyancy": vectors(3, -0.1, 0.1),
-    "rho": near(900.0, 1100.0),  # not a field any more: always refused
 }
 SENSOR = {
     "depth_noise_std": near(0.0, 0.5),
@@ -127,7 +131,7 @@ SENSOR = {
     "dropout_rate": near(0.0, 1.0),
     "corrupt_rate": near(0.0, 1.0),
     "pitch_bias": near(-0.1, 0.1),
-    "attitude_compensation": st.one_of(st.booleans(), WILD),
+    "attitude_compensation": mostly(st.booleans(), WILD),
 }
 TRAJECTORY = {
     "start_depth": near(0.0, 6.0),
@@ -139,7 +143,7 @@ TRAJECTORY = {
 
 
 def sub_mapping(fields: dict):
-    return st.one_of(st.none(), st.fixed_dictionaries({}, optional=fields), WILD)
+    return mostly(st.one_of(st.none(), st.fixed_dictionaries({}, optional=fields)), WILD)
 
 
 ENV_KWARGS = {
@@ -149,7 +153,7 @@ ENV_KWARGS = {
     "episode_duration": near(0.1, 120.0),
     "control_period": near(0.01, 1.0),
     "substeps": near_int(1, 20),
-    "action_mode": st.one_of(st.sampled_from(["vertical", "all"]), WILD),
+    "action_mode": mostly(st.sampled_from(["vertical", "all"]), WILD),
     "preview_steps": near_int(0, 50),
     "depth_weight": near(0.0, 1e6),
     "pitch_weight": near(0.0, 1e6),
@@ -166,16 +170,21 @@ ENV_KWARGS = {
     ),  # fmt: skip
     "mismatch": sub_mapping({k: near(0.1, 10.0) for k in FACTOR_KEYS}),
     "randomize": sub_mapping({k: near(0.0, 0.99) for k in FACTOR_KEYS}),
-    "actuation_delay": st.one_of(st.sampled_from([0.0, 0.1, 0.2, 0.5]), WILD),
+    "actuation_delay": mostly(st.sampled_from([0.0, 0.1, 0.2, 0.5]), WILD),
     "random_dive": sub_mapping(
         {
             k: vectors(2, 0.0, 5.0)
             for k in ["start_depth", "end_depth", "start_time", "duration", "blend_fraction"]
         }
     ),  # fmt: skip
-    "bogus_kwarg": WILD,  # always refused
 }
-env_kwargs = st.fixed_dictionaries({}, optional=ENV_KWARGS)
+#: Keys that are always refused: a misspelt kwarg, the density that was never used.
+WRONG_KEYS = {"bogus_kwarg": WILD, "vehicle": st.fixed_dictionaries({"rho": near(900.0, 1100.0)})}
+env_kwargs = mostly(
+    st.fixed_dictionaries({}, optional=ENV_KWARGS),
+    st.fixed_dictionaries({}, optional={**ENV_KWARGS, **WRONG_KEYS}),
+    odds=9,
+)
 seeds = st.one_of(st.none(), st.integers(0, 2**63 - 1), WILD)
 actions = st.one_of(
     st.lists(st.floats(-2, 2), min_size=2, max_size=2),

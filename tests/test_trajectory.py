@@ -28,3 +28,15 @@ def test_lspb_rising_profile():
 def test_impossible_blend_is_a_clear_error(blend):
     with pytest.raises(ParameterError, match="blend_time"):
         LSPB(duration=40.0, blend_time=blend)
+
+
+def test_a_vanishing_blend_is_refused_not_a_nan_reference():
+    # found by tests/test_fuzz.py: blend_time = 5e-324 s was accepted, v / t_b overflowed
+    # and the reference (and so the observation) was NaN from the first step
+    from rov_gym.trajectory import MIN_BLEND
+
+    with pytest.raises(ParameterError, match=r"blend_time .* must lie in \[1e-09"):
+        LSPB(blend_time=5e-324)
+    profile = LSPB(start_depth=0.0, end_depth=1e3, duration=2 * MIN_BLEND, blend_time=MIN_BLEND)
+    z, zd, zdd = profile(np.linspace(0.0, 10.0, 101))
+    assert np.all(np.isfinite(z)) and np.all(np.isfinite(zd)) and np.all(np.isfinite(zdd))
