@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from rov_gym.errors import ParameterError, check_seed
 from rov_gym.state import TERMINATION_REASONS
 
 #: Agent statistics whose change over an episode a record keeps (classical agents).
@@ -166,9 +167,10 @@ def run_episode(
         ``env.reset``'s options.
     """
     if record not in ("metrics", "full"):
-        raise ValueError(f"record must be 'metrics' or 'full', got {record!r}")
+        raise ParameterError(f"record must be 'metrics' or 'full', got {record!r}")
+    seed = check_seed("seed", seed)  # 1.5 or True are refused, never truncated
     shape = env.action_space.shape
-    obs, info = env.reset(seed=None if seed is None else int(seed), options=options)
+    obs, info = env.reset(seed=seed, options=options)
     agent.reset()
     before = _stats(agent)
     rec = _Recorder(-1 if seed is None else seed, env.unwrapped.config.n_steps, info, obs,
@@ -216,9 +218,9 @@ def run_batch(
     from rov_gym.env import PoseiBoTDepthEnv
     from rov_gym.vector import PoseiBoTDepthVectorEnv
 
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("seeds must name at least one episode")
+    seeds = [check_seed(f"seeds[{i}]", s) for i, s in enumerate(seeds)]
+    if not seeds or None in seeds:
+        raise ParameterError(f"seeds must name at least one episode, each an integer, got {seeds}")
     n = len(seeds)
     base = PoseiBoTDepthEnv(**env_kwargs)
     # a finished sub-env restarts on the next step (next-step autoreset) and is no longer

@@ -269,3 +269,22 @@ def test_batched_leaderboard_fails_traces_and_films_as_the_per_episode_one():
         assert len(batch.snapshots[("pd", "pool")]) == 16  # after the reset and 15 steps
         assert batch.snapshots == alone.snapshots
     assert render_markdown(batch).count("| pd ") == 1
+
+
+@pytest.mark.parametrize("seed", [1.5, True, -1, "3"])
+def test_a_seed_that_is_not_a_non_negative_integer_is_refused_not_truncated(seed):
+    import gymnasium as gym
+
+    from rov_gym.errors import ParameterError
+
+    class Still:
+        def reset(self, *a):
+            pass
+
+        def predict(self, obs, **k):
+            return np.zeros(2, np.float32), None
+
+    with pytest.raises(ParameterError, match="seed"):
+        run_episode(Still(), gym.make("PoseiBoT-Depth-v0"), seed)
+    with pytest.raises(ParameterError, match="seeds"):
+        run_batch(lambda env: Still(), {}, [0, seed])
