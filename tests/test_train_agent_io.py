@@ -260,7 +260,7 @@ def test_shipped_ppo_tracks_depth_better_than_pd():
 
 
 # ------------------------------------------------ refusals (issue 27's reproducers)
-SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents" / "ppo" / "seed_0"
+SHIPPED_PPO = SHIPPED / "ppo" / "seed_0"
 GIB2 = 2 * 1024**3
 
 
@@ -383,7 +383,7 @@ def test_hostile_agent_dirs_are_refused_in_one_line_before_any_policy_is_built(
 
     damage, file_name, needle = HARDENING[case]
     path = tmp_path / "agent"
-    shutil.copytree(SHIPPED, path)
+    shutil.copytree(SHIPPED_PPO, path)
     load_agent(path)  # intact before the damage
     damage(path)
     if case != "float64 weight inf in float32":  # the one check made on the built policy
