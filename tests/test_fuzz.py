@@ -41,7 +41,15 @@ from rov_gym.env import PoseiBoTDepthEnv
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "eval" / "agents" / "ppo" / "seed_0"
 #: Inputs drawn per entry point in the default run and under ``-m slow``.
-FAST_BUDGET = {"env": 40, "vector": 10, "wrappers": 30, "agents": 8, "leaderboard": 8, "train": 6}
+FAST_BUDGET = {
+    "env": 40,
+    "vector": 10,
+    "wrappers": 30,
+    "agents": 8,
+    "leaderboard": 8,
+    "train": 6,
+    "reproduce": 4,
+}
 SLOW_BUDGET = {
     "env": 12_000,
     "vector": 1_000,
@@ -49,6 +57,7 @@ SLOW_BUDGET = {
     "agents": 600,
     "leaderboard": 1_500,
     "train": 1_500,
+    "reproduce": 300,
 }
 #: Inputs drawn so far, per entry point (what the last slow test checks).
 DRAWN: Counter = Counter()
@@ -476,39 +485,48 @@ def _run_cli(main, argv, capsys) -> None:
     assert err and "\n" not in err and "Traceback" not in err, (argv, err)
 
 
-LEADERBOARD_OPTIONS = ["--agents", "--scenarios", "--seeds", "--episodes", "--workers",
-                       "--out", "--format", "--video", "--address", "--backend"]  # fmt: skip
-TRAIN_OPTIONS = ["--algo", "--env", "--seed", "--seeds", "--timesteps", "--out", "--env-kwargs",
-                 "--scenario", "--config", "--eval-freq", "--eval-episodes", "--checkpoint-freq",
-                 "--workers", "--threads", "--device", "-v", "--resume"]  # fmt: skip
+#: Each command: its ``main``, the options drawn, the functions that would do the work
+#: (replaced by a stub that raises :class:`_Reached`) and the arguments always given.
+COMMANDS = {
+    "leaderboard": (
+        "rov_gym.eval.cli",
+        ["--agents", "--scenarios", "--seeds", "--episodes", "--workers", "--out", "--format",
+         "--video", "--address", "--backend"],
+        [("rov_gym.eval.runner", "run_leaderboard")],
+        ["--no-progress"],
+    ),
+    "train": (
+        "rov_gym.train.cli",
+        ["--algo", "--env", "--seed", "--seeds", "--timesteps", "--out", "--env-kwargs",
+         "--scenario", "--config", "--eval-freq", "--eval-episodes", "--checkpoint-freq",
+         "--workers", "--threads", "--device", "-v", "--resume"],
+        [("rov_gym.train.training", "run"), ("rov_gym.train.training", "run_seeds")],
+        ["--no-progress", "--no-tensorboard", "--no-plot"],
+    ),
+    "reproduce": (
+        "rov_gym.baselines.reproduce",
+        ["--episodes", "--first-seed", "--tune-seeds", "--solver", "--out"],
+        [("rov_gym.baselines.reproduce", "paper_protocol")],
+        ["--no-plots"],
+    ),
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("budget", BUDGETS)
-@pytest.mark.parametrize("command", ["leaderboard", "train"])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_cli_arguments(budget, command, tmp_path, monkeypatch, capsys):
+    import importlib
+
     (tmp_path / "f").write_text("a file")
     monkeypatch.chdir(tmp_path)
-    if command == "leaderboard":
-        import rov_gym.eval.runner as runner
-        from rov_gym.eval.cli import main
+    module, options, work, base = COMMANDS[command]
+    main = importlib.import_module(module).main
 
-        options = LEADERBOARD_OPTIONS
-        monkeypatch.setattr(
-            runner, "run_leaderboard", lambda *a, **k: (_ for _ in ()).throw(_Reached())
-        )
-        base = ["--no-progress"]
-    else:
-        import rov_gym.train.training as training
-        from rov_gym.train.cli import main
+    def reached(*a, **k):
+        raise _Reached
 
-        options = TRAIN_OPTIONS
-
-        def reached(*a, **k):
-            raise _Reached
-
-        monkeypatch.setattr(training, "run", reached)
-        monkeypatch.setattr(training, "run_seeds", reached)
-        base = ["--no-progress", "--no-tensorboard", "--no-plot"]
+    for where, name in work:
+        monkeypatch.setattr(importlib.import_module(where), name, reached)
 
     @_settings(budget[command])
     @given(pairs=st.lists(st.tuples(st.sampled_from(options), _text_values(tmp_path)), max_size=4))
