@@ -30,6 +30,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from rov_gym.errors import one_line
+
 #: Exit statuses of the command lines.
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: The largest seed a command line accepts: numpy's legacy ``np.random.seed`` (which
@@ -43,6 +45,9 @@ SEED_FORMS = "a seed (7), an inclusive range (0-4) or a comma list (3,7,11 or 0-
 
 class UsageError(ValueError):
     """A bad command-line value; the message says what was wrong and what is allowed."""
+
+    def __init__(self, *args: Any) -> None:  # always one line, whatever it quotes
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
 
 def parse_seeds(text: str, option: str = "--seeds") -> list[int]:

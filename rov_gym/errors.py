@@ -26,8 +26,19 @@ import gymnasium as gym
 import numpy as np
 
 
+def one_line(text: str) -> str:
+    """``text`` with every run of whitespace (newlines of an array's repr) made one space."""
+    return " ".join(str(text).split())
+
+
 class ParameterError(ValueError):
-    """A model, sensor, task or environment parameter is outside its allowed range."""
+    """A model, sensor, task or environment parameter is outside its allowed range.
+
+    The message is always one line (:func:`one_line`), whatever values it quotes.
+    """
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
 
 class UnknownParameterError(ParameterError, TypeError):
@@ -118,19 +129,21 @@ def check_array(
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as e:
-        raise ParameterError(f"{name} must be an array of shape {shape}, got {value!r}") from e
+        raise ParameterError(
+            f"{name} must be an array of shape {shape}, got {_short(value)}"
+        ) from e
     if raw.dtype.kind not in "iuf":
         raise ParameterError(
-            f"{name} must hold numbers (shape {shape}), got {value!r} (dtype {raw.dtype})"
+            f"{name} must hold numbers (shape {shape}), got {_short(value)} (dtype {raw.dtype})"
         )
     arr = raw.astype(float)
     if arr.shape != shape:
         raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+        raise ParameterError(f"{name} must be finite, got {_short(value)}")
     if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
         raise ParameterError(
-            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, got {value!r}"
+            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, got {_short(value)}"
         )
     return arr
 
@@ -153,7 +166,7 @@ def check_keys(
     cls = UnknownParameterError if error is None else error
     allowed = list(allowed)
     if not isinstance(values, Mapping):
-        raise cls(f"{what} must be a mapping with keys from {allowed}, got {values!r}")
+        raise cls(f"{what} must be a mapping with keys from {allowed}, got {_short(values)}")
     unknown = sorted((k for k in values if k not in allowed), key=str)
     if unknown:
         raise cls(f"{what} has unknown keys {unknown}; allowed: {allowed}")
@@ -191,7 +204,7 @@ def check_actions(name: str, value: Any, shape: tuple[int, ...], action_mode: st
 
 
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    text = one_line(repr(value))
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

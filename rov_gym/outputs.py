@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.atomic import atomic_write_json
+from rov_gym.errors import one_line
 
 #: The file that marks a folder as a run written by rov-gym (what, when, with which command).
 MARKER = ".rov-gym-run.json"
@@ -40,6 +41,9 @@ MARKER = ".rov-gym-run.json"
 
 class OutputError(ValueError):
     """An output location that cannot be used; the message says why and what to do."""
+
+    def __init__(self, *args: Any) -> None:  # always one line, whatever it quotes
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
 
 def pid_alive(pid: int) -> bool:

@@ -55,7 +55,14 @@ import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.config import MAX_STEPS
-from rov_gym.errors import ParameterError, check_array, check_int, check_keys, check_range
+from rov_gym.errors import (
+    ParameterError,
+    check_actions,
+    check_array,
+    check_int,
+    check_keys,
+    check_range,
+)
 
 #: Bound of every entry of a transformed observation whose layout or scale changed.
 OBSERVATION_BOUND = 1e4
@@ -482,6 +489,8 @@ class Wrapped(gym.Wrapper):
         return self.pipeline.observation(obs), info
 
     def step(self, action: Any) -> tuple:
+        config = self.env.unwrapped.config
+        action = check_actions("action", action, self.action_space.shape, config.action_mode)
         obs, reward, terminated, truncated, info = self.env.step(self.pipeline.action(action))
         r = self.pipeline.reward(np.asarray(reward), np.asarray(terminated), info["step"])
         return self.pipeline.observation(obs), float(r), terminated, truncated, info

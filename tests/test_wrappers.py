@@ -259,3 +259,16 @@ def test_np_float32_is_a_number_and_accepted_values_give_finite_rewards():
 
 def test_only_poseibot_envs_are_wrapped():
     _refused(lambda: Wrapped(gym.make("CartPole-v1"), []), "PoseiBoT-Depth-v0 envs only")
+
+
+def test_a_wrong_shape_action_is_a_parameter_error_not_a_broadcast_error():
+    # found by tests/test_fuzz.py: TrimAction on the 4-thruster env broadcast a (2,) action
+    env = Wrapped(gym.make("PoseiBoT-Depth-v0", action_mode="all"), [{"name": "TrimAction"}])
+    env.reset(seed=0)
+    _refused(lambda: env.step([0.0, 0.0]), "action must be real numbers of shape (4,)")
+    _refused(lambda: env.step(["a"] * 4), "action must be real numbers")
+
+
+def test_messages_quoting_arrays_stay_on_one_line():
+    # found by tests/test_fuzz.py: an array's repr spans lines
+    _refused(lambda: TrimAction(trim=np.full((2, 2), np.nan), config=config()), "TrimAction trim")

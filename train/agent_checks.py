@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from rov_gym.errors import one_line
+
 #: The largest JSON file of an agent directory (bytes): observation spaces of 100,000
 #: entries and their statistics fit in a few MiB.
 MAX_JSON_BYTES = 16 * 1024 * 1024
@@ -82,6 +84,9 @@ _NUMERIC_BOUNDS = {"log_std_init": (-20.0, 2.0), "clip_mean": (1e-3, 1e3)}
 
 class AgentFormatError(ValueError):
     """An agent directory is missing a file, or a file is malformed or inconsistent."""
+
+    def __init__(self, *args: Any) -> None:  # always one line, whatever it quotes
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
 
 def fail(path: Path, problem: str) -> AgentFormatError:
