@@ -151,9 +151,15 @@ def worker_count(text: str, option: str = "--workers", backend: str = "local") -
         raise UsageError(f"{e} (4 processes per CPU of this machine)") from None
 
 
+def printable(message: Any) -> str:
+    """``message`` on one line, with what UTF-8 cannot encode (a file name's undecodable
+    bytes, as ``\udcff``) escaped, so that printing it never fails."""
+    return one_line(message).encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def exit_usage(prog: str, message: str) -> int:
     """Print ``prog: error: message`` on stderr, on one line, and return :data:`EXIT_USAGE`."""
-    print(f"{prog}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    print(f"{prog}: error: {printable(message)}", file=sys.stderr)
     return EXIT_USAGE
 
 
@@ -245,5 +251,4 @@ class Parser(argparse.ArgumentParser):
         m = re.match(r"argument ([^:/ ]+)(?:/[^:]+)?: (.*)", message, re.DOTALL)
         if m:
             message = f"{m.group(1)} {m.group(2)}"
-        message = " ".join(message.split())
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {printable(message)} (see --help)\n")

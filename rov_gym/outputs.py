@@ -123,6 +123,8 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
             f"{flag} {ascii(raw)}: the name is not valid UTF-8 (the results record it in "
             "JSON); choose a name that is"
         ) from None
+    if "\0" in raw:
+        raise OutputError(f"{flag} {ascii(raw)}: a file name cannot hold a NUL byte")
     p = Path(raw)
     if p.exists() and not p.is_dir():
         raise OutputError(f"{flag} {p}: is a file, not a folder; choose a folder")

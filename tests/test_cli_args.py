@@ -79,3 +79,11 @@ def test_the_parser_says_what_was_wrong_in_one_line(capsys):
             p.parse_args(argv)
         err = capsys.readouterr().err
         assert exc.value.code == 2 and needle in err and err.count("\n") == 1, err
+
+
+def test_an_undecodable_name_in_a_message_is_printed_escaped(capsys):
+    # found by tests/test_fuzz.py: rov-train --resume 'bad\udcff' died printing its error
+    from rov_gym.cli_args import exit_usage
+
+    assert exit_usage("rov-x", f"--resume {os.fsdecode(b'bad\xff')}: no checkpoint\nthere") == 2
+    assert capsys.readouterr().err == "rov-x: error: --resume bad\\udcff: no checkpoint there\n"

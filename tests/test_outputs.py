@@ -34,7 +34,7 @@ def test_check_output_dir_puts_back_a_run_moved_aside_by_a_killed_command(tmp_pa
 @pytest.mark.parametrize(
     "path, needle",
     [("", "must not be empty"), ("/sys/newdir", "not writable"), ("/proc/1/x", "not writable"),
-     (os.fsdecode(b"/tmp/results\xff"), "not valid UTF-8")],
+     (os.fsdecode(b"/tmp/results\xff"), "not valid UTF-8"), ("a\0b", "NUL byte")],
 )  # fmt: skip
 def test_output_folders_that_cannot_be_written_are_refused_before_work(path, needle):
     from rov_gym.outputs import OutputError
