@@ -85,5 +85,6 @@ def test_an_undecodable_name_in_a_message_is_printed_escaped(capsys):
     # found by tests/test_fuzz.py: rov-train --resume 'bad\udcff' died printing its error
     from rov_gym.cli_args import exit_usage
 
-    assert exit_usage("rov-x", f"--resume {os.fsdecode(b'bad\xff')}: no checkpoint\nthere") == 2
+    name = os.fsdecode(b"bad\xff")
+    assert exit_usage("rov-x", f"--resume {name}: no checkpoint\nthere") == 2
     assert capsys.readouterr().err == "rov-x: error: --resume bad\\udcff: no checkpoint there\n"
