@@ -55,22 +55,42 @@ def is_agent_dir(path: Path) -> bool:
     return (path / METADATA).is_file()
 
 
-def family_members(path: Path) -> list[Path]:
+def is_run_dir(path: Path) -> bool:
+    """A ``rov-train`` run folder: not itself an agent directory, holding a ``best/`` agent
+    (and, once the run finished, a ``final/`` one)."""
+    return path.is_dir() and not is_agent_dir(path) and is_agent_dir(path / "best")
+
+
+def family_members(path: Path, final: bool = False) -> list[Path]:
     """The agent directories of a family folder, sorted by name; empty if ``path`` is not one.
 
     A member is a sub-folder that is an agent directory (the shipped families:
     ``eval/agents/ppo/seed_0``), or a run folder of ``rov-train --seeds`` whose ``best``
-    agent is taken (``runs/ppo/seed_0/best``).
+    agent is taken (``runs/ppo/seed_0/best``; its ``final`` agent with ``final=True``, a
+    run without one left out). An agent directory or a single run folder (its ``best/``
+    and ``final/`` are one run, not two) is not a family.
     """
-    if not path.is_dir() or is_agent_dir(path):
+    if not path.is_dir() or is_agent_dir(path) or is_run_dir(path):
         return []
     members = []
     for p in sorted(path.iterdir()):
         if p.is_dir() and is_agent_dir(p):
             members.append(p)
-        elif p.is_dir() and is_agent_dir(p / "best"):
-            members.append(p / "best")
+        elif is_run_dir(p):
+            pick = p / ("final" if final else "best")
+            if is_agent_dir(pick):
+                members.append(pick)
     return members
+
+
+def final_members(members: Sequence[Path | str]) -> list[Path]:
+    """The ``final/`` agents beside the ``best/`` members of a family or a run, where they
+    exist (the shipped families hold no run folders, so none)."""
+    out = []
+    for m in map(Path, members):
+        if m.name == "best" and is_agent_dir(m.parent / "final"):
+            out.append(m.parent / "final")
+    return out
 
 
 def builtin_agents() -> tuple[str, ...]:
@@ -91,23 +111,46 @@ def builtin_agents() -> tuple[str, ...]:
 class AgentSpec:
     """How to build one agent in any process.
 
-    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env)``), ``"dir"``
-    (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one training
-    run each) or ``"factory"`` (``factory(env)``, a picklable callable: custom and
-    stand-in agents).
+    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env, **params)``),
+    ``"dir"`` (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one
+    training run each), ``"user"`` (``target``, a ``module:attr`` or ``file.py:attr`` named
+    on the command line or by an entry point, imported again in every process) or
+    ``"factory"`` (``factory(env, **params)``, a picklable callable: :func:`register_agent`
+    and stand-in agents). ``params`` are the ``?key=value`` parameters, as sorted pairs.
     """
 
     name: str
     kind: str
     path: str | None = None
-    factory: Callable[[Any], Any] | None = None
+    factory: Callable[..., Any] | None = None
     members: tuple = ()
+    target: str | None = None
+    params: tuple = ()
+    source: str | None = None
 
     def runs(self) -> list[AgentSpec]:
         """The single agents whose episodes this spec's row is made of (one, or a family's)."""
         if self.kind != "family":
             return [self]
         return [AgentSpec(self.name, "dir", m) for m in self.members]
+
+    # (a field, declared here, after the others: the last in the constructor's order)
+    finals: tuple = ()
+    """The ``final/`` agents of a run folder or of a family's run folders, scored beside
+    the row (``best/``) and reported with it, not ranked."""
+
+    def final_spec(self) -> AgentSpec | None:
+        """The spec that scores :attr:`finals` (named ``<name> final/``), or None."""
+        if not self.finals:
+            return None
+        name = f"{self.name} {FINAL_SUFFIX}"
+        if self.kind == "family":
+            return AgentSpec(name, "family", self.path, members=self.finals)
+        return AgentSpec(name, "dir", self.finals[0])
+
+
+#: What the name of a ``final/`` spec ends with (:meth:`AgentSpec.final_spec`).
+FINAL_SUFFIX = "final/"
 
 
 def _label(path: Path, taken: dict) -> str:
@@ -121,8 +164,12 @@ def _label(path: Path, taken: dict) -> str:
     return label if label not in taken and label not in builtin_agents() else str(path)
 
 
-def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
+def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]:
     """Agent specs for built-in names and agent or family paths, in order, without repeats.
+
+    A ``rov-train`` run folder is one agent: its ``best/`` (``final/`` with ``final=True``),
+    with its ``final/`` scored beside it (:attr:`AgentSpec.finals`); a folder of run
+    folders is a family of their ``best/`` (or ``final/``) agents.
 
     Raises
     ------
@@ -130,16 +177,35 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
         For a name that is neither built in nor an existing directory (the message lists
         the built-in names and says what a directory must hold).
     """
+    from rov_gym.eval.user_agents import (
+        entry_point_agents,
+        looks_like_target,
+        registered_agents,
+        split_parameters,
+    )
+
     specs: dict[str, AgentSpec] = {}
     builtin = builtin_agents()
+    registered, plugins = registered_agents(), entry_point_agents()
     for raw in names:
+        if not isinstance(raw, str):
+            raise UnknownAgentError(f"agent {raw!r}: an agent is named by a string")
         name = raw.strip()
         if not name:
             continue
+        if (
+            "?" in name
+            or looks_like_target(name.partition("?")[0])
+            or (name in registered or name in plugins)
+        ):
+            user = _user_spec(name, builtin, registered, plugins, split_parameters)
+            if user is not None:
+                specs.setdefault(user.name, user)
+                continue
         if name in classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
-            spec = _path_spec(name, SHIPPED_DIR / name)
+            spec = _folder_spec(name, SHIPPED_DIR / name, final)
         elif os.sep in name or "/" in name or Path(name).exists():
             path = Path(name)
             if path.suffix.lower() == ".zip":
@@ -154,15 +220,64 @@ def resolve_agents(names: Sequence[str]) -> list[AgentSpec]:
                     f"agent directory {name!r} does not exist (or is not a directory); "
                     f"built-in agents: {', '.join(builtin)}"
                 )
-            spec = _path_spec(_label(path, specs), path)
+            spec = _folder_spec(_label(path, specs), path, final)
         else:
+            from rov_gym.eval.user_agents import suggestions
+
+            known = [*builtin, *registered, *plugins]
+            extra = [*registered, *plugins]
             raise UnknownAgentError(
-                f"unknown agent {name!r}; built-in agents: {', '.join(builtin)}, "
-                "or give the path of an agent directory (or a family folder of them) "
-                "written by rov-train"
+                f"unknown agent {name!r}{suggestions(name, known)} built-in agents: "
+                f"{', '.join(builtin)}"
+                + (f", registered or installed agents: {', '.join(extra)}" if extra else "")
+                + ", the path of an agent directory (or a family folder of them) written by "
+                "rov-train, or your controller as module:Class or file.py:Class "
+                "(docs/controllers.md)"
             )
         specs.setdefault(spec.name, spec)
     return list(specs.values())
+
+
+def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict,
+               split: Callable) -> AgentSpec | None:  # fmt: skip
+    """The spec of a user agent or of a built-in name with parameters; None for a name that
+    is not one (a ``module:attr`` that turns out to be a directory, ``mpc-sysid:DIR``)."""
+    from rov_gym.eval.user_agents import AgentTargetError, import_target, looks_like_target
+
+    base, params = split(raw)
+    pairs = tuple(sorted(params.items()))
+    if base in classical_agents() or base.startswith("mpc-sysid:"):
+        if not params:
+            return None
+        return AgentSpec(raw, "classical", params=pairs, target=base)
+    if base in registered:
+        return AgentSpec(raw, "factory", factory=registered[base], params=pairs, source=base)
+    if base in plugins:
+        try:
+            import_target(plugins[base], base)  # a broken plugin is refused now, by name
+        except AgentTargetError as e:
+            raise UnknownAgentError(f"{e} (entry point {base} = {plugins[base]})") from None
+        return AgentSpec(raw, "user", target=plugins[base], params=pairs, source=base)
+    if base in builtin or Path(base).is_dir():
+        if params:
+            raise UnknownAgentError(
+                f"agent {raw!r}: parameters after '?' are for classical agents and your own "
+                "controllers, not for agent directories"
+            )
+        return None
+    if not looks_like_target(base):
+        from rov_gym.eval.user_agents import suggestions
+
+        raise UnknownAgentError(
+            f"unknown agent {base!r}"
+            f"{suggestions(base, [*builtin, *registered, *plugins])} parameters after '?' "
+            "follow a built-in name, a registered name or module:Class / file.py:Class"
+        )
+    try:
+        import_target(base, raw)
+    except AgentTargetError as e:
+        raise UnknownAgentError(str(e)) from None
+    return AgentSpec(raw, "user", target=base, params=pairs)
 
 
 def _path_spec(name: str, path: Path) -> AgentSpec:
@@ -170,6 +285,58 @@ def _path_spec(name: str, path: Path) -> AgentSpec:
     if members:
         return AgentSpec(name, "family", str(path), members=tuple(str(m) for m in members))
     return AgentSpec(name, "dir", str(path))
+
+
+def _folder_spec(name: str, path: Path, final: bool = False) -> AgentSpec:
+    """The spec of a run folder (one agent), of a family with ``final/`` agents beside its
+    ``best/`` ones or scored instead of them (``final``), else :func:`_path_spec`'s."""
+    if is_run_dir(path):
+        if final:
+            if not is_agent_dir(path / "final"):
+                raise UnknownAgentError(
+                    f"run folder {display_path(str(path))} has no final/ agent (the run did not "
+                    "finish); score its best/ without --final"
+                )
+            return AgentSpec(name, "dir", str(path / "final"))
+        finals = tuple(str(m) for m in final_members([path / "best"]))
+        return AgentSpec(name, "dir", str(path / "best"), finals=finals)
+    members = family_members(path, final)
+    if final and not members and family_members(path):
+        raise UnknownAgentError(
+            f"family {display_path(str(path))} has no run folder with a final/ agent; score "
+            "its best/ agents without --final"
+        )
+    finals = () if final else tuple(str(m) for m in final_members(members))
+    if members and (final or finals):
+        return AgentSpec(
+            name, "family", str(path), members=tuple(str(m) for m in members), finals=finals
+        )
+    return _path_spec(name, path)
+
+
+def use_final(specs: Sequence[AgentSpec]) -> list[AgentSpec]:
+    """``specs`` with every run folder's and family's ``final/`` agents as the row instead
+    of their ``best/`` ones (``rov-leaderboard --final``); other agents as they are.
+
+    Raises
+    ------
+    UnknownAgentError
+        For a run folder or a family none of whose runs has a ``final/`` agent.
+    """
+    out = []
+    for spec in specs:
+        path = None if spec.path is None else Path(spec.path)
+        if (
+            spec.kind == "dir"
+            and path is not None
+            and path.name == "best"
+            and (is_run_dir(path.parent))
+        ):
+            spec = _folder_spec(spec.name, path.parent, final=True)
+        elif spec.kind == "family" and any(Path(m).name == "best" for m in spec.members):
+            spec = _folder_spec(spec.name, path, final=True)
+        out.append(spec)
+    return out
 
 
 # ------------------------------------------------------------------------- loading
@@ -219,8 +386,11 @@ def check_agent(spec: AgentSpec) -> dict:
     -------
     dict
         ``kind``, and for directories and families ``path``, ``algo``, ``trained_on`` (the
-        scenario whose env kwargs the agent was trained with), and for families ``runs``
-        (how many training runs).
+        scenario whose env kwargs the agent was trained with), ``env_kwargs`` (those
+        kwargs, a family's first run's), for families ``runs`` (how many training runs),
+        and where the metadata records the figures of a run's ``final/`` agent (a shipped
+        agent, ``train/ship.py``) ``recorded_evaluations``: per run its ``seed``, ``best``
+        (its ``test_evaluation``) and ``final`` (its ``final_evaluation``).
 
     Raises
     ------
@@ -233,9 +403,17 @@ def check_agent(spec: AgentSpec) -> dict:
         info["path"] = display_path(spec.path)
         info["algo"] = meta.get("algo")
         info["trained_on"] = trained_on(meta.get("env_kwargs"))
+        info["env_kwargs"] = meta.get("env_kwargs")
         if spec.kind == "family":
             info["runs"] = len(metas)
             info["seeds"] = [m.get("seed") for m in metas]
+        if any(m.get("final_evaluation") for m in metas):
+            # a shipped run's final/ agent is not shipped, its figures are (train/ship.py)
+            info["recorded_evaluations"] = [
+                {"seed": m.get("seed"), "best": m.get("test_evaluation"),
+                 "final": m.get("final_evaluation")}
+                for m in metas
+            ]  # fmt: skip
     elif spec.kind == "classical":
         try:
             from rov_gym.baselines import make_agent  # noqa: F401
@@ -243,7 +421,68 @@ def check_agent(spec: AgentSpec) -> dict:
             raise AgentUnavailable(
                 f"the classical agents need the mpc extra (pip install 'rov-gym[mpc]'): {e}"
             ) from e
+        info |= _classical_provenance(spec)
+    elif spec.kind in ("user", "factory"):
+        info |= _user_provenance(spec)
     return info
+
+
+def _classical_provenance(spec: AgentSpec) -> dict:
+    base = spec.target or spec.name
+    if base.startswith("mpc-sysid:"):
+        return {"agent": base, "parameters": dict(spec.params)}
+    from rov_gym.baselines import AGENT_NAMES, make_agent
+    from rov_gym.env import PoseiBoTDepthEnv
+
+    out: dict = {"agent": base, "parameters": dict(spec.params)}
+    if base in AGENT_NAMES:
+        try:
+            agent = make_agent(base, PoseiBoTDepthEnv(), **dict(spec.params))
+        except (TypeError, ValueError) as e:
+            raise AgentRefused(f"agent {spec.name!r}: {e}") from None
+        out = {"module": type(agent).__module__, "class": type(agent).__qualname__} | out
+    return out
+
+
+def _user_provenance(spec: AgentSpec) -> dict:
+    """``module``, ``class``, ``parameters`` (and ``path``, ``sha256`` for a file, ``entry_point``
+    for a package's agent) of a user agent; a named one is built once on a default env to
+    check its interface."""
+    from rov_gym.env import PoseiBoTDepthEnv
+    from rov_gym.eval.user_agents import AgentTargetError, check_interface, import_target
+
+    try:
+        if spec.kind == "user":
+            _, info = import_target(spec.target, spec.name)
+            if spec.source is not None:
+                info = {"entry_point": spec.source, "target": spec.target} | info
+        else:
+            f = spec.factory
+            info = {"module": getattr(f, "__module__", None),
+                    "class": getattr(f, "__qualname__", type(f).__name__)}  # fmt: skip
+            if spec.source is not None:
+                info["registered"] = spec.source
+        info["parameters"] = dict(spec.params)
+        if spec.kind == "user":  # a factory is only built in its episodes (it may be a stand-in)
+            check_interface(_build_user(spec, PoseiBoTDepthEnv(), checked=False), spec.name)
+    except AgentTargetError as e:
+        raise AgentRefused(str(e)) from None
+    except Exception as e:  # the user's constructor raised
+        raise AgentRefused(
+            f"agent {spec.name!r}: building it raised {type(e).__name__}: {e}"
+        ) from None
+    return info
+
+
+def _build_user(spec: AgentSpec, env: Any, checked: bool = True) -> Any:
+    from rov_gym.eval.user_agents import CheckedAgent, call_factory, import_target
+
+    if spec.kind == "user":
+        factory, _ = import_target(spec.target, spec.name)
+    else:
+        factory = spec.factory
+    agent = call_factory(factory, env, dict(spec.params), spec.name)
+    return CheckedAgent(agent, spec.name, env.action_space) if checked else agent
 
 
 def display_path(path: str) -> str:
@@ -286,9 +525,28 @@ def build_agent(spec: AgentSpec, env: Any) -> Any:
             from rov_gym.baselines import make_agent
         except ImportError as e:
             raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
-        return make_agent(spec.name, env)
+        return make_agent(spec.target or spec.name, env, **dict(spec.params))
     if spec.kind == "dir":
         return cached_agent(spec.path)
-    if spec.kind == "factory":
-        return spec.factory(env)
+    if spec.kind in ("factory", "user"):
+        return _build_user(spec, env)
     raise ValueError(f"cannot build a {spec.kind!r} spec directly; build its runs()")
+
+
+def check_picklable(specs: Sequence[AgentSpec], where: str) -> None:
+    """Refuse, in one line naming the agent, a factory that cannot be sent to ``where``
+    (worker processes or Ray tasks pickle it; named targets are imported there instead)."""
+    import pickle
+
+    for spec in specs:
+        if spec.kind != "factory":
+            continue
+        try:
+            pickle.dumps(spec.factory)
+        except Exception as e:
+            what = getattr(spec.factory, "__qualname__", type(spec.factory).__name__)
+            raise ValueError(
+                f"agent {spec.name!r}: its factory {what} cannot be pickled for {where} "
+                f"({type(e).__name__}); define it at module level, name it as module:Class "
+                "or file.py:Class, or run with workers=1"
+            ) from None

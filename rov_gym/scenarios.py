@@ -124,6 +124,25 @@ UNSEEN_DIVE = {
     "duration": 30.0,
     "blend_time": 8.0,
 }
+#: ``heavy-payload``: 15 kg of payload (the vehicle's mass 85 -> 100 kg at the same
+#: displaced volume, so it is 143 N heavy in water and the hover trim is 71.5 N per vertical
+#: thruster, leaving 28.5 N of the 100 N limit upwards), and a fast ascent: 4.0 m to 0.5 m
+#: in 6 s with 1.5 s blends (cruise 0.78 m/s), which needs more upward thrust than is left.
+#: The task's thrust weight is a tenth of the others' (0.001 per N^2): the 71.5 N that
+#: every controller must hold all episode would otherwise cost 102 a step, drown the rest
+#: of the score and make surfacing early (100 a lost step) cheaper than staying.
+HEAVY_PAYLOAD = {
+    "vehicle": {"mass": 100.0},
+    "thrust_weight": 0.001,
+    "trajectory": {
+        "start_depth": 4.0,
+        "end_depth": 0.5,
+        "start_time": 5.0,
+        "duration": 6.0,
+        "blend_time": 1.5,
+    },
+    "episode_duration": 30.0,
+}
 
 
 def merge_kwargs(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict:
@@ -284,6 +303,20 @@ SCENARIOS: dict[str, Scenario] = {
             {"trajectory": UNSEEN_DIVE},
         ),
         _scenario(
+            "heavy-payload",
+            1,
+            "Constraints that bind: the vehicle carries 15 kg of payload (mass 100 kg, "
+            "143 N heavy in water; the agents' nominal model knows it, so the hover trim is "
+            "71.5 N per vertical thruster and 28.5 N of the 100 N limit is left upwards) and "
+            "ascends fast, 4.0 m to 0.5 m in 6 s with 1.5 s blends (cruise 0.78 m/s), which "
+            "asks for more upward thrust than the thrusters have; 30 s episodes; the task's "
+            "thrust weight is 0.001 per N^2 (a tenth), so that the weight held all episode "
+            "does not drown the score nor make an early surfacing cheaper than staying. The thrust "
+            "limits bind for every agent that tries to follow: it tells a constrained MPC "
+            "from a regulator that is clipped by its actuators.",
+            HEAVY_PAYLOAD,
+        ),
+        _scenario(
             "randomized",
             1,
             "Domain randomization for training robust agents: each episode draws the plant "
@@ -324,10 +357,18 @@ SUITES: dict[str, Suite] = {
     for s in (
         Suite(
             "default",
-            ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive"),
+            (
+                "paper",
+                "noisy-sensor",
+                "current",
+                "mismatch",
+                "pool",
+                "unseen-dive",
+                "heavy-payload",
+            ),
             10,
-            "the paper's simulation test, the four robustness scenarios and an unseen dive, "
-            "10 seeds each",
+            "the paper's simulation test, the four robustness scenarios, an unseen dive and "
+            "the heavy payload where the thrust limits bind, 10 seeds each",
         ),
         Suite("paper", ("paper",), 10, "the paper's simulation test, 10 seeds"),
         Suite(

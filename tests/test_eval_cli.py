@@ -122,6 +122,7 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         ".rov-gym-run.json",
+        "index.html",  # always: the page to browse (eval/html.py)
         "leaderboard.json",
         "leaderboard.md",
     ]
@@ -233,7 +234,7 @@ def test_a_previous_run_is_replaced_whole_only_with_force(tmp_path, capsys):
     assert main([*args, "--out", str(out)]) == EXIT_USAGE
     assert "--force" in capsys.readouterr().err
     assert main([*args, "--out", str(out), "--format", "md", "--force"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "leaderboard.md"]
+    assert sorted(p.name for p in out.iterdir()) == [".rov-gym-run.json", "index.html", "leaderboard.md"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".board.tmp")]
 
 
@@ -287,6 +288,8 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
     alone = _board(tmp_path, "alone", *args)
     batched = _board(tmp_path, "batched", *args, "--batched")
     [a], [b] = alone.pop("rows"), batched.pop("rows")
+    [va], [vb] = alone.pop("verdict")["rows"], batched.pop("verdict")["rows"]
+    assert vb["learned_cost"] == pytest.approx(va["learned_cost"], rel=1e-4)
     assert alone == batched  # suite, seeds, scenarios, not_scored
     # the shipped ppo is a family: each of its training runs on each of the 3 seeds
     assert a.keys() == b.keys() and a["episodes"] == 3 * a.get("runs", 1)
@@ -298,6 +301,9 @@ def test_batched_json_of_a_learned_agent_is_within_float32_rounding(tmp_path, ca
         if isinstance(value, float):
             # the batched forward pass rounds differently, and the closed loop carries it on
             assert b[key] == pytest.approx(value, rel=REL), key
+        elif key == "worst_run":
+            assert {k: pytest.approx(v, rel=REL) if isinstance(v, float) else v
+                    for k, v in value.items()} == b[key]  # fmt: skip
         elif key in ("per_episode", "per_run"):
             for ea, eb in zip(value, b[key], strict=True):
                 assert {k: pytest.approx(v, rel=REL_EPISODE) if isinstance(v, float) else v
@@ -415,7 +421,7 @@ def test_a_previous_run_is_refused_and_replaced_whole_with_force(previous, capsy
     assert tree(previous) == {**before, "depth_old.png": b"an earlier run's plot"}
     assert main([*PD_ARGS, "--seeds", "3", "--out", str(previous), "--format", "md",
                  "--force"]) == 0  # fmt: skip
-    assert sorted(tree(previous)) == [MARKER, "leaderboard.md"]
+    assert sorted(tree(previous)) == [MARKER, "index.html", "leaderboard.md"]
     assert "seeds 3 (1 episodes" in (previous / "leaderboard.md").read_text()
     assert temporaries(previous.parent, "board") == []
 
