@@ -244,11 +244,21 @@ def number(low: float, high: float, **inclusive: bool) -> Any:
 class Parser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line, ``PROG: error: OPTION must
     ..., got ...``, with exit status 2: the format of every other refusal
-    (:func:`exit_usage`), with no usage block."""
+    (:func:`exit_usage`), with no usage block.
+
+    ``raises``: an exception class that :meth:`error` raises with the message instead of
+    exiting (for a ``main`` that returns its status rather than calling ``sys.exit``).
+    """
+
+    def __init__(self, *args: Any, raises: type[Exception] | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.raises = raises
 
     def error(self, message: str) -> NoReturn:
         # argparse says "argument --x/-x: must be ..."; the option's own name reads better
         m = re.match(r"argument ([^:/ ]+)(?:/[^:]+)?: (.*)", message, re.DOTALL)
         if m:
             message = f"{m.group(1)} {m.group(2)}"
+        if self.raises is not None:
+            raise self.raises(printable(message))
         self.exit(EXIT_USAGE, f"{self.prog}: error: {printable(message)} (see --help)\n")

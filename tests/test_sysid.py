@@ -246,3 +246,52 @@ def test_rollout_logs_are_the_format_it_reads(tmp_path: Path) -> None:
     np.testing.assert_array_equal(a.states, record.states)
     np.testing.assert_array_equal(a.thrust[1:], record.thrust)
     assert a.steps == 30 and a.control_period == 0.1 and a.meta["agent"] == "pd"
+
+
+# ------------------------------------------------ refusals (issue 27's reproducers)
+FULL = ["--scenario", "mismatch", "--excitation", "prbs"]
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (["--episodes", "1", "--seed", "-1"], "--seed must be an integer in [0, 4294967295]"),
+        (["--episodes", str(10**9)], "--episodes must be an integer in [1, 1000]"),
+        (["--episodes", "600", "--validation-episodes", "600"], "must be at most 1000"),
+        (["--episodes", "2", "--seed", str(2**32 - 2)], "seeds must stay in [0, 4294967295]"),
+        (["--episodes", "1", "--control-period", "nan"], "--control-period must be a number"),
+        (["--episodes", "1", "--out", ""], "--out must not be empty"),
+        (["--episodes", "1", "--out", "/proc/1/x"], "--out /proc/1/x: not writable"),
+        (["--episodes", "1", "--traces", ""], "--traces must not be empty"),
+    ],
+)
+def test_bounds_and_output_names_are_one_line_refusals(extra, needle, tmp_path, capsys,
+                                                       monkeypatch):  # fmt: skip
+    # old: --seed -1 ended in a traceback, --episodes had no upper bound, --out '' and
+    # /proc/1/x printed a raw exception repr
+    monkeypatch.chdir(tmp_path)
+    argv = [*FULL, *extra]
+    if "--out" not in extra:
+        argv += ["--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1 and "Error:" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_killed_runs_temporary_folder_is_removed_by_the_next_run(tmp_path, capsys,
+                                                                   monkeypatch):  # fmt: skip
+    # old: a killed run left a 349 MB .sid.tmp-* folder that no later run removed
+    import rov_gym.baselines.sysid.cli as cli
+
+    killed = tmp_path / ".sid.tmp-999999999"  # the folder a killed run (pid gone) left
+    (killed / "logs").mkdir(parents=True)
+    (killed / "logs" / "episode.csv").write_text("big")
+
+    def fails(*a, **k):
+        raise SysIdError("the logging failed")
+
+    monkeypatch.setattr(cli, "log_episodes", fails)
+    assert main([*FULL, "--episodes", "1", "--out", str(tmp_path / "sid")]) == 2
+    assert "the logging failed" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # the stale folder gone, the error left nothing

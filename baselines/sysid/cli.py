@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,36 +20,38 @@ from rov_gym.baselines.sysid.fit import identify
 from rov_gym.baselines.sysid.logs import find_traces, read_trace
 from rov_gym.baselines.sysid.plant import validate
 from rov_gym.baselines.sysid.report import identified_document, summary
+from rov_gym.cli_args import MAX_SEED, Parser, UsageError, exit_usage, integer, nonempty, number
 from rov_gym.outputs import OutputError, check_output_dir, staged_output
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit status 2
-        raise SysIdError(message)
+#: The most episodes (fitted plus held out) one identification logs or reads.
+MAX_EPISODES = 1000
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = Parser(
         prog="rov-sysid",
         description="Identify PoseiBoT's heave and pitch parameters from logged episodes "
                     "(docs/baselines.md, 'System identification').",
+        raises=SysIdError,
     )  # fmt: skip
     p.add_argument("--scenario", required=True, help="leaderboard scenario (e.g. mismatch)")
-    p.add_argument("--episodes", type=int, required=True, help="episodes to fit on (>= 1)")
+    p.add_argument("--episodes", type=integer(1, MAX_EPISODES), required=True,
+                   help=f"episodes to fit on (1 to {MAX_EPISODES})")  # fmt: skip
     p.add_argument("--excitation", required=True, choices=EXCITATIONS,
                    help="prbs or chirp: log excited episodes around a stabilising PD; "
                         "leaderboard-traces: read the logs under --traces")  # fmt: skip
     p.add_argument("--out", required=True,
                    help="output folder (new, empty, or a previous rov-sysid run with --force)")  # fmt: skip
     p.add_argument("--traces", help="folder of logs for --excitation leaderboard-traces")
-    p.add_argument("--validation-episodes", type=int, default=2,
+    p.add_argument("--validation-episodes", type=integer(0, MAX_EPISODES), default=2,
                    help="held-out episodes for the validation (default 2)")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="first seed of the logged episodes")
+    p.add_argument("--seed", type=integer(0, MAX_SEED), default=0,
+                   help=f"first seed of the logged episodes (0 to {MAX_SEED})")  # fmt: skip
     p.add_argument(
         "--control-period",
-        type=float,
+        type=number(1e-3, 10.0),
         default=None,
-        help="control period (s) the logs must have (default: the scenario's)",
+        help="control period (s) the logs must have (default: the scenario's; 0.001 to 10)",
     )
     p.add_argument("--force", action="store_true",
                    help="replace a previous run in --out (never a folder rov-gym did not write)")  # fmt: skip
@@ -65,10 +66,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         sc = get_scenario(args.scenario)
     except UnknownScenarioError as exc:
         raise SysIdError(str(exc)) from None
-    if args.episodes < 1:
-        raise SysIdError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.validation_episodes < 0:
-        raise SysIdError(f"--validation-episodes must be >= 0, got {args.validation_episodes}")
+    nonempty(args.traces, "--traces")
+    total = args.episodes + args.validation_episodes
+    if total > MAX_EPISODES:
+        raise SysIdError(
+            f"--episodes + --validation-episodes must be at most {MAX_EPISODES}, got {total}"
+        )
+    if args.seed + total - 1 > MAX_SEED:
+        raise SysIdError(
+            f"--seed {args.seed}: the {total} episodes' seeds must stay in [0, {MAX_SEED}]"
+        )
     asked = args.control_period
     if asked is None:
         asked = float(sc.env_kwargs.get("control_period", 0.1))
@@ -86,7 +93,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     elif args.traces:
         raise SysIdError(f"--traces is read only with --excitation leaderboard-traces, "
                          f"not {args.excitation}")  # fmt: skip
-    total = args.episodes + args.validation_episodes
     details = {"scenario": sc.name, "excitation": args.excitation}
     with staged_output(out, "rov-sysid", details) as tmp:
         if args.excitation == "leaderboard-traces":
@@ -129,12 +135,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         doc = run(args)
-    except (SysIdError, OutputError) as exc:
-        print(f"rov-sysid: error: {exc}", file=sys.stderr)
-        return 2
+    except (SysIdError, OutputError, UsageError) as exc:
+        return exit_usage("rov-sysid", str(exc))
     except (OSError, ValueError, TypeError) as exc:
-        print(f"rov-sysid: error: {type(exc).__name__}: {exc}".replace("\n", " "), file=sys.stderr)
-        return 2
+        return exit_usage("rov-sysid", f"{type(exc).__name__}: {exc}")
     print(summary(doc))
     print(f"wrote {Path(args.out) / 'identified.json'}")
     return 0
