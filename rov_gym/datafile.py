@@ -13,9 +13,16 @@ import os
 from pathlib import Path
 from typing import Any
 
+#: The largest data file read (bytes): checked before reading, so that a huge (or sparse)
+#: file is refused, not loaded.
+MAX_BYTES = 64 * 1024 * 1024
+
 
 def _text(path: Path, error: type[Exception]) -> str:
     try:
+        size = path.stat().st_size
+        if size > MAX_BYTES:
+            raise error(f"{path}: {size} bytes, more than the {MAX_BYTES} a data file may have")
         return path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise error(f"{path}: not a text file (UTF-8)") from None

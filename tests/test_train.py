@@ -697,7 +697,7 @@ def test_resume_adds_no_duplicate_evaluation_and_records_the_device_used(tmp_pat
         (["--out", "run", "--config", ""], "--config must not be empty"),
         (["--out", "run", "--env", ""], "--env must not be empty"),
         (["--out", "run", "--seed", ""], "--seed must not be empty"),
-        (["--out", "run", "--config", "bad.yaml"], "is not valid YAML at line 3, column 9"),
+        (["--out", "run", "--config", "bad.yaml"], "bad.yaml line 3 column 9: not valid YAML"),
         (["--out", "run", "--hyperparams", "env_wrapper=[{TrimAction: {limit: -100}}]"],
          "env_wrapper: TrimAction limit must lie in (0.0"),
         (["--out", "run", "--hyperparams", "env_wrapper=[{RelativeObservation: {n_act: 4}}]"],

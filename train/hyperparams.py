@@ -20,6 +20,8 @@ from typing import Any
 
 import yaml
 
+from rov_gym.datafile import read_yaml
+
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent
 #: Keys of the Zoo layout that are not constructor arguments of the algorithm.
@@ -122,36 +124,11 @@ def parse_literal(text: str) -> Any:
     return visit(tree.body)
 
 
-#: The largest YAML file a command reads (bytes).
-MAX_YAML_BYTES = 1 << 20
-
-
-def read_yaml(path: Path, what: str) -> Any:
-    """The YAML of ``path`` (at most :data:`MAX_YAML_BYTES`, UTF-8), or one-line
-    :class:`HyperparameterError` saying where it is broken."""
-    try:
-        size = path.stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise HyperparameterError(
-                f"{what} {path} is {size} bytes, more than the {MAX_YAML_BYTES} allowed"
-            )
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise HyperparameterError(f"cannot read {what} {path}: {e.strerror or e}") from None
-    except UnicodeDecodeError as e:
-        raise HyperparameterError(f"{what} {path} is not UTF-8 text ({e.reason})") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or type(e).__name__
-        raise HyperparameterError(f"{what} {path} is not valid YAML{where}: {problem}") from None
-
-
 def load_defaults(algo: str, env_id: str, config_file: str | Path | None = None) -> dict:
     """The hyperparameters of ``train/<algo>.yaml`` (or ``config_file``) for ``env_id``."""
     algorithm_class(algo)  # validates algo
     path = Path(config_file) if config_file else CONFIG_DIR / f"{algo}.yaml"
-    data = read_yaml(path, "hyperparameter file")
+    data = read_yaml(path, HyperparameterError)
     if not isinstance(data, dict) or env_id not in data:
         known = sorted(data) if isinstance(data, dict) else []
         raise HyperparameterError(f"{path} has no entry for env {env_id!r} (entries: {known})")
