@@ -11,7 +11,16 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.atomic import atomic_write_json
-from rov_gym.cli_args import UsageError, exit_usage
+from rov_gym.cli_args import (
+    MAX_RAY_WORKERS,
+    MAX_SEED,
+    Parser,
+    UsageError,
+    exit_usage,
+    integer,
+    nonempty,
+    output_path,
+)
 from rov_gym.outputs import OutputError, check_output_dir, is_run, read_marker, write_marker
 from rov_gym.train.sweep.layout import (
     PROG,
@@ -25,74 +34,59 @@ from rov_gym.train.sweep.run import Sweep, run_sweep
 from rov_gym.train.sweep.space import DEFAULT_ENV, SearchSpace, load_search_space
 from rov_gym.train.sweep.tuning import require_tune
 
-
 # ----------------------------------------------------------------------- the command
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if not 1 <= value <= 10**12:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"must be an integer in [0, 2**32), got {value}")
-    return value
+#: Step counts, trial counts and the ASHA factor a sweep may ask for.
+MAX_STEPS, MAX_TRIALS, MAX_REDUCTION = 10**12, 100_000, 100
+_steps = integer(1, MAX_STEPS)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rov-sweep``."""
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog=PROG,
         description="Hyperparameter search for rov-train on Ray Tune: Optuna's TPE sampler, "
         "ASHA (or the median stopping rule) on the periodic evaluations' task cost.",
     )
     p.add_argument("--algo", choices=("ppo", "sac", "td3"), help="algorithm (required)")
-    p.add_argument("--trials", type=_positive, help="number of trials (required)")
-    p.add_argument("--timesteps", type=_positive, help="environment steps per trial (required)")
+    p.add_argument("--trials", type=integer(1, MAX_TRIALS), help="number of trials (required)")
+    p.add_argument("--timesteps", type=_steps, help="environment steps per trial (required)")
     p.add_argument(
         "--scenario", default=None, help="train on a scenario's env kwargs (rov_gym.scenarios)"
     )
     p.add_argument(
         "--env-kwargs", default=None, help="env keyword arguments as JSON, on top of --scenario"
     )
-    p.add_argument("--search-space", type=Path, default=None,
+    p.add_argument("--search-space", type=str, default=None,
                    help="search-space YAML file (default train/<algo>_search.yaml)")  # fmt: skip
-    p.add_argument("--out", type=Path, default=None, help="the sweep's folder (required)")
-    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=str, default=None, help="the sweep's folder (required)")
+    p.add_argument("--resume", type=str, default=None, metavar="DIR",
                    help="continue the interrupted sweep in DIR with its own settings")  # fmt: skip
     p.add_argument("--force", action="store_true", help="replace a previous sweep in --out")
     p.add_argument("--address", default=None,
                    help="the Ray cluster to join ('auto', 'ray://HOST:PORT'); default: a local "
                    "Ray with --workers CPUs")  # fmt: skip
-    p.add_argument("--workers", type=_positive, default=1, help="trials at a time (default 1)")
-    p.add_argument("--eval-freq", type=_positive, default=None,
+    p.add_argument("--workers", type=integer(1, MAX_RAY_WORKERS), default=1,
+                   help="trials at a time (default 1)")  # fmt: skip
+    p.add_argument("--eval-freq", type=_steps, default=None,
                    help="steps between evaluations (default 10000)")  # fmt: skip
-    p.add_argument("--eval-episodes", type=_positive, default=None,
+    p.add_argument("--eval-episodes", type=integer(1, 100), default=None,
                    help="held-out seeds per evaluation, from 900 (default 5)")  # fmt: skip
-    p.add_argument("--checkpoint-freq", type=_positive, default=None,
+    p.add_argument("--checkpoint-freq", type=_steps, default=None,
                    help="steps between a trial's checkpoints, which a retried trial resumes "
                    "from (default 50000)")  # fmt: skip
-    p.add_argument("--seed", type=_seed, default=None,
+    p.add_argument("--seed", type=integer(0, MAX_SEED), default=None,
                    help="seed of the sampler and of every trial's training (default 0)")  # fmt: skip
     p.add_argument("--scheduler", choices=SCHEDULERS, default=None,
                    help="asha (default), median (median stopping rule) or none")  # fmt: skip
-    p.add_argument("--grace-period", type=_positive, default=None,
+    p.add_argument("--grace-period", type=_steps, default=None,
                    help="steps before the scheduler may stop a trial "
                    "(default: a quarter of --timesteps, at least --eval-freq)")  # fmt: skip
-    p.add_argument("--reduction-factor", type=_positive, default=None,
+    p.add_argument("--reduction-factor", type=integer(2, MAX_REDUCTION), default=None,
                    help="ASHA's reduction factor (default 3)")  # fmt: skip
-    p.add_argument("--startup-trials", type=_positive, default=None,
+    p.add_argument("--startup-trials", type=integer(1, MAX_TRIALS), default=None,
                    help="random trials before TPE models the results (default: a third of "
                    "--trials, 1 to 10)")  # fmt: skip
-    p.add_argument("--max-failures", type=int, default=None,
+    p.add_argument("--max-failures", type=integer(0, 100), default=None,
                    help="retries of a trial whose worker or node died (default 2)")  # fmt: skip
     return p
 
@@ -120,6 +114,32 @@ def _arg_value(args: argparse.Namespace, key: str) -> Any:
     return str(value) if isinstance(value, Path) else value
 
 
+def check_settings(s: Mapping[str, Any]) -> None:
+    """The sweep's settings against each other, before Ray starts: a :class:`SweepError`
+    naming the options, where Ray Tune's scheduler would fail once started
+    (``AssertionError: grace_period must be <= max_t!``) or a trial would never report."""
+    steps, every = s["timesteps"], s["eval_freq"]
+    if steps < every:
+        raise SweepError(
+            f"--timesteps {steps} must be at least --eval-freq {every}: a trial reports its "
+            "task cost at each evaluation, and the scheduler ranks trials by those reports"
+        )
+    if s["scheduler"] != "none" and s["grace_period"] > steps:
+        raise SweepError(
+            f"--grace-period {s['grace_period']} must be at most --timesteps {steps} (the "
+            f"scheduler may stop a trial only after the grace period)"
+        )
+    if s["scheduler"] == "asha" and not 2 <= s["reduction_factor"] <= MAX_REDUCTION:
+        raise SweepError(
+            f"--reduction-factor must be an integer in [2, {MAX_REDUCTION}] (ASHA keeps 1 in "
+            f"that many trials at each rung), got {s['reduction_factor']}"
+        )
+    if s["startup_trials"] > s["trials"]:
+        raise SweepError(
+            f"--startup-trials {s['startup_trials']} must be at most --trials {s['trials']}"
+        )
+
+
 def prepare(args: argparse.Namespace) -> Sweep:
     """Check the command line, the output folder, the search space and the trials' rov-train
     settings before any work; write ``sweep.json`` and mark the folder.
@@ -128,9 +148,11 @@ def prepare(args: argparse.Namespace) -> Sweep:
     ------
     SweepError, UsageError, OutputError, HyperparameterError, TrainingError
     """
+    # an empty value is refused, never read as the default or the current folder
+    for option in ("scenario", "env_kwargs", "search_space", "address"):
+        nonempty(getattr(args, option), "--" + option.replace("_", "-"))
+    args.out, args.resume = output_path(args.out, "--out"), output_path(args.resume, "--resume")
     given = {k: _arg_value(args, k) for k in (*_REQUIRED, *_DEFAULTS)}
-    if args.max_failures is not None and args.max_failures < 0:
-        raise SweepError(f"--max-failures must be >= 0, got {args.max_failures}")
     if args.resume is not None:
         if args.force:
             raise SweepError("--resume continues a sweep and --force replaces one; choose one")
@@ -172,6 +194,7 @@ def prepare(args: argparse.Namespace) -> Sweep:
         s["grace_period"] = max(s["eval_freq"], -(-quarter // s["eval_freq"]) * s["eval_freq"])
     if s["startup_trials"] is None:
         s["startup_trials"] = max(1, min(10, s["trials"] // 3))
+    check_settings(s)  # against each other, before Ray starts
     if args.resume is not None:  # the space the trials were drawn from, even if the file changed
         space = SearchSpace.from_json(saved["space"])
     else:
@@ -208,7 +231,9 @@ def _template(s: Mapping[str, Any], out: Path) -> Any:
         argv += ["--scenario", s["scenario"]]
     if s["env_kwargs"] is not None:
         argv += ["--env-kwargs", s["env_kwargs"]]
-    config, _ = train_cli.config_from_args(train_cli.build_parser().parse_args(argv))
+    parser = train_cli.build_parser()
+    parser.prog, parser.raises = PROG, SweepError  # its refusals are rov-sweep's
+    config, _ = train_cli.config_from_args(parser.parse_args(argv))
     return config
 
 
