@@ -9,8 +9,9 @@ bare numpy or Python exception, a NaN or inf accepted) fails.
 The entry points: the env's keyword arguments and ``reset``/``step``
 (:func:`test_env_kwargs`), the batched env (:func:`test_vector_env`), the wrappers'
 specs (:func:`test_wrapper_specs`), agent folders corrupted byte- and JSON-wise
-(:func:`test_agent_folders`) and the arguments of ``rov-leaderboard`` and ``rov-train``
-(:func:`test_cli_arguments`). The default run draws a few dozen inputs per entry point;
+(:func:`test_agent_folders`) and the arguments of every command line, ``rov-leaderboard``,
+``rov-train``, ``rov-sweep``, ``rov-sysid`` and ``rov-reproduce``, with their work stubbed
+out (:func:`test_cli_arguments`). The default run draws a few dozen inputs per entry point;
 ``python -m pytest -m slow tests/test_fuzz.py`` draws :data:`SLOW_BUDGET` (more than
 20,000 in all) and :func:`test_the_slow_budget_was_drawn` checks the count.
 
@@ -49,6 +50,8 @@ FAST_BUDGET = {
     "leaderboard": 8,
     "train": 6,
     "reproduce": 4,
+    "sysid": 4,
+    "sweep": 4,
 }
 SLOW_BUDGET = {
     "env": 12_000,
@@ -58,6 +61,8 @@ SLOW_BUDGET = {
     "leaderboard": 1_500,
     "train": 1_500,
     "reproduce": 300,
+    "sysid": 500,
+    "sweep": 500,
 }
 #: Inputs drawn so far, per entry point (what the last slow test checks).
 DRAWN: Counter = Counter()
@@ -467,7 +472,9 @@ def _text_values(tmp: Path):
         st.sampled_from(["", " ", ",", "default,,", "pd", "pd,mpc", "paper", "default", "0",
                          "-1", "1", "3", "0-2", "2-0", "1e3", "100001", str(2**32), "x",
                          os.fsdecode(b"bad\xff"), "/sys/newdir", "/proc/1/x", str(tmp / "o"),
-                         str(tmp / "f"), str(tmp / "o" / "deep"), "md,csv", "ray", "local"]),
+                         str(tmp / "f"), str(tmp / "o" / "deep"), "md,csv", "ray", "local",
+                         "mismatch", "prbs", "chirp", "leaderboard-traces", "ppo", "sac", "asha",
+                         "median", "none", "1000", "100", "64", "0.1", "nan", "2"]),
         st.text(max_size=6),
     )  # fmt: skip
 
@@ -502,6 +509,23 @@ COMMANDS = {
          "--workers", "--threads", "--device", "-v", "--resume"],
         [("rov_gym.train.training", "run"), ("rov_gym.train.training", "run_seeds")],
         ["--no-progress", "--no-tensorboard", "--no-plot"],
+    ),
+    "sysid": (
+        "rov_gym.baselines.sysid.cli",
+        ["--scenario", "--episodes", "--excitation", "--out", "--traces",
+         "--validation-episodes", "--seed", "--control-period"],
+        [("rov_gym.baselines.sysid.cli", "log_episodes"),
+         ("rov_gym.baselines.sysid.cli", "find_traces")],
+        [],
+    ),
+    "sweep": (
+        "rov_gym.train.sweep.cli",
+        ["--algo", "--trials", "--timesteps", "--scenario", "--env-kwargs", "--search-space",
+         "--out", "--resume", "--address", "--workers", "--eval-freq", "--eval-episodes",
+         "--checkpoint-freq", "--seed", "--scheduler", "--grace-period", "--reduction-factor",
+         "--startup-trials", "--max-failures"],
+        [("rov_gym.train.sweep.cli", "run_sweep")],
+        [],
     ),
     "reproduce": (
         "rov_gym.baselines.reproduce",
