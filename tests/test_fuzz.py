@@ -589,6 +589,7 @@ def test_nothing_was_written_outside_the_temporary_folders():
 def test_the_slow_budget_was_drawn():
     # hypothesis may stop a small search space early; every entry point must have drawn
     # most of its budget, and 20,000 inputs in all
+    print(f"\ndrawn inputs: {sum(DRAWN.values())} in all, {dict(DRAWN)}")  # shown with -s
     assert sum(DRAWN.values()) >= 20_000, DRAWN
     for name, n in SLOW_BUDGET.items():
         assert DRAWN[name] >= 0.9 * n, (name, DRAWN[name])
