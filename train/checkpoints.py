@@ -10,13 +10,13 @@ read with ``weights_only=True``, the replay buffer an ``.npz`` read with
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rov_gym.atomic import atomic_write
 from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json
 from rov_gym.train.errors import TrainingError
 
@@ -61,9 +61,8 @@ def save_checkpoint(
     extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
     if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
         extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
-    tmp = path / ".optimizers.pt.tmp"
-    torch.save(extra, tmp)
-    os.replace(tmp, path / "optimizers.pt")
+    # atomically: an error removes the temporary file, the previous checkpoint stays whole
+    atomic_write(path / "optimizers.pt", lambda f: torch.save(extra, f), binary=True)
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None:
         arrays = {
@@ -73,10 +72,7 @@ def save_checkpoint(
         if not buffer.optimize_memory_usage:
             arrays["next_observations"] = buffer.next_observations
         arrays["pos_full"] = np.array([buffer.pos, int(buffer.full)], dtype=np.int64)
-        tmp = path / ".replay_buffer.npz.tmp"
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path / "replay_buffer.npz")
+        atomic_write(path / "replay_buffer.npz", lambda f: np.savez(f, **arrays), binary=True)
     counters = {
         "num_timesteps": int(model.num_timesteps),
         "wall_time": float(wall_time),
