@@ -10,17 +10,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from rov_gym import cli_args
 from rov_gym.atomic import atomic_write_json
-from rov_gym.cli_args import (
-    MAX_RAY_WORKERS,
-    MAX_SEED,
-    Parser,
-    UsageError,
-    exit_usage,
-    integer,
-    nonempty,
-    output_path,
-)
+from rov_gym.cli_args import UsageError, integer
 from rov_gym.outputs import OutputError, check_output_dir, is_run, read_marker, write_marker
 from rov_gym.train.sweep.layout import (
     PROG,
@@ -42,7 +34,7 @@ _steps = integer(1, MAX_STEPS)
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rov-sweep``."""
-    p = Parser(
+    p = cli_args.Parser(
         prog=PROG,
         description="Hyperparameter search for rov-train on Ray Tune: Optuna's TPE sampler, "
         "ASHA (or the median stopping rule) on the periodic evaluations' task cost.",
@@ -65,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", default=None,
                    help="the Ray cluster to join ('auto', 'ray://HOST:PORT'); default: a local "
                    "Ray with --workers CPUs")  # fmt: skip
-    p.add_argument("--workers", type=integer(1, MAX_RAY_WORKERS), default=1,
+    p.add_argument("--workers", type=integer(1, cli_args.MAX_RAY_WORKERS), default=1,
                    help="trials at a time (default 1)")  # fmt: skip
     p.add_argument("--eval-freq", type=_steps, default=None,
                    help="steps between evaluations (default 10000)")  # fmt: skip
@@ -74,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-freq", type=_steps, default=None,
                    help="steps between a trial's checkpoints, which a retried trial resumes "
                    "from (default 50000)")  # fmt: skip
-    p.add_argument("--seed", type=integer(0, MAX_SEED), default=None,
+    p.add_argument("--seed", type=integer(0, cli_args.MAX_SEED), default=None,
                    help="seed of the sampler and of every trial's training (default 0)")  # fmt: skip
     p.add_argument("--scheduler", choices=SCHEDULERS, default=None,
                    help="asha (default), median (median stopping rule) or none")  # fmt: skip
@@ -150,8 +142,11 @@ def prepare(args: argparse.Namespace) -> Sweep:
     """
     # an empty value is refused, never read as the default or the current folder
     for option in ("scenario", "env_kwargs", "search_space", "address"):
-        nonempty(getattr(args, option), "--" + option.replace("_", "-"))
-    args.out, args.resume = output_path(args.out, "--out"), output_path(args.resume, "--resume")
+        cli_args.nonempty(getattr(args, option), "--" + option.replace("_", "-"))
+    args.out, args.resume = (
+        cli_args.output_path(args.out, "--out"),
+        cli_args.output_path(args.resume, "--resume"),
+    )
     given = {k: _arg_value(args, k) for k in (*_REQUIRED, *_DEFAULTS)}
     if args.resume is not None:
         if args.force:
@@ -246,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         sweep = prepare(args)
     except (SweepError, UsageError, OutputError, HyperparameterError, TrainingError) as e:
-        return exit_usage(PROG, str(e))
+        return cli_args.exit_usage(PROG, str(e))
     return run_sweep(sweep)
 
 
