@@ -397,3 +397,12 @@ def test_hostile_agent_dirs_are_refused_in_one_line_before_any_policy_is_built(
     message = str(exc.value)
     assert file_name in message and needle in message, message
     assert "\n" not in message and isinstance(exc.value, ValueError)
+
+
+@pytest.mark.parametrize("observation", [["a"] * 28, np.zeros((2, 2, 28)), [[0.0], [0.0, 1.0]]])
+def test_predict_refuses_what_is_not_an_observation_in_one_line(observation):
+    from rov_gym.errors import ParameterError
+
+    agent = load_agent(SHIPPED_PPO)
+    with pytest.raises(ParameterError, match="observation must be real numbers"):
+        agent.predict(observation)

@@ -35,6 +35,7 @@ import numpy as np
 
 from rov_gym.atomic import atomic_write_bytes
 from rov_gym.atomic import atomic_write_json as _atomic_write_json
+from rov_gym.errors import ParameterError
 from rov_gym.train.agent_checks import (
     POLICY_KWARGS,
     AgentFormatError,
@@ -314,9 +315,16 @@ class LearnedAgent:
             action space; ``state`` is the policy's state for the next step (passed
             through by a memoryless policy), reset where ``episode_start`` is True.
         """
-        obs = np.asarray(observation, dtype=np.float32)
-        if obs.ndim not in (1, 2):
-            raise ValueError(f"observation must be one (n,) or a batch (k, n), got {obs.shape}")
+        try:
+            raw = np.asarray(observation)
+        except (TypeError, ValueError):  # a ragged list
+            raw = np.asarray(None)
+        if raw.dtype.kind not in "iuf" or raw.ndim not in (1, 2):
+            raise ParameterError(
+                f"observation must be real numbers, one (n,) or a batch (k, n), got dtype "
+                f"{raw.dtype} and shape {raw.shape}"
+            )
+        obs = raw.astype(np.float32, copy=False)
         if self.pipeline:
             obs = self.pipeline.observation(obs)
         n = self.observation_space.shape[0]
