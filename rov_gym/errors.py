@@ -26,8 +26,19 @@ import gymnasium as gym
 import numpy as np
 
 
+def one_line(text: str) -> str:
+    """``text`` with every run of whitespace (newlines of an array's repr) made one space."""
+    return " ".join(str(text).split())
+
+
 class ParameterError(ValueError):
-    """A model, sensor, task or environment parameter is outside its allowed range."""
+    """A model, sensor, task or environment parameter is outside its allowed range.
+
+    The message is always one line (:func:`one_line`), whatever values it quotes.
+    """
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
 
 class UnknownParameterError(ParameterError, TypeError):
@@ -71,7 +82,7 @@ def check_range(
     interval = _interval(low, high, low_inclusive, high_inclusive)
     if not _is_real(value):
         raise ParameterError(
-            f"{name} must be a number in {interval}{suffix}, got {value!r} ({type(value).__name__})"
+            f"{name} must be a number in {interval}{suffix}, got {_short(value)} ({type(value).__name__})"
         )
     v = float(value)
     bad = v != v  # NaN
@@ -81,7 +92,7 @@ def check_range(
         bad |= v > high if high_inclusive else v >= high
     bad |= math.isinf(v)  # no parameter may be infinite
     if bad:
-        raise ParameterError(f"{name} must lie in {interval}{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must lie in {interval}{suffix}, got {_short(value)}")
     return v
 
 
@@ -93,11 +104,11 @@ def check_int(name: str, value: Any, *, low: int, high: int, unit: str = "") -> 
     suffix = f" {unit}" if unit else ""
     if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)):
         raise ParameterError(
-            f"{name} must be an integer in [{low}, {high}]{suffix}, got {value!r} "
+            f"{name} must be an integer in [{low}, {high}]{suffix}, got {_short(value)} "
             f"({type(value).__name__})"
         )
     if not low <= int(value) <= high:
-        raise ParameterError(f"{name} must lie in [{low}, {high}]{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must lie in [{low}, {high}]{suffix}, got {_short(value)}")
     return int(value)
 
 
@@ -118,21 +129,83 @@ def check_array(
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as e:
-        raise ParameterError(f"{name} must be an array of shape {shape}, got {value!r}") from e
+        raise ParameterError(
+            f"{name} must be an array of shape {shape}, got {_short(value)}"
+        ) from e
     if raw.dtype.kind not in "iuf":
         raise ParameterError(
-            f"{name} must hold numbers (shape {shape}), got {value!r} (dtype {raw.dtype})"
+            f"{name} must hold numbers (shape {shape}), got {_short(value)} (dtype {raw.dtype})"
         )
     arr = raw.astype(float)
     if arr.shape != shape:
         raise ParameterError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+        raise ParameterError(f"{name} must be finite, got {_short(value)}")
     if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
         raise ParameterError(
-            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, got {value!r}"
+            f"{name} entries must lie in {_interval(low, high, True, True)}{suffix}, got {_short(value)}"
         )
     return arr
+
+
+#: The largest seed ``reset(seed=...)`` takes (numpy's SeedSequence takes any non-negative
+#: int; this keeps seeds JSON-safe). The command lines take fewer: ``rov_gym.cli_args``.
+MAX_RESET_SEED = 2**63 - 1
+
+
+def check_keys(
+    what: str, values: Any, allowed: Any, *, error: type[ParameterError] | None = None
+) -> Mapping:
+    """``values`` if it is a mapping whose keys all lie in ``allowed``, else a one-line error.
+
+    The one check of unknown keys: the message names the group (``what``), the unknown
+    keys and the allowed ones, in the order ``allowed`` gives them. ``error`` is the
+    class raised (default :class:`UnknownParameterError`, both a ``ValueError`` and a
+    ``TypeError``).
+    """
+    cls = UnknownParameterError if error is None else error
+    allowed = list(allowed)
+    if not isinstance(values, Mapping):
+        raise cls(f"{what} must be a mapping with keys from {allowed}, got {_short(values)}")
+    unknown = sorted((k for k in values if k not in allowed), key=str)
+    if unknown:
+        raise cls(f"{what} has unknown keys {unknown}; allowed: {allowed}")
+    return values
+
+
+def check_seed(name: str, value: Any, *, high: int = MAX_RESET_SEED) -> int | None:
+    """``None`` or an integer seed in ``[0, high]``; anything else is a :class:`ParameterError`
+    (a bool, a float such as 1.5, a string, a negative number)."""
+    if value is None:
+        return None
+    return check_int(name, value, low=0, high=high)
+
+
+def check_actions(name: str, value: Any, shape: tuple[int, ...], action_mode: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (the env's actions), or a :class:`ParameterError`.
+
+    Real numbers only: strings, bools, complex numbers (whose imaginary part numpy would
+    drop), objects and ragged lists are refused in one line naming the shape and the
+    thrusters of ``action_mode``. Finiteness is the kernel's check (it changes nothing then).
+    """
+    thrusters = "[T3, T4]" if action_mode == "vertical" else "[T1, T2, T3, T4]"
+    what = f"{name} must be real numbers of shape {shape} ({action_mode!r} mode: {thrusters})"
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{what}, got a ragged or non-numeric {type(value).__name__}"
+        ) from None
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"{what}, got dtype {arr.dtype} ({_short(value)})")
+    if arr.shape != shape:
+        raise ParameterError(f"{what}, got shape {arr.shape}")
+    return arr
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = one_line(repr(value))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def params_from_mapping(cls: type, values: Any, what: str) -> Any:
@@ -147,12 +220,7 @@ def params_from_mapping(cls: type, values: Any, what: str) -> Any:
         raise UnknownParameterError(
             f"{what} parameters must be a mapping or {cls.__name__}, got {values!r}"
         )
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(values) - known, key=str)
-    if unknown:
-        raise UnknownParameterError(
-            f"unrecognized {what} parameters: {unknown}; known: {sorted(known)}"
-        )
+    check_keys(what, values, sorted(f.name for f in fields(cls) if f.init))
     return cls(**dict(values))
 
 

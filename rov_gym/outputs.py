@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.atomic import atomic_write_json
+from rov_gym.errors import one_line
 
 #: The file that marks a folder as a run written by rov-gym (what, when, with which command).
 MARKER = ".rov-gym-run.json"
@@ -41,8 +42,12 @@ MARKER = ".rov-gym-run.json"
 class OutputError(ValueError):
     """An output location that cannot be used; the message says why and what to do."""
 
+    def __init__(self, *args: Any) -> None:  # always one line, whatever it quotes
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
 
-def _pid_alive(pid: int) -> bool:
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -83,7 +88,7 @@ def remove_stale(path: Path) -> list[Path]:
                 pid = int(pid_text)
             except ValueError:
                 continue
-            if not _pid_alive(pid):
+            if not pid_alive(pid):
                 stale.append((suffix == "old", p))
     for is_old, p in sorted(stale, key=lambda t: t[1].name):
         if is_old and not os.path.lexists(path) and is_run(p):
@@ -108,7 +113,19 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
     previous run and neither ``force`` nor ``resume`` is given (``resumable``: the
     command has a ``--resume``, which the message then offers).
     """
-    p = Path(path)
+    raw = os.fsdecode(os.fspath(path))
+    if not raw.strip():
+        raise OutputError(f"{flag} must not be empty; give a folder")
+    try:
+        raw.encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(
+            f"{flag} {ascii(raw)}: the name is not valid UTF-8 (the results record it in "
+            "JSON); choose a name that is"
+        ) from None
+    if "\0" in raw:
+        raise OutputError(f"{flag} {ascii(raw)}: a file name cannot hold a NUL byte")
+    p = Path(raw)
     if p.exists() and not p.is_dir():
         raise OutputError(f"{flag} {p}: is a file, not a folder; choose a folder")
     parent = p.parent if str(p.parent) else Path(".")
@@ -121,6 +138,7 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
         raise OutputError(
             f"{flag} {p}: not writable: cannot write in {existing} (permission denied)"
         )
+    _probe(existing, p, flag)
     remove_stale(p)  # a killed run's leftovers (and its moved-aside previous run) first
     if p.is_dir():
         if not os.access(p, os.R_OK | os.W_OK | os.X_OK):
@@ -137,6 +155,23 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
                     + (" or --resume to continue it" if resumable else "")
                 )
     return p
+
+
+def _probe(folder: Path, path: Path, flag: str) -> None:
+    """Create and remove a folder in ``folder``, named as a temporary of ``path`` (so that
+    :func:`remove_stale` would find one a kill left): ``os.access`` says yes on read-only
+    or virtual file systems (``/sys``, ``/proc``) where nothing can be created."""
+    probe = folder / f".{path.name or 'out'}.tmp-{os.getpid()}.probe"
+    try:
+        probe.mkdir()
+        probe.rmdir()
+    except FileExistsError:
+        _remove(probe)
+    except OSError as e:
+        raise OutputError(
+            f"{flag} {path}: not writable: cannot create a folder in {folder} "
+            f"({e.strerror or type(e).__name__})"
+        ) from None
 
 
 def write_marker(folder: Path, command: str, details: dict[str, Any] | None = None) -> None:

@@ -20,6 +20,8 @@ from typing import Any
 
 import yaml
 
+from rov_gym.datafile import read_yaml
+
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent
 #: Keys of the Zoo layout that are not constructor arguments of the algorithm.
@@ -126,12 +128,7 @@ def load_defaults(algo: str, env_id: str, config_file: str | Path | None = None)
     """The hyperparameters of ``train/<algo>.yaml`` (or ``config_file``) for ``env_id``."""
     algorithm_class(algo)  # validates algo
     path = Path(config_file) if config_file else CONFIG_DIR / f"{algo}.yaml"
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise HyperparameterError(f"cannot read hyperparameter file {path}: {e}") from e
-    except yaml.YAMLError as e:
-        raise HyperparameterError(f"{path} is not valid YAML: {e}") from e
+    data = read_yaml(path, HyperparameterError)
     if not isinstance(data, dict) or env_id not in data:
         known = sorted(data) if isinstance(data, dict) else []
         raise HyperparameterError(f"{path} has no entry for env {env_id!r} (entries: {known})")
@@ -151,7 +148,10 @@ def parse_overrides(items: Sequence[str]) -> dict:
         try:
             out[key.strip()] = yaml.safe_load(value)
         except yaml.YAMLError as e:
-            raise HyperparameterError(f"cannot parse the value of {key!r}: {value!r} ({e})") from e
+            problem = getattr(e, "problem", None) or type(e).__name__
+            raise HyperparameterError(
+                f"cannot parse the value of {key!r}: {value!r} ({problem})"
+            ) from None
     return out
 
 
