@@ -82,15 +82,7 @@ def dive_box(config: TaskConfig) -> dict[str, tuple[float, float]]:
     """The LSPB's parameter ranges over the episodes (the fixed dive as ``(v, v)``)."""
     if config.random_dive is not None:
         return {k: (float(v[0]), float(v[1])) for k, v in config.random_dive.items()}
-    t = config.trajectory
-    fixed = {
-        "start_depth": t.start_depth,
-        "end_depth": t.end_depth,
-        "start_time": t.start_time,
-        "duration": t.duration,
-        "blend_fraction": t.blend_time / (0.5 * t.duration),
-    }
-    return {k: (float(v), float(v)) for k, v in fixed.items()}
+    return {k: (v, v) for k, v in config.trajectory.dive_parameters().items()}
 
 
 def loop_box(config: Any) -> dict[str, tuple[float, float]]:

@@ -94,13 +94,7 @@ def _check_random_dive(option: Any, trajectory: LSPB) -> dict | None:
     if option is None:
         return None
     check_keys("random_dive", option, RANDOM_DIVE_KEYS, error=ParameterError)
-    fixed = {
-        "start_depth": trajectory.start_depth,
-        "end_depth": trajectory.end_depth,
-        "start_time": trajectory.start_time,
-        "duration": trajectory.duration,
-        "blend_fraction": trajectory.blend_time / (0.5 * trajectory.duration),
-    }
+    fixed = trajectory.dive_parameters()
     limits = {
         "start_depth": (0.0, 1e3, "m"),
         "end_depth": (0.0, 1e3, "m"),

@@ -81,6 +81,18 @@ class LSPB:
         """Build from a mapping of field overrides (unknown keys are an error)."""
         return params_from_mapping(cls, values, "trajectory")
 
+    def dive_parameters(self) -> dict[str, float]:
+        """This dive in the parameters of ``random_dive`` (:mod:`rov_gym.config`): start
+        and end depth (m), start time and duration (s), and the blend fraction
+        ``t_b / (T/2)`` in (0, 1]."""
+        return {
+            "start_depth": float(self.start_depth),
+            "end_depth": float(self.end_depth),
+            "start_time": float(self.start_time),
+            "duration": float(self.duration),
+            "blend_fraction": float(self.blend_time / (0.5 * self.duration)),
+        }
+
     @property
     def end_time(self) -> float:
         """t0 + T (s)."""

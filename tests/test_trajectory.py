@@ -40,3 +40,13 @@ def test_a_vanishing_blend_is_refused_not_a_nan_reference():
     profile = LSPB(start_depth=0.0, end_depth=1e3, duration=2 * MIN_BLEND, blend_time=MIN_BLEND)
     z, zd, zdd = profile(np.linspace(0.0, 10.0, 101))
     assert np.all(np.isfinite(z)) and np.all(np.isfinite(zd)) and np.all(np.isfinite(zdd))
+
+
+def test_dive_parameters_are_the_random_dive_fields_of_the_fixed_dive():
+    from rov_gym.config import RANDOM_DIVE_KEYS
+
+    p = LSPB(start_depth=1.0, end_depth=4.0, start_time=2.0, duration=30.0, blend_time=6.0)
+    params = p.dive_parameters()
+    assert tuple(params) == RANDOM_DIVE_KEYS
+    assert params == {"start_depth": 1.0, "end_depth": 4.0, "start_time": 2.0,
+                      "duration": 30.0, "blend_fraction": 0.4}  # fmt: skip
