@@ -39,6 +39,10 @@ _REL = "RelativeObservation"
 _DTERM = {"DiscountedTermination": {"gamma": 0.99}}
 
 _SCALED = {"RewardScale": {"scale": 10.0}}
+_LAG = "ThrustLagEstimate"
+_INTEGRAL = "ErrorIntegral"
+#: the errors, attitude, heave rate, rates and previous actions of the last 4 steps
+_HISTORY = {"HistoryWindow": {"horizon": 4, "size": 8}}
 _OBS_ONLY = {"normalize": {"norm_obs": True, "norm_reward": False}}
 #: The normalization every variant starts from (observations and rewards, as the first
 #: shipped settings did); a variant's overrides replace it. Fixed here, not read from the
@@ -62,6 +66,21 @@ SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
         "absolute observation": ([_TRIM, _DTERM, _SCALED], _OBS_ONLY),
         "errors and increments": ([_TRIM, _REL, _DTERM, _SCALED], _OBS_ONLY),
     },
+    # memory (issue 23): what the MPC knows and a memoryless policy cannot see, appended to
+    # the shipped transforms (train/ppo.yaml); trained on a randomized scenario (the memory
+    # matters where a plant offset, a current or the thrusters' lag must be integrated)
+    "memory": {
+        "no memory (the shipped transforms)": ([_TRIM, _REL, _DTERM, _SCALED], _OBS_ONLY),
+        "+ thrust-lag estimate": ([_TRIM, _REL, _DTERM, _SCALED, _LAG], _OBS_ONLY),
+        "+ thrust lag, error integral": (
+            [_TRIM, _REL, _DTERM, _SCALED, _LAG, _INTEGRAL],
+            _OBS_ONLY,
+        ),
+        "+ thrust lag, error integral, history window": (
+            [_TRIM, _REL, _DTERM, _SCALED, _LAG, _INTEGRAL, _HISTORY],
+            _OBS_ONLY,
+        ),
+    },
     "all": {
         "raw": ([], {}),
         "trim action, relative observation, discounted termination": ([_TRIM, _REL, _DTERM], {}),
@@ -79,8 +98,14 @@ def _slug(text: str) -> str:
 
 def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, out: Path,
                  workers: int = 1, eval_freq: int | None = None, scenario: str | None = None,
-                 extra: Sequence[str] = ()) -> dict:  # fmt: skip
-    """Train every variant of ``suspect``; write and return the summary."""
+                 extra: Sequence[str] = (), env_kwargs: str | None = None,
+                 score: Sequence[str] = ()) -> dict:  # fmt: skip
+    """Train every variant of ``suspect``; write and return the summary.
+
+    ``env_kwargs`` (JSON) goes to every run as ``--env-kwargs``; ``score`` names scenarios
+    on which every run's ``best/`` and ``final/`` agents are scored afterwards, on the
+    leaderboard's seeds (:func:`score_runs`).
+    """
     from rov_gym.train import cli
 
     summary: dict[str, Any] = {"algo": algo, "suspect": suspect, "seeds": list(seeds),
@@ -88,26 +113,61 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
     for name, (wrappers, overrides) in SUSPECTS[suspect].items():
         # a variant's runs live in a folder named by its settings: the suspects share
         # their common baseline instead of training it again
-        key = json.dumps([wrappers, overrides, list(extra), scenario], sort_keys=True)
+        key = json.dumps([wrappers, overrides, list(extra), scenario]
+                         + ([json.loads(env_kwargs)] if env_kwargs else []), sort_keys=True)  # fmt: skip
         folder = out / algo / f"cfg-{hashlib.sha256(key.encode()).hexdigest()[:10]}"
         # the variant's transforms replace any the YAML file names (none: the raw task)
         hp = [f"env_wrapper={json.dumps(wrappers)}"]
         hp += [f"{k}={json.dumps(v)}" for k, v in {**BASE, **overrides}.items()] + list(extra)
         argv = ["--algo", algo, "--seeds", ",".join(map(str, seeds)), "--timesteps",
                 str(timesteps), "--out", str(folder), "--workers", str(workers),
-                "--no-progress", "--no-tensorboard", "--no-plot", "--eval-episodes", "10"]  # fmt: skip
+                "--no-progress", "--no-tensorboard", "--no-plot", "--eval-episodes", "30"]  # fmt: skip
         if eval_freq:
             argv += ["--eval-freq", str(eval_freq)]
         if scenario:
             argv += ["--scenario", scenario]
+        if env_kwargs:
+            argv += ["--env-kwargs", env_kwargs]
         argv += ["--hyperparams", *hp]
         if not all((folder / f"seed_{k}" / "final").exists() for k in seeds):
             if cli.main([*argv, "--force"] if folder.exists() else argv) != 0:
                 raise RuntimeError(f"the variant {name!r} could not be trained: {argv}")
             atomic_write_json(folder / "variant.json", {"name": name, "settings": json.loads(key)})
         summary["variants"][name] = _collect(folder, seeds)
+        if score:
+            summary["variants"][name]["scores"] = score_runs(folder, seeds, score)
     atomic_write_json(out / f"{algo}-{suspect}.json", summary)
     return summary
+
+
+#: The leaderboard's seeds on which :func:`score_runs` scores (its default 10).
+SCORE_SEEDS = tuple(range(10))
+
+
+def score_runs(folder: Path, seeds: Sequence[int], scenarios: Sequence[str]) -> dict:
+    """The task cost of each run's ``best/`` and ``final/`` agent on each scenario.
+
+    Returns ``{scenario: {"best": [cost per seed], "final": [...]}}``, each cost the mean
+    over :data:`SCORE_SEEDS` of the leaderboard's task cost (one deterministic episode per
+    seed, :func:`rov_gym.train.training.evaluate` through the loaded agent).
+    """
+    from rov_gym.scenarios import get_scenario
+    from rov_gym.train.agent_io import load_agent
+    from rov_gym.train.training import evaluate
+
+    out: dict[str, dict[str, list[float]]] = {}
+    for name in scenarios:
+        kwargs = get_scenario(name).env_kwargs
+        out[name] = {}
+        for which in ("best", "final"):
+            costs = []
+            for k in seeds:
+                agent = load_agent(folder / f"seed_{k}" / which)
+                figures = evaluate(lambda o, a=agent: a.predict(o)[0], "PoseiBoT-Depth-v0",
+                                   kwargs, SCORE_SEEDS, reset=agent.reset)  # fmt: skip
+                costs.append(figures["cost"])
+            out[name][which] = costs
+    return out
 
 
 def _collect(folder: Path, seeds: Sequence[int]) -> dict:
@@ -145,6 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--eval-freq", type=int, default=None)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--scenario", default=None)
+    p.add_argument("--env-kwargs", default=None, help="JSON env kwargs for every run")
+    p.add_argument("--score", default="", help="comma-separated scenarios to score the runs on")
     p.add_argument("--hyperparams", nargs="*", default=[], help="extra overrides for every variant")
     p.add_argument("--out", type=Path, default=Path("runs/ablation"))
     p.add_argument("--plot", type=Path, default=None, help="only redraw the figures of a folder")
@@ -160,14 +222,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError(f"--timesteps must be >= 1, got {args.timesteps}")
     except UsageError as e:
         return exit_usage(PROG, str(e))
+    score = [s for s in args.score.split(",") if s]
     summary = run_ablation(args.algo, args.suspect, seeds, args.timesteps, args.out,
-                           args.workers, args.eval_freq, args.scenario, args.hyperparams)  # fmt: skip
+                           args.workers, args.eval_freq, args.scenario, args.hyperparams,
+                           args.env_kwargs, score)  # fmt: skip
     path = plot(
         summary, args.out / f"{args.algo}-{args.suspect}.png", baseline_costs(args.scenario)
     )
     for name, v in summary["variants"].items():
         finals = [r["final"] for r in v["runs"].values()]
         print(f"{name}: final task cost per seed {[round(x, 4) for x in finals]}")
+        for scen, costs in v.get("scores", {}).items():
+            print(f"  {scen}: best/ {[round(x, 4) for x in costs['best']]}, "
+                  f"final/ {[round(x, 4) for x in costs['final']]}")  # fmt: skip
     print(f"wrote {path}")
     return 0
 

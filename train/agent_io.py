@@ -472,7 +472,9 @@ class LearnedAgent:
         return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
 
     def reset(self) -> None:
-        """Start of an episode: the policies saved here are memoryless, nothing to clear."""
+        """Start of an episode: the memory transforms of the pipeline (if any) forget."""
+        if self.pipeline:
+            self.pipeline.reset()
 
     def predict(
         self,
@@ -523,7 +525,9 @@ class _BatchedLearnedAgent:
         self.agent, self.n = agent, int(n)
 
     def reset(self, mask: Any = None) -> None:
-        """The policy has no memory: nothing to clear."""
+        """Episode starts (all, or where ``mask``): the pipeline's memory transforms forget."""
+        if self.agent.pipeline:
+            self.agent.pipeline.reset(mask)
 
     def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
         """``(n, n_act)`` actions for ``(n, n_obs)`` observations."""

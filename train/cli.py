@@ -133,6 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --seeds: run each seed as a Ray task (pip install 'rov-gym[scale]')",
     )  # fmt: skip
     p.add_argument("--address", default=None, help="with --backend ray: the cluster to join")
+    p.add_argument(
+        "--impl", choices=("sb3", "sbx"), default=None,
+        help="implementation: sb3 (stable-baselines3, torch; default) or sbx (sbx-rl, JAX; "
+        "sac and td3 only, pip install 'rov-gym[jax]'); taken from the checkpoint with --resume",
+    )  # fmt: skip
     p.add_argument("--threads", type=_bounded(1, 1024), default=1,
                    help="torch threads (default 1, at most 1024)")  # fmt: skip
     p.add_argument("--device", default="cpu", help="torch device: cpu (default), cuda, cuda:N")
@@ -226,7 +231,15 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         ckpt = find_checkpoint(args.resume)
         verify_checkpoint(ckpt)  # plain data only, refused before any work
         saved = read_checkpoint_config(ckpt)["config"]
-        for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed_arg)):
+        for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed_arg),
+                            ("impl", args.impl)):  # fmt: skip
+            if name == "impl" and given is not None and given != saved.get("impl", "sb3"):
+                raise TrainingError(
+                    f"--resume: the checkpoint was trained with --impl {saved.get('impl', 'sb3')}, "
+                    f"not {given}; leave it out or start a new run"
+                )
+            if name == "impl":
+                continue
             if given is not None and given != saved[name]:
                 raise TrainingError(
                     f"--resume: the checkpoint was trained with {name}={saved[name]!r}, "
@@ -290,6 +303,8 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         n_threads=args.threads,
         device=check_device(args.device),
         verbose=args.verbose,
+        impl=args.impl or saved.get("impl", "sb3"),
+        scenario=args.scenario if args.scenario is not None else saved.get("scenario"),
     )
     check_config(config)  # step counts, seeds, and the buffers' memory, before any work
     return config, ckpt

@@ -15,7 +15,7 @@ PoseiBoT-Depth-v0:
   env_wrapper:
     - rov_gym.wrappers.TrimActionWrapper: {scale: 20.0}
     - rov_gym.wrappers.RelativeObservationWrapper
-    - rov_gym.wrappers.DiscountedTerminationWrapper: {gamma: 0.99}
+    - rov_gym.wrappers.DiscountedTerminationWrapper
     - rov_gym.wrappers.RewardScaleWrapper: {scale: 10.0}
   n_steps: 256
   batch_size: 2048

@@ -18,7 +18,7 @@ PoseiBoT-Depth-v0:
   env_wrapper:
     - rov_gym.wrappers.TrimActionWrapper: {scale: 10.0, pitch_scale: 0.5}
     - rov_gym.wrappers.RelativeObservationWrapper
-    - rov_gym.wrappers.DiscountedTerminationWrapper: {gamma: 0.99}
+    - rov_gym.wrappers.DiscountedTerminationWrapper
     - rov_gym.wrappers.RewardScaleWrapper: {scale: 10.0}
   learning_rate: 3.0e-4
   buffer_size: 1000000
@@ -29,4 +29,4 @@ PoseiBoT-Depth-v0:
   train_freq: 1
   gradient_steps: 4
   ent_coef: auto_0.01
-  policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-3)"
+  policy_kwargs: "dict(net_arch=[256, 256])"

@@ -84,6 +84,10 @@ class TrainConfig:
     n_threads: int = 1
     device: str = "cpu"
     verbose: int = 0
+    #: ``"sb3"`` (stable-baselines3, torch) or ``"sbx"`` (sbx-rl, JAX; SAC and TD3)
+    impl: str = "sb3"
+    #: the scenario of rov_gym.scenarios the env kwargs came from (recorded with the agents)
+    scenario: str | None = None
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -93,8 +97,12 @@ class TrainConfig:
 
     @property
     def wrappers(self) -> list:
-        """The learner's transforms (``env_wrapper`` of the hyperparameters), as specs."""
-        return list(self.hyperparams.get("env_wrapper") or [])
+        """The learner's transforms (``env_wrapper`` of the hyperparameters), as specs;
+        ``DiscountedTermination`` discounts with the algorithm's ``gamma`` unless it names one."""
+        from rov_gym.wrappers import with_gamma
+
+        specs = list(self.hyperparams.get("env_wrapper") or [])
+        return with_gamma(specs, float(self.hyperparams.get("gamma", 0.99)))
 
     def task_config(self) -> Any:
         """The env's validated configuration (for the transforms' parameters)."""
@@ -177,11 +185,13 @@ def evaluate(
 
 # ----------------------------------------------------------------------- construction
 def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
-    """The training envs: the batched env for PoseiBoT-Depth-v0 (sub-env ``i`` seeded with
-    ``seed + i``), ``DummyVecEnv`` otherwise; episode statistics by ``VecMonitor``."""
+    """The training envs: the batched env for PoseiBoT-Depth-v0, ``DummyVecEnv`` otherwise,
+    sub-env ``i`` seeded by :func:`rov_gym.train.seeding.subenv_seeds`; episode statistics
+    by ``VecMonitor``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import rov_gym  # noqa: F401
+    from rov_gym.train.seeding import subenv_seeds
 
     if config.env_id == rov_gym.ENV_ID:
         from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
@@ -189,7 +199,7 @@ def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
         vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
     else:
         vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
-    vec.seed(config.seed)
+    vec._seeds = subenv_seeds(config.seed, n_envs)  # what VecEnv.seed sets, per sub-env
     vec = VecMonitor(vec)
     if config.wrappers:
         from rov_gym.wrappers import vec_wrapped
@@ -241,6 +251,12 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
     if norm is not None:
         env = vec_normalize = VecNormalize(env, **norm)
     cls = hpmod.algorithm_class(config.algo)
+    kwargs = _algo_kwargs(config, env)
+    if config.impl == "sbx":
+        from rov_gym.train import sbx_backend
+
+        cls = sbx_backend.algorithm_class(config.algo)
+        kwargs = sbx_backend.model_kwargs(config.algo, kwargs)
     tb = str(config.out / "tb") if config.tensorboard else None
     model = cls(
         "MlpPolicy",
@@ -249,7 +265,7 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
         device=config.device,
         tensorboard_log=tb,
         verbose=config.verbose,
-        **_algo_kwargs(config, env),
+        **kwargs,
     )
     return model, env, vec_normalize
 
@@ -297,14 +313,19 @@ def save_checkpoint(
     from safetensors.torch import save as save_tensors
 
     path.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
-    atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
-    extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
-    if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
-        extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
-    tmp = path / ".optimizers.pt.tmp"
-    torch.save(extra, tmp)
-    os.replace(tmp, path / "optimizers.pt")
+    if config.impl == "sbx":  # the flax states, optimizers and keys as plain arrays
+        from rov_gym.train.sbx_backend import save_state
+
+        save_state(path, model)
+    else:
+        state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
+        atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
+        extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
+        if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
+            extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
+        tmp = path / ".optimizers.pt.tmp"
+        torch.save(extra, tmp)
+        os.replace(tmp, path / "optimizers.pt")
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None:
         arrays = {
@@ -409,8 +430,19 @@ def verify_checkpoint(ckpt: Path) -> None:
     """Read every file of the checkpoint ``ckpt`` as plain data (safetensors, torch with
     ``weights_only=True``, ``.npz`` without pickles), so that ``--resume`` refuses a damaged
     or malicious checkpoint with a :class:`TrainingError` before any work."""
-    _read_policy(ckpt)
-    _read_optimizers(ckpt)
+    from rov_gym.train.sbx_backend import STATE_FILE, read_state
+
+    if (ckpt / STATE_FILE).is_file():  # an --impl sbx run: its learner state is one .npz
+        try:
+            read_state(ckpt)
+        except (OSError, ValueError, EOFError) as e:
+            raise TrainingError(
+                f"--resume: {ckpt / STATE_FILE} cannot be read as plain arrays "
+                f"({type(e).__name__}: {e}); it was refused"
+            ) from None
+    else:
+        _read_policy(ckpt)
+        _read_optimizers(ckpt)
     path = ckpt / "replay_buffer.npz"
     if path.is_file():
         try:
@@ -429,13 +461,21 @@ def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str
     import torch
 
     state = read_checkpoint_config(ckpt)
-    model.policy.load_state_dict(_read_policy(ckpt))
-    extra = _read_optimizers(ckpt)
-    for name, opt in _optimizers(algo, model).items():
-        opt.load_state_dict(extra[name])
-    if "log_ent_coef" in extra:
-        with torch.no_grad():
-            model.log_ent_coef.copy_(extra["log_ent_coef"])
+    from rov_gym.train import sbx_backend
+
+    if sbx_backend.is_sbx(model):
+        try:
+            sbx_backend.load_state(ckpt, model)
+        except sbx_backend.ImplementationError as e:
+            raise TrainingError(f"--resume: {e}") from None
+    else:
+        model.policy.load_state_dict(_read_policy(ckpt))
+        extra = _read_optimizers(ckpt)
+        for name, opt in _optimizers(algo, model).items():
+            opt.load_state_dict(extra[name])
+        if "log_ent_coef" in extra:
+            with torch.no_grad():
+                model.log_ent_coef.copy_(extra["log_ent_coef"])
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None and (ckpt / "replay_buffer.npz").is_file():
         with np.load(ckpt / "replay_buffer.npz", allow_pickle=False) as data:
@@ -502,6 +542,7 @@ def _make_callback(
             config.env_id,
             config.env_kwargs,
             config.eval_seeds,
+            reset=pipeline.reset if pipeline else None,  # memory transforms forget
         )
         row = {k: v for k, v in figures.items() if k != "episodes"}
         row["timesteps"] = int(model.num_timesteps)
@@ -526,10 +567,16 @@ def _make_callback(
         )
 
     def _save(model: Any, where: Path, row: dict) -> None:
+        from rov_gym.train import sbx_backend
+
+        impl = {"implementation": config.impl}
+        if config.impl == "sbx":
+            impl["implementation_versions"] = sbx_backend.versions()
         save_agent(
             where,
             algo=config.algo,
-            model=model,
+            # an SBX model is saved as the SB3 policy its actor's weights are copied into
+            model=sbx_backend.torch_twin(model, config.algo) if config.impl == "sbx" else model,
             vec_normalize=vec_normalize,
             env_id=config.env_id,
             env_kwargs=config.env_kwargs,
@@ -540,6 +587,8 @@ def _make_callback(
             extra_metadata={
                 "evaluation": {**row, "seeds": list(config.eval_seeds)},
                 "training": {
+                    **impl,
+                    "scenario": config.scenario,
                     "budget_timesteps": config.timesteps,
                     "wall_time_s": row["wall_time"],
                     "n_threads": config.n_threads,
@@ -580,7 +629,13 @@ def check_config(config: TrainConfig) -> None:
     (rollout or replay buffer, a minibatch) that do not fit in memory
     (:func:`check_memory_fits`). ``rov-train`` and :func:`run` call it before any work."""
     from rov_gym.errors import ParameterError, check_int
+    from rov_gym.train.sbx_backend import ImplementationError, check_impl
+    from rov_gym.train.seeding import SeedRangeError, check_training_seeds
 
+    try:
+        check_impl(config.impl, config.algo)
+    except ImplementationError as e:
+        raise TrainingError(str(e)) from None
     try:
         for name in ("timesteps", "eval_freq", "checkpoint_freq", "n_threads"):
             high = MAX_THREADS if name == "n_threads" else MAX_TIMESTEPS
@@ -592,7 +647,8 @@ def check_config(config: TrainConfig) -> None:
             raise ParameterError(f"eval_seeds must be distinct seeds in [{lo}, {hi}], got {seeds}")
         for s in seeds:
             check_int("each of eval_seeds", s, low=lo, high=hi)
-    except ParameterError as e:
+        check_training_seeds(config.seed, int(config.hyperparams.get("n_envs", 1)))
+    except (ParameterError, SeedRangeError) as e:
         raise TrainingError(str(e)) from None
     check_memory_fits(config)
 
