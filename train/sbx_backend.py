@@ -245,9 +245,13 @@ def load_state(path: Path, model: Any) -> None:
             raise ImplementationError(
                 f"{Path(path) / STATE_FILE}: array {i} has shape {a.shape}, expected {np.shape(b)}"
             )
-    restored = jax.tree_util.tree_unflatten(
-        treedef, [jnp.asarray(a, dtype=np.asarray(b).dtype) for a, b in zip(saved, leaves)]
-    )
+
+    def cast(saved_leaf: np.ndarray, like: Any) -> Any:
+        if isinstance(like, (bool, int, float)):  # a Python number in the state (a counter)
+            return type(like)(saved_leaf.item())
+        return jnp.asarray(saved_leaf, dtype=like.dtype)
+
+    restored = jax.tree_util.tree_unflatten(treedef, [cast(a, b) for a, b in zip(saved, leaves)])
     model.policy.actor_state = restored["actor_state"]
     model.policy.qf_state = restored["qf_state"]
     model.key = restored["key"]
