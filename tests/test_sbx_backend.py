@@ -42,7 +42,8 @@ def _config(tmp_path, algo, **extra):
 def test_the_exported_agent_acts_as_the_jax_model(tmp_path, algo):
     pytest.importorskip("sbx")
     from rov_gym.train.agent_io import load_agent
-    from rov_gym.train.training import _predictor, evaluate, run
+    from rov_gym.train.evaluation import predictor as _predictor
+    from rov_gym.train.training import evaluate, run
     from rov_gym.wrappers import from_specs
 
     config = _config(tmp_path, algo)
