@@ -26,7 +26,7 @@ PoseiBoT-Depth-v0:
         - null
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
-        - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation, DiscountedTermination,
            {RewardScale: {scale: 10.0}}]
   start:
     - learning_rate: lin_3e-4
@@ -40,4 +40,4 @@ PoseiBoT-Depth-v0:
       policy_kwargs.net_arch: {pi: [64, 64], vf: [64, 64]}
       policy_kwargs.log_std_init: -1.0
       env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation,
-                    {DiscountedTermination: {gamma: 0.99}}, {RewardScale: {scale: 10.0}}]
+                    DiscountedTermination, {RewardScale: {scale: 10.0}}]

@@ -8,7 +8,10 @@
 PoseiBoT-Depth-v0:
   n_timesteps: 40000
   policy: MlpPolicy
-  normalize: true
+  # the shipped transforms and normalization (train/<algo>.yaml) in place of the sweep's:
+  # the sweep ran before them, and reward normalization with the raw termination charge is
+  # the set-up docs/training.md's diagnosis found harmful (issue 23)
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   learning_rate: 0.0015509674838381003
   buffer_size: 300000
   batch_size: 128
@@ -20,7 +23,8 @@ PoseiBoT-Depth-v0:
   ent_coef: auto
   policy_kwargs:
     net_arch: [256, 256]
-    log_std_init: -0.6207023298242791
   env_wrapper:
-  - TrimAction: {scale: 20.0}
+  - TrimAction: {scale: 10.0, pitch_scale: 0.5}
   - RelativeObservation
+  - DiscountedTermination  # discounts with gamma above
+  - RewardScale: {scale: 10.0}

@@ -16,7 +16,6 @@ PoseiBoT-Depth-v0:
     # the update-to-data ratio: gradient steps per env step = gradient_steps / train_freq
     train_freq,gradient_steps: {choice: [[1, 1], [1, 2], [1, 4], [8, 8], [8, 4], [8, 2], [64, 64]]}
     policy_kwargs.net_arch: {choice: [[64, 64], [128, 128], [256, 256]]}
-    policy_kwargs.log_std_init: {uniform: [-4.0, 0.0]}
     # reward normalization is a suspect of docs/training.md: with and without it
     normalize: {choice: [true, {norm_obs: true, norm_reward: false}]}
     # the learner-side transforms of rov_gym.wrappers (null: the env's own action and
@@ -26,8 +25,8 @@ PoseiBoT-Depth-v0:
         - null
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
-        - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
-        - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation, DiscountedTermination]
+        - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
            {RewardScale: {scale: 10.0}}]
   start:
     - ent_coef: auto_0.01
@@ -38,7 +37,6 @@ PoseiBoT-Depth-v0:
       learning_starts: 10000
       train_freq,gradient_steps: [1, 4]
       policy_kwargs.net_arch: [256, 256]
-      policy_kwargs.log_std_init: -3.0
       normalize: {norm_obs: true, norm_reward: false}
-      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
                     {RewardScale: {scale: 10.0}}]

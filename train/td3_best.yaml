@@ -9,7 +9,10 @@
 PoseiBoT-Depth-v0:
   n_timesteps: 40000
   policy: MlpPolicy
-  normalize: true
+  # the shipped transforms and normalization (train/<algo>.yaml) in place of the sweep's:
+  # the sweep ran before them, and reward normalization with the raw termination charge is
+  # the set-up docs/training.md's diagnosis found harmful (issue 23)
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   learning_rate: 0.00015901955822891894
   buffer_size: 300000
   batch_size: 64
@@ -23,5 +26,7 @@ PoseiBoT-Depth-v0:
   policy_kwargs:
     net_arch: [128, 128]
   env_wrapper:
-  - TrimAction: {scale: 20.0}
+  - TrimAction: {scale: 10.0, pitch_scale: 0.5}
   - RelativeObservation
+  - DiscountedTermination  # discounts with gamma above
+  - RewardScale: {scale: 10.0}

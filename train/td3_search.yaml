@@ -23,8 +23,8 @@ PoseiBoT-Depth-v0:
         - null
         - [{TrimAction: {scale: 20.0}}]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
-        - [{TrimAction: {scale: 20.0}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}}]
-        - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+        - [{TrimAction: {scale: 20.0}}, RelativeObservation, DiscountedTermination]
+        - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
            {RewardScale: {scale: 10.0}}]
   start:
     - learning_rate: 3.0e-4
@@ -36,5 +36,5 @@ PoseiBoT-Depth-v0:
       noise_std: 0.1
       policy_kwargs.net_arch: [256, 256]
       normalize: {norm_obs: true, norm_reward: false}
-      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, {DiscountedTermination: {gamma: 0.99}},
+      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
                     {RewardScale: {scale: 10.0}}]
