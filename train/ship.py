@@ -4,7 +4,8 @@
 only: the model, its normalization, its wrappers and its metadata), adds the whole run's step count and wall time to its metadata (``training.run_*``;
 from ``RUN_DIR/final`` or, for a run stopped before its budget, from its last
 evaluation, with a note saying so) and the figures on the leaderboard's test seeds
-1000-1009 (``test_evaluation``), checks that it loads with the safe loader, and replaces
+1000-1009 (``test_evaluation``), the final agent's held-out and test figures
+(``final_evaluation``, when the run finished), checks that it loads with the safe loader, and replaces
 the destination atomically (a sibling folder renamed into place).
 
 A family (``rov-train --seeds``: ``RUN_DIR/seed_<k>/``) is shipped whole, each run's best
@@ -80,6 +81,15 @@ def ship(run: Path, dest: Path) -> dict:
         **{k: v for k, v in figures.items() if k != "episodes"},
         "seeds": list(TEST_SEEDS),
     }
+    if final.is_file():  # the agent at the end of the run, reported beside the best one
+        last = load_agent(run / "final")
+        test = score_agent(last, last.metadata["env_kwargs"], TEST_SEEDS)
+        meta["final_evaluation"] = {
+            "timesteps": last.metadata["timesteps"],
+            "held_out": last.metadata.get("evaluation"),
+            "test": {**{k: v for k, v in test.items() if k != "episodes"},
+                     "seeds": list(TEST_SEEDS)},
+        }  # fmt: skip
     atomic_write_json(tmp / METADATA_FILE, meta)
     load_agent(tmp)
     shutil.rmtree(dest, ignore_errors=True)
