@@ -99,18 +99,23 @@ def _slug(text: str) -> str:
 def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, out: Path,
                  workers: int = 1, eval_freq: int | None = None, scenario: str | None = None,
                  extra: Sequence[str] = (), env_kwargs: str | None = None,
-                 score: Sequence[str] = ()) -> dict:  # fmt: skip
+                 score: Sequence[str] = (), only: Sequence[int] | None = None,
+                 score_agents: Sequence[str] = ("best", "final")) -> dict:  # fmt: skip
     """Train every variant of ``suspect``; write and return the summary.
 
     ``env_kwargs`` (JSON) goes to every run as ``--env-kwargs``; ``score`` names scenarios
     on which every run's ``best/`` and ``final/`` agents are scored afterwards, on the
-    leaderboard's seeds (:func:`score_runs`).
+    leaderboard's seeds (:func:`score_runs`; ``score_agents`` which of them). ``only``
+    (indices into the suspect's variants) trains those alone and writes no summary: a
+    later call without it finds their runs and trains nothing again.
     """
     from rov_gym.train import cli
 
     summary: dict[str, Any] = {"algo": algo, "suspect": suspect, "seeds": list(seeds),
                                "timesteps": timesteps, "variants": {}}  # fmt: skip
-    for name, (wrappers, overrides) in SUSPECTS[suspect].items():
+    for index, (name, (wrappers, overrides)) in enumerate(SUSPECTS[suspect].items()):
+        if only is not None and index not in only:
+            continue
         # a variant's runs live in a folder named by its settings: the suspects share
         # their common baseline instead of training it again
         key = json.dumps([wrappers, overrides, list(extra), scenario]
@@ -133,10 +138,13 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
             if cli.main([*argv, "--force"] if folder.exists() else argv) != 0:
                 raise RuntimeError(f"the variant {name!r} could not be trained: {argv}")
             atomic_write_json(folder / "variant.json", {"name": name, "settings": json.loads(key)})
+        if only is not None:
+            continue
         summary["variants"][name] = _collect(folder, seeds)
         if score:
-            summary["variants"][name]["scores"] = score_runs(folder, seeds, score)
-    atomic_write_json(out / f"{algo}-{suspect}.json", summary)
+            summary["variants"][name]["scores"] = score_runs(folder, seeds, score, score_agents)
+    if only is None:
+        atomic_write_json(out / f"{algo}-{suspect}.json", summary)
     return summary
 
 
@@ -144,10 +152,12 @@ def run_ablation(algo: str, suspect: str, seeds: Sequence[int], timesteps: int, 
 SCORE_SEEDS = tuple(range(10))
 
 
-def score_runs(folder: Path, seeds: Sequence[int], scenarios: Sequence[str]) -> dict:
+def score_runs(folder: Path, seeds: Sequence[int], scenarios: Sequence[str],
+               agents: Sequence[str] = ("best", "final")) -> dict:  # fmt: skip
     """The task cost of each run's ``best/`` and ``final/`` agent on each scenario.
 
-    Returns ``{scenario: {"best": [cost per seed], "final": [...]}}``, each cost the mean
+    Returns ``{scenario: {"best": [cost per seed], "final": [...]}}`` (the ``agents``
+    asked for), each cost the mean
     over :data:`SCORE_SEEDS` of the leaderboard's task cost (one deterministic episode per
     seed, :func:`rov_gym.train.training.evaluate` through the loaded agent).
     """
@@ -159,7 +169,7 @@ def score_runs(folder: Path, seeds: Sequence[int], scenarios: Sequence[str]) -> 
     for name in scenarios:
         kwargs = get_scenario(name).env_kwargs
         out[name] = {}
-        for which in ("best", "final"):
+        for which in agents:
             costs = []
             for k in seeds:
                 agent = load_agent(folder / f"seed_{k}" / which)
@@ -207,6 +217,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--scenario", default=None)
     p.add_argument("--env-kwargs", default=None, help="JSON env kwargs for every run")
     p.add_argument("--score", default="", help="comma-separated scenarios to score the runs on")
+    p.add_argument("--score-agents", default="best,final", help="best, final or both")
+    p.add_argument("--only", default=None,
+                   help="train only these variants (indices, e.g. 0,1); no summary")  # fmt: skip
     p.add_argument("--hyperparams", nargs="*", default=[], help="extra overrides for every variant")
     p.add_argument("--out", type=Path, default=Path("runs/ablation"))
     p.add_argument("--plot", type=Path, default=None, help="only redraw the figures of a folder")
@@ -223,9 +236,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as e:
         return exit_usage(PROG, str(e))
     score = [s for s in args.score.split(",") if s]
+    only = None if args.only is None else [int(x) for x in args.only.split(",")]
+    agents = [a for a in args.score_agents.split(",") if a in ("best", "final")]
     summary = run_ablation(args.algo, args.suspect, seeds, args.timesteps, args.out,
                            args.workers, args.eval_freq, args.scenario, args.hyperparams,
-                           args.env_kwargs, score)  # fmt: skip
+                           args.env_kwargs, score, only, agents)  # fmt: skip
+    if only is not None:
+        print(f"trained variants {only} of {args.suspect}")
+        return 0
     path = plot(
         summary, args.out / f"{args.algo}-{args.suspect}.png", baseline_costs(args.scenario)
     )
@@ -233,8 +251,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         finals = [r["final"] for r in v["runs"].values()]
         print(f"{name}: final task cost per seed {[round(x, 4) for x in finals]}")
         for scen, costs in v.get("scores", {}).items():
-            print(f"  {scen}: best/ {[round(x, 4) for x in costs['best']]}, "
-                  f"final/ {[round(x, 4) for x in costs['final']]}")  # fmt: skip
+            print(f"  {scen}: " + ", ".join(f"{w}/ {[round(x, 4) for x in c]}"
+                                            for w, c in costs.items()))  # fmt: skip
     print(f"wrote {path}")
     return 0
 
