@@ -121,7 +121,7 @@ def scenarios_inside(env_kwargs: Mapping[str, Any]) -> tuple[list[str], dict[str
 
     box = env_kwargs.get("randomize") or {}
     if not box:
-        return [], []
+        return [], {}
     inside, corners = [], {}
     for name, sc in SCENARIOS.items():
         plant = sc.env_kwargs.get("mismatch") or {}
