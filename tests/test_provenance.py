@@ -20,12 +20,14 @@ from rov_gym.train.provenance import (
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_docs_state_what_the_shipped_metadata_records():
-    text = (ROOT / "docs" / "training.md").read_text()
+@pytest.mark.parametrize("doc", ["docs/training.md", "README.md"])
+def test_docs_state_what_the_shipped_metadata_records(doc):
+    text = (ROOT / doc).read_text()
+    if doc == "README.md" and BEGIN not in text:
+        pytest.skip("the README holds no generated trained-on table")
     start, stop = text.index(BEGIN), text.index(END) + len(END)
     assert text[start:stop] == block(), (
-        "docs/training.md's trained-on table is stale: "
-        "python -m rov_gym.train.provenance --write docs/training.md"
+        f"{doc}'s trained-on table is stale: python -m rov_gym.train.provenance --write {doc}"
     )
 
 
