@@ -171,3 +171,19 @@ def test_a_loaded_agent_forgets_at_each_episode_start(tmp_path):
     assert not np.array_equal(agent.predict(obs)[0], first)  # remembers the episode so far
     agent.reset()
     np.testing.assert_array_equal(agent.predict(obs)[0], first)
+
+
+def test_yaml_files_name_the_memory_transforms_as_rl_zoo_does():
+    pytest.importorskip("yaml")
+    from rov_gym.train import hyperparams as hpmod
+
+    hp = hpmod.validate("ppo", {"env_wrapper": [
+        "rov_gym.wrappers.RelativeObservationWrapper",
+        "rov_gym.wrappers.ThrustLagEstimateWrapper",
+        {"rov_gym.wrappers.ErrorIntegralWrapper": {"bound": 2.0}},
+        {"HistoryWindow": {"horizon": 2, "size": 8}},
+    ]})  # fmt: skip
+    names = [w["name"] for w in hp["env_wrapper"]]
+    assert names == ["RelativeObservation", "ThrustLagEstimate", "ErrorIntegral", "HistoryWindow"]
+    env = Wrapped(gym.make("PoseiBoT-Depth-v0"), hp["env_wrapper"])
+    assert env.observation_space.shape == (6 + 2 + 20 + 2 + 1 + 16,)
