@@ -100,3 +100,14 @@ def test_rov_train_refuses_sbx_for_ppo_in_one_line(tmp_path, capsys):
     assert main(["--algo", "ppo", "--impl", "sbx", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--impl sbx trains sac and td3, not ppo" in err[0]
+
+
+def test_the_sb3_path_imports_no_jax():
+    import subprocess
+    import sys
+
+    code = ("import sys; import rov_gym.train.training, rov_gym.train.sbx_backend, "
+            "rov_gym.train.checkpoints, rov_gym.train.callbacks; "
+            "print(sorted(m for m in ('jax', 'sbx', 'flax') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
