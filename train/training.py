@@ -40,7 +40,7 @@ training are :mod:`rov_gym.train.callbacks`, the checkpoint files
 from __future__ import annotations
 
 import json
-import warnings
+import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -312,7 +312,6 @@ def check_memory_fits(config: TrainConfig) -> None:
 def prepare_output(out: Path, *, force: bool = False, resume: bool = False) -> None:
     """Make ``out`` the run's folder: checked (:func:`rov_gym.outputs.check_output_dir`), a
     previous run there removed with ``force``, marked as a run of rov-train; or TrainingError."""
-    import shutil
 
     from rov_gym.outputs import OutputError, check_output_dir, is_run, write_marker
 
@@ -388,17 +387,9 @@ def run(
     for name in ("best", "final"):
         record_run_totals(config.out / name, int(model.num_timesteps), total_wall)
     env.close()
-    if config.plot:
-        try:
-            from rov_gym.train.plotting import plot_learning_curve
+    from rov_gym.train.plotting import finish_run  # rounding note, PD check, learning curve
 
-            plot_learning_curve(
-                history,
-                config.out / "learning_curve.png",
-                title=f"{config.algo.upper()} on {config.env_id}",
-            )
-        except ImportError as e:  # matplotlib is the optional "plot" extra
-            warnings.warn(f"no learning curve: matplotlib is not installed ({e})", stacklevel=2)
+    finish_run(config, history, evaluation.best or {}, int(model.num_timesteps))
     return model
 
 
