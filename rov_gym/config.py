@@ -26,6 +26,7 @@ import numpy as np
 from rov_gym import obs
 from rov_gym.errors import ParameterError, check_array, check_int, check_range
 from rov_gym.kernel_layout import N_NORMALS, N_NORMALS_GM, task_constants
+from rov_gym.loop_randomization import check_randomize_loop
 from rov_gym.sensors import SensorParams, fused_depth_range, measurable_depth
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, check_factors, perturb
@@ -175,6 +176,7 @@ class TaskConfig:
     randomize: dict
     actuation_delay: float
     random_dive: dict | None
+    randomize_loop: dict | None = None
     # derived
     n_steps: int = field(init=False)
     delay_steps: int = field(init=False)
@@ -213,6 +215,7 @@ class TaskConfig:
         randomize: Mapping[str, float] | None = None,
         actuation_delay: float = 0.0,
         random_dive: Mapping[str, Any] | None = None,
+        randomize_loop: Mapping[str, Any] | None = None,
     ) -> TaskConfig:
         """Validate the env's keyword arguments (see ``PoseiBoTDepthEnv``) into a config.
 
@@ -296,6 +299,9 @@ class TaskConfig:
             randomize=check_factors("randomize", randomize or {}, 0.0, 1.0, True, False),
             actuation_delay=delay,
             random_dive=_check_random_dive(random_dive, trajectory),
+            randomize_loop=check_randomize_loop(
+                randomize_loop, control_period, delay, episode_duration, MAX_DELAY_STEPS
+            ),
         )
 
     def __post_init__(self) -> None:

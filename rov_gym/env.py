@@ -162,6 +162,15 @@ class PoseiBoTDepthEnv(gym.Env):
     - ``actuation_delay``: time (s, a multiple of ``control_period``, shorter than the
       episode, at most 1000 periods) from an action to the thrusters receiving it; a
       slow controller's measurement-to-actuation delay. Default 0.
+    - ``randomize_loop``: ``{"control_period": [lo, hi], "actuation_delay": [lo, hi]}``
+      (s; either key may be left out): at every reset the episode's control period is
+      drawn uniformly from ``[lo, hi]`` (``1e-3 <= lo <= hi <= 10``, ``lo`` equal to
+      ``control_period``, which then sizes the longest episode) and its delay
+      uniformly from ``[lo, hi]`` (``0 <= lo <= hi < episode_duration``, replacing
+      ``actuation_delay``, rounded to whole periods, at most 1000), from
+      ``np_random`` after every other draw; the episode runs
+      ``round(episode_duration / dt)`` steps of its period ``dt``
+      (:mod:`rov_gym.loop_randomization`). Default: none.
 
     The simulated plant of the current episode is ``env.plant``, its reference
     ``env.reference`` (the depth at every control step, and the preview past the end).
@@ -200,6 +209,7 @@ class PoseiBoTDepthEnv(gym.Env):
         randomize: Mapping[str, float] | None = None,
         actuation_delay: float = 0.0,
         random_dive: Mapping[str, Any] | None = None,
+        randomize_loop: Mapping[str, Any] | None = None,
         render_mode: str | None = None,
     ) -> None:
         self.config = config = TaskConfig.from_kwargs(
@@ -222,6 +232,7 @@ class PoseiBoTDepthEnv(gym.Env):
             randomize=randomize,
             actuation_delay=actuation_delay,
             random_dive=random_dive,
+            randomize_loop=randomize_loop,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(

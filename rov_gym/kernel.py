@@ -267,14 +267,15 @@ def fresh_resets(idx, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out
 def reset_observe(idx, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """:func:`reset_one` for the sub-envs ``idx``."""
     for i in idx:
-        reset_one(i, sim, k, normals, uniforms, gens, ref, cfg, obs)
+        reset_one(i, sim, k, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0], obs)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def reset_observe_parallel(idx, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """:func:`reset_observe` on numba's threads (the sub-envs ``idx`` are distinct)."""
     for j in prange(idx.shape[0]):
-        reset_one(idx[j], sim, k, normals, uniforms, gens, ref, cfg, obs)
+        i = idx[j]
+        reset_one(i, sim, k, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0], obs)
 
 
 # ---------------------------------------------------------------- one step
@@ -477,10 +478,11 @@ def advance(
     :func:`fresh_reset` for those with ``fresh[i]`` instead (a next-step autoreset in the
     same pass)."""
     for i in range(mask.shape[0]):
+        row = cfg[i if cfg.shape[0] > 1 else 0]
         if mask[i]:
-            step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
+            step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, row, obs, out)
         elif fresh[i]:
-            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
+            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, row, obs, out)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -494,7 +496,8 @@ def advance_parallel(
     """
     for j in prange(mask.shape[0]):
         i = np.int64(j)  # prange's index may be unsigned; the row arithmetic wants int64
+        row = cfg[i if cfg.shape[0] > 1 else 0]
         if mask[i]:
-            step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg, obs, out)
+            step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, row, obs, out)
         elif fresh[i]:
-            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out)
+            fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, row, obs, out)

@@ -106,6 +106,15 @@ RANDOMIZE = {
     "center_of_buoyancy": 0.3,
     "thrust_gain": 0.15,
 }
+#: Per-episode ranges of the control loop of ``randomized-loop`` (s): the paper's 10 Hz to
+#: 4 Hz, and no delay to 0.3 s (the pool's 5 Hz with 0.2 s lies inside).
+RANDOMIZE_LOOP = {"control_period": [0.1, 0.25], "actuation_delay": [0.0, 0.3]}
+#: Sensor faults of ``randomized-loop``: between the paper's noise and the pool's faults.
+RANDOMIZED_SENSOR = {"depth_noise_std": 0.03, "dropout_rate": 0.05, "corrupt_rate": 0.02}
+#: Current of ``randomized-loop``: a Gauss-Markov current of 0.1 m/s per component, drawn
+#: from its stationary law at each reset (so each episode starts in another current).
+RANDOMIZED_CURRENT = {"velocity": [0.0, 0.0, 0.0], "gauss_markov_std": 0.1,
+                      "gauss_markov_time": 20.0}  # fmt: skip
 #: Ranges of the LSPB drawn at each reset by ``random-dive`` (the dives learners train on).
 RANDOM_DIVE = {
     "start_depth": [0.5, 4.0],
@@ -320,6 +329,23 @@ SCENARIOS: dict[str, Scenario] = {
             "(from the env's np_random, so a seed fixes them), covering the mismatch and "
             "pool plants.",
             {"randomize": RANDOMIZE},
+        ),
+        _scenario(
+            "randomized-loop",
+            1,
+            "Training conditions for robust agents: randomized's plant factors, random "
+            "dives, sensor noise 3 cm with 5 % stale and 2 % corrupted readings, a "
+            "Gauss-Markov current of 0.1 m/s per component (20 s), and the control loop "
+            "drawn per episode: period uniform in [0.1, 0.25] s, actuation delay uniform "
+            "in [0, 0.3] s rounded to whole periods (rov_gym.loop_randomization). The "
+            "plants of mismatch and pool and the loop of pool lie inside these ranges.",
+            {
+                "randomize": RANDOMIZE,
+                "random_dive": RANDOM_DIVE,
+                "sensor": RANDOMIZED_SENSOR,
+                "current": RANDOMIZED_CURRENT,
+                "randomize_loop": RANDOMIZE_LOOP,
+            },
         ),
         _scenario(
             "random-dive",

@@ -31,6 +31,8 @@ import numpy as np
 from rov_gym import kernel
 from rov_gym.config import RANDOM_DIVE_KEYS, TaskConfig, lspb_from_unit
 from rov_gym.errors import ResetNeeded
+from rov_gym.loop_randomization import draw as loop_draw
+from rov_gym.loop_randomization import episode_config, max_delay_steps
 from rov_gym.state import SimState
 from rov_gym.trajectory import LSPB
 from rov_gym.vehicle import MISMATCH_FIELDS, VehicleParams, perturb
@@ -85,7 +87,12 @@ class Simulation:
         if c.current is not None:
             self.sim[:, _CURRENT] = c.current["velocity"]
         self.k = np.zeros(n, dtype=np.int64)
-        self.queue = np.zeros((n, max(1, c.delay_steps), 4))
+        self.queue = np.zeros((n, max(1, max_delay_steps(c)), 4))
+        # the task's constants per sub-env: one row, or one per sub-env when the loop
+        # (control period, delay) is drawn per episode (rov_gym.loop_randomization)
+        self.cfg_rows = np.tile(self.cfg, (n if c.randomize_loop else 1, 1))
+        self.dt = np.full(n, c.control_period)
+        self.delay_steps = np.full(n, c.delay_steps, dtype=np.int64)
         self.normals = np.zeros((n, kernel.BLOCK, c.n_normals))
         self.uniforms = np.zeros((n, kernel.BLOCK if c.faulty else 1, kernel.N_UNIFORMS))
         # each sub-env's generator, as the kernel draws from it (kernel.generator_row);
@@ -96,7 +103,7 @@ class Simulation:
         base_factors = [c.mismatch.get(key, 1.0) for key in MISMATCH_FIELDS]
         self.factors = np.tile(np.array(base_factors), (n, 1))
         self.plant_rows = np.tile(kernel.plant_vector(c.plant), (n if c.randomize else 1, 1))
-        self.ref = np.tile(c.reference, (n if c.random_dive else 1, 1))
+        self.ref = np.tile(c.reference, (n if c.random_dive or c.randomize_loop else 1, 1))
         self.trajectories: list[LSPB] = [c.trajectory] * n
         self.obs = np.zeros((n, c.n_obs), dtype=np.float32)
         self.out = np.zeros((n, kernel.N_OUT))
@@ -152,6 +159,8 @@ class Simulation:
                 self.ref[row] = c.reference if dive is c.trajectory else c.reference_of(dive)
             if gm is not None:
                 gm[j] = rng.standard_normal(3)
+            if c.randomize_loop:  # after every other draw: the option moves none of them
+                self._draw_loop(i, rng, dive)
             if rng is not self._generators[i]:
                 self.use_generator(i, rng)
         # the start pose: at rest at the reference's start depth plus the offsets drawn
@@ -172,7 +181,19 @@ class Simulation:
         self.out[idx] = 0.0
         parallel = self.parallel and m >= PARALLEL_RESET_MIN
         run = kernel.reset_observe_parallel if parallel else kernel.reset_observe
-        run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg, self.obs)
+        run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg_rows,
+            self.obs)  # fmt: skip
+
+    def _draw_loop(self, i: int, rng: np.random.Generator, dive: LSPB) -> None:
+        """Sub-env ``i``'s control period and delay for its new episode, and what they set:
+        its constants row and its reference sampled every period (padded with the end)."""
+        dt, delay = loop_draw(rng, self.config)
+        episode = episode_config(self.config, dt, delay)
+        self.dt[i], self.delay_steps[i] = dt, delay
+        self.cfg_rows[i] = episode.kernel_constants()
+        ref = episode.reference_of(dive)
+        self.ref[i, : ref.size] = ref
+        self.ref[i, ref.size :] = ref[-1]
 
     def fresh_resets_ok(
         self, idx: np.ndarray, rngs: Sequence[np.random.Generator] | None = None
@@ -180,7 +201,8 @@ class Simulation:
         """Whether the kernel alone can reset the sub-envs ``idx`` (:func:`kernel.fresh_reset`):
         the task's own plant and dive (no ``randomize``, no ``random_dive``, no dive given at
         an earlier reset) and, if ``rngs`` are given, the generators they already draw from."""
-        if self._rand_keys or self.config.random_dive is not None:
+        c = self.config
+        if self._rand_keys or c.random_dive is not None or c.randomize_loop:
             return False
         own = self.config.trajectory
         gens = self._generators
@@ -238,7 +260,7 @@ class Simulation:
         run(
             self._all if mask is None else mask, self._none if fresh is None else fresh,
             actions, self.sim, self.k, self.queue, self.normals, self.uniforms, self.gens,
-            self.plant_rows, self.ref, self.cfg, self.obs, self.out,
+            self.plant_rows, self.ref, self.cfg_rows, self.obs, self.out,
         )  # fmt: skip
 
     def step_one(self, actions: np.ndarray, rng: np.random.Generator) -> None:
@@ -250,7 +272,7 @@ class Simulation:
             self.use_generator(0, rng)
         kernel.advance(
             self._all, self._none, actions, self.sim, self.k, self.queue, self.normals, self.uniforms,
-            self.gens, self.plant_rows, self.ref, self.cfg, self.obs, self.out,
+            self.gens, self.plant_rows, self.ref, self.cfg_rows, self.obs, self.out,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ results
@@ -283,7 +305,7 @@ class Simulation:
         k = self.k[i]
         o = self.out[i]
         return {
-            "time": k * self.config.control_period,
+            "time": k * self.dt[i],
             "step": k,
             "depth": s[kernel.S_X + 2],
             "depth_ref": self.ref[i if self.ref.shape[0] > 1 else 0, k],
@@ -313,7 +335,7 @@ class Simulation:
         g = self.plant_rows[rows, kernel.P_GAIN] if self.plant_rows.shape[0] > 1 else self.gain(0)
         out = self.out[rows]
         return {
-            "time": k * self.config.control_period,
+            "time": k * self.dt[rows],
             "step": k,
             "depth": s[:, kernel.S_X + 2],
             "depth_ref": ref,
@@ -345,7 +367,7 @@ class Simulation:
             command=self._commands()[i],
             current=self.sim[i, _CURRENT],
             step=k,
-            time=k * self.config.control_period,
+            time=k * self.dt[i],
         )
 
     def plant(self, i: int) -> VehicleParams:

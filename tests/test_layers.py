@@ -194,6 +194,7 @@ PINNED_VERSIONS = {
     "unseen-dive": (1, "db657da08015"),
     "heavy-payload": (1, "c5d20619ad2d"),
     "randomized": (1, "c9121ea6a04e"),
+    "randomized-loop": (1, "77cc2ea81e82"),
     "random-dive": (1, "750e7f22debf"),
 }
 

@@ -37,6 +37,12 @@ SCENARIOS = {
         "mismatch": {"damping": 1.2},
     },
     "actuation delay": {"actuation_delay": 0.3},
+    "randomized loop": {
+        "episode_duration": 3.0,
+        "randomize_loop": {"control_period": [0.1, 0.25], "actuation_delay": [0.0, 0.3]},
+        "randomize": {"thrust_gain": 0.2},
+        "sensor": {"dropout_rate": 0.1},
+    },
     "all thrusters, substeps": {"action_mode": "all", "substeps": 2, "preview_steps": 3},
     "saturated depth reading": {
         "pool_depth": 8.0,
