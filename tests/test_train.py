@@ -336,7 +336,7 @@ def test_seeds_train_a_family_and_processes_give_the_same_weights(tmp_path):
     from rov_gym.train.ship import ship_family
 
     shipped = tmp_path / "agents" / "tiny"
-    metas = ship_family(one, shipped)
+    metas = ship_family(one, shipped, min_episodes=1)
     assert sorted(p.name for p in shipped.iterdir()) == ["seed_0", "seed_1"]
     assert [m["seed"] for m in metas] == [0, 1] and all("test_evaluation" in m for m in metas)
     [shipped_fam] = resolve_agents([str(shipped)])
@@ -368,7 +368,10 @@ def test_an_agent_trained_through_wrappers_acts_on_the_raw_env(tmp_path):
     np.testing.assert_allclose(agent.predict(obs)[0], actions, atol=1e-6)  # batched too
     from rov_gym.train.ship import ship
 
-    ship(out, tmp_path / "shipped")  # the wrappers travel with the shipped agent
+    with pytest.raises(ValueError, match="chosen on 1 held-out episodes, fewer than 30"):
+        ship(out, tmp_path / "refused")  # best/ must be chosen on 30 episodes to ship
+    assert not (tmp_path / "refused").exists()
+    ship(out, tmp_path / "shipped", min_episodes=1)  # the wrappers travel with the shipped agent
     again = load_agent(tmp_path / "shipped")
     np.testing.assert_array_equal(np.array([again.predict(o)[0] for o in obs]), actions)
 

@@ -32,6 +32,10 @@ from rov_gym.train.agent_io import (
 from rov_gym.train.compare import TEST_SEEDS, score_agent
 from rov_gym.train.training import record_run_totals
 
+#: The fewest held-out episodes a shipped ``best/`` may have been chosen on: on 10, the
+#: best of a run scored about 30 % better than on the next 10 seeds (docs/training.md).
+MIN_SELECTION_EPISODES = 30
+
 
 def family_runs(run: Path) -> list[Path]:
     """The ``seed_<k>`` run folders of a family folder, by seed (empty for a single run)."""
@@ -39,22 +43,41 @@ def family_runs(run: Path) -> list[Path]:
     return sorted(runs, key=lambda p: int(p.name[5:]))
 
 
-def ship_family(run: Path, dest: Path) -> list[dict]:
+def ship_family(run: Path, dest: Path, min_episodes: int = MIN_SELECTION_EPISODES) -> list[dict]:
     """Ship every run of the family ``run`` as ``dest/seed_<k>``; replace ``dest`` at once."""
     runs = family_runs(run)
     if not runs:
         raise ValueError(f"{run} holds no seed_<k>/best run folders")
+    for r in runs:  # every run checked before the first is copied
+        meta = json.loads((r / "best" / METADATA_FILE).read_text())
+        chosen_on = len(meta.get("evaluation", {}).get("seeds", []))
+        if chosen_on < min_episodes:
+            raise ValueError(
+                f"{r / 'best'} was chosen on {chosen_on} held-out episodes, fewer than "
+                f"{min_episodes}: train with --eval-episodes {min_episodes} or more"
+            )
     tmp = dest.with_name(dest.name + ".new")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    metas = [ship(r, tmp / r.name) for r in runs]
+    metas = [ship(r, tmp / r.name, min_episodes) for r in runs]
     shutil.rmtree(dest, ignore_errors=True)
     tmp.rename(dest)
     return metas
 
 
-def ship(run: Path, dest: Path) -> dict:
-    """Copy ``run/best`` to ``dest`` as described in the module docstring; return its metadata."""
+def ship(run: Path, dest: Path, min_episodes: int = MIN_SELECTION_EPISODES) -> dict:
+    """Copy ``run/best`` to ``dest`` as described in the module docstring; return its metadata.
+
+    Raises ``ValueError`` (before anything is written) if ``best/`` was chosen on fewer
+    than ``min_episodes`` held-out episodes (``rov-train --eval-episodes``).
+    """
+    best_meta = json.loads((run / "best" / METADATA_FILE).read_text())
+    chosen_on = len(best_meta.get("evaluation", {}).get("seeds", []))
+    if chosen_on < min_episodes:
+        raise ValueError(
+            f"{run / 'best'} was chosen on {chosen_on} held-out episodes, fewer than "
+            f"{min_episodes}: train with --eval-episodes {min_episodes} or more"
+        )
     final = run / "final" / METADATA_FILE
     note = None
     if final.is_file():
@@ -102,12 +125,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m rov_gym.train.ship", description=__doc__)
     p.add_argument("run", type=Path, help="a rov-train output folder (one run or a family)")
     p.add_argument("dest", type=Path, help="the agent folder to (re)place, e.g. eval/agents/sac")
+    p.add_argument("--min-episodes", type=int, default=MIN_SELECTION_EPISODES,
+                   help="fewest held-out episodes best/ may be chosen on (default 30)")  # fmt: skip
     args = p.parse_args(argv)
+    try:
+        return _ship(args)
+    except ValueError as e:
+        print(f"{p.prog}: error: {e}", file=sys.stderr)
+        return 2
+
+
+def _ship(args: argparse.Namespace) -> int:
     if family_runs(args.run):
-        for r, meta in zip(family_runs(args.run), ship_family(args.run, args.dest), strict=True):
+        metas = ship_family(args.run, args.dest, args.min_episodes)
+        for r, meta in zip(family_runs(args.run), metas, strict=True):
             print(r.name, json.dumps({"timesteps": meta["timesteps"], **meta["test_evaluation"]}))
         return 0
-    meta = ship(args.run, args.dest)
+    meta = ship(args.run, args.dest, args.min_episodes)
     print(json.dumps({"timesteps": meta["timesteps"], **meta["test_evaluation"]}, indent=1))
     return 0
 
