@@ -91,6 +91,20 @@ class PoseiBoTSB3VecEnv(VecEnv):
         self._reset_options()
         return obs
 
+    def seed(self, seed: int | Sequence[int] | None = None) -> Sequence[int | None]:
+        """SB3's ``VecEnv.seed`` (sub-env ``i`` gets ``seed + i`` at the next reset), or one
+        seed per sub-env: a sequence of ``num_envs`` non-negative integers (what
+        ``rov-train`` passes, from ``numpy.random.SeedSequence``)."""
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            seeds = [int(s) for s in seed]
+            if len(seeds) != self.num_envs or any(s < 0 for s in seeds):
+                raise ParameterError(
+                    f"seed must be an int or {self.num_envs} non-negative seeds, got {seed!r}"
+                )
+            self._seeds = seeds
+            return list(seeds)
+        return super().seed(seed)
+
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
 

@@ -86,7 +86,7 @@ def test_one_env_and_the_batched_env_remember_the_same_across_autoresets():
 
     kwargs = {"episode_duration": 2.0, "randomize": {"thrust_gain": 0.1}}
     venv = PoseiBoTSB3VecEnv(3, full_info=False, **kwargs)
-    venv._seeds = [11, 12, 13]
+    venv.seed([11, 12, 13])
     cfg = gym.make("PoseiBoT-Depth-v0", **kwargs).unwrapped.config
     wrapped = vec_wrapped(venv, MEMORY, cfg)
     singles = [Wrapped(gym.make("PoseiBoT-Depth-v0", **kwargs), MEMORY) for _ in range(3)]

@@ -1,7 +1,9 @@
 """Seeds of a training run's envs: independent across runs, apart from every evaluation.
 
 A run of seed ``s`` with ``n`` sub-envs seeds sub-env ``i`` with the ``i``-th child of
-``numpy.random.SeedSequence(s)`` (:func:`subenv_seeds`), a 64-bit number. Seeding
+``numpy.random.SeedSequence(s)`` (:func:`subenv_seeds`), a 64-bit number (an env id
+other than PoseiBoT-Depth-v0, stepped by SB3's ``DummyVecEnv``, which takes one seed:
+sub-env ``i`` gets child 0's seed plus ``i``, a root unrelated to other runs'). Seeding
 sub-env ``i`` with ``s + i`` (the ``DummyVecEnv`` convention the first shipped families
 used) made run ``s + 1`` replay run ``s``'s env randomness shifted by one sub-env: the
 same dives and the same randomized plants, so the "independent" runs of a family shared

@@ -156,15 +156,17 @@ def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import rov_gym  # noqa: F401
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
     from rov_gym.train.seeding import subenv_seeds
 
     if config.env_id == rov_gym.ENV_ID:
-        from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
-
         vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
     else:
         vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
-    vec._seeds = subenv_seeds(config.seed, n_envs)  # what VecEnv.seed sets, per sub-env
+    seeds = subenv_seeds(config.seed, n_envs)
+    # one SeedSequence child per sub-env; DummyVecEnv takes one seed (sub-env i gets
+    # seeds[0] + i, a 64-bit root unrelated to any other run's)
+    vec.seed(seeds if isinstance(vec, PoseiBoTSB3VecEnv) else seeds[0])
     vec = VecMonitor(vec)
     if config.wrappers:
         from rov_gym.wrappers import vec_wrapped
