@@ -119,6 +119,7 @@ OPTION_VALUES = {
     "randomize": ({"damping": 0.2}, {"damping": 2.0}),
     "actuation_delay": (0.2, 0.15),
     "random_dive": ({"end_depth": [2.0, 3.0]}, {"end_depth": [3.0, 2.0]}),
+    "randomize_loop": ({"actuation_delay": [0.0, 0.2]}, {"actuation_delay": [0.2, 0.1]}),
 }
 
 
