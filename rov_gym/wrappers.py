@@ -212,6 +212,16 @@ class DiscountedTermination(Transform):
         if not (isinstance(gamma, (int, float)) and 0.0 < gamma < 1.0):
             raise ValueError(f"DiscountedTermination gamma must lie in (0, 1), got {gamma!r}")
         if config is not None:
+            loop = getattr(config, "randomize_loop", None) or {}
+            if "control_period" in loop:
+                # the env charges depth_weight for each of the episode's own remaining steps,
+                # fewer at a longer period: the correction below would pay the difference
+                raise ValueError(
+                    "DiscountedTermination assumes every episode has n_steps steps, which "
+                    "randomize_loop['control_period'] breaks (it would reward leaving the "
+                    "pool in the longer-period episodes); randomize only actuation_delay, or "
+                    "train without DiscountedTermination"
+                )
             depth_weight = config.depth_weight if depth_weight is None else depth_weight
             n_steps = config.n_steps if n_steps is None else n_steps
         if depth_weight is None or n_steps is None:

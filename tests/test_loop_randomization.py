@@ -88,3 +88,16 @@ def test_the_randomized_loop_scenario_adds_the_loop_to_randomized():
     env = gym.make("PoseiBoT-Depth-v0", scenario="randomized-loop")
     assert env.spec.max_episode_steps == 600  # the shortest period sizes the episode
     env.reset(seed=0)
+
+
+def test_the_discounted_termination_refuses_a_randomized_period():
+    # the env charges each remaining step of the episode's own length; the transform's
+    # correction assumes the nominal length and would make leaving the pool pay
+    from rov_gym.wrappers import Wrapped
+
+    with pytest.raises(ValueError, match="DiscountedTermination assumes every episode"):
+        Wrapped(PoseiBoTDepthEnv(randomize_loop=LOOP), [{"name": "DiscountedTermination"}])
+    Wrapped(
+        PoseiBoTDepthEnv(randomize_loop={"actuation_delay": [0.0, 0.3]}),
+        [{"name": "DiscountedTermination"}],
+    )  # fmt: skip  (the delay alone keeps the length)

@@ -282,6 +282,13 @@ def check_config(config: TrainConfig) -> None:
     except (ParameterError, SeedRangeError) as e:
         raise TrainingError(str(e)) from None
     check_memory_fits(config)
+    if config.wrappers:  # the transforms against this env (a randomized period, ...)
+        from rov_gym.wrappers import from_specs
+
+        try:
+            from_specs(config.wrappers, config.task_config())
+        except ValueError as e:
+            raise TrainingError(f"env_wrapper: {e}") from None
 
 
 def check_memory_fits(config: TrainConfig) -> None:
