@@ -271,7 +271,9 @@ def test_grouped_and_dotted_entries_set_the_hyperparameters(tmp_path):
     assert all(isinstance(v, (int, float, str)) for v in sampled.values())  # Optuna-safe
     hp = space.hyperparameters(sampled, 500)
     assert (hp["train_freq"], hp["gradient_steps"], hp["n_timesteps"]) == (8, 2, 500)
-    assert hp["policy_kwargs"] == {"net_arch": [32, 32], "log_std_init": -3}
+    # train/sac.yaml's own policy_kwargs merged under the sampled net_arch (no log_std_init:
+    # SAC uses it only with gSDE)
+    assert hp["policy_kwargs"] == {"net_arch": [32, 32]}
     assert hp["normalize"] == {"norm_obs": True, "norm_reward": False}
     assert hp["learning_starts"] == 100
 
