@@ -161,6 +161,15 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
     - ``actuation_delay``: time (s, a multiple of ``control_period``, shorter than the
       episode, at most 1000 periods) from an action to the thrusters receiving it; a
       slow controller's measurement-to-actuation delay. Default 0.
+    - ``randomize_loop``: ``{"control_period": [lo, hi], "actuation_delay": [lo, hi]}``
+      (s; either key may be left out): at every reset the episode's control period is
+      drawn uniformly from ``[lo, hi]`` (``1e-3 <= lo <= hi <= 10``, ``lo`` equal to
+      ``control_period``, which then sizes the longest episode) and its delay
+      uniformly from ``[lo, hi]`` (``0 <= lo <= hi < episode_duration``, replacing
+      ``actuation_delay``, rounded to whole periods, at most 1000), from
+      ``np_random`` after every other draw; the episode runs
+      ``round(episode_duration / dt)`` steps of its period ``dt``
+      (:mod:`rov_gym.loop_randomization`). Default: none.
 
     The simulated plant of the current episode is ``env.plant``, its reference
     ``env.reference`` (the depth at every control step, and the preview past the end).

@@ -302,7 +302,9 @@ class LearnedAgent:
         return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
 
     def reset(self) -> None:
-        """Start of an episode: the policies saved here are memoryless, nothing to clear."""
+        """Start of an episode: the memory transforms of the pipeline (if any) forget."""
+        if self.pipeline:
+            self.pipeline.reset()
 
     def predict(
         self,
@@ -369,7 +371,9 @@ class _BatchedLearnedAgent:
         self.state: Any = None
 
     def reset(self, mask: Any = None) -> None:
-        """The policy has no memory: nothing to clear."""
+        """Episode starts (all, or where ``mask``): the pipeline's memory transforms forget."""
+        if self.agent.pipeline:
+            self.agent.pipeline.reset(mask)
 
     def predict_batch(self, observations: np.ndarray, episode_start: Any = None) -> np.ndarray:
         """``(n, n_act)`` actions for ``(n, n_obs)`` observations; the batch's policy state

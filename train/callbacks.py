@@ -112,8 +112,9 @@ class HeldOutEvaluation(Periodic):
         """Score ``model`` now: append the row to ``evaluations.json`` and the logger, and
         save it as ``best`` if its cost is the lowest so far; return the row."""
         config = self.config
+        reset = self.pipeline.reset if self.pipeline else None  # memory transforms forget
         figures = evaluate(predictor(model, self.vec_normalize, self.pipeline), config.env_id,
-                           config.env_kwargs, config.eval_seeds)  # fmt: skip
+                           config.env_kwargs, config.eval_seeds, reset=reset)  # fmt: skip
         row = {k: v for k, v in figures.items() if k != "episodes"}
         row["timesteps"] = int(model.num_timesteps)
         row["wall_time"] = self.clock.elapsed()
@@ -129,11 +130,17 @@ class HeldOutEvaluation(Periodic):
     def save_agent(self, model: Any, where: Path, row: dict) -> None:
         """Write ``model`` as an agent directory (:func:`rov_gym.train.agent_io.save_agent`)
         with the evaluation ``row`` and the training details in its metadata."""
+        from rov_gym.train import sbx_backend
+
         config = self.config
+        impl = {"implementation": config.impl}
+        if config.impl == "sbx":
+            impl["implementation_versions"] = sbx_backend.versions()
         save_agent(
             where,
             algo=config.algo,
-            model=model,
+            # an SBX model is saved as the SB3 policy its actor's weights are copied into
+            model=sbx_backend.torch_twin(model, config.algo) if config.impl == "sbx" else model,
             vec_normalize=self.vec_normalize,
             env_id=config.env_id,
             env_kwargs=config.env_kwargs,
@@ -144,6 +151,8 @@ class HeldOutEvaluation(Periodic):
             extra_metadata={
                 "evaluation": {**row, "seeds": list(config.eval_seeds)},
                 "training": {
+                    **impl,
+                    "scenario": config.scenario,
                     "budget_timesteps": config.timesteps,
                     "wall_time_s": row["wall_time"],
                     "n_threads": config.n_threads,

@@ -47,7 +47,8 @@ def save_checkpoint(
 
     ``config`` is the run's :class:`rov_gym.train.training.TrainConfig` (its ``algo`` and
     ``to_json()`` are used). Files: ``policy.safetensors`` (the policy's weights),
-    ``optimizers.pt`` (the optimizer states, plain tensors), ``replay_buffer.npz`` (SAC,
+    ``optimizers.pt`` (the optimizer states, plain tensors; an ``--impl sbx`` run writes
+    ``jax_state.npz`` in their place, :mod:`rov_gym.train.sbx_backend`), ``replay_buffer.npz`` (SAC,
     TD3), ``state.json`` (step count, wall time, VecNormalize statistics, the config);
     ``latest.json`` beside the folder names it, and older folders beyond
     :data:`KEEP_CHECKPOINTS` are removed.
@@ -56,13 +57,18 @@ def save_checkpoint(
     from safetensors.torch import save as save_tensors
 
     path.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
-    atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
-    extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
-    if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
-        extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
-    # atomically: an error removes the temporary file, the previous checkpoint stays whole
-    atomic_write(path / "optimizers.pt", lambda f: torch.save(extra, f), binary=True)
+    if getattr(config, "impl", "sb3") == "sbx":  # flax states, optimizers, keys: plain arrays
+        from rov_gym.train.sbx_backend import save_state
+
+        save_state(path, model)
+    else:
+        state = {k: v.detach().cpu().contiguous() for k, v in model.policy.state_dict().items()}
+        atomic_write_bytes(path / "policy.safetensors", save_tensors(state))
+        extra = {name: opt.state_dict() for name, opt in _optimizers(config.algo, model).items()}
+        if config.algo == "sac" and getattr(model, "log_ent_coef", None) is not None:
+            extra["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
+        # atomically: an error removes the temporary file, the previous checkpoint stays whole
+        atomic_write(path / "optimizers.pt", lambda f: torch.save(extra, f), binary=True)
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None:
         arrays = {
@@ -164,8 +170,19 @@ def verify_checkpoint(ckpt: Path) -> None:
     """Read every file of the checkpoint ``ckpt`` as plain data (safetensors, torch with
     ``weights_only=True``, ``.npz`` without pickles), so that ``--resume`` refuses a damaged
     or malicious checkpoint with a :class:`TrainingError` before any work."""
-    _read_policy(ckpt)
-    _read_optimizers(ckpt)
+    from rov_gym.train.sbx_backend import STATE_FILE, read_state
+
+    if (ckpt / STATE_FILE).is_file():  # an --impl sbx run: its learner state is one .npz
+        try:
+            read_state(ckpt)
+        except (OSError, ValueError, EOFError) as e:
+            raise TrainingError(
+                f"--resume: {ckpt / STATE_FILE} cannot be read as plain arrays "
+                f"({type(e).__name__}: {e}); it was refused"
+            ) from None
+    else:
+        _read_policy(ckpt)
+        _read_optimizers(ckpt)
     path = ckpt / "replay_buffer.npz"
     if path.is_file():
         try:
@@ -183,14 +200,22 @@ def load_checkpoint(ckpt: Path, model: Any, vec_normalize: Any | None, algo: str
     """Restore weights, optimizers, replay buffer, normalization and counters into ``model``."""
     import torch
 
+    from rov_gym.train import sbx_backend
+
     state = read_checkpoint_config(ckpt)
-    model.policy.load_state_dict(_read_policy(ckpt))
-    extra = _read_optimizers(ckpt)
-    for name, opt in _optimizers(algo, model).items():
-        opt.load_state_dict(extra[name])
-    if "log_ent_coef" in extra:
-        with torch.no_grad():
-            model.log_ent_coef.copy_(extra["log_ent_coef"])
+    if sbx_backend.is_sbx(model):
+        try:
+            sbx_backend.load_state(ckpt, model)
+        except sbx_backend.ImplementationError as e:
+            raise TrainingError(f"--resume: {e}") from None
+    else:
+        model.policy.load_state_dict(_read_policy(ckpt))
+        extra = _read_optimizers(ckpt)
+        for name, opt in _optimizers(algo, model).items():
+            opt.load_state_dict(extra[name])
+        if "log_ent_coef" in extra:
+            with torch.no_grad():
+                model.log_ent_coef.copy_(extra["log_ent_coef"])
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None and (ckpt / "replay_buffer.npz").is_file():
         with np.load(ckpt / "replay_buffer.npz", allow_pickle=False) as data:

@@ -117,6 +117,10 @@ class TrainConfig:
     n_threads: int = 1
     device: str = "cpu"
     verbose: int = 0
+    #: ``"sb3"`` (stable-baselines3, torch) or ``"sbx"`` (sbx-rl, JAX; SAC and TD3)
+    impl: str = "sb3"
+    #: the scenario of rov_gym.scenarios the env kwargs came from (recorded with the agents)
+    scenario: str | None = None
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -126,8 +130,12 @@ class TrainConfig:
 
     @property
     def wrappers(self) -> list:
-        """The learner's transforms (``env_wrapper`` of the hyperparameters), as specs."""
-        return list(self.hyperparams.get("env_wrapper") or [])
+        """The learner's transforms (``env_wrapper`` of the hyperparameters), as specs;
+        ``DiscountedTermination`` discounts with the algorithm's ``gamma`` unless it names one."""
+        from rov_gym.wrappers import with_gamma
+
+        specs = list(self.hyperparams.get("env_wrapper") or [])
+        return with_gamma(specs, float(self.hyperparams.get("gamma", 0.99)))
 
     def task_config(self) -> Any:
         """The env's validated configuration (for the transforms' parameters)."""
@@ -142,19 +150,23 @@ class TrainConfig:
 
 # ----------------------------------------------------------------------- construction
 def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
-    """The training envs: the batched env for PoseiBoT-Depth-v0 (sub-env ``i`` seeded with
-    ``seed + i``), ``DummyVecEnv`` otherwise; episode statistics by ``VecMonitor``."""
+    """The training envs: the batched env for PoseiBoT-Depth-v0, ``DummyVecEnv`` otherwise,
+    sub-env ``i`` seeded by :func:`rov_gym.train.seeding.subenv_seeds`; episode statistics
+    by ``VecMonitor``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import rov_gym  # noqa: F401
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+    from rov_gym.train.seeding import subenv_seeds
 
     if config.env_id == rov_gym.ENV_ID:
-        from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
-
         vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
     else:
         vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
-    vec.seed(config.seed)
+    seeds = subenv_seeds(config.seed, n_envs)
+    # one SeedSequence child per sub-env; DummyVecEnv takes one seed (sub-env i gets
+    # seeds[0] + i, a 64-bit root unrelated to any other run's)
+    vec.seed(seeds if isinstance(vec, PoseiBoTSB3VecEnv) else seeds[0])
     vec = VecMonitor(vec)
     if config.wrappers:
         from rov_gym.wrappers import vec_wrapped
@@ -206,6 +218,12 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
     if norm is not None:
         env = vec_normalize = VecNormalize(env, **norm)
     cls = hpmod.algorithm_class(config.algo)
+    kwargs = _algo_kwargs(config, env)
+    if config.impl == "sbx":
+        from rov_gym.train import sbx_backend
+
+        cls = sbx_backend.algorithm_class(config.algo)
+        kwargs = sbx_backend.model_kwargs(config.algo, kwargs)
     tb = str(config.out / "tb") if config.tensorboard else None
     model = cls(
         "MlpPolicy",
@@ -214,7 +232,7 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
         device=config.device,
         tensorboard_log=tb,
         verbose=config.verbose,
-        **_algo_kwargs(config, env),
+        **kwargs,
     )
     return model, env, vec_normalize
 
@@ -242,7 +260,13 @@ def check_config(config: TrainConfig) -> None:
     (rollout or replay buffer, a minibatch) that do not fit in memory
     (:func:`check_memory_fits`). ``rov-train`` and :func:`run` call it before any work."""
     from rov_gym.errors import ParameterError, check_int
+    from rov_gym.train.sbx_backend import ImplementationError, check_impl
+    from rov_gym.train.seeding import SeedRangeError, check_training_seeds
 
+    try:
+        check_impl(config.impl, config.algo)
+    except ImplementationError as e:
+        raise TrainingError(str(e)) from None
     try:
         for name in ("timesteps", "eval_freq", "checkpoint_freq", "n_threads"):
             high = MAX_THREADS if name == "n_threads" else MAX_TIMESTEPS
@@ -254,9 +278,17 @@ def check_config(config: TrainConfig) -> None:
             raise ParameterError(f"eval_seeds must be distinct seeds in [{lo}, {hi}], got {seeds}")
         for s in seeds:
             check_int("each of eval_seeds", s, low=lo, high=hi)
-    except ParameterError as e:
+        check_training_seeds(config.seed, int(config.hyperparams.get("n_envs", 1)))
+    except (ParameterError, SeedRangeError) as e:
         raise TrainingError(str(e)) from None
     check_memory_fits(config)
+    if config.wrappers:  # the transforms against this env (a randomized period, ...)
+        from rov_gym.wrappers import from_specs
+
+        try:
+            from_specs(config.wrappers, config.task_config())
+        except ValueError as e:
+            raise TrainingError(f"env_wrapper: {e}") from None
 
 
 def check_memory_fits(config: TrainConfig) -> None:
