@@ -15,9 +15,10 @@ from rov_gym.train.seeding import (
 
 def test_subenv_seeds_are_seedsequence_children():
     seeds = subenv_seeds(7, 4)
-    expected = [int(c.generate_state(1, np.uint64)[0])
+    expected = [int(c.generate_state(1, np.uint64)[0]) >> 1
                 for c in np.random.SeedSequence(7).spawn(4)]  # fmt: skip
     assert seeds == expected and len(set(seeds)) == 4
+    assert all(0 <= s < 2**63 for s in seeds)  # what the envs' reset(seed=) accepts
     assert subenv_seeds(7, 2) == seeds[:2]  # more sub-envs do not move the first ones
     # the old convention (seed + i) shared all but one sub-env between runs k and k+1
     assert not set(subenv_seeds(8, 4)) & set(seeds)

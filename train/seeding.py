@@ -51,7 +51,8 @@ def subenv_seeds(seed: int, n: int) -> list[int]:
     Returns
     -------
     list of int
-        ``SeedSequence(seed).spawn(n)[i].generate_state(1, uint64)[0]`` for each ``i``: the
+        ``SeedSequence(seed).spawn(n)[i].generate_state(1, uint64)[0] >> 1`` for each ``i``
+        (63 bits: the envs' seeds lie in ``[0, 2**63 - 1]``): the
         same for the same ``(seed, n)``, independent streams for different seeds, and the
         first ``m`` of them the same whatever ``n >= m`` is.
     """
@@ -62,7 +63,7 @@ def subenv_seeds(seed: int, n: int) -> list[int]:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise SeedRangeError(f"the number of sub-envs must be a positive integer, got {n!r}")
     children = np.random.SeedSequence(int(seed)).spawn(int(n))
-    return [int(c.generate_state(1, np.uint64)[0]) for c in children]
+    return [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
 
 
 def check_training_seeds(seed: int, n: int,
