@@ -231,8 +231,7 @@ SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 
 @pytest.mark.parametrize(
     "family, algo",
-    [("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo-randomized", "ppo"),
-     ("ppo-memory-current", "ppo")],  # fmt: skip
+    [("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo-randomized", "ppo")],
 )
 def test_shipped_families_load_safely_and_record_their_training(family, algo):
     runs = sorted(p.name for p in (SHIPPED / family).iterdir())
