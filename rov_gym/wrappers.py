@@ -64,6 +64,13 @@ from rov_gym.errors import (
     check_keys,
     check_range,
 )
+from rov_gym.memory_transforms import (
+    ErrorIntegral,
+    HistoryWindow,
+    ThrustLagEstimate,
+    check_memory_order,
+)
+from rov_gym.transform import Transform, active_trim
 
 #: Bound of every entry of a transformed observation whose layout or scale changed.
 OBSERVATION_BOUND = 1e4
@@ -93,44 +100,6 @@ def _n_act(owner: str, n_act: Any, config: Any) -> int:
 def _limit(owner: str, limit: Any) -> float:
     return check_range(f"{owner} limit", limit, low=0.0, low_inclusive=False, high=MAX_LIMIT,
                        unit="N")  # fmt: skip
-
-
-class Transform:
-    """A pure transform of observations, actions and rewards; identity by default.
-
-    Subclasses set :attr:`name`, keep their parameters as plain numbers, and override
-    what they change. Every method works on a batch (first axis: episodes) as on one.
-    """
-
-    name = "Transform"
-
-    def spec(self) -> dict:
-        """``{"name": ..., "kwargs": {...}}``: the JSON that rebuilds this transform."""
-        return {"name": self.name, "kwargs": self.kwargs()}
-
-    def kwargs(self) -> dict:
-        return {}
-
-    def observation_size(self, size: int) -> int:
-        """Length of the transformed observation for an env observation of ``size``."""
-        return size
-
-    def observation(self, obs: np.ndarray) -> np.ndarray:
-        return obs
-
-    def action(self, action: np.ndarray) -> np.ndarray:
-        """The env's action for the policy's ``action``."""
-        return action
-
-    def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
-        """The learner's reward from the env's (``step``: the step just completed)."""
-        return reward
-
-
-def _trim(config: Any) -> np.ndarray:
-    from rov_gym.dynamics import hover_trim
-
-    return hover_trim(config.vehicle)[list(config.active)]
 
 
 class TrimAction(Transform):
@@ -167,7 +136,7 @@ class TrimAction(Transform):
             pitch_scale = check_range("TrimAction pitch_scale", pitch_scale, low=0.0,
                                       low_inclusive=False, high=1e4, unit="N")  # fmt: skip
         if config is not None:
-            trim = _trim(config) if trim is None else trim
+            trim = active_trim(config) if trim is None else trim
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
         if trim is None or limit is None:
             raise ParameterError(
@@ -483,7 +452,7 @@ def _check_order(pipeline: Pipeline) -> None:
     # TrimAction maps the observation's last-action entries, which RelativeObservation moves:
     # it must come first
     names = [t.name for t in pipeline.transforms]
-    _check_memory_order(pipeline)
+    check_memory_order(pipeline)
     # ActionRate reads the env's own last action and sees the env's own action: first
     if "ActionRate" in names and names.index("ActionRate") != 0:
         raise ParameterError("ActionRate must come first in the wrappers")
@@ -614,285 +583,6 @@ def with_gamma(specs: Sequence[Any], gamma: float) -> list:
         kwargs["gamma"] = float(gamma)
         out.append({"name": name, "kwargs": kwargs} if form != "zoo" else {name: kwargs})
     return out
-
-
-# ------------------------------------------------------------------------- memory
-# What the MPC knows and a one-observation policy does not: the thrust its past commands
-# are still producing, and (for offset-free MPC) the accumulated tracking error. These
-# transforms append such entries to the observation. They remember across steps, so a
-# pipeline that holds one is reset at every episode start (Pipeline.reset; Wrapped,
-# vec_wrapped and the loaded agents do it), and they come after every transform that
-# changes the observation's layout (they append to what those produce).
-def _positive(label: str, value: Any, high: float, unit: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float))
-        or not (math.isfinite(value) and 0.0 < value <= high)
-    ):
-        raise ValueError(f"{label} must be a finite number in (0, {high:g}] {unit}, got {value!r}")
-    return float(value)
-
-
-def _active_count(label: str, n_act: Any) -> int:
-    if isinstance(n_act, bool) or n_act not in (2, 4):
-        raise ValueError(f"{label} needs n_act 2 or 4 (or an env config), got {n_act!r}")
-    return int(n_act)
-
-
-class MemoryTransform(Transform):
-    """A transform that appends entries computed from the episode so far.
-
-    Subclasses define :attr:`n_extra` (entries appended), :meth:`_initial` (the state at
-    an episode start, for a batch shape) and :meth:`_advance` (the next state and the
-    appended entries from the state, the env's own observation ``raw`` and the observation
-    as the transforms before this one made it, ``obs``). The state has one row per
-    episode of a batch (a single episode: no batch axis).
-    """
-
-    #: Read by :class:`Pipeline`: the transform appends to ``obs`` and reads ``raw`` too.
-    appends = True
-    n_extra = 0
-    #: Dimensions of one episode's state.
-    _state_ndim = 1
-
-    def __init__(self) -> None:
-        self._state: np.ndarray | None = None
-
-    def observation_size(self, size: int) -> int:
-        return size + self.n_extra
-
-    def _initial(self, batch: tuple) -> np.ndarray:
-        raise NotImplementedError
-
-    def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
-        raise NotImplementedError
-
-    def _current(self, raw: np.ndarray) -> np.ndarray:
-        batch = raw.shape[:-1]
-        if self._state is None or self._state.shape[: len(batch)] != batch:
-            self._state = self._initial(batch)  # a new batch shape: new episodes
-        return self._state
-
-    def reset(self, mask: Any = None) -> None:
-        """Episode start for all episodes (``mask`` None) or those where ``mask`` is True."""
-        if mask is None or self._state is None or self._state.ndim == self._state_ndim:
-            self._state = None
-            return
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != self._state.shape[:1]:
-            self._state = None
-            return
-        self._state[mask] = self._initial((int(mask.sum()),))
-
-    def _prepare(self, obs: np.ndarray) -> None:
-        """Called with each observation before the state is used (sizes known late)."""
-
-    def append(self, raw: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """``obs`` with this step's entries appended; the state moves one step."""
-        raw = np.asarray(raw, dtype=np.float64)
-        self._prepare(obs)
-        self._state, extra = self._advance(self._current(raw), raw, obs)
-        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
-
-    def peek(self, raw: np.ndarray, obs: np.ndarray, index: int) -> np.ndarray:
-        """``append`` for episode ``index`` of the batch alone, without moving the state
-        (a finished episode's last observation, before its row is reset)."""
-        raw = np.asarray(raw, dtype=np.float64)
-        self._prepare(obs)
-        if self._state is not None and self._state.ndim > self._state_ndim:
-            state = self._state[index]
-        else:
-            state = self._initial(())
-        _, extra = self._advance(state.copy(), raw, obs)
-        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
-
-
-class ThrustLagEstimate(MemoryTransform):
-    """The thrust each active thruster is producing, as the MPC estimates it.
-
-    The env's thrusters follow their commands with a first-order lag of time constant
-    ``t_T`` (:attr:`rov_gym.vehicle.VehicleParams.thruster_time_constant`, 0.1 s), which
-    the observation does not show. The MPC (:mod:`rov_gym.baselines.mpc`) rebuilds the
-    produced thrust from its past commands with the exact discrete lag over one control
-    period ``dt``,
-
-    ``T_hat(k) = d T_hat(k-1) + (1 - d) u(k-1)``,  ``d = exp(-dt / t_T)``,
-
-    from ``T_hat = 0`` at the episode start (the env starts with zero thrust), ``u(k-1)``
-    the previous command the observation carries (N). This appends
-    ``(T_hat - T_trim) / scale`` for each active thruster (newtons about the hover trim per
-    ``scale`` newtons), the same estimate the MPC's model starts from.
-
-    Parameters
-    ----------
-    scale:
-        Newtons per unit of the appended entries (default 10 N).
-    decay:
-        ``d`` above, in [0, 1); from the env config's control period and time constant.
-    trim, limit:
-        The active thrusters' trim (N) and the thrust limit (N); from the config.
-    """
-
-    name = "ThrustLagEstimate"
-
-    def __init__(self, scale: float = 10.0, decay: float | None = None,
-                 trim: Sequence[float] | None = None, limit: float | None = None,
-                 config: Any = None) -> None:  # fmt: skip
-        super().__init__()
-        self.scale = _positive("ThrustLagEstimate scale", scale, 1e4, "N")
-        if config is not None:
-            tc, dt = config.vehicle.thruster_time_constant, config.control_period
-            decay = (math.exp(-dt / tc) if tc > 0 else 0.0) if decay is None else decay
-            trim = _trim(config) if trim is None else trim
-            limit = float(config.vehicle.thrust_limit) if limit is None else limit
-        if decay is None or trim is None or limit is None:
-            raise ValueError("ThrustLagEstimate needs decay, trim and limit, or an env config")
-        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not 0 <= decay < 1:
-            raise ValueError(f"ThrustLagEstimate decay must be a number in [0, 1), got {decay!r}")
-        trim_arr = np.asarray(trim, dtype=np.float64)
-        if trim_arr.shape not in ((2,), (4,)) or not np.isfinite(trim_arr).all():
-            raise ValueError(
-                f"ThrustLagEstimate trim must be 2 or 4 finite thrusts (N), got {trim!r}"
-            )
-        self.decay, self.trim = float(decay), trim_arr
-        self.limit = _positive("ThrustLagEstimate limit", limit, 1e6, "N")
-        self.n_extra = self.trim.size
-
-    def kwargs(self) -> dict:
-        return {"scale": self.scale, "decay": self.decay, "trim": self.trim.tolist(),
-                "limit": self.limit}  # fmt: skip
-
-    def _initial(self, batch: tuple) -> np.ndarray:
-        return np.zeros(batch + (self.trim.size,))
-
-    def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
-        command = raw[..., O.last_action(self.trim.size)] * self.limit
-        new = self.decay * state + (1.0 - self.decay) * command
-        return new, (new - self.trim) / self.scale
-
-
-class ErrorIntegral(MemoryTransform):
-    """The integral of the depth error over the episode, as an integral controller keeps it.
-
-    ``I(k) = clip(I(k-1) + dt (z_hat(k) - z_ref(k)), -bound, bound)`` from ``I = 0`` at the
-    episode start, with the depth estimate ``z_hat`` and the reference ``z_ref`` of the
-    observation (m) and the control period ``dt`` (s); ``I / scale`` is appended (m s per
-    ``scale`` m s). With it a policy can learn what the PID's integral and offset-free MPC's
-    disturbance estimate do: cancel a constant offset (a buoyancy error, a vertical
-    current) that a memoryless law leaves as a steady error. The clip is an anti-windup.
-
-    Parameters
-    ----------
-    bound:
-        Clip of the integral (m s), default 5 m s (a 1 m error held for 5 s).
-    scale:
-        Units of the appended entry (m s), default 1 m s.
-    dt, n_act:
-        The control period (s) and the number of actions; from the config.
-    """
-
-    name = "ErrorIntegral"
-    n_extra = 1
-
-    def __init__(self, bound: float = 5.0, scale: float = 1.0, dt: float | None = None,
-                 n_act: int | None = None, config: Any = None) -> None:  # fmt: skip
-        super().__init__()
-        self.bound = _positive("ErrorIntegral bound", bound, 1e6, "m s")
-        self.scale = _positive("ErrorIntegral scale", scale, 1e6, "m s")
-        if config is not None:
-            dt = config.control_period if dt is None else dt
-            n_act = config.n_act if n_act is None else n_act
-        if dt is None:
-            raise ValueError("ErrorIntegral needs dt (the control period, s) or an env config")
-        self.dt = _positive("ErrorIntegral dt", dt, 3600.0, "s")
-        self.n_act = _active_count("ErrorIntegral", n_act)
-
-    def kwargs(self) -> dict:
-        return {"bound": self.bound, "scale": self.scale, "dt": self.dt, "n_act": self.n_act}
-
-    def _initial(self, batch: tuple) -> np.ndarray:
-        return np.zeros(batch + (1,))
-
-    def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
-        error = raw[..., O.DEPTH : O.DEPTH + 1] - raw[..., O.reference_now(self.n_act)][..., None]
-        new = np.clip(state + self.dt * error, -self.bound, self.bound)
-        return new, new / self.scale
-
-
-class HistoryWindow(MemoryTransform):
-    """The previous ``horizon`` observations, appended (RL Zoo's ``HistoryWrapper`` shape).
-
-    RL Zoo's ``HistoryWrapper(env, horizon)`` makes the observation the last ``horizon``
-    observations and actions, zeros before the episode start. Here the observation
-    already carries the previous action, and the current frame is already there, so this
-    appends the ``horizon`` frames before it, oldest first: the first ``size`` entries of
-    the observation as the transforms before this one made it (``None``: all of them;
-    after ``RelativeObservation``, ``size = 6 + n_act`` keeps the errors, attitude, rates
-    and previous actions and leaves out the preview, whose past is the reference's).
-    Zeros stand for the frames before the episode start.
-
-    Parameters
-    ----------
-    horizon:
-        Frames kept, 1-64 (default 4: 0.4 s at 10 Hz).
-    size:
-        Entries of each frame (from the front), at least 1; ``None``: the whole observation.
-    """
-
-    name = "HistoryWindow"
-    _state_ndim = 2
-
-    def __init__(self, horizon: int = 4, size: int | None = None, config: Any = None) -> None:
-        super().__init__()
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 64:
-            raise ValueError(
-                f"HistoryWindow horizon must be an integer in [1, 64], got {horizon!r}"
-            )
-        if size is not None and (isinstance(size, bool) or not isinstance(size, int)
-                                 or not 1 <= size <= 4096):  # fmt: skip
-            raise ValueError(
-                f"HistoryWindow size must be None or an integer in [1, 4096], got {size!r}"
-            )
-        self.horizon, self.size = horizon, size
-        self._frame: int | None = size
-
-    def kwargs(self) -> dict:
-        return {"horizon": self.horizon, "size": self.size}
-
-    def observation_size(self, size: int) -> int:
-        if self.size is not None and self.size > size:
-            raise ValueError(f"HistoryWindow size {self.size} exceeds the observation's {size}")
-        self._frame = size if self.size is None else self.size
-        self.n_extra = self.horizon * self._frame
-        return size + self.n_extra
-
-    def _prepare(self, obs: np.ndarray) -> None:
-        if self._frame is None:
-            self.observation_size(np.shape(obs)[-1])
-
-    def _initial(self, batch: tuple) -> np.ndarray:
-        if self._frame is None:
-            raise ValueError("HistoryWindow with size None needs the observation size first")
-        return np.zeros(batch + (self.horizon, self._frame))
-
-    def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
-        frame = np.asarray(obs, dtype=np.float64)[..., : self._frame]
-        if frame.shape[-1] != self._frame:
-            raise ValueError(f"HistoryWindow expected frames of {self._frame}, got {frame.shape}")
-        extra = state.reshape(state.shape[:-2] + (-1,))
-        new = np.concatenate([state[..., 1:, :], frame[..., None, :]], axis=-2)
-        return new, extra
-
-
-def _check_memory_order(pipeline: Pipeline) -> None:
-    """Memory transforms append entries: no transform that reads the env's layout
-    (``TrimAction``, ``RelativeObservation``, ``ActionRate``) may come after one."""
-    seen = None
-    for t in pipeline.transforms:
-        if getattr(t, "appends", False):
-            seen = seen or t.name
-        elif seen and t.name in ("TrimAction", "RelativeObservation", "ActionRate"):
-            raise ValueError(f"{t.name} must come before {seen} in the wrappers (memory last)")
 
 
 #: The transforms that remember across steps.
