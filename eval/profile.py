@@ -88,13 +88,14 @@ def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
     taus = np.geomspace(min(lo, 1.0) / 1.05, max(hi, 1.0) * 1.05, 400)
     curves = profile_curves(board, taus)
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    colors = [*plt.get_cmap("tab10").colors, *plt.get_cmap("Dark2").colors,
-              *plt.get_cmap("Set1").colors]  # fmt: skip
-    for i, (agent, c) in enumerate(curves.items()):
+    from rov_gym.eval.colors import agent_colors  # the report's distinct colours (20)
+
+    colors = agent_colors(curves)
+    for agent, c in curves.items():
         kind = (board.agent_info.get(agent) or {}).get("kind")
         style = "-" if kind in CLASSICAL_KINDS else "--"
         (line,) = ax.step(taus, c["fraction"], where="post", ls=style, lw=1.4,
-                          color=colors[i % len(colors)], label=agent)  # fmt: skip
+                          color=colors[agent], label=agent)  # fmt: skip
         if "lo" in c:
             ax.fill_between(taus, c["lo"], c["hi"], step="post", color=line.get_color(),
                             alpha=0.15, lw=0)  # fmt: skip
