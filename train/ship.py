@@ -43,19 +43,26 @@ def family_runs(run: Path) -> list[Path]:
     return sorted(runs, key=lambda p: int(p.name[5:]))
 
 
+def check_selection(run: Path, min_episodes: int) -> dict:
+    """The metadata of ``run/best``; ``ValueError`` if it was chosen on fewer than
+    ``min_episodes`` held-out episodes (``rov-train --eval-episodes``)."""
+    meta = json.loads((run / "best" / METADATA_FILE).read_text())
+    chosen_on = len(meta.get("evaluation", {}).get("seeds", []))
+    if chosen_on < min_episodes:
+        raise ValueError(
+            f"{run / 'best'} was chosen on {chosen_on} held-out episodes, fewer than "
+            f"{min_episodes}: train with --eval-episodes {min_episodes} or more"
+        )
+    return meta
+
+
 def ship_family(run: Path, dest: Path, min_episodes: int = MIN_SELECTION_EPISODES) -> list[dict]:
     """Ship every run of the family ``run`` as ``dest/seed_<k>``; replace ``dest`` at once."""
     runs = family_runs(run)
     if not runs:
         raise ValueError(f"{run} holds no seed_<k>/best run folders")
     for r in runs:  # every run checked before the first is copied
-        meta = json.loads((r / "best" / METADATA_FILE).read_text())
-        chosen_on = len(meta.get("evaluation", {}).get("seeds", []))
-        if chosen_on < min_episodes:
-            raise ValueError(
-                f"{r / 'best'} was chosen on {chosen_on} held-out episodes, fewer than "
-                f"{min_episodes}: train with --eval-episodes {min_episodes} or more"
-            )
+        check_selection(r, min_episodes)
     tmp = dest.with_name(dest.name + ".new")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
@@ -71,13 +78,7 @@ def ship(run: Path, dest: Path, min_episodes: int = MIN_SELECTION_EPISODES) -> d
     Raises ``ValueError`` (before anything is written) if ``best/`` was chosen on fewer
     than ``min_episodes`` held-out episodes (``rov-train --eval-episodes``).
     """
-    best_meta = json.loads((run / "best" / METADATA_FILE).read_text())
-    chosen_on = len(best_meta.get("evaluation", {}).get("seeds", []))
-    if chosen_on < min_episodes:
-        raise ValueError(
-            f"{run / 'best'} was chosen on {chosen_on} held-out episodes, fewer than "
-            f"{min_episodes}: train with --eval-episodes {min_episodes} or more"
-        )
+    check_selection(run, min_episodes)
     final = run / "final" / METADATA_FILE
     note = None
     if final.is_file():
