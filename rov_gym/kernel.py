@@ -256,19 +256,25 @@ def fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out):
     reset_one(i, sim, k, normals, uniforms, gens, ref, cfg, obs)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def config_row(cfg, i):
+    """Sub-env ``i``'s task constants: its own row where the loop is randomized per
+    episode (one row per sub-env), else the one row all share."""
+    return cfg[i if cfg.shape[0] > 1 else 0]
+
+
 @njit(cache=True, error_model="numpy")
 def fresh_resets(idx, sim, k, queue, normals, uniforms, gens, ref, cfg, obs, out):
     """:func:`fresh_reset` for the sub-envs ``idx``."""
     for i in idx:
-        fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0],
-                    obs, out)  # fmt: skip
+        fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, config_row(cfg, i), obs, out)
 
 
 @njit(cache=True, error_model="numpy")
 def reset_observe(idx, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """:func:`reset_one` for the sub-envs ``idx``."""
     for i in idx:
-        reset_one(i, sim, k, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0], obs)
+        reset_one(i, sim, k, normals, uniforms, gens, ref, config_row(cfg, i), obs)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -276,7 +282,7 @@ def reset_observe_parallel(idx, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """:func:`reset_observe` on numba's threads (the sub-envs ``idx`` are distinct)."""
     for j in prange(idx.shape[0]):
         i = idx[j]
-        reset_one(i, sim, k, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0], obs)
+        reset_one(i, sim, k, normals, uniforms, gens, ref, config_row(cfg, i), obs)
 
 
 # ---------------------------------------------------------------- one step
@@ -479,8 +485,8 @@ def advance(mask, actions, sim, k, queue, normals, uniforms, gens, plant, ref, c
     :func:`fresh_reset` in this loop, every step ran about 25 % slower (docs/speed.md).
     """
     for i in range(mask.shape[0]):
-        row = cfg[i if cfg.shape[0] > 1 else 0]
         if mask[i]:
+            row = config_row(cfg, i)
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, row, obs, out)
 
 
@@ -495,8 +501,8 @@ def advance_parallel(
     """
     for j in prange(mask.shape[0]):
         i = np.int64(j)  # prange's index may be unsigned; the row arithmetic wants int64
-        row = cfg[i if cfg.shape[0] > 1 else 0]
         if mask[i]:
+            row = config_row(cfg, i)
             step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, row, obs, out)
 
 
@@ -505,5 +511,4 @@ def fresh_resets_parallel(idx, sim, k, queue, normals, uniforms, gens, ref, cfg,
     """:func:`fresh_resets` on numba's threads (the sub-envs ``idx`` are distinct)."""
     for j in prange(idx.shape[0]):
         i = idx[j]
-        fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, cfg[i if cfg.shape[0] > 1 else 0],
-                    obs, out)  # fmt: skip
+        fresh_reset(i, sim, k, queue, normals, uniforms, gens, ref, config_row(cfg, i), obs, out)
