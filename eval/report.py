@@ -151,21 +151,22 @@ def scenario_table(board: Leaderboard, scenario: str) -> str:
 
 def cost_summary_table(board: Leaderboard) -> str:
     """Task cost of every agent on every scenario in one table (a family's IQM over its runs),
-    with its 95 % interval; the lowest cost of each scenario in bold. Agents in the order of
-    the run's agent list."""
+    with its 95 % interval; the lowest cost of each scenario in bold. Agents in the ranked
+    order of the first scenario they were scored on."""
     by_cell = {(s.agent, s.scenario): s for s in board.summaries}
-    agents = list(dict.fromkeys(s.agent for s in board.summaries))
+    first = {}  # each agent's first summary, in the summaries' (ranked) order
+    for s in board.summaries:
+        first.setdefault(s.agent, s)
     # ranked() lists a scenario's rows by the ranking cost (a family by its IQM)
     best = {sc.name: board.ranked(sc.name)[0] for sc in board.scenarios if board.ranked(sc.name)}
     rows = []
-    for agent in agents:
+    for agent, head in first.items():
         cells = []
         for sc in board.scenarios:
             s = by_cell.get((agent, sc.name))
             cell = "" if s is None else _cell(board, s, "cost")
             cells.append(f"**{cell}**" if s is not None and best.get(sc.name) is s else cell)
-        runs = [f["runs"] for sc in board.scenarios if (f := board.family(agent, sc.name))]
-        rows.append([f"{agent} x{runs[0]} runs" if runs else agent, *cells])
+        rows.append([_agent_label(board, head), *cells])
     return markdown_table(["task cost", *(f"`{sc.name}`" for sc in board.scenarios)], rows)
 
 
