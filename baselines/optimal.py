@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 import time
-import types
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,7 +26,6 @@ from typing import Any
 import numpy as np
 
 from rov_gym import kernel
-from rov_gym.kernel_plant import derivative, rk4
 
 #: Where the shipped bounds live, and the command that regenerates them.
 DATA_PATH = Path(__file__).with_name("data") / "optimal.json"
@@ -62,11 +60,11 @@ class OptimalRecord:
         return asdict(self)
 
 
-def shipped_bounds(path: Path | str = DATA_PATH) -> dict[str, dict[str, Any]]:
+def shipped_bounds(path: Path | str | None = None) -> dict[str, dict[str, Any]]:
     """The shipped data file as ``{scenario: {"version": v, "kwargs_hash": h, "seeds":
-    {seed: record}}}``
+    {seed: record}}}`` (``path``: default :data:`DATA_PATH`, read at each call)
     (seeds as ``int``, records as :class:`OptimalRecord`); empty when there is no file."""
-    path = Path(path)
+    path = Path(DATA_PATH if path is None else path)
     if not path.exists():
         return {}
     data = json.loads(path.read_text())
@@ -142,19 +140,6 @@ class EpisodeData:
     extra: dict = field(default_factory=dict)
 
 
-def _casadi_step():
-    """The kernel's own :func:`~rov_gym.kernel_plant.rk4` (and its ``derivative``), run on
-    CasADi symbols: the same Python source with ``math`` bound to CasADi's functions, so
-    the problem's plant is the env's, term by term."""
-    import casadi as ca
-
-    cas_math = types.SimpleNamespace(cos=ca.cos, sin=ca.sin)
-    src = derivative.py_func
-    deriv = types.FunctionType(src.__code__, {**src.__globals__, "math": cas_math}, src.__name__)
-    src = rk4.py_func
-    return types.FunctionType(src.__code__, {**src.__globals__, "derivative": deriv}, src.__name__)
-
-
 def episode_data(scenario: Any, seed: int) -> EpisodeData:
     """Reset ``scenario``'s env with ``seed`` and run the warm-start controller through
     the episode, recording what acts on the plant at every step."""
@@ -207,9 +192,10 @@ def _problem(data: EpisodeData):
     RK4), the depth inside the pool; objective the task cost per step,
     ``(1/N) sum_k w_z (z_k - z_ref,k)^2 + w_theta theta_k^2 + w_T sum_i (g T_i,k)^2``.
     """
-    import casadi as ca
+    from rov_gym.baselines.casadi_plant import casadi, symbolic_rk4
 
-    step = _casadi_step()
+    ca = casadi()
+    step = symbolic_rk4()
     c, cfg = data.plant, data.cfg
     n = int(cfg[kernel.C_NSTEPS])
     n_act = int(cfg[kernel.C_NACT])
@@ -298,11 +284,11 @@ def solve(
     converge, gives a ``failed`` record with the reason. ``data`` is the seed's
     :func:`episode_data` when the caller has it already.
     """
-    import casadi as ca
-
+    from rov_gym.baselines.casadi_plant import casadi
     from rov_gym.metrics import episode_metrics
     from rov_gym.rollout import run_episode
 
+    ca = casadi()
     clock = time.perf_counter()
     base = {"scenario": scenario.name, "version": scenario.version, "seed": int(seed)}
     if data is None:

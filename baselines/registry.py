@@ -157,6 +157,8 @@ for _name, _module, _cls in (
     ("mpc-task", "task_mpc", "TaskCostMPCAgent"),
     ("mpc-kf", "offset_free", "EstimatingMPCAgent"),
     ("mpc-offset-free", "offset_free", "OffsetFreeMPCAgent"),
+    ("nmpc", "nmpc", "NMPCAgent"),
+    ("nmpc-ekf", "nmpc", "NMPCEKFAgent"),
 ):
     register(_name, _lazy(_module, _cls))
 register("mpc-sysid:", _sysid)

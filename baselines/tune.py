@@ -90,6 +90,8 @@ START: dict[str, dict[str, Any]] = {
     "lqr-preview": {"horizon": 20, "move_weight": 1.0e-3},
     "mpc-kf": {"force_noise": 16.0, "moment_noise": 0.5},
     "mpc-offset-free": {"force_noise": 2.0, "moment_noise": 0.5},
+    "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False},
+    "nmpc-ekf": {"horizon": 60, "force_noise": 1.0, "disturbance": False},
 }  # fmt: skip
 #: The staged grids: per agent, stages of {setting: candidate values}.
 SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
@@ -116,6 +118,16 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
     ],
     "mpc-offset-free": [
         {"force_noise": (0.25, 0.5, 1.0, 2.0, 4.0), "moment_noise": (0.03, 0.1, 0.5)},
+    ],
+    # the nonlinear MPCs: the model options first (with the filter's force noise), then
+    # the horizon
+    "nmpc": [
+        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
+        {"horizon": (40, 60, 80)},
+    ],
+    "nmpc-ekf": [
+        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
+        {"horizon": (40, 60, 80)},
     ],
 }
 #: The filtering agents whose innovation statistics the protocol reports.

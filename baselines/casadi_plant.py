@@ -1,0 +1,92 @@
+"""The env's plant on CasADi symbols: the kernel's own equations, for optimisers.
+
+:func:`symbolic_rk4` runs :func:`rov_gym.kernel_plant.rk4` (and its ``derivative``,
+eqs. 1-5) on CasADi expressions: the same Python source, with ``math`` bound to
+CasADi's ``cos`` and ``sin``, so an optimiser's model is the env's term by term (the
+oracle bound of :mod:`rov_gym.baselines.optimal` replays to the env's cost to ~1e-12).
+:func:`period_function` wraps one control period, thruster lag included, as a CasADi
+function of the state, the lagged thrust, the held command and an added force, as the
+nonlinear MPC of :mod:`rov_gym.baselines.nmpc` predicts with it.
+
+CasADi (with IPOPT) is the ``optimal`` extra: ``pip install "rov-gym[optimal]"``.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+from typing import Any
+
+import numpy as np
+
+from rov_gym import kernel
+from rov_gym.kernel_plant import derivative, rk4
+
+#: The 12-state's names, in the kernel's order (earth-frame position and Euler angles,
+#: body velocities and rates).
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+def casadi() -> Any:
+    """The ``casadi`` module, or a one-line error naming the extra that installs it."""
+    try:
+        import casadi as ca
+    except ImportError:  # pragma: no cover - the extra is installed in the tests
+        raise ImportError(
+            "this needs CasADi: pip install 'rov-gym[optimal]' (or pip install casadi)"
+        ) from None
+    return ca
+
+
+def symbolic_rk4() -> Any:
+    """:func:`rov_gym.kernel_plant.rk4` as a plain Python function on CasADi symbols
+    (same arguments: plant row, 12-tuple state, command force, lag force, cfg, current)."""
+    ca = casadi()
+    cas_math = types.SimpleNamespace(cos=ca.cos, sin=ca.sin)
+    src = derivative.py_func
+    deriv = types.FunctionType(src.__code__, {**src.__globals__, "math": cas_math}, src.__name__)
+    src = rk4.py_func
+    return types.FunctionType(src.__code__, {**src.__globals__, "derivative": deriv}, src.__name__)
+
+
+def model_constants(vehicle: Any, control_period: float, substeps: int = 1):
+    """The kernel's plant row and the part of ``cfg`` that :func:`rk4` reads (step, substeps,
+    the thruster lag's decay at each stage) for ``vehicle`` at ``control_period`` (s);
+    also the lag's decay over one period."""
+    c = kernel.plant_vector(vehicle)
+    cfg = np.zeros(kernel.n_cfg(substeps))
+    h = control_period / substeps
+    tc = vehicle.thruster_time_constant
+    cfg[kernel.C_H] = h
+    cfg[kernel.C_SUBSTEPS] = substeps
+    for i in range(substeps):
+        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
+            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc) if tc > 0 else 0.0
+    decay = math.exp(-control_period / tc) if tc > 0 else 0.0
+    return c, cfg, decay
+
+
+def period_function(vehicle: Any, control_period: float, current=(0.0, 0.0, 0.0)) -> Any:
+    """One control period as ``F(x[12], T[4], cmd[4], d[6]) -> (x+, T+)``, a CasADi function.
+
+    ``T`` is the lagged thrust of T1..T4 (N, before the thrust gain), ``cmd`` the command
+    held over the period, ``d`` a generalized force (N, N m) added to the thrusters'
+    ``tau = g L T`` over the period (an estimated disturbance); the earth-frame
+    ``current`` (m/s) is constant. Exactly the kernel's ``transition``.
+    """
+    ca = casadi()
+    c, cfg, decay = model_constants(vehicle, control_period)
+    step = symbolic_rk4()
+    gl = ca.DM(c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4))
+    x = ca.SX.sym("x", 12)
+    t = ca.SX.sym("T", 4)
+    cmd = ca.SX.sym("cmd", 4)
+    d = ca.SX.sym("d", 6)
+    tc = ca.mtimes(gl, cmd) + d
+    dt = ca.mtimes(gl, t - cmd)
+    cn, ce, cd = (float(v) for v in current)
+    new = step(c, tuple(x[i] for i in range(12)), tuple(tc[i] for i in range(6)),
+               tuple(dt[i] for i in range(6)), cfg, cn, ce, cd)  # fmt: skip
+    t_next = cmd + (t - cmd) * decay
+    return ca.Function("period", [x, t, cmd, d], [ca.vertcat(*new), t_next],
+                       ["x", "T", "cmd", "d"], ["x_next", "T_next"])  # fmt: skip
