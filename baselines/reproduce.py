@@ -246,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         exit_usage,
         positive_int,
     )
-    from rov_gym.outputs import OutputError, check_output_dir, staged_output
+    from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
 
     parser = Parser(
         prog="rov-reproduce",
@@ -271,7 +271,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="folder for reproduce.json and the figures (replaced whole; without --out "
         "the tables are only printed). The project's own figures are docs/figures/reproduce",
     )
-    parser.add_argument("--force", action="store_true", help="replace a previous run in --out")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a previous rov-reproduce run in --out (nothing else)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     args = parser.parse_args(argv)
     try:
@@ -290,7 +294,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError(
                 f"--solver must be one of {sorted(qpsolvers.available_solvers)}, got {args.solver!r}"
             )
-        out = None if args.out is None else check_output_dir(args.out, force=args.force)
+        out = (
+            None
+            if args.out is None
+            else check_output_dir(args.out, force=args.force, command="rov-reproduce")
+        )
     except (UsageError, OutputError) as e:
         return exit_usage("rov-reproduce", str(e))
     t0 = time.perf_counter()
@@ -325,6 +333,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rov-reproduce: interrupted while writing; {kept}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OutputConflict as e:  # --out changed during the run: the results kept aside
+        print(f"rov-reproduce: error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except OSError as e:
         reason = f"{e.strerror}: {e.filename}" if e.strerror else e
         print(f"rov-reproduce: error: could not write the results ({reason}); {kept}",

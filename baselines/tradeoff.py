@@ -104,10 +104,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m rov_gym.baselines.tradeoff",
                                      description=__doc__.splitlines()[0])  # fmt: skip
     parser.add_argument("--out", required=True, help="folder for tradeoff.png/.json/.md")
-    parser.add_argument("--force", action="store_true", help="replace a previous run in --out")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a previous run of this command in --out (nothing else)",
+    )
     args = parser.parse_args(argv)
     try:
-        check_output_dir(args.out, force=args.force)
+        check_output_dir(args.out, force=args.force,
+                         command="python -m rov_gym.baselines.tradeoff")  # fmt: skip
     except ValueError as exc:
         parser.error(str(exc))
     data = curves()

@@ -345,7 +345,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1 <= args.seeds <= len(TUNING_SEEDS):
         parser.error(f"--seeds must be in [1, {len(TUNING_SEEDS)}], got {args.seeds}")
     try:
-        check_output_dir(args.out, force=args.force)
+        check_output_dir(args.out, force=args.force, command="python -m rov_gym.baselines.tune")
     except ValueError as exc:
         parser.error(str(exc))
     t0 = time.perf_counter()

@@ -77,9 +77,10 @@ def run(
         (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
         command line's message, before any episode.
     """
-    from rov_gym.eval.cli import _overlap, _write, check_episode_memory
+    from rov_gym.eval.cli import PROG, _overlap, _write, check_episode_memory
     from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
+    from rov_gym.eval.validate import agent_inputs
     from rov_gym.outputs import check_output_dir
     from rov_gym.scenarios import SUITES, Scenario, resolve_scenarios
 
@@ -113,8 +114,12 @@ def run(
         raise UsageError("traces are written into out/traces; give out too")
     if address is not None and backend != "ray":
         raise UsageError("address joins a Ray cluster; give backend='ray' too")
-    out_p = check_output_dir(out, force=force, flag="out") if out is not None else None
-    video_p = check_output_dir(video, force=force, flag="video") if video is not None else None
+    inputs = agent_inputs(list(specs.values()))
+    out_p = video_p = None
+    if out is not None:
+        out_p = check_output_dir(out, force=force, flag="out", command=PROG, inputs=inputs)
+    if video is not None:
+        video_p = check_output_dir(video, force=force, flag="video", command=PROG, inputs=inputs)
     if out_p is not None and video_p is not None and _overlap(out_p, video_p):
         raise UsageError("video and out must be different folders, neither inside the other")
     check_episode_memory(list(specs.values()), scs, seeds, traces=traces)

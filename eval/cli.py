@@ -29,7 +29,7 @@ from rov_gym.cli_args import (
     worker_count,
 )
 from rov_gym.cli_args import names as split_names
-from rov_gym.outputs import OutputError, check_output_dir, staged_output
+from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 PROG = "rov-leaderboard"
@@ -133,7 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
         "best/, where present, and reported in the JSON and the family table)",
     )
     p.add_argument(
-        "--force", action="store_true", help="replace a previous run in --out or --video"
+        "--force",
+        action="store_true",
+        help="replace a previous rov-leaderboard run in --out or --video (never another "
+        "command's run, such as a rov-train folder, nor a folder rov-gym did not write)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
@@ -170,6 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.eval.report import FORMATS, provenance, render_markdown
     from rov_gym.eval.runner import run_leaderboard
     from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+    from rov_gym.eval.validate import agent_inputs
 
     try:
         # an empty value ("", ",", "default,,") is refused, never read as "the default"
@@ -208,9 +212,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             require_ray()
         out = video = None
         if args.out is not None:
-            out = check_output_dir(args.out, force=args.force, flag="--out")
+            out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
+                                   inputs=agent_inputs(agents))  # fmt: skip
         if args.video is not None:
-            video = check_output_dir(args.video, force=args.force, flag="--video")
+            video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
+                                     inputs=agent_inputs(agents))  # fmt: skip
             if out is not None and _overlap(out, video):
                 raise UsageError(
                     "--video and --out must be different folders, neither inside the other "
@@ -255,6 +261,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted while writing; {_kept(out, video)}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OutputConflict as e:  # the folder changed during the run: the results kept aside
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except (OSError, OutputError) as e:
         reason = f"{e.strerror}: {e.filename}" if isinstance(e, OSError) and e.strerror else e
         print(f"{PROG}: error: could not write the results ({reason}); {_kept(out, video)}",

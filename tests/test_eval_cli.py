@@ -628,3 +628,78 @@ def test_empty_and_unwritable_values_exit_2_before_any_episode(argv, needle, tmp
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []  # nothing written, not even in the current folder
+
+
+# ------------------------------------------- --out as a transaction, checked before work
+@pytest.mark.parametrize("given", [".", "new/..", "sub/.."])
+def test_the_working_folder_as_out_exits_2_before_any_episode(given, tmp_path, capsys,
+                                                               no_episodes, monkeypatch):  # fmt: skip
+    # old: the whole evaluation ran, then the rename failed and every result was lost
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert main([*PD_ARGS, "--out", given, "--force"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "must name a folder of its own" in err and err.count("\n") == 1
+
+
+def test_force_never_replaces_a_rov_train_run(tmp_path, capsys, no_episodes):
+    from rov_gym.outputs import write_marker
+
+    run = tmp_path / "run"
+    (run / "best").mkdir(parents=True)
+    (run / "best" / "model.safetensors").write_bytes(b"trained")
+    write_marker(run, "rov-train")
+    before = tree(run)
+    assert main([*PD_ARGS, "--out", str(run), "--force"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "holds a run of rov-train, not of rov-leaderboard; --force replaces only" in err
+    assert tree(run) == before
+
+
+def test_force_help_says_what_it_replaces(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "replace a previous rov-leaderboard run in --out or --video (never another" in text
+
+
+def test_an_out_holding_the_agent_being_scored_exits_2_before_any_episode(tmp_path, capsys,
+                                                                          no_episodes):  # fmt: skip
+    import shutil
+
+    from rov_gym.outputs import write_marker
+
+    shipped = Path(__file__).resolve().parents[1] / "eval" / "agents" / "sac" / "seed_0"
+    agent = tmp_path / "board" / "agent"
+    shutil.copytree(shipped, agent)
+    write_marker(agent.parent, "rov-leaderboard")  # even a leaderboard folder
+    before = tree(tmp_path)
+    for out in (agent, agent.parent):
+        rc = main(["--agents", str(agent), "--scenarios", "paper", "--out", str(out), "--force"])
+        err = capsys.readouterr().err
+        assert rc == EXIT_USAGE and "which this run reads" in err, err
+    assert tree(tmp_path) == before
+
+
+def test_a_file_written_into_out_during_the_run_is_kept_and_so_are_the_results(
+    tmp_path, capsys, monkeypatch
+):
+    # old: the folder was checked once at the start and replaced at the end, unseen
+    import rov_gym.eval.report as report
+
+    out = tmp_path / "board"
+    real = report.write_outputs
+
+    def someone_writes_meanwhile(board, out_dir, formats, details):
+        out.mkdir()
+        (out / "notes.txt").write_text("not rov-gym's")
+        return real(board, out_dir, formats, details)
+
+    monkeypatch.setattr(report, "write_outputs", someone_writes_meanwhile)
+    rc = main([*PD_ARGS, "--seeds", "0", "--out", str(out), "--format", "md"])
+    err = capsys.readouterr().err
+    assert rc == EXIT_FAILED and "nothing there was changed" in err, err
+    assert sorted(os.listdir(out)) == ["notes.txt"]
+    kept = Path(re.search(r"kept complete in (\S+)", err).group(1))
+    assert kept.parent == tmp_path and (kept / "leaderboard.md").is_file()
+    assert temporaries(tmp_path, "board") == []

@@ -157,3 +157,182 @@ def test_output_folders_that_cannot_be_written_are_refused_before_work(path, nee
 def test_the_writability_probe_leaves_nothing_behind(tmp_path):
     check_output_dir(tmp_path / "run")
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------ the final move as a transaction
+def test_a_file_that_appears_during_the_run_is_never_deleted(tmp_path):
+    out = tmp_path / "out"
+    check_output_dir(out)
+    with pytest.raises(OutputError, match="nothing there was changed") as info:
+        with staged_output(out, "rov-test") as tmp:
+            (tmp / "result.txt").write_text("new")
+            out.mkdir()  # someone else writes there while the run works
+            (out / "notes.txt").write_text("theirs")
+    assert (out / "notes.txt").read_text() == "theirs" and sorted(os.listdir(out)) == ["notes.txt"]
+    kept = info.value.kept
+    assert kept.parent == tmp_path and str(kept) in str(info.value)
+    assert (kept / "result.txt").read_text() == "new" and is_run(kept)
+    assert temporaries(tmp_path, "out") == [] and not (tmp_path / ".out.lock").exists()
+
+
+def test_a_file_added_to_a_forced_previous_run_is_never_deleted(tmp_path):
+    out = _run(tmp_path / "out", "old")
+    check_output_dir(out, force=True, command="rov-test")
+    with pytest.raises(OutputError, match="changed during this run") as info:
+        with staged_output(out, "rov-test") as tmp:
+            (tmp / "result.txt").write_text("new")
+            (out / "added.txt").write_text("theirs")
+    assert (out / "added.txt").read_text() == "theirs"
+    assert (out / "result.txt").read_text() == "old"
+    assert (info.value.kept / "result.txt").read_text() == "new"
+
+
+def test_a_forced_run_replaces_the_previous_run_it_was_checked_against(tmp_path):
+    out = _run(tmp_path / "out", "old")
+    check_output_dir(out, force=True, command="rov-test")
+    with staged_output(out, "rov-test") as tmp:
+        (tmp / "result.txt").write_text("new")
+    assert (out / "result.txt").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_run_that_finished_first_in_the_same_folder_is_kept_and_so_is_this_one(tmp_path):
+    out = tmp_path / "out"
+    check_output_dir(out)  # both runs pass the check: the folder does not exist yet
+    with pytest.raises(OutputError, match="another run .rov-other. finished writing there") as info:
+        with staged_output(out, "rov-test") as tmp:
+            (tmp / "result.txt").write_text("second")
+            _run(out, "first")  # the other run, moved into place meanwhile
+            write_marker(out, "rov-other")
+    assert (out / "result.txt").read_text() == "first"
+    assert (info.value.kept / "result.txt").read_text() == "second"
+
+
+def test_two_concurrent_processes_into_one_folder_both_keep_their_results(tmp_path):
+    code = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from rov_gym.outputs import check_output_dir, staged_output, OutputConflict\n"
+        "out = check_output_dir(sys.argv[1])\n"
+        "Path(sys.argv[2]).touch()\n"
+        "while not Path(sys.argv[3]).exists(): time.sleep(0.01)\n"
+        "try:\n"
+        "    with staged_output(out, 'rov-test') as tmp:\n"
+        "        (tmp / 'result.txt').write_text(sys.argv[4])\n"
+        "except OutputConflict as e:\n"
+        "    print('KEPT', e.kept); sys.exit(1)\n"
+    )
+    out, go = tmp_path / "out", tmp_path / "go"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code, str(out), str(tmp_path / f"r{i}"), str(go), f"run {i}"],
+            stdout=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        for i in range(2)
+    ]
+    while not all((tmp_path / f"r{i}").exists() for i in range(2)):
+        assert all(p.poll() is None for p in procs)
+    go.touch()  # both checked before either writes
+    results = [(p.wait(timeout=60), p.stdout.read()) for p in procs]
+    assert sorted(rc for rc, _ in results) == [0, 1]  # one wins, the other is told
+    loser = next(text for rc, text in results if rc == 1)
+    kept = Path(loser.split("KEPT ", 1)[1].strip())
+    texts = {(out / "result.txt").read_text(), (kept / "result.txt").read_text()}
+    assert texts == {"run 0", "run 1"}
+    assert temporaries(tmp_path, "out") == [] and not (tmp_path / ".out.lock").exists()
+
+
+def test_a_lock_left_by_a_killed_run_is_removed(tmp_path):
+    out = tmp_path / "out"
+    (tmp_path / ".out.lock").write_text(str(_dead_pid()))
+    check_output_dir(out)
+    assert not (tmp_path / ".out.lock").exists()
+    (tmp_path / ".out.lock").write_text(str(_dead_pid()))  # left between check and move
+    with staged_output(out, "rov-test") as tmp:
+        (tmp / "result.txt").write_text("new")
+    assert (out / "result.txt").read_text() == "new" and not (tmp_path / ".out.lock").exists()
+
+
+def test_a_lock_held_by_a_live_run_keeps_the_results_aside(tmp_path, monkeypatch):
+    import rov_gym.outputs as outputs
+
+    monkeypatch.setattr(outputs, "LOCK_WAIT_S", 0.2)
+    out = tmp_path / "out"
+    check_output_dir(out)
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (tmp_path / ".out.lock").write_text(str(holder.pid))
+        with pytest.raises(OutputError, match=f"another run .process {holder.pid}.") as info:
+            with staged_output(out, "rov-test") as tmp:
+                (tmp / "result.txt").write_text("new")
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not out.exists() and (info.value.kept / "result.txt").read_text() == "new"
+    assert (tmp_path / ".out.lock").read_text() == str(holder.pid)  # not ours to remove
+
+
+# ------------------------------------------------ --force and the marker's command
+def test_force_replaces_only_a_run_of_the_same_command(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "best").mkdir()
+    (run / "best" / "policy.safetensors").write_bytes(b"weights")
+    write_marker(run, "rov-train")
+    for force in (False, True):  # without --force the message does not offer it
+        with pytest.raises(
+            OutputError,
+            match="holds a run of rov-train, not of rov-leaderboard; --force replaces only a "
+            "previous rov-leaderboard run",
+        ):
+            check_output_dir(run, force=force, command="rov-leaderboard")
+    with pytest.raises(OutputError, match="holds a previous run; pass --force"):
+        check_output_dir(run, command="rov-train")
+    assert check_output_dir(run, force=True, command="rov-train") == run
+    assert (run / "best" / "policy.safetensors").read_bytes() == b"weights"
+
+
+# ------------------------------------------------ destinations checked before any work
+@pytest.mark.parametrize("given", [".", "new/..", "./", "sub/../.."])
+def test_the_working_folder_is_refused_as_an_output_folder(tmp_path, monkeypatch, given):
+    (tmp_path / "work" / "sub").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path / "work")
+    with pytest.raises(OutputError, match="'.' or '..'|working folder"):
+        check_output_dir(given, force=True)
+
+
+def test_an_ancestor_of_the_working_folder_is_refused(tmp_path, monkeypatch):
+    _run(tmp_path / "run", "old")
+    (tmp_path / "run" / "inside").mkdir()
+    monkeypatch.chdir(tmp_path / "run" / "inside")
+    with pytest.raises(OutputError, match="is the working folder or holds it"):
+        check_output_dir(tmp_path / "run", force=True, command="rov-test")
+
+
+def test_a_folder_holding_an_input_is_refused(tmp_path):
+    run = _run(tmp_path / "run", "old")
+    (run / "best").mkdir()
+    for out in (run, tmp_path):
+        with pytest.raises(OutputError, match="which this run reads"):
+            check_output_dir(out, force=True, command="rov-test", inputs=[run / "best"])
+    assert check_output_dir(tmp_path / "new", inputs=[run / "best"]) == tmp_path / "new"
+
+
+def test_a_symbolic_link_is_refused_as_an_output_folder(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(OutputError, match="symbolic link"):
+        check_output_dir(tmp_path / "link")
+
+
+def test_names_and_paths_past_the_file_system_limits_are_refused_before_work(tmp_path):
+    with pytest.raises(OutputError, match="bytes; at most"):
+        check_output_dir(tmp_path / ("n" * 250))
+    with pytest.raises(OutputError, match="bytes; at most"):
+        check_output_dir(tmp_path / ("x" * 300) / "out")
+    deep = tmp_path.joinpath(*["d" * 200] * 17)
+    with pytest.raises(OutputError, match="the path is .* bytes; at most"):
+        check_output_dir(deep)
+    assert check_output_dir(tmp_path / ("n" * 200)) == tmp_path / ("n" * 200)
+    assert list(tmp_path.iterdir()) == []

@@ -77,7 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="total environment steps of the run (default: n_timesteps of the YAML file)",
     )
     p.add_argument("--out", type=str, default=None, help="output folder (required unless --resume)")
-    p.add_argument("--force", action="store_true", help="replace a previous run in --out")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a previous rov-train run in --out (nothing else)",
+    )
     p.add_argument(
         "--env-kwargs",
         default=None,
@@ -358,7 +362,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from rov_gym.ray_backend import require_ray
 
             require_ray()
-        check_output_dir(config.out, force=args.force, resume=ckpt is not None, resumable=True)
+        check_output_dir(config.out, force=args.force, resume=ckpt is not None, resumable=True,
+                         command="rov-train")  # fmt: skip
         configs = [config]
         if args.seeds is not None:
             configs = seed_configs(config, parse_seeds(args.seeds))

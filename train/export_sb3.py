@@ -169,7 +169,7 @@ def _check_out(out: Path, force: bool) -> Path:
     """``OUT`` checked as every command checks its output folder; with ``--force`` an
     agent directory written elsewhere by ``save_agent`` (no run marker) may be replaced."""
     try:
-        return check_output_dir(out, force=force, flag="OUT")
+        return check_output_dir(out, force=force, flag="OUT", command="export_sb3")
     except OutputError:
         from rov_gym.train.agent_io import FORMAT_NAME, METADATA_FILE
 

@@ -325,7 +325,7 @@ def prepare_output(out: Path, *, force: bool = False, resume: bool = False) -> N
     from rov_gym.outputs import OutputError, check_output_dir, is_run, write_marker
 
     try:
-        check_output_dir(out, force=force, resume=resume, resumable=True)
+        check_output_dir(out, force=force, resume=resume, resumable=True, command="rov-train")
     except OutputError as e:
         raise TrainingError(str(e)) from None
     if force and not resume and is_run(out):

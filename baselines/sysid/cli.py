@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from rov_gym.baselines.sysid.logs import find_traces, read_trace
 from rov_gym.baselines.sysid.plant import validate
 from rov_gym.baselines.sysid.report import identified_document, summary
 from rov_gym.cli_args import MAX_SEED, Parser, UsageError, exit_usage, integer, nonempty, number
-from rov_gym.outputs import OutputError, check_output_dir, staged_output
+from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
 
 #: The most episodes (fitted plus held out) one identification logs or reads.
 MAX_EPISODES = 1000
@@ -54,7 +55,8 @@ def _parser() -> argparse.ArgumentParser:
         help="control period (s) the logs must have (default: the scenario's; 0.001 to 10)",
     )
     p.add_argument("--force", action="store_true",
-                   help="replace a previous run in --out (never a folder rov-gym did not write)")  # fmt: skip
+                   help="replace a previous rov-sysid run in --out (never another command's run "
+                        "or a folder rov-gym did not write)")  # fmt: skip
     return p
 
 
@@ -86,7 +88,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"scenario {sc.name!r} has a water current; the regressor uses the body velocity, "
             "not the velocity relative to the water: identify in still water"
         )
-    out = check_output_dir(args.out, force=args.force)
+    out = check_output_dir(args.out, force=args.force, command="rov-sysid",
+                           inputs=[args.traces] if args.traces else [])  # fmt: skip
     if args.excitation == "leaderboard-traces":
         if not args.traces:
             raise SysIdError("--excitation leaderboard-traces needs --traces DIR")
@@ -135,6 +138,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         doc = run(args)
+    except OutputConflict as exc:  # --out changed during the run: the results kept aside
+        print(f"rov-sysid: error: {exc}", file=sys.stderr)
+        return 1
     except (SysIdError, OutputError, UsageError) as exc:
         return exit_usage("rov-sysid", str(exc))
     except (OSError, ValueError, TypeError) as exc:

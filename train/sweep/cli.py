@@ -53,7 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=str, default=None, help="the sweep's folder (required)")
     p.add_argument("--resume", type=str, default=None, metavar="DIR",
                    help="continue the interrupted sweep in DIR with its own settings")  # fmt: skip
-    p.add_argument("--force", action="store_true", help="replace a previous sweep in --out")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a previous rov-sweep run in --out (nothing else)",
+    )
     p.add_argument("--address", default=None,
                    help="the Ray cluster to join ('auto', 'ray://HOST:PORT'); default: a local "
                    "Ray with --workers CPUs")  # fmt: skip
@@ -182,7 +186,7 @@ def prepare(args: argparse.Namespace) -> Sweep:
         out = Path(args.out)
         settings = {k: (given[k] if given[k] is not None else _DEFAULTS.get(k)) for k in given}
         require_tune()
-        check_output_dir(out, force=args.force, resumable=True)
+        check_output_dir(out, force=args.force, resumable=True, command=PROG)
     s = settings
     if s["grace_period"] is None:
         quarter = -(-s["timesteps"] // 4)
