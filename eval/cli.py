@@ -29,6 +29,7 @@ from rov_gym.cli_args import (
     worker_count,
 )
 from rov_gym.cli_args import names as split_names
+from rov_gym.eval.workers import Terminated
 from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
@@ -163,7 +164,25 @@ def _list_text() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the leaderboard; returns the exit status (0 ok, 1 agents refused or failed, 2 usage)."""
+    """Run the leaderboard; returns the exit status (0 ok, 1 agents refused or failed, 2
+    usage, 130 Ctrl-C, 143 SIGTERM: both end the workers and write nothing)."""
+    from rov_gym.eval.workers import sigterm_raises
+
+    with sigterm_raises() as signals:
+        try:
+            status = _main(argv)
+        except KeyboardInterrupt as e:  # one that arrived outside the run's own handlers
+            why = "terminated" if isinstance(e, Terminated) else "interrupted"
+            print(f"{PROG}: {why}; no file was written or changed", file=sys.stderr)
+            status = EXIT_INTERRUPTED
+    return EXIT_TERMINATED if signals.fired else status
+
+
+#: The exit status after SIGTERM (128 + 15, as a shell reports a process it ended).
+EXIT_TERMINATED = 143
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.list:
@@ -250,16 +269,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             backend=args.backend,
             address=args.address,
         )
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; no file was written or changed", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        why = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"{PROG}: {why}; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
         lines = _write(board, out, video, formats, args.traces, details)
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted while writing; {_kept(out, video)}", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        why = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"{PROG}: {why} while writing; {_kept(out, video)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except OutputConflict as e:  # the folder changed during the run: the results kept aside
         print(f"{PROG}: error: {e}", file=sys.stderr)

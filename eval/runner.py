@@ -24,7 +24,6 @@ figures (:mod:`rov_gym.stats`).
 
 from __future__ import annotations
 
-import multiprocessing
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -37,7 +36,6 @@ from rov_gym.eval.specs import (
     AgentUnavailable,
     check_agent,
     check_picklable,
-    single_thread,
 )
 from rov_gym.eval.tasks import (
     EpisodeOutcome,
@@ -291,21 +289,26 @@ def _score(board: Leaderboard, spec: AgentSpec, s: Summary) -> float:
 
 
 def _execute(tasks: Sequence[Task], workers: int, progress: bool) -> list[EpisodeOutcome]:
-    """Run the tasks in this process or a spawn pool, in any order; outcomes in task order."""
+    """Run the tasks in this process or in worker processes (:mod:`rov_gym.eval.workers`:
+    a worker that dies fails its task's episodes), in any order; outcomes in task order.
+
+    With one worker, the tasks run in this process, unless an agent is user code imported
+    by name (``module:Class``, ``file.py:Class``, an entry point): those run in one worker
+    process, so that an agent ending its process (``os._exit``, a crash in native code)
+    fails its episodes instead of ending the leaderboard."""
+    from rov_gym.eval.workers import run_in_workers
+
     bar = progress_bar(sum(len(t.seeds) for t in tasks), progress)
     results: list[EpisodeOutcome] = []
+    isolate = any(t.spec.kind == "user" for t in tasks)
     try:
-        if workers == 1 or len(tasks) <= 1:
+        if (workers == 1 or len(tasks) <= 1) and not isolate:
             for task in tasks:
                 outs = run_task(task)
                 results.extend(outs)
                 bar.update(len(outs))
         else:
-            ctx = multiprocessing.get_context("spawn")
-            with ctx.Pool(min(workers, len(tasks)), initializer=single_thread) as pool:
-                for outs in pool.imap_unordered(run_task, tasks, chunksize=1):
-                    results.extend(outs)
-                    bar.update(len(outs))
+            results = run_in_workers(tasks, workers, lambda outs: bar.update(len(outs)))
     finally:
         bar.close()
     return order_outcomes(tasks, results)

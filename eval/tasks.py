@@ -19,6 +19,36 @@ from rov_gym.metrics import EpisodeMetrics, episode_metrics
 from rov_gym.rollout import EpisodeRecord, run_batch, run_episode
 from rov_gym.scenarios import Scenario
 
+#: Whether a ``KeyboardInterrupt`` raised while an episode runs fails that episode (in a
+#: worker process, which ignores Ctrl-C, only an agent raises one) or, in the
+#: leaderboard's own process, stops the leaderboard (Ctrl-C). ``SystemExit`` (an agent
+#: calling ``sys.exit``) always fails the episode only.
+AGENT_INTERRUPTS_FAIL = False
+
+
+def _agent_stopped(e: BaseException) -> bool:
+    """Whether ``e`` is an agent's attempt to stop the process, to be reported as that
+    episode's failure (see :data:`AGENT_INTERRUPTS_FAIL`)."""
+    return isinstance(e, SystemExit) or (isinstance(e, KeyboardInterrupt) and AGENT_INTERRUPTS_FAIL)
+
+
+#: The longest error text an episode's failure carries into the files (characters).
+MAX_ERROR_CHARS = 400
+
+
+def short_error(text: str, limit: int = MAX_ERROR_CHARS) -> str:
+    """``text`` on one line, cut to ``limit`` characters (the files quote it)."""
+    from rov_gym.errors import one_line
+
+    line = one_line(text)
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _error_text(e: BaseException) -> str:
+    if isinstance(e, SystemExit):
+        return short_error(f"SystemExit: the agent called sys.exit({e.code!r})")
+    return short_error(f"{type(e).__name__}: {e}")
+
 
 @dataclass
 class Trace:
@@ -117,7 +147,11 @@ def _run_episode_task(task: Task) -> EpisodeOutcome:
         )
         out = _outcome(task, seed, record, env.config)
     except Exception as e:  # one agent's failure must not stop the leaderboard
-        out.error = f"{type(e).__name__}: {e}"
+        out.error = _error_text(e)
+    except BaseException as e:  # sys.exit, or KeyboardInterrupt in a worker: the agent's
+        if not _agent_stopped(e):
+            raise
+        out.error = _error_text(e)
     return out
 
 
@@ -144,6 +178,10 @@ def _run_batch_task(task: Task) -> list[EpisodeOutcome]:
                               snapshot=_video_snapshot())  # fmt: skip
             outcomes[0].snapshots = rec.snapshots
     except Exception:  # rerun alone: each episode's failure reported as run_episode has it
+        return [_run_episode_task(t) for t in task.episodes()]
+    except BaseException as e:  # an agent's sys.exit (or KeyboardInterrupt in a worker)
+        if not _agent_stopped(e):
+            raise
         return [_run_episode_task(t) for t in task.episodes()]
     return outcomes
 
