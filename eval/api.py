@@ -80,10 +80,14 @@ def run(
     from rov_gym.eval.cli import PROG, _overlap, _write, check_episode_memory
     from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
-    from rov_gym.eval.validate import agent_inputs
+    from rov_gym.eval.validate import agent_inputs, check_api_arguments, names_of
     from rov_gym.outputs import check_output_dir
     from rov_gym.scenarios import SUITES, Scenario, resolve_scenarios
 
+    agents, scenarios, seeds, episodes, workers = check_api_arguments(
+        agents, scenarios, seeds, episodes, workers, backend,
+        force=force, traces=traces, batched=batched, progress=progress,
+    )  # fmt: skip
     given_sc = list(scenarios) if scenarios is not None else ["default"]
     scs = []
     for item in given_sc:
@@ -104,7 +108,7 @@ def run(
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
         seeds = list(range(episodes))
-    formats = tuple(FORMATS if formats is None else formats)
+    formats = tuple(FORMATS if formats is None else names_of(formats, "formats"))
     bad = sorted(set(formats) - set(FORMATS))
     if bad or not formats:
         raise UsageError(

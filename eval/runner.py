@@ -171,15 +171,12 @@ def run_leaderboard(
     -------
     Leaderboard
     """
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("at least one seed is needed")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct, got {seeds}")
-    if backend not in ("local", "ray"):
-        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    from rov_gym.eval.validate import check_scenario_name, check_seeds, check_workers
+
+    workers = check_workers(workers, backend)  # the checks of --workers and --seeds
+    seeds = check_seeds(seeds)
+    for sc in scenarios:
+        check_scenario_name(sc.name)
     if backend == "ray" or workers > 1:
         check_picklable(agents, "Ray tasks" if backend == "ray" else f"{workers} worker processes")
     t_start = time.perf_counter()

@@ -1,0 +1,111 @@
+"""rov_gym.eval.run checks every argument as rov-leaderboard checks its options, before work."""
+
+from __future__ import annotations
+
+import pytest
+
+import rov_gym.eval.api as api
+from rov_gym.cli_args import MAX_SEED, UsageError
+from rov_gym.eval import run
+from rov_gym.eval.validate import check_scenario_name
+from rov_gym.scenarios import get_scenario
+
+
+@pytest.fixture
+def no_episodes(monkeypatch):
+    def never(*args, **kwargs):
+        raise AssertionError("episodes ran before the arguments were checked")
+
+    monkeypatch.setattr(api, "run_board", never)
+
+
+@pytest.mark.parametrize(
+    "seeds, needle",
+    [
+        ([1.9], "integers only, got 1.9"),  # ran seed 1
+        ("12", "must be a list of integers"),  # ran seeds 1 and 2
+        ([True], "integers only, got True"),  # ran seed 1
+        ([-1], "seeds must lie in"),  # accepted, then every episode failed
+        ([2**40], "seeds must lie in"),
+        ([MAX_SEED + 1], "seeds must lie in"),
+        ([], "at least one seed"),
+        ([3, 3], "must be distinct"),
+        (["1"], "integers only"),
+        (7, "must be a list of integers"),
+    ],
+)
+def test_seeds_are_checked_as_on_the_command_line(seeds, needle, no_episodes):
+    with pytest.raises(UsageError, match=needle) as info:
+        run(["pd"], scenarios=["paper"], seeds=seeds)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "workers, needle",
+    [("2", "got '2'"), (2.5, "got 2.5"), (0, "got 0"), (True, "got True"), (10**6, "got 1000000")],
+)
+def test_workers_are_checked_as_on_the_command_line(workers, needle, no_episodes):
+    # old: workers="2" raised TypeError, workers=2.5 was accepted
+    with pytest.raises(UsageError, match=f"workers must be an integer in \\[1, .*{needle}"):
+        run(["pd"], scenarios=["paper"], episodes=1, workers=workers)
+
+
+@pytest.mark.parametrize("episodes", [0, 2.0, "3", True, 10**9])
+def test_episodes_are_checked(episodes, no_episodes):
+    with pytest.raises(UsageError, match="episodes must be an integer in"):
+        run(["pd"], scenarios=["paper"], episodes=episodes)
+
+
+def test_flags_must_be_booleans(no_episodes):
+    with pytest.raises(UsageError, match="force must be True or False, got 'no'"):
+        run(["pd"], scenarios=["paper"], episodes=1, force="no")
+
+
+def test_accepted_values_reach_the_run_as_plain_ints(monkeypatch):
+    import numpy as np
+
+    seen = {}
+
+    def capture(specs, scs, seeds, **kwargs):
+        seen.update(seeds=seeds, workers=kwargs["workers"], scenarios=[s.name for s in scs])
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(api, "run_board", capture)
+    with pytest.raises(RuntimeError, match="stop"):
+        run("pd,pid", scenarios="paper,current", seeds=np.array([4, 2]), workers=np.int64(2))
+    assert seen == {"seeds": [4, 2], "workers": 2, "scenarios": ["paper", "current"]}
+    assert all(type(s) is int for s in seen["seeds"])
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["../../../x", 'x" onerror="alert(1)', "<img src=x>", "a|b", "", "a b", ".hidden", "x" * 65],
+)
+def test_scenario_objects_with_unsafe_names_are_refused(name, no_episodes, tmp_path):
+    # old: the name went unescaped into an <img src> attribute, and ../../../x wrote PNGs
+    # outside the output folder
+    from dataclasses import replace
+
+    sc = replace(get_scenario("paper"), name=name)
+    with pytest.raises(UsageError, match="is not allowed: a scenario's name is 1 to 64"):
+        run(["pd"], scenarios=[sc], episodes=1, out=tmp_path / "out")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_runner_refuses_unsafe_scenario_names_too():
+    from dataclasses import replace
+
+    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.eval.specs import resolve_agents
+
+    sc = replace(get_scenario("paper"), name="../x")
+    with pytest.raises(UsageError, match="not allowed"):
+        run_leaderboard(resolve_agents(["pd"]), [sc], [0], progress=False)
+    with pytest.raises(UsageError, match="integers only"):
+        run_leaderboard(resolve_agents(["pd"]), [get_scenario("paper")], [0.5], progress=False)
+
+
+def test_every_built_in_scenario_name_is_safe():
+    from rov_gym.scenarios import SCENARIOS
+
+    assert [check_scenario_name(n) for n in SCENARIOS] == list(SCENARIOS)
