@@ -426,10 +426,6 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------- videos
-def _file_name(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip("._") or "agent"
-
-
 def write_videos(board: Leaderboard, out_dir: str | os.PathLike, stride: int = 2) -> list[Path]:
     """Per scenario: a GIF of each agent's first-seed episode and one side-by-side GIF.
 
@@ -437,6 +433,7 @@ def write_videos(board: Leaderboard, out_dir: str | os.PathLike, stride: int = 2
     (``run_leaderboard(..., video=True)``), every ``stride``-th step, in real time.
     The side-by-side clip holds the best-ranked agents, as many as it has colours for.
     """
+    from rov_gym.eval.filenames import unique_names
     from rov_gym.eval.video import AGENT_COLORS, write_episode_video, write_side_by_side
 
     out = Path(out_dir)
@@ -451,8 +448,9 @@ def write_videos(board: Leaderboard, out_dir: str | os.PathLike, stride: int = 2
             continue
         fps = 1.0 / (next(iter(recorded.values()))[0].control_period * stride)
         (out / sc.name).mkdir(parents=True, exist_ok=True)
+        stems = unique_names([*recorded, "side_by_side"])  # (a name never takes its file)
         for agent, snaps in recorded.items():
-            path = out / sc.name / f"{_file_name(agent)}.gif"
+            path = out / sc.name / f"{stems[agent]}.gif"
             written.append(write_episode_video(snaps, path, fps, label=f"{agent} - {sc.label}"))
         best = dict(list(recorded.items())[: len(AGENT_COLORS)])
         written.append(write_side_by_side(best, out / sc.name / "side_by_side.gif", fps))
