@@ -26,6 +26,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from rov_gym.atomic import atomic_write_text
 from rov_gym.eval.colors import agent_colors
@@ -381,10 +382,10 @@ def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> 
         figs = []
         for name in (f"depth_{sc.name}.png", f"error_effort_{sc.name}.png"):
             if (out_dir / name).is_file():
-                figs.append(f'<figure><img src="{name}" alt="{name}"><figcaption>{name}'
-                            "</figcaption></figure>")  # fmt: skip
+                figs.append(f'<figure><img src="{_e(quote(name))}" alt="{_e(name)}"><figcaption>'
+                            f"{_e(name)}</figcaption></figure>")  # fmt: skip
         for name, href in (gifs or {}).get(sc.name, []):
-            figs.append(f'<figure><img src="{_e(href)}" alt="{_e(name)}"><figcaption>'
+            figs.append(f'<figure><img src="{_e(quote(href))}" alt="{_e(name)}"><figcaption>'
                         f"{_e(name)} (--video)</figcaption></figure>")  # fmt: skip
         if figs:
             sec.append(f'<h3>Figures</h3><div class="charts">{"".join(figs)}</div>')

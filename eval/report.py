@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from rov_gym.atomic import atomic_write, atomic_write_text
+from rov_gym.errors import one_line
 from rov_gym.eval.runner import Leaderboard
 from rov_gym.eval.verdict import row_extras, verdict_csv, verdict_document, verdict_markdown
 from rov_gym.metrics import METRICS, TIMING_METRICS, UNITS, Summary
@@ -113,13 +114,33 @@ def _agent_label(board: Leaderboard, s: Summary) -> str:
 
 
 # ---------------------------------------------------------------------------- tables
+#: The longest text a Markdown list item quotes (an agent's refusal, an episode's error).
+MAX_ITEM_CHARS = 500
+
+
+def md_cell(text: Any) -> str:
+    """``text`` as one Markdown table cell: on one line, its ``|`` escaped (``\\|``), so that
+    no name or message can end the cell and move the others."""
+    return one_line(str(text)).replace("|", "\\|")
+
+
+def md_item(text: Any, limit: int = MAX_ITEM_CHARS) -> str:
+    """``text`` as the text of one Markdown list item: one line, at most ``limit``
+    characters."""
+    line = one_line(str(text))
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
 def markdown_table(header: list[str], rows: list[list[str]], fixed: dict | None = None) -> str:
-    """A Markdown table padded so that it also reads as a plain-text table.
+    """A Markdown table padded so that it also reads as a plain-text table; every cell
+    goes through :func:`md_cell`.
 
     ``fixed`` maps column indices to a width that does not depend on the cells (for
     timing columns, so that the other columns' bytes do not change with the clock).
     """
     fixed = fixed or {}
+    header = [md_cell(h) for h in header]
+    rows = [[md_cell(c) for c in r] for r in rows]
     widths = []
     for i, h in enumerate(header):
         cells = [len(r[i]) for r in rows]
@@ -244,16 +265,16 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
     if learned:
         out += ["", "Learned agents:" if terminal else "## Learned agents", ""]
         out += [
-            f"- {name}: {info.get('algo') or '?'} from {info.get('path')}, trained on "
-            f"{info.get('trained_on') or 'unrecorded env kwargs'}"
+            "- " + md_item(f"{name}: {info.get('algo') or '?'} from {info.get('path')}, trained "
+                           f"on {info.get('trained_on') or 'unrecorded env kwargs'}")
             for name, info in learned.items()
-        ]
+        ]  # fmt: skip
     if board.not_scored:
         out += ["", "Not scored:" if terminal else "## Not scored", ""]
-        out += [f"- {name}: {why}" for name, why in board.not_scored.items()]
+        out += [f"- {md_item(f'{name}: {why}')}" for name, why in board.not_scored.items()]
     if board.failures:
         out += ["", "Failed episodes:" if terminal else "## Failed episodes", ""]
-        out += [f"- {msg}" for msg in board.failures]
+        out += [f"- {md_item(msg)}" for msg in board.failures]
     return "\n".join(out) + "\n"
 
 
