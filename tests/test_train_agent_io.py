@@ -411,3 +411,69 @@ def test_predict_refuses_what_is_not_an_observation_in_one_line(observation):
     agent = load_agent(SHIPPED_PPO)
     with pytest.raises(ParameterError, match="observation must be real numbers"):
         agent.predict(observation)
+
+
+# ------------------------------------------------ the JSON depth check, linear in the text
+def _depth_reference(text: str) -> int:
+    """The nesting depth of ``text`` by a plain character loop (strings skipped)."""
+    depth = deepest = 0
+    inside = escaped = False
+    for ch in text:
+        if inside:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                inside = False
+        elif ch == '"':
+            inside = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+@pytest.mark.parametrize("chunk", [1, 2, 3, 7, 1 << 20])
+def test_json_depth_skips_strings_and_escapes_across_chunks(chunk):
+    import json
+    import random
+
+    from rov_gym.train.agent_checks import json_depth
+
+    rng = random.Random(chunk)
+    texts = ['{"a": "[[[", "b": ["\\\\", "\\"[", [1, {"c": "\\\\\\"{"}]]}', '"[[[\\\\"]', "[]"]
+    for _ in range(200):  # random documents whose strings hold brackets, quotes, backslashes
+
+        def value(level):
+            kind = rng.random()
+            if level > 5 or kind < 0.3:
+                return "".join(rng.choice('[]{}"\\ab') for _ in range(rng.randint(0, 6)))
+            if kind < 0.65:
+                return [value(level + 1) for _ in range(rng.randint(0, 3))]
+            return {str(i): value(level + 1) for i in range(rng.randint(0, 3))}
+
+        texts.append(json.dumps(value(0)))
+    for text in texts:
+        assert json_depth(text.encode(), chunk) == _depth_reference(text), text
+
+
+def test_json_depth_of_a_16_mib_string_needs_memory_in_proportion_to_it(tmp_path):
+    # old: the regular expression of the check took about 1.95 GB for this file
+    code = """
+import json, resource
+from pathlib import Path
+from rov_gym.train.agent_checks import MAX_JSON_BYTES, json_depth
+data = b'{"notes": "' + b"x" * (MAX_JSON_BYTES - 64) + b'"}'
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+depth = json_depth(data)
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"depth": depth, "grew": after - before, "size": len(data)}))
+"""
+    from child_limits import child_json, limited_python
+
+    got = child_json(limited_python(code, tmp_path))
+    assert got["depth"] == 1
+    assert got["grew"] < got["size"]  # a few MiB of chunk arrays beyond the text itself

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import stat
 from collections.abc import Mapping
 from pathlib import Path
@@ -125,17 +124,37 @@ def looks_like_pickle(path: Path) -> bool:
     return len(head) == 2 and head[0] == 0x80 and 2 <= head[1] <= 5
 
 
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+#: Bytes :func:`json_depth` scans at a time (its memory beyond the text is a few times this).
+DEPTH_CHUNK = 1 << 20
 
 
-def json_depth(data: bytes) -> int:
-    """The deepest nesting of ``[`` and ``{`` in the JSON text ``data`` (strings skipped)."""
-    bare = np.frombuffer(_STRING.sub(b'""', data), dtype=np.uint8)
-    if not bare.size:
-        return 0
-    step = np.isin(bare, (ord("["), ord("{"))).astype(np.int64)
-    step -= np.isin(bare, (ord("]"), ord("}")))
-    return int(np.cumsum(step).max(initial=0))
+def json_depth(data: bytes, chunk: int = DEPTH_CHUNK) -> int:
+    """The deepest nesting of ``[`` and ``{`` in the JSON text ``data`` (strings skipped).
+
+    One pass over the bytes, ``chunk`` at a time, carrying what the scan knows from one
+    chunk to the next (inside a string or not, an odd run of backslashes, the depth): time
+    linear in the text, and memory the text plus a few times ``chunk``, for any content
+    (a regular expression over a 16 MiB string once took 1.95 GB)."""
+    arr = np.frombuffer(data, dtype=np.uint8)
+    depth = deepest = 0
+    inside = 0  # within a string at the chunk's start
+    odd_run = 0  # the previous chunk ended in an odd run of backslashes
+    for start in range(0, arr.size, chunk):
+        c = arr[start : start + chunk]
+        idx = np.arange(c.size, dtype=np.int32)
+        last_other = np.maximum.accumulate(np.where(c == 92, np.int32(-1), idx))
+        run = idx - last_other + np.where(last_other < 0, np.int32(odd_run), np.int32(0))
+        before = np.empty_like(run)  # the run of backslashes just before each byte
+        before[0] = odd_run
+        before[1:] = run[:-1]
+        quote = (c == 34) & (before % 2 == 0)  # a quote no backslash escapes
+        in_string = (np.cumsum(quote, dtype=np.int32) + inside) % 2
+        step = ((c == 91) | (c == 123)).astype(np.int32) - ((c == 93) | (c == 125))
+        step[in_string == 1] = 0
+        levels = np.cumsum(step, dtype=np.int64) + depth
+        deepest = max(deepest, int(levels.max()))
+        depth, inside, odd_run = int(levels[-1]), int(in_string[-1]), int(run[-1] % 2)
+    return deepest
 
 
 def read_json(path: Path) -> Any:
