@@ -295,3 +295,25 @@ def test_a_killed_runs_temporary_folder_is_removed_by_the_next_run(tmp_path, cap
     assert main([*FULL, "--episodes", "1", "--out", str(tmp_path / "sid")]) == 2
     assert "the logging failed" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []  # the stale folder gone, the error left nothing
+
+
+def test_force_never_replaces_another_commands_run_nor_the_traces_read(tmp_path: Path, capsys):
+    # old: rov-sysid --force replaced a rov-leaderboard result folder, though its --help
+    # says it replaces only a previous rov-sysid run; --out . ran, then lost everything
+    from rov_gym.outputs import write_marker
+
+    board = tmp_path / "board"
+    (board / "traces" / "mismatch").mkdir(parents=True)
+    (board / "leaderboard.md").write_text("the leaderboard")
+    write_marker(board, "rov-leaderboard")
+    argv = ["--scenario", "mismatch", "--episodes", "1", "--validation-episodes", "1",
+            "--excitation", "prbs"]  # fmt: skip
+    assert main([*argv, "--out", str(board), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a run of rov-leaderboard, not of rov-sysid" in err and err.count("\n") == 1
+    traced = [*argv[:-1], "leaderboard-traces", "--traces", str(board / "traces")]
+    assert main([*traced, "--out", str(tmp_path), "--force"]) == 2
+    assert "which this run reads" in capsys.readouterr().err
+    assert main([*argv, "--out", "."]) == 2
+    assert "must name a folder of its own" in capsys.readouterr().err
+    assert (board / "leaderboard.md").read_text() == "the leaderboard"
