@@ -77,12 +77,17 @@ def run(
         (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
         command line's message, before any episode.
     """
-    from rov_gym.eval.cli import _overlap, _write, check_episode_memory
+    from rov_gym.eval.cli import PROG, _overlap, _write, check_episode_memory
     from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
+    from rov_gym.eval.validate import agent_inputs, check_api_arguments, names_of
     from rov_gym.outputs import check_output_dir
     from rov_gym.scenarios import SUITES, Scenario, resolve_scenarios
 
+    agents, scenarios, seeds, episodes, workers = check_api_arguments(
+        agents, scenarios, seeds, episodes, workers, backend,
+        force=force, traces=traces, batched=batched, progress=progress,
+    )  # fmt: skip
     given_sc = list(scenarios) if scenarios is not None else ["default"]
     scs = []
     for item in given_sc:
@@ -103,7 +108,7 @@ def run(
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
         seeds = list(range(episodes))
-    formats = tuple(FORMATS if formats is None else formats)
+    formats = tuple(FORMATS if formats is None else names_of(formats, "formats"))
     bad = sorted(set(formats) - set(FORMATS))
     if bad or not formats:
         raise UsageError(
@@ -113,8 +118,12 @@ def run(
         raise UsageError("traces are written into out/traces; give out too")
     if address is not None and backend != "ray":
         raise UsageError("address joins a Ray cluster; give backend='ray' too")
-    out_p = check_output_dir(out, force=force, flag="out") if out is not None else None
-    video_p = check_output_dir(video, force=force, flag="video") if video is not None else None
+    inputs = agent_inputs(list(specs.values()))
+    out_p = video_p = None
+    if out is not None:
+        out_p = check_output_dir(out, force=force, flag="out", command=PROG, inputs=inputs)
+    if video is not None:
+        video_p = check_output_dir(video, force=force, flag="video", command=PROG, inputs=inputs)
     if out_p is not None and video_p is not None and _overlap(out_p, video_p):
         raise UsageError("video and out must be different folders, neither inside the other")
     check_episode_memory(list(specs.values()), scs, seeds, traces=traces)

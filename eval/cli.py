@@ -29,7 +29,8 @@ from rov_gym.cli_args import (
     worker_count,
 )
 from rov_gym.cli_args import names as split_names
-from rov_gym.outputs import OutputError, check_output_dir, staged_output
+from rov_gym.eval.workers import Terminated
+from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 PROG = "rov-leaderboard"
@@ -133,7 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
         "best/, where present, and reported in the JSON and the family table)",
     )
     p.add_argument(
-        "--force", action="store_true", help="replace a previous run in --out or --video"
+        "--force",
+        action="store_true",
+        help="replace a previous rov-leaderboard run in --out or --video (never another "
+        "command's run, such as a rov-train folder, nor a folder rov-gym did not write)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
@@ -160,7 +164,25 @@ def _list_text() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the leaderboard; returns the exit status (0 ok, 1 agents refused or failed, 2 usage)."""
+    """Run the leaderboard; returns the exit status (0 ok, 1 agents refused or failed, 2
+    usage, 130 Ctrl-C, 143 SIGTERM: both end the workers and write nothing)."""
+    from rov_gym.eval.workers import sigterm_raises
+
+    with sigterm_raises() as signals:
+        try:
+            status = _main(argv)
+        except KeyboardInterrupt as e:  # one that arrived outside the run's own handlers
+            why = "terminated" if isinstance(e, Terminated) else "interrupted"
+            print(f"{PROG}: {why}; no file was written or changed", file=sys.stderr)
+            status = EXIT_INTERRUPTED
+    return EXIT_TERMINATED if signals.fired else status
+
+
+#: The exit status after SIGTERM (128 + 15, as a shell reports a process it ended).
+EXIT_TERMINATED = 143
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.list:
@@ -170,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.eval.report import FORMATS, provenance, render_markdown
     from rov_gym.eval.runner import run_leaderboard
     from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+    from rov_gym.eval.validate import agent_inputs
 
     try:
         # an empty value ("", ",", "default,,") is refused, never read as "the default"
@@ -208,9 +231,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             require_ray()
         out = video = None
         if args.out is not None:
-            out = check_output_dir(args.out, force=args.force, flag="--out")
+            out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
+                                   inputs=agent_inputs(agents))  # fmt: skip
         if args.video is not None:
-            video = check_output_dir(args.video, force=args.force, flag="--video")
+            video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
+                                     inputs=agent_inputs(agents))  # fmt: skip
             if out is not None and _overlap(out, video):
                 raise UsageError(
                     "--video and --out must be different folders, neither inside the other "
@@ -244,17 +269,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             backend=args.backend,
             address=args.address,
         )
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; no file was written or changed", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        why = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"{PROG}: {why}; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
         lines = _write(board, out, video, formats, args.traces, details)
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted while writing; {_kept(out, video)}", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        why = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"{PROG}: {why} while writing; {_kept(out, video)}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OutputConflict as e:  # the folder changed during the run: the results kept aside
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except (OSError, OutputError) as e:
         reason = f"{e.strerror}: {e.filename}" if isinstance(e, OSError) and e.strerror else e
         print(f"{PROG}: error: could not write the results ({reason}); {_kept(out, video)}",
