@@ -10,9 +10,17 @@ Two questions, two estimators:
 - **An agent family over training runs** (several seeds of one algorithm): following
   Agarwal et al., "Deep Reinforcement Learning at the Edge of the Statistical Precipice"
   (NeurIPS 2021), the unit of evidence is a training run. :func:`iqm` is the interquartile
-  mean of the runs' scores and :func:`stratified_bootstrap_ci` its 95 % interval from the
-  stratified bootstrap: runs are resampled with replacement within each task (here: each
-  scenario is scored separately, so one stratum), each run keeping its per-seed episodes.
+  mean of the runs' scores and :func:`stratified_bootstrap_ci` its 95 % interval. The
+  runs are scored on the *same* evaluation seeds, so a seed's effect (an easy or a hard
+  draw of the task) is common to every run: each resample draws the seeds with
+  replacement once, for every run, and the runs with replacement
+  (:func:`resampled_run_means`). Resampling each run's episodes independently would
+  average the shared seed effect away and give intervals that are too narrow. Each
+  scenario is scored separately: one stratum.
+- **Two agents on the same seeds** (:func:`paired_comparison`): the difference and the
+  ratio of their scores and rliable's probability of improvement over runs
+  (:func:`probability_of_improvement`), each with an interval from resamples that draw
+  the seeds once for both agents (the pairing kept) and each agent's runs independently.
 
 Every resampling draws from ``numpy.random.default_rng(seed)`` with a fixed seed, so the
 same values give the same interval, bit for bit.
@@ -69,50 +77,151 @@ def iqm(scores, axis: int = -1):
     return float(out) if np.ndim(out) == 0 else out
 
 
+def _counts(rng: np.random.Generator, n: int, resamples: int) -> np.ndarray:
+    """``(resamples, n)``: how often each of ``n`` indices was drawn, ``n`` draws with
+    replacement per resample (integer counts: sums over them are exact)."""
+    draws = rng.integers(0, n, (resamples, n))
+    out = np.zeros((resamples, n))
+    np.add.at(out, (np.repeat(np.arange(resamples), n), draws.ravel()), 1.0)
+    return out
+
+
+def resampled_run_means(
+    tables: Sequence[np.ndarray], resamples: int, rng: np.random.Generator
+) -> list[np.ndarray]:
+    """Bootstrap resamples of several agents' run means on the same evaluation seeds.
+
+    ``tables`` are ``(runs, seeds)`` arrays whose column ``s`` is the same evaluation seed
+    in every table. Each resample draws the seeds with replacement **once, for every table
+    and every run** (the seeds are shared, so their common effect is resampled, not
+    averaged away, and the pairing between agents is kept), and, independently for each
+    table, its runs with replacement. Returns one ``(resamples, runs)`` array per table:
+    each drawn run's mean over the drawn seeds.
+    """
+    e = tables[0].shape[1]
+    seeds = _counts(rng, e, resamples) / e  # (B, e) weights, summing to 1
+    out = []
+    for x in tables:
+        means = seeds @ x.T  # (B, runs): every run on the drawn seeds
+        pick = rng.integers(0, x.shape[0], (resamples, x.shape[0]))
+        out.append(np.take_along_axis(means, pick, axis=1))
+    return out
+
+
+def _interval(stats: np.ndarray, level: float) -> tuple[float, float]:
+    if not np.all(np.isfinite(stats)):
+        return math.nan, math.nan
+    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def _table(runs: Sequence[Sequence[float]], what: str = "runs") -> np.ndarray:
+    x = np.asarray(runs, dtype=float)
+    if x.ndim != 2 or x.shape[0] == 0 or x.shape[1] == 0:
+        raise ValueError(f"{what} must be a (runs, episodes) table, got shape {x.shape}")
+    return x
+
+
 def stratified_bootstrap_ci(
     runs: Sequence[Sequence[float]],
     level: float = 0.95,
     resamples: int = RESAMPLES,
 ) -> tuple[float, tuple[float, float] | None]:
-    """The IQM over training runs and its stratified-bootstrap interval.
+    """The IQM over training runs and its bootstrap interval, the seeds resampled jointly.
 
     Parameters
     ----------
     runs:
         One sequence per training run, all of the same length: that run's per-episode
-        scores on the same evaluation seeds. Each run is scored by its episodes' mean.
+        scores on the same evaluation seeds (column ``s`` is seed ``s`` in every run).
+        Each run is scored by its episodes' mean.
     level:
         Coverage of the interval.
+    resamples:
+        Bootstrap resamples.
 
     Returns
     -------
-    (IQM of the run means, (lo, hi)): the interval resamples the runs with replacement
-    and, within each resampled run, its episodes, and recomputes the IQM; ``None`` with a
-    single run.
+    (IQM of the run means, (lo, hi))
+        Each resample draws the evaluation seeds with replacement, the same draw for every
+        run (:func:`resampled_run_means`), and the runs with replacement, and recomputes
+        the IQM of the drawn runs' means over the drawn seeds; the interval is the
+        percentile interval of those IQMs. One scenario is one stratum. ``None`` only with
+        one run and one seed (nothing to resample); with one run it is the seed bootstrap.
     """
-    x = np.asarray(runs, dtype=float)
-    if x.ndim != 2 or x.shape[1] == 0:
-        raise ValueError(f"runs must be a (runs, episodes) table, got shape {x.shape}")
+    x = _table(runs)
     value = iqm(x.mean(axis=1))
-    m, e = x.shape
-    if m == 1:
+    if x.size == 1:
         return value, None
     if not np.all(np.isfinite(x)):
         return value, (math.nan, math.nan)
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-    pick = rng.integers(0, m, (resamples, m))
-    episodes = rng.integers(0, e, (resamples, m, e))
-    means = x[pick[:, :, None], episodes].mean(axis=2)
-    stats = iqm(means, axis=1)
-    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
-    return value, (float(lo), float(hi))
+    [means] = resampled_run_means([x], resamples, np.random.default_rng(BOOTSTRAP_SEED))
+    return value, _interval(iqm(means, axis=1), level)
 
 
-# ------------------------------------------------------------- probability of improvement
-def _pairwise_wins(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``S[i, j, s]``: 1 where ``x[i, s] < y[j, s]``, 0.5 where equal, 0 where greater."""
-    a, b = x[:, None, :], y[None, :, :]
-    return (a < b).astype(float) + 0.5 * (a == b)
+# ------------------------------------------------------------- two agents, paired by seed
+def _wins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``P(A < B)`` over all pairs of ``a``'s and ``b``'s entries along the last axis but
+    one: ties count 1/2. ``a`` is ``(..., m)``, ``b`` ``(..., k)``; returns ``(...)``."""
+    x, y = a[..., :, None], b[..., None, :]
+    return ((x < y) + 0.5 * (x == y)).mean(axis=(-2, -1))
+
+
+def paired_comparison(
+    x: Sequence[Sequence[float]],
+    y: Sequence[Sequence[float]],
+    level: float = 0.95,
+    resamples: int = RESAMPLES,
+) -> dict:
+    """Agent X against agent Y on the same evaluation seeds, lower scores better.
+
+    Parameters
+    ----------
+    x, y:
+        ``(runs, seeds)`` tables of per-episode scores (task costs), column ``s`` of both
+        on the same evaluation seed; a classical agent is one run.
+
+    Returns
+    -------
+    dict
+        ``x`` and ``y``: each agent's IQM over its runs of the run means (a single run: its
+        mean over the seeds); ``difference`` ``x - y``; ``ratio`` ``x / y``; ``poi``, the
+        probability of improvement ``P(X < Y)`` (:func:`probability_of_improvement`); each
+        with ``<key>_ci95`` (at ``level``): the percentile interval over resamples that
+        draw the seeds once for both agents (the pairing kept) and each agent's runs
+        independently (:func:`resampled_run_means`); ``None`` when there is nothing to
+        resample (one run each and one seed). ``seeds`` and ``runs_x``/``runs_y``: the
+        table sizes.
+    """
+    a, b = _table(x, "x"), _table(y, "y")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(
+            f"x and y must be (runs, seeds) tables on the same seeds, got {a.shape} and {b.shape}"
+        )
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError("paired comparison: the scores must be finite")
+    ma, mb = a.mean(axis=1), b.mean(axis=1)
+    va, vb = iqm(ma), iqm(mb)
+    out: dict = {
+        "x": va,
+        "y": vb,
+        "difference": va - vb,
+        "ratio": va / vb if vb != 0 else math.nan,
+        "poi": float(_wins(ma, mb)),
+        "seeds": int(a.shape[1]),
+        "runs_x": int(a.shape[0]),
+        "runs_y": int(b.shape[0]),
+    }
+    if a.shape[0] == b.shape[0] == a.shape[1] == 1:
+        return out | {f"{k}_ci95": None for k in ("x", "y", "difference", "ratio", "poi")}
+    rx, ry = resampled_run_means([a, b], resamples, np.random.default_rng(BOOTSTRAP_SEED))
+    sx, sy = iqm(rx, axis=1), iqm(ry, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = sx / sy
+    for key, stats in (("x", sx), ("y", sy), ("difference", sx - sy), ("ratio", ratio),
+                       ("poi", _wins(rx, ry))):  # fmt: skip
+        out[f"{key}_ci95"] = list(_interval(stats, level))
+    return out
 
 
 def probability_of_improvement(
@@ -121,68 +230,35 @@ def probability_of_improvement(
     level: float = 0.95,
     resamples: int = RESAMPLES,
 ) -> tuple[float, tuple[float, float] | None]:
-    """The probability that ``x`` improves on ``y`` when lower is better, paired by seed,
-    and its stratified-bootstrap interval.
+    """The probability that ``x`` improves on ``y`` when lower is better, at the level of
+    training runs as rliable defines it, paired by seed, and its bootstrap interval.
 
-    rliable's probability of improvement (Agarwal et al., NeurIPS 2021, Sec. 4.3) is the
-    Mann-Whitney statistic of two algorithms' runs on a task. For costs, lower is better,
-    so it counts the pairs where ``x`` is *lower*; pairing the episodes by evaluation seed
-    ``s`` gives
+    rliable's probability of improvement (Agarwal et al., NeurIPS 2021, Sec. 4.3) on one
+    task is the Mann-Whitney statistic of two algorithms' *runs*, each run scored once on
+    the task. Here a run's score is its mean cost over the evaluation seeds both agents
+    were scored on (the same seeds: the pairing), and lower is better:
 
     .. math::
 
-        P(X < Y) = \\frac{1}{m k e} \\sum_{i=1}^{m} \\sum_{j=1}^{k} \\sum_{s=1}^{e}
-            S(x_{i,s}, y_{j,s}),\\qquad
+        P(X < Y) = \\frac{1}{m k} \\sum_{i=1}^{m} \\sum_{j=1}^{k} S(\\bar x_i, \\bar y_j),\\qquad
         S(a, b) = \\begin{cases} 1 & a < b \\\\ 1/2 & a = b \\\\ 0 & a > b \\end{cases}
 
-    over the ``m`` runs of ``x``, the ``k`` runs of ``y`` and the ``e`` seeds both were
-    scored on: rliable's statistic with the seeds as its tasks. 0.5 is a tie; 1.0 means
-    every run of ``x`` beat every run of ``y`` on every seed.
-
-    Parameters
-    ----------
-    x, y:
-        ``(runs, seeds)`` tables of per-episode costs, column ``s`` of both on the same
-        evaluation seed (a classical agent is one run).
-    level:
-        Coverage of the interval.
-    resamples:
-        Bootstrap resamples.
+    over the ``m`` runs of ``x`` and the ``k`` runs of ``y``. 0.5 is a tie; 1.0 means every
+    run of ``x`` is cheaper than every run of ``y``. Against a deterministic agent (one
+    run, ``k = 1``) it is the fraction of ``x``'s runs cheaper than that agent on the seeds;
+    between two single runs it is 0, 1/2 or 1, the sign of the paired mean difference
+    (then :func:`paired_comparison`'s ``difference`` and its interval carry the
+    information).
 
     Returns
     -------
     (P(X < Y), (lo, hi))
-        The interval is the percentile interval of the statistic recomputed on resamples
-        that draw the runs of ``x``, the runs of ``y`` and the seeds (the same seeds for
-        both: the pairing is kept) with replacement, each independently; ``None`` when
-        there is nothing to resample (one run each and one seed).
+        The interval as :func:`paired_comparison` draws it (the seeds once for both, each
+        agent's runs independently); ``None`` when there is nothing to resample.
     """
-    a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if a.ndim != 2 or b.ndim != 2 or a.shape[1] == 0 or a.shape[1] != b.shape[1]:
-        raise ValueError(
-            f"x and y must be (runs, seeds) tables on the same seeds, got {a.shape} and {b.shape}"
-        )
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        raise ValueError("probability of improvement: the costs must be finite")
-    wins = _pairwise_wins(a, b)
-    value = float(wins.mean())
-    m, k, e = wins.shape
-    if m == k == e == 1:
-        return value, None
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-
-    def counts(n: int) -> np.ndarray:  # (resamples, n): how often each index was drawn
-        draws = rng.integers(0, n, (resamples, n))
-        rows = np.repeat(np.arange(resamples), n)
-        out = np.zeros((resamples, n))
-        np.add.at(out, (rows, draws.ravel()), 1.0)
-        return out
-
-    # integer counts and wins in halves: sums are exact, so a sweep gives exactly 1.0 or 0.0
-    total = np.einsum("bi,bj,bs,ijs->b", counts(m), counts(k), counts(e), wins)
-    stats = total / (m * k * e)
-    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
-    return value, (float(lo), float(hi))
+    out = paired_comparison(x, y, level, resamples)
+    ci = out["poi_ci95"]
+    return out["poi"], None if ci is None else (ci[0], ci[1])
 
 
 # ----------------------------------------------------------------- performance profiles

@@ -169,6 +169,7 @@ def test_stratified_bootstrap_over_runs():
     value, (lo, hi) = stratified_bootstrap_ci(runs)
     assert value == pytest.approx(iqm(runs.mean(axis=1)))
     assert lo <= value <= hi
-    assert stratified_bootstrap_ci(runs[:1]) == (pytest.approx(runs[0].mean()), None)
+    one, (a, b) = stratified_bootstrap_ci(runs[:1])  # one run: the seeds are resampled
+    assert one == pytest.approx(runs[0].mean()) and a < one < b
     with pytest.raises(ValueError, match="runs, episodes"):
         stratified_bootstrap_ci([1.0, 2.0])

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from rov_gym.stats import bootstrap_mean_ci, iqm, stratified_bootstrap_ci
+from rov_gym.stats import (
+    bootstrap_mean_ci,
+    iqm,
+    paired_comparison,
+    probability_of_improvement,
+    resampled_run_means,
+    stratified_bootstrap_ci,
+)
 
 
 def test_iqm_trims_a_quarter_at_each_end():
@@ -44,18 +51,91 @@ def test_bootstrap_interval_stays_within_the_values():
         bootstrap_mean_ci([])
 
 
-def test_stratified_bootstrap_resamples_runs_and_their_episodes():
+def test_stratified_bootstrap_resamples_runs_and_the_shared_seeds():
     runs = [[1.0, 2.0, 3.0], [2.0, 2.0, 2.0], [10.0, 10.0, 10.0], [3.0, 4.0, 5.0]]
     value, (lo, hi) = stratified_bootstrap_ci(runs)
     assert value == iqm([2.0, 2.0, 10.0, 4.0]) == 3.0  # IQM of the run means
     assert lo <= value <= hi and hi <= 10.0
     assert stratified_bootstrap_ci(runs) == (value, (lo, hi))
-    # identical runs: only the episodes vary, and they are resampled too
+    # identical runs: only the seeds vary, and they are resampled
     same = [[1.0, 2.0, 3.0]] * 4
     v, (a, b) = stratified_bootstrap_ci(same)
     assert v == 2.0 and a < 2.0 < b
-    # constant episodes and identical runs: nothing to resample
+    # constant episodes and identical runs: nothing varies
     assert stratified_bootstrap_ci([[2.0, 2.0]] * 3) == (2.0, (2.0, 2.0))
-    assert stratified_bootstrap_ci([[1.0, 3.0]]) == (2.0, None)
+    # one run: the seed bootstrap; one run and one seed: nothing to resample
+    v, (a, b) = stratified_bootstrap_ci([[1.0, 3.0]])
+    assert v == 2.0 and a == 1.0 and b == 3.0
+    assert stratified_bootstrap_ci([[1.5]]) == (1.5, None)
     with pytest.raises(ValueError, match=r"\(runs, episodes\) table"):
         stratified_bootstrap_ci([1.0, 2.0])
+
+
+def _naive_interval(x: np.ndarray, resamples: int, rng: np.random.Generator) -> tuple:
+    """Runs resampled and, within each, its episodes independently: the shared seed effect
+    averages away (the scheme the joint resampling replaces)."""
+    m, e = x.shape
+    pick = rng.integers(0, m, (resamples, m))
+    eps = rng.integers(0, e, (resamples, m, e))
+    stats = iqm(x[pick[:, :, None], eps].mean(axis=2), axis=1)
+    return tuple(np.quantile(stats, [0.025, 0.975]))
+
+
+def test_the_run_interval_covers_when_the_runs_share_their_seeds():
+    # known truth: cost = 1 + seed effect (sd 0.3) + run effect (sd 0.05) + noise (sd 0.02),
+    # 5 runs on the same 20 seeds; the population IQM of the runs' expected costs is 1
+    rng = np.random.default_rng(7)
+    reps, hits, naive = 300, 0, 0
+    for _ in range(reps):
+        x = (1.0 + rng.normal(0, 0.3, 20)[None, :] + rng.normal(0, 0.05, 5)[:, None]
+             + rng.normal(0, 0.02, (5, 20)))  # fmt: skip
+        _, (lo, hi) = stratified_bootstrap_ci(x, resamples=400)
+        hits += lo <= 1.0 <= hi
+        a, b = _naive_interval(x, 400, rng)
+        naive += a <= 1.0 <= b
+    assert hits / reps >= 0.90
+    assert naive / reps < 0.80  # the independent resampling of episodes undercovers
+
+
+def test_the_paired_difference_covers_and_keeps_the_pairing():
+    # two agents on the same seeds: a large shared seed effect (sd 0.3) cancels in the paired
+    # difference; the true difference of the expected costs is -0.02
+    rng = np.random.default_rng(8)
+    reps, hits, widths = 300, 0, []
+    for _ in range(reps):
+        seed = rng.normal(0, 0.3, 20)
+        x = 1.0 + seed[None, :] + rng.normal(0, 0.01, 5)[:, None] + rng.normal(0, 0.02, (5, 20))
+        y = 1.02 + seed[None, :] + rng.normal(0, 0.02, (1, 20))
+        out = paired_comparison(x, y, resamples=400)
+        lo, hi = out["difference_ci95"]
+        hits += lo <= -0.02 <= hi
+        widths.append(hi - lo)
+    assert hits / reps >= 0.90
+    assert np.median(widths) < 0.05  # unpaired, the seed effect alone would span ~0.25
+
+
+def test_resampled_run_means_draw_the_seeds_once_for_every_table():
+    x = np.array([[0.0, 10.0, 100.0], [1.0, 11.0, 101.0]])
+    y = np.array([[0.0, 10.0, 100.0]])
+    rx, ry = resampled_run_means([x, y], 50, np.random.default_rng(0))
+    assert rx.shape == (50, 2) and ry.shape == (50, 1)
+    # run 1 of x is run 0 + 1 on every seed, y is x's run 0: the same seed draw shows it
+    assert np.all(np.isin(np.round(rx - ry, 9), [0.0, 1.0]))
+
+
+def test_paired_comparison_of_hand_built_tables():
+    x = [[1.0, 1.0, 3.0], [1.0, 2.0, 2.0], [4.0, 4.0, 4.0]]  # run means 5/3, 5/3, 4
+    y = [[2.0, 2.0, 2.0]]
+    out = paired_comparison(x, y)
+    assert out["x"] == pytest.approx(iqm([5 / 3, 5 / 3, 4.0])) and out["y"] == 2.0
+    assert out["difference"] == pytest.approx(out["x"] - 2.0)
+    assert out["ratio"] == pytest.approx(out["x"] / 2.0)
+    assert out["poi"] == pytest.approx(2 / 3)  # two of three runs cheaper than y
+    for k in ("x", "difference", "ratio", "poi"):
+        lo, hi = out[f"{k}_ci95"]
+        assert lo <= out[k] <= hi
+    assert (out["seeds"], out["runs_x"], out["runs_y"]) == (3, 3, 1)
+    assert paired_comparison(x, y) == out  # fixed seed: bit for bit
+    assert probability_of_improvement(x, y) == (out["poi"], tuple(out["poi_ci95"]))
+    with pytest.raises(ValueError, match="same seeds"):
+        paired_comparison(x, [[1.0, 2.0]])
