@@ -64,7 +64,9 @@ class Leaderboard:
     an agent name to why it was left out (``unavailable: ...`` or ``refused: ...``);
     ``agent_info`` what :func:`~rov_gym.eval.specs.check_agent` says of the others;
     ``failures`` lists episodes that raised; ``traces`` the first seed's time series per
-    (agent, scenario); ``records`` every episode's record when asked to keep them.
+    (agent, scenario); ``records`` every episode's record when asked to keep them;
+    ``optimal`` the oracle bound's records per scenario and seed, looked up in
+    ``optimal_mode`` (:mod:`rov_gym.eval.optimal_ref`; None: looked up on first use).
     """
 
     suite: str
@@ -81,6 +83,8 @@ class Leaderboard:
     records: dict = field(default_factory=dict)
     finals: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    optimal: dict | None = None
+    optimal_mode: str = "shipped"
 
     def ranked(self, scenario: str) -> list[Summary]:
         """The summaries of one scenario, best (lowest task cost) first."""

@@ -27,18 +27,20 @@ SHIPPED = Path(__file__).resolve().parent.parent / "eval" / "agents"
 
 
 # ----------------------------------------------------------------------- statistics
-def test_probability_of_improvement_of_a_hand_built_case():
-    # run 0: 1 < 2, 1 < 2, 3 > 2 -> 1, 1, 0; run 1: 1 < 2, 2 = 2, 2 = 2 -> 1, 1/2, 1/2
+def test_probability_of_improvement_is_over_runs():
+    # run means: 5/3, 5/3 against 2.0: both runs cheaper, whatever single seeds say
     x = [[1.0, 1.0, 3.0], [1.0, 2.0, 2.0]]
     y = [[2.0, 2.0, 2.0]]
     poi, ci = probability_of_improvement(x, y)
-    assert poi == pytest.approx(4.0 / 6.0, abs=1e-15)
-    assert ci[0] <= poi <= ci[1] and ci[0] < ci[1]
-    # the same values, the same interval, bit for bit
-    assert probability_of_improvement(x, y) == (poi, ci)
-    # a wider coverage gives an interval that holds the narrower one
-    _, wide = probability_of_improvement(x, y, level=0.99)
-    assert wide[0] <= ci[0] and ci[1] <= wide[1]
+    assert poi == 1.0
+    assert ci[0] <= poi <= ci[1]
+    assert probability_of_improvement(x, y) == (poi, ci)  # bit for bit
+    # three runs, one cheaper than the deterministic agent: 1/3
+    three = [[1.0, 1.0], [3.0, 3.0], [2.5, 2.5]]
+    poi, (lo, hi) = probability_of_improvement(three, [[2.0, 2.0]])
+    assert poi == pytest.approx(1 / 3) and lo < poi < hi
+    _, wide = probability_of_improvement(three, [[2.0, 2.0]], level=0.99)
+    assert wide[0] <= lo and hi <= wide[1]
 
 
 def test_a_dominated_agent_has_probability_one_or_zero():
@@ -50,9 +52,9 @@ def test_a_dominated_agent_has_probability_one_or_zero():
 
 
 def test_the_comparison_is_paired_by_seed():
-    # on each seed x is cheaper (1 < 2, 10 < 11): paired, that is a sure improvement; an
-    # unpaired Mann-Whitney over all seed pairs would give 3/4 (10 > 2)
-    assert probability_of_improvement([[1.0, 10.0]], [[2.0, 11.0]])[0] == 1.0
+    # x is cheaper on each seed (1 < 2, 10 < 11); resampling the seeds jointly keeps that:
+    # every resample's x mean is below y's
+    assert probability_of_improvement([[1.0, 10.0]], [[2.0, 11.0]]) == (1.0, (1.0, 1.0))
 
 
 def test_probability_of_improvement_refuses_tables_on_different_seeds():
@@ -105,15 +107,35 @@ def hand_board() -> Leaderboard:
 
 def test_verdict_of_a_hand_built_board():
     [row] = verdict_rows(hand_board())
+    # seeds 0, 1, 2: the best are picked on seed 0, the figures are on seeds 1 and 2
+    assert row["selection_seeds"] == [0] and row["reported_seeds"] == [1, 2]
     assert row["best_classical"] == "mpc" and row["classical_cost"] == 1.0
-    # the family's IQM of its run means (1.0, 0.9, 4.0): int(0.25 * 3) = 0 trimmed: 1.9667
+    # on seed 0 fam's runs cost 0.5, 0.8, 4.0 (IQM of three: their mean) and one 3.0
     assert row["best_learned"] == "fam" and row["learned_runs"] == 3
-    assert row["learned_cost"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
-    assert row["ratio"] == pytest.approx((1.0 + 0.9 + 4.0) / 3)
-    # against mpc's 1.0: r0 wins 2 of 3 seeds, r1 wins 2 and ties 1 (2.5), r2 none: 4.5 / 9
-    assert row["poi"] == pytest.approx(4.5 / 9)
+    assert row["learned_cost_selection"] == pytest.approx((0.5 + 0.8 + 4.0) / 3)
+    # on seeds 1-2 the runs' means are 1.25, 0.95, 4.0
+    assert row["learned_cost"] == pytest.approx((1.25 + 0.95 + 4.0) / 3)
+    assert row["ratio"] == pytest.approx((1.25 + 0.95 + 4.0) / 3)
+    assert row["difference"] == pytest.approx((1.25 + 0.95 + 4.0) / 3 - 1.0)
+    lo, hi = row["ratio_ci95"]
+    assert lo <= row["ratio"] <= hi
+    # one of the three runs (0.95) is cheaper than mpc's 1.0
+    assert row["poi"] == pytest.approx(1 / 3) and "3 runs cheaper than mpc" in row["poi_reduces_to"]
     lo, hi = row["poi_ci95"]
-    assert lo <= row["poi"] <= hi and row["paired_seeds"] == 3
+    assert lo <= row["poi"] <= hi and row["paired_seeds"] == 2
+    assert row["yours"] == [] and row["learned_excess"] is None  # no bound shipped here
+
+
+def test_selection_and_reported_seeds_differ_so_a_lucky_seed_does_not_pick():
+    board = hand_board()
+    # pd is the cheaper on seed 0 only; mpc on the reported seeds 1 and 2
+    pd_eps = _episodes([0.1, 5.0, 5.0])
+    board.summaries[2] = summarize("pd", "paper", 1, pd_eps)
+    [row] = verdict_rows(board)
+    assert row["best_classical"] == "pd" and row["classical_cost_selection"] == pytest.approx(0.1)
+    assert row["classical_cost"] == pytest.approx(5.0)  # its figure on seeds 1-2
+    md = report.render_markdown(board)
+    assert "picked on seeds 0 (selection), figures on seeds 1, 2 (reported)" in md
 
 
 def test_family_rows_carry_mean_iqm_and_worst_run():
@@ -127,15 +149,16 @@ def test_family_rows_carry_mean_iqm_and_worst_run():
     md = report.render_markdown(board)
     assert "## Verdict" in md and "### Families over their runs" in md
     assert "4 (r2)" in md  # the worst run and its name
-    assert doc["verdict"]["rows"][0]["poi"] == pytest.approx(0.5)
+    assert doc["verdict"]["rows"][0]["poi"] == pytest.approx(1 / 3)
 
 
 def test_verdict_csv_has_one_line_per_scenario():
     rows = list(csv.DictReader(io.StringIO(verdict_csv(hand_board()))))
     assert len(rows) == 1
     assert rows[0]["best_classical"] == "mpc" and rows[0]["best_learned"] == "fam"
-    assert float(rows[0]["poi"]) == pytest.approx(0.5)
-    assert float(rows[0]["poi_ci95_lo"]) <= 0.5 <= float(rows[0]["poi_ci95_hi"])
+    assert float(rows[0]["poi"]) == pytest.approx(1 / 3)
+    assert float(rows[0]["poi_ci95_lo"]) <= 1 / 3 <= float(rows[0]["poi_ci95_hi"])
+    assert float(rows[0]["ratio_ci95_lo"]) <= float(rows[0]["ratio"]) <= float(rows[0]["ratio_ci95_hi"])
 
 
 def test_performance_profile_normalises_by_the_best_classical_agent(tmp_path):
@@ -281,11 +304,27 @@ def test_final_agents_are_scored_beside_best_and_not_ranked(tmp_path):
     assert "final/ IQM [95 %]" in report.render_markdown(board)
 
 
-def test_a_factory_agent_is_on_neither_side_of_the_verdict():
+def test_your_agents_are_their_own_side_with_a_head_to_head_line():
     board = hand_board()
-    board.agent_info["mpc"] = {"kind": "factory"}
+    board.agent_info["mpc"] = {"kind": "factory"}  # register_agent's kind
+    board.agent_info["one"] = {"kind": "user"}  # a path or module:Class
     [row] = verdict_rows(board)
-    assert row["best_classical"] == "pd"
+    assert row["best_classical"] == "pd" and row["best_learned"] == "fam"
+    yours = {y["agent"]: y for y in row["yours"]}
+    assert set(yours) == {"mpc", "one"}
+    h = yours["mpc"]["vs_classical"]
+    assert h["against"] == "pd" and h["x"] == 1.0 and h["y"] == 2.0
+    assert h["difference"] == -1.0 and h["ratio"] == 0.5 and h["poi"] == 1.0
+    assert yours["mpc"]["vs_learned"]["against"] == "fam"
+    # mpc's 1.0 against fam's runs 1.25, 0.95, 4.0 on seeds 1-2: cheaper than two of three
+    assert yours["mpc"]["vs_learned"]["poi"] == pytest.approx(2 / 3)
+    md = report.render_markdown(board)
+    assert "### Your agents" in md and "best classical: pd" in md and "best learned: fam" in md
+    lines = list(csv.DictReader(io.StringIO(verdict_csv(board))))
+    mine = [r for r in lines if r["agent"] == "mpc"]
+    assert {r["best_classical"] or r["best_learned"] for r in mine} == {"pd", "fam"}
+    vs_pd = next(r for r in mine if r["best_classical"] == "pd")
+    assert float(vs_pd["your_cost"]) == 1.0 and float(vs_pd["classical_cost"]) == 2.0
 
 
 def test_without_a_classical_agent_the_verdict_says_so():
@@ -319,7 +358,7 @@ def test_the_command_scores_a_run_folder_as_one_row_with_final_beside_it(tmp_pat
     assert doc["agents"]["ppo-small"]["path"].endswith("ppo-small/best")
     [v] = list(csv.DictReader((tmp_path / "a" / "verdict.csv").open()))
     assert v["best_classical"] == "pd" and v["best_learned"] == "ppo-small"
-    assert v["learned_runs"] == "1" and v["paired_seeds"] == "2"
+    assert v["learned_runs"] == "1" and v["paired_seeds"] == "1"  # seed 1: seed 0 picked them
     # --final: the final/ agent is the row, and its figures are the ones reported beside
     assert main([*args, "--final", "--out", str(tmp_path / "b"), "--format", "json"]) == 0
     other = json.loads((tmp_path / "b" / "leaderboard.json").read_text())
