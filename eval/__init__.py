@@ -21,7 +21,7 @@ and :mod:`rov_gym.metrics`.
 
 from __future__ import annotations
 
-__all__ = ["register_agent", "resolve_agents", "run", "run_leaderboard"]
+__all__ = ["compare", "register_agent", "resolve_agents", "run", "run_leaderboard"]
 
 
 def __getattr__(name: str):  # imported on first use only
@@ -29,6 +29,10 @@ def __getattr__(name: str):  # imported on first use only
         from rov_gym.eval.api import run
 
         return run
+    if name == "compare":
+        from rov_gym.eval.api import compare
+
+        return compare
     if name == "register_agent":
         from rov_gym.eval.user_agents import register_agent
 

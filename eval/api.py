@@ -43,6 +43,7 @@ def run(
     backend: str = "local",
     address: str | None = None,
     progress: bool = False,
+    optimal: str = "shipped",
 ) -> Leaderboard:
     """Score agents on scenarios and write the results, as ``rov-leaderboard`` does.
 
@@ -62,9 +63,9 @@ def run(
         Replace a previous run in ``out`` or ``video``.
     formats : sequence of str, optional
         What ``out`` receives (:data:`rov_gym.eval.report.FORMATS`, default all).
-    traces, batched, workers, backend, address, progress
-        As ``--traces``, ``--batched``, ``--workers``, ``--backend``, ``--address`` and the
-        progress bar.
+    traces, batched, workers, backend, address, progress, optimal
+        As ``--traces``, ``--batched``, ``--workers``, ``--backend``, ``--address``, the
+        progress bar and ``--optimal``.
 
     Returns
     -------
@@ -122,6 +123,7 @@ def run(
     board = run_board(list(specs.values()), scs, seeds, workers=workers, progress=progress, suite="+".join(names),
                       video=video_p is not None, batched=batched, keep_records=traces,
                       backend=backend, address=address)  # fmt: skip
+    _attach_optimal(board, optimal)
     wall = time.perf_counter() - t0
     call = ["rov_gym.eval.run", f"agents={list(specs)}", f"scenarios={names}",
             f"seeds={list(seeds)}"]  # fmt: skip
@@ -138,3 +140,36 @@ def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
     from rov_gym.eval.runner import run_leaderboard
 
     return run_leaderboard(*args, **kwargs)
+
+
+def _attach_optimal(board: Leaderboard, mode: str) -> None:
+    from rov_gym.eval.optimal_ref import MODES, attach
+
+    if mode not in MODES:
+        raise UsageError(f"optimal {mode!r}: choose from {', '.join(MODES)}")
+    attach(board, mode)
+
+
+def compare(
+    a: Any,
+    b: Any,
+    scenarios: Iterable[str] | None = None,
+    seeds: Sequence[int] | None = None,
+    *,
+    episodes: int | None = None,
+    optimal: str = "shipped",
+    workers: int = 1,
+) -> list[dict]:
+    """Agents ``a`` and ``b`` head to head, as ``rov-leaderboard --compare A,B``.
+
+    Both are scored on ``scenarios`` (default: the ``default`` suite) over ``seeds`` (or
+    ``episodes``); returns per scenario :func:`rov_gym.eval.compare.compare_board`'s dict:
+    ``difference`` (``a - b``, task cost), ``ratio``, ``poi`` (``P(a < b)`` over runs), each
+    with ``*_ci95`` (seed-paired bootstrap), ``cheaper_on`` and, with a bound, the
+    excesses. ``rov_gym.eval.compare.compare_text(result)`` prints them.
+    """
+    from rov_gym.eval.compare import compare_board
+
+    from_run = run([a, b], scenarios, seeds, episodes=episodes, workers=workers, optimal=optimal)
+    names = [s for s in from_run.agents]
+    return compare_board(from_run, names[0], names[1])

@@ -135,11 +135,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="replace a previous run in --out or --video"
     )
+    add_verdict_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--list", action="store_true", help="list the built-in agents, scenarios and suites"
     )
     return p
+
+
+def add_verdict_arguments(p: argparse.ArgumentParser) -> None:
+    """``--optimal`` and ``--compare`` (:mod:`rov_gym.eval.optimal_ref`,
+    :mod:`rov_gym.eval.compare`)."""
+    from rov_gym.eval.optimal_ref import MODES
+
+    p.add_argument(
+        "--optimal",
+        choices=MODES,
+        default="shipped",
+        help="the oracle bound's reference row and every agent's excess over it: the bounds "
+        "shipped for these scenarios and seeds (default), 'compute' to solve the missing "
+        "ones (needs casadi), or 'off'",
+    )
+    p.add_argument(
+        "--compare",
+        metavar="A,B",
+        help="score only agents A and B on --scenarios and print their seed-paired "
+        "difference, ratio and probability of improvement with 95 %% intervals",
+    )
 
 
 def _list_text() -> str:
@@ -166,6 +188,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.list:
         print(_list_text())
         return EXIT_OK
+    if args.compare is not None:
+        from rov_gym.eval.compare import compare_main
+
+        return compare_main(args.compare, args, PROG)
 
     from rov_gym.eval.report import FORMATS, provenance, render_markdown
     from rov_gym.eval.runner import run_leaderboard
@@ -247,6 +273,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
+    from rov_gym.eval.optimal_ref import attach
+
+    attach(board, args.optimal)
     print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)

@@ -158,7 +158,11 @@ def test_verdict_csv_has_one_line_per_scenario():
     assert rows[0]["best_classical"] == "mpc" and rows[0]["best_learned"] == "fam"
     assert float(rows[0]["poi"]) == pytest.approx(1 / 3)
     assert float(rows[0]["poi_ci95_lo"]) <= 1 / 3 <= float(rows[0]["poi_ci95_hi"])
-    assert float(rows[0]["ratio_ci95_lo"]) <= float(rows[0]["ratio"]) <= float(rows[0]["ratio_ci95_hi"])
+    assert (
+        float(rows[0]["ratio_ci95_lo"])
+        <= float(rows[0]["ratio"])
+        <= float(rows[0]["ratio_ci95_hi"])
+    )
 
 
 def test_performance_profile_normalises_by_the_best_classical_agent(tmp_path):
