@@ -163,12 +163,12 @@ def compare(
     """Agents ``a`` and ``b`` head to head, as ``rov-leaderboard --compare A,B``.
 
     Both are scored on ``scenarios`` (default: the ``default`` suite) over ``seeds`` (or
-    ``episodes``); returns per scenario :func:`rov_gym.eval.compare.compare_board`'s dict:
+    ``episodes``); returns per scenario :func:`rov_gym.eval.pairwise.compare_board`'s dict:
     ``difference`` (``a - b``, task cost), ``ratio``, ``poi`` (``P(a < b)`` over runs), each
     with ``*_ci95`` (seed-paired bootstrap), ``cheaper_on`` and, with a bound, the
-    excesses. ``rov_gym.eval.compare.compare_text(result)`` prints them.
+    excesses. ``rov_gym.eval.pairwise.compare_text(result)`` prints them.
     """
-    from rov_gym.eval.compare import compare_board
+    from rov_gym.eval.pairwise import compare_board
 
     from_run = run([a, b], scenarios, seeds, episodes=episodes, workers=workers, optimal=optimal)
     names = [s for s in from_run.agents]

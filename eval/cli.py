@@ -145,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_verdict_arguments(p: argparse.ArgumentParser) -> None:
     """``--optimal`` and ``--compare`` (:mod:`rov_gym.eval.optimal_ref`,
-    :mod:`rov_gym.eval.compare`)."""
+    :mod:`rov_gym.eval.pairwise`)."""
     from rov_gym.eval.optimal_ref import MODES
 
     p.add_argument(
@@ -189,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_list_text())
         return EXIT_OK
     if args.compare is not None:
-        from rov_gym.eval.compare import compare_main
+        from rov_gym.eval.pairwise import compare_main
 
         return compare_main(args.compare, args, PROG)
 
