@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym.stats import bootstrap_mean_ci, stratified_bootstrap_ci
+from rov_gym.stats import bootstrap_mean_ci
 
 #: ``--optimal`` values.
 MODES = ("shipped", "compute", "off")
@@ -153,21 +153,3 @@ def excess_table(board: Any, seeds: list, table: np.ndarray, scenario: str):
         return None
     b = np.asarray([bounds[seeds[i]] for i in keep])
     return [seeds[i] for i in keep], np.asarray(table, dtype=float)[:, keep] - b[None, :]
-
-
-def row_excess(board: Any, s: Any) -> dict | None:
-    """A ranked row's excess over the bound: ``excess`` (a family: the IQM over runs of the
-    runs' mean excess; else the mean over seeds), ``excess_ci95`` and ``excess_seeds`` (how
-    many seeds had a bound); None without one."""
-    from rov_gym.eval.verdict import cost_table
-
-    got = excess_table(board, *cost_table(board, s), s.scenario)
-    if got is None:
-        return None
-    seeds, ex = got
-    if board.family(s.agent, s.scenario) is not None:
-        value, ci = stratified_bootstrap_ci(ex)
-    else:
-        value, ci = bootstrap_mean_ci(ex[0])
-    return {"excess": value, "excess_ci95": None if ci is None else list(ci),
-            "excess_seeds": len(seeds)}  # fmt: skip

@@ -21,7 +21,13 @@ from typing import IO, Any
 
 from rov_gym.atomic import atomic_write, atomic_write_text
 from rov_gym.eval.runner import Leaderboard
-from rov_gym.eval.verdict import row_extras, verdict_csv, verdict_document, verdict_markdown
+from rov_gym.eval.verdict import (
+    row_extras,
+    seeds_text,
+    verdict_csv,
+    verdict_document,
+    verdict_markdown,
+)
 from rov_gym.metrics import METRICS, TIMING_METRICS, UNITS, Summary
 from rov_gym.scenarios import PAPER_CONTROLLER_NAMES
 
@@ -208,13 +214,6 @@ def _change(before: float | None, after: float | None) -> float | None:
 
 def _pct(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:+.0f} %"
-
-
-def seeds_text(seeds: list[int]) -> str:
-    """``0-9`` for a run of consecutive seeds, else the list."""
-    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
-        return f"{seeds[0]}-{seeds[-1]}"
-    return ", ".join(map(str, seeds))
 
 
 def render_markdown(board: Leaderboard, terminal: bool = False) -> str:

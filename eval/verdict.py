@@ -95,6 +95,25 @@ def cost_table(board: Any, s: Any) -> tuple[list[int], np.ndarray]:
     return [e.seed for e in eps], np.asarray([[e.cost for e in eps]], dtype=float)
 
 
+def row_excess(board: Any, s: Any) -> dict | None:
+    """A ranked row's excess over the bound: ``excess`` (a family: the IQM over runs of the
+    runs' mean excess; else the mean over seeds), ``excess_ci95`` and ``excess_seeds`` (how
+    many seeds had a bound); None without one."""
+    from rov_gym.eval.optimal_ref import excess_table
+    from rov_gym.stats import bootstrap_mean_ci, stratified_bootstrap_ci
+
+    got = excess_table(board, *cost_table(board, s), s.scenario)
+    if got is None:
+        return None
+    seeds, ex = got
+    if board.family(s.agent, s.scenario) is not None:
+        value, ci = stratified_bootstrap_ci(ex)
+    else:
+        value, ci = bootstrap_mean_ci(ex[0])
+    return {"excess": value, "excess_ci95": None if ci is None else list(ci),
+            "excess_seeds": len(seeds)}  # fmt: skip
+
+
 def split_seeds(seeds: list[int]) -> tuple[list[int], list[int]]:
     """``(selection, reported)``: the first half of the sorted seeds (rounded down) and the
     rest; with one seed, both are that seed."""
@@ -288,9 +307,14 @@ def _poi_text(row: dict) -> str:
     return poi_text(row["poi"], row["poi_ci95"])
 
 
-def _seeds(seeds: list[int]) -> str:
-    from rov_gym.eval.report import seeds_text
+def seeds_text(seeds: list[int]) -> str:
+    """``0-9`` for a run of consecutive seeds, else the list."""
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
 
+
+def _seeds(seeds: list[int]) -> str:
     return seeds_text(list(seeds))
 
 
