@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym.eval.verdict import CLASSICAL_KINDS, score
+from rov_gym.eval.verdict import CLASSICAL_KINDS, score, side
 from rov_gym.stats import BOOTSTRAP_SEED, performance_profile
 
 #: Bootstrap resamples of a family's band (a figure, not a table: fewer than the tables').
@@ -70,6 +70,64 @@ def profile_curves(board: Any, taus: np.ndarray) -> dict[str, dict]:
     return out
 
 
+#: Line style of each side in the profiles: classical solid, learned dashed, yours
+#: dash-dot and thicker (your own controller stands out from both).
+STYLES = {
+    "classical": {"ls": "-", "lw": 1.4},
+    "learned": {"ls": "--", "lw": 1.4},
+    "yours": {"ls": "-.", "lw": 2.4},
+}
+
+
+def line_style(board: Any, agent: str) -> dict:
+    """Matplotlib line keywords of an agent's side (:data:`STYLES`)."""
+    return STYLES.get(side(board, agent) or "", {"ls": ":", "lw": 1.4})
+
+
+def write_normalized_profile(board: Any, path: str | os.PathLike) -> Path | None:
+    """The normalized variant: each run's excess over the oracle bound divided by ``pd``'s
+    on the same scenario and seeds (:mod:`rov_gym.eval.aggregates`; 0 optimal, 1 the
+    paper's PD; the stated cost ratio where a scenario has no bound), the fraction of an
+    agent's (run, scenario) scores at or below each ``tau``; None when nothing could be
+    normalized (``pd`` not scored)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rov_gym.atomic import atomic_write
+    from rov_gym.eval.aggregates import NORMALIZED, normalized_scores
+    from rov_gym.eval.colors import agent_colors
+
+    scores = {a: np.concatenate(list(v.values())) for a, v in normalized_scores(board).items()}
+    if not scores:
+        return None
+    values = np.concatenate(list(scores.values()))
+    values = values[np.isfinite(values)]
+    hi = max(1.2, float(np.quantile(values, 0.9)) * 1.1) if values.size else 1.2
+    taus = np.linspace(min(0.0, float(values.min()) if values.size else 0.0), hi, 500)
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    colors = agent_colors(scores)
+    for agent, x in scores.items():
+        ax.step(taus, performance_profile(x, taus), where="post", color=colors[agent],
+                label=agent, **line_style(board, agent))  # fmt: skip
+    ax.axvline(0.0, color="k", lw=0.8, ls=":")
+    ax.axvline(1.0, color="0.4", lw=0.8, ls=":")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("normalized score: " + NORMALIZED, fontsize=8)
+    ax.set_ylabel("fraction of (run, scenario) scores <= tau")
+    ax.set_title("performance profile, normalized: 0 = optimal, 1 = pd", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    fig.tight_layout()
+    path = Path(path)
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
+    finally:
+        plt.close(fig)
+    return path
+
+
 def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
     """Draw the performance profile into ``path`` (PNG); None when nothing was scored."""
     import matplotlib
@@ -92,10 +150,8 @@ def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
 
     colors = agent_colors(curves)
     for agent, c in curves.items():
-        kind = (board.agent_info.get(agent) or {}).get("kind")
-        style = "-" if kind in CLASSICAL_KINDS else "--"
-        (line,) = ax.step(taus, c["fraction"], where="post", ls=style, lw=1.4,
-                          color=colors[agent], label=agent)  # fmt: skip
+        (line,) = ax.step(taus, c["fraction"], where="post", color=colors[agent], label=agent,
+                          **line_style(board, agent))  # fmt: skip
         if "lo" in c:
             ax.fill_between(taus, c["lo"], c["hi"], step="post", color=line.get_color(),
                             alpha=0.15, lw=0)  # fmt: skip

@@ -68,6 +68,13 @@ INTERVALS = (
     "each run scored on every seed, and is ranked by that IQM"
 )
 
+EXCESS = (
+    "excess over optimal: an agent's task cost minus the oracle bound's (optimal: whole-"
+    "episode optimal control on the exact plant, knowing the future reference and the "
+    "seed's realisation; no causal controller beats it) on the same seeds, with the same "
+    "interval as the cost"
+)
+
 
 # ---------------------------------------------------------------------------- numbers
 def _round(x: Any) -> Any:
@@ -138,35 +145,81 @@ def markdown_table(header: list[str], rows: list[list[str]], fixed: dict | None 
     return "\n".join([line(header), sep, *(line(r) for r in rows)])
 
 
+def _optimal_on(board: Leaderboard) -> bool:
+    from rov_gym.eval.optimal_ref import mode
+
+    return mode(board) != "off"
+
+
+def _excess_cell(board: Leaderboard, s: Summary) -> str:
+    from rov_gym.eval.verdict import row_excess
+
+    ex = row_excess(board, s)
+    if ex is None:
+        return "no bound"
+    text = fmt_ci(ex["excess"], None if ex["excess_ci95"] is None else tuple(ex["excess_ci95"]))
+    return (
+        text if ex["excess_seeds"] == len(board.seeds) else f"{text} ({ex['excess_seeds']} seeds)"
+    )
+
+
+def optimal_cell(board: Leaderboard, scenario: str) -> str:
+    """The reference row's task-cost cell: the bound's mean [95 %] over the seeds, or what
+    stands in its place (``not shipped ...``, ``failed on seed k: reason``)."""
+    from rov_gym.eval.optimal_ref import summary
+
+    ref = summary(board, scenario)
+    if ref["cost"] is None:
+        return ref["text"]
+    ci = None if ref["cost_ci95"] is None else tuple(ref["cost_ci95"])
+    return fmt_ci(ref["cost"], ci) + (f" ({ref['text']})" if ref["text"] else "")
+
+
 def scenario_table(board: Leaderboard, scenario: str) -> str:
-    """The ranked table of one scenario: every metric with its 95 % interval."""
-    header = ["rank", "agent", *(title for _, title in COLUMNS), "early"]
+    """The ranked table of one scenario: every metric with its 95 % interval, each agent's
+    excess over the oracle bound beside its task cost, and the bound's reference row
+    (``optimal``, not ranked) first."""
+    excess = _optimal_on(board)
+    titles = [title for _, title in COLUMNS]
+    if excess:
+        titles.insert(1, "excess over optimal")
+    header = ["rank", "agent", *titles, "early"]
     rows = []
+    if excess:
+        ref = ["ref", "optimal", optimal_cell(board, scenario)] + ["-"] * (len(header) - 3)
+        rows.append(ref)
     for rank, s in enumerate(board.ranked(scenario), start=1):
-        rows.append(
-            [
-                str(rank),
-                _agent_label(board, s),
-                *(_cell(board, s, m) for m, _ in COLUMNS),
-                f"{s.early_terminations}/{s.episodes}",
-            ]
-        )
-    timing = {i + 2: TIMING_WIDTH for i, (m, _) in enumerate(COLUMNS) if m in TIMING_METRICS}
+        cells = [_cell(board, s, m) for m, _ in COLUMNS]
+        if excess:
+            cells.insert(1, _excess_cell(board, s))
+        rows.append([str(rank), _agent_label(board, s), *cells,
+                     f"{s.early_terminations}/{s.episodes}"])  # fmt: skip
+    off = 3 if excess else 2
+    timing = {i + off: TIMING_WIDTH for i, (m, _) in enumerate(COLUMNS) if m in TIMING_METRICS}
     return markdown_table(header, rows, fixed=timing)
+
+
+def _agents_in_order(board: Leaderboard) -> dict:
+    first = {}  # each agent's first summary, in the summaries' (ranked) order
+    for s in board.summaries:
+        first.setdefault(s.agent, s)
+    return first
 
 
 def cost_summary_table(board: Leaderboard) -> str:
     """Task cost of every agent on every scenario in one table (a family's IQM over its runs),
-    with its 95 % interval; the lowest cost of each scenario in bold. Agents in the ranked
-    order of the first scenario they were scored on."""
+    with its 95 % interval; the lowest cost of each scenario in bold; the bound's reference
+    row (``optimal``) first. Agents in the ranked order of the first scenario they were
+    scored on."""
     by_cell = {(s.agent, s.scenario): s for s in board.summaries}
-    first = {}  # each agent's first summary, in the summaries' (ranked) order
-    for s in board.summaries:
-        first.setdefault(s.agent, s)
     # ranked() lists a scenario's rows by the ranking cost (a family by its IQM)
     best = {sc.name: board.ranked(sc.name)[0] for sc in board.scenarios if board.ranked(sc.name)}
     rows = []
-    for agent, head in first.items():
+    if _optimal_on(board):
+        rows.append(
+            ["optimal (reference)", *(optimal_cell(board, sc.name) for sc in board.scenarios)]
+        )
+    for agent, head in _agents_in_order(board).items():
         cells = []
         for sc in board.scenarios:
             s = by_cell.get((agent, sc.name))
@@ -174,6 +227,34 @@ def cost_summary_table(board: Leaderboard) -> str:
             cells.append(f"**{cell}**" if s is not None and best.get(sc.name) is s else cell)
         rows.append([_agent_label(board, head), *cells])
     return markdown_table(["task cost", *(f"`{sc.name}`" for sc in board.scenarios)], rows)
+
+
+def excess_summary_table(board: Leaderboard) -> str | None:
+    """Every agent's excess over the oracle bound on every scenario [95 %] (a family's IQM
+    over its runs), the lowest of each scenario in bold; None when no scenario has a bound."""
+    from rov_gym.eval.optimal_ref import bound_costs
+
+    if not _optimal_on(board) or not any(bound_costs(board, sc.name) for sc in board.scenarios):
+        return None
+    from rov_gym.eval.verdict import row_excess
+
+    by_cell = {(s.agent, s.scenario): s for s in board.summaries}
+    ex = {k: row_excess(board, s) for k, s in by_cell.items()}
+    best = {}
+    for (agent, sc), e in ex.items():
+        if e is not None and (sc not in best or e["excess"] < ex[(best[sc], sc)]["excess"]):
+            best[sc] = agent
+    rows = []
+    for agent, head in _agents_in_order(board).items():
+        cells = []
+        for sc in board.scenarios:
+            s = by_cell.get((agent, sc.name))
+            cell = "not scored" if s is None else _excess_cell(board, s)
+            cells.append(f"**{cell}**" if best.get(sc.name) == agent else cell)
+        rows.append([_agent_label(board, head), *cells])
+    return markdown_table(
+        ["excess over optimal", *(f"`{sc.name}`" for sc in board.scenarios)], rows
+    )
 
 
 def paper_table(board: Leaderboard, scenario: Any) -> str | None:
@@ -227,6 +308,16 @@ def render_markdown(board: Leaderboard, terminal: bool = False) -> str:
     )
     if not terminal and len(board.scenarios) > 1:
         out += ["", "## Task cost by scenario", "", cost_summary_table(board)]
+        excess = excess_summary_table(board)
+        if excess is not None:
+            out += ["", "## Excess over the oracle bound by scenario", "", EXCESS + ".", "",
+                    excess]  # fmt: skip
+    if not terminal:
+        from rov_gym.eval.aggregates import aggregates_markdown
+
+        agg = aggregates_markdown(board, markdown_table)
+        if agg:
+            out += ["", "## Aggregates across scenarios", "", agg]
     for sc in board.scenarios:
         out += ["", f"## {sc.label}" if not terminal else f"Scenario {sc.label}", ""]
         if not terminal:
@@ -281,6 +372,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
                     row[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
                 row["per_run"] = fam["per_run"]
             row |= row_extras(board, s)  # worst_run, cost_mean, final (rov_gym.eval.verdict)
+            row |= _excess_keys(board, s)
             rows.append(row)
     return _round(
         {
@@ -307,13 +399,40 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
                 for sc in board.scenarios
             ],
             "rows": rows,
+            "optimal": optimal_document(board),
             "verdict": verdict_document(board),
+            "aggregates": _aggregates(board),
             "agents": {name: dict(info) for name, info in board.agent_info.items()},
             "not_scored": dict(board.not_scored),
             "failures": list(board.failures),
             "run": dict(provenance or {}),
         }
     )
+
+
+def _excess_keys(board: Leaderboard, s: Summary) -> dict:
+    from rov_gym.eval.verdict import row_excess
+
+    if not _optimal_on(board):
+        return {}
+    ex = row_excess(board, s)
+    return ex if ex is not None else {"excess": None, "excess_ci95": None, "excess_seeds": 0}
+
+
+def optimal_document(board: Leaderboard) -> dict:
+    """The JSON ``optimal``: the ``mode`` (``--optimal``), what the bound is, and per
+    scenario its reference row (:func:`rov_gym.eval.optimal_ref.summary`: ``status``,
+    ``cost``, ``cost_ci95``, ``text`` and every seed's record). Never ranked."""
+    from rov_gym.eval.optimal_ref import mode, summary
+
+    return {"mode": mode(board), "what": EXCESS,
+            "scenarios": {sc.name: summary(board, sc.name) for sc in board.scenarios}}  # fmt: skip
+
+
+def _aggregates(board: Leaderboard) -> dict:
+    from rov_gym.eval.aggregates import aggregates
+
+    return aggregates(board)
 
 
 def provenance(argv: list[str] | None = None, wall_s: float | None = None) -> dict:
@@ -351,7 +470,10 @@ def csv_text(board: Leaderboard) -> str:
     """One CSV line per agent and scenario: each metric's mean and its interval bounds.
 
     Headers carry the unit in brackets (``mse_z [m^2]``); ``saturation`` is a fraction of
-    the steps (the Markdown table shows it in percent).
+    the steps (the Markdown table shows it in percent). Each scenario's first line is the
+    oracle bound's reference row (``agent`` ``optimal``, ``rank`` ``reference``, its task
+    cost, ``episodes`` the seeds solved, ``optimal_status`` what it is, never blank); every
+    agent's line has its ``excess`` over it [interval] on ``excess_seeds`` seeds.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -360,13 +482,28 @@ def csv_text(board: Leaderboard) -> str:
     for m in METRICS:
         u = f" [{UNITS[m]}]"
         head += [m + u, f"{m}_ci95_lo{u}", f"{m}_ci95_hi{u}"]
+    head += ["excess [1]", "excess_ci95_lo [1]", "excess_ci95_hi [1]", "excess_seeds",
+             "optimal_status"]  # fmt: skip
     w.writerow(head)
-    for row in json_document(board)["rows"]:
-        line = [row[k] for k in keys]
-        for m in METRICS:
-            ci = row[f"{m}_ci95"]
-            line += [row[m], *(ci if ci is not None else ["", ""])]
+    doc = json_document(board)
+
+    def write(line: list) -> None:
         w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v for v in line])
+
+    for sc in doc["scenarios"]:
+        ref = doc["optimal"]["scenarios"][sc["name"]]
+        ci = ref["cost_ci95"] or ["", ""]
+        line = [sc["name"], sc["version"], "reference", "optimal", ref["seeds_solved"], ""]
+        for m in METRICS:
+            line += [ref["cost"], *ci] if m == "cost" else ["", "", ""]
+        write(line + ["", "", "", "", ref["status"] + (f": {ref['text']}" if ref["text"] else "")])
+        for row in (r for r in doc["rows"] if r["scenario"] == sc["name"]):
+            line = [row[k] for k in keys]
+            for m in METRICS:
+                ci = row[f"{m}_ci95"]
+                line += [row[m], *(ci if ci is not None else ["", ""])]
+            ex = row.get("excess_ci95") or ["", ""]
+            write(line + [row.get("excess"), *ex, row.get("excess_seeds"), ""])
     return buf.getvalue()
 
 
@@ -411,6 +548,10 @@ def write_outputs(
 
             profile = write_profile(board, out / "performance_profile.png")
             written += [profile] if profile is not None else []
+            from rov_gym.eval.profile import write_normalized_profile
+
+            normalized = write_normalized_profile(board, out / "performance_profile_normalized.png")
+            written += [normalized] if normalized is not None else []
         except ImportError as e:  # matplotlib is the plot extra; the tables are written
             print(f"rov-leaderboard: no plots: {e} (pip install 'rov-gym[plot]')", file=sys.stderr)
     return written

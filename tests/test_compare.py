@@ -117,3 +117,119 @@ def test_the_excess_over_a_bound_file(tmp_path, monkeypatch, capsys):
     assert h["excess_ratio"] == pytest.approx((h["x"] - bound) / (h["y"] - bound), rel=1e-12)
     assert main([*args, "--optimal", "off"]) == 0
     assert "no bound for these seeds" in capsys.readouterr().out
+
+
+# ------------------------------------------------- the reference row on a hand-built board
+def _episodes(costs):
+    from rov_gym.metrics import EpisodeMetrics
+
+    return [EpisodeMetrics(s, 10, float(c), 0.0, 0.0, 1.0, 1.0, 0.5, 0.1, 0.0, False, "", 1.0, -c)
+            for s, c in enumerate(costs)]  # fmt: skip
+
+
+def _board(mode: str = "shipped"):
+    """``mpc`` 1.0 on seeds 0-3, ``pd`` 2.0, a family ``fam`` of two runs (0.75 and 1.25
+    on every seed), your ``mine`` at 0.9; paper."""
+    from rov_gym.eval.runner import Leaderboard, family_statistics
+    from rov_gym.metrics import summarize
+
+    board = Leaderboard("custom", [get_scenario("paper")], [0, 1, 2, 3], [])
+    runs = {"r0": _episodes([0.75] * 4), "r1": _episodes([1.25] * 4)}
+    board.summaries = [
+        summarize("fam", "paper", 1, [e for r in runs.values() for e in r]),
+        summarize("mine", "paper", 1, _episodes([0.9] * 4)),
+        summarize("mpc", "paper", 1, _episodes([1.0] * 4)),
+        summarize("pd", "paper", 1, _episodes([2.0] * 4)),
+    ]
+    board.summaries.sort(key=lambda s: s.means["cost"])
+    board.families[("fam", "paper")] = family_statistics(runs)
+    board.agent_info = {"mpc": {"kind": "classical"}, "pd": {"kind": "classical"},
+                        "fam": {"kind": "family", "runs": 2}, "mine": {"kind": "user"}}  # fmt: skip
+    board.optimal_mode = mode
+    return board
+
+
+def test_every_table_has_the_reference_row_and_the_excess(tmp_path, monkeypatch):
+    import csv
+    import io
+
+    from rov_gym.eval import report
+    from rov_gym.eval.verdict import verdict_rows
+
+    write_bounds(tmp_path, monkeypatch, {"paper": {0: 0.5, 1: 0.5, 2: 0.5, 3: 0.5}})
+    board = _board()
+    md = report.render_markdown(board)
+    table = md[md.index("| rank") :]
+    cells = [c.strip() for c in table.splitlines()[2].split("|")[1:4]]
+    assert cells == ["ref", "optimal", "0.5 [0.5, 0.5]"]
+    assert "excess over optimal" in table.splitlines()[0]
+    doc = report.json_document(board)
+    rows = {r["agent"]: r for r in doc["rows"]}
+    assert "optimal" not in rows and [r["rank"] for r in doc["rows"]] == [1, 2, 3, 4]
+    assert rows["mpc"]["excess"] == 0.5 and rows["pd"]["excess"] == 1.5
+    assert rows["fam"]["excess"] == pytest.approx(0.5) and rows["fam"]["excess_seeds"] == 4
+    ref = doc["optimal"]["scenarios"]["paper"]
+    assert ref["status"] == "solved" and ref["cost"] == 0.5 and doc["optimal"]["mode"] == "shipped"
+    lines = list(csv.DictReader(io.StringIO(report.csv_text(board))))
+    assert lines[0]["agent"] == "optimal" and lines[0]["rank"] == "reference"
+    assert lines[0]["optimal_status"] == "solved" and float(lines[0]["cost [1]"]) == 0.5
+    assert float(next(r for r in lines if r["agent"] == "pd")["excess [1]"]) == 1.5
+    [v] = verdict_rows(board)
+    assert v["best_classical"] == "mpc" and v["classical_excess"] == 0.5
+    assert v["learned_excess"] == pytest.approx(0.5) and v["excess_ratio"] == pytest.approx(1.0)
+    assert [y["agent"] for y in v["yours"]] == ["mine"]
+    assert v["yours"][0]["vs_classical"]["x_excess"] == pytest.approx(0.4)
+
+
+def test_aggregates_normalize_the_excess_by_pds(tmp_path, monkeypatch):
+    from rov_gym.eval import report
+    from rov_gym.eval.aggregates import aggregates
+
+    write_bounds(tmp_path, monkeypatch, {"paper": {0: 0.5, 1: 0.5, 2: 0.5, 3: 0.5}})
+    agg = aggregates(_board())
+    a = agg["agents"]
+    assert a["pd"]["iqm"] == 1.0 and a["pd"]["iqm_ci95"] == [1.0, 1.0]
+    assert a["mpc"]["iqm"] == pytest.approx(1 / 3)  # (1 - 0.5) / (2 - 0.5)
+    assert a["mine"]["mean"] == pytest.approx(0.4 / 1.5)
+    # fam's runs: (0.75 - 0.5) / 1.5 and (1.25 - 0.5) / 1.5; one of two is below mpc's 1/3
+    assert a["fam"]["mean"] == pytest.approx((0.25 + 0.75) / 2 / 1.5)
+    assert agg["against"] == "mpc" and a["fam"]["poi"] == 0.5
+    lo, hi = a["fam"]["poi_ci95"]
+    assert lo <= 0.5 <= hi and lo < hi  # the runs are resampled
+    assert agg["normalization"] == {
+        "paper": "(excess over optimal) / (pd's excess over optimal), same seeds: 0 optimal, 1 pd"
+    }
+    doc = report.json_document(_board())
+    assert doc["aggregates"]["agents"]["mpc"]["iqm"] == pytest.approx(1 / 3)
+    assert "## Aggregates across scenarios" in report.render_markdown(_board())
+
+
+def test_a_missing_or_failed_bound_is_said_never_blank(tmp_path, monkeypatch):
+    from rov_gym.eval import report
+
+    board = _board()  # no bound file for these arguments
+    md = report.render_markdown(board)
+    ref = next(line for line in md.splitlines() if line.startswith("| ref"))
+    assert "| optimal" in ref and "not shipped for these scenario arguments" in ref
+    assert "no bound" in md
+    write_bounds(tmp_path, monkeypatch, {"paper": {0: 0.5, 1: "IPOPT: infeasible", 2: 0.5, 3: 0.5}})
+    doc = report.json_document(_board())
+    ref = doc["optimal"]["scenarios"]["paper"]
+    assert ref["status"] == "partial" and "failed on seed 1: IPOPT: infeasible" in ref["text"]
+    assert next(r for r in doc["rows"] if r["agent"] == "pd")["excess_seeds"] == 3
+    off = _board("off")
+    md = report.render_markdown(off)
+    header = next(line for line in md.splitlines() if line.startswith("| rank"))
+    assert "excess" not in header and not any(x.startswith("| ref ") for x in md.splitlines())
+    assert report.json_document(off)["optimal"]["scenarios"]["paper"]["status"] == "off"
+
+
+def test_the_normalized_profile_is_drawn(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    from rov_gym.eval.profile import STYLES, line_style, write_normalized_profile
+
+    write_bounds(tmp_path, monkeypatch, {"paper": {0: 0.5, 1: 0.5, 2: 0.5, 3: 0.5}})
+    board = _board()
+    png = write_normalized_profile(board, tmp_path / "n.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert line_style(board, "mine") == STYLES["yours"] != line_style(board, "fam")

@@ -313,6 +313,9 @@ def test_the_cost_summary_has_each_agent_on_each_scenario_and_marks_the_best():
     ]  # fmt: skip
     body = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
             for line in lines[2:]}  # fmt: skip
+    # the oracle bound's reference row first: these shortened scenarios have none shipped
+    ref = body.pop("optimal (reference)")
+    assert all(c.startswith("not shipped") for c in ref) and len(ref) == 2
     assert sorted(body) == sorted(a.name for a in AGENTS)
     for j, sc in enumerate(scenarios):
         ranked = board.ranked(sc.name)
