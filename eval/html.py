@@ -72,34 +72,68 @@ def _stat(board: Leaderboard, s: Any, metric: str) -> tuple[float, Any]:
 
 
 # -------------------------------------------------------------------------- tables
+def _ci_html(mean: float | None, ci: Any, scale: float = 1.0) -> str:
+    text = _num(None if mean is None else mean * scale)
+    if ci is not None:
+        text += f"<br><small>[{_num(ci[0] * scale, 3)}, {_num(ci[1] * scale, 3)}]</small>"
+    return text
+
+
 def _table(board: Leaderboard, scenario: str, colors: dict) -> str:
-    head = ["rank", "agent"] + [
-        f"{t} ({u})" if u else t for _, t, u in TABLE_COLUMNS
-    ] + ["early"]  # fmt: skip
+    from rov_gym.eval.optimal_ref import mode, summary
+    from rov_gym.eval.verdict import row_excess
+
+    excess = mode(board) != "off"
+    cols = list(TABLE_COLUMNS)
+    head = ["rank", "agent"] + [f"{t} ({u})" if u else t for _, t, u in cols] + ["early"]
+    if excess:
+        head.insert(3, "excess over optimal")
     cells = "".join(
         f'<th data-col="{i}" title="click to sort">{_e(h)}</th>' for i, h in enumerate(head)
     )
     rows = []
+    if excess:
+        ref = summary(board, scenario)
+        text = _ci_html(ref["cost"], ref["cost_ci95"]) if ref["cost"] is not None else ""
+        note = f"<br><small>{_e(ref['text'])}</small>" if ref["text"] else ""
+        v = repr(ref["cost"]) if ref["cost"] is not None else ""
+        rest = "".join('<td data-v="">-</td>' for _ in head[4:])
+        rows.append(f'<tr class="reference" data-agent="optimal"><td data-v="0">ref</td>'
+                    f'<td data-v="optimal">optimal (reference)</td><td class="ref" data-v="{v}">{text}'
+                    f'{note}</td><td data-v="">-</td>{rest}</tr>')  # fmt: skip
     for rank, s in enumerate(board.ranked(scenario), start=1):
         fam = board.family(s.agent, s.scenario)
         label = s.agent if fam is None else f"{s.agent} ×{fam['runs']} runs"
         tds = [f'<td data-v="{rank}">{rank}</td>',
                f'<td data-v="{_e(s.agent)}"><span class="sw" style="background:'
                f'{colors[s.agent]}"></span>{_e(label)}</td>']  # fmt: skip
-        for m, _, _ in TABLE_COLUMNS:
+        for m, _, _ in cols:
             mean, ci = _stat(board, s, m)
             scale = 100.0 if m == "saturation" else 1.0
-            text = _num(mean * scale)
-            if ci is not None:
-                text += f"<br><small>[{_num(ci[0] * scale, 3)}, {_num(ci[1] * scale, 3)}]</small>"
             v = mean if mean is not None and math.isfinite(mean) else ""
-            tds.append(f'<td data-v="{v!r}">{text}</td>')
-        tds.append(f'<td data-v="{s.early_terminations}">{s.early_terminations}/{s.episodes}</td>')
+            tds.append(f'<td data-v="{v!r}">{_ci_html(mean, ci, scale)}</td>')
+        if excess:
+            ex = row_excess(board, s)
+            if ex is None:
+                tds.insert(3, '<td data-v="">no bound</td>')
+            else:
+                tds.insert(3, f'<td data-v="{ex["excess"]!r}">'
+                              f"{_ci_html(ex['excess'], ex['excess_ci95'])}</td>")  # fmt: skip
+        frac = s.early_terminations / s.episodes if s.episodes else 0.0
+        tds.append(f'<td data-v="{frac!r}">{s.early_terminations}/{s.episodes}</td>')
         rows.append(f'<tr data-agent="{_e(s.agent)}">{"".join(tds)}</tr>')
     return (
         f'<div class="scroll"><table class="board" id="table-{_e(scenario)}"><thead><tr>{cells}</tr></thead>'
         f"<tbody>{''.join(rows)}</tbody></table></div>"
     )
+
+
+def _md_table_html(header: list[str], rows: list[list[str]], cls: str = "summary") -> str:
+    """A plain (unsorted) table of text cells."""
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{_e(c).replace('**', '')}</td>" for c in r) + "</tr>"
+                   for r in rows)  # fmt: skip
+    return f'<div class="scroll"><table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
 # -------------------------------------------------------------------------- charts
@@ -151,11 +185,13 @@ def _frame(x: _Axis, y: _Axis, xlabel: str, ylabel: str, title: str) -> list[str
         parts.append(f'<line x1="{px:.1f}" x2="{px:.1f}" y1="{_M["t"]}" y2="{_H - _M["b"]}" '
                      f'stroke="#eee"/><text x="{px:.1f}" y="{_H - _M["b"] + 15}" '
                      f'class="tick" text-anchor="middle">{_e(t)}</text>')  # fmt: skip
+    parts.append('<g class="yticks">')
     for v, t in y.ticks():
         py = y(v)
         parts.append(f'<line x1="{_M["l"]}" x2="{_W - _M["r"]}" y1="{py:.1f}" y2="{py:.1f}" '
                      f'stroke="#eee"/><text x="{_M["l"] - 5}" y="{py + 4:.1f}" class="tick" '
                      f'text-anchor="end">{_e(t)}</text>')  # fmt: skip
+    parts.append("</g>")
     parts.append(f'<text x="{(_M["l"] + _W - _M["r"]) / 2}" y="{_H - 8}" '
                  f'text-anchor="middle">{_e(xlabel)}</text>')  # fmt: skip
     parts.append(f'<text transform="translate(14,{(_M["t"] + _H - _M["b"]) / 2}) rotate(-90)" '
@@ -176,7 +212,7 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
     values = [v for m, ci in stats for v in ([m] + (list(ci) if ci else [])) if math.isfinite(v)]
     if not values:
         return ""
-    log = min(values) > 0 and max(values) / min(values) > 20
+    log = min(values) > 0  # one rule for every scenario: costs on a log axis
     lo = min(values) / 1.5 if log else 0.0
     x = _Axis(lo, max(values) * 1.1, _M["l"] + 110, _W - _M["r"], log=log)
     band = (_H - _M["t"] - _M["b"]) / max(1, len(ranked))
@@ -204,7 +240,7 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
                          f'y1="{cy - 4:.1f}" y2="{cy + 4:.1f}" stroke="#000"/>')  # fmt: skip
         parts.append("</g>")
     parts.append(f'<text x="{_M["l"]}" y="18" class="title">task cost (95 % interval'
-                 f'{", log axis" if log else ""}); lower is better</text>')  # fmt: skip
+                 f'{", log axis" if log else ", linear axis"}); lower is better</text>')  # fmt: skip
     return _svg(parts)
 
 
@@ -257,8 +293,8 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
                  f"<title>{rank}. {_e(s.agent)}: MSE z {_num(yv)} m², RMS {_num(xv)} N, "
                  f'cost {_num(s.means["cost"])}</title></circle>')  # fmt: skip
         g.append(
-            f'<text x="{x(xv) + 7:.1f}" y="{y(yv) - 6 + 13 * ((rank - 1) % 3):.1f}" class="tick">{rank}. '
-            f"{_e(_short(s.agent))}</text></g>"
+            f'<text x="{x(xv) + 6:.1f}" y="{y(yv) - 6:.1f}" class="tick">{rank}'
+            f"<title>{rank}. {_e(s.agent)}</title></text></g>"
         )
         parts += g
     return _svg(parts)
@@ -277,8 +313,9 @@ def trace_charts(board: Leaderboard, scenario: Any, colors: dict) -> str:
             lambda tr: [[a - b for a, b in zip(tr.depth, tr.depth_ref)]],
         ),
         ("pitch", "deg", lambda tr: [[math.degrees(p) for p in tr.pitch]] if tr.pitch else []),
-        ("thrust T3 (solid), T4 (dashed)", "N", lambda tr: [tr.thrust_t3, tr.thrust_t4]),
-    )
+        ("thrust, mean of T3 and T4", "N",
+         lambda tr: [[0.5 * (a + b) for a, b in zip(tr.thrust_t3, tr.thrust_t4)]]),
+    )  # fmt: skip
     out = []
     for title, unit, series in panels:
         # the best-ranked agent drawn last, on top
@@ -294,16 +331,19 @@ def trace_charts(board: Leaderboard, scenario: Any, colors: dict) -> str:
                        f"{title} ({unit}), seed {board.seeds[0]}")  # fmt: skip
         for agent, tt, ss in data:
             g = [f'<g data-agent="{_e(agent)}" class="series">']
-            for k, sv in enumerate(ss):
-                pts = " ".join(f"{x(t):.1f},{y(v):.1f}" for t, v in zip(tt, sv) if math.isfinite(v))
-                dash = ' stroke-dasharray="5 3"' if k else ""
+            for sv in ss:
+                kept = [(t, v) for t, v in zip(tt, sv) if math.isfinite(v)]
+                pts = " ".join(f"{x(t):.1f},{y(v):.1f}" for t, v in kept)
+                raw = " ".join(f"{round(v, 6):g}" for _, v in kept)
                 g.append(
-                    f'<polyline points="{pts}" fill="none" stroke="{colors[agent]}" '
-                    f'stroke-width="1.3"{dash}><title>{_e(agent)}</title></polyline>'
+                    f'<polyline points="{pts}" data-v="{raw}" fill="none" stroke="{colors[agent]}" '
+                    f'stroke-width="1.3"><title>{_e(agent)}</title></polyline>'
                 )
             g.append("</g>")
             parts += g
-        out.append(_svg(parts))
+        out.append(_svg(parts, "chart trace").replace(
+            "<svg ", f'<svg data-y="{_H - _M["b"]} {_M["t"]}" data-x0="{_M["l"]}" '
+            f'data-x1="{_W - _M["r"]}" ', 1))  # fmt: skip
     boxes = "".join(
         f'<label><input type="checkbox" class="agent-toggle" data-agent="{_e(a)}" checked>'
         f'<span class="sw" style="background:{colors[a]}"></span>{_e(a)}</label> '
@@ -314,17 +354,23 @@ def trace_charts(board: Leaderboard, scenario: Any, colors: dict) -> str:
 
 # ---------------------------------------------------------------------------- page
 _CSS = """
-body{font-family:system-ui,sans-serif;margin:1.5em;color:#222;max-width:1400px}
-h1{font-size:1.5em}h2{margin-top:2em;border-bottom:1px solid #ccc}
-table.board{border-collapse:collapse;font-size:.85em;margin:.5em 0}
-table.board th,table.board td{border:1px solid #ddd;padding:3px 6px;text-align:right;white-space:nowrap}
-table.board td:nth-child(2),table.board th:nth-child(2){text-align:left}
-table.board th{background:#f3f3f3;cursor:pointer;user-select:none}
+body{font-family:system-ui,sans-serif;margin:1em 1.5em;color:#222;max-width:1400px}
+h1{font-size:1.4em;margin:.3em 0}h2{margin-top:1.2em;border-bottom:1px solid #ccc;font-size:1.2em}
+p{margin:.4em 0}
+table.board,table.summary{border-collapse:collapse;font-size:.78em;margin:.4em 0}
+table.board th,table.board td,table.summary th,table.summary td{border:1px solid #ddd;padding:2px 4px;text-align:right;white-space:nowrap}
+table.board td:nth-child(2),table.board th:nth-child(2),table.summary td:first-child{text-align:left}
+table.board th{background:#f3f3f3;cursor:pointer;user-select:none}table.summary th{background:#f3f3f3}
 table.board th.asc::after{content:" ▲"}table.board th.desc::after{content:" ▼"}
+tr.reference td{background:#f7f7ee;font-style:italic}
+table.summary td,table.summary th,table.board th{white-space:normal}table.summary td{max-width:18em}
+table.board td.ref{white-space:normal;max-width:12em}table.board td:nth-child(2){max-width:16em;white-space:normal;word-break:break-all}
 small{color:#777}.sw{display:inline-block;width:.8em;height:.8em;margin-right:.35em;border:1px solid #555}
 .charts{display:flex;flex-wrap:wrap;gap:1em}.tick{font-size:11px}.title{font-size:13px;font-weight:600}
 .contour-label{font-size:10px;fill:#999}.toggles label{margin-right:.8em;font-size:.9em;white-space:nowrap}
 .hidden{display:none}.scroll{overflow-x:auto}figure{margin:.5em}img{max-width:640px}
+details{margin:.4em 0;border:1px solid #ddd;padding:.3em .6em}summary{cursor:pointer;font-weight:600}
+.note{font-size:.8em;color:#555}.files a{margin-right:.6em}
 """
 _JS = """
 document.querySelectorAll('table.board').forEach(function(table){
@@ -334,44 +380,159 @@ document.querySelectorAll('table.board').forEach(function(table){
       table.querySelectorAll('th').forEach(function(h){h.classList.remove('asc','desc');});
       th.classList.add(asc?'asc':'desc');
       var body=table.tBodies[0], rows=Array.prototype.slice.call(body.rows);
+      var refs=rows.filter(function(r){return r.classList.contains('reference');});
+      rows=rows.filter(function(r){return !r.classList.contains('reference');});
       rows.sort(function(a,b){
         var x=a.cells[col].dataset.v, y=b.cells[col].dataset.v, nx=parseFloat(x), ny=parseFloat(y);
         var r=(isNaN(nx)||isNaN(ny))?String(x).localeCompare(String(y)):nx-ny;
         return asc?r:-r;
       });
-      rows.forEach(function(r){body.appendChild(r);});
+      refs.concat(rows).forEach(function(r){body.appendChild(r);});
     });
   });
 });
+function niceStep(span){
+  var step=Math.pow(10,Math.floor(Math.log10(span/4)));
+  var fs=[1,2,5,10];for(var i=0;i<fs.length;i++){if(span/(step*fs[i])<=6){return step*fs[i];}}
+  return step*10;
+}
+function rescale(svg){
+  var lines=Array.prototype.slice.call(svg.querySelectorAll('g.series:not(.hidden) polyline'));
+  var lo=Infinity,hi=-Infinity;
+  lines.forEach(function(l){l.dataset.v.split(' ').forEach(function(t){var v=+t;if(v<lo){lo=v;}if(v>hi){hi=v;}});});
+  if(!isFinite(lo)){return;}
+  var pad=0.05*(hi-lo)+1e-9;lo-=pad;hi+=pad;
+  var py=svg.dataset.y.split(' ').map(Number);
+  var f=function(v){return py[0]+(v-lo)/(hi-lo)*(py[1]-py[0]);};
+  lines.forEach(function(l){
+    var vs=l.dataset.v.split(' '), pts=l.getAttribute('points').split(' ');
+    l.setAttribute('points',pts.map(function(p,i){return p.split(',')[0]+','+f(+vs[i]).toFixed(1);}).join(' '));
+  });
+  var g=svg.querySelector('g.yticks');if(!g){return;}
+  var ns='http://www.w3.org/2000/svg', x0=+svg.dataset.x0, x1=+svg.dataset.x1;
+  while(g.firstChild){g.removeChild(g.firstChild);}
+  var step=niceStep(hi-lo);
+  for(var v=Math.ceil(lo/step)*step;v<=hi;v+=step){
+    var y=f(v), ln=document.createElementNS(ns,'line'), tx=document.createElementNS(ns,'text');
+    ln.setAttribute('x1',x0);ln.setAttribute('x2',x1);ln.setAttribute('y1',y);ln.setAttribute('y2',y);
+    ln.setAttribute('stroke','#eee');tx.setAttribute('x',x0-5);tx.setAttribute('y',y+4);
+    tx.setAttribute('class','tick');tx.setAttribute('text-anchor','end');
+    tx.textContent=String(+v.toPrecision(6));g.appendChild(ln);g.appendChild(tx);
+  }
+}
 document.querySelectorAll('input.agent-toggle').forEach(function(box){
   box.addEventListener('change',function(){
     var section=box.closest('section');
     section.querySelectorAll('g.series').forEach(function(g){
       if(g.dataset.agent===box.dataset.agent){g.classList.toggle('hidden',!box.checked);}
     });
+    section.querySelectorAll('svg.trace').forEach(rescale);
   });
 });
 """
 
 
+def _head_html(board: Leaderboard) -> list[str]:
+    """The story first: the summary table, the verdict, your agents and the aggregates."""
+    from rov_gym.eval.aggregates import aggregates_markdown
+    from rov_gym.eval.report import cost_summary_table, excess_summary_table
+    from rov_gym.eval.verdict import (
+        DIRECTION,
+        RATIO,
+        VERDICT_HEADER,
+        YOURS_HEADER,
+        seeds_note,
+        training_ranges,
+        verdict_cells,
+        verdict_rows,
+        yours_lines,
+    )
+
+    out = []
+    for title, md in (("Task cost by scenario", cost_summary_table(board)),
+                      ("Excess over the oracle bound by scenario", excess_summary_table(board))):  # fmt: skip
+        if md:
+            out += [f'<h2 id="{_e(title.split()[0].lower())}">{_e(title)}</h2>', _from_md(md)]
+    rows = verdict_rows(board)
+    ranges = training_ranges(board)
+    both = any(r["best_classical"] and r["best_learned"] for r in rows)
+    yours = yours_lines(rows)
+    if both or yours:
+        out.append('<section id="verdict"><h2>Verdict</h2>')
+        if both:
+            out.append(_md_table_html(VERDICT_HEADER, [verdict_cells(r, ranges) for r in rows]))
+        else:
+            out.append("<p>No learned agent and classical agent were both scored: your agents "
+                       "against the best of each side that was.</p>")  # fmt: skip
+        if yours:
+            out += ['<h3 id="yours">Your agents</h3>', _md_table_html(YOURS_HEADER, yours)]
+        out += [f'<p class="note">{_e(seeds_note(rows))} {_e(RATIO)}; {_e(DIRECTION)}.</p>',
+                "</section>"]  # fmt: skip
+    from rov_gym.eval.report import markdown_table
+
+    agg = aggregates_markdown(board, markdown_table)
+    if agg:
+        table, _, note = agg.partition("\n\n")
+        out += ['<h2 id="aggregates">Aggregates across scenarios</h2>', _from_md(table),
+                f'<p class="note">{_e(note)}</p>']  # fmt: skip
+    return out
+
+
+def _from_md(md: str) -> str:
+    """A Markdown table (``rov_gym.eval.report.markdown_table``) as an HTML table."""
+    lines = [ln for ln in md.strip().splitlines() if ln.startswith("|")]
+    split = lambda ln: [c.strip().strip("`") for c in ln.strip().strip("|").split("|")]  # noqa: E731
+    return _md_table_html(split(lines[0]), [split(ln) for ln in lines[2:]])
+
+
+def _profile_and_families(board: Leaderboard, out_dir: Path) -> list[str]:
+    from rov_gym.eval.report import markdown_table
+    from rov_gym.eval.verdict import _ranges_lines, family_markdown, training_ranges
+
+    out = []
+    figs = [n for n in ("performance_profile.png", "performance_profile_normalized.png")
+            if (out_dir / n).is_file()]  # fmt: skip
+    if figs:
+        out.append('<h2 id="profile">Performance profile</h2><div class="charts">'
+                   + "".join(f'<figure><img src="{n}" alt="{n}"><figcaption>{n}</figcaption>'
+                             "</figure>" for n in figs) + "</div>")  # fmt: skip
+    fam = family_markdown(board, markdown_table)
+    ranges = training_ranges(board)
+    if fam or ranges:
+        out.append('<h2 id="families">Families and training distributions</h2>')
+        if fam:
+            out.append(_from_md(fam))
+        if ranges:
+            out.append("<ul>" + "".join(f"<li>{_e(x[2:])}</li>" for x in _ranges_lines(ranges))
+                       + "</ul>")  # fmt: skip
+    return out
+
+
 def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> str:
-    """The page's HTML: the files of ``out_dir`` that exist are linked, relative to it, and
-    the ``gifs`` (:func:`gif_links`) shown."""
+    """The page's HTML: the summary, the verdict and the aggregates first, then the
+    performance profiles and the families with their training distributions, then each
+    scenario folded in a ``<details>``; every file of ``out_dir`` linked, relative to it,
+    and the ``gifs`` (:func:`gif_links`) shown."""
     from rov_gym.eval.report import INTERVALS, RANKING, seeds_text
 
     colors = agent_colors([s.agent for sc in board.scenarios for s in board.ranked(sc.name)])
-    links = [f'<a href="{n}">{n}</a>' for n in ("leaderboard.md", "leaderboard.csv",
-             "leaderboard.json") if (out_dir / n).is_file()]  # fmt: skip
+    files = sorted((p.name + ("/" if p.is_dir() else "")) for p in out_dir.iterdir()
+                   if p.name != PAGE and not p.name.startswith("."))  # fmt: skip
+    links = [f'<a href="{_e(n)}">{_e(n)}</a>' for n in files]
     body = [
         "<h1>PoseiBoT-Depth-v0 leaderboard</h1>",
         f"<p>Suite <code>{_e(board.suite)}</code>: "
         f"{_e(', '.join(sc.label for sc in board.scenarios))}; seeds {_e(seeds_text(board.seeds))} "
-        f"({len(board.seeds)} episodes per agent and scenario). Agents {_e(RANKING)}. "
-        f"{_e(INTERVALS)}.</p>",
-        f"<p>Files: {' · '.join(links) if links else 'none'}</p>",
+        f"({len(board.seeds)} episodes per agent and scenario).</p>",
+        *_head_html(board),
+        *_profile_and_families(board, out_dir),
+        '<h2 id="scenarios">Scenarios</h2>',
+        f'<p class="note">Agents {_e(RANKING)}. {_e(INTERVALS)}.</p>',
     ]
+    shown = {"performance_profile.png", "performance_profile_normalized.png"}
     for sc in board.scenarios:
-        sec = [f'<section id="scenario-{_e(sc.name)}"><h2>{_e(sc.label)}</h2>',
+        sec = [f'<section id="scenario-{_e(sc.name)}"><details><summary>{_e(sc.label)}: '
+               f"{len(board.ranked(sc.name))} agents</summary>",
                f"<p>{_e(sc.description)}</p>", _table(board, sc.name, colors)]  # fmt: skip
         charts = [cost_chart(board, sc.name, colors), error_effort_chart(board, sc, colors)]
         sec.append(f'<div class="charts">{"".join(c for c in charts if c)}</div>')
@@ -381,20 +542,25 @@ def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> 
         figs = []
         for name in (f"depth_{sc.name}.png", f"error_effort_{sc.name}.png"):
             if (out_dir / name).is_file():
-                figs.append(f'<figure><img src="{name}" alt="{name}"><figcaption>{name}'
-                            "</figcaption></figure>")  # fmt: skip
+                shown.add(name)
+                figs.append(f'<figure><img src="{name}" alt="{name}"><figcaption>'
+                            f"{name}</figcaption></figure>")  # fmt: skip
         for name, href in (gifs or {}).get(sc.name, []):
             figs.append(f'<figure><img src="{_e(href)}" alt="{_e(name)}"><figcaption>'
                         f"{_e(name)} (--video)</figcaption></figure>")  # fmt: skip
         if figs:
-            sec.append(f'<h3>Figures</h3><div class="charts">{"".join(figs)}</div>')
-        sec.append("</section>")
+            sec.append(f'<details><summary>PNG plots</summary><div class="charts">{"".join(figs)}'
+                       "</div></details>")  # fmt: skip
+        sec.append("</details></section>")
         body += sec
     if board.not_scored or board.failures:
         body.append("<h2>Not scored and failed</h2><ul>")
         body += [f"<li>{_e(n)}: {_e(w)}</li>" for n, w in board.not_scored.items()]
         body += [f"<li>{_e(m)}</li>" for m in board.failures]
         body.append("</ul>")
+    body.append(
+        f'<h2 id="files">Files</h2><p class="files">{" ".join(links) if links else "none"}</p>'
+    )
     return (
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'

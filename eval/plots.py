@@ -16,6 +16,10 @@ from rov_gym.atomic import atomic_write
 from rov_gym.eval.runner import Leaderboard
 from rov_gym.scenarios import PAPER_CONTROLLER_NAMES
 
+#: The detail window of the depth plot (s), the paper's Fig. 6; drawn only for episodes
+#: that reach its end.
+DETAIL = (14.0, 34.0)
+
 
 def _save_figure(fig: Any, path: Path) -> None:
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
@@ -46,8 +50,15 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
             if (s.agent, sc.name) in board.traces
         ]
         if traces:
-            fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
-            for ax in (full, zoom):
+            end = max(max(tr.time) for _, tr in traces if tr.time)
+            detail = end >= DETAIL[1]  # the paper's Fig. 6 window, only where it fits
+            if detail:
+                fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
+                axes = (full, zoom)
+            else:
+                fig, full = plt.subplots(1, 1, figsize=(8, 4))
+                axes = (full,)
+            for ax in axes:
                 ax.axhline(0.0, color="k", ls="--", lw=1.0, label="reference")
                 for agent, tr in reversed(traces):  # the best drawn last, on top
                     err = [z - r for z, r in zip(tr.depth, tr.depth_ref)]
@@ -55,10 +66,11 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                 ax.set_xlabel("time (s)")
                 ax.set_ylabel("depth error z - z_ref (m, + deeper)")
                 ax.grid(alpha=0.3)
-            zoom.set_xlim(14.0, 34.0)
-            _zoom_ylim(zoom, traces, 14.0, 34.0)
+            if detail:
+                zoom.set_xlim(*DETAIL)
+                _zoom_ylim(zoom, traces, *DETAIL)
+                zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
             full.set_title(f"{sc.label}: depth error from the reference, seed {board.seeds[0]}")
-            zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
             handles, labels = full.get_legend_handles_labels()
             full.legend(handles[::-1], labels[::-1], fontsize=8, ncol=2)
             fig.tight_layout()
@@ -72,11 +84,11 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
                 x, y = s.means["rms_trim"], s.means["mse_z"]
                 xe = _err(x, s.ci95["rms_trim"])
                 ye = _err(y, s.ci95["mse_z"])
-                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3, label=s.agent,
-                            color=colors[s.agent])  # fmt: skip
+                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3,
+                            label=f"{i + 1}. {s.agent}", color=colors[s.agent])  # fmt: skip
                 # staggered labels: agents with nearly equal figures stay readable
                 ax.annotate(
-                    f"{i + 1}. {s.agent}",
+                    f"{i + 1}",
                     (x, y),
                     textcoords="offset points",
                     xytext=(6, 4 - 10 * (i % 3)),
@@ -104,6 +116,7 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
             ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
             ax.set_ylabel("depth MSE (m²)")
             ax.set_title(f"{sc.label}: error against effort (95 % intervals), ranked")
+            ax.legend(fontsize=7, ncol=2, loc="best", title="rank. agent", title_fontsize=7)
             ax.grid(alpha=0.3, which="both")
             fig.tight_layout()
             path = out / f"error_effort_{sc.name}.png"
