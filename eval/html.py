@@ -409,7 +409,7 @@ function rescale(svg){
     l.setAttribute('points',pts.map(function(p,i){return p.split(',')[0]+','+f(+vs[i]).toFixed(1);}).join(' '));
   });
   var g=svg.querySelector('g.yticks');if(!g){return;}
-  var ns='http://www.w3.org/2000/svg', x0=+svg.dataset.x0, x1=+svg.dataset.x1;
+  var ns=svg.namespaceURI, x0=+svg.dataset.x0, x1=+svg.dataset.x1;
   while(g.firstChild){g.removeChild(g.firstChild);}
   var step=niceStep(hi-lo);
   for(var v=Math.ceil(lo/step)*step;v<=hi;v+=step){

@@ -81,7 +81,14 @@ def test_page_is_self_contained(report):
         assert (report.parent / u).is_file(), u
     assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")
     assert "https://" not in page
-    assert page.count("<table") == 1 and "leaderboard.json" in urls
+    assert page.count('<table class="board"') == 1 and "leaderboard.json" in urls
+    # every file of the folder is linked
+    files = {
+        p.name
+        for p in report.parent.iterdir()
+        if p.name != "index.html" and not p.name.startswith(".")
+    }  # the run marker
+    assert files and files <= set(urls), files - set(urls)
 
 
 def _browser_or_skip():
@@ -118,8 +125,23 @@ def test_page_in_a_headless_browser(report):
         if (report.parent.parent / "video").is_dir():
             assert any(src.endswith(".gif") for src, _ in images)
 
+        # the story first: summary, verdict and profile within two screens of 1400 x 900
+        driver.set_window_size(1400, 900)
+        screen = driver.execute_script("return window.innerHeight")
+        for sel in ("#task", "#verdict", "#profile"):
+            top = driver.execute_script(
+                f"return document.querySelector('{sel}').getBoundingClientRect().top"
+            )
+            assert top < 2 * screen, (sel, top, screen)
+        assert "Stiff" in driver.find_element(By.CSS_SELECTOR, "#verdict").text
+        # the scenario details open; then every column fits at 1,400 px
+        driver.execute_script("document.querySelectorAll('details').forEach(d => d.open = true)")
+        widths = driver.execute_script("return Array.from(document.querySelectorAll('.scroll'))"
+                                       ".map(e => [e.scrollWidth, e.clientWidth])")  # fmt: skip
+        assert widths and all(sw <= cw for sw, cw in widths), widths
+
         def agents() -> list[str]:
-            rows = driver.find_elements(By.CSS_SELECTOR, "table.board tbody tr")
+            rows = driver.find_elements(By.CSS_SELECTOR, "table.board tbody tr:not(.reference)")
             return [r.get_attribute("data-agent") for r in rows]
 
         ranked = [r["agent"] for r in doc["rows"]]
@@ -135,12 +157,36 @@ def test_page_in_a_headless_browser(report):
         assert agents() == by_pitch[::-1]
         headers[titles.index("agent")].click()
         assert agents() == sorted(ranked)
-        # the toggle hides an agent's traces
+        # `early` sorts by the fraction of episodes, not by their count
+        col = titles.index("early")
+        cells = driver.find_elements(
+            By.CSS_SELECTOR, f"table.board tbody tr:not(.reference) td:nth-child({col + 1})"
+        )
+        assert all(0.0 <= float(c.get_attribute("data-v")) <= 1.0 for c in cells)
+        # the reference row stays first whatever the order
+        first = driver.find_element(By.CSS_SELECTOR, "table.board tbody tr")
+        assert first.get_attribute("data-agent") == "optimal"
+        assert "not shipped" in first.text  # no bound for a 12 s paper episode
+        # one axis rule for every bar chart
+        titles_svg = [t.text for t in driver.find_elements(By.CSS_SELECTOR, "svg.chart text.title")
+                      if t.text.startswith("task cost")]  # fmt: skip
+        assert titles_svg and all("log axis" in t for t in titles_svg)
+        # the toggle hides an agent's traces and the trace axes rescale to what is left
         box = driver.find_element(By.CSS_SELECTOR, "input.agent-toggle[data-agent='pd']")
         series = driver.find_elements(By.CSS_SELECTOR, "g.series[data-agent='pd']")
         assert len(series) == 3 and all(s.is_displayed() for s in series)
+        # one line per agent in each panel, the thrust's included
+        assert all(len(s.find_elements(By.TAG_NAME, "polyline")) == 1 for s in series)
+        ticks = "return Array.from(document.querySelectorAll('svg.trace')[0].querySelectorAll('g.yticks text')).map(t => t.textContent)"
+        before = driver.execute_script(ticks)
         box.click()
         assert not any(s.is_displayed() for s in series)
+        assert driver.execute_script(ticks) != before  # pd's larger error no longer sets it
+        # the depth plot of a 12 s episode has no 14-34 s detail panel: one panel
+        heights = driver.execute_script("return Array.from(document.images).filter(i => "
+                                        "i.getAttribute('src').startsWith('depth_'))"
+                                        ".map(i => i.naturalHeight)")  # fmt: skip
+        assert heights and all(h < 600 for h in heights), heights
         errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
         assert errors == []
 
