@@ -131,8 +131,12 @@ def _table(board: Leaderboard, scenario: str, colors: dict) -> str:
 def _md_table_html(header: list[str], rows: list[list[str]], cls: str = "summary") -> str:
     """A plain (unsorted) table of text cells."""
     head = "".join(f"<th>{_e(h)}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{_e(c).replace('**', '')}</td>" for c in r) + "</tr>"
-                   for r in rows)  # fmt: skip
+
+    def cell(c: str) -> str:
+        bold = c.startswith("**") and c.endswith("**") and len(c) > 4
+        return f"<td><b>{_e(c[2:-2])}</b></td>" if bold else f"<td>{_e(c)}</td>"
+
+    body = "".join("<tr>" + "".join(cell(c) for c in r) + "</tr>" for r in rows)
     return f'<div class="scroll"><table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
