@@ -31,7 +31,8 @@ import numpy as np
 class Dies:
     def __init__(self, env, **params):
         self.n = env.action_space.shape
-        Path(os.environ.get("PIDS_DIR", ".")).joinpath(f"worker-{{os.getpid()}}").touch()
+        if "PIDS_DIR" in os.environ:  # the SIGTERM tests look for the worker's pid there
+            Path(os.environ["PIDS_DIR"]).joinpath(f"worker-{{os.getpid()}}").touch()
 
     def reset(self):
         pass
