@@ -25,6 +25,9 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "mpc-dp-limits": ("mpc", {"model": "depth-pitch", "thrust_margin": 0.0}),
     "mpc-dp-unconstrained": ("penalty-mpc", {"model": "depth-pitch",
                                                      "penalty_weight": 0.0}),
+    # the nonlinear MPC (the plant's drag and buoyancy in its model) with its limits in the
+    # QP, and the same plan without them, clipped by the thrusters
+    "nmpc-ekf-unconstrained": ("nmpc-ekf", {"constrained": False}),
 }  # fmt: skip
 
 

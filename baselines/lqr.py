@@ -1,9 +1,10 @@
 """The discrete LQ regulator with preview (``lqr-preview``): the MPC's problem without constraints.
 
 Same prediction model (the linearizer's depth-and-pitch channel with the thruster lag,
-exact ZOH), same preview of the reference, same weights and horizon as
-:class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent` (``mpc-task``: the task cost as the
-stage cost, the textbook LQ design), and no constraint: the condensed cost
+exact ZOH), same filter and disturbance estimate, same preview of the reference, same
+weights and horizon as :class:`~rov_gym.baselines.task_mpc.TaskCostMPCAgent`
+(``mpc-task``: the offset-free MPC with the task cost as the stage cost, the textbook LQ
+design), and no constraint: the condensed cost
 ``1/2 U^T P U + q^T U`` with ``q = H_s s_0 - H_ref r - H_p u_{-1}`` has the minimizer
 
 .. math::  U^* = -P^{-1} q = -P^{-1} (H_s s_0 - H_{ref} r - H_p u_{-1}),

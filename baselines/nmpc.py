@@ -62,7 +62,9 @@ class NMPCSettings(AgentSettings):
     slope (a horizon longer than the preview), else hold its last value; ``stage_cost``:
     ``"task"`` (the task cost, ``sum T_i^2``) or ``"tracking"`` (``sum (T_i - T_ss,i)^2``
     about the steady thrust that follows the reference: for short horizons, where the
-    task form's linear term trades a standing depth offset for thrust). ``None``: the
+    task form's linear term trades a standing depth offset for thrust); ``constrained``:
+    the thrust limits in the QP (else the plan ignores them and the thrusters clip its
+    first move: the worth of handling the constraints). ``None``: the
     tuning protocol's value (``baselines/data/tuned.json``).
     """
 
@@ -77,6 +79,7 @@ class NMPCSettings(AgentSettings):
     disturbance_noise: float = 0.05
     extrapolate: bool = True
     stage_cost: str = "task"
+    constrained: bool = True
 
     def __post_init__(self) -> None:
         if self.horizon is not None:
@@ -89,7 +92,7 @@ class NMPCSettings(AgentSettings):
             raise ParameterError(
                 f"stage_cost must be one of {STAGE_COSTS}, got {self.stage_cost!r}"
             )
-        for name in ("disturbance", "extrapolate"):
+        for name in ("disturbance", "extrapolate", "constrained"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, bool):
                 raise ParameterError(f"{name} must be true or false, got {value!r}")
@@ -252,6 +255,8 @@ class NMPCAgent(ThrustAgent):
         # variables are all of order one, which the active-set solver needs
         hs, gs = h * lim * lim, grad * lim
         lb, ub = -1.0 - flat / lim, 1.0 - flat / lim
+        if not st.constrained:
+            lb = ub = None
         step = None
         for solver in self._solvers:
             self.stats.solves += 1
@@ -265,6 +270,8 @@ class NMPCAgent(ThrustAgent):
             self.stats.fallbacks_shifted += 1
             return plan
         step = step * lim
+        if not st.constrained:
+            return (flat + step).reshape(n, m)
         return np.clip(flat + step, -lim, lim).reshape(n, m)
 
     def _reference(self, obs: np.ndarray, n: int) -> np.ndarray:
