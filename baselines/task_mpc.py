@@ -116,4 +116,3 @@ class TaskCostMPCAgent(OffsetFreeMPCAgent):
             raise TypeError(f"{self.name} takes its cost from the task; drop {', '.join(fixed)}")
         settings = task_mpc_settings(config, horizon, move_weight, thrust_margin, solver)
         super().__init__(config, None, **settings, **kwargs)
-
