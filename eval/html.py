@@ -44,6 +44,7 @@ TABLE_COLUMNS = (
     ("max_abs_ez", "max |e_z|", "m"),
     ("saturation", "saturated", "%"),
     ("step_us", "step", "µs"),
+    ("step_us_p99", "step p99", "µs"),
 )
 PAGE = "index.html"
 _W, _H = 640, 360  # chart size (px)

@@ -49,6 +49,7 @@ COLUMNS = (
     ("max_abs_ez", "max abs e_z (m)"),
     ("saturation", "saturated"),
     ("step_us", "step (µs)"),
+    ("step_us_p99", "step p99 (µs)"),
 )
 _PAPER_TITLES = {
     "mse_z": "MSE z (m²)",

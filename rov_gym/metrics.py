@@ -23,6 +23,8 @@ length):
   commanded thruster was at its limit (``|action| >= 0.999`` after clipping to [-1, 1]).
 - ``terminated``: whether the episode ended early (the vehicle left the pool).
 - ``step_us`` (us): mean wall time of the agent's ``predict`` per step.
+- ``step_us_p99`` (us): the 99th percentile of the same per-step times (set against the
+  control period, it says whether the controller could run in the loop).
 - ``return``: the sum of the rewards (what a learner maximises; ``-cost * N`` when the
   episode runs to its end).
 
@@ -53,6 +55,7 @@ METRICS = (
     "max_abs_ez",
     "saturation",
     "step_us",
+    "step_us_p99",
 )
 #: Each metric's unit.
 UNITS = {
@@ -65,10 +68,11 @@ UNITS = {
     "max_abs_ez": "m",
     "saturation": "fraction",
     "step_us": "us",
+    "step_us_p99": "us",
     "return": "1",
 }
 #: Metrics that are wall times, not results: left out of sort keys and of reproducibility.
-TIMING_METRICS = ("step_us",)
+TIMING_METRICS = ("step_us", "step_us_p99")
 #: |action| at or above this counts as a saturated command.
 SATURATION_LEVEL = 0.999
 _DEG = 180.0 / math.pi
@@ -92,6 +96,7 @@ class EpisodeMetrics:
     termination_reason: str
     step_us: float
     episode_return: float
+    step_us_p99: float = math.nan
 
     def as_dict(self) -> dict:
         """The fields as a plain dict (``return`` under its own name)."""
@@ -137,6 +142,7 @@ def episode_metrics(record: Any, config: Any) -> EpisodeMetrics:
         termination_reason=str(record.termination_reason),
         step_us=1e6 * float(np.mean(record.step_seconds)),
         episode_return=float(np.sum(record.rewards)),
+        step_us_p99=1e6 * float(np.percentile(record.step_seconds, 99)),
     )
 
 

@@ -261,7 +261,7 @@ def _board(tmp_path, name: str, *args: str) -> dict:
         for key in [k for k in row if k.startswith("step_us")]:
             row.pop(key)  # timing: the batch's predict time, divided among its episodes
         for ep in row["per_episode"] + row.get("per_run", []):
-            ep.pop("step_us")
+            ep.pop("step_us"), ep.pop("step_us_p99", None)
     return doc
 
 

@@ -77,9 +77,9 @@ def without_timing(doc: dict) -> dict:
         for key in [k for k in row if k.startswith(TIMING_METRICS)]:
             row.pop(key)
         for ep in row.get("per_episode", []):
-            ep.pop("step_us")
+            ep.pop("step_us"), ep.pop("step_us_p99", None)
         for run in row.get("per_run", []):
-            run.pop("step_us")
+            run.pop("step_us"), run.pop("step_us_p99", None)
     return doc
 
 
@@ -157,13 +157,15 @@ def test_rerun_gives_identical_files_apart_from_timing(tmp_path):
     ]
     ma, mb = ((o / "leaderboard.md").read_text("utf-8").splitlines() for o in outs)
     assert len(ma) == len(mb)
-    col = None
+    cols: list[int] = []
     for la, lb in zip(ma, mb, strict=True):
         cells_a, cells_b = la.split("|"), lb.split("|")
         if "step (µs)" in la:
-            col = [c.strip() for c in cells_a].index("step (µs)")
-        if col is not None and len(cells_a) > col and la.startswith("| "):
-            cells_a[col] = cells_b[col] = ""
+            titles = [c.strip() for c in cells_a]
+            cols = [titles.index(t) for t in ("step (µs)", "step p99 (µs)")]
+        for col in cols:
+            if len(cells_a) > col and la.startswith("| "):
+                cells_a[col] = cells_b[col] = ""
         assert cells_a == cells_b
 
 

@@ -32,7 +32,7 @@ def compute() -> dict:
     out: dict = {"leaderboard": {}, "paper_protocol": {}}
     for s in board.summaries:
         out["leaderboard"][f"{s.agent}@{s.scenario}"] = {
-            k: v for k, v in s.means.items() if k != "step_us"
+            k: v for k, v in s.means.items() if k not in ("step_us", "step_us_p99")
         }
     for name in ("pd", "mpc-pd"):
         out["paper_protocol"][name] = pooled(evaluate(name, PAPER_ENV_KWARGS, SEEDS))

@@ -29,7 +29,7 @@ def batched(agent, scenario, seeds, **overrides):
 def same(a, b, rel=0.0):
     """Equal metrics apart from timing; learned agents within float32 round-off (``rel``)."""
     da, db = a.as_dict(), b.as_dict()
-    da.pop("step_us"), db.pop("step_us")
+    da.pop("step_us"), db.pop("step_us"), da.pop("step_us_p99"), db.pop("step_us_p99")
     if rel == 0.0:
         return da == db
     return all(
@@ -261,14 +261,14 @@ def test_batched_leaderboard_fails_traces_and_films_as_the_per_episode_one():
     assert batch.failures == alone.failures
     assert [s.agent for s in batch.summaries] == ["pd"]
     for a, b in zip(alone.summaries, batch.summaries, strict=True):
-        assert {k: v for k, v in a.means.items() if k != "step_us"} == {
-            k: v for k, v in b.means.items() if k != "step_us"
+        assert {k: v for k, v in a.means.items() if k not in ("step_us", "step_us_p99")} == {
+            k: v for k, v in b.means.items() if k not in ("step_us", "step_us_p99")
         }
     assert set(batch.traces) == {("pd", "pool")} and batch.traces == alone.traces
     if video:
         assert len(batch.snapshots[("pd", "pool")]) == 16  # after the reset and 15 steps
         assert batch.snapshots == alone.snapshots
-    assert render_markdown(batch).count("| pd ") == 1
+    assert render_markdown(batch).count("| pd ") == render_markdown(alone).count("| pd ")
 
 
 @pytest.mark.parametrize("seed", [1.5, True, -1, "3"])

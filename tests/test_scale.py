@@ -116,9 +116,9 @@ def without_timing(doc: dict) -> dict:
         for key in [k for k in row if k.startswith(TIMING_METRICS)]:
             row.pop(key)
         for ep in row.get("per_episode", []):
-            ep.pop("step_us", None)
+            ep.pop("step_us", None), ep.pop("step_us_p99", None)
         for run in row.get("per_run", []):
-            run.pop("step_us", None)
+            run.pop("step_us", None), run.pop("step_us_p99", None)
     return doc
 
 

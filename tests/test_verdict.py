@@ -105,7 +105,10 @@ def hand_board() -> Leaderboard:
     return board
 
 
-def test_verdict_of_a_hand_built_board():
+def test_verdict_of_a_hand_built_board(monkeypatch):
+    from rov_gym.baselines import optimal
+
+    monkeypatch.setattr(optimal, "shipped_bounds", lambda path=None: {})  # no bound here
     [row] = verdict_rows(hand_board())
     # seeds 0, 1, 2: the best are picked on seed 0, the figures are on seeds 1 and 2
     assert row["selection_seeds"] == [0] and row["reported_seeds"] == [1, 2]
@@ -298,8 +301,8 @@ def test_final_agents_are_scored_beside_best_and_not_ranked(tmp_path):
     # the final/ figures are those of the final/ agent scored on its own
     alone = run_leaderboard(resolve_agents([str(run / "final")]), [sc], [0, 1], progress=False)
     final = board.final("run", "paper")["summary"].means
-    assert {k: v for k, v in final.items() if k != "step_us"} == {
-        k: v for k, v in alone.summaries[0].means.items() if k != "step_us"
+    assert {k: v for k, v in final.items() if k not in ("step_us", "step_us_p99")} == {
+        k: v for k, v in alone.summaries[0].means.items() if k not in ("step_us", "step_us_p99")
     }
     assert rows["run"]["final"]["cost"] == pytest.approx(
         alone.summaries[0].means["cost"], rel=1e-9
