@@ -10,7 +10,14 @@ import numpy as np
 from gymnasium import spaces
 
 from rov_gym.config import ACTION_MODES, CURRENT_KEYS, ENV_KWARGS, ConfigAttributes, TaskConfig
-from rov_gym.errors import ParameterError, ResetNeeded, check_actions, check_keys, check_seed
+from rov_gym.errors import (
+    ParameterError,
+    ResetNeeded,
+    check_actions,
+    check_frameskip,
+    check_keys,
+    check_seed,
+)
 from rov_gym.kernel import O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from rov_gym.obs import INSTRUMENT_NAMES
 from rov_gym.simulation import Simulation
@@ -91,7 +98,10 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
     ``gym.make`` wraps the env in a ``TimeLimit`` of the same number of steps, so
     ``env.spec.max_episode_steps`` always matches (:func:`make`). Termination when
     the true CG depth leaves ``(0, pool_depth)`` (surfaced or hit the floor) or the
-    state becomes non-finite. Stepping an episode that has ended raises
+    state becomes non-finite. An episode that terminates on its last step reports both
+    flags True, as Gymnasium's ``TimeLimit`` does (truncation means the step limit was
+    reached, whatever else happened), so the bare env, ``gym.make``'s, the batched env and
+    a ``SyncVectorEnv`` all agree. Stepping an episode that has ended raises
     :class:`~rov_gym.errors.ResetNeeded`: call ``reset()``.
 
     ## Info
@@ -108,12 +118,16 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
     | ``state`` | float64 (12,) | true ``[x y z phi theta psi u v w p q r]`` |
     | ``thrust`` | float64 (4,) | produced thrust T1..T4 (N) |
     | ``current`` | float64 (3,) | earth-frame current ``[V_N, V_E, V_D]`` now (m/s) |
-    | ``action_clipped`` | bool (Python) | the action was outside [-1, 1] and was clipped |
+    | ``action_clipped`` | bool, a 0-d array | the action was outside [-1, 1] and was clipped |
     | ``termination_reason`` | int64 | 0 while the episode runs; why it terminated: 1 surfaced, 2 hit the floor, 3 non-finite state (the names: ``rov_gym.TERMINATION_REASONS[code]``) |
     | ``plant_factors`` | float64 (5,) | factors applied to the nominal plant this episode, in the order of ``env.unwrapped.factor_keys`` (``added_mass``, ``damping``, ``buoyancy``, ``center_of_buoyancy``, ``thrust_gain``) |
 
     Every value is a number or a numeric array, so that tensor-based libraries (TorchRL)
     can read every key; the two codes above are the only ones that need a lookup.
+    ``action_clipped`` is a 0-d bool array (``np.array(True)``): it has a ``dtype``, which
+    TorchRL's info reader needs, and ``SyncVectorEnv`` batches it into a bool array (a
+    ``np.bool_`` scalar would become an object array there, a Python ``bool`` has no
+    ``dtype``); ``if info["action_clipped"]:`` works as with a bool.
 
     ``env.sim_state`` is the same true state as a :class:`~rov_gym.state.SimState`.
 
@@ -135,6 +149,13 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
       [0, 1e6].
     - ``initial_depth_spread`` (m, [0, 1]), ``initial_angle_spread`` (deg, [0, 30]).
     - ``pool_depth`` (m, default 5: the paper's pool).
+    - ``frameskip``: ``1`` only (the default), as Gymnasium's Atari envs define it: the
+      number of control periods each action is held for. It is accepted so that
+      libraries that pass it (TorchRL's ``GymEnv`` passes ``frameskip=1``) can make the
+      env; any other value is refused with a ``TypeError`` saying "unexpected keyword
+      argument 'frameskip'", which is how TorchRL learns to repeat actions itself
+      (``GymEnv(..., frame_skip=4)``). A longer ``control_period`` holds every action
+      longer inside the env. Every other unknown keyword is refused.
 
     Robustness options (each default leaves the nominal task unchanged):
 
@@ -177,7 +198,8 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
     one episode.
 
     ## Version History
-    - v0 (rov-gym 0.2): one compiled kernel for the single and the batched env; the
+    - v0 (rov-gym 0.2): ``frameskip=1`` accepted (TorchRL's ``GymEnv``); an episode that
+      terminates on its last step is truncated too (``TimeLimit``'s rule); one compiled kernel for the single and the batched env; the
       current acts in Fossen's full form (``M_A nu_c_dot`` included); the thrust term of
       the reward uses the produced thrust (it used the lagged command before, which
       differs when the thrust gain is not 1); ``TimeLimit`` from ``gym.make``; every info
@@ -187,7 +209,10 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
-    def __init__(self, *, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, *, render_mode: str | None = None, frameskip: int = 1, **kwargs: Any
+    ) -> None:
+        check_frameskip(frameskip)
         # the task's keyword arguments are declared once, by TaskConfig.from_kwargs
         check_keys("PoseiBoT-Depth-v0", kwargs, ENV_KWARGS)
         self.config = config = TaskConfig.from_kwargs(**kwargs)
@@ -324,7 +349,8 @@ def _signature() -> inspect.Signature:
     ]
     return inspect.Signature(
         [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *task,
-         inspect.Parameter("render_mode", keyword, default=None, annotation="str | None")],
+         inspect.Parameter("render_mode", keyword, default=None, annotation="str | None"),
+         inspect.Parameter("frameskip", keyword, default=1, annotation="int")],
         return_annotation="None",
     )  # fmt: skip
 

@@ -270,3 +270,17 @@ def check_memory(name: str, value: Any, nbytes: float, per_unit: float | None = 
         f"{name} = {value!r} needs about {format_bytes(nbytes)}{' for ' + what if what else ''}, "
         f"more than this machine allows a process ({format_bytes(limit)}){largest}"
     )
+
+
+def check_frameskip(frameskip: Any) -> None:
+    """Accept ``frameskip=1`` (one action per control period, Gymnasium's Atari meaning);
+    refuse any other value with the ``TypeError`` TorchRL reads as "the env does not skip
+    frames" (it then repeats actions in its own wrapper)."""
+    if isinstance(frameskip, (int, np.integer)) and not isinstance(frameskip, (bool, np.bool_)):
+        if int(frameskip) == 1:
+            return
+    raise UnknownParameterError(
+        f"PoseiBoT-Depth-v0 got an unexpected keyword argument 'frameskip' value {frameskip!r}: "
+        "only frameskip=1 (one action per control period) is accepted; hold actions longer "
+        "with control_period or your library's frame-skip wrapper"
+    )

@@ -418,10 +418,14 @@ def termination(s, cfg):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def write_outcome(o, r, code, kk, n_steps, was_clipped):
-    """The outcome row ``o`` of a step: reward, flags, termination code, clipping."""
+    """The outcome row ``o`` of a step: reward, flags, termination code, clipping.
+
+    Truncated means the episode's last step, whether or not it also terminated there
+    (Gymnasium's ``TimeLimit``: both flags are True when the vehicle leaves the pool on
+    the last step)."""
     o[O_REWARD] = r
     o[O_TERMINATED] = 1.0 if code != 0 else 0.0
-    o[O_TRUNCATED] = 1.0 if code == 0 and kk >= n_steps else 0.0
+    o[O_TRUNCATED] = 1.0 if kk >= n_steps else 0.0
     o[O_REASON] = code
     o[O_CLIPPED] = was_clipped
 

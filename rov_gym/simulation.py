@@ -324,7 +324,7 @@ class Simulation:
             "current": s[_CURRENT].copy(),
             # a Python bool: SyncVectorEnv stores it as a bool array (a numpy bool would
             # become an object array there), as the batched env gives it
-            "action_clipped": bool(o[kernel.O_CLIPPED] != 0.0),
+            "action_clipped": np.array(o[kernel.O_CLIPPED] != 0.0),  # 0-d: see env.py
             "termination_reason": np.int64(o[kernel.O_REASON]),
             "plant_factors": self.factors[i].copy(),
         }

@@ -47,6 +47,7 @@ from rov_gym.errors import (
     MAX_RESET_SEED,
     ParameterError,
     check_actions,
+    check_frameskip,
     check_int,
     check_keys,
     check_memory,
@@ -119,6 +120,8 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
         :data:`rov_gym.simulation.PARALLEL_MIN` sub-envs on. The numbers do not change.
     scenario:
         A scenario of :mod:`rov_gym.scenarios`; ``kwargs`` are merged over its arguments.
+    frameskip:
+        ``1`` only, as the single env (accepted for libraries that pass it).
     **kwargs:
         Every keyword argument of :class:`~rov_gym.env.PoseiBoTDepthEnv`
         (``render_mode`` included), validated as it validates them.
@@ -150,8 +153,10 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
         parallel: bool | None = None,
         render_mode: str | None = None,
         scenario: str | None = None,
+        frameskip: int = 1,
         **kwargs: Any,
     ) -> None:
+        check_frameskip(frameskip)
         num_envs = check_int("num_envs", num_envs, low=1, high=MAX_NUM_ENVS)
         modes = {m.value.lower(): m for m in AutoresetMode}
         try:
@@ -335,7 +340,7 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
         terminated = sim.terminated
         truncated = sim.truncated
         if self.max_episode_steps is not None:
-            truncated |= (sim.k >= self.max_episode_steps) & ~terminated
+            truncated |= sim.k >= self.max_episode_steps  # as TimeLimit: terminated or not
         final = None
         if resetting is not None:  # next step: the finished ones start over, reward 0
             if resetting.any():

@@ -8,7 +8,10 @@ default run keeps to the nominal one.
 from __future__ import annotations
 
 import functools
+import importlib
 import math
+import os
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -32,6 +35,21 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
 
         names = list(SCENARIOS) if metafunc.config.getoption("--all-scenarios") else ["paper"]
         metafunc.parametrize("scenario_kwargs", [SCENARIOS[n].env_kwargs for n in names], ids=names)
+
+
+def require_client(module: str) -> ModuleType:
+    """Import ``module``, a library of the ``clients`` (or ``rl``) extra: skipped where it is
+    not installed, a failure in CI (``CI`` set, as ``.ci/run`` sets it), which installs
+    every client so that a broken way in cannot pass as a skip."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        if os.environ.get("CI"):
+            pytest.fail(
+                f"CI must run the client recipes, but {module} cannot be imported ({err}); "
+                ".ci/run installs the clients extra"
+            )
+        pytest.skip(f"needs {module} (pip install 'rov-gym[clients]')")
 
 
 @functools.lru_cache(maxsize=64)

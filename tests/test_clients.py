@@ -4,8 +4,8 @@ These are the recipes of ``docs/clients.md``, run for a few thousand env steps w
 50-step episodes (``episode_duration=5.0``). Each test asserts what a broken
 integration gets wrong: the number of steps collected, finite losses, the observation
 shape, and that the library's own episode bookkeeping saw truncations at step 50 (the
-env's episode length), never elsewhere. Every test is slow and skipped when its client
-is not installed::
+env's episode length), never elsewhere. Every test is slow; it is skipped when its client
+is not installed, and fails instead in CI (``CI`` set; ``.ci/run`` installs the clients)::
 
     python -m pytest -q -m slow tests/test_clients.py
 
@@ -29,6 +29,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import require_client
 
 import rov_gym  # noqa: F401  (registers PoseiBoT-Depth-v0)
 
@@ -149,7 +150,7 @@ def torchrl_ppo(num_envs: int | None, frames: int = 2000, seed: int = 0) -> Run:
 
 @pytest.mark.parametrize("num_envs", [None, 4], ids=["single", "native-disabled"])
 def test_torchrl_ppo(num_envs):
-    pytest.importorskip("torchrl")
+    require_client("torchrl")
     check(torchrl_ppo(num_envs), 2000)
 
 
@@ -190,7 +191,7 @@ def check_torchrl_info(td, batch: tuple[int, ...], done_infos: bool = True) -> N
 
 
 def test_torchrl_same_step_native_env_reads_every_info_key():
-    pytest.importorskip("torchrl")
+    require_client("torchrl")
     from torchrl.envs import GymWrapper
 
     env = GymWrapper(gym.make_vec(ENV_ID, num_envs=2, autoreset_mode="same_step", **EPISODE))
@@ -198,7 +199,7 @@ def test_torchrl_same_step_native_env_reads_every_info_key():
 
 
 def test_torchrl_single_env_auto_registers_every_info_key():
-    pytest.importorskip("torchrl")
+    require_client("torchrl")
     from torchrl.envs import GymEnv
 
     env = GymEnv(ENV_ID, **EPISODE).auto_register_info_dict()
@@ -206,7 +207,7 @@ def test_torchrl_single_env_auto_registers_every_info_key():
 
 
 def test_torchrl_gym_env_num_envs_reads_every_info_key():
-    pytest.importorskip("torchrl")
+    require_client("torchrl")
     from torchrl.envs import GymEnv
 
     # "rov_gym:" makes the spawned workers import rov_gym, which registers the id there.
@@ -221,9 +222,37 @@ def test_torchrl_gym_env_num_envs_reads_every_info_key():
         env.close()
 
 
+def test_torchrl_gym_env_by_id_alone_single_and_vectorized():
+    """``GymEnv(id)`` and ``GymEnv(id, num_envs=4)`` as a TorchRL user first writes them
+    (TorchRL passes ``frameskip=1``; the env accepts it)."""
+    require_client("torchrl")
+    from torchrl.envs import GymEnv
+
+    single = GymEnv(ENV_ID)
+    assert tuple(single.rollout(5)["next", "observation"].shape) == (5, N_OBS)
+    batched = GymEnv(f"rov_gym:{ENV_ID}", num_envs=4)
+    try:
+        td = batched.rollout(5)
+        assert tuple(td["next", "observation"].shape) == (4, 5, N_OBS)
+    finally:
+        batched.close()
+
+
+def test_torchrl_frame_skip_repeats_actions_in_its_own_wrapper():
+    """``frame_skip=3``: the env refuses ``frameskip=3`` as TorchRL expects, and TorchRL
+    then holds each action for three env steps itself."""
+    require_client("torchrl")
+    from torchrl.envs import GymEnv
+
+    env = GymEnv(ENV_ID, frame_skip=3).auto_register_info_dict()
+    assert env.wrapper_frame_skip == 3
+    td = env.rollout(4, break_when_any_done=False)
+    assert td["next", "step"].flatten().tolist() == [3, 6, 9, 12]
+
+
 def test_torchrl_reads_info_keys_with_explicit_specs():
     """The documented way to get info keys into TorchRL's tensordicts (both envs)."""
-    pytest.importorskip("torchrl")
+    require_client("torchrl")
     import torch
     from torchrl.data import Unbounded
     from torchrl.envs import GymEnv, GymWrapper, default_info_dict_reader
@@ -328,7 +357,7 @@ def tianshou_ppo(num_envs: int | None, steps: int = 2000, seed: int = 0) -> Run:
 
 @pytest.mark.parametrize("num_envs", [None, 4], ids=["single", "dummy-vector"])
 def test_tianshou_ppo(num_envs):
-    pytest.importorskip("tianshou")
+    require_client("tianshou")
     check(tianshou_ppo(num_envs), 2000)
 
 
@@ -449,7 +478,7 @@ def skrl_ppo(num_envs: int | None, steps: int = 2000, autoreset_mode: str = "sam
 @pytest.mark.filterwarnings("ignore:.*render\\(\\) called without a render_mode")
 @pytest.mark.parametrize("num_envs", [None, 4], ids=["single", "native-same-step"])
 def test_skrl_ppo(num_envs):
-    pytest.importorskip("skrl")
+    require_client("skrl")
     run = skrl_ppo(num_envs)
     check(run, 2000)
     assert run.notes["zero_reward_rows"] == 0  # no transition of an ignored action was stored
@@ -459,7 +488,7 @@ def test_skrl_ppo(num_envs):
 def test_skrl_next_step_stores_the_ignored_reset_steps():
     """Why docs/clients.md asks skrl users for same_step: in next_step mode the step after an
     episode's end is the reset (action ignored, reward 0), which skrl stores as a transition."""
-    pytest.importorskip("skrl")
+    require_client("skrl")
     run = skrl_ppo(4, autoreset_mode="next_step")
     assert run.notes["zero_reward_rows"] > 0
     assert set(run.truncated_lengths) == {EPISODE_STEPS + 1}  # the reset step counted in
@@ -562,7 +591,7 @@ def cleanrl_ppo(
 
 @pytest.mark.parametrize("mode", ["vector_entry_point", "sync"], ids=["native", "sync"])
 def test_cleanrl_style_ppo(mode):
-    pytest.importorskip("torch")
+    require_client("torch")
     run = cleanrl_ppo(mode)
     check(run, 2048)
     assert run.obs_shape == (4, N_OBS)
@@ -619,12 +648,12 @@ def sb3_ppo(adapter: bool, steps: int = 2048, algo: str = "ppo") -> Run:
 
 @pytest.mark.parametrize("adapter", [True, False], ids=["PoseiBoTSB3VecEnv", "DummyVecEnv"])
 def test_sb3_ppo(adapter):
-    pytest.importorskip("stable_baselines3")
+    require_client("stable_baselines3")
     check(sb3_ppo(adapter), 2048)
 
 
 def test_sb3_contrib_recurrent_ppo():
-    pytest.importorskip("sb3_contrib")
+    require_client("sb3_contrib")
     check(sb3_ppo(True, steps=1024, algo="recurrent-ppo"), 1024)
 
 
@@ -681,7 +710,7 @@ def zoo_ppo(
 
 
 def test_rl_zoo_trains_with_the_shipped_conf_file(tmp_path):
-    pytest.importorskip("rl_zoo3")
+    require_client("rl_zoo3")
     run = zoo_ppo(tmp_path)
     # the file's normalize string (the line docs/clients.md gives Zoo users), read by the
     # Zoo as VecNormalize's keyword arguments, and its transforms, imported by the Zoo

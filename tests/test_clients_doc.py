@@ -1,8 +1,8 @@
 """Every Python snippet of docs/clients.md runs as written (issue 25).
 
 A snippet that imports a library this machine lacks (the ``clients`` extra: TorchRL,
-Tianshou, skrl) is skipped with that reason; ``tests/test_clients.py`` (slow) runs
-the full recipes.
+Tianshou, skrl) is skipped with that reason, and fails in CI (``CI`` set), where
+``.ci/run`` installs them; ``tests/test_clients.py`` (slow) runs the full recipes.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 import pytest
+from conftest import require_client
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "clients.md"
 BLOCKS = re.findall(r"```python\n(.*?)```", DOC.read_text("utf-8"), flags=re.S)
@@ -28,10 +29,10 @@ def test_the_doc_has_snippets():
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_snippet_runs(index):
     code = BLOCKS[index]
-    missing = [m for m in _modules(code) if importlib.util.find_spec(m) is None]
-    if missing:
-        pytest.skip(f"needs {', '.join(missing)} (pip install 'rov-gym[clients]')")
-    torch = pytest.importorskip("torch") if "torch" in code or "stable_baselines3" in code else None
+    for module in _modules(code):
+        if importlib.util.find_spec(module) is None:
+            require_client(module)  # skipped here, a failure in CI
+    torch = require_client("torch") if "torch" in code or "stable_baselines3" in code else None
     if torch is not None:
         torch.set_num_threads(1)
     namespace: dict = {"__name__": f"clients_doc_{index}"}

@@ -281,7 +281,7 @@ def test_unknown_env_kwargs_are_refused_naming_the_allowed_ones():
     from rov_gym.config import ENV_KWARGS
 
     params = inspect.signature(PoseiBoTDepthEnv).parameters
-    assert list(params) == [*ENV_KWARGS, "render_mode"]
+    assert list(params) == [*ENV_KWARGS, "render_mode", "frameskip"]
 
 
 # -------------------- moved from tests/test_hardening.py (issue 18's items)

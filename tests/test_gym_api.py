@@ -34,7 +34,7 @@ SCHEMA = {
     "state": (np.ndarray, (12,), np.float64),
     "thrust": (np.ndarray, (4,), np.float64),
     "current": (np.ndarray, (3,), np.float64),
-    "action_clipped": (bool, (), None),  # a Python bool: SyncVectorEnv keeps dtype bool
+    "action_clipped": (np.ndarray, (), np.bool_),  # 0-d: SyncVectorEnv and TorchRL
     "termination_reason": (np.int64, (), np.int64),  # rov_gym.TERMINATION_REASONS[code]
     "plant_factors": (np.ndarray, (5,), np.float64),  # in the order of factor_keys
 }
@@ -384,3 +384,44 @@ def test_make_vec_sync_mode_with_wrappers_steps():
         assert truncated.all() == (k == 50)
     np.testing.assert_allclose([f[-1] for f in info["final_obs"]], 1.0)
     np.testing.assert_array_equal(o[:, -1], 0.0)  # reset within the step
+
+
+# ----------------------------------------------------------------- frameskip (TorchRL)
+def test_frameskip_one_is_accepted_and_changes_nothing():
+    # TorchRL's GymEnv passes frameskip=1 to every env whose creator takes keywords
+    plain, skipping = gym.make(ENV_ID), gym.make(ENV_ID, frameskip=1)
+    venv = gym.make_vec(ENV_ID, num_envs=2, frameskip=1)
+    o1, _ = plain.reset(seed=4)
+    o2, _ = skipping.reset(seed=4)
+    o3, _ = venv.reset(seed=4)
+    a = np.array([0.3, -0.2], dtype=np.float32)
+    for _ in range(3):
+        o1, o2, o3 = plain.step(a)[0], skipping.step(a)[0], venv.step(np.stack([a, a]))[0]
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(o1, o3[0])
+
+
+@pytest.mark.parametrize("value", [2, 0, True, 1.0, (2, 5)])
+def test_other_frameskips_are_refused_as_an_unexpected_keyword(value):
+    # the TypeError text is what TorchRL reads to repeat actions in its own wrapper
+    for make in (lambda: PoseiBoTDepthEnv(frameskip=value),
+                 lambda: gym.make_vec(ENV_ID, num_envs=2, frameskip=value)):  # fmt: skip
+        with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
+            make()
+
+
+def test_unknown_keywords_other_than_frameskip_are_still_refused():
+    with pytest.raises(TypeError, match=r"unknown keys \['frame_skip'\]"):
+        gym.make(ENV_ID, frame_skip=1)
+
+
+def test_an_episode_longer_than_the_default_runs_to_its_own_end():
+    # why the registry leaves max_episode_steps unset: a fixed 600 there would add a
+    # TimeLimit of 600 steps over every made env and cut this 1200-step episode short
+    assert gym.spec(ENV_ID).max_episode_steps is None
+    env = gym.make(ENV_ID, episode_duration=120.0)
+    assert env.spec.max_episode_steps == 1200
+    o, _ = env.reset(seed=2)
+    for k in range(1, 1201):
+        o, _, terminated, truncated, info = env.step(hold(o))
+        assert not terminated and truncated == (k == 1200), k

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import rov_gym  # noqa: F401  (registers PoseiBoT-Depth-v0)
@@ -61,6 +62,53 @@ def test_sync_vector_env_and_native_vector_env_infos_equal_with_dtypes():
         assert ended and (finals > 0) == (mode == AutoresetMode.SAME_STEP)
         sync.close()
         native.close()
+
+
+def _compare_steps(r1: tuple, r2: tuple, where: str) -> None:
+    """Two step (or reset) results: the same arrays and dtypes, the same info keys, dtypes
+    and values (the final observations of a same-step autoreset element by element)."""
+    for name, x, y in zip(("obs", "reward", "terminated", "truncated"), r1[:-1], r2[:-1]):
+        assert x.dtype == y.dtype, (where, name, x.dtype, y.dtype)
+        np.testing.assert_array_equal(x, y, err_msg=f"{where} {name}")
+    _compare(r1[-1], r2[-1], where)
+    if "final_obs" in r1[-1]:
+        for x, y in zip(r1[-1]["final_obs"], r2[-1]["final_obs"]):
+            assert (x is None and y is None) or np.array_equal(x, y), where
+
+
+@pytest.mark.parametrize("mode", list(AutoresetMode), ids=lambda m: m.value)
+def test_native_vector_env_equals_sync_vector_env_when_an_episode_terminates_on_its_last_step(
+    mode,
+):
+    # 64 sub-envs of 50-step episodes driven at random: some leave the pool on step 50
+    # itself; both flags are then True in both envs (the env's rule is TimeLimit's)
+    n, steps = 64, 50
+    kwargs = {"episode_duration": 5.0}
+    sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": mode}, **kwargs)  # fmt: skip
+    native = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
+                          autoreset_mode=mode, **kwargs)  # fmt: skip
+    assert sync.envs[0].spec.max_episode_steps == steps  # the made env's TimeLimit applies
+    _compare_steps(sync.reset(seed=0), native.reset(seed=0), f"{mode} reset")
+    rng = np.random.default_rng(1)
+    last_step_terminations = 0
+    for k in range(steps + 3):
+        a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        r1, r2 = sync.step(a), native.step(a)
+        _compare_steps(r1, r2, f"{mode} step {k}")
+        if mode == AutoresetMode.DISABLED and (r1[2] | r1[3]).any():
+            mask = r1[2] | r1[3]
+            _compare_steps(sync.reset(options={"reset_mask": mask}),
+                           native.reset(options={"reset_mask": mask.copy()}),
+                           f"{mode} reset at {k}")  # fmt: skip
+        both = r1[2] & r1[3]
+        if both.any():
+            info = r1[4]["final_info"] if mode == AutoresetMode.SAME_STEP else r1[4]
+            assert np.all(info["step"][both] == steps), k  # both flags: the last step only
+            last_step_terminations += int(both.sum())
+    assert last_step_terminations >= 1  # the case compared did occur
+    sync.close()
+    native.close()
 
 
 def test_make_reads_the_class_metadata_rgb_array_list_and_max_episode_steps():
