@@ -1,7 +1,10 @@
 """``rov-leaderboard`` (also ``python -m rov_gym.eval``): score agents on a seeded scenario suite.
 
-Without arguments it scores every built-in agent on the ``default`` suite and prints the
-table. See ``rov-leaderboard --help`` and docs/leaderboard.md. Every user error (an
+Without arguments it scores every built-in agent on the ``default`` suite, writes the
+results (tables, plots, ``index.html``) into a new folder ``results/leaderboard/<date_time>``
+(or ``--out DIR``), and ends by printing a compact summary (task cost, one row per agent,
+one column per scenario, no line wider than 120 columns) and the path of ``index.html``;
+the wide per-scenario tables are in the folder's ``leaderboard.md``. See ``rov-leaderboard --help`` and docs/leaderboard.md. Every user error (an
 unknown agent or scenario, bad seeds, an output folder that cannot be used) is found
 before any episode runs and ends with a one-line message and exit status 2.
 """
@@ -33,6 +36,8 @@ from rov_gym.outputs import OutputError, check_output_dir, staged_output
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 PROG = "rov-leaderboard"
+#: Where results go without ``--out``: a new ``<date_time>`` folder under it for each run.
+DEFAULT_OUT = Path("results") / "leaderboard"
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -105,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=str,
         help="folder for leaderboard.md/.csv/.json, the plots and index.html (the results as "
-        "a page to browse offline); it is replaced whole, never mixed with an earlier run",
+        "a page to browse offline); it is replaced whole, never mixed with an earlier run "
+        f"(default: a new folder {DEFAULT_OUT}/<date_time> for each run)",
     )
     p.add_argument(
         "--format",
@@ -167,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_list_text())
         return EXIT_OK
 
-    from rov_gym.eval.report import FORMATS, provenance, render_markdown
+    from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.runner import run_leaderboard
     from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
 
@@ -209,6 +215,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = video = None
         if args.out is not None:
             out = check_output_dir(args.out, force=args.force, flag="--out")
+        else:
+            out = check_output_dir(default_out(), flag="--out (default)")
         if args.video is not None:
             video = check_output_dir(args.video, force=args.force, flag="--video")
             if out is not None and _overlap(out, video):
@@ -247,7 +255,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
-    print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
@@ -261,10 +268,42 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)  # fmt: skip
         return EXIT_FAILED
     for line in lines:
-        print(line, file=sys.stderr)
-    print(f"finished in {wall:.1f} s", file=sys.stderr)
+        if not line.startswith(f"wrote {out}"):
+            print(line, file=sys.stderr)
+    print(f"finished in {wall:.1f} s; wrote {_count(lines, out)} files into {out}",
+          file=sys.stderr)  # fmt: skip
+    print_summary(board, out)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK
+
+
+def default_out(now: float | None = None) -> Path:
+    """A new folder for a run without ``--out``: ``results/leaderboard/<date_time>``
+    (local time; ``-2``, ``-3``, ... when two runs start in the same second), so that
+    running the command again never replaces or mixes an earlier run."""
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S", time.localtime(now))
+    path, n = DEFAULT_OUT / stamp, 1
+    while path.exists():
+        n += 1
+        path = DEFAULT_OUT / f"{stamp}-{n}"
+    return path
+
+
+def _count(lines: list[str], out: Path) -> int:
+    return sum(line.startswith(f"wrote {out}") for line in lines)
+
+
+def print_summary(board, out: Path, width: int = 120) -> None:
+    """The end of the command's output (stdout): the compact cost table of
+    :func:`rov_gym.eval.summary.compact_lines`, where the full tables are, and the path of
+    ``index.html`` alone on the last line (to click or paste)."""
+    from rov_gym.eval.summary import compact_lines
+
+    files = "leaderboard.md and the page" if (out / "leaderboard.md").is_file() else "the page"
+    lines = [*compact_lines(board, width), "",
+             f"The per-scenario tables, the verdict and the plots are in {files} beside it:",
+             str(out / "index.html")]  # fmt: skip
+    print("\n".join(lines))
 
 
 def _overlap(a: Path, b: Path) -> bool:

@@ -28,6 +28,7 @@ import multiprocessing
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +56,7 @@ __all__ = ["EpisodeOutcome", "Leaderboard", "Trace", "family_statistics", "run_l
 
 
 # ----------------------------------------------------------------------- leaderboard
-@dataclass
+@dataclass(repr=False)
 class Leaderboard:
     """Everything a leaderboard run produced, ready for :mod:`rov_gym.eval.report`.
 
@@ -89,6 +90,23 @@ class Leaderboard:
     def family(self, agent: str, scenario: str) -> dict | None:
         """The training-run statistics of a family row (None for a single agent)."""
         return self.families.get((agent, scenario))
+
+    def __repr__(self) -> str:
+        from rov_gym.eval.summary import board_repr
+
+        return board_repr(self)
+
+    def to_records(self) -> list[dict]:
+        """One flat dict per (agent, scenario): :func:`rov_gym.eval.summary.to_records`."""
+        from rov_gym.eval.summary import to_records
+
+        return to_records(self)
+
+    def to_dataframe(self) -> Any:
+        """The records as a ``pandas.DataFrame`` (needs pandas, imported only here)."""
+        from rov_gym.eval.summary import to_dataframe
+
+        return to_dataframe(self)
 
     def final(self, agent: str, scenario: str) -> dict | None:
         """The ``final/`` agents' figures beside a row's ``best/`` (None without them):
@@ -291,7 +309,13 @@ def _score(board: Leaderboard, spec: AgentSpec, s: Summary) -> float:
 
 
 def _execute(tasks: Sequence[Task], workers: int, progress: bool) -> list[EpisodeOutcome]:
-    """Run the tasks in this process or a spawn pool, in any order; outcomes in task order."""
+    """Run the tasks in this process or a spawn pool, in any order; outcomes in task order.
+
+    The kernel is compiled (or its cache loaded) here first, so that the progress bar's
+    estimate counts episodes only and spawned workers load the cache this writes."""
+    from rov_gym.warmup import compile_with_notice
+
+    compile_with_notice(enabled=progress)
     bar = progress_bar(sum(len(t.seeds) for t in tasks), progress)
     results: list[EpisodeOutcome] = []
     try:

@@ -117,7 +117,9 @@ def test_end_to_end_with_a_classical_agent(tmp_path, capsys):
     tmp_path = tmp_path / "board"
     out = capsys.readouterr().out
     assert rc == 0
-    assert "Suite `paper`" in out and "Tables II and III" in out
+    md = (tmp_path / "leaderboard.md").read_text("utf-8")  # the wide tables: in the files
+    assert "Suite `paper`" in md and "Tables II and III" in md
+    assert "Tables II and III" not in out and out.splitlines()[-1] == str(tmp_path / "index.html")
     doc = json.loads((tmp_path / "leaderboard.json").read_text("utf-8"))
     assert [(r["agent"], r["scenario"], r["episodes"]) for r in doc["rows"]] == [("pd", "paper", 2)]
     assert sorted(p.name for p in tmp_path.iterdir()) == [

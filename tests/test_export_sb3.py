@@ -61,9 +61,11 @@ def test_an_sb3_model_with_vecnormalize_reaches_the_leaderboard_through_export(t
     assert not (out / "stale.txt").exists() and temporaries(out.parent, "mine") == []
     capsys.readouterr()
     rc = leaderboard(
-        ["--agents", str(out), "--scenarios", "paper", "--seeds", "0", "--no-progress"]
-    )
-    assert rc == 0 and "| mine " in capsys.readouterr().out
+        ["--agents", str(out), "--scenarios", "paper", "--seeds", "0", "--no-progress",
+         "--out", str(tmp_path / "board")]
+    )  # fmt: skip
+    lines = capsys.readouterr().out.splitlines()
+    assert rc == 0 and any(line.split()[:1] == ["mine"] for line in lines)
 
 
 @needs_rl

@@ -406,8 +406,9 @@ def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):
         atol=1e-6,
     )
     rc = leaderboard(["--agents", str(tmp_path / "mine"), "--scenarios", "paper", "--seeds",
-                      "0", "--no-progress"])  # fmt: skip
-    assert rc == 0 and "| mine " in capsys.readouterr().out
+                      "0", "--no-progress", "--out", str(tmp_path / "board")])  # fmt: skip
+    lines = capsys.readouterr().out.splitlines()
+    assert rc == 0 and any(line.split()[:1] == ["mine"] for line in lines)
 
 
 # -------------------- moved from tests/test_hardening.py (issue 18's items)

@@ -250,7 +250,7 @@ def test_an_installed_packages_entry_point_adds_an_agent_by_name(ctrl_file, tmp_
 
 def test_failed_user_agent_exits_1(ctrl_file, tmp_path):
     code = main(["--agents", f"{ctrl_file}:NoReset", "--scenarios", "paper", "--episodes",
-                 "1", "--no-progress"])  # fmt: skip
+                 "1", "--no-progress", "--out", str(tmp_path / "board")])  # fmt: skip
     assert code == EXIT_FAILED
 
 
