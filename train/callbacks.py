@@ -9,6 +9,9 @@ update for the data collected so far, so that what they save holds the weights t
 belong to its step count; in ``CallbackList([evaluation, checkpoint, ...])`` the
 evaluation comes first.
 :class:`RunClock` is the run's wall time across resumes, which both record.
+:class:`StepsBar` is the run's progress bar, over the steps the run will actually take
+(SB3 trains in whole rollouts, so a run may take more than ``--timesteps``); the
+evaluation prints its line (:func:`evaluation_line`) above it.
 
 SB3's own ``EvalCallback`` and ``CheckpointCallback`` are not used: the first scores the
 wrapped training env with SB3's return, the second writes cloudpickle files
@@ -17,8 +20,9 @@ wrapped training env with SB3's return, the second writes cloudpickle files
 
 from __future__ import annotations
 
+import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +44,70 @@ class RunClock:
     def elapsed(self) -> float:
         """Seconds of the whole run so far."""
         return self.offset + time.perf_counter() - self.start
+
+
+def _seeds_text(seeds: Sequence[int]) -> str:
+    seeds = list(seeds)
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"seeds {seeds[0]}-{seeds[-1]}"
+    return f"seeds {', '.join(map(str, seeds))}"
+
+
+def evaluation_line(row: dict, best: dict, baselines: dict, seeds: Sequence[int],
+                    seed: int | None = None) -> str:  # fmt: skip
+    """One held-out evaluation as ``rov-train`` prints it: the step, the task cost, the best
+    so far (and its step), and PD's and MPC's task costs on the same seeds."""
+    who = "" if seed is None else f"seed {seed}, "
+    refs = ", ".join(f"{name} {fig['cost']:.3g}" for name, fig in baselines.items())
+    return (
+        f"rov-train: {who}step {row['timesteps']:,}: task cost {row['cost']:.3g} "
+        f"(best {best['cost']:.3g} at {best['timesteps']:,})"
+        + (f"; {refs} on the same {_seeds_text(seeds)}" if refs else "")
+    )
+
+
+class StepsBar(BaseCallback):
+    """A progress bar (tqdm, on stderr) over the steps the run takes: from ``initial``
+    (a resumed run's steps) to ``total`` (:func:`rov_gym.train.training.planned_timesteps`);
+    it counts the steps actually run, and the total follows them if the run goes further.
+    :meth:`write` prints a line above the bar (on stdout)."""
+
+    def __init__(self, total: int, initial: int = 0, enabled: bool = True) -> None:
+        super().__init__(0)
+        self.total, self.initial, self.enabled = int(total), int(initial), enabled
+        self.bar: Any = None
+
+    def _on_training_start(self) -> None:
+        if not self.enabled:
+            return
+        try:
+            from tqdm import tqdm
+        except ImportError:  # no tqdm: no bar, the lines still print
+            return
+        self.bar = tqdm(total=self.total, initial=self.initial, unit="step", unit_scale=True,
+                        desc="steps", file=sys.stderr, dynamic_ncols=True)  # fmt: skip
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(self.training_env.num_envs)
+            if self.bar.n > self.bar.total:
+                self.bar.total = self.bar.n
+        return True
+
+    def _on_training_end(self) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def write(self, line: str) -> None:
+        """``line`` on stdout, above the bar while there is one."""
+        if self.bar is not None:
+            self.bar.write(line, file=sys.stdout)
+        else:
+            print(line, flush=True)
 
 
 class Periodic(BaseCallback):
@@ -95,13 +163,21 @@ class HeldOutEvaluation(Periodic):
     history:
         The evaluations of the run so far (a resumed run's, up to its checkpoint): the
         curve goes on from them and the best of them stays best until beaten.
+    say:
+        Called with each evaluation's line (:func:`evaluation_line`); ``None``: silent.
+    baselines:
+        Returns PD's and MPC's figures on the evaluation seeds (``{"PD": {"cost": ...}}``),
+        computed once, at the first evaluation that prints.
     """
 
     def __init__(self, config: Any, vec_normalize: Any | None, pipeline: Any | None,
-                 clock: RunClock, history: Sequence[dict] = (), verbose: int = 0) -> None:  # fmt: skip
+                 clock: RunClock, history: Sequence[dict] = (), verbose: int = 0,
+                 say: Callable[[str], None] | None = None,
+                 baselines: Callable[[], dict] | None = None) -> None:  # fmt: skip
         super().__init__(config.eval_freq, verbose)
         self.config, self.vec_normalize, self.pipeline, self.clock = (
             config, vec_normalize, pipeline, clock)  # fmt: skip
+        self.say, self._baselines = say, baselines
         self.history: list[dict] = list(history)
         self.best: dict | None = min(self.history, key=lambda r: r["cost"]) if history else None
 
@@ -125,6 +201,9 @@ class HeldOutEvaluation(Periodic):
         if self.best is None or row["cost"] < self.best["cost"]:
             self.best = row
             self.save_agent(model, config.out / "best", row)
+        if self.say is not None:
+            refs = self._baselines() if self._baselines is not None else {}
+            self.say(evaluation_line(row, self.best, refs, config.eval_seeds))
         return row
 
     def save_agent(self, model: Any, where: Path, row: dict) -> None:

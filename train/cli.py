@@ -31,6 +31,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import TextIO
 
 from rov_gym.cli_args import (
     SEED_FORMS,
@@ -317,7 +318,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         ),
         checkpoint_freq=_pick(args.checkpoint_freq, saved.get("checkpoint_freq"), 50_000),
         progress_bar=not args.no_progress,
-        tensorboard=not args.no_tensorboard,
+        tensorboard=not args.no_tensorboard and tensorboard_available(),
         plot=not args.no_plot,
         n_threads=args.threads,
         device=check_device(args.device),
@@ -327,6 +328,22 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
     )
     check_config(config)  # step counts, seeds, and the buffers' memory, before any work
     return config, ckpt
+
+
+def tensorboard_available(stream: TextIO | None = None) -> bool:
+    """Whether TensorBoard logs can be written (the ``tensorboard`` package is installed);
+    if not, says so once on ``stream`` (default stderr) and the run goes on without them
+    (``rov-gym[eval]`` leaves TensorBoard out; ``rov-gym[tensorboard]`` adds it)."""
+    import importlib.util
+
+    if importlib.util.find_spec("tensorboard") is not None:
+        return True
+    print(
+        f"{PROG}: no TensorBoard logs (tensorboard is not installed: pip install "
+        "'rov-gym[tensorboard]'); --no-tensorboard silences this",
+        file=sys.stderr if stream is None else stream,
+    )
+    return False
 
 
 def _pick(given: int | None, saved: int | None, default: int) -> int:

@@ -186,7 +186,9 @@ def baseline_figures(
 
 
 def finish_run(config: Any, history: Sequence[Mapping[str, Any]], best: Mapping[str, Any],
-               num_timesteps: int) -> dict[str, dict[str, float]]:  # fmt: skip
+               num_timesteps: int,
+               baselines: Mapping[str, Mapping[str, float]] | None = None,
+               ) -> dict[str, dict[str, float]]:  # fmt: skip
     """What ``rov-train`` says and draws at the end of a run (on stderr and in its folder).
 
     - when the run took more steps than ``--timesteps`` (SB3 collects whole rollouts of
@@ -194,6 +196,9 @@ def finish_run(config: Any, history: Sequence[Mapping[str, Any]], best: Mapping[
     - PD (and, for the plot, MPC) on the run's evaluation seeds, and a warning when the
       best evaluation's task cost is worse than PD's (docs/training.md, "Quick budget");
     - ``learning_curve.png`` with the PD and MPC lines (unless ``config.plot`` is off).
+
+    ``baselines``: the figures already computed on these seeds (the run's evaluation
+    lines'), used instead of running PD and MPC again.
 
     Returns the baselines' figures (``{"PD": {"cost", "mse_z"}, "MPC": ...}``).
     """
@@ -206,12 +211,15 @@ def finish_run(config: Any, history: Sequence[Mapping[str, Any]], best: Mapping[
               f"({config.algo.upper()} trains in whole {unit} steps; the count was rounded up)",
               file=sys.stderr)  # fmt: skip
     names = ("pd", "mpc") if config.plot else ("pd",)
-    try:
-        lines = baseline_figures(config.env_id, config.env_kwargs, config.eval_seeds, names)
-    except Exception as e:  # a custom env id the classical agents cannot drive
-        print(f"rov-train: no PD/MPC reference on this env ({type(e).__name__}: {e})",
-              file=sys.stderr)  # fmt: skip
-        lines = {}
+    if baselines is not None and "PD" in baselines:
+        lines = {k: dict(v) for k, v in baselines.items()}
+    else:
+        try:
+            lines = baseline_figures(config.env_id, config.env_kwargs, config.eval_seeds, names)
+        except Exception as e:  # a custom env id the classical agents cannot drive
+            print(f"rov-train: no PD/MPC reference on this env ({type(e).__name__}: {e})",
+                  file=sys.stderr)  # fmt: skip
+            lines = {}
     pd = lines.get("PD")
     if pd is not None and best.get("cost") is not None and best["cost"] > pd["cost"]:
         seeds = list(config.eval_seeds)

@@ -318,6 +318,45 @@ def check_memory_fits(config: TrainConfig) -> None:
             raise TrainingError(str(e)) from None
 
 
+def rollout_unit(config: TrainConfig) -> int | None:
+    """The steps SB3 adds to the count at a time: PPO's whole rollouts (``n_steps x
+    n_envs``), SAC's and TD3's ``train_freq`` steps of every sub-env; ``None`` when it
+    trains per episode (no fixed unit)."""
+    hp = config.hyperparams
+    n_envs = int(hp.get("n_envs", 1))
+    if config.algo == "ppo":
+        return int(hp.get("n_steps", 2048)) * n_envs
+    freq = hp.get("train_freq", 1)
+    if isinstance(freq, (list, tuple)):
+        if len(freq) != 2 or str(freq[1]) != "step":
+            return None
+        freq = freq[0]
+    return int(freq) * n_envs
+
+
+def planned_timesteps(config: TrainConfig, done: int = 0) -> int:
+    """The step count a run from ``done`` steps to ``config.timesteps`` ends at: rounded
+    up to whole :func:`rollout_unit` (what SB3's ``learn`` runs)."""
+    unit = rollout_unit(config)
+    remaining = max(0, config.timesteps - done)
+    if not unit:
+        return config.timesteps
+    return done + -(-remaining // unit) * unit
+
+
+def summary_line(config: TrainConfig, num_timesteps: int, wall: float, best: dict,
+                 baselines: dict) -> str:  # fmt: skip
+    """The last line of a run: steps, wall time, the best evaluation and PD and MPC on
+    the same seeds, where the agents are."""
+    refs = ", ".join(f"{name} {fig['cost']:.3g}" for name, fig in baselines.items())
+    text = f"rov-train: done: {num_timesteps:,} steps in {wall:.0f} s"
+    if best:
+        text += f"; best task cost {best['cost']:.3g} at {best['timesteps']:,} steps"
+        if refs:
+            text += f" ({refs} on the same seeds)"
+    return text + f"; agents in {config.out / 'best'} and {config.out / 'final'}"
+
+
 def prepare_output(out: Path, *, force: bool = False, resume: bool = False) -> None:
     """Make ``out`` the run's folder: checked (:func:`rov_gym.outputs.check_output_dir`), a
     previous run there removed with ``force``, marked as a run of rov-train; or TrainingError."""
@@ -351,7 +390,8 @@ def run(
     """
     from stable_baselines3.common.callbacks import CallbackList
 
-    from rov_gym.train.callbacks import HeldOutEvaluation, PeriodicCheckpoint, RunClock
+    from rov_gym.train.callbacks import HeldOutEvaluation, PeriodicCheckpoint, RunClock, StepsBar
+    from rov_gym.train.plotting import baseline_figures
     from rov_gym.wrappers import from_specs
 
     check_config(config)
@@ -376,15 +416,36 @@ def run(
             f"{config.timesteps}; ask for more"
         )
     pipeline = from_specs(config.wrappers, config.task_config()) if config.wrappers else None
-    evaluation = HeldOutEvaluation(config, vec_normalize, pipeline, clock, history)
+    planned = planned_timesteps(config, done)
+    bar = StepsBar(planned, done, enabled=config.progress_bar)
+    if planned != config.timesteps:
+        print(f"rov-train: {config.algo.upper()} trains in whole units of "
+              f"{rollout_unit(config):,} steps, so this run takes {planned:,} steps for "
+              f"--timesteps {config.timesteps:,}")  # fmt: skip
+    refs: dict = {}
+
+    def baselines() -> dict:  # PD and MPC on the evaluation seeds, once
+        if "computed" not in refs:
+            try:
+                refs["figures"] = baseline_figures(config.env_id, config.env_kwargs,
+                                                   config.eval_seeds, ("pd", "mpc"))  # fmt: skip
+            except Exception:  # a custom env the classical agents cannot drive
+                refs["figures"] = {}
+            refs["computed"] = True
+        return refs["figures"]
+
+    evaluation = HeldOutEvaluation(config, vec_normalize, pipeline, clock, history,
+                                   say=bar.write, baselines=baselines)  # fmt: skip
     checkpoint = PeriodicCheckpoint(config, vec_normalize, clock)
-    model.learn(
-        total_timesteps=remaining,
-        callback=CallbackList([evaluation, checkpoint, *extra_callbacks]),
-        reset_num_timesteps=resume_from is None,
-        progress_bar=config.progress_bar,
-        tb_log_name=config.algo,
-    )
+    try:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList([evaluation, checkpoint, bar, *extra_callbacks]),
+            reset_num_timesteps=resume_from is None,
+            tb_log_name=config.algo,
+        )
+    finally:
+        bar.close()
     history = evaluation.history
     if history and history[-1]["timesteps"] == model.num_timesteps:
         row = history[-1]
@@ -398,7 +459,10 @@ def run(
     env.close()
     from rov_gym.train.plotting import finish_run  # rounding note, PD check, learning curve
 
-    finish_run(config, history, evaluation.best or {}, int(model.num_timesteps))
+    lines = finish_run(config, history, evaluation.best or {}, int(model.num_timesteps),
+                       baselines=baselines())  # fmt: skip
+    print(summary_line(config, int(model.num_timesteps), total_wall, evaluation.best or {},
+                       lines), flush=True)  # fmt: skip
     return model
 
 
