@@ -95,6 +95,9 @@ def run(
     for a in given:
         for spec in [a] if isinstance(a, AgentSpec) else resolve_agents([a]):
             specs.setdefault(spec.name, spec)
+    from rov_gym.eval.specs import check_parameters
+
+    check_parameters(list(specs.values()))  # an unknown ?key= is refused before any episode
     if seeds is not None and episodes is not None:
         raise UsageError("give seeds or episodes, not both")
     if seeds is None:

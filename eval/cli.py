@@ -143,6 +143,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="print the traceback of each failed agent's first failed episode (your "
+        "controller's file and line); without it, each failure is one line",
+    )
+    p.add_argument(
         "--list", action="store_true", help="list the built-in agents, scenarios and suites"
     )
     return p
@@ -175,7 +182,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.runner import run_leaderboard
-    from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+    from rov_gym.eval.specs import (
+        UnknownAgentError,
+        builtin_agents,
+        check_parameters,
+        resolve_agents,
+    )
 
     try:
         # an empty value ("", ",", "default,,") is refused, never read as "the default"
@@ -183,6 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         suite = "+".join(names)
         scenarios = resolve_scenarios(names)
         agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
+        check_parameters(agents)  # an unknown ?key= is refused now, the accepted ones listed
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:
@@ -272,6 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(line, file=sys.stderr)
     print(f"finished in {wall:.1f} s; wrote {_count(lines, out)} files into {out}",
           file=sys.stderr)  # fmt: skip
+    print_tracebacks(board, args.verbose)
     print_summary(board, out)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK
@@ -304,6 +318,19 @@ def print_summary(board, out: Path, width: int = 120) -> None:
              f"The per-scenario tables, the verdict and the plots are in {files} beside it:",
              str(out / "index.html")]  # fmt: skip
     print("\n".join(lines))
+
+
+def print_tracebacks(board, verbose: bool) -> None:
+    """With ``-v``, each failure's traceback on stderr (the first failed episode of each
+    agent and scenario); without it, a line saying that ``-v`` shows them."""
+    if not board.tracebacks:
+        return
+    if not verbose:
+        print(f"{PROG}: {len(board.failures)} agent(s) failed; -v (--verbose) prints the "
+              "traceback with your file and line", file=sys.stderr)  # fmt: skip
+        return
+    for failure, text in board.tracebacks.items():
+        print(f"{PROG}: {failure.split(': ', 1)[0]}, {text.rstrip()}", file=sys.stderr)
 
 
 def _overlap(a: Path, b: Path) -> bool:

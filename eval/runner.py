@@ -77,6 +77,8 @@ class Leaderboard:
     not_scored: dict = field(default_factory=dict)
     agent_info: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
+    #: the first failed episode's traceback per failure line (``rov-leaderboard -v``)
+    tracebacks: dict = field(default_factory=dict)
     traces: dict = field(default_factory=dict)
     snapshots: dict = field(default_factory=dict)
     records: dict = field(default_factory=dict)
@@ -254,10 +256,13 @@ def run_leaderboard(
 def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[EpisodeOutcome]) -> None:
     by_key: dict[tuple[str, str], list[EpisodeOutcome]] = {}
     errors: dict[tuple[str, str], list[str]] = {}
+    tracebacks: dict[tuple[str, str], str] = {}
     for out in outcomes:
         key = (out.agent, out.scenario)
         if out.error is not None:
             errors.setdefault(key, []).append(f"seed {out.seed}: {out.error}")
+            if out.traceback and key not in tracebacks:
+                tracebacks[key] = f"seed {out.seed}:\n{out.traceback}"
             continue
         by_key.setdefault(key, []).append(out)
         if out.trace is not None:
@@ -269,6 +274,8 @@ def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[Episode
     for key, msgs in sorted(errors.items()):
         more = f" (and {len(msgs) - 1} more episode(s))" if len(msgs) > 1 else ""
         board.failures.append(f"{key[0]} on {key[1]}: {msgs[0]}{more}")
+        if key in tracebacks:
+            board.tracebacks[board.failures[-1]] = tracebacks[key]
     specs = {s.name: s for s in usable}
     for sc in board.scenarios:
         rows = []

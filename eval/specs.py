@@ -404,6 +404,8 @@ def check_agent(spec: AgentSpec) -> dict:
         info["algo"] = meta.get("algo")
         info["trained_on"] = trained_on(meta.get("env_kwargs"))
         info["env_kwargs"] = meta.get("env_kwargs")
+        info["abs_path"] = str(Path(spec.path).resolve())
+        info["weights"] = weights_provenance(spec)
         if spec.kind == "family":
             info["runs"] = len(metas)
             info["seeds"] = [m.get("seed") for m in metas]
@@ -441,6 +443,9 @@ def _classical_provenance(spec: AgentSpec) -> dict:
         except (TypeError, ValueError) as e:
             raise AgentRefused(f"agent {spec.name!r}: {e}") from None
         out = {"module": type(agent).__module__, "class": type(agent).__qualname__} | out
+        effective = effective_parameters(spec, agent)
+        if effective is not None:
+            out["effective_parameters"] = effective
     return out
 
 
@@ -463,13 +468,18 @@ def _user_provenance(spec: AgentSpec) -> dict:
             if spec.source is not None:
                 info["registered"] = spec.source
         info["parameters"] = dict(spec.params)
+        effective = effective_parameters(spec)
+        if effective is not None:
+            info["effective_parameters"] = effective
         if spec.kind == "user":  # a factory is only built in its episodes (it may be a stand-in)
             check_interface(_build_user(spec, PoseiBoTDepthEnv(), checked=False), spec.name)
     except AgentTargetError as e:
         raise AgentRefused(str(e)) from None
     except Exception as e:  # the user's constructor raised
+        from rov_gym.eval.user_agents import user_frame
+
         raise AgentRefused(
-            f"agent {spec.name!r}: building it raised {type(e).__name__}: {e}"
+            f"agent {spec.name!r}: building it raised {type(e).__name__}: {e}{user_frame(e)}"
         ) from None
     return info
 
@@ -550,3 +560,142 @@ def check_picklable(specs: Sequence[AgentSpec], where: str) -> None:
                 f"({type(e).__name__}); define it at module level, name it as module:Class "
                 "or file.py:Class, or run with workers=1"
             ) from None
+
+
+# ------------------------------------------------- parameters and provenance, up front
+def accepted_parameters(factory: Callable[..., Any]) -> dict[str, Any] | None:
+    """The keyword parameters ``factory(env, **params)`` takes, with their defaults
+    (``inspect.Parameter.empty`` for a required one); ``None`` when it takes ``**kwargs``
+    or has no signature (anything may be accepted)."""
+    import inspect
+
+    try:
+        sig = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return None
+    params = list(sig.parameters.values())
+    if any(p.kind == p.VAR_KEYWORD for p in params):
+        return None
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    if positional and positional[0].kind != inspect.Parameter.KEYWORD_ONLY:
+        params = [p for p in params if p is not positional[0]]  # the env
+    return {p.name: p.default for p in params
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}  # fmt: skip
+
+
+def _accepted_text(accepted: dict[str, Any]) -> str:
+    import inspect
+
+    if not accepted:
+        return "it takes no parameters"
+    return "accepted: " + ", ".join(
+        name if default is inspect.Parameter.empty else f"{name}={default!r}"
+        for name, default in accepted.items()
+    )
+
+
+def check_parameters(specs: Sequence[AgentSpec]) -> None:
+    """Refuse, before any episode and in one line, a ``?key=value`` parameter an agent does
+    not take, listing the ones it does: a classical agent's settings fields (the error of
+    its settings' ``build``), a user controller's or registered factory's keyword
+    parameters with their defaults. Raises :class:`UnknownAgentError`."""
+    for spec in specs:
+        if not spec.params:
+            continue
+        given = dict(spec.params)
+        if spec.kind == "classical":
+            base = spec.target or spec.name
+            if base.startswith("mpc-sysid:"):
+                continue
+            try:
+                from rov_gym.baselines import make_agent
+                from rov_gym.env import PoseiBoTDepthEnv
+            except ImportError:
+                continue  # check_agent reports the missing extra
+            try:
+                make_agent(base, PoseiBoTDepthEnv(), **given)
+            except (TypeError, ValueError) as e:
+                raise UnknownAgentError(f"agent {spec.name!r}: {e}") from None
+        elif spec.kind in ("user", "factory"):
+            from rov_gym.eval.user_agents import AgentTargetError, import_target
+
+            try:
+                factory = import_target(spec.target, spec.name)[0] if spec.kind == "user" else (
+                    spec.factory)  # fmt: skip
+            except AgentTargetError as e:
+                raise UnknownAgentError(str(e)) from None
+            accepted = accepted_parameters(factory)
+            if accepted is None:
+                continue
+            unknown = sorted(set(given) - set(accepted))
+            if unknown:
+                import difflib
+
+                near = {k: difflib.get_close_matches(k, list(accepted), n=1) for k in unknown}
+                hint = "".join(f"; did you mean {v[0]!r} for {k!r}?" for k, v in near.items() if v)
+                raise UnknownAgentError(
+                    f"agent {spec.name!r}: unknown parameter(s) {unknown}{hint}; "
+                    f"{_accepted_text(accepted)}"
+                )
+
+
+def _json_value(value: Any) -> Any:
+    """``value`` as JSON can hold it (tuples as lists, numpy scalars as numbers; anything
+    else by its ``repr``)."""
+    import numpy as np
+
+    if isinstance(value, (str, bool, int, float)) or value is None:
+        return value
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_json_value(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _json_value(v) for k, v in value.items()}
+    return repr(value)
+
+
+def effective_parameters(spec: AgentSpec, agent: Any = None) -> dict[str, Any] | None:
+    """Every parameter the agent runs with, defaults included: a classical agent's settings
+    (``agent.settings``, a dataclass), a user controller's keyword defaults with the given
+    ``?key=value`` over them; ``None`` where they cannot be known (``**kwargs``)."""
+    import dataclasses
+    import inspect
+
+    given = dict(spec.params)
+    if spec.kind == "classical":
+        settings = getattr(agent, "settings", None)
+        if settings is not None and dataclasses.is_dataclass(settings):
+            return {f.name: _json_value(getattr(settings, f.name))
+                    for f in dataclasses.fields(settings)}  # fmt: skip
+        return None
+    if spec.kind in ("user", "factory"):
+        from rov_gym.eval.user_agents import import_target
+
+        factory = import_target(spec.target, spec.name)[0] if spec.kind == "user" else (
+            spec.factory)  # fmt: skip
+        accepted = accepted_parameters(factory)
+        if accepted is None:
+            return None
+        out = {k: _json_value(v) for k, v in accepted.items() if v is not inspect.Parameter.empty}
+        return out | {k: _json_value(v) for k, v in given.items()}
+    return None
+
+
+def weights_provenance(spec: AgentSpec) -> list[dict[str, str]]:
+    """For a learned agent (or each run of a family): the absolute path of its weights file
+    (``model.safetensors``, or ``model.pt``) and that file's SHA-256."""
+    from rov_gym.eval.user_agents import file_sha256
+    from rov_gym.train.agent_io import MODEL_FILE
+
+    out = []
+    for run in spec.runs():
+        if run.path is None:
+            continue
+        folder = Path(run.path).resolve()
+        for name in (MODEL_FILE, "model.pt"):
+            f = folder / name
+            if f.is_file():
+                out.append({"path": str(f), "sha256": file_sha256(f)})
+                break
+    return out

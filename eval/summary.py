@@ -83,7 +83,7 @@ def compact_lines(board: Any, width: int = WIDTH) -> list[str]:
     ]
     agent_w = min(max([len("agent"), *map(len, labels)]), width // 3)
     col_w = [max(len(name), *(len(r[j]) for r in cells), 4) for j, name in enumerate(names)]
-    start = 0
+    start = 0 if cells else len(names)
     while start < len(names):
         stop, used = start, agent_w
         while stop < len(names) and (stop == start or used + 2 + col_w[stop] <= width):
@@ -102,12 +102,18 @@ def compact_lines(board: Any, width: int = WIDTH) -> list[str]:
     if not cells:
         lines.append("no agent was scored")
     for name, why in board.not_scored.items():
-        lines.append(_fit(f"not scored: {name}: {why}", width))
-    if board.failures:
-        lines.append(
-            _fit(f"{len(board.failures)} failed episode(s), the first: {board.failures[0]}", width)
-        )
+        lines += _wrap(f"not scored: {name}: {why}", width)
+    for failure in board.failures:
+        lines += _wrap(f"failed: {failure}", width)
     return lines
+
+
+def _wrap(text: str, width: int) -> list[str]:
+    """``text`` in lines of at most ``width`` columns, the later ones indented (a long
+    message is kept whole: it may list the accepted parameters or a file and line)."""
+    import textwrap
+
+    return textwrap.wrap(text, width, subsequent_indent="    ", break_on_hyphens=False) or [""]
 
 
 def board_repr(board: Any) -> str:

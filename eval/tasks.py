@@ -10,11 +10,13 @@ their outcomes with the figures of :mod:`rov_gym.metrics`. The local executor
 from __future__ import annotations
 
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from rov_gym.eval.specs import AgentSpec, build_agent, single_thread
+from rov_gym.eval.user_agents import user_frame
 from rov_gym.metrics import EpisodeMetrics, episode_metrics
 from rov_gym.rollout import EpisodeRecord, run_batch, run_episode
 from rov_gym.scenarios import Scenario
@@ -57,6 +59,8 @@ class EpisodeOutcome:
     seed: int
     metrics: EpisodeMetrics | None = None
     error: str | None = None
+    #: the formatted traceback of ``error`` (``rov-leaderboard -v`` prints it)
+    traceback: str | None = None
     trace: Trace | None = None
     snapshots: list | None = None
     record: EpisodeRecord | None = None
@@ -117,7 +121,8 @@ def _run_episode_task(task: Task) -> EpisodeOutcome:
         )
         out = _outcome(task, seed, record, env.config)
     except Exception as e:  # one agent's failure must not stop the leaderboard
-        out.error = f"{type(e).__name__}: {e}"
+        out.error = f"{type(e).__name__}: {e}{user_frame(e)}"
+        out.traceback = traceback.format_exc()
     return out
 
 

@@ -34,6 +34,7 @@ import importlib.util
 import inspect
 import json
 import sys
+import traceback
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -309,3 +310,35 @@ def suggestions(name: str, known: Iterable[str]) -> str:
     """``"; did you mean X, Y?"`` for the known names close to ``name`` (or ``";"``)."""
     near = difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
     return f"; did you mean {', '.join(near)}?" if near else ";"
+
+
+def user_frame(error: BaseException) -> str:
+    """`` (at FILE:LINE, in FUNCTION)`` for the innermost frame of ``error``'s traceback
+    in a user's code (outside rov-gym, the standard library and installed packages;
+    failing that, outside rov-gym and the standard library), else ``""``: where to look,
+    in the one-line failure message."""
+    import sysconfig
+
+    import rov_gym
+    import rov_gym.baselines
+    import rov_gym.eval
+    import rov_gym.train
+
+    ours = [Path(m.__file__).resolve().parent
+            for m in (rov_gym, rov_gym.baselines, rov_gym.train, rov_gym.eval)]  # fmt: skip
+    paths = sysconfig.get_paths()
+    stdlib = [Path(paths[k]).resolve() for k in ("stdlib", "platstdlib")]
+    installed = [Path(paths[k]).resolve() for k in ("purelib", "platlib")]
+    best: dict[int, str] = {}
+    for frame in traceback.extract_tb(error.__traceback__):
+        path = Path(frame.filename).resolve()
+        if any(path.is_relative_to(d) for d in ours):
+            continue
+        if any(path.is_relative_to(d) for d in installed):  # (site-packages may lie in stdlib)
+            rank = 1
+        elif any(path.is_relative_to(d) for d in stdlib):
+            continue
+        else:
+            rank = 0
+        best[rank] = f" (at {frame.filename}:{frame.lineno}, in {frame.name})"
+    return best.get(0, best.get(1, ""))

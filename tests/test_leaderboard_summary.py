@@ -70,6 +70,7 @@ def test_compact_summary_fits_120_columns_whatever_the_number_of_scenarios():
     pd_cells = [line.split()[1:] for line in lines if line.split()[:1] == ["pd"]]
     assert all(c.endswith("*") for row in pd_cells for c in row)  # pd is the lowest
     assert any(line.startswith("not scored: broken: refused") for line in lines)
+    assert "x" * 300 in "".join(line.strip() for line in lines)  # wrapped, never cut
 
 
 def test_repr_is_short_and_records_carry_every_metric():

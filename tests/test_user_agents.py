@@ -117,7 +117,9 @@ def test_module_controller_gives_the_same_numbers_batched_with_workers_traces_an
     for key in ("cost", "mse_z", "rms_trim"):
         assert runs["plain"][key] == runs["batched"][key]
     assert runs["plain"]["provenance"] == {"kind": "user", "module": "my_ctrl", "class": "PDFF",
-                                           "parameters": {"kp": 4}}  # fmt: skip
+                                           "parameters": {"kp": 4},
+                                           "effective_parameters": {"kp": 4, "kd": 1.0,
+                                                                    "ff": 0.02}}  # fmt: skip
     logs = sorted(p.name for p in (tmp_path / "batched" / "traces").rglob("*.npz"))
     assert logs == ["seed_3.npz", "seed_5.npz"]  # one episode log per seed of the agent
 
@@ -240,7 +242,8 @@ def test_an_installed_packages_entry_point_adds_an_agent_by_name(ctrl_file, tmp_
     assert code == EXIT_OK
     prov = _rows(out)["plug-pd?kp=4"]["provenance"]
     assert prov == {"kind": "user", "entry_point": "plug-pd", "target": "myplug:PDFF",
-                    "module": "myplug", "class": "PDFF", "parameters": {"kp": 4}}  # fmt: skip
+                    "module": "myplug", "class": "PDFF", "parameters": {"kp": 4},
+                    "effective_parameters": {"kp": 4, "kd": 1.0, "ff": 0.02}}  # fmt: skip
     with pytest.raises(UnknownAgentError, match="agent 'plug-broken': myplug has no attribute"):
         resolve_agents(["plug-broken"])
     with pytest.raises(UnknownAgentError, match="did you mean plug-pd"):
