@@ -32,6 +32,13 @@ def _num(x: float | None) -> str:
     return f"{x:.0f}" if abs(x) >= 100 else f"{x:#.3g}"  # 0.200, 1.14, 12.0, 123
 
 
+def _seeds_text(seeds: list[int]) -> str:
+    """``0-9`` for consecutive seeds, else the list (as the report writes them)."""
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(str(s) for s in seeds)
+
+
 def _fit(text: str, width: int) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
@@ -70,13 +77,11 @@ def compact_lines(board: Any, width: int = WIDTH) -> list[str]:
     suite and seeds, the task cost of every agent on every scenario (blocks of scenario
     columns when they do not all fit), and one line each for agents not scored and
     failed episodes."""
-    from rov_gym.eval.report import seeds_text
-
     names, labels, cells = cost_grid(board)
     n = len(board.seeds)
     lines = [
         _fit(
-            f"Task cost (mean over {n} episodes, seeds {seeds_text(board.seeds)}; a family: "
+            f"Task cost (mean over {n} episodes, seeds {_seeds_text(board.seeds)}; a family: "
             "IQM of its runs; lower is better, * lowest per scenario):",
             width,
         )

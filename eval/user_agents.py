@@ -319,13 +319,10 @@ def user_frame(error: BaseException) -> str:
     in the one-line failure message."""
     import sysconfig
 
-    import rov_gym
-    import rov_gym.baselines
-    import rov_gym.eval
-    import rov_gym.train
-
-    ours = [Path(m.__file__).resolve().parent
-            for m in (rov_gym, rov_gym.baselines, rov_gym.train, rov_gym.eval)]  # fmt: skip
+    ours = [Path(__file__).resolve().parent]  # rov_gym.eval, this package
+    for name in ("rov_gym", "rov_gym.baselines", "rov_gym.train"):
+        spec = importlib.util.find_spec(name)
+        ours += [Path(p).resolve() for p in (spec.submodule_search_locations or [])] if spec else []
     paths = sysconfig.get_paths()
     stdlib = [Path(paths[k]).resolve() for k in ("stdlib", "platstdlib")]
     installed = [Path(paths[k]).resolve() for k in ("purelib", "platlib")]
