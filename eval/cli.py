@@ -1,7 +1,10 @@
 """``rov-leaderboard`` (also ``python -m rov_gym.eval``): score agents on a seeded scenario suite.
 
-Without arguments it scores every built-in agent on the ``default`` suite and prints the
-table. See ``rov-leaderboard --help`` and docs/leaderboard.md. Every user error (an
+Without arguments it scores every built-in agent on the ``default`` suite, writes the
+results (tables, plots, ``index.html``) into a new folder ``results/leaderboard/<date_time>``
+(or ``--out DIR``), and ends by printing a compact summary (task cost, one row per agent,
+one column per scenario, no line wider than 120 columns) and the path of ``index.html``;
+the wide per-scenario tables are in the folder's ``leaderboard.md``. See ``rov-leaderboard --help`` and docs/leaderboard.md. Every user error (an
 unknown agent or scenario, bad seeds, an output folder that cannot be used) is found
 before any episode runs and ends with a one-line message and exit status 2.
 """
@@ -34,6 +37,8 @@ from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, stage
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
 PROG = "rov-leaderboard"
+#: Where results go without ``--out``: a new ``<date_time>`` folder under it for each run.
+DEFAULT_OUT = Path("results") / "leaderboard"
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -106,7 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=str,
         help="folder for leaderboard.md/.csv/.json, the plots and index.html (the results as "
-        "a page to browse offline); it is replaced whole, never mixed with an earlier run",
+        "a page to browse offline); it is replaced whole, never mixed with an earlier run "
+        f"(default: a new folder {DEFAULT_OUT}/<date_time> for each run)",
     )
     p.add_argument(
         "--format",
@@ -141,6 +147,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_verdict_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="print the traceback of each failed agent's first failed episode (your "
+        "controller's file and line); without it, each failure is one line",
+    )
     p.add_argument(
         "--list", action="store_true", help="list the built-in agents, scenarios and suites"
     )
@@ -215,9 +228,14 @@ def _main(argv: Sequence[str] | None = None) -> int:
 
         return compare_main(args.compare, args, PROG)
 
-    from rov_gym.eval.report import FORMATS, provenance, render_markdown
+    from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.runner import run_leaderboard
-    from rov_gym.eval.specs import UnknownAgentError, builtin_agents, resolve_agents
+    from rov_gym.eval.specs import (
+        UnknownAgentError,
+        builtin_agents,
+        check_parameters,
+        resolve_agents,
+    )
     from rov_gym.eval.validate import agent_inputs
 
     try:
@@ -226,6 +244,7 @@ def _main(argv: Sequence[str] | None = None) -> int:
         suite = "+".join(names)
         scenarios = resolve_scenarios(names)
         agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
+        check_parameters(agents)  # an unknown ?key= is refused now, the accepted ones listed
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
         else:
@@ -258,6 +277,9 @@ def _main(argv: Sequence[str] | None = None) -> int:
         out = video = None
         if args.out is not None:
             out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
+                                   inputs=agent_inputs(agents))  # fmt: skip
+        else:
+            out = check_output_dir(default_out(), flag="--out (default)", command=PROG,
                                    inputs=agent_inputs(agents))  # fmt: skip
         if args.video is not None:
             video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
@@ -302,7 +324,6 @@ def _main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.eval.optimal_ref import attach
 
     attach(board, args.optimal)
-    print(render_markdown(board, terminal=True), end="")
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
@@ -320,10 +341,56 @@ def _main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)  # fmt: skip
         return EXIT_FAILED
     for line in lines:
-        print(line, file=sys.stderr)
-    print(f"finished in {wall:.1f} s", file=sys.stderr)
+        if not line.startswith(f"wrote {out}"):
+            print(line, file=sys.stderr)
+    print(f"finished in {wall:.1f} s; wrote {_count(lines, out)} files into {out}",
+          file=sys.stderr)  # fmt: skip
+    print_tracebacks(board, args.verbose)
+    print_summary(board, out)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK
+
+
+def default_out(now: float | None = None) -> Path:
+    """A new folder for a run without ``--out``: ``results/leaderboard/<date_time>``
+    (local time; ``-2``, ``-3``, ... when two runs start in the same second), so that
+    running the command again never replaces or mixes an earlier run."""
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S", time.localtime(now))
+    path, n = DEFAULT_OUT / stamp, 1
+    while path.exists():
+        n += 1
+        path = DEFAULT_OUT / f"{stamp}-{n}"
+    return path
+
+
+def _count(lines: list[str], out: Path) -> int:
+    return sum(line.startswith(f"wrote {out}") for line in lines)
+
+
+def print_summary(board, out: Path, width: int = 120) -> None:
+    """The end of the command's output (stdout): the compact cost table of
+    :func:`rov_gym.eval.summary.compact_lines`, where the full tables are, and the path of
+    ``index.html`` alone on the last line (to click or paste)."""
+    from rov_gym.eval.summary import compact_lines
+
+    files = "leaderboard.md and the page" if (out / "leaderboard.md").is_file() else "the page"
+    lines = [*compact_lines(board, width), "",
+             f"The per-scenario tables, the verdict and the plots are in {files} beside it:",
+             str(out / "index.html")]  # fmt: skip
+    print("\n".join(lines))
+
+
+def print_tracebacks(board, verbose: bool) -> None:
+    """With ``-v``, each failure's traceback on stderr (the first failed episode of each
+    agent and scenario); without it, a line saying that ``-v`` shows them."""
+    if not board.tracebacks:
+        return
+    if not verbose:
+        print(f"{PROG}: {len(board.failures)} agent(s) failed; -v (--verbose) prints the "
+              "traceback with your file and line", file=sys.stderr)  # fmt: skip
+        return
+    for failure, text in board.tracebacks.items():
+        print(f"{PROG}: {failure.split(': ', 1)[0]}, {text.rstrip()}", file=sys.stderr)
 
 
 def _overlap(a: Path, b: Path) -> bool:

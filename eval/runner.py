@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ __all__ = ["EpisodeOutcome", "Leaderboard", "Trace", "family_statistics", "run_l
 
 
 # ----------------------------------------------------------------------- leaderboard
-@dataclass
+@dataclass(repr=False)
 class Leaderboard:
     """Everything a leaderboard run produced, ready for :mod:`rov_gym.eval.report`.
 
@@ -76,6 +77,8 @@ class Leaderboard:
     not_scored: dict = field(default_factory=dict)
     agent_info: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
+    #: the first failed episode's traceback per failure line (``rov-leaderboard -v``)
+    tracebacks: dict = field(default_factory=dict)
     traces: dict = field(default_factory=dict)
     snapshots: dict = field(default_factory=dict)
     records: dict = field(default_factory=dict)
@@ -91,6 +94,23 @@ class Leaderboard:
     def family(self, agent: str, scenario: str) -> dict | None:
         """The training-run statistics of a family row (None for a single agent)."""
         return self.families.get((agent, scenario))
+
+    def __repr__(self) -> str:
+        from rov_gym.eval.summary import board_repr
+
+        return board_repr(self)
+
+    def to_records(self) -> list[dict]:
+        """One flat dict per (agent, scenario): :func:`rov_gym.eval.summary.to_records`."""
+        from rov_gym.eval.summary import to_records
+
+        return to_records(self)
+
+    def to_dataframe(self) -> Any:
+        """The records as a ``pandas.DataFrame`` (needs pandas, imported only here)."""
+        from rov_gym.eval.summary import to_dataframe
+
+        return to_dataframe(self)
 
     def final(self, agent: str, scenario: str) -> dict | None:
         """The ``final/`` agents' figures beside a row's ``best/`` (None without them):
@@ -235,10 +255,13 @@ def run_leaderboard(
 def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[EpisodeOutcome]) -> None:
     by_key: dict[tuple[str, str], list[EpisodeOutcome]] = {}
     errors: dict[tuple[str, str], list[str]] = {}
+    tracebacks: dict[tuple[str, str], str] = {}
     for out in outcomes:
         key = (out.agent, out.scenario)
         if out.error is not None:
             errors.setdefault(key, []).append(f"seed {out.seed}: {out.error}")
+            if out.traceback and key not in tracebacks:
+                tracebacks[key] = f"seed {out.seed}:\n{out.traceback}"
             continue
         by_key.setdefault(key, []).append(out)
         if out.trace is not None:
@@ -250,6 +273,8 @@ def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[Episode
     for key, msgs in sorted(errors.items()):
         more = f" (and {len(msgs) - 1} more episode(s))" if len(msgs) > 1 else ""
         board.failures.append(f"{key[0]} on {key[1]}: {msgs[0]}{more}")
+        if key in tracebacks:
+            board.tracebacks[board.failures[-1]] = tracebacks[key]
     specs = {s.name: s for s in usable}
     for sc in board.scenarios:
         rows = []
@@ -296,9 +321,13 @@ def _execute(tasks: Sequence[Task], workers: int, progress: bool) -> list[Episod
     With one worker, the tasks run in this process, unless an agent is user code imported
     by name (``module:Class``, ``file.py:Class``, an entry point): those run in one worker
     process, so that an agent ending its process (``os._exit``, a crash in native code)
-    fails its episodes instead of ending the leaderboard."""
+    fails its episodes instead of ending the leaderboard. The kernel is compiled (or its
+    cache loaded) here first, so that the progress bar's estimate counts episodes only and
+    the workers load the cache this writes."""
     from rov_gym.eval.workers import run_in_workers
+    from rov_gym.warmup import compile_with_notice
 
+    compile_with_notice(enabled=progress)
     bar = progress_bar(sum(len(t.seeds) for t in tasks), progress)
     results: list[EpisodeOutcome] = []
     isolate = any(t.spec.kind == "user" for t in tasks)
