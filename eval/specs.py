@@ -527,7 +527,9 @@ def build_agent(spec: AgentSpec, env: Any) -> Any:
             raise AgentUnavailable(f"rov_gym.baselines.make_agent is not available ({e})") from e
         return make_agent(spec.target or spec.name, env, **dict(spec.params))
     if spec.kind == "dir":
-        return cached_agent(spec.path)
+        agent = cached_agent(spec.path)
+        # the transforms that follow the env (the physical action range, a residual's base)
+        return agent.for_env(env) if hasattr(agent, "for_env") else agent
     if spec.kind in ("factory", "user"):
         return _build_user(spec, env)
     raise ValueError(f"cannot build a {spec.kind!r} spec directly; build its runs()")

@@ -37,6 +37,40 @@ def _positive(label: str, value: Any, high: float, unit: str) -> float:
     return float(value)
 
 
+def _non_negative(label: str, value: Any, high: float, unit: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not (math.isfinite(value) and 0.0 <= value <= high)
+    ):
+        raise ValueError(f"{label} must be a finite number in [0, {high:g}] {unit}, got {value!r}")
+    return float(value)
+
+
+def _flag(label: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{label} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def _lag_decay(dt: float, time_constant: float) -> float:
+    """The first-order lag's decay over one period ``dt`` (s): ``exp(-dt / t_T)``."""
+    return math.exp(-dt / time_constant) if time_constant > 0 else 0.0
+
+
+def _per_episode(values: np.ndarray | None, default: float, state: np.ndarray) -> Any:
+    """Each episode's value of a batch (``values``, from ``set_loop``) where it fits the
+    state's batch, else the recorded ``default``."""
+    if values is None:
+        return default
+    batch = state.shape[:-1]
+    if values.shape[:-1] == batch:
+        return values
+    if values.size == 1:
+        return float(values.reshape(-1)[0])
+    return default
+
+
 def _active_count(label: str, n_act: Any) -> int:
     if isinstance(n_act, bool) or n_act not in (2, 4):
         raise ValueError(f"{label} needs n_act 2 or 4 (or an env config), got {n_act!r}")
@@ -135,18 +169,30 @@ class ThrustLagEstimate(MemoryTransform):
         ``d`` above, in [0, 1); from the env config's control period and time constant.
     trim, limit:
         The active thrusters' trim (N) and the thrust limit (N); from the config.
+    time_constant:
+        The thrusters' ``t_T`` (s); from the config (recorded with ``from_env``).
+    from_env:
+        False (default): the recorded numbers as recorded. True: the trim, limit and time
+        constant of the env the transform is built for (its nominal model and payload,
+        as ``TrimAction(from_env=True)``), and ``d`` from each episode's own control period
+        (:meth:`set_loop`), not the nominal one.
     """
 
     name = "ThrustLagEstimate"
 
     def __init__(self, scale: float = 10.0, decay: float | None = None,
                  trim: Sequence[float] | None = None, limit: float | None = None,
+                 time_constant: float | None = None, from_env: bool = False,
                  config: Any = None) -> None:  # fmt: skip
         super().__init__()
         self.scale = _positive("ThrustLagEstimate scale", scale, 1e4, "N")
+        self.from_env = _flag("ThrustLagEstimate from_env", from_env)
+        if config is not None and self.from_env:
+            decay = trim = limit = None
+            time_constant = float(config.vehicle.thruster_time_constant)
         if config is not None:
             tc, dt = config.vehicle.thruster_time_constant, config.control_period
-            decay = (math.exp(-dt / tc) if tc > 0 else 0.0) if decay is None else decay
+            decay = _lag_decay(dt, tc) if decay is None else decay
             trim = active_trim(config) if trim is None else trim
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
         if decay is None or trim is None or limit is None:
@@ -160,18 +206,37 @@ class ThrustLagEstimate(MemoryTransform):
             )
         self.decay, self.trim = float(decay), trim_arr
         self.limit = _positive("ThrustLagEstimate limit", limit, 1e6, "N")
+        self.time_constant = None
+        if time_constant is not None:
+            self.time_constant = _non_negative("ThrustLagEstimate time_constant",
+                                               time_constant, 1e3, "s")  # fmt: skip
+        if self.from_env and self.time_constant is None:
+            raise ValueError("ThrustLagEstimate from_env needs time_constant (s) or a config")
         self.n_extra = self.trim.size
+        #: each episode's decay (from set_loop), or None: decay
+        self._decays: np.ndarray | None = None
 
     def kwargs(self) -> dict:
-        return {"scale": self.scale, "decay": self.decay, "trim": self.trim.tolist(),
-                "limit": self.limit}  # fmt: skip
+        out = {"scale": self.scale, "decay": self.decay, "trim": self.trim.tolist(),
+               "limit": self.limit}  # fmt: skip
+        if self.from_env:
+            out |= {"time_constant": self.time_constant, "from_env": True}
+        return out
+
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        if not self.from_env:
+            return
+        dt = np.asarray(control_period, dtype=np.float64)
+        decays = [_lag_decay(float(x), self.time_constant) for x in dt.reshape(-1)]
+        self._decays = np.asarray(decays).reshape(dt.shape + (1,))
 
     def _initial(self, batch: tuple) -> np.ndarray:
         return np.zeros(batch + (self.trim.size,))
 
     def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
         command = raw[..., O.last_action(self.trim.size)] * self.limit
-        new = self.decay * state + (1.0 - self.decay) * command
+        d = _per_episode(self._decays, self.decay, state)
+        new = d * state + (1.0 - d) * command
         return new, (new - self.trim) / self.scale
 
 
@@ -193,18 +258,24 @@ class ErrorIntegral(MemoryTransform):
         Units of the appended entry (m s), default 1 m s.
     dt, n_act:
         The control period (s) and the number of actions; from the config.
+    from_env:
+        False (default): ``dt`` as recorded. True: ``dt`` is each episode's own control
+        period (:meth:`set_loop`; the env's nominal one until an episode says otherwise).
     """
 
     name = "ErrorIntegral"
     n_extra = 1
 
     def __init__(self, bound: float = 5.0, scale: float = 1.0, dt: float | None = None,
-                 n_act: int | None = None, config: Any = None) -> None:  # fmt: skip
+                 n_act: int | None = None, from_env: bool = False,
+                 config: Any = None) -> None:  # fmt: skip
         super().__init__()
         self.bound = _positive("ErrorIntegral bound", bound, 1e6, "m s")
         self.scale = _positive("ErrorIntegral scale", scale, 1e6, "m s")
+        self.from_env = _flag("ErrorIntegral from_env", from_env)
+        self._dts: np.ndarray | None = None
         if config is not None:
-            dt = config.control_period if dt is None else dt
+            dt = config.control_period if dt is None or self.from_env else dt
             n_act = config.n_act if n_act is None else n_act
         if dt is None:
             raise ValueError("ErrorIntegral needs dt (the control period, s) or an env config")
@@ -212,15 +283,97 @@ class ErrorIntegral(MemoryTransform):
         self.n_act = _active_count("ErrorIntegral", n_act)
 
     def kwargs(self) -> dict:
-        return {"bound": self.bound, "scale": self.scale, "dt": self.dt, "n_act": self.n_act}
+        out = {"bound": self.bound, "scale": self.scale, "dt": self.dt, "n_act": self.n_act}
+        if self.from_env:
+            out["from_env"] = True
+        return out
+
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        if self.from_env:
+            dt = np.asarray(control_period, dtype=np.float64)
+            self._dts = dt.reshape(dt.shape + (1,)).copy()
 
     def _initial(self, batch: tuple) -> np.ndarray:
         return np.zeros(batch + (1,))
 
     def _advance(self, state: np.ndarray, raw: np.ndarray, obs: np.ndarray) -> tuple:
         error = raw[..., O.DEPTH : O.DEPTH + 1] - raw[..., O.reference_now(self.n_act)][..., None]
-        new = np.clip(state + self.dt * error, -self.bound, self.bound)
+        dt = _per_episode(self._dts, self.dt, state)
+        new = np.clip(state + dt * error, -self.bound, self.bound)
         return new, new / self.scale
+
+
+class LoopObservation(MemoryTransform):
+    """The episode's control loop, appended: its period ``dt`` (s) and actuation delay
+    (s, whole periods), as ``dt / period_scale`` and ``delay / delay_scale``.
+
+    With the loop drawn per episode (the env's ``randomize_loop``) a policy that does not
+    see it cannot tell a 10 Hz loop from a 4 Hz one and must be one law for both; with it
+    the policy can be a law per loop. Each episode's loop comes from :meth:`set_loop`
+    (the wrappers read it from the env at every reset, before the first step); a loaded
+    agent scored on a fixed loop takes the scoring env's ``control_period`` and
+    ``actuation_delay`` (what a classical agent is built with).
+
+    Parameters
+    ----------
+    period_scale, delay_scale:
+        Seconds per unit of the appended entries (default 0.1 s each).
+    control_period, delay:
+        The env's nominal period and delay (s); from the config (the env this is built for).
+    """
+
+    name = "LoopObservation"
+    n_extra = 2
+    #: always the env's loop: a loaded agent is rebuilt for each env it acts on
+    from_env = True
+
+    def __init__(self, period_scale: float = 0.1, delay_scale: float = 0.1,
+                 control_period: float | None = None, delay: float | None = None,
+                 config: Any = None) -> None:  # fmt: skip
+        super().__init__()
+        self.period_scale = _positive("LoopObservation period_scale", period_scale, 1e3, "s")
+        self.delay_scale = _positive("LoopObservation delay_scale", delay_scale, 1e3, "s")
+        if config is not None:
+            control_period = float(config.control_period)
+            delay = float(config.delay_steps) * float(config.control_period)
+        if control_period is None or delay is None:
+            raise ValueError("LoopObservation needs control_period and delay (s), or a config")
+        self.control_period = _positive("LoopObservation control_period", control_period,
+                                        3600.0, "s")  # fmt: skip
+        self.delay = _non_negative("LoopObservation delay", delay, 3600.0, "s")
+        self._loop: np.ndarray | None = None  # (..., 2): period and delay (s) per episode
+
+    def kwargs(self) -> dict:
+        return {"period_scale": self.period_scale, "delay_scale": self.delay_scale,
+                "control_period": self.control_period, "delay": self.delay}  # fmt: skip
+
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        dt = np.asarray(control_period, dtype=np.float64)
+        delay = np.broadcast_to(np.asarray(delay_steps, dtype=np.float64), dt.shape) * dt
+        self._loop = np.stack([dt, delay], axis=-1)
+
+    def reset(self, mask: Any = None) -> None:
+        """Nothing to forget: the loop is the episode's, given by :meth:`set_loop`."""
+
+    def _initial(self, batch: tuple) -> np.ndarray:
+        return np.zeros(batch + (0,))
+
+    def _entries(self, batch: tuple, index: int | None = None) -> np.ndarray:
+        loop = np.array([self.control_period, self.delay])
+        if self._loop is not None:
+            held = self._loop if index is None or self._loop.ndim == 1 else self._loop[index]
+            if held.shape[:-1] == batch or held.ndim == 1:
+                loop = held
+        loop = np.broadcast_to(loop, batch + (2,))
+        return loop / np.array([self.period_scale, self.delay_scale])
+
+    def append(self, raw: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        extra = self._entries(np.shape(raw)[:-1])
+        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
+
+    def peek(self, raw: np.ndarray, obs: np.ndarray, index: int) -> np.ndarray:
+        extra = self._entries(np.shape(raw)[:-1], index)
+        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
 
 
 class HistoryWindow(MemoryTransform):
@@ -293,6 +446,8 @@ def check_memory_order(pipeline: Pipeline) -> None:
     (``TrimAction``, ``RelativeObservation``, ``ActionRate``) may come after one."""
     seen = None
     for t in pipeline.transforms:
+        if getattr(t, "keeps_layout", False):  # reads the env's observation, appends nothing
+            continue
         if getattr(t, "appends", False):
             seen = seen or t.name
         elif seen and t.name in ("TrimAction", "RelativeObservation", "ActionRate"):

@@ -39,6 +39,16 @@ class Transform:
         """The learner's reward from the env's (``step``: the step just completed)."""
         return reward
 
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        """The control loop of the episodes now starting: their period (s) and actuation
+        delay (whole periods), one number or one per episode of a batch.
+
+        Called at every episode start, after the env drew the episode's loop (the env's
+        ``randomize_loop``) and before the episode's first step, and only on a transform
+        built ``from_env``; such a transform then uses the episode's own loop instead of the
+        env's nominal one (a transform not built ``from_env`` ignores it). Identity here.
+        """
+
 
 def active_trim(config: Any) -> np.ndarray:
     """The hover trim (N) of the thrusters ``config`` acts on (its ``active`` ones)."""

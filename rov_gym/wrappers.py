@@ -55,7 +55,7 @@ import gymnasium as gym
 import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
-from rov_gym.config import MAX_STEPS
+from rov_gym.config import MAX_STEPS, episode_steps
 from rov_gym.errors import (
     ParameterError,
     check_actions,
@@ -67,6 +67,7 @@ from rov_gym.errors import (
 from rov_gym.memory_transforms import (
     ErrorIntegral,
     HistoryWindow,
+    LoopObservation,
     ThrustLagEstimate,
     check_memory_order,
 )
@@ -97,6 +98,12 @@ def _n_act(owner: str, n_act: Any, config: Any) -> int:
     return n
 
 
+def _flag(label: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{label} must be true or false, got {value!r}")
+    return bool(value)
+
+
 def _limit(owner: str, limit: Any) -> float:
     return check_range(f"{owner} limit", limit, low=0.0, low_inclusive=False, high=MAX_LIMIT,
                        unit="N")  # fmt: skip
@@ -123,19 +130,33 @@ class TrimAction(Transform):
     trim, limit:
         The trim thrusts of the active thrusters (N) and the env's thrust limit (N); taken
         from ``config`` (the env's :class:`~rov_gym.config.TaskConfig`) when given.
+    from_env:
+        False (default): ``trim`` and ``limit``, once recorded, are used as recorded (the
+        training env's nominal trim, 2.14 N: an agent then asks for ``2.14 +- scale`` N on
+        every task). True: the physical action range. The offset and the limit are always
+        those of the env the transform is built for, its nominal model with its payload,
+        as the classical agents take their hover trim (:func:`rov_gym.dynamics.hover_trim`),
+        and a loaded agent is rebuilt for each env it is scored on
+        (:meth:`rov_gym.train.agent_io.LearnedAgent.for_env`): on ``heavy-payload`` the
+        action 0 asks for the 71.5 N upwards (-71.5 N) that hold the vehicle, and the box
+        spans ``trim +- scale`` N, clipped to the env's ``+-limit``. The recorded numbers are
+        then those of the training env, for reference only.
     """
 
     name = "TrimAction"
 
     def __init__(self, scale: float = 20.0, trim: Sequence[float] | None = None,
                  limit: float | None = None, pitch_scale: float | None = None,
-                 config: Any = None) -> None:  # fmt: skip
+                 from_env: bool = False, config: Any = None) -> None:  # fmt: skip
         self.scale = check_range("TrimAction scale", scale, low=0.0, low_inclusive=False,
                                  high=1e4, unit="N")  # fmt: skip
         if pitch_scale is not None:
             pitch_scale = check_range("TrimAction pitch_scale", pitch_scale, low=0.0,
                                       low_inclusive=False, high=1e4, unit="N")  # fmt: skip
-        if config is not None:
+        self.from_env = _flag("TrimAction from_env", from_env)
+        if config is not None and self.from_env:
+            trim, limit = active_trim(config), float(config.vehicle.thrust_limit)
+        elif config is not None:
             trim = active_trim(config) if trim is None else trim
             limit = float(config.vehicle.thrust_limit) if limit is None else limit
         if trim is None or limit is None:
@@ -160,6 +181,8 @@ class TrimAction(Transform):
         out = {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}
         if self.pitch_scale is not None:
             out["pitch_scale"] = self.pitch_scale
+        if self.from_env:
+            out["from_env"] = True
         return out
 
     def action(self, action: np.ndarray) -> np.ndarray:
@@ -217,45 +240,97 @@ class RelativeObservation(Transform):
 
 
 class DiscountedTermination(Transform):
-    """The termination charge discounted as the learner discounts (module docstring)."""
+    """The termination charge discounted as the learner discounts (module docstring).
+
+    The env charges ``depth_weight`` for each of the episode's *own* remaining steps,
+    ``n - k`` after leaving at step ``k`` of an episode of ``n`` steps. With ``from_env``
+    the transform knows each episode's ``n``: ``round(episode_duration / dt)`` for the
+    episode's control period ``dt``, which :meth:`set_loop` gives it at each episode start
+    (read before the episode's first step: the autoreset of a finished episode draws the
+    next one's period in the same step); without it every episode is taken to have
+    ``n_steps`` steps, which a randomized control period breaks (leaving the pool at step
+    50 of a 240-step episode would be charged for 550 remaining steps and the correction
+    would pay 26,000 for it), so that combination is refused.
+
+    Parameters
+    ----------
+    gamma:
+        The learner's discount per step (``rov-train`` sets it to the algorithm's).
+    depth_weight, n_steps:
+        The env's depth weight (per m^2) and its (nominal) episode length; from the config.
+    episode_duration:
+        The episode's duration (s); from the config.
+    from_env:
+        Each episode's own length (above); the recorded numbers are then the training
+        env's, and a loaded agent takes the scoring env's.
+    """
 
     name = "DiscountedTermination"
 
     def __init__(self, gamma: float = 0.99, depth_weight: float | None = None,
-                 n_steps: int | None = None, config: Any = None) -> None:  # fmt: skip
+                 n_steps: int | None = None, episode_duration: float | None = None,
+                 from_env: bool = False, config: Any = None) -> None:  # fmt: skip
         gamma = check_range("DiscountedTermination gamma", gamma, low=0.0, high=1.0,
                             low_inclusive=False, high_inclusive=False)  # fmt: skip
+        self.from_env = _flag("DiscountedTermination from_env", from_env)
         if config is not None:
             loop = getattr(config, "randomize_loop", None) or {}
-            if "control_period" in loop:
+            if "control_period" in loop and not self.from_env:
                 # the env charges depth_weight for each of the episode's own remaining steps,
                 # fewer at a longer period: the correction below would pay the difference
                 raise ValueError(
                     "DiscountedTermination assumes every episode has n_steps steps, which "
                     "randomize_loop['control_period'] breaks (it would reward leaving the "
-                    "pool in the longer-period episodes); randomize only actuation_delay, or "
-                    "train without DiscountedTermination"
+                    "pool in the longer-period episodes); give it from_env: true (each "
+                    "episode's own length), randomize only actuation_delay, or train without "
+                    "DiscountedTermination"
                 )
+            if self.from_env:
+                depth_weight, n_steps = config.depth_weight, config.n_steps
+                episode_duration = config.episode_duration
             depth_weight = config.depth_weight if depth_weight is None else depth_weight
             n_steps = config.n_steps if n_steps is None else n_steps
+            if episode_duration is None:
+                episode_duration = config.episode_duration
         if depth_weight is None or n_steps is None:
             raise ParameterError(
                 "DiscountedTermination needs depth_weight and n_steps, or a config"
             )
+        if self.from_env and episode_duration is None:
+            raise ParameterError("DiscountedTermination from_env needs episode_duration (s)")
         self.gamma = gamma
         # the env's own bounds: the charge, depth_weight * n_steps, stays finite
         self.depth_weight = check_range("DiscountedTermination depth_weight", depth_weight,
                                         low=0.0, high=MAX_WEIGHT, unit="m^-2")  # fmt: skip
         self.n_steps = check_int("DiscountedTermination n_steps", n_steps, low=1, high=MAX_STEPS)
+        self.episode_duration = None
+        if episode_duration is not None:
+            self.episode_duration = check_range(
+                "DiscountedTermination episode_duration", episode_duration, low=0.0,
+                low_inclusive=False, high=1e7, unit="s",
+            )  # fmt: skip
+        #: each episode's own step count (from set_loop), or None: n_steps
+        self._episode_steps: np.ndarray | None = None
 
     def kwargs(self) -> dict:
-        return {"gamma": self.gamma, "depth_weight": self.depth_weight, "n_steps": self.n_steps}
+        out = {"gamma": self.gamma, "depth_weight": self.depth_weight, "n_steps": self.n_steps}
+        if self.from_env:
+            out |= {"episode_duration": self.episode_duration, "from_env": True}
+        return out
+
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        if not self.from_env:
+            return
+        dt = np.asarray(control_period, dtype=np.float64)
+        steps = [episode_steps(self.episode_duration, float(x)) for x in dt.reshape(-1)]
+        self._episode_steps = np.asarray(steps, dtype=np.int64).reshape(dt.shape)
 
     def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
         r = np.array(reward, dtype=np.float64, copy=True)
         term = np.asarray(terminated, dtype=bool)
         if term.any():
-            remaining = np.maximum(self.n_steps - np.asarray(step, dtype=np.int64), 0)
+            n = self.n_steps if self._episode_steps is None else self._episode_steps
+            remaining = np.maximum(n - np.asarray(step, dtype=np.int64), 0)
             charged = self.depth_weight * remaining
             discounted = self.depth_weight * (1.0 - self.gamma**remaining) / (1.0 - self.gamma)
             r = np.where(term, r + charged - discounted, r)
@@ -425,6 +500,17 @@ class Pipeline:
             if getattr(t, "appends", False):
                 t.reset(mask)
 
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        """The loop of the episodes now starting (:meth:`Transform.set_loop`): their control
+        period (s) and delay (periods), one number, or one per episode of a batch."""
+        for t in self.transforms:
+            t.set_loop(control_period, delay_steps)
+
+    def follows_env(self) -> bool:
+        """Whether a transform takes its numbers from the env it acts on (``from_env``, or
+        one that always does), so that a loaded agent is rebuilt for each env."""
+        return any(getattr(t, "from_env", False) for t in self.transforms)
+
     def action(self, action: np.ndarray) -> np.ndarray:
         for t in reversed(self.transforms):
             action = t.action(action)
@@ -442,7 +528,9 @@ class Pipeline:
         if not self.transforms:
             return space
         n = self.observation_size(space.shape[-1])
-        if n == space.shape[-1] and not any(isinstance(t, TrimAction) for t in self.transforms):
+        maps = any(isinstance(t, TrimAction) or getattr(t, "keeps_layout", False)
+                   for t in self.transforms)  # fmt: skip
+        if n == space.shape[-1] and not maps:  # the last-action entries as the env has them
             return space
         bound = OBSERVATION_BOUND
         return gym.spaces.Box(-bound, bound, (n,), np.float32)
@@ -456,6 +544,18 @@ def _check_order(pipeline: Pipeline) -> None:
     # ActionRate reads the env's own last action and sees the env's own action: first
     if "ActionRate" in names and names.index("ActionRate") != 0:
         raise ParameterError("ActionRate must come first in the wrappers")
+    # a transform that acts on the env's own observation and returns the env's own action
+    # (ResidualAction) comes first, or right after ActionRate; it replaces TrimAction
+    first = [i for i, t in enumerate(pipeline.transforms) if getattr(t, "keeps_layout", False)]
+    if first:
+        if "TrimAction" in names:
+            raise ParameterError(
+                f"{names[first[0]]} and TrimAction both map the policy's action: use one"
+            )
+        if len(first) > 1 or first[0] != (1 if names[0] == "ActionRate" else 0):
+            raise ParameterError(
+                f"{names[first[0]]} must come first in the wrappers (after ActionRate only)"
+            )
     if "TrimAction" in names and "RelativeObservation" in names:
         if names.index("TrimAction") > names.index("RelativeObservation"):
             raise ParameterError("TrimAction must come before RelativeObservation in the wrappers")
@@ -483,6 +583,9 @@ class Wrapped(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict]:
         obs, info = self.env.reset(**kwargs)
         self.pipeline.reset()
+        loop = episode_loops(self.env)
+        if loop is not None:  # the episode's own loop, drawn by this reset
+            self.pipeline.set_loop(loop[0][0], loop[1][0])
         return self.pipeline.observation(obs), info
 
     def step(self, action: Any) -> tuple:
@@ -491,6 +594,24 @@ class Wrapped(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(self.pipeline.action(action))
         r = self.pipeline.reward(np.asarray(reward), np.asarray(terminated), info["step"])
         return self.pipeline.observation(obs), float(r), terminated, truncated, info
+
+
+def episode_loops(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The control period (s) and delay (periods) of each (sub-)env's current episode, as
+    the env drew them at its last reset (``randomize_loop``), read from a PoseiBoT-Depth env,
+    its batched env, or an SB3 ``VecEnv`` over it (wrapped or not); None for another env.
+    Copies: a later reset does not change them."""
+    seen = 0
+    while env is not None and seen < 32:
+        sim = getattr(env, "_sim", None)
+        if sim is not None and hasattr(sim, "dt") and hasattr(sim, "delay_steps"):
+            return np.array(sim.dt, dtype=np.float64), np.array(sim.delay_steps, np.int64)
+        inner = getattr(env, "venv", None) or getattr(env, "env", None)
+        if inner is None:
+            inner = getattr(env, "unwrapped", None)
+            inner = None if inner is env else inner
+        env, seen = inner, seen + 1
+    return None
 
 
 def _single(name: str):
@@ -527,8 +648,15 @@ def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> A
             self.pipeline = pipeline
 
         def reset(self) -> np.ndarray:
+            obs = self.venv.reset()
             pipeline.reset()
-            return pipeline.observation(self.venv.reset())
+            self._set_loop()
+            return pipeline.observation(obs)
+
+        def _set_loop(self) -> None:
+            loop = episode_loops(self.venv)
+            if loop is not None:
+                pipeline.set_loop(*loop)
 
         def step_async(self, actions: np.ndarray) -> None:
             self.venv.step_async(pipeline.action(actions))
@@ -545,6 +673,8 @@ def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> A
                     infos[i]["terminal_observation"] = pipeline.terminal_observation(term, i)
             if np.any(done):
                 pipeline.reset(np.asarray(done, dtype=bool))  # the reset sub-envs' memory
+                # the new episodes' loops, after the finished ones were charged and peeked
+                self._set_loop()
             return pipeline.observation(obs), reward, done, infos
 
     return VecWrapped()
@@ -586,8 +716,9 @@ def with_gamma(specs: Sequence[Any], gamma: float) -> list:
 
 
 #: The transforms that remember across steps.
-MEMORY_TRANSFORMS = (ThrustLagEstimate, ErrorIntegral, HistoryWindow)
+MEMORY_TRANSFORMS = (ThrustLagEstimate, ErrorIntegral, HistoryWindow, LoopObservation)
 TRANSFORMS.update({cls.name: cls for cls in MEMORY_TRANSFORMS})
 ThrustLagEstimateWrapper = _single("ThrustLagEstimate")
 ErrorIntegralWrapper = _single("ErrorIntegral")
 HistoryWindowWrapper = _single("HistoryWindow")
+LoopObservationWrapper = _single("LoopObservation")

@@ -26,6 +26,7 @@ and the problem, because the leaderboard loads agents that other people send.
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -300,6 +301,29 @@ class LearnedAgent:
         if not self._norm_obs:
             return obs.astype(np.float32)
         return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+
+    def for_env(self, env: Any) -> LearnedAgent:
+        """This agent for ``env`` (a PoseiBoT-Depth env, or its ``TaskConfig``).
+
+        An agent whose transforms take their numbers from the env they act on (``from_env``:
+        the physical action range of ``TrimAction``, the loop of the memory transforms, a
+        residual agent's base controller) gets a pipeline built for ``env``'s configuration
+        (the same policy and statistics, a copy of this object); any other agent is returned
+        as it is, acting exactly as recorded.
+        """
+        if not (self.pipeline and self.pipeline.follows_env()):
+            return self
+        from rov_gym.config import TaskConfig
+        from rov_gym.wrappers import from_specs
+
+        config = env if isinstance(env, TaskConfig) else getattr(env.unwrapped, "config", None)
+        if not isinstance(config, TaskConfig):
+            raise ParameterError(
+                f"a learned agent acts on PoseiBoT-Depth envs only, got {type(env).__name__}"
+            )
+        bound = copy.copy(self)
+        bound.pipeline = from_specs(self.pipeline.specs(), config)
+        return bound
 
     def reset(self) -> None:
         """Start of an episode: the memory transforms of the pipeline (if any) forget."""

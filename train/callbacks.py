@@ -113,8 +113,10 @@ class HeldOutEvaluation(Periodic):
         save it as ``best`` if its cost is the lowest so far; return the row."""
         config = self.config
         reset = self.pipeline.reset if self.pipeline else None  # memory transforms forget
+        loop = self.pipeline.set_loop if self.pipeline else None  # each episode's own loop
         figures = evaluate(predictor(model, self.vec_normalize, self.pipeline), config.env_id,
-                           config.env_kwargs, config.eval_seeds, reset=reset)  # fmt: skip
+                           config.env_kwargs, config.eval_seeds, reset=reset,
+                           loop=loop)  # fmt: skip
         row = {k: v for k, v in figures.items() if k != "episodes"}
         row["timesteps"] = int(model.num_timesteps)
         row["wall_time"] = self.clock.elapsed()

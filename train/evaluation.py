@@ -14,12 +14,19 @@ class _PredictAgent:
     """A ``predict(obs) -> action`` function in the agent shape the rollout layer runs."""
 
     def __init__(self, predict: Callable[[np.ndarray], np.ndarray],
-                 reset: Callable[[], None] | None) -> None:  # fmt: skip
-        self._predict, self._reset = predict, reset
+                 reset: Callable[[], None] | None,
+                 loop: Callable[[Any, Any], None] | None = None, env: Any = None) -> None:  # fmt: skip
+        self._predict, self._reset, self._loop, self._env = predict, reset, loop, env
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # called after the env's reset, before the episode's first step
         if self._reset is not None:
             self._reset()
+        if self._loop is not None:
+            from rov_gym.wrappers import episode_loops
+
+            loops = episode_loops(self._env)
+            if loops is not None:
+                self._loop(loops[0][0], loops[1][0])
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
@@ -36,6 +43,7 @@ def evaluate(
     env_kwargs: Mapping[str, Any],
     seeds: Sequence[int],
     reset: Callable[[], None] | None = None,
+    loop: Callable[[Any, Any], None] | None = None,
 ) -> dict:
     """Run one deterministic episode per seed and return the leaderboard's figures.
 
@@ -49,6 +57,9 @@ def evaluate(
         One episode per seed (``env.reset(seed=s)``).
     reset
         Called at the start of every episode (an agent's ``reset``).
+    loop
+        Called at the start of every episode with its control period (s) and delay
+        (periods), as the env drew them (a pipeline's ``set_loop``).
 
     Returns
     -------
@@ -63,7 +74,7 @@ def evaluate(
     from rov_gym.rollout import run_episode
 
     env = gym.make(env_id, **dict(env_kwargs))
-    agent = _PredictAgent(predict, reset)
+    agent = _PredictAgent(predict, reset, loop, env)
     try:
         episodes = [
             episode_metrics(run_episode(agent, env, int(s)), env.unwrapped.config).as_dict()

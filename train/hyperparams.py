@@ -33,6 +33,7 @@ EXTRA_KEYS = (
     "noise_type",
     "noise_std",
     "env_wrapper",
+    "gamma_per_second",
 )
 #: The largest number of training envs (sub-envs of the batched env).
 MAX_ENVS = 4096
@@ -199,6 +200,7 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
     hp["n_envs"] = n_envs
     for key, lo, hi, lo_open in (
         ("gamma", 0.0, 1.0, True),
+        ("gamma_per_second", 0.0, 1.0, True),
         ("gae_lambda", 0.0, 1.0, False),
         ("tau", 0.0, 1.0, True),
         ("clip_range_vf", 0.0, 10.0, True),
@@ -364,3 +366,25 @@ def policy_kwargs_for_sb3(policy_kwargs: Mapping[str, Any]) -> dict:
     if "activation_fn" in out:
         out["activation_fn"] = getattr(nn, out["activation_fn"])
     return out
+
+
+def gamma_from_per_second(hp: Mapping[str, Any], control_period: float) -> dict:
+    """``hp`` with ``gamma``, the discount per step, from ``gamma_per_second`` (the discount
+    over one second of episode time) at the env's control period ``dt`` (s):
+    ``gamma = gamma_per_second ** dt``. The learner discounts per step with one ``gamma``;
+    with a randomized period (``randomize_loop``) ``dt`` is the env's ``control_period``,
+    the range's low end, so that an episode at a longer period ``dt'`` is discounted
+    ``gamma_per_second ** (dt / dt')`` per second of its own, a longer horizon in seconds
+    (docs/training.md, "The loop as a training condition"). Without ``gamma_per_second``
+    ``hp`` is returned as it is; with both, they must agree (else HyperparameterError)."""
+    if hp.get("gamma_per_second") is None:
+        return dict(hp)
+    gamma = float(hp["gamma_per_second"]) ** float(control_period)
+    given = hp.get("gamma")
+    if given is not None and not math.isclose(float(given), gamma, rel_tol=1e-9):
+        raise HyperparameterError(
+            f"gamma {given} and gamma_per_second {hp['gamma_per_second']} disagree at the "
+            f"env's control period {control_period:g} s (gamma_per_second ** dt = {gamma:.6g}): "
+            "give one of them"
+        )
+    return {**hp, "gamma": gamma}

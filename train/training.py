@@ -122,6 +122,14 @@ class TrainConfig:
     #: the scenario of rov_gym.scenarios the env kwargs came from (recorded with the agents)
     scenario: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.hyperparams.get("gamma_per_second") is not None:  # the discount per second
+            try:
+                dt = float(self.task_config().control_period)
+                self.hyperparams = hpmod.gamma_from_per_second(self.hyperparams, dt)
+            except (hpmod.HyperparameterError, TypeError, ValueError) as e:
+                raise TrainingError(f"gamma_per_second: {e}") from None
+
     def to_json(self) -> dict:
         d = asdict(self)
         d["out"] = str(self.out)
