@@ -43,7 +43,7 @@ DEFAULT_BASE = "pid-ff-kf"
 MAX_BOUND = 1e4
 
 
-class _EnvView:
+class EnvView:
     """What :meth:`rov_gym.baselines.base.EnvConfig.from_env` reads of an env, for a
     :class:`~rov_gym.config.TaskConfig` (the env's configuration without an env)."""
 
@@ -55,7 +55,7 @@ class _EnvView:
         self.preview_steps = config.preview_steps
 
     @property
-    def unwrapped(self) -> _EnvView:
+    def unwrapped(self) -> EnvView:
         return self
 
 
@@ -64,8 +64,7 @@ def _check_base(base: Any, params: Any) -> tuple[str, dict]:
 
     if not isinstance(base, str) or base not in AGENT_NAMES:
         raise ParameterError(
-            f"ResidualAction base must be a classical agent among {list(AGENT_NAMES)}, "
-            f"got {base!r}"
+            f"ResidualAction base must be a classical agent among {list(AGENT_NAMES)}, got {base!r}"
         )
     params = {} if params is None else params
     if not isinstance(params, Mapping) or not all(
@@ -127,7 +126,7 @@ class ResidualAction(Transform):
         from rov_gym.baselines import make_agent
 
         try:
-            return make_agent(self.base, _EnvView(config), **self.base_params)
+            return make_agent(self.base, EnvView(config), **self.base_params)
         except (TypeError, ValueError) as e:
             raise ParameterError(f"ResidualAction base {self.base!r}: {e}") from None
 
