@@ -230,12 +230,13 @@ SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 
 
 @pytest.mark.parametrize(
-    "family, algo",
-    [("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo-randomized", "ppo")],
-)
-def test_shipped_families_load_safely_and_record_their_training(family, algo):
+    "family, algo, n_runs",
+    [("ppo", "ppo", 5), ("sac", "sac", 5), ("td3", "td3", 5), ("ppo-randomized", "ppo", 5),
+     ("ppo-residual", "ppo", 3)],
+)  # fmt: skip
+def test_shipped_families_load_safely_and_record_their_training(family, algo, n_runs):
     runs = sorted(p.name for p in (SHIPPED / family).iterdir())
-    assert runs == [f"seed_{k}" for k in range(5)]  # five training seeds, nothing else
+    assert runs == [f"seed_{k}" for k in range(n_runs)]  # the training seeds, nothing else
     for k, name in enumerate(runs):
         agent = load_agent(SHIPPED / family / name)
         meta = agent.metadata

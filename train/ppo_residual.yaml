@@ -7,7 +7,7 @@
 # Trained on randomized-loop (docs/training.md, "Residual RL"); the leaderboard scores it on
 # the unwrapped env like every agent.
 PoseiBoT-Depth-v0:
-  n_timesteps: 3000000
+  n_timesteps: 1250000
   policy: MlpPolicy
   n_envs: 64
   normalize: "{'norm_obs': True, 'norm_reward': False}"
@@ -22,11 +22,12 @@ PoseiBoT-Depth-v0:
   n_steps: 256
   batch_size: 2048
   n_epochs: 5
+  target_kl: 0.01
   gamma_per_second: 0.904382075
   gae_lambda: 0.95
-  learning_rate: lin_3e-4
+  learning_rate: lin_1e-4
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.5, ortho_init=True)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-2.5, ortho_init=True)"

@@ -139,7 +139,16 @@ def _wrappers(hp: Mapping[str, Any]) -> str:
     names = []
     for w in hp.get("env_wrapper") or []:
         name = w.get("name") if isinstance(w, Mapping) and "name" in w else str(w)
-        names.append(str(name).rpartition(".")[2])
+        short = str(name).rpartition(".")[2]
+        kwargs = (
+            (w.get("kwargs") if "name" in w else w.get(name)) if isinstance(w, Mapping) else None
+        )
+        if short == "ResidualAction":  # the base controller a residual agent corrects
+            kwargs = kwargs or {}
+            short += f" ({kwargs.get('base', 'pid-ff-kf')} +- {_num(kwargs.get('bound', 10.0))} N)"
+        elif isinstance(kwargs, Mapping) and kwargs.get("from_env"):
+            short += " (from the env)"
+        names.append(short)
     return ", ".join(names) if names else "none"
 
 
