@@ -52,3 +52,31 @@ def test_the_mismatch_plant_lies_inside_the_randomization_box():
 def test_a_document_without_the_markers_is_refused():
     with pytest.raises(ValueError, match="no trained-on block"):
         replace_block("no table here", block())
+
+
+def test_the_residual_family_records_the_settings_of_its_config():
+    from rov_gym.baselines.tune import TUNING_SEEDS
+    from rov_gym.scenarios import SCENARIOS
+    from rov_gym.train import hyperparams as hp
+
+    config = ROOT / "train" / "ppo_residual.yaml"
+    expected = hp.validate("ppo", hp.load_defaults("ppo", "PoseiBoT-Depth-v0", config))
+    expected = hp.gamma_from_per_second(expected, 0.1)  # randomized-loop's control_period
+    runs = sorted((ROOT / "eval" / "agents" / "ppo-residual").iterdir())
+    assert len(runs) >= 3
+    for run in runs:
+        meta = json.loads((run / "metadata.json").read_text())
+        recorded = meta["hyperparameters"]
+        assert sorted(recorded) == sorted(expected)
+        for key, value in expected.items():
+            if isinstance(value, float):
+                assert recorded[key] == pytest.approx(value, rel=1e-12), key
+            else:
+                assert recorded[key] == value, key
+        assert meta["env_kwargs"] == json.loads(json.dumps(SCENARIOS["randomized-loop"].env_kwargs))
+        chosen_on = meta["evaluation"]["seeds"]
+        assert len(chosen_on) >= 30
+        assert not set(chosen_on) & (set(range(10)) | set(TUNING_SEEDS))
+        assert meta["final_evaluation"]  # the run's final/ agent, scored beside best/
+        base = json.loads((run / "wrappers.json").read_text())[0]
+        assert base["name"] == "ResidualAction" and base["kwargs"]["base"] == "pid-ff-kf"

@@ -22,8 +22,12 @@ FIGURES = ("cost", "mse_z", "mse_pitch", "rms_t3", "rms_t4", "terminations")
 
 
 def score_agent(agent, env_kwargs: dict, seeds: Sequence[int]) -> dict:
-    """Figures of :func:`rov_gym.train.training.evaluate` for any agent with ``predict`` and ``reset``."""
-    return evaluate(lambda o: agent.predict(o)[0], ENV_ID, env_kwargs, seeds, reset=agent.reset)
+    """Figures of :func:`rov_gym.train.training.evaluate` for any agent with ``predict`` and
+    ``reset``; a learned agent's transforms get each episode's own loop (``set_loop``)."""
+    pipeline = getattr(agent, "pipeline", None)
+    loop = pipeline.set_loop if pipeline else None
+    return evaluate(lambda o: agent.predict(o)[0], ENV_ID, env_kwargs, seeds, reset=agent.reset,
+                    loop=loop)  # fmt: skip
 
 
 def baseline_scores(env_kwargs: dict, seeds: Sequence[int]) -> dict:
