@@ -285,3 +285,15 @@ def test_residual_action_must_come_first_and_replaces_trim_action():
         from_specs([{"name": "RelativeObservation"}, {"name": "ResidualAction"}], config)
     with pytest.raises(ParameterError, match="both map the policy's action"):
         from_specs([{"name": "ResidualAction"}, {"name": "TrimAction"}], config)
+
+
+def test_a_correction_in_modes_bounds_the_differential_thrust():
+    config = get_scenario("paper").make_env().unwrapped.config
+    t = ResidualAction(bound=10.0, pitch_bound=0.5, config=config)
+    raw = get_scenario("paper").make_env().reset(seed=0)[0]
+    t.append(raw, raw)
+    base = t._base * config.vehicle.thrust_limit
+    out = t.action(np.array([1.0, 1.0])).astype(np.float64) * config.vehicle.thrust_limit
+    np.testing.assert_allclose(out - base, [10.5, 9.5], atol=1e-4)  # common 10 N, +-0.5 N
+    with pytest.raises(ParameterError, match="pitch_bound"):
+        ResidualAction(pitch_bound=-1.0, config=config)

@@ -12,7 +12,7 @@ PoseiBoT-Depth-v0:
   n_envs: 64
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - rov_gym.wrappers.ResidualAction: {base: pid-ff-kf, bound: 10.0}
+    - rov_gym.wrappers.ResidualAction: {base: pid-ff-kf, bound: 10.0, pitch_bound: 0.5}
     - rov_gym.wrappers.RelativeObservation
     - rov_gym.wrappers.DiscountedTermination: {from_env: true}
     - rov_gym.wrappers.RewardScale: {scale: 10.0}

@@ -88,7 +88,15 @@ class ResidualAction(Transform):
     base_params:
         Its settings overrides (numbers or strings), as ``make_agent(base, env, **params)``.
     bound:
-        The largest correction (N per active thruster), default 10 N.
+        The largest correction (N per active thruster), default 10 N; with ``pitch_bound``,
+        of the common (heave) mode.
+    pitch_bound:
+        ``None`` (default): one correction per thruster. A number (N, two active thrusters
+        only): the correction in modes, as ``TrimAction``'s ``pitch_scale`` has them,
+        ``a[0]`` common to T3 and T4 (``bound`` N per unit) and ``a[1]`` differential
+        (``+pitch_bound`` N on T3, ``-pitch_bound`` N on T4 per unit): a small differential
+        keeps the policy's errors and exploration from rocking the vehicle in pitch, which
+        the base's pitch loop already holds.
     trim, limit, n_act:
         The env's hover trim (N), thrust limit (N) and action size: always those of the env
         the transform is built for (recorded for reference).
@@ -103,8 +111,9 @@ class ResidualAction(Transform):
     from_env = True
 
     def __init__(self, base: str = DEFAULT_BASE, base_params: Mapping[str, Any] | None = None,
-                 bound: float = 10.0, trim: Any = None, limit: float | None = None,
-                 n_act: int | None = None, config: Any = None) -> None:  # fmt: skip
+                 bound: float = 10.0, pitch_bound: float | None = None, trim: Any = None,
+                 limit: float | None = None, n_act: int | None = None,
+                 config: Any = None) -> None:  # fmt: skip
         self.base, self.base_params = _check_base(base, base_params)
         self.bound = check_range("ResidualAction bound", bound, low=0.0, low_inclusive=False,
                                  high=MAX_BOUND, unit="N")  # fmt: skip
@@ -116,6 +125,12 @@ class ResidualAction(Transform):
         self.trim = active_trim(config)
         self.limit = float(config.vehicle.thrust_limit)
         self.n_act = int(config.n_act)
+        self.pitch_bound = None
+        if pitch_bound is not None:
+            self.pitch_bound = check_range("ResidualAction pitch_bound", pitch_bound, low=0.0,
+                                           high=MAX_BOUND, unit="N")  # fmt: skip
+            if self.n_act != 2:
+                raise ParameterError("ResidualAction pitch_bound needs two active thrusters")
         self._make(config)  # a setting the base refuses is refused now, in one line
         self._agents: list = []
         self._loops: list = []  # each row's (control period, delay steps)
@@ -151,8 +166,11 @@ class ResidualAction(Transform):
 
     # ------------------------------------------------------------------ Transform
     def kwargs(self) -> dict:
-        return {"base": self.base, "base_params": dict(self.base_params), "bound": self.bound,
-                "trim": self.trim.tolist(), "limit": self.limit, "n_act": self.n_act}  # fmt: skip
+        out = {"base": self.base, "base_params": dict(self.base_params), "bound": self.bound,
+               "trim": self.trim.tolist(), "limit": self.limit, "n_act": self.n_act}  # fmt: skip
+        if self.pitch_bound is not None:
+            out["pitch_bound"] = self.pitch_bound
+        return out
 
     def reset(self, mask: Any = None) -> None:
         """Episode start (all episodes, or those of the bool ``mask``): the bases reset."""
@@ -210,7 +228,12 @@ class ResidualAction(Transform):
                 f"ResidualAction: an action of shape {a.shape} for observations of a batch "
                 f"of shape {self._base.shape[:-1]}"
             )
-        return np.clip(self._base + (self.bound / self.limit) * a, -1.0, 1.0).astype(np.float32)
+        if self.pitch_bound is None:
+            correction = self.bound * a
+        else:
+            common, diff = self.bound * a[..., :1], self.pitch_bound * a[..., 1:2]
+            correction = np.concatenate([common + diff, common - diff], axis=-1)
+        return np.clip(self._base + correction / self.limit, -1.0, 1.0).astype(np.float32)
 
     def __deepcopy__(self, memo: dict) -> ResidualAction:
         # a copy acts on episodes of its own: its base controllers are new ones
