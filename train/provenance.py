@@ -145,7 +145,9 @@ def _wrappers(hp: Mapping[str, Any]) -> str:
         )
         if short == "ResidualAction":  # the base controller a residual agent corrects
             kwargs = kwargs or {}
-            short += f" ({kwargs.get('base', 'pid-ff-kf')} +- {_num(kwargs.get('bound', 10.0))} N)"
+            pitch = kwargs.get("pitch_bound")
+            pitch = f", pitch +- {_num(pitch)} N" if pitch is not None else ""
+            short += f" ({kwargs.get('base', 'pid-ff-kf')} +- {_num(kwargs.get('bound', 10.0))} N{pitch})"
         elif isinstance(kwargs, Mapping) and kwargs.get("from_env"):
             short += " (from the env)"
         names.append(short)
