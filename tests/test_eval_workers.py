@@ -87,7 +87,8 @@ def test_a_dying_agent_makes_the_exit_status_say_some_failed(tmp_path, capsys):
     captured = capsys.readouterr()
     assert rc == EXIT_FAILED
     assert "died (it exited with status 7" in (tmp_path / "out" / "leaderboard.md").read_text()
-    assert "| pd" in captured.out
+    # the other agent was scored: its row in the compact summary
+    assert any(line.split()[:1] == ["pd"] for line in captured.out.splitlines())
 
 
 def test_sys_exit_in_a_registered_agent_fails_only_its_episodes_in_process():
