@@ -20,6 +20,7 @@ from __future__ import annotations
 from rov_gym.baselines.base import Agent, AgentStats
 from rov_gym.baselines.registry import (
     AGENT_NAMES,
+    OPT_IN_NAMES,
     UnknownClassicalAgentError,
     make_agent,
     register,
@@ -28,6 +29,7 @@ from rov_gym.baselines.registry import (
 
 __all__ = [
     "AGENT_NAMES",
+    "OPT_IN_NAMES",
     "Agent",
     "AgentStats",
     "UnknownClassicalAgentError",

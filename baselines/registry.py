@@ -32,6 +32,11 @@ AGENT_NAMES = (
     "mpc-kf",
     "mpc-offset-free",
 )
+#: Built-in agents the leaderboard scores only when named (``--agents nmpc-ekf``): the
+#: nonlinear MPCs solve a QP of the full plant's linearization each step, about 20 ms, 60
+#: times ``pid-ff-kf``, which would take the default leaderboard far past its time budget
+#: (their figures on the default suite are in docs/baselines.md).
+OPT_IN_NAMES = ("nmpc", "nmpc-ekf")
 
 _FACTORIES: dict[str, Callable[..., Any]] = {}
 _PREFIXES: dict[str, Callable[..., Any]] = {}

@@ -43,11 +43,20 @@ class AgentRefused(ValueError):
 
 
 def classical_agents() -> tuple[str, ...]:
-    """The classical agents of :mod:`rov_gym.baselines` (empty without the ``mpc`` extra's
-    packages, which some of them need: they are then reported as unavailable)."""
+    """The classical agents of :mod:`rov_gym.baselines` that the default leaderboard scores
+    (:data:`~rov_gym.baselines.AGENT_NAMES`; one whose extra is missing is reported as
+    unavailable when it is scored)."""
     from rov_gym.baselines import AGENT_NAMES
 
     return tuple(AGENT_NAMES)
+
+
+def named_classical_agents() -> tuple[str, ...]:
+    """Every classical agent a name finds: the default ones and those scored only when
+    named (:data:`~rov_gym.baselines.OPT_IN_NAMES`, the nonlinear MPCs)."""
+    from rov_gym.baselines import AGENT_NAMES, OPT_IN_NAMES
+
+    return tuple(AGENT_NAMES) + tuple(OPT_IN_NAMES)
 
 
 def is_agent_dir(path: Path) -> bool:
@@ -202,7 +211,7 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
             if user is not None:
                 specs.setdefault(user.name, user)
                 continue
-        if name in classical_agents() or name.startswith("mpc-sysid:"):
+        if name in named_classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
             spec = _folder_spec(name, SHIPPED_DIR / name, final)
@@ -246,7 +255,7 @@ def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict
 
     base, params = split(raw)
     pairs = tuple(sorted(params.items()))
-    if base in classical_agents() or base.startswith("mpc-sysid:"):
+    if base in named_classical_agents() or base.startswith("mpc-sysid:"):
         if not params:
             return None
         return AgentSpec(raw, "classical", params=pairs, target=base)
@@ -433,11 +442,11 @@ def _classical_provenance(spec: AgentSpec) -> dict:
     base = spec.target or spec.name
     if base.startswith("mpc-sysid:"):
         return {"agent": base, "parameters": dict(spec.params)}
-    from rov_gym.baselines import AGENT_NAMES, make_agent
+    from rov_gym.baselines import make_agent
     from rov_gym.env import PoseiBoTDepthEnv
 
     out: dict = {"agent": base, "parameters": dict(spec.params)}
-    if base in AGENT_NAMES:
+    if base in named_classical_agents():
         try:
             agent = make_agent(base, PoseiBoTDepthEnv(), **dict(spec.params))
         except (TypeError, ValueError) as e:

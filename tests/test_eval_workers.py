@@ -111,9 +111,11 @@ def test_sys_exit_in_a_registered_agent_fails_only_its_episodes_in_process():
     specs = [*resolve_agents(["pd"]), AgentSpec("quits", "factory", factory=Quits)]
     board = run_leaderboard(specs, SHORT, [0, 1], workers=1, progress=False)
     assert [s.agent for s in board.summaries] == ["pd"]
-    assert board.failures == [
-        "quits on paper: seed 0: SystemExit: the agent called sys.exit(4) (and 1 more episode(s))"
-    ]
+    [failure] = board.failures
+    assert failure.startswith("quits on paper: seed 0: SystemExit: the agent called sys.exit(4)")
+    # where in the agent's code it quit, then the count of the other failed episodes
+    assert f"(at {__file__}:" in failure
+    assert failure.endswith(", in predict) (and 1 more episode(s))")
 
 
 SIGTERM_CHILD = """
