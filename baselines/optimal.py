@@ -146,15 +146,21 @@ def episode_data(scenario: Any, seed: int) -> EpisodeData:
     from rov_gym.baselines.registry import make_agent
 
     env = scenario.make_env()
+    if env.config.randomize_loop:
+        raise ValueError(
+            f"scenario {scenario.name!r} draws its control period per episode; the bound is "
+            "solved for a fixed loop only"
+        )
     obs, _ = env.reset(seed=int(seed))
-    sim = env._sim
-    row = sim.sim[0]
+    plant = env.plant  # this episode's plant: mismatch, payload, randomization drawn
+    gain = float(plant.thrust_gain)
+    first = env.sim_state
     data = EpisodeData(
-        plant=sim.plant_rows[0].copy(),
-        cfg=sim.cfg_rows[0].copy(),
-        ref=sim.ref[0].copy(),
-        x0=row[kernel.S_X : kernel.S_X + 12].copy(),
-        thrust0=row[kernel.S_THRUST : kernel.S_THRUST + 4].copy(),
+        plant=kernel.plant_vector(plant),
+        cfg=env.config.kernel_constants(),
+        ref=np.array(env.reference, dtype=float),
+        x0=np.array(first.state, dtype=float),
+        thrust0=np.array(first.thrust, dtype=float) / gain,
         current=np.zeros((0, 3)),
         guess_x=np.zeros((0, 12)),
         guess_thrust=np.zeros((0, 4)),
@@ -166,14 +172,15 @@ def episode_data(scenario: Any, seed: int) -> EpisodeData:
     currents, xs, ts, acts = [], [], [], []
     state, start = None, np.array([True])
     for _ in range(env.config.n_steps):
-        currents.append(row[kernel.S_CURRENT : kernel.S_CURRENT + 3].copy())
+        currents.append(np.array(env.sim_state.current, dtype=float))
         action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
         start = np.array([False])
         action = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
         obs, _, terminated, truncated, _ = env.step(action)
+        now = env.sim_state
         acts.append(action)
-        xs.append(row[kernel.S_X : kernel.S_X + 12].copy())
-        ts.append(row[kernel.S_THRUST : kernel.S_THRUST + 4].copy())
+        xs.append(np.array(now.state, dtype=float))
+        ts.append(np.array(now.thrust, dtype=float) / gain)
         if terminated:
             data.terminated = True
             break
