@@ -1,6 +1,6 @@
 """One colour per agent, the same in every plot and on the web page: 20 distinct colours.
 
-Matplotlib's default cycle repeats after 10 (issue 25: ``mpc-offset-free`` and ``sac`` were
+Matplotlib's default cycle repeats after 10 (with it ``mpc-offset-free`` and ``sac`` were
 both blue). :data:`PALETTE` is matplotlib's ``tab10`` followed by ten colours of Sasha
 Trubetskoy's "20 distinct colours" list (2017) that are far from the first ten; every
 pair differs by at least :data:`MIN_DISTANCE` in RGB (``tests/test_html_report.py``).

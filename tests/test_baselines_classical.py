@@ -1,6 +1,6 @@
-"""The registry, pid-ff, pid-ff-kf, lqr-preview, mpc-task, and the fixes of issue 22.
+"""The registry, pid-ff, pid-ff-kf, lqr-preview, mpc-task, and the models the MPCs are built on.
 
-Each fix has its test here: the MPC's actuation-delay model, the heave-row thrust map,
+Each modelling choice has its test here: the MPC's actuation-delay model, the heave-row thrust map,
 the damping linearized about the cruise speed, the filters' innovation statistics.
 """
 

@@ -1,4 +1,4 @@
-"""Short training runs of PoseiBoT-Depth-v0 in each major RL library (issue 17).
+"""Short training runs of PoseiBoT-Depth-v0 in each major RL library.
 
 These are the recipes of ``docs/clients.md``, run for a few thousand env steps with
 50-step episodes (``episode_duration=5.0``). Each test asserts what a broken

@@ -1,4 +1,4 @@
-"""Every Python snippet of docs/clients.md runs as written (issue 25).
+"""Every Python snippet of docs/clients.md runs as written.
 
 A snippet that imports a library this machine lacks (the ``clients`` extra: TorchRL,
 Tianshou, skrl) is skipped with that reason, and fails in CI (``CI`` set), where

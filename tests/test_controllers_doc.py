@@ -1,5 +1,5 @@
 """docs/controllers.md holds: its template scores, its geometry is what the env does, and
-its worked example beats PD on ``paper`` (issue 25)."""
+its worked example beats PD on ``paper``."""
 
 from __future__ import annotations
 

@@ -196,7 +196,7 @@ def test_registered_on_import():
     assert rov_gym.ENV_ID in gym.registry
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# ---------------------------- bad scenarios, seeds, options, actions and kwargs refused
 def _one_line_refusal(call) -> str:
     """``call()`` must raise a one-line ParameterError; its message."""
     with pytest.raises(ParameterError) as exc:
@@ -284,7 +284,7 @@ def test_unknown_env_kwargs_are_refused_naming_the_allowed_ones():
     assert list(params) == [*ENV_KWARGS, "render_mode", "frameskip"]
 
 
-# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ------------------ memory-heavy and non-finite values, deep references, ended episodes
 # ===================================================================== env arguments
 # memory-heavy values, each with the range its message must give
 ENV_CASES = {

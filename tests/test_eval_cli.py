@@ -310,7 +310,7 @@ def test_batched_json_does_not_depend_on_the_workers(tmp_path, capsys):
     assert one == two
 
 
-# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ------------------------ output folders, formats, workers, seeds, units and provenance
 # ================================================================ leaderboard output
 @pytest.fixture(scope="module")
 def board(tmp_path_factory) -> Path:
@@ -600,7 +600,7 @@ def test_an_sb3_zip_offered_as_an_agent_says_how_to_convert_it(tmp_path, capsys)
     assert "unknown agent" not in err
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# -------------------------------------------------- empty and unwritable values refused
 @pytest.mark.parametrize(
     "argv, needle",
     [

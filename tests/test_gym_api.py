@@ -1,6 +1,6 @@
-"""The parts of the Gymnasium API that RL libraries rely on (issue 17, docs/clients.md).
+"""The parts of the Gymnasium API that RL libraries rely on (docs/clients.md).
 
-Each test here failed before the env's rewrite: ``TimeAwareObservation`` needs a
+What they need: ``TimeAwareObservation`` needs a
 ``TimeLimit`` or ``spec.max_episode_steps``; libraries that build tensors or buffers from
 the first info (TorchRL, Tianshou) need every info key at every reset and step with one
 type and shape; vector-env users need ``call``, ``get_attr`` and ``set_attr``.

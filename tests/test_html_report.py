@@ -1,4 +1,4 @@
-"""``index.html`` of ``rov-leaderboard --out`` in a real headless browser (issue 25).
+"""``index.html`` of ``rov-leaderboard --out`` in a real headless browser.
 
 The page must work from the file system with no network: every table sorts by any
 column, every image loads, the agent toggles hide their traces and the console stays

@@ -119,7 +119,7 @@ def test_read_marker_of_a_folder_without_one_is_empty(tmp_path):
     assert read_marker(tmp_path) == {}
 
 
-# ---------------------------------------------- moved from tests/test_hardening.py, and issue 27's
+# ------------------------------------ a run moved aside by a killed command is put back
 def test_check_output_dir_puts_back_a_run_moved_aside_by_a_killed_command(tmp_path):
     dead = 999_999_999  # no such process
     old = tmp_path / f".board.tmp-{dead}.old"
@@ -139,7 +139,7 @@ def test_check_output_dir_puts_back_a_run_moved_aside_by_a_killed_command(tmp_pa
     assert (tmp_path / "board" / "leaderboard.md").read_text() == "the previous run"
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# ---------------------------------------- unwritable output folders refused before work
 @pytest.mark.parametrize(
     "path, needle",
     [("", "must not be empty"), ("/sys/newdir", "not writable"), ("/proc/1/x", "not writable"),

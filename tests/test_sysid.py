@@ -248,7 +248,7 @@ def test_rollout_logs_are_the_format_it_reads(tmp_path: Path) -> None:
     assert a.steps == 30 and a.control_period == 0.1 and a.meta["agent"] == "pd"
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# ------------------------------------------------- bounds, output names and killed runs
 FULL = ["--scenario", "mismatch", "--excitation", "prbs"]
 
 

@@ -411,7 +411,7 @@ def test_an_sb3_zip_reaches_the_leaderboard_through_export(tmp_path, capsys):
     assert rc == 0 and any(line.split()[:1] == ["mine"] for line in lines)
 
 
-# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ------------------------------ overwrites, bad input, devices, unsafe files and resume
 # ============================================================================ training
 needs_rl = pytest.mark.skipif(
     importlib.util.find_spec("stable_baselines3") is None, reason="needs rov-gym[rl]"
@@ -695,7 +695,7 @@ def test_resume_adds_no_duplicate_evaluation_and_records_the_device_used(tmp_pat
     assert meta["training"]["device"] == "cpu"
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# --------------------------------------------------- empty values and bad files refused
 @needs_rl
 @pytest.mark.parametrize(
     "argv, needle",

@@ -265,7 +265,7 @@ def test_shipped_ppo_tracks_depth_better_than_pd():
     assert ppo["terminations"] == 0
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# ----------------------------------- hostile agent folders and bad observations refused
 SHIPPED_PPO = SHIPPED / "ppo" / "seed_0"
 GIB2 = 2 * 1024**3
 

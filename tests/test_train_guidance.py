@@ -1,4 +1,4 @@
-"""What rov-train says at the end of a run (issue 25): a rounded step count, a best
+"""What rov-train says at the end of a run: a rounded step count, a best
 evaluation worse than PD on the same seeds, and the PD and MPC lines of the learning curve."""
 
 from __future__ import annotations

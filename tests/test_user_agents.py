@@ -1,4 +1,4 @@
-"""Your own controller on the leaderboard (issue 25): by file, module, entry point or
+"""Your own controller on the leaderboard: by file, module, entry point or
 registration, with parameters, provenance and one-line errors (docs/controllers.md)."""
 
 from __future__ import annotations

@@ -380,7 +380,7 @@ def test_long_runs_out_of_phase_match_sync_vector_env(mode):
     assert resets >= 20
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# -------------------------- bad seeds, options and actions refused as in the single env
 @pytest.mark.parametrize(
     "seed, needle",
     [(True, "reset(seed=...) must be None, an int or a list"), (-1, "reset(seed=...)"),
@@ -430,7 +430,7 @@ def test_the_batched_env_refuses_what_the_single_env_refuses_at_construction():
         PoseiBoTDepthVectorEnv(2, scenario="bogus")
 
 
-# -------------------- moved from tests/test_hardening.py (issue 18's items)
+# ------------------------------------------------------ the batched env's own arguments
 def test_the_batched_env_checks_its_own_arguments():
     from rov_gym.vector import PoseiBoTDepthVectorEnv
 

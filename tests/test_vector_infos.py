@@ -1,5 +1,5 @@
 """Gymnasium's SyncVectorEnv over the single env and the native batched env give the same
-infos, key by key and dtype by dtype (issue 25), with the same-step autoreset's
+infos, key by key and dtype by dtype, with the same-step autoreset's
 ``final_info`` holding the ended episode's own info (docs/clients.md)."""
 
 from __future__ import annotations

@@ -185,7 +185,7 @@ def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
         validate("ppo", {**load_defaults("ppo", "PoseiBoT-Depth-v0"), "env_wrapper": ["os.system"]})
 
 
-# ------------------------------------------------ refusals (issue 27's reproducers)
+# -------------------------------------- wrapper kwargs, specs, envs and actions refused
 def _refused(call, needle: str) -> None:
     from rov_gym.errors import ParameterError
 

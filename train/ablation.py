@@ -65,7 +65,7 @@ SUSPECTS: dict[str, dict[str, tuple[list, dict]]] = {
         "absolute observation": ([_TRIM, _DTERM, _SCALED], _OBS_ONLY),
         "errors and increments": ([_TRIM, _REL, _DTERM, _SCALED], _OBS_ONLY),
     },
-    # memory (issue 23): what the MPC knows and a memoryless policy cannot see, appended to
+    # memory: what the MPC knows and a memoryless policy cannot see, appended to
     # the shipped transforms (train/ppo.yaml); trained on a randomized scenario (the memory
     # matters where a plant offset, a current or the thrusters' lag must be integrated)
     "memory": {
