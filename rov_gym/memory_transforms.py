@@ -10,15 +10,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.transform import Transform, active_trim
-
-if TYPE_CHECKING:
-    from rov_gym.wrappers import Pipeline
 
 
 # What the MPC knows and a one-observation policy does not: the thrust its past commands
@@ -441,11 +438,12 @@ class HistoryWindow(MemoryTransform):
         return new, extra
 
 
-def check_memory_order(pipeline: Pipeline) -> None:
-    """Memory transforms append entries: no transform that reads the env's layout
-    (``TrimAction``, ``RelativeObservation``, ``ActionRate``) may come after one."""
+def check_memory_order(transforms: Sequence[Transform]) -> None:
+    """Memory transforms append entries: no transform of ``transforms`` (a pipeline's, in
+    order) that reads the env's layout (``TrimAction``, ``RelativeObservation``,
+    ``ActionRate``) may come after one."""
     seen = None
-    for t in pipeline.transforms:
+    for t in transforms:
         if getattr(t, "keeps_layout", False):  # reads the env's observation, appends nothing
             continue
         if getattr(t, "appends", False):

@@ -540,7 +540,7 @@ def _check_order(pipeline: Pipeline) -> None:
     # TrimAction maps the observation's last-action entries, which RelativeObservation moves:
     # it must come first
     names = [t.name for t in pipeline.transforms]
-    check_memory_order(pipeline)
+    check_memory_order(pipeline.transforms)
     # ActionRate reads the env's own last action and sees the env's own action: first
     if "ActionRate" in names and names.index("ActionRate") != 0:
         raise ParameterError("ActionRate must come first in the wrappers")

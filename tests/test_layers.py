@@ -47,9 +47,10 @@ def module_name(layer: str, path: Path) -> str:
     return ".".join((base, *rel))
 
 
-def imports_of(path: Path) -> set[str]:
+def imports_of(path: Path, type_only: bool = False) -> set[str]:
     """The modules ``path`` imports (anywhere in it): ``from P import x`` is an import of
-    ``P.x`` where that is a module, else of ``P`` (a name its ``__init__`` defines)."""
+    ``P.x`` where that is a module, else of ``P`` (a name its ``__init__`` defines); with
+    ``type_only``, the imports under ``if TYPE_CHECKING:`` too."""
     tree = ast.parse(path.read_text())
     bench = (
         {p.stem for p in FOLDERS["bench"].glob("*.py")}
@@ -63,7 +64,7 @@ def imports_of(path: Path) -> set[str]:
         return f"bench.{name}" if name.split(".")[0] in bench else name
 
     out = set()
-    for node in _runtime_nodes(tree):
+    for node in ast.walk(tree) if type_only else _runtime_nodes(tree):
         if isinstance(node, ast.Import):
             out |= {named(a.name) for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -109,26 +110,55 @@ def test_no_module_imports_from_a_layer_above_it():
     assert not upward, upward
 
 
-def test_there_is_no_import_cycle():
-    graph: dict[str, set[str]] = {}
+def import_graph(type_only: bool = True) -> dict[str, set[str]]:
+    """Each module's imports of other modules of the layers; a type-only import counts:
+    two modules that name each other's types still cannot be read or moved apart."""
     names = {n for n, _, _ in modules()}
-    for name, _, path in modules():
-        graph[name] = {i for i in imports_of(path) if i in names and i != name}
-    seen, stack = set(), []
+    return {name: {i for i in imports_of(path, type_only) if i in names and i != name}
+            for name, _, path in modules()}  # fmt: skip
 
-    def visit(n: str) -> None:
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of ``graph`` (``[a, b, ..., a]``), or None."""
+    seen: set[str] = set()
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
         if n in stack:
-            raise AssertionError(" -> ".join(stack[stack.index(n) :] + [n]))
+            return stack[stack.index(n) :] + [n]
         if n in seen:
-            return
+            return None
         stack.append(n)
-        for m in graph.get(n, ()):
-            visit(m)
+        for m in sorted(graph.get(n, ())):
+            if (cycle := visit(m)) is not None:
+                return cycle
         stack.pop()
         seen.add(n)
+        return None
 
-    for n in graph:
-        visit(n)
+    for n in sorted(graph):
+        if (cycle := visit(n)) is not None:
+            return cycle
+    return None
+
+
+def test_there_is_no_import_cycle():
+    cycle = find_cycle(import_graph())
+    assert cycle is None, " -> ".join(cycle)
+
+
+def test_a_type_only_import_closes_a_cycle(tmp_path):
+    # two modules that import each other, one of them only for a type hint, are a cycle
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("from rov_gym.b import B\n")
+    b.write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from rov_gym.a import A\n"
+    )
+    assert imports_of(b) == {"typing"}
+    assert "rov_gym.a" in imports_of(b, type_only=True)
+    graph = {"rov_gym.a": {"rov_gym.b"}, "rov_gym.b": {"rov_gym.a"}}
+    assert find_cycle(graph) == ["rov_gym.a", "rov_gym.b", "rov_gym.a"]
+    assert find_cycle({"rov_gym.a": {"rov_gym.b"}, "rov_gym.b": set()}) is None
 
 
 #: The private attributes of the env classes (rov_gym.env, rov_gym.vector).
