@@ -162,7 +162,7 @@ class BatchedPD:
     with the same gains gives episode ``i`` one observation at a time: every element
     goes through the scalar code's floating-point operations in the scalar code's
     order (float64 elementwise ``+ - * /``, ``abs``, ``copysign``, ``sin``, ``cos`` and
-    ``clip`` give the IEEE results of the Python-float code; ``tests/test_eval_batched.py``
+    ``clip`` give the IEEE results of the Python-float code; ``tests/test_rollout.py``
     checks it over whole episodes). The memory is the derivative's previous error and
     whether there is one, and the pitch integral, one entry per episode. The agent's
     ``stats`` and ``last_info`` are not updated; :attr:`last_thrust` holds the commands.

@@ -43,8 +43,9 @@ class AgentRefused(ValueError):
 
 
 def classical_agents() -> tuple[str, ...]:
-    """The classical agents of :mod:`rov_gym.baselines` (empty without the ``mpc`` extra's
-    packages, which some of them need: they are then reported as unavailable)."""
+    """The classical agents of :mod:`rov_gym.baselines` that the leaderboard lists
+    (:data:`rov_gym.baselines.AGENT_NAMES`): every one, whatever is installed; one whose
+    packages (the ``mpc`` extra's) are missing fails when it is built."""
     from rov_gym.baselines import AGENT_NAMES
 
     return tuple(AGENT_NAMES)

@@ -16,7 +16,7 @@ from rov_gym.baselines.innovations import autocorrelation, chi2_quantile_95, lju
 from rov_gym.baselines.pd import PDAgent
 from rov_gym.metrics import episode_metrics
 from rov_gym.rollout import run_episode
-from rov_gym.scenarios import SUITES, get_scenario
+from rov_gym.scenarios import get_scenario, resolve_scenarios
 
 QUIET = {"sensor": {"depth_noise_std": 0.0, "attitude_noise_std": 0.0,
                     "rate_noise_std": 0.0, "velocity_noise_std": 0.0}}  # fmt: skip
@@ -49,11 +49,23 @@ def test_a_prefix_family_gets_its_argument():
     assert agent.pd.kp == 33.0
 
 
-def test_the_new_agents_are_built_in_and_on_the_default_leaderboard():
-    from rov_gym.eval.specs import builtin_agents
+def test_the_default_leaderboard_builds_each_classical_agent_and_it_acts():
+    # what rov-leaderboard and rov_gym.eval.run score without --agents: the registry's
+    # classical agents, in its order, each built by the leaderboard into its own class
+    from rov_gym.eval.specs import build_agent, builtin_agents, resolve_agents
 
-    for name in ("pid-ff", "pid-ff-kf", "lqr-preview", "mpc-task"):
-        assert name in AGENT_NAMES and name in builtin_agents()
+    classical = [s for s in resolve_agents(list(builtin_agents())) if s.kind == "classical"]
+    assert [s.name for s in classical] == list(AGENT_NAMES)
+    env = get_scenario("paper").make_env()
+    classes = {"pid-ff": "PIDFFAgent", "pid-ff-kf": "PIDFFKFAgent",
+               "lqr-preview": "LQRPreviewAgent", "mpc-task": "TaskCostMPCAgent"}  # fmt: skip
+    for spec in classical:
+        agent = build_agent(spec, env)
+        assert type(agent).__name__ == classes.get(spec.name, type(agent).__name__), spec.name
+        obs, _ = env.reset(seed=0)
+        action, _ = agent.predict(obs)
+        assert env.action_space.contains(np.asarray(action, dtype=np.float32)), spec.name
+        assert np.all(np.isfinite(action)), spec.name
 
 
 def test_the_agents_read_their_defaults_from_the_tuned_file():
@@ -126,8 +138,11 @@ def test_lqr_preview_gains_reproduce_its_first_move():
     del scipy_first
 
 
-def test_on_heavy_payload_the_constrained_mpc_saturates_without_clipping():
-    env = get_scenario("heavy-payload").make_env()
+def test_on_the_default_suites_heavy_payload_the_constrained_mpc_saturates_without_clipping():
+    # the default leaderboard holds a scenario where the thrust limits bind: there the
+    # constrained MPC's handling of them shows against the clipping regulator
+    (heavy,) = [s for s in resolve_scenarios(["default"]) if s.name == "heavy-payload"]
+    env = heavy.make_env()
     cfg = env.config
     mpc = make_agent("mpc-task", env, solver="daqp")
     rec = run_episode(mpc, env, 0)
@@ -139,10 +154,6 @@ def test_on_heavy_payload_the_constrained_mpc_saturates_without_clipping():
     assert lqr.stats["clipped"] > 0  # the regulator asks for more than the thrusters have
     # the same cost: handling the limits is what the constrained MPC gains
     assert episode_metrics(rec, cfg).cost < episode_metrics(lqr_rec, cfg).cost
-
-
-def test_heavy_payload_is_in_the_default_suite():
-    assert "heavy-payload" in SUITES["default"].scenarios
 
 
 # ---------------------------------------------------------------- fixes

@@ -22,8 +22,27 @@ def _modules(code: str) -> list[str]:
     return sorted(set(re.findall(r"^(?:from|import) ([A-Za-z_]\w*)", code, flags=re.M)))
 
 
-def test_the_doc_has_snippets():
-    assert len(BLOCKS) >= 7
+#: Each library section of the doc (its heading's start) and the module its snippet imports.
+SECTIONS = {
+    "TorchRL": "torchrl",
+    "Tianshou": "tianshou",
+    "skrl": "skrl",
+    "A CleanRL-style loop": "gymnasium",
+    "stable-baselines3": "stable_baselines3",
+    "Gymnasium wrappers": "gymnasium",
+}
+
+
+def test_every_python_block_is_run_and_each_library_section_has_its_snippet():
+    text = DOC.read_text("utf-8")
+    # every fenced python block is extracted, so test_snippet_runs runs it (an unclosed
+    # fence or a block the pattern misses would go untested)
+    assert text.count("```python\n") == len(BLOCKS)
+    sections = {s.partition("\n")[0]: s for s in re.split(r"^## ", text, flags=re.M)[1:]}
+    for heading, module in SECTIONS.items():
+        (body,) = [s for h, s in sections.items() if h.startswith(heading)]
+        blocks = re.findall(r"```python\n(.*?)```", body, flags=re.S)
+        assert any(module in _modules(b) for b in blocks), f"{heading}: no snippet imports {module}"
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
