@@ -7,7 +7,12 @@ import csv
 import dataclasses
 import inspect
 import io
+import json
+import os
 import re
+import shutil
+import subprocess
+import sys
 from dataclasses import fields
 from pathlib import Path
 
@@ -36,8 +41,38 @@ from rov_gym.scenarios import (
 )
 from rov_gym.vector import PoseiBoTDepthVectorEnv
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "architecture.md"
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "architecture.md"
 SHORT = {"episode_duration": 15.0}
+
+
+def package_copy(tmp_path: Path) -> Path:
+    """The package laid out as installed (``rov_gym`` holding ``baselines``, ``train`` and
+    ``eval``), copied with its compiled-kernel cache; the folder to put on ``sys.path``."""
+    PoseiBoTDepthEnv().reset(seed=0)  # the kernel compiled (and cached) before the copy
+    site = tmp_path / "site"
+    shutil.copytree(ROOT / "rov_gym", site / "rov_gym")
+    for sub in ("baselines", "train", "eval"):
+        shutil.copytree(ROOT / sub, site / "rov_gym" / sub,
+                        ignore=shutil.ignore_patterns("agents"))  # fmt: skip
+    return site
+
+
+def edit(path: Path, anchor: str, insert: str, before: bool = False) -> None:
+    """Insert ``insert`` after (or ``before``) the one place ``anchor`` in ``path``."""
+    text = path.read_text()
+    assert text.count(anchor) == 1, f"{path.name}: the recipe's place {anchor!r} moved"
+    path.write_text(text.replace(anchor, insert + anchor if before else anchor + insert))
+
+
+def run_in(site: Path, code: str) -> dict:
+    """Run ``code`` with the copy ``site`` as the package; the JSON it prints last."""
+    check = f"import rov_gym; assert rov_gym.__file__.startswith({str(site)!r})\n"
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    done = subprocess.run([sys.executable, "-c", check + code], cwd=site, env=env,
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 class DepthHold:
@@ -66,10 +101,13 @@ class Idle(DepthHold):
 
 
 def test_the_doc_names_each_recipe_test():
-    text = DOC.read_text()
-    for name in re.findall(r"Test: `(test_\w+)`", text) + re.findall(r"`(test_\w+)` checks", text):
-        assert name in globals(), name
-    assert len(re.findall(r"^### ", text, flags=re.M)) == 4
+    recipes = DOC.read_text().partition("## Recipes")[2].split("\n### ")[1:]
+    assert len(recipes) == 4
+    for recipe in recipes:
+        names = re.findall(r"`(test_\w+)`", recipe)
+        assert names, recipe.partition("\n")[0]
+        for name in names:
+            assert callable(globals().get(name)), name
 
 
 def test_a_controller_is_scored_on_the_leaderboard():
@@ -112,9 +150,10 @@ class HoldAgent(ThrustAgent):
     """The recipe's classical controller: built from the task configuration and its settings."""
 
     name = "recipe-hold"
+    settings_class = HoldSettings
 
     def __init__(self, config, settings: HoldSettings | None = None, **overrides) -> None:
-        self.settings = HoldSettings.build(settings, overrides, agent=self.name)
+        self.settings = self.build_settings(settings, overrides)
         self.config = EnvConfig.of(config)
         self.trim = hover_trim(self.config.vehicle)
         self.stats = AgentStats()
@@ -137,7 +176,10 @@ def test_a_classical_controller_is_built_from_its_settings_and_registered():
         env = PoseiBoTDepthEnv(**SHORT)
         agent = make_agent("recipe-hold", env, kp=60.0)
         assert agent.settings == HoldSettings(kp=60.0) and agent.settings.kd > 0.0
-        with pytest.raises(TypeError, match=r"unrecognized keywords .*\['ki'\]; allowed: kd, kp"):
+        with pytest.raises(
+            TypeError,
+            match=r"unrecognized keywords for agent 'recipe-hold': \['ki'\]; allowed: kd, kp",
+        ):
             make_agent("recipe-hold", env, ki=1.0)
         with pytest.raises(ParameterError, match="kp must lie in"):
             make_agent("recipe-hold", env, kp=-1.0)
@@ -151,14 +193,25 @@ def test_a_classical_controller_is_built_from_its_settings_and_registered():
 
 
 def test_a_scenario_is_found_by_name_and_scored(monkeypatch):
+    from rov_gym.scenarios import _scenario
+
+    # step 1: an entry of SCENARIOS, its changes merged over the paper task
     changes = {"sensor": {"depth_noise_std": 0.05}, **SHORT}
-    sc = Scenario("murky", 1, "the paper task with a noisier depth sensor",
-                  merge_kwargs(PAPER_ENV_KWARGS, changes))  # fmt: skip
+    sc = _scenario("murky", 1, "the paper task with a noisier depth sensor", changes)
     monkeypatch.setitem(SCENARIOS, "murky", sc)
     assert resolve_scenarios(["murky"]) == [sc] and get_scenario("murky") is sc
     assert sc.env_kwargs["sensor"]["depth_noise_std"] == 0.05
     assert sc.env_kwargs["trajectory"] == PAPER_ENV_KWARGS["trajectory"]  # the rest is the paper's
-    assert re.fullmatch(r"[0-9a-f]{12}", sc.kwargs_hash)  # what tests/test_layers.py pins
+    # step 2: pinned in tests/test_layers.py, and a change of its kwargs needs a new pin
+    from test_layers import PINNED_VERSIONS, pin_problems
+
+    assert pin_problems(SCENARIOS, PINNED_VERSIONS) == [
+        f"murky: not pinned; pin (1, {sc.kwargs_hash!r})"
+    ]
+    pins = {**PINNED_VERSIONS, "murky": (1, sc.kwargs_hash)}
+    assert pin_problems(SCENARIOS, pins) == []
+    changed = Scenario("murky", 1, sc.description, merge_kwargs(sc.env_kwargs, {"pool_depth": 6.0}))
+    assert "murky: its kwargs changed" in pin_problems({**SCENARIOS, "murky": changed}, pins)[0]
     board = run_leaderboard([AgentSpec("depth-hold", "factory", factory=DepthHold)],
                             resolve_scenarios(["murky"]), [0], progress=False)  # fmt: skip
     (summary,) = board.summaries
@@ -192,6 +245,53 @@ OPTION_VALUES = {
 }
 
 
+def test_an_env_option_added_as_the_recipe_says_reaches_both_envs_and_the_kernel_row(tmp_path):
+    site = package_copy(tmp_path)
+    config, layout = site / "rov_gym" / "config.py", site / "rov_gym" / "kernel_layout.py"
+    # step 1: the keyword, its default and its check in TaskConfig.from_kwargs, the field
+    edit(config, "    ) -> TaskConfig:\n", "        recipe_gain: float = 1.0,\n", before=True)
+    edit(config, "        return cls(\n", '        recipe_gain = check_range("recipe_gain", '
+         "recipe_gain, low=0.0, high=10.0)\n", before=True)  # fmt: skip
+    edit(config, "        return cls(\n", "            recipe_gain=recipe_gain,\n")
+    edit(config, "    randomize_loop: dict | None = None\n", "    recipe_gain: float = 1.0\n")
+    # step 2: nothing in rov_gym/env.py; step 3: a row of TASK, filled in task_constants
+    edit(
+        layout, '    ("DECAYS", 0,', '    ("RECIPE_GAIN", 1, "the recipe\'s gain"),\n', before=True
+    )
+    edit(layout, '        "H": h,\n', '        "RECIPE_GAIN": config.recipe_gain,\n')
+    out = run_in(
+        site,
+        """
+import json
+from rov_gym import kernel_layout
+from rov_gym.config import TaskConfig
+from rov_gym.env import PoseiBoTDepthEnv
+from rov_gym.errors import ParameterError
+from rov_gym.vector import PoseiBoTDepthVectorEnv
+env, venv = PoseiBoTDepthEnv(recipe_gain=2.5), PoseiBoTDepthVectorEnv(2, recipe_gain=2.5)
+try:
+    PoseiBoTDepthEnv(recipe_gain=-1.0)
+    refused = None
+except ParameterError as e:
+    refused = str(e)
+cfg = env.config.kernel_constants()
+print(json.dumps({"env": env.config.recipe_gain, "venv": venv.config.recipe_gain,
+                  "default": TaskConfig.from_kwargs().recipe_gain, "refused": refused,
+                  "slot": kernel_layout.C_RECIPE_GAIN, "cfg": cfg.tolist()}))
+""",
+    )
+    assert (out["env"], out["venv"], out["default"]) == (2.5, 2.5, 1.0)
+    assert "recipe_gain" in out["refused"] and "\n" not in out["refused"]
+    cfg, slot = out["cfg"], out["slot"]
+    assert cfg[slot] == 2.5
+    # every other constant is where the layout now puts it, with the value it had
+    from rov_gym import kernel_layout
+
+    before = TaskConfig.from_kwargs().kernel_constants()
+    assert slot == kernel_layout.C_DECAYS
+    assert cfg[:slot] + cfg[slot + 1 :] == before.tolist()
+
+
 def test_every_env_option_reaches_the_config_of_both_envs():
     options = [p for p in inspect.signature(TaskConfig.from_kwargs).parameters if p != "cls"]
     assert set(options) == set(OPTION_VALUES), "an option without a value in this test"
@@ -209,6 +309,63 @@ def test_every_env_option_reaches_the_config_of_both_envs():
         with pytest.raises(ParameterError) as e:
             PoseiBoTDepthEnv(**{name: bad})
         assert "\n" not in str(e.value), name
+    # each has its line in the env's documented arguments
+    arguments = PoseiBoTDepthEnv.__doc__.partition("## Arguments")[2].partition("## Version")[0]
+    assert [n for n in options if f"``{n}``" not in arguments] == []
+
+
+def test_a_metric_added_as_the_recipe_says_reaches_every_output(tmp_path):
+    site = package_copy(tmp_path)
+    metrics = site / "rov_gym" / "metrics.py"
+    # step 1: the field of EpisodeMetrics, computed from the record in episode_metrics
+    edit(metrics, "    step_us_p99: float = math.nan\n", "    final_ez: float = math.nan\n")
+    edit(metrics, "        step_us_p99=1e6 * float(np.percentile(record.step_seconds, 99)),\n",
+         "        final_ez=float(e[-1]),\n")  # fmt: skip
+    # step 2: its name in METRICS, its unit in UNITS
+    edit(metrics, '    "step_us_p99",\n)\n', '    "final_ez",\n', before=True)
+    edit(metrics, '    "return": "1",\n', '    "final_ez": "m",\n')
+    # step 3: a column of the Markdown tables; step 4: a figure of the training evaluations
+    edit(site / "rov_gym" / "eval" / "report.py", '    ("step_us_p99", "step p99 (µs)"),\n',
+         '    ("final_ez", "final e_z (m)"),\n')  # fmt: skip
+    edit(site / "rov_gym" / "train" / "evaluation.py", '"rms_trim", "return"', ', "final_ez"')
+    out = run_in(
+        site,
+        """
+import csv, io, json
+import numpy as np
+from rov_gym.eval import report
+from rov_gym.eval.runner import run_leaderboard
+from rov_gym.eval.specs import AgentSpec
+from rov_gym.rollout import run_episode
+from rov_gym.scenarios import get_scenario
+from rov_gym.train.evaluation import evaluate
+from rov_gym.baselines import make_agent
+
+sc = get_scenario("paper").with_overrides(episode_duration=15.0)
+board = run_leaderboard([AgentSpec("pd", "classical")], [sc], [0, 1], progress=False)
+(summary,) = board.summaries
+pd = make_agent("pd", sc.make_env())
+figures = evaluate(lambda o: pd.predict(o)[0], "PoseiBoT-Depth-v0", sc.env_kwargs, [0, 1],
+                   reset=pd.reset)
+print(json.dumps({
+    "episodes": [ep.final_ez for ep in summary.per_episode],
+    "row": summary.row()["final_ez"], "ci": summary.row()["final_ez_ci95"],
+    "json": report.json_document(board)["rows"][0]["final_ez"],
+    "csv": next(csv.reader(io.StringIO(report.csv_text(board)))),
+    "markdown": report.render_markdown(board),
+    "evaluation": figures["final_ez"],
+    "evaluation_episodes": [e["final_ez"] for e in figures["episodes"]],
+}))
+""",
+    )
+    final = out["episodes"]
+    assert len(final) == 2 and all(0.0 < abs(x) < 0.5 for x in final)  # the last depth error
+    assert out["row"] == pytest.approx(np.mean(final)) and out["ci"] is not None
+    assert out["json"] == pytest.approx(out["row"], abs=1e-9)  # rounded in the JSON
+    assert "final_ez [m]" in out["csv"] and "final e_z (m)" in out["markdown"]
+    assert out["evaluation_episodes"] == final and out["evaluation"] == pytest.approx(
+        np.mean(final)
+    )
 
 
 def test_every_metric_reaches_the_summaries_json_and_csv():

@@ -229,15 +229,23 @@ PINNED_VERSIONS = {
 }
 
 
+def pin_problems(scenarios: dict, pins: dict) -> list[str]:
+    """What is wrong with ``pins`` (name -> (version, kwargs hash)) for ``scenarios``."""
+    problems = [f"{name}: pinned but not a scenario" for name in sorted(set(pins) - set(scenarios))]
+    for name, sc in scenarios.items():
+        if name not in pins:
+            problems.append(f"{name}: not pinned; pin ({sc.version}, {sc.kwargs_hash!r})")
+        elif (sc.version, sc.kwargs_hash) != tuple(pins[name]):
+            problems.append(
+                f"{name}: its kwargs changed (hash {sc.kwargs_hash}); raise its version and pin both"
+            )
+    return problems
+
+
 def test_each_scenario_version_is_pinned_to_its_kwargs():
     from rov_gym.scenarios import SCENARIOS
 
-    assert set(SCENARIOS) == set(PINNED_VERSIONS)
-    for name, sc in SCENARIOS.items():
-        version, digest = PINNED_VERSIONS[name]
-        assert (sc.version, sc.kwargs_hash) == (version, digest), (
-            f"{name}: its kwargs changed (hash {sc.kwargs_hash}); raise its version and pin both"
-        )
+    assert pin_problems(SCENARIOS, PINNED_VERSIONS) == []
 
 
 def test_the_env_package_imports_only_its_declared_dependencies():
