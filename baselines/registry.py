@@ -16,25 +16,71 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
-#: The built-in agents, in the leaderboard's order (the paper's four first).
-AGENT_NAMES = (
-    "pd",
-    "mpc",
-    "mpc-pd",
-    "penalty-mpc",
-    "pid",
-    "pid-ff",
-    "pid-ff-kf",
-    "lqr-preview",
-    "mpc-task",
-    "mpc-kf",
-    "mpc-offset-free",
+#: The characters an agent name is made of (every registry of rov-gym: :func:`register`,
+#: ``rov_gym.eval.register_agent``, entry points); a family's prefix ends in ``":"``.
+NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyz0123456789_-.")
+
+
+@dataclass(frozen=True)
+class BuiltinAgent:
+    """One built-in classical agent: its name, its class ``rov_gym.baselines.<module>.<cls>``
+    (imported when first built) and whether the leaderboard lists it."""
+
+    name: str
+    module: str
+    cls: str
+    leaderboard: bool = True
+
+
+#: The built-in agents, in the leaderboard's order (the paper's four first): the one table
+#: every list of built-in names is derived from.
+BUILTIN_AGENTS: tuple[BuiltinAgent, ...] = (
+    BuiltinAgent("pd", "pd", "PDAgent"),
+    BuiltinAgent("mpc", "mpc", "MPCAgent"),
+    BuiltinAgent("mpc-pd", "mpc_pd", "MPCPDAgent"),
+    BuiltinAgent("penalty-mpc", "penalty_mpc", "PenaltyMPCAgent"),
+    BuiltinAgent("pid", "pid", "PIDAgent"),
+    BuiltinAgent("pid-ff", "pid_ff", "PIDFFAgent"),
+    BuiltinAgent("pid-ff-kf", "pid_ff", "PIDFFKFAgent"),
+    BuiltinAgent("lqr-preview", "lqr", "LQRPreviewAgent"),
+    BuiltinAgent("mpc-task", "task_mpc", "TaskCostMPCAgent"),
+    BuiltinAgent("mpc-kf", "offset_free", "EstimatingMPCAgent"),
+    BuiltinAgent("mpc-offset-free", "offset_free", "OffsetFreeMPCAgent"),
+    BuiltinAgent("nmpc", "nmpc", "NMPCAgent", leaderboard=False),
+    BuiltinAgent("nmpc-ekf", "nmpc", "NMPCEKFAgent", leaderboard=False),
 )
+
+
+def leaderboard_agents() -> tuple[str, ...]:
+    """The built-in agents the leaderboard lists, in its order (:data:`BUILTIN_AGENTS`)."""
+    return tuple(a.name for a in BUILTIN_AGENTS if a.leaderboard)
+
+
+def builtin_names() -> tuple[str, ...]:
+    """Every built-in agent name, the leaderboard's and the others."""
+    return tuple(a.name for a in BUILTIN_AGENTS)
+
+
+#: The built-in agents the leaderboard lists (:func:`leaderboard_agents`, at import).
+AGENT_NAMES = leaderboard_agents()
 
 _FACTORIES: dict[str, Callable[..., Any]] = {}
 _PREFIXES: dict[str, Callable[..., Any]] = {}
+
+
+def check_agent_name(name: Any, where: str, error: type[Exception] = ValueError) -> str:
+    """``name`` if it is an agent name (:data:`NAME_CHARS`, not empty; a family's prefix
+    may end in ``":"``), else ``error`` with a one-line message starting with ``where``."""
+    stem = name[:-1] if isinstance(name, str) and name.endswith(":") else name
+    if not isinstance(stem, str) or not stem or not set(stem) <= NAME_CHARS:
+        raise error(
+            f"{where}: an agent name is lower-case letters, digits and _-. (no spaces), "
+            f"got {name!r}"
+        )
+    return name
 
 
 class UnknownClassicalAgentError(ValueError):
@@ -47,7 +93,8 @@ def register(name: str, factory: Callable[..., Any], *, replace: bool = False) -
     Parameters
     ----------
     name:
-        A non-empty name without spaces; ending in ``":"``, it registers ``"name..."``.
+        Lower-case letters, digits and ``_-.`` (:func:`check_agent_name`); ending in
+        ``":"``, it registers ``"name..."``.
     factory:
         Called as ``factory(env, **overrides)`` (a family: ``factory(env, arg, **overrides)``).
     replace:
@@ -56,23 +103,34 @@ def register(name: str, factory: Callable[..., Any], *, replace: bool = False) -
     Raises
     ------
     ValueError
-        For an empty name, a name with spaces, or a clash without ``replace``.
+        For a name that breaks the rules, or a clash without ``replace``.
     TypeError
         When ``factory`` is not callable.
     """
-    if not isinstance(name, str) or not name or any(c.isspace() for c in name):
-        raise ValueError(f"an agent name must be a non-empty string without spaces, got {name!r}")
+    check_agent_name(name, "register")
     if not callable(factory):
         raise TypeError(f"factory for {name!r} must be callable, got {type(factory).__name__}")
     table = _PREFIXES if name.endswith(":") else _FACTORIES
-    if name in table and not replace:
+    if (name in table or name in builtin_names()) and not replace:
         raise ValueError(f"agent {name!r} is already registered (pass replace=True to replace it)")
     table[name] = factory
 
 
 def registered_names() -> tuple[str, ...]:
     """Every registered name, the built-ins first (families as ``"prefix:ARG"``)."""
-    return tuple(_FACTORIES) + tuple(f"{p}ARG" for p in _PREFIXES)
+    builtin = builtin_names()
+    extra = tuple(n for n in _FACTORIES if n not in builtin)
+    return builtin + extra + tuple(f"{p}ARG" for p in _PREFIXES)
+
+
+def _factory(name: str) -> Callable[..., Any] | None:
+    """The factory of ``name``: one :func:`register` added (or replaced), else the table's."""
+    if name in _FACTORIES:
+        return _FACTORIES[name]
+    for a in BUILTIN_AGENTS:
+        if a.name == name:
+            return _lazy(a.module, a.cls)
+    return None
 
 
 def make_agent(name: str, env: Any, **overrides: Any) -> Any:
@@ -106,7 +164,7 @@ def make_agent(name: str, env: Any, **overrides: Any) -> Any:
     ValueError
         For a setting out of its range (:class:`~rov_gym.errors.ParameterError`).
     """
-    factory = _FACTORIES.get(name) if isinstance(name, str) else None
+    factory = _factory(name) if isinstance(name, str) else None
     args: tuple = ()
     if factory is None and isinstance(name, str):
         for prefix, f in _PREFIXES.items():
@@ -145,20 +203,4 @@ def _sysid(env: Any, folder: str, **overrides: Any) -> Any:
     return _lazy("offset_free", "EstimatingMPCAgent")(env, model=folder, **overrides)
 
 
-for _name, _module, _cls in (
-    ("pd", "pd", "PDAgent"),
-    ("mpc", "mpc", "MPCAgent"),
-    ("mpc-pd", "mpc_pd", "MPCPDAgent"),
-    ("penalty-mpc", "penalty_mpc", "PenaltyMPCAgent"),
-    ("pid", "pid", "PIDAgent"),
-    ("pid-ff", "pid_ff", "PIDFFAgent"),
-    ("pid-ff-kf", "pid_ff", "PIDFFKFAgent"),
-    ("lqr-preview", "lqr", "LQRPreviewAgent"),
-    ("mpc-task", "task_mpc", "TaskCostMPCAgent"),
-    ("mpc-kf", "offset_free", "EstimatingMPCAgent"),
-    ("mpc-offset-free", "offset_free", "OffsetFreeMPCAgent"),
-    ("nmpc", "nmpc", "NMPCAgent"),
-    ("nmpc-ekf", "nmpc", "NMPCEKFAgent"),
-):
-    register(_name, _lazy(_module, _cls))
 register("mpc-sysid:", _sysid)

@@ -9,7 +9,7 @@
 
 The whole command, with its output-folder rules, is :func:`rov_gym.eval.run`
 (:mod:`rov_gym.eval.api`); :func:`rov_gym.eval.register_agent` names your own controller
-(:mod:`rov_gym.eval.user_agents`, docs/controllers.md).
+(:mod:`rov_gym.eval.names`, docs/controllers.md).
 
 Submodules: :mod:`rov_gym.eval.specs` (the agents: names, folders, families),
 :mod:`rov_gym.eval.runner` (episodes in one or several processes),
@@ -34,7 +34,7 @@ def __getattr__(name: str):  # imported on first use only
 
         return compare
     if name == "register_agent":
-        from rov_gym.eval.user_agents import register_agent
+        from rov_gym.eval.names import register_agent
 
         return register_agent
     if name == "resolve_agents":

@@ -1,7 +1,8 @@
 """The agents the leaderboard knows: how each is named, found, checked and built in any process.
 
-An agent is named by a built-in name (:func:`builtin_agents`: the classical agents of
-:mod:`rov_gym.baselines`, the agents and families shipped in ``eval/agents``), or by the
+An agent is named by a built-in name (:func:`builtin_agents`, kept in
+:mod:`rov_gym.eval.names`: the classical agents of :mod:`rov_gym.baselines`, the agents and
+families shipped in ``eval/agents``), or by the
 path of an agent directory written by ``rov-train`` or of a *family*: a folder of agent
 directories, one per training seed (``rov-train --seeds 0-4`` writes one). Directories
 are read by :func:`rov_gym.train.agent_io.load_agent`, which never executes code from
@@ -13,21 +14,24 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-#: Where the shipped learned agents and families live.
-SHIPPED_DIR = Path(__file__).resolve().parent / "agents"
-#: Shipped learned agents the default leaderboard lists, in this order, after the
-#: classical ones; any other folder in ``eval/agents`` is built in as well.
-SHIPPED_AGENTS = ("ppo", "sac", "td3")
-_SHIPPED_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
-#: The metadata file that marks an agent directory (rov_gym.train.agent_io.METADATA_FILE).
-METADATA = "metadata.json"
+from rov_gym.eval import names as agent_names
+from rov_gym.eval.names import (  # noqa: F401  (where the leaderboard's names are kept)
+    METADATA,
+    SHIPPED_AGENTS,
+    SHIPPED_DIR,
+    builtin_agents,
+    classical_agents,
+    family_members,
+    final_members,
+    is_agent_dir,
+    is_run_dir,
+)
 
 
 class UnknownAgentError(ValueError):
@@ -40,72 +44,6 @@ class AgentUnavailable(RuntimeError):
 
 class AgentRefused(ValueError):
     """An agent directory that is malformed or tampered with."""
-
-
-def classical_agents() -> tuple[str, ...]:
-    """The classical agents of :mod:`rov_gym.baselines` that the leaderboard lists
-    (:data:`rov_gym.baselines.AGENT_NAMES`): every one, whatever is installed; one whose
-    packages (the ``mpc`` extra's) are missing fails when it is built."""
-    from rov_gym.baselines import AGENT_NAMES
-
-    return tuple(AGENT_NAMES)
-
-
-def is_agent_dir(path: Path) -> bool:
-    """A folder holding an agent's ``metadata.json``."""
-    return (path / METADATA).is_file()
-
-
-def is_run_dir(path: Path) -> bool:
-    """A ``rov-train`` run folder: not itself an agent directory, holding a ``best/`` agent
-    (and, once the run finished, a ``final/`` one)."""
-    return path.is_dir() and not is_agent_dir(path) and is_agent_dir(path / "best")
-
-
-def family_members(path: Path, final: bool = False) -> list[Path]:
-    """The agent directories of a family folder, sorted by name; empty if ``path`` is not one.
-
-    A member is a sub-folder that is an agent directory (the shipped families:
-    ``eval/agents/ppo/seed_0``), or a run folder of ``rov-train --seeds`` whose ``best``
-    agent is taken (``runs/ppo/seed_0/best``; its ``final`` agent with ``final=True``, a
-    run without one left out). An agent directory or a single run folder (its ``best/``
-    and ``final/`` are one run, not two) is not a family.
-    """
-    if not path.is_dir() or is_agent_dir(path) or is_run_dir(path):
-        return []
-    members = []
-    for p in sorted(path.iterdir()):
-        if p.is_dir() and is_agent_dir(p):
-            members.append(p)
-        elif is_run_dir(p):
-            pick = p / ("final" if final else "best")
-            if is_agent_dir(pick):
-                members.append(pick)
-    return members
-
-
-def final_members(members: Sequence[Path | str]) -> list[Path]:
-    """The ``final/`` agents beside the ``best/`` members of a family or a run, where they
-    exist (the shipped families hold no run folders, so none)."""
-    out = []
-    for m in map(Path, members):
-        if m.name == "best" and is_agent_dir(m.parent / "final"):
-            out.append(m.parent / "final")
-    return out
-
-
-def builtin_agents() -> tuple[str, ...]:
-    """Every built-in agent name: the classical agents, :data:`SHIPPED_AGENTS`, then any
-    other agent or family shipped in ``eval/agents`` (a lower-case folder name), sorted."""
-    names = list(classical_agents())
-    shipped = []
-    if SHIPPED_DIR.is_dir():
-        for d in sorted(SHIPPED_DIR.iterdir()):
-            if _SHIPPED_NAME.match(d.name) and (is_agent_dir(d) or family_members(d)):
-                shipped.append(d.name)
-    names += [a for a in SHIPPED_AGENTS]
-    names += [a for a in shipped if a not in SHIPPED_AGENTS]
-    return tuple(names)
 
 
 @dataclass(frozen=True)
@@ -178,12 +116,8 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
         For a name that is neither built in nor an existing directory (the message lists
         the built-in names and says what a directory must hold).
     """
-    from rov_gym.eval.user_agents import (
-        entry_point_agents,
-        looks_like_target,
-        registered_agents,
-        split_parameters,
-    )
+    from rov_gym.eval.names import entry_point_agents, registered_agents
+    from rov_gym.eval.user_agents import looks_like_target, split_parameters
 
     specs: dict[str, AgentSpec] = {}
     builtin = builtin_agents()
@@ -206,7 +140,7 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
         if name in classical_agents() or name.startswith("mpc-sysid:"):
             spec = AgentSpec(name, "classical")
         elif name in builtin:
-            spec = _folder_spec(name, SHIPPED_DIR / name, final)
+            spec = _folder_spec(name, agent_names.SHIPPED_DIR / name, final)
         elif os.sep in name or "/" in name or Path(name).exists():
             path = Path(name)
             if path.suffix.lower() == ".zip":
@@ -243,6 +177,7 @@ def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict
                split: Callable) -> AgentSpec | None:  # fmt: skip
     """The spec of a user agent or of a built-in name with parameters; None for a name that
     is not one (a ``module:attr`` that turns out to be a directory, ``mpc-sysid:DIR``)."""
+    from rov_gym.eval.names import check_plugin_name
     from rov_gym.eval.user_agents import AgentTargetError, import_target, looks_like_target
 
     base, params = split(raw)
@@ -255,6 +190,7 @@ def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict
         return AgentSpec(raw, "factory", factory=registered[base], params=pairs, source=base)
     if base in plugins:
         try:
+            check_plugin_name(base)
             import_target(plugins[base], base)  # a broken plugin is refused now, by name
         except AgentTargetError as e:
             raise UnknownAgentError(f"{e} (entry point {base} = {plugins[base]})") from None
@@ -434,11 +370,11 @@ def _classical_provenance(spec: AgentSpec) -> dict:
     base = spec.target or spec.name
     if base.startswith("mpc-sysid:"):
         return {"agent": base, "parameters": dict(spec.params)}
-    from rov_gym.baselines import AGENT_NAMES, make_agent
+    from rov_gym.baselines import make_agent
     from rov_gym.env import PoseiBoTDepthEnv
 
     out: dict = {"agent": base, "parameters": dict(spec.params)}
-    if base in AGENT_NAMES:
+    if base in classical_agents():
         try:
             agent = make_agent(base, PoseiBoTDepthEnv(), **dict(spec.params))
         except (TypeError, ValueError) as e:
@@ -500,7 +436,7 @@ def display_path(path: str) -> str:
     """A shipped agent's path relative to the project (the same on every machine)."""
     p = Path(path).resolve()
     try:
-        return p.relative_to(SHIPPED_DIR.parent.parent).as_posix()
+        return p.relative_to(agent_names.SHIPPED_DIR.parent.parent).as_posix()
     except ValueError:
         return str(path)
 

@@ -1,6 +1,7 @@
 """Your own controller on the leaderboard: named by module, by file, by entry point or in Python.
 
-Four ways to name an agent beside the built-in ones (docs/controllers.md):
+Four ways to name an agent beside the built-in ones (docs/controllers.md); the names and
+their rules are kept in :mod:`rov_gym.eval.names`, this module imports and checks targets:
 
 - ``my_pkg.my_module:MyController``: a class (or a factory function) importable by module;
 - ``path/to/file.py:MyController``: the same from a Python file, imported by its path;
@@ -41,76 +42,18 @@ from typing import Any
 
 import numpy as np
 
-#: The entry-point group an installed package adds named agents to.
-ENTRY_POINT_GROUP = "rov_gym.agents"
-#: Agents registered in this process by :func:`register_agent`: name -> factory.
-_REGISTERED: dict[str, Callable[..., Any]] = {}
-_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_-.")
-
-
-class AgentTargetError(ValueError):
-    """A user agent that cannot be named, imported or built; the message names the agent."""
+from rov_gym.eval.names import (  # noqa: F401  (the registries, kept with every other name)
+    ENTRY_POINT_GROUP,
+    AgentTargetError,
+    entry_point_agents,
+    register_agent,
+    registered_agents,
+    unregister_agent,
+)
 
 
 class AgentActionError(ValueError):
     """A user agent's action of the wrong shape, non-finite or outside the action space."""
-
-
-# ---------------------------------------------------------------------- registries
-def register_agent(name: str, factory: Callable[..., Any], *, replace: bool = False) -> None:
-    """Add an agent named ``name`` to the leaderboard in this process.
-
-    Parameters
-    ----------
-    name : str
-        Lower-case letters, digits and ``_-.``; not a built-in name.
-    factory : callable
-        ``factory(env, **parameters)`` returns an object with ``predict`` and ``reset``
-        (a class is such a factory). With several worker processes it is pickled, so it
-        must be defined at module level (a lambda or a local function is refused then).
-    replace : bool
-        Replace an agent registered before under the same name.
-    """
-    if not isinstance(name, str) or not name or not set(name) <= _NAME_CHARS:
-        raise AgentTargetError(
-            f"register_agent: name {name!r} must be lower-case letters, digits and _-."
-        )
-    if name in _builtin_names():
-        raise AgentTargetError(f"register_agent: {name!r} is a built-in agent; choose another name")
-    if not callable(factory):
-        raise AgentTargetError(f"register_agent({name!r}): the factory {factory!r} is not callable")
-    if name in _REGISTERED and not replace and _REGISTERED[name] is not factory:
-        raise AgentTargetError(
-            f"register_agent: {name!r} is registered already; pass replace=True to replace it"
-        )
-    _REGISTERED[name] = factory
-
-
-def _builtin_names() -> set[str]:
-    """The classical agents' names and the shipped agents' folders (what
-    :func:`rov_gym.eval.specs.builtin_agents` lists, read here without importing it)."""
-    from rov_gym.baselines import AGENT_NAMES
-
-    shipped = Path(__file__).resolve().parent / "agents"
-    folders = {d.name for d in shipped.iterdir() if d.is_dir()} if shipped.is_dir() else set()
-    return set(AGENT_NAMES) | folders
-
-
-def unregister_agent(name: str) -> None:
-    """Remove an agent :func:`register_agent` added (no error if there is none)."""
-    _REGISTERED.pop(name, None)
-
-
-def registered_agents() -> dict[str, Callable[..., Any]]:
-    """The agents :func:`register_agent` added in this process, by name."""
-    return dict(_REGISTERED)
-
-
-def entry_point_agents() -> dict[str, str]:
-    """Agents installed packages add through :data:`ENTRY_POINT_GROUP`: name -> ``module:attr``."""
-    from importlib.metadata import entry_points
-
-    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
 # ------------------------------------------------------------------------ parsing

@@ -167,9 +167,10 @@ class HoldAgent(ThrustAgent):
         return self.trim + np.array([0.0, 0.0, 0.5, 0.5]) * force
 
 
-def test_a_classical_controller_is_built_from_its_settings_and_registered():
-    from rov_gym.baselines import make_agent, register
+def test_a_classical_controller_is_built_from_its_settings_and_registered(monkeypatch):
+    from rov_gym.baselines import make_agent, register, registry
     from rov_gym.baselines.registry import _FACTORIES
+    from rov_gym.eval import run
 
     register("recipe-hold", HoldAgent, replace=True)
     try:
@@ -190,6 +191,19 @@ def test_a_classical_controller_is_built_from_its_settings_and_registered():
                 < 0.5 * episode_metrics(idle, env.config).mse_z)  # fmt: skip
     finally:
         _FACTORIES.pop("recipe-hold", None)
+    # a built-in: its module in baselines/ and its row in the registry's table, and the
+    # leaderboard scores it by name, with parameters
+    module = type(sys)("rov_gym.baselines.recipe_hold")
+    module.HoldAgent = HoldAgent
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    row = registry.BuiltinAgent("recipe-hold", "recipe_hold", "HoldAgent")
+    monkeypatch.setattr(registry, "BUILTIN_AGENTS", (*registry.BUILTIN_AGENTS, row))
+    board = run(["recipe-hold?kp=60"], scenarios=[get_scenario("paper").with_overrides(**SHORT)],
+                episodes=1, progress=False)  # fmt: skip
+    (summary,) = board.summaries
+    assert summary.agent == "recipe-hold?kp=60" and not board.failures
+    info = board.agent_info["recipe-hold?kp=60"]
+    assert info["class"] == "HoldAgent" and info["effective_parameters"]["kp"] == 60
 
 
 def test_a_scenario_is_found_by_name_and_scored(monkeypatch):

@@ -39,8 +39,32 @@ def test_register_adds_a_name_make_agent_builds_and_clashes_are_refused():
         register("test-stiff-pd", lambda env: None)
     with pytest.raises(ValueError, match="unknown agent 'nope'.*pid-ff"):
         make_agent("nope", env)
-    with pytest.raises(ValueError, match="without spaces"):
+    with pytest.raises(ValueError, match="no spaces"):
         register("a b", lambda env: None)
+
+
+def test_every_list_of_builtin_names_comes_from_the_registry_table(monkeypatch):
+    from rov_gym.baselines import registry
+    from rov_gym.eval import names
+    from rov_gym.eval.user_agents import AgentTargetError, register_agent
+
+    assert AGENT_NAMES == tuple(a.name for a in registry.BUILTIN_AGENTS if a.leaderboard)
+    assert registered_names()[: len(registry.BUILTIN_AGENTS)] == registry.builtin_names()
+    # a row added to the table is built, listed by the leaderboard and reserved everywhere
+    row = registry.BuiltinAgent("pd-copy", "pd", "PDAgent")
+    monkeypatch.setattr(registry, "BUILTIN_AGENTS", (*registry.BUILTIN_AGENTS, row))
+    assert names.classical_agents()[-1] == "pd-copy" and "pd-copy" in names.builtin_agents()
+    assert type(make_agent("pd-copy", gym.make("PoseiBoT-Depth-v0"))) is PDAgent
+    with pytest.raises(ValueError, match="already registered"):
+        register("pd-copy", PDAgent)
+    with pytest.raises(AgentTargetError, match="built-in"):
+        register_agent("pd-copy", PDAgent)
+    # one rule for the names of both registries
+    for bad in ("My-PD", "a b", "", 3):
+        with pytest.raises(ValueError, match="register: an agent name is lower-case"):
+            register(bad, PDAgent)
+        with pytest.raises(AgentTargetError, match="register_agent: an agent name is lower-case"):
+            register_agent(bad, PDAgent)
 
 
 def test_a_prefix_family_gets_its_argument():

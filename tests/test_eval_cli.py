@@ -179,6 +179,7 @@ def test_trained_on_names_the_scenario():
 
 
 def test_extra_shipped_agents_and_families_are_built_in(tmp_path, monkeypatch):
+    import rov_gym.eval.names as names
     import rov_gym.eval.specs as specs
 
     for name in ("ppo", "ppo-randomized", "td3.new", "Notes"):
@@ -188,7 +189,7 @@ def test_extra_shipped_agents_and_families_are_built_in(tmp_path, monkeypatch):
         (tmp_path / "sac-family" / f"seed_{seed}").mkdir(parents=True)
         (tmp_path / "sac-family" / f"seed_{seed}" / "metadata.json").write_text("{}")
     (tmp_path / "empty").mkdir()
-    monkeypatch.setattr(specs, "SHIPPED_DIR", tmp_path)
+    monkeypatch.setattr(names, "SHIPPED_DIR", tmp_path)
     classical = specs.classical_agents()
     assert specs.builtin_agents() == classical + ("ppo", "sac", "td3", "ppo-randomized",
                                                   "sac-family")  # fmt: skip

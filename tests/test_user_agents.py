@@ -233,6 +233,7 @@ def test_an_installed_packages_entry_point_adds_an_agent_by_name(ctrl_file, tmp_
         [rov_gym.agents]
         plug-pd = myplug:PDFF
         plug-broken = myplug:Missing
+        Plug-Caps = myplug:PDFF
         """)
     )
     monkeypatch.syspath_prepend(str(site))
@@ -248,6 +249,9 @@ def test_an_installed_packages_entry_point_adds_an_agent_by_name(ctrl_file, tmp_
         resolve_agents(["plug-broken"])
     with pytest.raises(UnknownAgentError, match="did you mean plug-pd"):
         resolve_agents(["plug-pf"])
+    # an entry point's name follows the rules of every other agent name
+    with pytest.raises(UnknownAgentError, match="entry point 'Plug-Caps'.*lower-case letters"):
+        resolve_agents(["Plug-Caps"])
     del sys.modules["myplug"]
 
 
