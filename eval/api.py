@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.cli_args import UsageError
-from rov_gym.eval.runner import Leaderboard
+from rov_gym.eval.runner import DEFAULT_BATCHED, Leaderboard
 
 
 def run(
@@ -38,7 +38,7 @@ def run(
     formats: Sequence[str] | None = None,
     video: str | os.PathLike | None = None,
     traces: bool = False,
-    batched: bool = False,
+    batched: bool = DEFAULT_BATCHED,
     workers: int = 1,
     backend: str = "local",
     address: str | None = None,
@@ -65,7 +65,9 @@ def run(
         What ``out`` receives (:data:`rov_gym.eval.report.FORMATS`, default all).
     traces, batched, workers, backend, address, progress, optimal
         As ``--traces``, ``--batched``, ``--workers``, ``--backend``, ``--address``, the
-        progress bar and ``--optimal``.
+        progress bar and ``--optimal``; ``batched`` defaults to
+        :data:`~rov_gym.eval.runner.DEFAULT_BATCHED` (True), as ``--batched`` and
+        :func:`~rov_gym.eval.runner.run_leaderboard` do.
 
     Returns
     -------
@@ -78,8 +80,8 @@ def run(
         (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
         command line's message, before any episode.
     """
-    from rov_gym.eval.cli import PROG, _overlap, _write, check_episode_memory
     from rov_gym.eval.report import FORMATS, provenance
+    from rov_gym.eval.results import PROG, check_episode_memory, folders_overlap, write_results
     from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
     from rov_gym.eval.validate import agent_inputs, check_api_arguments, names_of
     from rov_gym.outputs import check_output_dir
@@ -128,7 +130,7 @@ def run(
         out_p = check_output_dir(out, force=force, flag="out", command=PROG, inputs=inputs)
     if video is not None:
         video_p = check_output_dir(video, force=force, flag="video", command=PROG, inputs=inputs)
-    if out_p is not None and video_p is not None and _overlap(out_p, video_p):
+    if out_p is not None and video_p is not None and folders_overlap(out_p, video_p):
         raise UsageError("video and out must be different folders, neither inside the other")
     check_episode_memory(list(specs.values()), scs, seeds, traces=traces)
     t0 = time.perf_counter()
@@ -142,7 +144,7 @@ def run(
     details = provenance(call, wall)
     board.written = [  # type: ignore[attr-defined]
         Path(line.removeprefix("wrote "))
-        for line in _write(board, out_p, video_p, formats, traces, details)
+        for line in write_results(board, out_p, video_p, formats, traces, details)
     ]
     return board
 

@@ -32,11 +32,17 @@ from rov_gym.cli_args import (
     worker_count,
 )
 from rov_gym.cli_args import names as split_names
+from rov_gym.eval.results import (  # noqa: F401  (check_episode_memory: kept importable here)
+    PROG,
+    check_episode_memory,
+    folders_overlap,
+    write_results,
+)
+from rov_gym.eval.runner import DEFAULT_BATCHED
 from rov_gym.eval.workers import Terminated
-from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
+from rov_gym.outputs import OutputConflict, OutputError, check_output_dir
 from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
 
-PROG = "rov-leaderboard"
 #: Where results go without ``--out``: a new ``<date_time>`` folder under it for each run.
 DEFAULT_OUT = Path("results") / "leaderboard"
 #: Worker processes without ``--workers``: the machine's cores, at most 2 (the target).
@@ -87,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--batched",
         action=argparse.BooleanOptionalAction,
-        default=True,
+        default=DEFAULT_BATCHED,
         help="score each (agent, scenario) with all its seeds in one batched env "
         "(rov_gym.vector; the default) or, with --no-batched, one env per episode; "
         "--workers shares out these batches. Both give the same results bit for bit "
@@ -284,7 +290,7 @@ def _main(argv: Sequence[str] | None = None) -> int:
         if args.video is not None:
             video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
                                      inputs=agent_inputs(agents))  # fmt: skip
-            if out is not None and _overlap(out, video):
+            if out is not None and folders_overlap(out, video):
                 raise UsageError(
                     "--video and --out must be different folders, neither inside the other "
                     "(each is replaced whole)"
@@ -327,7 +333,7 @@ def _main(argv: Sequence[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
-        lines = _write(board, out, video, formats, args.traces, details)
+        lines = write_results(board, out, video, formats, args.traces, details)
     except KeyboardInterrupt as e:
         why = "terminated" if isinstance(e, Terminated) else "interrupted"
         print(f"{PROG}: {why} while writing; {_kept(out, video)}", file=sys.stderr)
@@ -393,68 +399,9 @@ def print_tracebacks(board, verbose: bool) -> None:
         print(f"{PROG}: {failure.split(': ', 1)[0]}, {text.rstrip()}", file=sys.stderr)
 
 
-def _overlap(a: Path, b: Path) -> bool:
-    """Whether ``a`` and ``b`` are the same folder or one lies inside the other."""
-    ra, rb = a.resolve(), b.resolve()
-    return ra == rb or ra in rb.parents or rb in ra.parents
-
-
 def _kept(out: Path | None, video: Path | None) -> str:
     folders = " and ".join(str(p) for p in (out, video) if p is not None)
     return f"{folders} still hold(s) the previous run, if any; nothing was changed"
-
-
-#: Bytes the leaderboard holds per episode (its metrics, and its row of the JSON document
-#: while that is written), and per step of an episode whose record is kept (``--traces``).
-EPISODE_BYTES = 4096
-RECORD_STEP_BYTES = 16 * 8 * 2
-
-
-def check_episode_memory(agents: Sequence, scenarios: Sequence, seeds: Sequence[int],
-                         traces: bool = False) -> None:  # fmt: skip
-    """Refuse, before any episode, a leaderboard whose episodes cannot fit in memory
-    (agents x training runs x scenarios x seeds; every step of each with ``--traces``)."""
-    from rov_gym.config import TaskConfig
-    from rov_gym.errors import check_memory
-
-    runs = sum(len(a.runs()) if hasattr(a, "runs") else 1 for a in agents)
-    per_seed = 0.0
-    for sc in scenarios:
-        steps = TaskConfig.from_kwargs(**dict(sc.env_kwargs)).n_steps if traces else 0
-        per_seed += runs * (EPISODE_BYTES + steps * RECORD_STEP_BYTES)
-    what = f"{runs} agent runs x {len(scenarios)} scenarios x {len(seeds)} seeds" + (
-        " with every step kept (--traces)" if traces else ""
-    )
-    check_memory("the number of seeds", len(seeds), per_seed * len(seeds), per_seed, what)
-
-
-def _write(board, out: Path | None, video: Path | None, formats: tuple, traces: bool,
-           details: dict) -> list[str]:  # fmt: skip
-    """Write --out and --video, each into a temporary sibling renamed into place only when
-    both are complete (rov_gym.outputs.staged_output); the lines to print."""
-    from contextlib import ExitStack
-
-    from rov_gym.eval.html import gif_links, write_html
-    from rov_gym.eval.report import write_outputs, write_videos
-
-    lines = []
-    with ExitStack() as stack:
-        if video is not None:
-            vtmp = stack.enter_context(staged_output(video, PROG, details))
-            written = write_videos(board, vtmp)
-            lines += [f"wrote {video / path.relative_to(vtmp)}" for path in written]
-        if out is not None:
-            tmp = stack.enter_context(staged_output(out, PROG, details))
-            written = write_outputs(board, tmp, formats, details)
-            if traces:
-                from rov_gym.eval.traces import write_traces
-
-                written += write_traces(board, tmp / "traces")
-            gifs = gif_links(vtmp, video, out, board.scenarios) if video is not None else {}
-            written.append(write_html(board, tmp, gifs))
-            out_lines = [f"wrote {out / path.relative_to(tmp)}" for path in written]
-            lines = out_lines + lines
-    return lines
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -50,6 +50,12 @@ from rov_gym.metrics import METRICS, EpisodeMetrics, Summary, summarize
 from rov_gym.scenarios import Scenario
 from rov_gym.stats import stratified_bootstrap_ci
 
+#: Whether a leaderboard runs each (agent, scenario) with all its seeds in one batched env:
+#: the one default of :func:`run_leaderboard`, :func:`rov_gym.eval.run` and
+#: ``rov-leaderboard --batched`` (the figures are the same either way, bit for bit; only
+#: the timing figures ``step_us`` differ).
+DEFAULT_BATCHED = True
+
 __all__ = ["EpisodeOutcome", "Leaderboard", "Trace", "family_statistics", "run_leaderboard"]
 
 
@@ -155,7 +161,7 @@ def run_leaderboard(
     progress: bool = True,
     suite: str = "custom",
     video: bool = False,
-    batched: bool = True,
+    batched: bool = DEFAULT_BATCHED,
     keep_records: bool = False,
     backend: str = "local",
     address: str | None = None,

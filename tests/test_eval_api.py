@@ -109,3 +109,33 @@ def test_every_built_in_scenario_name_is_safe():
     from rov_gym.scenarios import SCENARIOS
 
     assert [check_scenario_name(n) for n in SCENARIOS] == list(SCENARIOS)
+
+
+def test_the_api_the_command_line_and_the_runner_share_one_batched_default(monkeypatch):
+    import inspect
+
+    from rov_gym.eval import cli, runner
+    from rov_gym.eval.runner import DEFAULT_BATCHED
+
+    assert inspect.signature(api.run).parameters["batched"].default is DEFAULT_BATCHED
+    assert (
+        inspect.signature(runner.run_leaderboard).parameters["batched"].default is DEFAULT_BATCHED
+    )
+    assert cli.build_parser().parse_args([]).batched is DEFAULT_BATCHED
+    seen = {}
+
+    def board(*args, **kwargs):
+        seen.update(kwargs)
+        raise KeyboardInterrupt  # the arguments seen, no episode run
+
+    monkeypatch.setattr(api, "run_board", board)
+    with pytest.raises(KeyboardInterrupt):
+        api.run(["pd"], scenarios=["paper"], episodes=1)
+    assert seen["batched"] is DEFAULT_BATCHED
+
+
+def test_the_api_imports_nothing_from_the_command_line():
+    from test_layers import FOLDERS, imports_of
+
+    imports = imports_of(FOLDERS["eval"] / "api.py", type_only=True)
+    assert not [m for m in imports if m.startswith("rov_gym.eval.cli")], imports
