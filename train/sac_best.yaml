@@ -10,7 +10,7 @@ PoseiBoT-Depth-v0:
   policy: MlpPolicy
   # the shipped transforms and normalization (train/<algo>.yaml) in place of the sweep's:
   # the sweep ran before them, and reward normalization with the raw termination charge is
-  # the set-up docs/training.md's diagnosis found harmful (issue 23)
+  # the set-up docs/training.md's diagnosis found harmful
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   learning_rate: 0.0015509674838381003
   buffer_size: 300000
