@@ -169,6 +169,8 @@ class EnvConfig:
     """|cruise velocity| (m/s) of the task's dive (0 when it has none)."""
     cost_weights: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """The task cost's ``(depth_weight, pitch_weight, thrust_weight)`` (the reward's)."""
+    pool_depth: float = math.inf
+    """Depth of the pool's floor (m): the episode ends at the surface and at the floor."""
 
     @classmethod
     def from_env(cls, env: Any) -> EnvConfig:
@@ -206,6 +208,7 @@ class EnvConfig:
             sensor=sensor if isinstance(sensor, SensorParams) else SensorParams(),
             delay_steps=int(round(delay / float(u.control_period))),
             cruise_speed=abs(float(cruise or 0.0)),
+            pool_depth=float(getattr(task, "pool_depth", math.inf)),
             cost_weights=tuple(
                 float(getattr(task, k, 0.0))
                 for k in ("depth_weight", "pitch_weight", "thrust_weight")

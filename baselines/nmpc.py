@@ -43,6 +43,8 @@ from rov_gym.baselines.tuned import tuned_defaults
 from rov_gym.errors import ParameterError, check_int, check_range
 
 _DEG = 180.0 / np.pi
+#: How far inside the pool (m) the reference's continuation past the preview stays.
+POOL_MARGIN = 0.25
 #: The stage costs the MPC can use (NMPCSettings.stage_cost).
 STAGE_COSTS = ("task", "tracking")
 #: Rows of the 12-state (kernel order) the cost reads.
@@ -68,7 +70,7 @@ class NMPCSettings(AgentSettings):
     tuning protocol's value (``baselines/data/tuned.json``).
     """
 
-    _tuned = ("horizon", "force_noise", "disturbance")
+    _tuned = ("horizon", "force_noise", "disturbance", "disturbance_noise")
 
     horizon: int | None = None
     move_weight: float = 0.0
@@ -76,7 +78,7 @@ class NMPCSettings(AgentSettings):
     disturbance: bool | None = None
     force_noise: float | None = None
     moment_noise: float = 0.5
-    disturbance_noise: float = 0.05
+    disturbance_noise: float | None = None
     extrapolate: bool = True
     stage_cost: str = "task"
     constrained: bool = True
@@ -254,6 +256,9 @@ class NMPCAgent(ThrustAgent):
         # in units of the thrust limit (the step in [-1 - u/lim, 1 - u/lim]): a QP whose
         # variables are all of order one, which the active-set solver needs
         hs, gs = h * lim * lim, grad * lim
+        # a Levenberg-Marquardt term relative to the Hessian's scale keeps the QP well posed
+        # where a long horizon's sensitivities span many orders of magnitude
+        hs += (1e-7 * float(np.mean(np.diag(hs))) + 1e-12) * np.eye(hs.shape[0])
         lb, ub = -1.0 - flat / lim, 1.0 - flat / lim
         if not st.constrained:
             lb = ub = None
@@ -276,13 +281,18 @@ class NMPCAgent(ThrustAgent):
 
     def _reference(self, obs: np.ndarray, n: int) -> np.ndarray:
         """The reference now and at the next ``n`` steps (m): the observation's preview,
-        continued past its end at its last slope when ``extrapolate`` (else held)."""
+        continued past its end at its last slope when ``extrapolate`` (else held) for as
+        many steps as the preview is long, then held, and kept :data:`POOL_MARGIN` inside
+        the pool (a dive ends in it)."""
         preview = self.config.reference(obs, self.config.preview_steps)
         if n + 1 <= preview.size:
             return preview[: n + 1].copy()
         slope = preview[-1] - preview[-2] if preview.size > 1 and self.settings.extrapolate else 0.0
-        extra = preview[-1] + slope * np.arange(1, n + 2 - preview.size)
-        return np.concatenate([preview, extra])
+        ahead = np.minimum(np.arange(1, n + 2 - preview.size), preview.size - 1)
+        extra = preview[-1] + slope * ahead
+        low = min(POOL_MARGIN, float(preview.min()))
+        high = max(self.config.pool_depth - POOL_MARGIN, float(preview.max()))
+        return np.concatenate([preview, np.clip(extra, low, high)])
 
     def _steady_thrust(self, ref: np.ndarray) -> np.ndarray:
         """The produced thrusts T1..T4 (N) that follow ``ref`` in steady state, at each of

@@ -90,8 +90,9 @@ START: dict[str, dict[str, Any]] = {
     "lqr-preview": {"horizon": 20, "move_weight": 1.0e-3},
     "mpc-kf": {"force_noise": 16.0, "moment_noise": 0.5},
     "mpc-offset-free": {"force_noise": 2.0, "moment_noise": 0.5},
-    "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False},
-    "nmpc-ekf": {"horizon": 60, "force_noise": 1.0, "disturbance": False},
+    "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False, "disturbance_noise": 0.05},
+    "nmpc-ekf": {"horizon": 60, "force_noise": 1.0, "disturbance": False,
+                 "disturbance_noise": 0.05},
 }  # fmt: skip
 #: The staged grids: per agent, stages of {setting: candidate values}.
 SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
@@ -124,10 +125,12 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
     "nmpc": [
         {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
         {"horizon": (40, 60, 80)},
+        {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],
     "nmpc-ekf": [
         {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
         {"horizon": (40, 60, 80)},
+        {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],
 }
 #: The filtering agents whose innovation statistics the protocol reports.
