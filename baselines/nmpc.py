@@ -146,7 +146,6 @@ class NMPCAgent(ThrustAgent):
         ca = casadi()
         n = st.horizon
         f = period_function(cfg.vehicle, cfg.control_period)
-        self._f = f
         x, t, u, d = (ca.SX.sym(s, k) for s, k in (("x", 12), ("T", 4), ("u", cfg.n_act), ("d", 6)))
         cmd = ca.SX.zeros(4)
         for j, a in enumerate(cfg.active):

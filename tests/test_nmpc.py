@@ -1,0 +1,69 @@
+"""The nonlinear MPC: its bookkeeping of the thrusters, its constraints, its settings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rov_gym.baselines import make_agent
+from rov_gym.errors import ParameterError
+from rov_gym.metrics import episode_metrics
+from rov_gym.rollout import run_episode
+from rov_gym.scenarios import get_scenario
+
+pytest.importorskip("casadi")
+
+#: The heavy ascent, cut after it: the thrust limits bind from about 5 s to 11 s.
+SHORT_HEAVY = get_scenario("heavy-payload").with_overrides(episode_duration=12.0)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "pool"])
+def test_the_agent_knows_the_thrust_the_thrusters_produce(scenario):
+    """The lag state it predicts from is its own bookkeeping of the commands it sent
+    through the delay line: it equals the plant's lagged thrust before the plant's gain
+    (up to the float32 action)."""
+    env = get_scenario(scenario).make_env()
+    agent = make_agent("nmpc-ekf", env)
+    obs, _ = env.reset(seed=1)
+    agent.reset()
+    for _ in range(15):
+        action, _ = agent.predict(obs)
+        obs, *_ = env.step(action)
+        lagged = env.sim_state.thrust / env.plant.thrust_gain
+        np.testing.assert_allclose(agent._thrust, lagged, atol=1e-4)
+
+
+def test_the_limits_are_kept_by_the_plan_and_exceeded_without_them():
+    env = SHORT_HEAVY.make_env()
+    constrained = make_agent("nmpc-ekf", env)
+    rec = run_episode(constrained, env, 0)
+    assert float((np.abs(rec.actions).max(axis=1) >= 0.999).mean()) > 0.05  # rides the limit
+    assert constrained.stats["clipped"] == 0 and constrained.stats["failures"] == 0
+    free = make_agent("nmpc-ekf", env, constrained=False)
+    free_rec = run_episode(free, env, 0)
+    assert free.stats["clipped"] > 0  # the plan asks for more than the thrusters have
+    # the same cost and model: knowing the limits is what the constrained plan gains
+    assert episode_metrics(rec, env.config).cost < episode_metrics(free_rec, env.config).cost
+
+
+def test_the_nonlinear_mpc_beats_the_paper_pd_and_runs_in_the_loop():
+    env = get_scenario("paper").make_env()
+    nmpc, pd = make_agent("nmpc-ekf", env), make_agent("pd", env)
+    cost = episode_metrics(run_episode(nmpc, env, 2), env.config).cost
+    assert cost < 0.5 * episode_metrics(run_episode(pd, env, 2), env.config).cost
+    assert nmpc.stats["solves"] == env.config.n_steps and nmpc.stats["fallbacks"] == 0
+
+
+def test_settings_are_checked_and_the_tuned_ones_are_read():
+    from rov_gym.baselines.tuned import tuned_defaults
+
+    env = get_scenario("paper").make_env()
+    agent = make_agent("nmpc", env)
+    for name, value in tuned_defaults("nmpc").items():
+        assert getattr(agent.settings, name) == value
+    with pytest.raises(ParameterError, match="stage_cost"):
+        make_agent("nmpc-ekf", env, stage_cost="economic")
+    with pytest.raises(ParameterError, match="horizon"):
+        make_agent("nmpc-ekf", env, horizon=0)
+    with pytest.raises(TypeError, match="allowed"):
+        make_agent("nmpc-ekf", env, horizons=20)
