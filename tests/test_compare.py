@@ -79,7 +79,8 @@ def test_the_command_prints_the_paired_figures(pair, capsys):
     )
     assert f"ratio pid-ff-kf / mpc: {value_ci(h['ratio'], h['ratio_ci95'], 4)}" in out
     assert "P(pid-ff-kf < mpc): " in out and f"cheaper on {h['cheaper_on']} of 3 seeds" in out
-    assert "no bound for these seeds" in out
+    # the paper's bounds are shipped for seeds 0-9: the excess of both, paired the same way
+    assert "excess over optimal (3 seeds): pid-ff-kf " in out and ", mpc " in out
 
 
 @pytest.mark.parametrize(
@@ -207,7 +208,8 @@ def test_aggregates_normalize_the_excess_by_pds(tmp_path, monkeypatch):
 def test_a_missing_or_failed_bound_is_said_never_blank(tmp_path, monkeypatch):
     from rov_gym.eval import report
 
-    board = _board()  # no bound file for these arguments
+    write_bounds(tmp_path, monkeypatch, {})  # no bound for these arguments
+    board = _board()
     md = report.render_markdown(board)
     ref = next(line for line in md.splitlines() if line.startswith("| ref"))
     assert "| optimal" in ref and "not shipped for these scenario arguments" in ref
