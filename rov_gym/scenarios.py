@@ -117,6 +117,34 @@ RANDOMIZED_SENSOR = {"depth_noise_std": 0.03, "dropout_rate": 0.05, "corrupt_rat
 #: from its stationary law at each reset (so each episode starts in another current).
 RANDOMIZED_CURRENT = {"velocity": [0.0, 0.0, 0.0], "gauss_markov_std": 0.1,
                       "gauss_markov_time": 20.0}  # fmt: skip
+#: ``randomized-tuning``: the conditions the classical agents were tuned on
+#: (``rov_gym.baselines.tune.TUNING_SCENARIOS``), as ranges a learner trains on. Plant
+#: factors as ``randomized`` (the tuning ascent's added mass 1.15, damping 0.85, buoyancy
+#: 1.002 and thrust gain 0.92 inside); the loop of the tuning ascent, 5 Hz with 0.2 s of
+#: delay, at the top of its ranges; the noisiest tuning instruments (4 cm depth noise, 1 cm
+#: bias, 3 % stale and 1 % corrupted readings, 0.006 rad attitude noise); a Gauss-Markov
+#: current of 0.05 m/s per component (the tuning current is 0.05 m/s north, 0.03 m/s up);
+#: dives and ascents as fast as the heavy vehicle's (7 s). Not the heavy vehicle's mass:
+#: the env draws no payload per episode.
+RANDOMIZED_TUNING = {
+    "randomize": RANDOMIZE,
+    "random_dive": {
+        "start_depth": [0.5, 4.0],
+        "end_depth": [0.5, 4.0],
+        "start_time": [2.0, 10.0],
+        "duration": [7.0, 45.0],
+        "blend_fraction": [0.2, 1.0],
+    },
+    "sensor": {
+        "depth_noise_std": 0.04,
+        "depth_bias": 0.01,
+        "dropout_rate": 0.03,
+        "corrupt_rate": 0.01,
+        "attitude_noise_std": 0.006,
+    },
+    "current": {"velocity": [0.0, 0.0, 0.0], "gauss_markov_std": 0.05, "gauss_markov_time": 20.0},
+    "randomize_loop": {"control_period": [0.1, 0.2], "actuation_delay": [0.0, 0.2]},
+}
 #: Ranges of the LSPB drawn at each reset by ``random-dive`` (the dives learners train on).
 RANDOM_DIVE = {
     "start_depth": [0.5, 4.0],
@@ -351,6 +379,18 @@ SCENARIOS: dict[str, Scenario] = {
                 "current": RANDOMIZED_CURRENT,
                 "randomize_loop": RANDOMIZE_LOOP,
             },
+        ),
+        _scenario(
+            "randomized-tuning",
+            1,
+            "Training conditions that are the classical agents' tuning distribution as "
+            "ranges (rov_gym.baselines.tune): randomized's plant factors, random dives and "
+            "ascents of 7-45 s, sensor noise 4 cm with a 1 cm bias, 3 % stale and 1 % "
+            "corrupted readings and 0.006 rad attitude noise, a Gauss-Markov current of "
+            "0.05 m/s per component (20 s), and the control loop drawn per episode: period "
+            "uniform in [0.1, 0.2] s, delay uniform in [0, 0.2] s. The heavy vehicle's "
+            "payload is not drawn (one mass per env).",
+            RANDOMIZED_TUNING,
         ),
         _scenario(
             "random-dive",

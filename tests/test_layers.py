@@ -196,6 +196,7 @@ PINNED_VERSIONS = {
     "randomized": (1, "c9121ea6a04e"),
     "randomized-loop": (1, "77cc2ea81e82"),
     "random-dive": (1, "750e7f22debf"),
+    "randomized-tuning": (1, "31d6acdbc0b2"),
 }
 
 
