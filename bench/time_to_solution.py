@@ -1,23 +1,31 @@
-"""Time to solution: PPO from scratch until its task cost on ``paper`` is within 1.1x MPC's.
+"""Time to solution: PPO from scratch until its task cost on held-out random dives is
+within 1.1x the best classical agent's.
 
 Run ``python bench/time_to_solution.py`` (``--help`` for options). For each training seed
-(default 0, 1, 2) it trains PPO on the ``paper`` scenario with the settings of a YAML file
-(default ``train/ppo.yaml``, the shipped settings; ``--config`` another), through ``rov-train``'s own construction (:func:`rov_gym.train.training.build`:
-the batched env, the transforms, VecNormalize, one torch thread). After every
-``--eval-freq`` env steps (at the end of a rollout, the policy just updated) it scores
-the deterministic policy on the held-out seeds (default 900-909, those of the training
-runs' learning curves) of ``paper``, all at once in the batched env, with the
-leaderboard's task cost (:mod:`rov_gym.metrics`), and stops at the first evaluation whose
-mean cost is at most ``--factor`` (1.1) times MPC's on the same seeds. The wall time
-counts everything from building the model to that evaluation, evaluations included.
+(default 0, 1, 2) it trains PPO on ``random-dive`` (a new LSPB dive or ascent at every
+reset) with the settings of a YAML file (default ``train/ppo.yaml``, the shipped
+settings; ``--config`` another), through ``rov-train``'s own construction
+(:func:`rov_gym.train.training.build`: the batched env, the transforms, VecNormalize, one
+torch thread). After every ``--eval-freq`` env steps (at the start of a rollout, the
+policy just updated) it scores the deterministic policy on the held-out seeds (default
+900-929: random dives no training episode starts from, disjoint from the leaderboard's
+0-9 and the tuning's 1000 on) of ``random-dive``, one episode per seed as ``rov-train``'s
+own evaluation runs them (:func:`rov_gym.train.evaluation.evaluate`: the transforms'
+memory reset and the episode's loop set at every episode start), with the leaderboard's
+task cost (:mod:`rov_gym.metrics`), and stops at the first evaluation whose mean cost is
+at most ``--factor`` (1.1) times the lowest mean cost of the classical agents
+``--classical`` on the same seeds (the best classical agent there, not MPC alone). The
+wall time counts everything from building the model to that evaluation, evaluations
+included; the classical agents' costs are computed once before and not counted.
 
 It prints, and writes as JSON (default ``bench/results_time_to_solution.json``): per seed
 the wall time, the CPU time of this process (training is single-threaded below numba's
 ``PARALLEL_MIN`` sub-envs with one torch thread, so on an idle machine the two agree;
 on a shared one the CPU time is the figure the load does not inflate), the env steps,
 the cost reached and the time spent evaluating; the median
-wall time over the seeds; PD's and MPC's costs on the same seeds; the CPU count and the
-load average before and after (the machine may be shared: the load says how much).
+wall time over the seeds; every classical agent's cost on the same seeds and the best
+one; the CPU count and the load average before and after (the machine may be shared:
+the load says how much).
 
 ``--profile K`` instead runs K PPO iterations of the same settings and prints where an
 iteration's time goes: the rollout (the policy's forward passes, the batched env, the
@@ -46,8 +54,11 @@ from rov_gym.atomic import atomic_write_json
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 DEFAULT_CONFIG = ROOT / "train" / "ppo.yaml"
-SCENARIO = "paper"
-TARGET_S = 180.0
+SCENARIO = "random-dive"
+TARGET_S = 300.0
+#: The classical agents whose best cost on the held-out dives sets the target.
+CLASSICAL = ("pd", "pid", "pid-ff", "pid-ff-kf", "lqr-preview", "mpc", "mpc-task", "mpc-kf",
+             "mpc-offset-free")  # fmt: skip
 
 
 def _load() -> list[float]:
@@ -72,44 +83,48 @@ def _train_config(config_file: Path, seed: int, max_steps: int, out: Path) -> An
     )  # fmt: skip
 
 
-class _BatchPolicy:
-    """The training model's deterministic policy as a batched agent for ``run_batch``: the
-    agent's transforms, the observation normalization, the policy, the action transform."""
+class _Policy:
+    """The training model's deterministic policy as the saved agent acts (the transforms,
+    the observation normalization, the policy, the action transform), with the
+    transforms' memory cleared and the episode's loop set at every episode start."""
 
     def __init__(self, model: Any, vec_normalize: Any, pipeline: Any) -> None:
-        self.model, self.vec_normalize, self.pipeline = model, vec_normalize, pipeline
+        from rov_gym.train.evaluation import predictor
 
-    def batched(self, n: int) -> _BatchPolicy:
-        return self
+        self.pipeline = pipeline
+        self.predict = predictor(model, vec_normalize, pipeline)
 
-    def reset(self, mask: Any = None) -> None:
-        """Memoryless."""
+    def reset(self) -> None:
+        """An episode starts: the memory transforms start from zero."""
+        if self.pipeline:
+            self.pipeline.reset()
 
-    def predict_batch(self, obs: np.ndarray, episode_start: Any = None) -> np.ndarray:
-        x = self.pipeline.observation(obs) if self.pipeline else obs
-        if self.vec_normalize is not None:
-            x = self.vec_normalize.normalize_obs(x)
-        action = self.model.predict(x, deterministic=True)[0]
-        return self.pipeline.action(action) if self.pipeline else action
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        """The episode's control period (s) and delay (periods), as the env drew them."""
+        if self.pipeline:
+            self.pipeline.set_loop(control_period, delay_steps)
 
 
-def task_cost(policy: _BatchPolicy, seeds: list[int]) -> float:
-    """Mean task cost of ``policy`` on ``paper`` over ``seeds`` (one batched run)."""
-    from rov_gym.metrics import episode_metrics
-    from rov_gym.rollout import run_batch
+def task_cost(policy: _Policy, seeds: list[int]) -> float:
+    """Mean task cost of ``policy`` on ``SCENARIO`` over ``seeds``, one episode a seed."""
     from rov_gym.scenarios import get_scenario
+    from rov_gym.train.evaluation import evaluate
 
-    scenario = get_scenario(SCENARIO)
-    records = run_batch(lambda env: policy, dict(scenario.env_kwargs), seeds)
-    config = scenario.make_env().config
-    return float(np.mean([episode_metrics(r, config).cost for r in records]))
+    kwargs = dict(get_scenario(SCENARIO).env_kwargs)
+    figures = evaluate(policy.predict, rov_gym.ENV_ID, kwargs, seeds, reset=policy.reset,
+                       loop=policy.set_loop)  # fmt: skip
+    return figures["cost"]
 
 
-def baseline_costs(seeds: list[int]) -> dict:
-    """PD's and MPC's mean task cost on ``paper`` over ``seeds`` (the leaderboard's agents)."""
-    from rov_gym.train.plotting import baseline_costs as costs
+def baseline_costs(seeds: list[int], names: tuple = CLASSICAL) -> dict:
+    """Each classical agent's mean task cost on ``SCENARIO`` over ``seeds`` (the
+    leaderboard's agents, tuned settings); one that cannot be built here is left out."""
+    from rov_gym.scenarios import get_scenario
+    from rov_gym.train.plotting import baseline_figures
 
-    return costs(SCENARIO, seeds)
+    kwargs = dict(get_scenario(SCENARIO).env_kwargs)
+    figures = baseline_figures(rov_gym.ENV_ID, kwargs, seeds, names)
+    return {name: figures[name.upper()]["cost"] for name in names if name.upper() in figures}
 
 
 def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: list[int],
@@ -125,7 +140,7 @@ def solve(config_file: Path, seed: int, target: float, eval_freq: int, seeds: li
         t0, c0 = time.perf_counter(), time.process_time()
         model, _, vec_normalize = build(config)
         pipeline = from_specs(config.wrappers, config.task_config())
-        policy = _BatchPolicy(model, vec_normalize, pipeline)
+        policy = _Policy(model, vec_normalize, pipeline)
         curve: list[list[float]] = []
         state = {"solved": False, "last": 0, "eval_s": 0.0}
 
@@ -220,9 +235,12 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="PPO YAML settings")
     p.add_argument("--seeds", default="0-2", help="training seeds (default 0-2)")
-    p.add_argument("--eval-seeds", default="900-909", help="held-out seeds of paper")
-    p.add_argument("--eval-freq", type=int, default=131_072, help="env steps between evaluations")
-    p.add_argument("--factor", type=float, default=1.1, help="stop at this multiple of MPC's cost")
+    p.add_argument("--eval-seeds", default="900-929", help="held-out seeds of random-dive")
+    p.add_argument("--eval-freq", type=int, default=262_144, help="env steps between evaluations")
+    p.add_argument("--factor", type=float, default=1.1,
+                   help="stop at this multiple of the best classical agent's cost")  # fmt: skip
+    p.add_argument("--classical", default=",".join(CLASSICAL),
+                   help="the classical agents the best is taken from (comma-separated)")  # fmt: skip
     p.add_argument("--max-steps", type=int, default=10_000_000, help="give up after these")
     p.add_argument("--json", type=Path, default=HERE / "results_time_to_solution.json")
     p.add_argument("--profile", type=int, default=0, metavar="K",
@@ -245,11 +263,15 @@ def main(argv: list[str] | None = None) -> int:
     seeds, eval_seeds = _seeds(args.seeds), _seeds(args.eval_seeds)
     load_before = _load()
     t = time.perf_counter()
-    base = baseline_costs(eval_seeds)
+    base = baseline_costs(eval_seeds, tuple(n for n in args.classical.split(",") if n))
     base_s = time.perf_counter() - t
-    target = args.factor * base["mpc"]
-    print(f"paper, seeds {args.eval_seeds}: PD {base['pd']:.4f}, MPC {base['mpc']:.4f}; "
-          f"target {target:.4f} ({args.factor}x MPC); {_cores()}, load {load_before}")  # fmt: skip
+    if not base:
+        p.error(f"--classical {args.classical}: no classical agent could be built")
+    best = min(base, key=base.get)
+    target = args.factor * base[best]
+    listed = ", ".join(f"{k} {v:.4f}" for k, v in sorted(base.items(), key=lambda kv: kv[1]))
+    print(f"{SCENARIO}, seeds {args.eval_seeds}: {listed}; target {target:.4f} "
+          f"({args.factor}x {best}); {_cores()}, load {load_before}")  # fmt: skip
     runs = []
     for s in seeds:
         r = solve(args.config, s, target, args.eval_freq, eval_seeds, args.max_steps)
@@ -258,13 +280,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"seed {s}: {r['wall_s']:.1f} s ({r['cpu_s']:.1f} s of CPU), {r['env_steps']:,} "
                   f"env steps, cost {r['cost']:.4f} (evaluations {r['eval_s']:.1f} s)")  # fmt: skip
         else:
-            print(f"seed {s}: not within {args.factor}x MPC after {r['trained_steps']:,} steps "
+            print(f"seed {s}: not within {args.factor}x {best} after {r['trained_steps']:,} steps "
                   f"({r['trained_wall_s']:.1f} s; last cost {r['cost']:.4f})")  # fmt: skip
     walls = [r["wall_s"] if r["solved"] else float("inf") for r in runs]
     median = statistics.median(walls)
     cpu_median = statistics.median(r["cpu_s"] if r["solved"] else float("inf") for r in runs)
     verdict = "met" if median <= TARGET_S else "NOT met"
-    print(f"median wall time to {args.factor}x MPC: {median:.1f} s over {len(runs)} seeds "
+    print(f"median wall time to {args.factor}x {best}: {median:.1f} s over {len(runs)} seeds "
           f"(target <= {TARGET_S:.0f} s: {verdict}), median CPU time {cpu_median:.1f} s; "
           f"load average now {_load()}")  # fmt: skip
     atomic_write_json(
@@ -275,8 +297,9 @@ def main(argv: list[str] | None = None) -> int:
             "scenario": SCENARIO,
             "eval_seeds": eval_seeds,
             "factor": args.factor,
-            "pd_cost": base["pd"],
-            "mpc_cost": base["mpc"],
+            "classical_costs": base,
+            "best_classical": best,
+            "best_classical_cost": base[best],
             "target_cost": target,
             "baselines_s": base_s,
             "runs": runs,

@@ -37,9 +37,9 @@ def test_time_to_solution_stops_at_the_first_evaluation_within_the_target(tmp_pa
 
     pytest.importorskip("stable_baselines3")
     tts = _time_to_solution()
-    # PD's and MPC's costs come from the leaderboard's agents (tested there); here a
+    # the classical agents' costs come from the leaderboard's agents (tested there); here a
     # stand-in, so that the test trains only
-    monkeypatch.setattr(tts, "baseline_costs", lambda seeds: {"pd": 2.0, "mpc": 0.5})
+    monkeypatch.setattr(tts, "baseline_costs", lambda seeds, names=(): {"pd": 2.0, "mpc": 0.5})
     # the shipped settings, shrunk to iterations of 8 x 32 env steps
     text = (BENCH.parent / "train" / "ppo.yaml").read_text()
     for key, value in (("n_envs", 8), ("n_steps", 32), ("batch_size", 64), ("n_epochs", 1)):
@@ -51,7 +51,8 @@ def test_time_to_solution_stops_at_the_first_evaluation_within_the_target(tmp_pa
             "512", "--max-steps", "5000", "--factor", "1e6", "--json", str(out)]  # fmt: skip
     assert tts.main(argv) == 0
     doc = json.loads(out.read_text())
-    assert doc["pd_cost"] > doc["mpc_cost"] > 0 and doc["target_cost"] == 1e6 * doc["mpc_cost"]
+    assert doc["scenario"] == "random-dive" and doc["best_classical"] == "mpc"
+    assert doc["target_cost"] == 1e6 * doc["best_classical_cost"] == 1e6 * 0.5
     for run in doc["runs"]:  # any policy is within 1e6 x MPC: solved at the first evaluation
         assert run["solved"] and run["env_steps"] == 512 and run["trained_steps"] < 1024
         assert run["curve"][0][:2] == [512, run["cost"]]
@@ -60,3 +61,28 @@ def test_time_to_solution_stops_at_the_first_evaluation_within_the_target(tmp_pa
     run = tts.solve(config, 0, -1.0, 1024, [900], 3000)
     assert not run["solved"] and run["wall_s"] is None and run["trained_steps"] >= 3000
     assert [c[0] for c in run["curve"]] == [1024, 2048]
+
+
+def test_time_to_solution_clears_the_policy_memory_between_episodes(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import numpy as np
+
+    from rov_gym.train.training import build
+    from rov_gym.wrappers import from_specs
+
+    tts = _time_to_solution()
+    config = tts._train_config(BENCH.parent / "train" / "ppo.yaml", 0, 1, tmp_path)
+    assert any(s == "ErrorIntegral" or "ErrorIntegral" in str(s) for s in config.wrappers)
+    model, _, vec_normalize = build(config)
+    pipeline = from_specs(config.wrappers, config.task_config())
+    policy = tts._Policy(model, vec_normalize, pipeline)
+    first = tts.task_cost(policy, [900])
+    # memory left over from elsewhere (an error integral, a history) must not reach the
+    # next episode: each starts from zero, so the same seed costs the same
+    for _ in range(50):
+        pipeline.observation(np.full(33, 3.0, dtype=np.float32))
+    assert tts.task_cost(policy, [900]) == first
+    policy.reset = lambda: None  # without the reset the leftover memory changes the episode
+    for _ in range(50):
+        pipeline.observation(np.full(33, 3.0, dtype=np.float32))
+    assert tts.task_cost(policy, [900]) != first
