@@ -32,8 +32,9 @@ def test_docs_state_what_the_shipped_metadata_records(doc):
 
 
 def test_the_text_says_what_a_run_did_not_train_with():
-    meta = json.loads((ROOT / "eval/agents/ppo-randomized/seed_0/metadata.json").read_text())
-    text = describe_env(meta["env_kwargs"])
+    from rov_gym.scenarios import SCENARIOS
+
+    text = describe_env(SCENARIOS["randomized"].env_kwargs)
     assert "no sensor faults" in text and "no current" in text and "depth noise 0.0172 m" in text
     assert "thrust gain ±15 %" in text
     noisy = describe_env({"sensor": {"dropout_rate": 0.05}, "current": {"velocity": [0, 0, 0.1]}})
@@ -54,16 +55,32 @@ def test_a_document_without_the_markers_is_refused():
         replace_block("no table here", block())
 
 
-def test_the_residual_family_records_the_settings_of_its_config():
+#: Each family retrained on the final env: its config, the scenario its env kwargs start
+#: from, the changes made on top (``rov-train --env-kwargs``), its runs, the first
+#: transform's name.
+FAMILIES = {
+    "ppo": ("ppo.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
+            "TrimAction"),
+    "ppo-randomized": ("ppo_randomized.yaml", "randomized-loop", {}, 5, "TrimAction"),
+    "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 3, "TrimAction"),
+    "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_a_retrained_family_records_the_settings_of_its_config(family):
     from rov_gym.baselines.tune import TUNING_SEEDS
-    from rov_gym.scenarios import SCENARIOS
+    from rov_gym.scenarios import SCENARIOS, merge_kwargs
     from rov_gym.train import hyperparams as hp
 
-    config = ROOT / "train" / "ppo_residual.yaml"
-    expected = hp.validate("ppo", hp.load_defaults("ppo", "PoseiBoT-Depth-v0", config))
-    expected = hp.gamma_from_per_second(expected, 0.1)  # randomized-loop's control_period
-    runs = sorted((ROOT / "eval" / "agents" / "ppo-residual").iterdir())
-    assert len(runs) >= 3
+    config, scenario, changes, n_runs, first = FAMILIES[family]
+    expected = hp.validate(
+        "ppo", hp.load_defaults("ppo", "PoseiBoT-Depth-v0", ROOT / "train" / config)
+    )
+    env_kwargs = merge_kwargs(SCENARIOS[scenario].env_kwargs, changes)
+    expected = hp.gamma_from_per_second(expected, env_kwargs["control_period"])
+    runs = sorted((ROOT / "eval" / "agents" / family).iterdir())
+    assert len(runs) == n_runs
     for run in runs:
         meta = json.loads((run / "metadata.json").read_text())
         recorded = meta["hyperparameters"]
@@ -73,10 +90,14 @@ def test_the_residual_family_records_the_settings_of_its_config():
                 assert recorded[key] == pytest.approx(value, rel=1e-12), key
             else:
                 assert recorded[key] == value, key
-        assert meta["env_kwargs"] == json.loads(json.dumps(SCENARIOS["randomized-loop"].env_kwargs))
+        assert meta["env_kwargs"] == json.loads(json.dumps(env_kwargs))
         chosen_on = meta["evaluation"]["seeds"]
         assert len(chosen_on) >= 30
         assert not set(chosen_on) & (set(range(10)) | set(TUNING_SEEDS))
         assert meta["final_evaluation"]  # the run's final/ agent, scored beside best/
-        base = json.loads((run / "wrappers.json").read_text())[0]
-        assert base["name"] == "ResidualAction" and base["kwargs"]["base"] == "pid-ff-kf"
+        wrappers = json.loads((run / "wrappers.json").read_text())
+        assert wrappers[0]["name"] == first
+        if first == "ResidualAction":
+            assert wrappers[0]["kwargs"]["base"] == "pid-ff-kf"
+        else:  # the physical action range: the trim of the env the agent acts on
+            assert wrappers[0]["kwargs"]["from_env"] is True

@@ -1,10 +1,12 @@
 # PPO hyperparameters per environment, in the RL Baselines3 Zoo layout: the `ppo` family
-# (rov-train --scenario random-dive, docs/training.md, "The shipped families").
+# (rov-train --scenario random-dive with dives of 7-45 s, docs/training.md, "The shipped
+# families").
 # rov-train steps 64 sub-envs of the batched env (rov_gym.sb3_vec): rollouts of 64 x 256
 # steps, minibatches of 2048, 5 epochs, a learning rate decaying linearly to zero. The
 # learner sees the task through the transforms of rov_gym.wrappers (docs/training.md,
-# "Diagnosis"): thrust about the hover trim of the env it acts on (+-20 N; from_env: the
-# physical action range, so that heavy-payload's 71.5 N trim is the action 0), errors and
+# "Diagnosis"): thrust about the hover trim of the env it acts on (+-30 N; from_env: the
+# physical action range, so that heavy-payload's 71.5 N trim is the action 0 and its
+# 28.5 N left upwards within reach), errors and
 # increments instead of absolute depths, the termination charge discounted as the learner
 # discounts on the episode's own length, and the reward divided by 10 instead of
 # normalized by running return statistics (which the early terminations inflate); then the
@@ -18,7 +20,7 @@ PoseiBoT-Depth-v0:
   n_envs: 64
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - rov_gym.wrappers.TrimActionWrapper: {scale: 20.0, from_env: true}
+    - rov_gym.wrappers.TrimActionWrapper: {scale: 30.0, from_env: true}
     - rov_gym.wrappers.RelativeObservationWrapper
     - rov_gym.wrappers.DiscountedTerminationWrapper: {from_env: true}
     - rov_gym.wrappers.RewardScaleWrapper: {scale: 10.0}
@@ -35,4 +37,4 @@ PoseiBoT-Depth-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.0, ortho_init=True)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.4, ortho_init=True)"
