@@ -1,6 +1,7 @@
 # PPO hyperparameters of the `ppo-randomized` family (rov-train --config
-# train/ppo_randomized.yaml --scenario randomized-loop; docs/training.md, "The shipped
-# families"): train/ppo.yaml's settings and transforms on the loop-randomized scenario,
+# train/ppo_randomized.yaml --scenario randomized-loop) and of `ppo-generalist` (the same
+# with --scenario randomized-tuning, --timesteps 3000000); docs/training.md, "The shipped
+# families": train/ppo.yaml's settings and transforms on a loop-randomized scenario,
 # with the loop made a training condition done right: the termination charge discounted on
 # each episode's own length, the thrust-lag estimate and the error integral on the
 # episode's own control period (from_env), the episode's period and delay appended to the
@@ -13,7 +14,7 @@ PoseiBoT-Depth-v0:
   n_envs: 64
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - rov_gym.wrappers.TrimAction: {scale: 20.0, from_env: true}
+    - rov_gym.wrappers.TrimAction: {scale: 30.0, from_env: true}
     - rov_gym.wrappers.RelativeObservation
     - rov_gym.wrappers.DiscountedTermination: {from_env: true}
     - rov_gym.wrappers.RewardScale: {scale: 10.0}
@@ -31,4 +32,4 @@ PoseiBoT-Depth-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.0, ortho_init=True)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-1.4, ortho_init=True)"
