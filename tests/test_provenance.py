@@ -57,12 +57,13 @@ def test_a_document_without_the_markers_is_refused():
 
 #: Each family retrained on the final env: its config, the scenario its env kwargs start
 #: from, the changes made on top (``rov-train --env-kwargs``), its runs, the first
-#: transform's name.
+#: transform's name; the settings given on the command line (``--timesteps``).
 FAMILIES = {
     "ppo": ("ppo.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
             "TrimAction"),
     "ppo-randomized": ("ppo_randomized.yaml", "randomized-loop", {}, 3, "TrimAction"),
-    "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 3, "TrimAction"),
+    "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 3, "TrimAction",
+                       {"n_timesteps": 3000000}),
     "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
 }  # fmt: skip
 
@@ -73,10 +74,11 @@ def test_a_retrained_family_records_the_settings_of_its_config(family):
     from rov_gym.scenarios import SCENARIOS, merge_kwargs
     from rov_gym.train import hyperparams as hp
 
-    config, scenario, changes, n_runs, first = FAMILIES[family]
+    config, scenario, changes, n_runs, first, *given = FAMILIES[family]
     expected = hp.validate(
         "ppo", hp.load_defaults("ppo", "PoseiBoT-Depth-v0", ROOT / "train" / config)
     )
+    expected |= given[0] if given else {}
     env_kwargs = merge_kwargs(SCENARIOS[scenario].env_kwargs, changes)
     expected = hp.gamma_from_per_second(expected, env_kwargs["control_period"])
     runs = sorted((ROOT / "eval" / "agents" / family).iterdir())
