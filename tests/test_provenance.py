@@ -62,7 +62,7 @@ FAMILIES = {
     "ppo": ("ppo.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
             "TrimAction"),
     "ppo-randomized": ("ppo_randomized.yaml", "randomized-loop", {}, 5, "TrimAction"),
-    "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 3, "TrimAction",
+    "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 5, "TrimAction",
                        {"n_timesteps": 3000000}),
     "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
 }  # fmt: skip

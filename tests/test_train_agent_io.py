@@ -232,7 +232,7 @@ SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 @pytest.mark.parametrize(
     "family, algo, n_runs",
     [("ppo", "ppo", 5), ("sac", "sac", 5), ("td3", "td3", 5), ("ppo-randomized", "ppo", 5),
-     ("ppo-residual", "ppo", 3), ("ppo-generalist", "ppo", 3)],
+     ("ppo-residual", "ppo", 3), ("ppo-generalist", "ppo", 5)],
 )  # fmt: skip
 def test_shipped_families_load_safely_and_record_their_training(family, algo, n_runs):
     runs = sorted(p.name for p in (SHIPPED / family).iterdir())
