@@ -155,6 +155,8 @@ class TrimAction(Transform):
                                       low_inclusive=False, high=1e4, unit="N")  # fmt: skip
         self.from_env = _flag("TrimAction from_env", from_env)
         if config is not None and self.from_env:
+            if trim is not None and limit is not None:  # recorded: checked as data, unused
+                self._checked(trim, _limit("TrimAction", limit), config)
             trim, limit = active_trim(config), float(config.vehicle.thrust_limit)
         elif config is not None:
             trim = active_trim(config) if trim is None else trim
@@ -164,6 +166,14 @@ class TrimAction(Transform):
                 "TrimAction needs trim and limit, or an env config to take them from"
             )
         self.limit = _limit("TrimAction", limit)
+        self.trim = self._checked(trim, self.limit, config)
+        self.pitch_scale = pitch_scale
+        if self.pitch_scale is not None and self.trim.size != 2:
+            raise ParameterError("TrimAction pitch_scale needs two active thrusters (T3, T4)")
+
+    @staticmethod
+    def _checked(trim: Any, limit: float, config: Any) -> np.ndarray:
+        """``trim`` as an array, one thrust (N) per active thruster within ``+-limit``."""
         size = len(trim) if isinstance(trim, (list, tuple, np.ndarray)) else -1
         if size not in N_ACT_CHOICES or (config is not None and size != config.n_act):
             want = "2 or 4" if config is None else str(config.n_act)
@@ -171,11 +181,8 @@ class TrimAction(Transform):
                 f"TrimAction trim must hold one thrust (N) per active thruster of the env it "
                 f"wraps ({want} numbers), got {trim!r}"
             )
-        self.trim = check_array("TrimAction trim", trim, (size,), low=-self.limit,
-                                high=self.limit, unit="N (within +-limit)")  # fmt: skip
-        self.pitch_scale = pitch_scale
-        if self.pitch_scale is not None and self.trim.size != 2:
-            raise ParameterError("TrimAction pitch_scale needs two active thrusters (T3, T4)")
+        return check_array("TrimAction trim", trim, (size,), low=-limit, high=limit,
+                           unit="N (within +-limit)")  # fmt: skip
 
     def kwargs(self) -> dict:
         out = {"scale": self.scale, "trim": self.trim.tolist(), "limit": self.limit}

@@ -94,7 +94,13 @@ def test_shipped_agents_act_the_same_on_one_row_and_on_a_batch(family):
     agent = load_agent(AGENTS / family / "seed_0")
     assert agent._actor is not None
     x = _observations(60)
+    # each row an episode's first step (a family with memory transforms carries its
+    # history from step to step: its memory starts from zero at every reset)
+    agent.reset()
     batch = agent.predict(x)[0]
-    rows = np.array([agent.predict(o)[0] for o in x])
-    np.testing.assert_array_equal(batch, rows)
+    rows = []
+    for o in x:
+        agent.reset()
+        rows.append(agent.predict(o)[0])
+    np.testing.assert_array_equal(batch, np.array(rows))
     assert batch.dtype == np.float32 and batch.shape == (60, 2)

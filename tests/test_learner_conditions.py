@@ -64,7 +64,8 @@ def test_a_learned_agent_reaches_the_hover_thrust_of_every_default_scenario(tmp_
              {"name": "RelativeObservation"}]  # fmt: skip
     agent = load_agent(_agent_dir(tmp_path, specs, {}))
     assert json.loads((agent.path / "wrappers.json").read_text())[0]["kwargs"]["from_env"]
-    shipped = load_agent(SHIPPED / "ppo" / "seed_0")
+    shipped = load_agent(SHIPPED / "sac" / "seed_0")  # trained before the physical range
+    retrained = load_agent(SHIPPED / "ppo" / "seed_0")
     reached_by_shipped = []
     for name in SUITES["default"].scenarios:
         env = get_scenario(name).make_env()
@@ -79,18 +80,33 @@ def test_a_learned_agent_reaches_the_hover_thrust_of_every_default_scenario(tmp_
         # the recorded nominal trim of a shipped agent reaches only 2.14 +- 20 N
         lo, hi = (shipped.for_env(env).pipeline.action(np.full(2, s)) * limit for s in (-1, 1))
         reached_by_shipped.append(bool(np.all((lo <= hover) & (hover <= hi))))
+        # the retrained ppo asks for this env's hover thrust with its action 0
+        own = retrained.for_env(env).pipeline.action(np.zeros(2)) * limit
+        np.testing.assert_allclose(own, hover, atol=1e-4)
     assert reached_by_shipped.count(False) == 1  # heavy-payload's -71.5 N
     assert not reached_by_shipped[SUITES["default"].scenarios.index("heavy-payload")]
 
 
 def test_shipped_agents_act_as_recorded_on_every_env():
-    for family in ("ppo", "sac", "td3", "ppo-randomized"):
+    for family in ("sac", "td3"):  # trained before the physical action range
         agent = load_agent(SHIPPED / family / "seed_0")
         env = get_scenario("heavy-payload").make_env()
         assert agent.for_env(env) is agent  # nothing follows the env: the recorded offset
         trim = agent.pipeline.transforms[0]
         assert trim.name == "TrimAction" and not trim.from_env
         np.testing.assert_allclose(trim.trim, [2.140138348340412, 2.164221272840239])
+
+
+def test_the_retrained_families_take_the_trim_of_the_env_they_act_on():
+    env = get_scenario("heavy-payload").make_env()
+    hover = hover_trim(env.unwrapped.config.vehicle)[list(env.unwrapped.config.active)]
+    for family in ("ppo", "ppo-randomized", "ppo-generalist"):
+        agent = load_agent(SHIPPED / family / "seed_0")
+        bound = agent.for_env(env)
+        assert bound is not agent
+        trim = bound.pipeline.transforms[0]
+        assert trim.name == "TrimAction" and trim.from_env
+        np.testing.assert_allclose(trim.trim, hover)  # -71.5 N, not the recorded 2.14 N
 
 
 def test_from_env_must_be_a_flag():

@@ -168,7 +168,8 @@ def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
 
     hp = validate("ppo", load_defaults("ppo", "PoseiBoT-Depth-v0"))
     names = [s["name"] for s in hp["env_wrapper"]]
-    assert names == ["TrimAction", "RelativeObservation", "DiscountedTermination", "RewardScale"]
+    assert names == ["TrimAction", "RelativeObservation", "DiscountedTermination", "RewardScale",
+                     "ThrustLagEstimate", "ErrorIntegral", "HistoryWindow"]  # fmt: skip
     # RL Zoo imports the same entries as Gymnasium wrappers of one env
     import importlib
 
@@ -179,8 +180,8 @@ def test_yaml_names_the_transforms_as_rov_train_and_rl_zoo_read_them():
         module, _, attr = path.rpartition(".")
         env = getattr(importlib.import_module(module), attr)(env, **kwargs)
     o, _ = env.reset(seed=0)
-    assert o.shape == env.observation_space.shape == (from_specs(SPECS, config()).observation(
-        gym.make("PoseiBoT-Depth-v0").reset(seed=0)[0]).shape)  # fmt: skip
+    assert o.shape == env.observation_space.shape == (from_specs(hp["env_wrapper"], config())
+        .observation(gym.make("PoseiBoT-Depth-v0").reset(seed=0)[0]).shape)  # fmt: skip
     with pytest.raises(HyperparameterError, match="unknown env_wrapper"):
         validate("ppo", {**load_defaults("ppo", "PoseiBoT-Depth-v0"), "env_wrapper": ["os.system"]})
 
