@@ -77,6 +77,14 @@ def _episodes(costs, seeds=(0, 1, 2)):
     ]
 
 
+def _randomized_plant() -> dict:
+    """``randomized``'s plant factors on random dives, nothing else drawn: what the first
+    ``ppo-randomized`` family trained on."""
+    from rov_gym.scenarios import RANDOM_DIVE, merge_kwargs
+
+    return merge_kwargs(get_scenario("randomized").env_kwargs, {"random_dive": RANDOM_DIVE})
+
+
 def hand_board() -> Leaderboard:
     """``mpc`` (classical) 1.0 on every seed, ``pd`` 2.0; a family ``fam`` of three runs
     (costs per seed below) and a single learned agent ``one`` at 3.0."""
@@ -95,11 +103,10 @@ def hand_board() -> Leaderboard:
         summarize("one", "paper", 1, _episodes([3.0, 3.0, 3.0])),
     ]
     board.families[("fam", "paper")] = family_statistics(runs)
-    ppo_r = json.loads((SHIPPED / "ppo-randomized" / "seed_0" / "metadata.json").read_text())
     board.agent_info = {
         "mpc": {"kind": "classical"},
         "pd": {"kind": "classical"},
-        "fam": {"kind": "family", "runs": 3, "env_kwargs": ppo_r["env_kwargs"]},
+        "fam": {"kind": "family", "runs": 3, "env_kwargs": _randomized_plant()},
         "one": {"kind": "dir", "env_kwargs": {}},
     }
     return board
@@ -190,10 +197,10 @@ def _kwargs(family: str) -> dict:
     return json.loads((SHIPPED / family / "seed_0" / "metadata.json").read_text())["env_kwargs"]
 
 
-def test_mismatch_lies_inside_ppo_randomized_training_box_and_pool_does_not():
+def test_mismatch_lies_inside_a_randomized_plant_box_and_pool_does_not():
     default = [get_scenario(n) for n in
                ("paper", "noisy-sensor", "current", "mismatch", "pool", "unseen-dive")]  # fmt: skip
-    r = scenarios_inside(_kwargs("ppo-randomized"), default)
+    r = scenarios_inside(_randomized_plant(), default)
     assert r["inside"] == ["paper", "mismatch", "unseen-dive"]
     assert r["plant"]["added_mass"] == pytest.approx([0.7, 1.3])
     assert r["dive"]["start_depth"] == [0.5, 4.0]
