@@ -82,14 +82,21 @@ def test_smoke_train_save_reload_same_actions(algo, tmp_path):
     from rov_gym.wrappers import Pipeline
 
     pipe = agent.pipeline or Pipeline()  # SAC and TD3 have none (their YAML names none)
-    seen = np.array([pipe.observation(o) for o in obs])
-    expected = np.array(
-        [
-            pipe.action(model.predict(vec_normalize.normalize_obs(o), deterministic=True)[0])
-            for o in seen
-        ]
-    )
-    got = np.array([agent.predict(o)[0] for o in obs])
+    # each observation an episode's first step: a pipeline with memory transforms (PPO's
+    # thrust-lag estimate, error integral, history window) starts from zero at each reset
+    seen, expected = [], []
+    for o in obs:
+        pipe.reset()
+        seen.append(pipe.observation(o))
+        act = model.predict(vec_normalize.normalize_obs(seen[-1]), deterministic=True)[0]
+        expected.append(pipe.action(act))
+    seen, expected = np.array(seen), np.array(expected)
+    got = []
+    for o in obs:
+        agent.reset()
+        got.append(agent.predict(o)[0])
+    got = np.array(got)
+    agent.reset()
     assert got.dtype == np.float32 and got.shape == (len(obs), 2)
     # the agent acts in float64 (train/inference.py): the model's float32 action to rounding
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6)
@@ -97,7 +104,11 @@ def test_smoke_train_save_reload_same_actions(algo, tmp_path):
     np.testing.assert_array_equal(batch, got)  # a row acts alone, in a batch or not
     assert np.all(np.abs(got) <= 1.0)
     # the observation normalization is really applied: without it the actions change
-    raw = np.array([pipe.action(model.predict(o, deterministic=True)[0]) for o in seen])
+    raw = []
+    for o in seen:
+        pipe.reset()
+        raw.append(pipe.action(model.predict(o, deterministic=True)[0]))
+    raw = np.array(raw)
     assert not np.allclose(raw, expected)
 
 

@@ -28,6 +28,10 @@ PoseiBoT-Depth-v0:
         - [{TrimAction: {scale: 20.0}}, RelativeObservation]
         - [{TrimAction: {scale: 20.0}}, RelativeObservation, DiscountedTermination,
            {RewardScale: {scale: 10.0}}]
+        - [{TrimAction: {scale: 30.0, from_env: true}}, RelativeObservation,
+           {DiscountedTermination: {from_env: true}}, {RewardScale: {scale: 10.0}},
+           {ThrustLagEstimate: {from_env: true}}, {ErrorIntegral: {from_env: true}},
+           {HistoryWindow: {horizon: 4, size: 8}}]
   start:
     - learning_rate: lin_3e-4
       n_steps: 256
@@ -38,6 +42,8 @@ PoseiBoT-Depth-v0:
       clip_range: 0.2
       ent_coef: 0.0
       policy_kwargs.net_arch: {pi: [64, 64], vf: [64, 64]}
-      policy_kwargs.log_std_init: -1.0
-      env_wrapper: [{TrimAction: {scale: 20.0}}, RelativeObservation,
-                    DiscountedTermination, {RewardScale: {scale: 10.0}}]
+      policy_kwargs.log_std_init: -1.4
+      env_wrapper: [{TrimAction: {scale: 30.0, from_env: true}}, RelativeObservation,
+                    {DiscountedTermination: {from_env: true}}, {RewardScale: {scale: 10.0}},
+                    {ThrustLagEstimate: {from_env: true}}, {ErrorIntegral: {from_env: true}},
+                    {HistoryWindow: {horizon: 4, size: 8}}]
