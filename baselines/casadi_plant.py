@@ -13,14 +13,11 @@ CasADi (with IPOPT) is the ``optimal`` extra: ``pip install "rov-gym[optimal]"``
 
 from __future__ import annotations
 
-import math
 import types
 from typing import Any
 
-import numpy as np
-
 from rov_gym import kernel
-from rov_gym.kernel_plant import derivative, rk4
+from rov_gym.kernel_plant import derivative, rk4, rk4_constants
 
 #: The 12-state's names, in the kernel's order (earth-frame position and Euler angles,
 #: body velocities and rates).
@@ -49,23 +46,6 @@ def symbolic_rk4() -> Any:
     return types.FunctionType(src.__code__, {**src.__globals__, "derivative": deriv}, src.__name__)
 
 
-def model_constants(vehicle: Any, control_period: float, substeps: int = 1):
-    """The kernel's plant row and the part of ``cfg`` that :func:`rk4` reads (step, substeps,
-    the thruster lag's decay at each stage) for ``vehicle`` at ``control_period`` (s);
-    also the lag's decay over one period."""
-    c = kernel.plant_vector(vehicle)
-    cfg = np.zeros(kernel.n_cfg(substeps))
-    h = control_period / substeps
-    tc = vehicle.thruster_time_constant
-    cfg[kernel.C_H] = h
-    cfg[kernel.C_SUBSTEPS] = substeps
-    for i in range(substeps):
-        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
-            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc) if tc > 0 else 0.0
-    decay = math.exp(-control_period / tc) if tc > 0 else 0.0
-    return c, cfg, decay
-
-
 def period_function(vehicle: Any, control_period: float, current=(0.0, 0.0, 0.0)) -> Any:
     """One control period as ``F(x[12], T[4], cmd[4], d[6]) -> (x+, T+)``, a CasADi function.
 
@@ -75,7 +55,7 @@ def period_function(vehicle: Any, control_period: float, current=(0.0, 0.0, 0.0)
     ``current`` (m/s) is constant. Exactly the kernel's ``transition``.
     """
     ca = casadi()
-    c, cfg, decay = model_constants(vehicle, control_period)
+    c, cfg, decay = rk4_constants(vehicle, control_period)
     step = symbolic_rk4()
     gl = ca.DM(c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4))
     x = ca.SX.sym("x", 12)

@@ -95,7 +95,6 @@ def write_normalized_profile(board: Any, path: str | os.PathLike) -> Path | None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rov_gym.atomic import atomic_write
     from rov_gym.eval.aggregates import NORMALIZED, normalized_scores
     from rov_gym.eval.colors import agent_colors
 
@@ -119,13 +118,7 @@ def write_normalized_profile(board: Any, path: str | os.PathLike) -> Path | None
     ax.set_title("performance profile, normalized: 0 = optimal, 1 = pd", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="lower right")
-    fig.tight_layout()
-    path = Path(path)
-    try:
-        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
-    finally:
-        plt.close(fig)
-    return path
+    return _save(fig, plt, path)
 
 
 def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
@@ -134,8 +127,6 @@ def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from rov_gym.atomic import atomic_write
 
     scores = normalised_scores(board)
     if not scores:
@@ -164,6 +155,13 @@ def write_profile(board: Any, path: str | os.PathLike) -> Path | None:
     ax.set_title(f"performance profile over {names}", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="lower right")
+    return _save(fig, plt, path)
+
+
+def _save(fig: Any, plt: Any, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at ``path``, atomically, and close it."""
+    from rov_gym.atomic import atomic_write
+
     fig.tight_layout()
     path = Path(path)
     try:

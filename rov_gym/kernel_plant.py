@@ -10,7 +10,9 @@ thruster lag. :mod:`rov_gym.dynamics` is the readable specification in matrix fo
 from __future__ import annotations
 
 import math
+from typing import Any
 
+import numpy as np
 from numba import njit
 
 from rov_gym.kernel_layout import (
@@ -33,7 +35,27 @@ from rov_gym.kernel_layout import (
     P_ZA,
     P_ZBB,
     P_ZY,
+    n_cfg,
+    plant_vector,
 )
+
+
+def rk4_constants(vehicle: Any, control_period: float, substeps: int = 1):
+    """The plant row and the part of the task's ``cfg`` that :func:`rk4` reads (the substep,
+    the number of substeps, the thruster lag's decay at each RK4 stage) for ``vehicle`` at
+    ``control_period`` (s), and the lag's decay over one whole period: what a model of the
+    plant outside the env (a test, an optimiser) integrates with."""
+    c = plant_vector(vehicle)
+    cfg = np.zeros(n_cfg(substeps))
+    h = control_period / substeps
+    tc = vehicle.thruster_time_constant
+    cfg[C_H] = h
+    cfg[C_SUBSTEPS] = substeps
+    for i in range(substeps):
+        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
+            cfg[C_DECAYS + 3 * i + j] = math.exp(-t / tc) if tc > 0 else 0.0
+    decay = math.exp(-control_period / tc) if tc > 0 else 0.0
+    return c, cfg, decay
 
 
 @njit(cache=True, error_model="numpy", inline="always")

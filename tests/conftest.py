@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import functools
 import importlib
-import math
 import os
 from types import ModuleType
 
-import numpy as np
 import pytest
 
 from rov_gym import kernel
+from rov_gym.kernel_plant import rk4_constants
 from rov_gym.vehicle import VehicleParams
 
 
@@ -54,17 +53,8 @@ def require_client(module: str) -> ModuleType:
 
 @functools.lru_cache(maxsize=64)
 def _rk4_constants(params: VehicleParams, control_period: float, substeps: int):
-    c = kernel.plant_vector(params)
-    cfg = np.zeros(kernel.n_cfg(substeps))
-    h = control_period / substeps
-    tc_ = params.thruster_time_constant
-    cfg[kernel.C_H] = h
-    cfg[kernel.C_SUBSTEPS] = substeps
-    for i in range(substeps):
-        for j, t in enumerate((i * h, (i + 0.5) * h, (i + 1) * h)):
-            cfg[kernel.C_DECAYS + 3 * i + j] = math.exp(-t / tc_) if tc_ > 0 else 0.0
+    c, cfg, e = rk4_constants(params, control_period, substeps)
     gl = c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4).tolist()
-    e = math.exp(-control_period / tc_) if tc_ > 0 else 0.0
     return c, cfg, gl, e
 
 
