@@ -168,6 +168,8 @@ class NMPCAgent(ThrustAgent):
 
         p = cfg.vehicle
         self._trim = trim_thrust(p)
+        tc = p.thruster_time_constant  # the lag's decay over one period, for the bookkeeping
+        self._decay = float(np.exp(-cfg.control_period / tc)) if tc > 0 else 0.0
         self._alloc = np.zeros(4)
         self._alloc[[2, 3]] = heave_allocation(p)
         self._heave_mass = p.mass - p.added_mass[2]
@@ -315,11 +317,8 @@ class NMPCAgent(ThrustAgent):
             xt = np.asarray(self._step(xt, pending[list(cfg.active)], d)[0]).reshape(-1)
         delay = cfg.delay_steps
         ref = self._reference(obs, delay + st.horizon)[delay:]
-        if self._plan is None:
-            from rov_gym.dynamics import hover_trim
-
-            trim = hover_trim(cfg.vehicle)[list(cfg.active)]
-            self._plan = np.tile(trim, (st.horizon, 1))
+        if self._plan is None:  # start from the hover trim
+            self._plan = np.tile(self._trim[list(cfg.active)], (st.horizon, 1))
         else:
             self._plan = np.vstack([self._plan[1:], self._plan[-1:]])
         for _ in range(st.iterations):
@@ -330,16 +329,10 @@ class NMPCAgent(ThrustAgent):
         # bookkeeping: the command enters the delay line; the oldest reaches the thrusters
         self._queue.append(command)
         applied = self._queue.popleft()
-        decay = self._decay
-        self._thrust = applied + (self._thrust - applied) * decay
+        self._thrust = applied + (self._thrust - applied) * self._decay
         self._last = u.copy()
         self.stats.solve_times.append(time.perf_counter() - clock)
         return command
-
-    @property
-    def _decay(self) -> float:
-        tc = self.config.vehicle.thruster_time_constant
-        return float(np.exp(-self.config.control_period / tc)) if tc > 0 else 0.0
 
 
 class NMPCEKFAgent(NMPCAgent):
