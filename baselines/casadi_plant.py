@@ -46,6 +46,23 @@ def symbolic_rk4() -> Any:
     return types.FunctionType(src.__code__, {**src.__globals__, "derivative": deriv}, src.__name__)
 
 
+def transition(c: Any, cfg: Any, decay: float, x: Any, t: Any, cmd: Any, current=(0.0, 0.0, 0.0),
+               d: Any = None) -> tuple[Any, Any]:  # fmt: skip
+    """The kernel's ``transition`` on CasADi expressions: one RK4 period of the plant row
+    ``c`` (with ``cfg``'s step and lag decays, :func:`symbolic_rk4`) from the 12-state
+    ``x`` and the lagged thrust ``t`` under the held command ``cmd``, the earth-frame
+    ``current`` (m/s, numbers) and an optional generalized force ``d`` added to
+    ``tau = g L cmd``; the lag ``T+ = cmd + (T - cmd) decay``. Returns ``(x+, T+)``."""
+    ca = casadi()
+    gl = ca.DM(c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4))
+    tc = ca.mtimes(gl, cmd) if d is None else ca.mtimes(gl, cmd) + d
+    dt = ca.mtimes(gl, t - cmd)
+    cn, ce, cd = (float(v) for v in current)
+    new = symbolic_rk4()(c, tuple(x[i] for i in range(12)), tuple(tc[i] for i in range(6)),
+                         tuple(dt[i] for i in range(6)), cfg, cn, ce, cd)  # fmt: skip
+    return ca.vertcat(*new), cmd + (t - cmd) * decay
+
+
 def period_function(vehicle: Any, control_period: float, current=(0.0, 0.0, 0.0)) -> Any:
     """One control period as ``F(x[12], T[4], cmd[4], d[6]) -> (x+, T+)``, a CasADi function.
 
@@ -56,17 +73,10 @@ def period_function(vehicle: Any, control_period: float, current=(0.0, 0.0, 0.0)
     """
     ca = casadi()
     c, cfg, decay = rk4_constants(vehicle, control_period)
-    step = symbolic_rk4()
-    gl = ca.DM(c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4))
     x = ca.SX.sym("x", 12)
     t = ca.SX.sym("T", 4)
     cmd = ca.SX.sym("cmd", 4)
     d = ca.SX.sym("d", 6)
-    tc = ca.mtimes(gl, cmd) + d
-    dt = ca.mtimes(gl, t - cmd)
-    cn, ce, cd = (float(v) for v in current)
-    new = step(c, tuple(x[i] for i in range(12)), tuple(tc[i] for i in range(6)),
-               tuple(dt[i] for i in range(6)), cfg, cn, ce, cd)  # fmt: skip
-    t_next = cmd + (t - cmd) * decay
-    return ca.Function("period", [x, t, cmd, d], [ca.vertcat(*new), t_next],
+    x_next, t_next = transition(c, cfg, decay, x, t, cmd, current, d)
+    return ca.Function("period", [x, t, cmd, d], [x_next, t_next],
                        ["x", "T", "cmd", "d"], ["x_next", "T_next"])  # fmt: skip

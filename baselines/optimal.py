@@ -199,10 +199,9 @@ def _problem(data: EpisodeData):
     RK4), the depth inside the pool; objective the task cost per step,
     ``(1/N) sum_k w_z (z_k - z_ref,k)^2 + w_theta theta_k^2 + w_T sum_i (g T_i,k)^2``.
     """
-    from rov_gym.baselines.casadi_plant import casadi, symbolic_rk4
+    from rov_gym.baselines.casadi_plant import casadi, transition
 
     ca = casadi()
-    step = symbolic_rk4()
     c, cfg = data.plant, data.cfg
     n = int(cfg[kernel.C_NSTEPS])
     n_act = int(cfg[kernel.C_NACT])
@@ -210,7 +209,6 @@ def _problem(data: EpisodeData):
     limit = cfg[kernel.C_LIMIT]
     decay = cfg[kernel.C_DECAY_END]
     active = [int(cfg[kernel.C_ACTIVE + j]) for j in range(n_act)]
-    gl = ca.DM(c[kernel.P_GL : kernel.P_GL + 24].reshape(6, 4))
     gain = c[kernel.P_GAIN]
     wz, wth, wt = cfg[kernel.C_WZ], cfg[kernel.C_WTH], cfg[kernel.C_WT]
     deg = 180.0 / math.pi
@@ -225,13 +223,9 @@ def _problem(data: EpisodeData):
         if k >= delay:
             for j in range(n_act):
                 cmd[active[j]] = a[j, k - delay] * limit
-        tc = ca.mtimes(gl, cmd)
-        dt = ca.mtimes(gl, tk - cmd)
-        cn, ce, cd = (float(v) for v in data.current[k])
-        new = step(c, tuple(xk[i] for i in range(12)), tuple(tc[i] for i in range(6)),
-                   tuple(dt[i] for i in range(6)), cfg, cn, ce, cd)  # fmt: skip
-        g.append(x[:, k] - ca.vertcat(*new))
-        g.append(t[:, k] - (cmd + (tk - cmd) * decay))
+        x_next, t_next = transition(c, cfg, decay, xk, tk, cmd, data.current[k])
+        g.append(x[:, k] - x_next)
+        g.append(t[:, k] - t_next)
         xk, tk = x[:, k], t[:, k]
         e = xk[2] - data.ref[k + 1]
         p = gain * tk
