@@ -48,10 +48,8 @@ def lookup(scenario: Any, seeds: list[int], mode: str = "shipped") -> dict[int, 
         raise ValueError(f"optimal mode {mode!r}: choose from {', '.join(MODES)}")
     if mode == "off":
         return {}
-    try:
-        from rov_gym.baselines.optimal import bounds_for
-    except ImportError as e:  # the baselines need their extra
-        return {int(s): _SimpleRecord(int(s), "failed", f"no bound: {e}") for s in seeds}
+    from rov_gym.baselines.optimal import bounds_for  # needs no extra (CasADi only to solve)
+
     out = dict(bounds_for(scenario, list(seeds), compute=False))
     if mode == "compute":
         for seed in [s for s, r in out.items() if r.status == "not-shipped"]:
@@ -61,13 +59,6 @@ def lookup(scenario: Any, seeds: list[int], mode: str = "shipped") -> dict[int, 
                 line = " ".join(str(e).split()) or type(e).__name__
                 out[seed] = _record(scenario, seed, "failed", f"{type(e).__name__}: {line}")
     return out
-
-
-class _SimpleRecord:
-    """A stand-in record where ``rov_gym.baselines`` cannot be imported."""
-
-    def __init__(self, seed: int, status: str, reason: str) -> None:
-        self.seed, self.status, self.reason, self.cost = seed, status, reason, None
 
 
 def attach(board: Any, mode: str = "shipped") -> None:
