@@ -53,9 +53,10 @@ BUILTIN_AGENTS: tuple[BuiltinAgent, ...] = (
     BuiltinAgent("nmpc-ekf", "nmpc", "NMPCEKFAgent", leaderboard=False),
 )
 #: Built-in agents the leaderboard scores only when named (``--agents nmpc-ekf``): the
-#: nonlinear MPCs solve a QP of the full plant's linearization each step, about 20 ms, 60
-#: times ``pid-ff-kf``, which would take the default leaderboard far past its time budget
-#: (their figures on the default suite are in docs/baselines.md).
+#: nonlinear MPCs solve a QP of the full plant's linearization each step, 5 to 11 ms on
+#: the idle machine, 90 to 180 times ``pid-ff-kf`` (``bench/nmpc_speed.py``), which would
+#: take the default leaderboard far past its time budget (their figures on the default
+#: suite are in docs/baselines.md).
 OPT_IN_NAMES = tuple(a.name for a in BUILTIN_AGENTS if not a.leaderboard)
 
 
