@@ -229,21 +229,39 @@ def describe(train_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def scenarios_inside(train_kwargs: Mapping[str, Any] | None, scenarios: Any) -> dict[str, Any]:
+def scenarios_inside(train_kwargs: Mapping[str, Any] | None, scenarios: Any,
+                     mixture: Any = None) -> dict[str, Any]:  # fmt: skip
     """:func:`describe` of ``train_kwargs`` with ``inside`` (the names of the scenarios that
     lie inside the training distribution) and ``outside`` (name: reasons) for
-    ``scenarios``; ``{"unknown": ...}`` when the kwargs were not recorded or are invalid."""
+    ``scenarios``; ``{"unknown": ...}`` when the kwargs were not recorded or are invalid.
+
+    ``mixture``: the components a run trained on beside ``train_kwargs`` (``rov-train
+    --mix``, each with its ``env_kwargs``); a scenario inside any of them is inside, and an
+    outside one's reasons are those against ``train_kwargs``."""
     if train_kwargs is None:
         return {"unknown": "the agent's metadata records no env kwargs"}
     try:
         out = describe(train_kwargs)
     except (TypeError, ValueError) as e:
         return {"unknown": f"the recorded env kwargs are not valid here: {e}"}
+    others = [c["env_kwargs"] for c in (mixture or ()) if isinstance(c, Mapping)
+              and isinstance(c.get("env_kwargs"), Mapping)]  # fmt: skip
+    if others:
+        out["mixture"] = [dict(c) for c in mixture]
     out["inside"], out["outside"] = [], {}
     for sc in scenarios:
         reasons = compare(train_kwargs, sc.env_kwargs)
+        if reasons and any(not _reasons_or_invalid(k, sc.env_kwargs) for k in others):
+            reasons = []
         if reasons:
             out["outside"][sc.name] = reasons
         else:
             out["inside"].append(sc.name)
     return out
+
+
+def _reasons_or_invalid(train_kwargs: Mapping[str, Any], eval_kwargs: Mapping[str, Any]) -> list:
+    try:
+        return compare(train_kwargs, eval_kwargs)
+    except (TypeError, ValueError) as e:
+        return [str(e)]

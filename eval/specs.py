@@ -340,8 +340,11 @@ def check_agent(spec: AgentSpec) -> dict:
         meta = metas[0]
         info["path"] = display_path(spec.path)
         info["algo"] = meta.get("algo")
-        info["trained_on"] = trained_on(meta.get("env_kwargs"))
+        mixture = (meta.get("training") or {}).get("mixture") or []
+        info["trained_on"] = trained_on(meta.get("env_kwargs"), mixture)
         info["env_kwargs"] = meta.get("env_kwargs")
+        if mixture:  # the scenarios mixed into its training (rov-train --mix)
+            info["mixture"] = mixture
         info["abs_path"] = str(Path(spec.path).resolve())
         info["weights"] = weights_provenance(spec)
         if spec.kind == "family":
@@ -442,12 +445,24 @@ def display_path(path: str) -> str:
         return str(path)
 
 
-def trained_on(env_kwargs: Any) -> str | None:
-    """The scenario (``name vN``) whose env kwargs equal ``env_kwargs``, else a description."""
-    from rov_gym.scenarios import SCENARIOS, canonical_json
-
+def trained_on(env_kwargs: Any, mixture: Any = ()) -> str | None:
+    """The scenario (``name vN``) whose env kwargs equal ``env_kwargs``, else a description;
+    with ``mixture`` (the components ``rov-train --mix`` recorded) each mixed-in scenario
+    and its share of the sub-envs after it."""
     if env_kwargs is None:
         return None
+    own = _trained_on(env_kwargs)
+    extra = []
+    for c in mixture or ():
+        if isinstance(c, dict) and "env_kwargs" in c:
+            extra.append(f"{_trained_on(c['env_kwargs'])} on {100 * float(c.get('share', 0)):g} % "
+                         "of the sub-envs")  # fmt: skip
+    return own if not extra else f"{own} + {' + '.join(extra)}"
+
+
+def _trained_on(env_kwargs: Any) -> str:
+    from rov_gym.scenarios import SCENARIOS, canonical_json
+
     key = canonical_json(env_kwargs)
     for sc in SCENARIOS.values():
         if canonical_json(sc.env_kwargs) == key:

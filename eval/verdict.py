@@ -262,7 +262,8 @@ def training_ranges(board: Any) -> dict[str, dict]:
     out = {}
     for name, info in board.agent_info.items():
         if info.get("kind") in LEARNED_KINDS:
-            entry = scenarios_inside(info.get("env_kwargs"), board.scenarios)
+            entry = scenarios_inside(info.get("env_kwargs"), board.scenarios,
+                                     mixture=info.get("mixture"))  # fmt: skip
             out[name] = {"trained_on": info.get("trained_on"), **entry}
     return out
 

@@ -373,6 +373,61 @@ class LoopObservation(MemoryTransform):
         return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
 
 
+class TaskObservation(LoopObservation):
+    """What the task asks of this vehicle, appended: the hover trim of its active
+    thrusters as a fraction of the thrust limit (mean over them; negative upwards, as the
+    thrusts) and ``log10(thrust_weight / 0.01)`` (0 for the default weighting, -1 for the
+    heavy vehicle's tenth).
+
+    A learner trained on a mixture of vehicles (``rov-train --mix``) cannot otherwise tell
+    the 2 N trim of the standard vehicle from the 71 N of the heavy one behind
+    ``TrimAction(from_env=True)``, nor which thrust weight its reward carries; the
+    classical agents are built with both (the nominal model with its payload, and
+    ``mpc-task`` the task weights). Use it only where both vary in training: observation
+    normalization turns an entry that was constant in training into a large number
+    elsewhere.
+
+    Parameters
+    ----------
+    trim_fraction, thrust_weight:
+        The vehicle's trim fraction and the task's thrust weight (1/N^2); from the config
+        (the env this is built for: a loaded agent is rebuilt for each env it acts on).
+    """
+
+    name = "TaskObservation"
+    n_extra = 2
+    from_env = True
+
+    def __init__(self, trim_fraction: float | None = None, thrust_weight: float | None = None,
+                 config: Any = None) -> None:  # fmt: skip
+        MemoryTransform.__init__(self)
+        if config is not None:
+            from rov_gym.transform import active_trim
+
+            trim_fraction = float(np.mean(active_trim(config))) / float(
+                config.vehicle.thrust_limit)  # fmt: skip
+            thrust_weight = float(config.thrust_weight)
+        if trim_fraction is None or thrust_weight is None:
+            raise ValueError("TaskObservation needs trim_fraction and thrust_weight, or a config")
+        if not np.isfinite(trim_fraction) or abs(float(trim_fraction)) > 1.0:
+            raise ValueError(f"TaskObservation trim_fraction must lie in [-1, 1], got "
+                             f"{trim_fraction!r}")  # fmt: skip
+        self.trim_fraction = float(trim_fraction)
+        self.thrust_weight = _positive("TaskObservation thrust_weight", thrust_weight, 1e6,
+                                       "per N^2")  # fmt: skip
+        self._loop = None
+
+    def kwargs(self) -> dict:
+        return {"trim_fraction": self.trim_fraction, "thrust_weight": self.thrust_weight}
+
+    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
+        """Nothing to take: the task does not change within an env."""
+
+    def _entries(self, batch: tuple, index: int | None = None) -> np.ndarray:
+        task = np.array([self.trim_fraction, np.log10(self.thrust_weight / 0.01)])
+        return np.broadcast_to(task, batch + (2,))
+
+
 class HistoryWindow(MemoryTransform):
     """The previous ``horizon`` observations, appended (RL Zoo's ``HistoryWrapper`` shape).
 

@@ -153,6 +153,25 @@ RANDOM_DIVE = {
     "duration": [20.0, 45.0],
     "blend_fraction": [0.2, 1.0],
 }
+#: ``random-heavy``: the heavy vehicle the classical agents were tuned on
+#: (``rov_gym.baselines.tune.TUNING_SCENARIOS["tune-heavy"]``: 12 kg of payload, mass 97 kg,
+#: the task's thrust weight a tenth) on fast ascents drawn around the tuning's (3.8 m to
+#: 0.8 m in 7 s): from 3-4 m to 0.5-1.5 m in 6-12 s, 25 s episodes. A learner gets it as a
+#: share of its sub-envs (``rov-train --mix``): one env holds one vehicle.
+#: ``heavy-payload`` (100 kg, 4.0 m to 0.5 m in 6 s) lies outside it, as it lies outside
+#: the classical agents' tuning.
+RANDOM_HEAVY = {
+    "vehicle": {"mass": 97.0},
+    "thrust_weight": 0.001,
+    "episode_duration": 25.0,
+    "random_dive": {
+        "start_depth": [3.0, 4.0],
+        "end_depth": [0.5, 1.5],
+        "start_time": [2.0, 6.0],
+        "duration": [6.0, 12.0],
+        "blend_fraction": [0.2, 1.0],
+    },
+}
 #: The dive of ``unseen-dive``: an ascent, the opposite of the standard dive.
 UNSEEN_DIVE = {
     "start_depth": 4.0,
@@ -391,6 +410,17 @@ SCENARIOS: dict[str, Scenario] = {
             "uniform in [0.1, 0.2] s, delay uniform in [0, 0.2] s. The heavy vehicle's "
             "payload is not drawn (one mass per env).",
             RANDOMIZED_TUNING,
+        ),
+        _scenario(
+            "random-heavy",
+            1,
+            "The heavy vehicle of the classical agents' tuning (12 kg of payload, mass 97 kg, "
+            "the task's thrust weight 0.001 per N^2) on fast ascents drawn around the "
+            "tuning's: from 3-4 m to 0.5-1.5 m in 6-12 s (start 2-6 s, blends 20-100 %), "
+            "25 s episodes. What a learner mixes into its training (rov-train --mix "
+            "random-heavy:0.25), since one env holds one vehicle. heavy-payload (100 kg, "
+            "4.0 m to 0.5 m in 6 s) lies outside it.",
+            RANDOM_HEAVY,
         ),
         _scenario(
             "random-dive",

@@ -68,6 +68,7 @@ from rov_gym.memory_transforms import (
     ErrorIntegral,
     HistoryWindow,
     LoopObservation,
+    TaskObservation,
     ThrustLagEstimate,
     check_memory_order,
 )
@@ -723,9 +724,11 @@ def with_gamma(specs: Sequence[Any], gamma: float) -> list:
 
 
 #: The transforms that remember across steps.
-MEMORY_TRANSFORMS = (ThrustLagEstimate, ErrorIntegral, HistoryWindow, LoopObservation)
+MEMORY_TRANSFORMS = (ThrustLagEstimate, ErrorIntegral, HistoryWindow, LoopObservation,
+                     TaskObservation)  # fmt: skip
 TRANSFORMS.update({cls.name: cls for cls in MEMORY_TRANSFORMS})
 ThrustLagEstimateWrapper = _single("ThrustLagEstimate")
 ErrorIntegralWrapper = _single("ErrorIntegral")
 HistoryWindowWrapper = _single("HistoryWindow")
 LoopObservationWrapper = _single("LoopObservation")
+TaskObservationWrapper = _single("TaskObservation")

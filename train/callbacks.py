@@ -30,7 +30,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from rov_gym.train.agent_io import atomic_write_json, save_agent
 from rov_gym.train.checkpoints import save_checkpoint
-from rov_gym.train.evaluation import EVAL_FIGURES, evaluate, predictor
+from rov_gym.train.evaluation import EVAL_FIGURES, evaluate, predictor, task_config
+from rov_gym.train.mixture import combined_cost
 
 
 class RunClock:
@@ -188,12 +189,24 @@ class HeldOutEvaluation(Periodic):
         """Score ``model`` now: append the row to ``evaluations.json`` and the logger, and
         save it as ``best`` if its cost is the lowest so far; return the row."""
         config = self.config
-        reset = self.pipeline.reset if self.pipeline else None  # memory transforms forget
-        loop = self.pipeline.set_loop if self.pipeline else None  # each episode's own loop
-        figures = evaluate(predictor(model, self.vec_normalize, self.pipeline), config.env_id,
-                           config.env_kwargs, config.eval_seeds, reset=reset,
-                           loop=loop)  # fmt: skip
-        row = {k: v for k, v in figures.items() if k != "episodes"}
+        rows = []
+        for scenario, kwargs in config.components():
+            pipeline = self.pipeline
+            if config.mixture and pipeline:  # the transforms as built for this component
+                from rov_gym.wrappers import from_specs
+
+                pipeline = from_specs(config.wrappers, task_config(config.env_id, kwargs))
+            reset = pipeline.reset if pipeline else None  # memory transforms forget
+            loop = pipeline.set_loop if pipeline else None  # each episode's own loop
+            figures = evaluate(predictor(model, self.vec_normalize, pipeline), config.env_id,
+                               kwargs, config.eval_seeds, reset=reset, loop=loop)  # fmt: skip
+            rows.append({"scenario": scenario,
+                         **{k: v for k, v in figures.items() if k != "episodes"}})  # fmt: skip
+        row = {k: v for k, v in rows[0].items() if k != "scenario"}
+        if config.mixture:  # the score: the geometric mean of the components' costs
+            row["cost"] = combined_cost([r["cost"] for r in rows])
+            row["terminations"] = int(sum(r["terminations"] for r in rows))
+            row["components"] = rows
         row["timesteps"] = int(model.num_timesteps)
         row["wall_time"] = self.clock.elapsed()
         self.history.append(row)
@@ -240,6 +253,9 @@ class HeldOutEvaluation(Periodic):
                     "device": str(model.device),  # the device used, not the one asked for
                     "n_envs": int(config.hyperparams.get("n_envs", 1)),
                     "vectorized_env": type(model.get_env().unwrapped).__name__,
+                    **({"mixture": [{**c.to_json(), "reward_weight": w} for c, w in
+                                    zip(config.mixture, config.reward_weights()[1:])]}
+                       if config.mixture else {}),  # fmt: skip
                 },
             },
         )

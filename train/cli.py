@@ -94,6 +94,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="take env kwargs from a scenario of rov_gym.scenarios (e.g. random-dive)",
     )
     p.add_argument(
+        "--mix",
+        nargs="+",
+        default=[],
+        metavar="SCENARIO:SHARE",
+        help="also train on these scenarios, each on SHARE of the sub-envs (e.g. "
+        "random-heavy:0.25); the run's own env keeps the rest; best/ is chosen on the "
+        "geometric mean of the held-out cost over all of them",
+    )
+    p.add_argument(
         "--hyperparams",
         nargs="+",
         default=[],
@@ -234,6 +243,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         check_text_arguments(args)
     except UsageError as e:
         raise TrainingError(str(e)) from None
+    from rov_gym.train.mixture import MixtureError, components_from_json, parse_mix
     from rov_gym.train.training import (
         find_checkpoint,
         read_checkpoint_config,
@@ -269,11 +279,12 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
                     f"--resume: the checkpoint was trained with {name}={saved[name]!r}, "
                     f"not {given!r}; leave it out or start a new run"
                 )
-        if args.hyperparams or args.env_kwargs or args.scenario:
+        if args.hyperparams or args.env_kwargs or args.scenario or args.mix:
             raise TrainingError(
                 "--resume continues with the checkpoint's own settings; "
-                "--hyperparams, --env-kwargs and --scenario cannot change them"
+                "--hyperparams, --env-kwargs, --scenario and --mix cannot change them"
             )
+        mixture = components_from_json(saved.get("mixture") or [])
         algo, env_id, seed = saved["algo"], saved["env_id"], saved["seed"]
         env_kwargs, hp = saved["env_kwargs"], hpmod.validate(saved["algo"], saved["hyperparams"])
         out = (
@@ -297,6 +308,10 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         algo, env_id = args.algo, args.env or DEFAULT_ENV
         seed = seed_arg if seed_arg is not None else 0
         env_kwargs = _env_kwargs(args)
+        try:
+            mixture = parse_mix(args.mix)
+        except MixtureError as e:
+            raise TrainingError(str(e)) from None
         hp = hpmod.load_defaults(algo, env_id, args.config)
         hp.update(hpmod.parse_overrides(args.hyperparams))
         hp = hpmod.validate(algo, hp)
@@ -306,6 +321,8 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         hp["n_timesteps"] = timesteps  # what the run is asked for, recorded with the agent
         out = args.out
         _check_env(env_id, env_kwargs, hp.get("env_wrapper"))
+        for component in mixture:
+            _check_env(env_id, dict(component.env_kwargs), hp.get("env_wrapper"))
     config = TrainConfig(
         algo=algo,
         env_id=env_id,
@@ -329,6 +346,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         verbose=args.verbose,
         impl=args.impl or saved.get("impl", "sb3"),
         scenario=args.scenario if args.scenario is not None else saved.get("scenario"),
+        mixture=tuple(mixture),
     )
     check_config(config)  # step counts, seeds, and the buffers' memory, before any work
     return config, ckpt

@@ -88,6 +88,18 @@ def evaluate(
     return out
 
 
+def task_config(env_id: str, env_kwargs: Mapping[str, Any]) -> Any:
+    """The validated configuration of the env ``env_id`` made with ``env_kwargs`` (what a
+    ``from_env`` transform is built from), or ``None`` for an env without one."""
+    import rov_gym  # noqa: F401  (registers the env)
+
+    env = gym.make(env_id, **dict(env_kwargs))
+    try:
+        return getattr(env.unwrapped, "config", None)
+    finally:
+        env.close()
+
+
 def predictor(model: Any, vec_normalize: Any | None, pipeline: Any = None) -> Callable:
     """``obs -> action`` of the model on the env's own observations, as the saved agent acts:
     the transforms, the observation normalization, the policy, the action transform."""

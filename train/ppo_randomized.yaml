@@ -7,7 +7,9 @@
 # episode's own control period (from_env), the episode's period and delay appended to the
 # observation (LoopObservation), and the discount stated per second (0.904382 a second is
 # gamma 0.99 at randomized-loop's 0.1 s, a 10 s horizon). The action range is the
-# physical one of the env the agent acts on (TrimAction from_env).
+# physical one of the env the agent acts on (TrimAction from_env). Both families train with
+# a quarter of their sub-envs on the heavy vehicle (rov-train --mix random-heavy:0.25) and
+# observe what the task asks of the vehicle (TaskObservation).
 PoseiBoT-Depth-v0:
   n_timesteps: 5000000
   policy: MlpPolicy
@@ -22,6 +24,7 @@ PoseiBoT-Depth-v0:
     - rov_gym.wrappers.ErrorIntegral: {from_env: true}
     - rov_gym.wrappers.LoopObservation
     - rov_gym.wrappers.HistoryWindow: {horizon: 4, size: 8}
+    - rov_gym.wrappers.TaskObservation
   n_steps: 256
   batch_size: 2048
   n_epochs: 5

@@ -60,7 +60,8 @@ from rov_gym.train.checkpoints import (
     verify_checkpoint,
 )
 from rov_gym.train.errors import TrainingError
-from rov_gym.train.evaluation import EVAL_FIGURES, evaluate
+from rov_gym.train.evaluation import EVAL_FIGURES, evaluate, task_config
+from rov_gym.train.mixture import combined_cost
 
 __all__ = [
     "EVAL_FIGURES",
@@ -121,6 +122,9 @@ class TrainConfig:
     impl: str = "sb3"
     #: the scenario of rov_gym.scenarios the env kwargs came from (recorded with the agents)
     scenario: str | None = None
+    #: scenarios mixed in (rov_gym.train.mixture.Component), each stepped by its share of
+    #: the sub-envs; empty: every sub-env is the run's own env
+    mixture: tuple = ()
 
     def __post_init__(self) -> None:
         if self.hyperparams.get("gamma_per_second") is not None:  # the discount per second
@@ -134,6 +138,7 @@ class TrainConfig:
         d = asdict(self)
         d["out"] = str(self.out)
         d["eval_seeds"] = list(self.eval_seeds)
+        d["mixture"] = [c.to_json() for c in self.mixture]
         return d
 
     @property
@@ -147,13 +152,21 @@ class TrainConfig:
 
     def task_config(self) -> Any:
         """The env's validated configuration (for the transforms' parameters)."""
-        import rov_gym  # noqa: F401
+        return task_config(self.env_id, self.env_kwargs)
 
-        env = gym.make(self.env_id, **self.env_kwargs)
-        try:
-            return getattr(env.unwrapped, "config", None)
-        finally:
-            env.close()
+    def reward_weights(self) -> list[float]:
+        """Each component's reward weight (:func:`rov_gym.train.mixture.reward_weights`);
+        ``[1.0]`` without a mixture."""
+        if not self.mixture:
+            return [1.0]
+        from rov_gym.train.mixture import reward_weights
+
+        return reward_weights(self.env_id, [kwargs for _, kwargs in self.components()])
+
+    def components(self) -> list[tuple[str | None, Mapping[str, Any]]]:
+        """``(scenario, env kwargs)`` of the run's own env, then of each mixed-in one."""
+        return [(self.scenario, self.env_kwargs),
+                *((c.scenario, c.env_kwargs) for c in self.mixture)]  # fmt: skip
 
 
 # ----------------------------------------------------------------------- construction
@@ -167,20 +180,58 @@ def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
     from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
     from rov_gym.train.seeding import subenv_seeds
 
-    if config.env_id == rov_gym.ENV_ID:
-        vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
-    else:
-        vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
-    seeds = subenv_seeds(config.seed, n_envs)
-    # one SeedSequence child per sub-env; DummyVecEnv takes one seed (sub-env i gets
-    # seeds[0] + i, a 64-bit root unrelated to any other run's)
-    vec.seed(seeds if isinstance(vec, PoseiBoTSB3VecEnv) else seeds[0])
-    vec = VecMonitor(vec)
-    if config.wrappers:
-        from rov_gym.wrappers import vec_wrapped
+    if config.mixture:
+        from rov_gym.train.mixture import MixtureVecEnv, RewardWeight, split_envs
 
-        vec = vec_wrapped(vec, config.wrappers, config.task_config())
+        counts = split_envs(n_envs, [c.share for c in config.mixture])
+        kwargs_list = [kwargs for _, kwargs in config.components()]
+        parts = []
+        for kwargs, count, weight in zip(kwargs_list, counts, config.reward_weights()):
+            part = VecMonitor(PoseiBoTSB3VecEnv(count, full_info=False, **kwargs))
+            if config.wrappers:
+                from rov_gym.wrappers import vec_wrapped
+
+                part = vec_wrapped(part, config.wrappers, task_config(config.env_id, kwargs))
+            parts.append(RewardWeight(part, weight))
+        vec = MixtureVecEnv(parts)
+    else:
+        if config.env_id == rov_gym.ENV_ID:
+            vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
+        else:
+            vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
+        vec = VecMonitor(vec)
+        if config.wrappers:
+            from rov_gym.wrappers import vec_wrapped
+
+            vec = vec_wrapped(vec, config.wrappers, config.task_config())
+    seed_subenvs(vec, subenv_seeds(config.seed, n_envs))
     return vec
+
+
+def seed_subenvs(vec: Any, seeds: Sequence[int]) -> None:
+    """Give the training envs under ``vec`` their seeds for the next reset: one
+    SeedSequence child per sub-env of the batched env (each component of a mixture takes
+    the next ones, in order); ``DummyVecEnv`` takes one seed (sub-env ``i`` gets
+    ``seeds[0] + i``, a 64-bit root unrelated to any other run's).
+
+    :func:`build` calls it again once the model exists: stable-baselines3 seeds the env
+    with ``seed + i`` when it builds a model (``set_random_seed``), which would put the
+    sub-envs of run ``k + 1`` on the streams of run ``k``'s, shifted by one, and on the
+    leaderboard's seeds."""
+    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
+    from rov_gym.train.mixture import MixtureVecEnv
+
+    while not isinstance(vec, (PoseiBoTSB3VecEnv, MixtureVecEnv)) and hasattr(vec, "venv"):
+        vec = vec.venv
+    if isinstance(vec, MixtureVecEnv):
+        start = 0
+        for part in vec.venvs:
+            seed_subenvs(part, seeds[start:start + part.num_envs])
+            start += part.num_envs
+    elif isinstance(vec, PoseiBoTSB3VecEnv):
+        vec.seed(list(seeds))
+    else:
+        vec.seed(int(seeds[0]))
 
 
 def _normalize_kwargs(hp: Mapping[str, Any]) -> dict | None:
@@ -218,6 +269,8 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from rov_gym.train.seeding import subenv_seeds
+
     torch.set_num_threads(config.n_threads)
     hp = config.hyperparams
     env = _make_vec_env(config, hp.get("n_envs", 1))
@@ -242,6 +295,9 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
         verbose=config.verbose,
         **kwargs,
     )
+    # the model's set_random_seed has just seeded the env with seed + i: the sub-envs'
+    # own seeds go back before the first reset
+    seed_subenvs(env, subenv_seeds(config.seed, hp.get("n_envs", 1)))
     return model, env, vec_normalize
 
 
@@ -290,13 +346,32 @@ def check_config(config: TrainConfig) -> None:
     except (ParameterError, SeedRangeError) as e:
         raise TrainingError(str(e)) from None
     check_memory_fits(config)
-    if config.wrappers:  # the transforms against this env (a randomized period, ...)
+    if config.mixture:
+        from rov_gym.train.mixture import MixtureError, split_envs
+
+        if config.env_id != _rov_env_id():
+            raise TrainingError(f"a mixture (--mix) trains on {_rov_env_id()} only, "
+                                f"not {config.env_id}")  # fmt: skip
+        try:
+            split_envs(int(config.hyperparams.get("n_envs", 1)),
+                       [c.share for c in config.mixture])  # fmt: skip
+        except MixtureError as e:
+            raise TrainingError(str(e)) from None
+    if config.wrappers:  # the transforms against each env (a randomized period, ...)
         from rov_gym.wrappers import from_specs
 
-        try:
-            from_specs(config.wrappers, config.task_config())
-        except ValueError as e:
-            raise TrainingError(f"env_wrapper: {e}") from None
+        for scenario, kwargs in config.components():
+            try:
+                from_specs(config.wrappers, task_config(config.env_id, kwargs))
+            except ValueError as e:
+                where = f" (on the mixed-in scenario {scenario})" if kwargs is not config.env_kwargs else ""
+                raise TrainingError(f"env_wrapper{where}: {e}") from None
+
+
+def _rov_env_id() -> str:
+    import rov_gym
+
+    return rov_gym.ENV_ID
 
 
 def check_memory_fits(config: TrainConfig) -> None:
@@ -435,10 +510,15 @@ def run(
     def baselines() -> dict:  # PD and MPC on the evaluation seeds, once
         if "computed" not in refs:
             try:
-                refs["figures"] = baseline_figures(config.env_id, config.env_kwargs,
-                                                   config.eval_seeds, ("pd", "mpc"))  # fmt: skip
+                parts = [baseline_figures(config.env_id, kwargs, config.eval_seeds, ("pd", "mpc"))
+                         for _, kwargs in config.components()]  # fmt: skip
             except Exception:  # a custom env the classical agents cannot drive
-                refs["figures"] = {}
+                parts = [{}]
+            # a mixture's figures as its score: the geometric mean over the components
+            refs["figures"] = parts[0] if len(parts) == 1 else {
+                name: {key: combined_cost([p[name][key] for p in parts]) for key in figs}
+                for name, figs in parts[0].items() if all(name in p for p in parts)
+            }
             refs["computed"] = True
         return refs["figures"]
 
