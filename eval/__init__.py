@@ -13,8 +13,9 @@ The whole command, with its output-folder rules, is :func:`rov_gym.eval.run`
 
 Submodules: :mod:`rov_gym.eval.specs` (the agents: names, folders, families),
 :mod:`rov_gym.eval.runner` (episodes in one or several processes),
-:mod:`rov_gym.eval.distributed` (the same on Ray), :mod:`rov_gym.eval.report` (tables,
-files, plots) and :mod:`rov_gym.eval.cli`. The scenarios are data of the env package
+:mod:`rov_gym.eval.distributed` (the same on Ray), :mod:`rov_gym.eval.tables` (the terminal
+and Markdown tables), :mod:`rov_gym.eval.report` (files, plots), :mod:`rov_gym.eval.html`
+(the page) and :mod:`rov_gym.eval.cli`. The scenarios are data of the env package
 (:mod:`rov_gym.scenarios`), the episode loop and the metrics are :mod:`rov_gym.rollout`
 and :mod:`rov_gym.metrics`.
 """

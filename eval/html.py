@@ -441,7 +441,7 @@ document.querySelectorAll('input.agent-toggle').forEach(function(box){
 def _head_html(board: Leaderboard) -> list[str]:
     """The story first: the summary table, the verdict, your agents and the aggregates."""
     from rov_gym.eval.aggregates import aggregates_markdown
-    from rov_gym.eval.report import cost_summary_table, excess_summary_table
+    from rov_gym.eval.tables import cost_summary_table, excess_summary_table
     from rov_gym.eval.verdict import (
         DIRECTION,
         RATIO,
@@ -474,7 +474,7 @@ def _head_html(board: Leaderboard) -> list[str]:
             out += ['<h3 id="yours">Your agents</h3>', _md_table_html(YOURS_HEADER, yours)]
         out += [f'<p class="note">{_e(seeds_note(rows))} {_e(RATIO)}; {_e(DIRECTION)}.</p>',
                 "</section>"]  # fmt: skip
-    from rov_gym.eval.report import markdown_table
+    from rov_gym.eval.tables import markdown_table
 
     agg = aggregates_markdown(board, markdown_table)
     if agg:
@@ -485,14 +485,14 @@ def _head_html(board: Leaderboard) -> list[str]:
 
 
 def _from_md(md: str) -> str:
-    """A Markdown table (``rov_gym.eval.report.markdown_table``) as an HTML table."""
+    """A Markdown table (``rov_gym.eval.tables.markdown_table``) as an HTML table."""
     lines = [ln for ln in md.strip().splitlines() if ln.startswith("|")]
     split = lambda ln: [c.strip().strip("`") for c in ln.strip().strip("|").split("|")]  # noqa: E731
     return _md_table_html(split(lines[0]), [split(ln) for ln in lines[2:]])
 
 
 def _profile_and_families(board: Leaderboard, out_dir: Path) -> list[str]:
-    from rov_gym.eval.report import markdown_table
+    from rov_gym.eval.tables import markdown_table
     from rov_gym.eval.verdict import _ranges_lines, family_markdown, training_ranges
 
     out = []
@@ -519,7 +519,7 @@ def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> 
     performance profiles and the families with their training distributions, then each
     scenario folded in a ``<details>``; every file of ``out_dir`` linked, relative to it,
     and the ``gifs`` (:func:`gif_links`) shown."""
-    from rov_gym.eval.report import INTERVALS, RANKING, seeds_text
+    from rov_gym.eval.tables import INTERVALS, RANKING, seeds_text
 
     colors = agent_colors([s.agent for sc in board.scenarios for s in board.ranked(sc.name)])
     files = sorted((p.name + ("/" if p.is_dir() else "")) for p in out_dir.iterdir()

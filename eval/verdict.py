@@ -322,7 +322,7 @@ def verdict_markdown(board: Any, table: Callable[..., str], terminal: bool = Fal
     """The verdict section: the table (when both sides were scored), your agents' lines
     (when any were scored), the training distributions (when a learned agent was) and the
     family figures (when a family was). ``table(header, rows)`` draws a table
-    (``rov_gym.eval.report.markdown_table``)."""
+    (``rov_gym.eval.tables.markdown_table``)."""
     rows = verdict_rows(board)
     ranges = training_ranges(board)
     out: list[str] = []

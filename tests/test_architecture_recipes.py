@@ -339,7 +339,7 @@ def test_a_metric_added_as_the_recipe_says_reaches_every_output(tmp_path):
     edit(metrics, '    "step_us_p99",\n)\n', '    "final_ez",\n', before=True)
     edit(metrics, '    "return": "1",\n', '    "final_ez": "m",\n')
     # step 3: a column of the Markdown tables; step 4: a figure of the training evaluations
-    edit(site / "rov_gym" / "eval" / "report.py", '    ("step_us_p99", "step p99 (µs)"),\n',
+    edit(site / "rov_gym" / "eval" / "tables.py", '    ("step_us_p99", "step p99 (µs)"),\n',
          '    ("final_ez", "final e_z (m)"),\n')  # fmt: skip
     edit(site / "rov_gym" / "train" / "evaluation.py", '"rms_trim", "return"', ', "final_ez"')
     out = run_in(
