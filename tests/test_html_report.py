@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from rov_gym.eval.colors import MIN_DISTANCE, PALETTE, agent_colors, rgb
-from rov_gym.eval.html import _Axis
+from rov_gym.eval.charts import _Axis
 from rov_gym.eval.plots import contour_levels
 
 CONTROLLER = """
