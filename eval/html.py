@@ -218,8 +218,9 @@ def _from_md(md: str) -> str:
 
 
 def _profile_and_families(board: Leaderboard, out_dir: Path) -> list[str]:
+    from rov_gym.eval.families import family_markdown
     from rov_gym.eval.tables import markdown_table
-    from rov_gym.eval.verdict import _ranges_lines, family_markdown, training_ranges
+    from rov_gym.eval.verdict import _ranges_lines, training_ranges
 
     out = []
     figs = [n for n in ("performance_profile.png", "performance_profile_normalized.png")

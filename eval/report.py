@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from rov_gym.atomic import atomic_write, atomic_write_text
+from rov_gym.eval.families import row_extras
 from rov_gym.eval.runner import Leaderboard
 from rov_gym.eval.tables import (  # noqa: F401  (the tables' public names, importable from here)
     COLUMNS,
@@ -45,7 +46,7 @@ from rov_gym.eval.tables import (  # noqa: F401  (the tables' public names, impo
     render_markdown,
     scenario_table,
 )
-from rov_gym.eval.verdict import row_extras, seeds_text, verdict_csv, verdict_document  # noqa: F401
+from rov_gym.eval.verdict import seeds_text, verdict_csv, verdict_document  # noqa: F401
 from rov_gym.metrics import METRICS, TIMING_METRICS, UNITS, Summary
 
 #: Output formats ``--format`` takes.
@@ -96,7 +97,7 @@ def json_document(board: Leaderboard, provenance: dict | None = None) -> dict:
                     ci = fam["iqm_ci95"][m]
                     row[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
                 row["per_run"] = fam["per_run"]
-            row |= row_extras(board, s)  # worst_run, cost_mean, final (rov_gym.eval.verdict)
+            row |= row_extras(board, s)  # worst_run, cost_mean, final (rov_gym.eval.families)
             row |= _excess_keys(board, s)
             rows.append(row)
     return _round(
