@@ -18,9 +18,11 @@ Two questions, two estimators:
   average the shared seed effect away and give intervals that are too narrow. Each
   scenario is scored separately: one stratum.
 - **Two agents on the same seeds** (:func:`paired_comparison`): the difference and the
-  ratio of their scores and rliable's probability of improvement over runs
-  (:func:`probability_of_improvement`), each with an interval from resamples that draw
-  the seeds once for both agents (the pairing kept) and each agent's runs independently.
+  ratio of their scores, rliable's probability of improvement over runs
+  (:func:`probability_of_improvement`) and the seed-paired probability that one is
+  cheaper on a seed (:func:`seed_paired_probability_of_improvement`), each with an
+  interval from resamples that draw the seeds once for both agents (the pairing kept)
+  and each agent's runs independently.
 
 Every resampling draws from ``numpy.random.default_rng(seed)`` with a fixed seed, so the
 same values give the same interval, bit for bit.
@@ -86,6 +88,23 @@ def _counts(rng: np.random.Generator, n: int, resamples: int) -> np.ndarray:
     return out
 
 
+def _draws(
+    tables: Sequence[np.ndarray], resamples: int, rng: np.random.Generator
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """One bootstrap draw for tables on the same seeds: ``(seeds, picks)``. ``seeds`` is
+    ``(resamples, seeds)``: each seed's weight (how often it was drawn, over the number of
+    seeds), the same for every table; ``picks`` one ``(resamples, runs)`` array of drawn
+    run indices per table, drawn independently."""
+    e = tables[0].shape[1]
+    seeds = _counts(rng, e, resamples) / e  # (B, e) weights, summing to 1
+    return seeds, [rng.integers(0, x.shape[0], (resamples, x.shape[0])) for x in tables]
+
+
+def _run_means(tables: Sequence[np.ndarray], seeds: np.ndarray, picks: list) -> list[np.ndarray]:
+    # (B, runs): every run on the drawn seeds, then the drawn runs
+    return [np.take_along_axis(seeds @ x.T, p, axis=1) for x, p in zip(tables, picks, strict=True)]
+
+
 def resampled_run_means(
     tables: Sequence[np.ndarray], resamples: int, rng: np.random.Generator
 ) -> list[np.ndarray]:
@@ -98,14 +117,7 @@ def resampled_run_means(
     table, its runs with replacement. Returns one ``(resamples, runs)`` array per table:
     each drawn run's mean over the drawn seeds.
     """
-    e = tables[0].shape[1]
-    seeds = _counts(rng, e, resamples) / e  # (B, e) weights, summing to 1
-    out = []
-    for x in tables:
-        means = seeds @ x.T  # (B, runs): every run on the drawn seeds
-        pick = rng.integers(0, x.shape[0], (resamples, x.shape[0]))
-        out.append(np.take_along_axis(means, pick, axis=1))
-    return out
+    return _run_means(tables, *_draws(tables, resamples, rng))
 
 
 def _interval(stats: np.ndarray, level: float) -> tuple[float, float]:
@@ -167,6 +179,24 @@ def _wins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ((x < y) + 0.5 * (x == y)).mean(axis=(-2, -1))
 
 
+def _seed_wins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(seeds, m, k)``: ``S(a[i, s], b[j, s])`` for every seed ``s`` and every pair of a
+    run ``i`` of ``a`` (``(m, seeds)``) and a run ``j`` of ``b`` (``(k, seeds)``): 1 when
+    ``a``'s cost is the lower on that seed, 1/2 on a tie, else 0."""
+    x, y = a.T[:, :, None], b.T[:, None, :]
+    return (x < y) + 0.5 * (x == y)
+
+
+def _resampled_seed_wins(wins: np.ndarray, seeds: np.ndarray, picks: list) -> np.ndarray:
+    """``(resamples,)``: the mean of ``wins`` (:func:`_seed_wins`) over the drawn seeds
+    (``seeds``' weights) and over every pair of drawn runs (``picks``, :func:`_draws`)."""
+    m, k = wins.shape[1], wins.shape[2]
+    cx = (picks[0][:, :, None] == np.arange(m)).sum(axis=1) / m  # (B, m) run weights
+    cy = (picks[1][:, :, None] == np.arange(k)).sum(axis=1) / k
+    per_seed = np.einsum("bi,sij,bj->bs", cx, wins, cy, optimize=True)
+    return (per_seed * seeds).sum(axis=1)
+
+
 def paired_comparison(
     x: Sequence[Sequence[float]],
     y: Sequence[Sequence[float]],
@@ -186,7 +216,10 @@ def paired_comparison(
     dict
         ``x`` and ``y``: each agent's IQM over its runs of the run means (a single run: its
         mean over the seeds); ``difference`` ``x - y``; ``ratio`` ``x / y``; ``poi``, the
-        probability of improvement ``P(X < Y)`` (:func:`probability_of_improvement`); each
+        probability of improvement ``P(X < Y)`` over runs
+        (:func:`probability_of_improvement`); ``poi_seed_paired``, the probability that X
+        is cheaper on a random seed for a random pair of runs
+        (:func:`seed_paired_probability_of_improvement`); each
         with ``<key>_ci95`` (at ``level``): the percentile interval over resamples that
         draw the seeds once for both agents (the pairing kept) and each agent's runs
         independently (:func:`resampled_run_means`); ``None`` when there is nothing to
@@ -208,18 +241,22 @@ def paired_comparison(
         "difference": va - vb,
         "ratio": va / vb if vb != 0 else math.nan,
         "poi": float(_wins(ma, mb)),
+        "poi_seed_paired": float(_seed_wins(a, b).mean()),
         "seeds": int(a.shape[1]),
         "runs_x": int(a.shape[0]),
         "runs_y": int(b.shape[0]),
     }
     if a.shape[0] == b.shape[0] == a.shape[1] == 1:
-        return out | {f"{k}_ci95": None for k in ("x", "y", "difference", "ratio", "poi")}
-    rx, ry = resampled_run_means([a, b], resamples, np.random.default_rng(BOOTSTRAP_SEED))
+        keys = ("x", "y", "difference", "ratio", "poi", "poi_seed_paired")
+        return out | {f"{k}_ci95": None for k in keys}
+    seeds, picks = _draws([a, b], resamples, np.random.default_rng(BOOTSTRAP_SEED))
+    rx, ry = _run_means([a, b], seeds, picks)
     sx, sy = iqm(rx, axis=1), iqm(ry, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = sx / sy
+    paired = _resampled_seed_wins(_seed_wins(a, b), seeds, picks)
     for key, stats in (("x", sx), ("y", sy), ("difference", sx - sy), ("ratio", ratio),
-                       ("poi", _wins(rx, ry))):  # fmt: skip
+                       ("poi", _wins(rx, ry)), ("poi_seed_paired", paired)):  # fmt: skip
         out[f"{key}_ci95"] = list(_interval(stats, level))
     return out
 
@@ -259,6 +296,45 @@ def probability_of_improvement(
     out = paired_comparison(x, y, level, resamples)
     ci = out["poi_ci95"]
     return out["poi"], None if ci is None else (ci[0], ci[1])
+
+
+def seed_paired_probability_of_improvement(
+    x: Sequence[Sequence[float]],
+    y: Sequence[Sequence[float]],
+    level: float = 0.95,
+    resamples: int = RESAMPLES,
+) -> tuple[float, tuple[float, float] | None]:
+    """The probability that ``x`` is cheaper than ``y`` on one evaluation seed, for a
+    random pair of their runs, and its bootstrap interval (lower is better).
+
+    Where :func:`probability_of_improvement` compares runs by their mean over every seed
+    (so that with one or two deterministic agents it can only be 0, 1/2 or 1), this one
+    compares episodes on the same seed:
+
+    .. math::
+
+        P_{seed}(X < Y) = \\frac{1}{n m k} \\sum_{s=1}^{n} \\sum_{i=1}^{m} \\sum_{j=1}^{k}
+        S(x_{i s}, y_{j s})
+
+    over the ``n`` seeds both were scored on, the ``m`` runs of ``x`` and the ``k`` runs
+    of ``y`` (``S`` as in :func:`probability_of_improvement`: 1, 1/2 on a tie, 0). It is
+    the chance that, on a random seed of the suite's distribution and a random run of
+    each, ``x``'s episode costs less: 0.5 is even, 1.0 means ``x`` is cheaper on every
+    seed for every pair of runs. Between two deterministic agents (one run each) it is
+    the fraction of the seeds on which ``x`` is cheaper, ties 1/2.
+
+    Returns
+    -------
+    (P_seed(X < Y), (lo, hi))
+        The percentile interval at ``level`` over resamples that draw the seeds with
+        replacement once for both agents (the pairing kept) and each agent's runs with
+        replacement, independently (the same draws as :func:`paired_comparison`, a
+        stratified bootstrap over seeds and runs); ``None`` when there is nothing to
+        resample (one run each and one seed).
+    """
+    out = paired_comparison(x, y, level, resamples)
+    ci = out["poi_seed_paired_ci95"]
+    return out["poi_seed_paired"], None if ci is None else (ci[0], ci[1])
 
 
 # ----------------------------------------------------------------- performance profiles

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from rov_gym.stats import (
     paired_comparison,
     probability_of_improvement,
     resampled_run_means,
+    seed_paired_probability_of_improvement,
     stratified_bootstrap_ci,
 )
 
@@ -139,3 +141,45 @@ def test_paired_comparison_of_hand_built_tables():
     assert probability_of_improvement(x, y) == (out["poi"], tuple(out["poi_ci95"]))
     with pytest.raises(ValueError, match="same seeds"):
         paired_comparison(x, [[1.0, 2.0]])
+
+
+def test_the_seed_paired_probability_counts_seeds_and_pairs_of_runs():
+    sp = seed_paired_probability_of_improvement
+    # two single runs: the fraction of the seeds on which x is cheaper, a tie counts 1/2
+    assert sp([[1.0, 3.0]], [[2.0, 2.0]])[0] == 0.5
+    assert sp([[1.0, 2.0]], [[2.0, 2.0]])[0] == 0.75
+    # two runs of x against one of y: both cheaper on seed 0, neither on seed 1, while
+    # their means over the seeds (2.0 each) are both below y's (2.05)
+    x, y = [[1.0, 3.0], [1.5, 2.5]], [[2.0, 2.1]]
+    value, (lo, hi) = sp(x, y)
+    assert value == 0.5 and 0.0 <= lo < 0.5 < hi <= 1.0
+    out = paired_comparison(x, y)
+    assert out["poi"] == 1.0 and out["poi_seed_paired"] == 0.5
+    assert tuple(out["poi_seed_paired_ci95"]) == (lo, hi) and sp(x, y) == (value, (lo, hi))
+    # always cheaper, on every seed and run: 1, with nothing else in the interval
+    better, worse = [[0.1, 0.2, 0.3], [0.15, 0.25, 0.35]], [[1.0, 0.5, 3.0]]
+    assert sp(better, worse) == (1.0, (1.0, 1.0)) and sp(worse, better) == (0.0, (0.0, 0.0))
+    assert sp([[1.0]], [[2.0]]) == (1.0, None)
+
+
+def test_the_seed_paired_probability_is_informative_and_covers():
+    # x costs 0.01 more than a deterministic y on average, with a shared seed effect (sd
+    # 0.3), a run effect (sd 0.01) and episode noise (sd 0.02 each): the per-seed ratios
+    # straddle 1 and the truth is P(N(0.01, 0.01^2 + 2 0.02^2) < 0) = Phi(-1/3)
+    truth = NormalDist().cdf(-0.01 / math.sqrt(0.01**2 + 2 * 0.02**2))
+    rng = np.random.default_rng(11)
+    reps, hits = 300, 0
+    for _ in range(reps):
+        seed = rng.normal(0, 0.3, 20)
+        x = 1.0 + seed + rng.normal(0, 0.01, (5, 1)) + rng.normal(0, 0.02, (5, 20))
+        y = 0.99 + seed + rng.normal(0, 0.02, (1, 20))
+        ratio = x / y
+        assert ratio.min() < 1.0 < ratio.max()
+        out = paired_comparison(x, y, resamples=1000)
+        lo, hi = out["poi_seed_paired_ci95"]
+        assert 0.0 < out["poi_seed_paired"] < 1.0 and 0.0 < hi and lo < 1.0
+        hits += lo <= truth <= hi
+        # one run of x against y: over runs it is 0 or 1, on seeds it stays informative
+        single = paired_comparison(x[:1], y, resamples=200)
+        assert single["poi"] in (0.0, 1.0) and 0.0 < single["poi_seed_paired"] < 1.0
+    assert hits / reps >= 0.90  # 0.97 measured
