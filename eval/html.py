@@ -171,6 +171,7 @@ def _head_html(board: Leaderboard) -> list[str]:
     from rov_gym.eval.verdict import (
         DIRECTION,
         RATIO,
+        SEED_PAIRED,
         VERDICT_HEADER,
         YOURS_HEADER,
         seeds_note,
@@ -198,7 +199,8 @@ def _head_html(board: Leaderboard) -> list[str]:
                        "against the best of each side that was.</p>")  # fmt: skip
         if yours:
             out += ['<h3 id="yours">Your agents</h3>', _md_table_html(YOURS_HEADER, yours)]
-        out += [f'<p class="note">{_e(seeds_note(rows))} {_e(RATIO)}; {_e(DIRECTION)}.</p>',
+        out += [f'<p class="note">{_e(seeds_note(rows))} {_e(RATIO)}; {_e(DIRECTION)}; '
+                f"{_e(SEED_PAIRED)}.</p>",
                 "</section>"]  # fmt: skip
     from rov_gym.eval.tables import markdown_table
 

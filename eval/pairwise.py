@@ -67,6 +67,8 @@ def compare_text(results: list[dict], board: Any | None = None) -> str:
             f"; ratio {a} / {b}: {value_ci(h['ratio'], h['ratio_ci95'], 4)}",
             f"  P({a} < {b}): {poi_text(h['poi'], h['poi_ci95'], a, b)}; here "
             f"{h['poi_reduces_to']}; {a} cheaper on {h['cheaper_on']} of {h['seeds']} seeds",
+            f"  P({a} < {b} on a seed, a random pair of runs): "
+            f"{poi_text(h['poi_seed_paired'], h['poi_seed_paired_ci95'], a, b)}",
         ]
         if "excess_ratio" in h:
             lines.append(

@@ -25,6 +25,12 @@ On the reported seeds, best learned X against best classical Y (:func:`head_to_h
   (one run) it is the fraction of the learned runs cheaper than it; between two single
   runs it is 0, 1/2 or 1, the sign of the paired difference, which then carries the
   information (``poi_reduces_to`` says which);
+- the seed-paired probability of improvement ``P(X < Y on a seed)``
+  (:func:`rov_gym.stats.seed_paired_probability_of_improvement`): the chance that, on a
+  random reported seed and for a random pair of runs, X's episode costs less than Y's,
+  ties 1/2; between two deterministic agents the fraction of the seeds on which X is the
+  cheaper. It stays informative where the per-seed costs straddle or approach each other
+  and the run-level figure is stuck at 0 or 1;
 - every figure with its 95 % interval from resamples that draw the reported seeds once for
   both sides (the pairing kept) and each side's runs independently.
 
@@ -58,6 +64,13 @@ DIRECTION = (
     "the reported seeds, ties 1/2; against a deterministic agent (one run) the fraction of "
     "X's runs cheaper than it, between two single runs 0, 1/2 or 1 (the sign of the "
     "difference); above 0.5 X is more often the cheaper"
+)
+SEED_PAIRED = (
+    "P(X < Y on a seed): the probability that, on a random reported seed and for a random "
+    "pair of runs (one of X, one of Y), X's episode has the lower task cost, ties 1/2 (two "
+    "deterministic agents: the fraction of the seeds on which X is cheaper); 0.5 is even, 1 "
+    "means X is cheaper on every seed for every pair of runs; [95 %: the reported seeds "
+    "resampled once for both agents, each agent's runs resampled]"
 )
 RATIO = (
     "best agents picked on the selection seeds, every figure on the other (reported) seeds; "
@@ -207,6 +220,7 @@ def verdict_rows(board: Any) -> list[dict]:
             "ratio": None, "ratio_ci95": None,
             "difference": None, "difference_ci95": None,
             "poi": None, "poi_ci95": None, "poi_reduces_to": None,
+            "poi_seed_paired": None, "poi_seed_paired_ci95": None,
             "classical_excess": None, "classical_excess_ci95": None,
             "learned_excess": None, "learned_excess_ci95": None,
             "excess_ratio": None, "excess_ratio_ci95": None,
@@ -222,7 +236,10 @@ def verdict_rows(board: Any) -> list[dict]:
                     "ratio": h["ratio"], "ratio_ci95": h["ratio_ci95"],
                     "difference": h["difference"], "difference_ci95": h["difference_ci95"],
                     "poi": h["poi"], "poi_ci95": h["poi_ci95"],
-                    "poi_reduces_to": h["poi_reduces_to"], "paired_seeds": h["seeds"]}  # fmt: skip
+                    "poi_reduces_to": h["poi_reduces_to"],
+                    "poi_seed_paired": h["poi_seed_paired"],
+                    "poi_seed_paired_ci95": h["poi_seed_paired_ci95"],
+                    "paired_seeds": h["seeds"]}  # fmt: skip
             if "excess_ratio" in h:
                 row |= {"learned_excess": h["x_excess"], "learned_excess_ci95": h["x_excess_ci95"],
                         "classical_excess": h["y_excess"],
@@ -251,7 +268,8 @@ def _yours(board: Any, scenario: str, c: Any, ln: Any, reported: list[int]) -> l
 
 def _compact(h: dict) -> dict:
     keep = ("y_agent", "x", "x_ci95", "y", "y_ci95", "difference", "difference_ci95", "ratio",
-            "ratio_ci95", "poi", "poi_ci95", "poi_reduces_to", "x_excess", "x_excess_ci95",
+            "ratio_ci95", "poi", "poi_ci95", "poi_reduces_to", "poi_seed_paired",
+            "poi_seed_paired_ci95", "x_excess", "x_excess_ci95",
             "y_excess", "y_excess_ci95", "excess_ratio", "excess_ratio_ci95", "seeds")  # fmt: skip
     return {("against" if k == "y_agent" else k): h[k] for k in keep if k in h}
 
@@ -268,9 +286,11 @@ def training_ranges(board: Any) -> dict[str, dict]:
 
 
 def verdict_document(board: Any) -> dict:
-    """The JSON ``verdict``: ``direction``, ``ratio``, ``rows`` and ``training_ranges``."""
+    """The JSON ``verdict``: ``direction`` (what ``poi`` is), ``seed_paired`` (what
+    ``poi_seed_paired`` is), ``ratio``, ``rows`` and ``training_ranges``."""
     return {
         "direction": DIRECTION,
+        "seed_paired": SEED_PAIRED,
         "ratio": RATIO,
         "rows": verdict_rows(board),
         "training_ranges": training_ranges(board),
@@ -345,6 +365,7 @@ VERDICT_HEADER = ["scenario", "best classical", "best learned", "classical cost"
                   "learned cost", "classical excess", "learned excess",
                   "learned/classical excess [95 %]", "learned/classical cost [95 %]",
                   "learned - classical [95 %]", "P(learned < classical) [95 %]",
+                  "P(learned < classical on a seed) [95 %]",
                   "learned trained on it"]  # fmt: skip
 
 
@@ -368,6 +389,7 @@ def verdict_cells(r: dict, ranges: dict) -> list[str]:
         value_ci(r["ratio"], r["ratio_ci95"]),
         value_ci(r["difference"], r["difference_ci95"], sign=True),
         _poi_text(r),
+        poi_text(r["poi_seed_paired"], r["poi_seed_paired_ci95"]),
         "n/a" if inside is None else "inside" if r["scenario"] in inside else "outside",
     ]  # fmt: skip
 
@@ -393,7 +415,8 @@ def _verdict_table(rows: list[dict], ranges: dict, table: Callable, terminal: bo
     )  # fmt: skip
     reduces = {r["poi_reduces_to"] for r in rows if r["poi_reduces_to"]}
     head = "Verdict:" if terminal else "## Verdict"
-    notes = [seeds_note(rows) + f" Selection costs: {picked}.", RATIO + "; " + DIRECTION + "."]
+    notes = [seeds_note(rows) + f" Selection costs: {picked}.",
+             RATIO + "; " + DIRECTION + "; " + SEED_PAIRED + "."]  # fmt: skip
     if reduces:
         notes.append("Here P(learned < classical) is " + "; ".join(sorted(reduces)) + ".")
     return [head, "", table(VERDICT_HEADER, lines), "", *(n for n in notes)]
@@ -402,7 +425,7 @@ def _verdict_table(rows: list[dict], ranges: dict, table: Callable, terminal: bo
 #: Your agents' table's columns.
 YOURS_HEADER = ["scenario", "your agent", "cost [95 %]", "excess [95 %]", "against",
                 "yours - other [95 %]", "yours/other cost [95 %]",
-                "P(yours < other) [95 %]"]  # fmt: skip
+                "P(yours < other) [95 %]", "P(yours < other on a seed) [95 %]"]  # fmt: skip
 
 
 def yours_lines(rows: list[dict]) -> list[list[str]]:
@@ -420,7 +443,9 @@ def yours_lines(rows: list[dict]) -> list[list[str]]:
                             f"{label}: {h['against']}",
                             value_ci(h["difference"], h["difference_ci95"], sign=True),
                             value_ci(h["ratio"], h["ratio_ci95"]),
-                            poi_text(h["poi"], h["poi_ci95"], "yours", "other")])  # fmt: skip
+                            poi_text(h["poi"], h["poi_ci95"], "yours", "other"),
+                            poi_text(h["poi_seed_paired"], h["poi_seed_paired_ci95"], "yours",
+                                     "other")])  # fmt: skip
     return out
 
 
@@ -448,7 +473,7 @@ CSV_KEYS = ("scenario", "best_classical", "best_learned", "classical_cost_select
             "learned_cost_ci95", "learned_runs", "classical_excess", "classical_excess_ci95",
             "learned_excess", "learned_excess_ci95", "excess_ratio", "excess_ratio_ci95",
             "ratio", "ratio_ci95", "difference", "difference_ci95", "poi", "poi_ci95",
-            "poi_reduces_to", "paired_seeds", "your_cost", "your_cost_ci95", "your_excess",
+            "poi_reduces_to", "poi_seed_paired", "poi_seed_paired_ci95", "paired_seeds", "your_cost", "your_cost_ci95", "your_excess",
             "your_excess_ci95")  # fmt: skip
 
 
@@ -492,6 +517,8 @@ def verdict_csv(board: Any) -> str:
                         "ratio_ci95": h["ratio_ci95"], "difference": h["difference"],
                         "difference_ci95": h["difference_ci95"], "poi": h["poi"],
                         "poi_ci95": h["poi_ci95"], "poi_reduces_to": h["poi_reduces_to"],
+                        "poi_seed_paired": h["poi_seed_paired"],
+                        "poi_seed_paired_ci95": h["poi_seed_paired_ci95"],
                         "paired_seeds": h["seeds"]}  # fmt: skip
                 line(y["agent"], mine)
     return buf.getvalue()

@@ -54,18 +54,21 @@ def test_the_python_api_gives_the_paired_figures(pair):
     costs = {s.agent: [[e.cost for e in sorted(s.per_episode, key=lambda e: e.seed)]]
              for s in board.summaries}  # fmt: skip
     ref = paired_comparison(costs["pid-ff-kf"], costs["mpc"])
-    for k in ("x", "y", "difference", "ratio", "poi", "difference_ci95", "ratio_ci95"):
+    for k in ("x", "y", "difference", "ratio", "poi", "difference_ci95", "ratio_ci95",
+              "poi_seed_paired", "poi_seed_paired_ci95"):  # fmt: skip
         assert h[k] == ref[k], k
     assert h["seeds_used"] == [0, 1, 2] and "sign of the paired difference" in h["poi_reduces_to"]
     per_seed = np.array(costs["pid-ff-kf"][0]) < np.array(costs["mpc"][0])
     assert h["cheaper_on"] == int(per_seed.sum())
+    # two single runs: the seed-paired probability is the fraction of seeds x is cheaper on
+    assert h["poi_seed_paired"] == pytest.approx(per_seed.mean())
     lo, hi = h["difference_ci95"]
     assert lo <= h["difference"] <= hi and lo < hi
 
 
 def test_the_command_prints_the_paired_figures(pair, capsys):
     from rov_gym.eval.cli import main
-    from rov_gym.eval.verdict import value_ci
+    from rov_gym.eval.verdict import poi_text, value_ci
 
     [h] = pair
     args = ["--compare", "pid-ff-kf,mpc", "--scenarios", "paper", "--episodes", "3",
@@ -79,6 +82,8 @@ def test_the_command_prints_the_paired_figures(pair, capsys):
     )
     assert f"ratio pid-ff-kf / mpc: {value_ci(h['ratio'], h['ratio_ci95'], 4)}" in out
     assert "P(pid-ff-kf < mpc): " in out and f"cheaper on {h['cheaper_on']} of 3 seeds" in out
+    seed_paired = poi_text(h["poi_seed_paired"], h["poi_seed_paired_ci95"], "pid-ff-kf", "mpc")
+    assert f"P(pid-ff-kf < mpc on a seed, a random pair of runs): {seed_paired}" in out
     # the paper's bounds are shipped for seeds 0-9: the excess of both, paired the same way
     assert "excess over optimal (3 seeds): pid-ff-kf " in out and ", mpc " in out
 

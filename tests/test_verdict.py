@@ -136,6 +136,38 @@ def test_verdict_of_a_hand_built_board(monkeypatch):
     assert row["yours"] == [] and row["learned_excess"] is None  # no bound shipped here
 
 
+def test_the_seed_paired_probability_is_in_every_verdict_format(tmp_path):
+    from rov_gym.eval.html import render_page
+    from rov_gym.eval.verdict import VERDICT_HEADER
+
+    board = hand_board()
+    # reported seeds 1 and 2: fam's runs cost 0.5, 1.0, 4.0 then 2.0, 0.9, 4.0 against
+    # mpc's 1.0: cheaper in 1 + 1/2 (a tie) of 3 pairs, then in 1 of 3: (1/2 + 1/3) / 2
+    truth = (0.5 + 1 / 3) / 2
+    [row] = report.json_document(board)["verdict"]["rows"]
+    assert row["poi"] == pytest.approx(1 / 3)  # over runs: one run of three
+    assert row["poi_seed_paired"] == pytest.approx(truth)
+    lo, hi = row["poi_seed_paired_ci95"]
+    assert 0.0 <= lo < truth < hi <= 1.0
+    text = f"{truth:.2f} [{lo:.2f}, {hi:.2f}]"
+    [line] = list(csv.DictReader(io.StringIO(verdict_csv(board))))
+    assert float(line["poi_seed_paired"]) == pytest.approx(truth)
+    assert float(line["poi_seed_paired_ci95_lo"]) == pytest.approx(lo)
+    assert float(line["poi_seed_paired_ci95_hi"]) == pytest.approx(hi)
+    title = "P(learned < classical on a seed) [95 %]"
+    assert title in VERDICT_HEADER
+    md = report.render_markdown(board)
+    table = md.partition("## Verdict")[2]
+    head, _, first = table.strip().splitlines()[:3]
+    cells = [c.strip() for c in first.strip("|").split("|")]
+    titles = [c.strip() for c in head.strip("|").split("|")]
+    assert cells[titles.index(title)] == text
+    page = render_page(board, tmp_path)
+    verdict = page.partition('<section id="verdict">')[2].partition("</section>")[0]
+    assert f"<th>{title.replace('<', '&lt;')}</th>" in verdict and f"<td>{text}</td>" in verdict
+    assert "on a random reported seed and for a random pair of runs" in verdict
+
+
 def test_selection_and_reported_seeds_differ_so_a_lucky_seed_does_not_pick():
     board = hand_board()
     # pd is the cheaper on seed 0 only; mpc on the reported seeds 1 and 2
