@@ -9,11 +9,12 @@ Per scenario (:func:`rov_gym.eval.html.render_page` places them):
   thrust terms, ``depth_weight * MSE_z + 2 * thrust_weight * (RMS_trim^2 + T_0^2)`` (the
   cost of an agent whose pitch stays level and whose thrust deviates about the trim
   ``T_0`` with zero mean), each point labelled with its rank;
-- :func:`trace_charts`: the first seed's depth error ``z - z_ref``, pitch and T3/T4
-  thrust against time, an agent shown or hidden by its check box.
+- :func:`trace_charts`: the first seed's depth error ``z - z_ref``, pitch and the thrust
+  of each thruster (T3 aft and T4 fore, two panels on one y axis) against time.
 
-:data:`CHART_JS` is the page's script for them: an agent's check box hides its traces and
-the trace axes rescale to the agents left.
+:func:`agent_toggles` gives a check box per agent: unticked, the agent leaves every chart
+of its scenario and each axis rescales to the agents left (the script is
+:mod:`rov_gym.eval.chart_script`; the data attributes it reads are listed there).
 """
 
 from __future__ import annotations
@@ -68,44 +69,56 @@ class _Axis:
 
     def ticks(self) -> list[tuple[float, str]]:
         """Tick positions and labels: decades and their 2 and 5 multiples on a log axis
-        (plain numbers, ``0.002``, not ``2x10^-3``), round steps on a linear one."""
-        if self.log:
-            out = []
-            for d in range(math.floor(self.lo), math.ceil(self.hi) + 1):
-                for f in (1, 2, 5):
-                    v = f * 10.0**d
-                    if self.lo - 1e-9 <= math.log10(v) <= self.hi + 1e-9:
-                        out.append((v, f"{v:g}"))
-            return out
-        span = self.hi - self.lo
-        step = 10 ** math.floor(math.log10(span / 4)) if span > 0 else 1.0
-        for f in (1, 2, 5, 10):
-            if span / (step * f) <= 6:
-                step *= f
-                break
-        start = math.ceil(self.lo / step) * step
-        out, v = [], start
-        while v <= self.hi + 1e-9 * span:
-            out.append((v, f"{round(v, 10):g}"))
-            v += step
-        return out
+        (plain numbers, ``0.002``, not ``2x10^-3``; where those are fewer than three, the
+        round steps of a linear axis over the same range), round steps on a linear one."""
+        if not self.log:
+            return _round_steps(self.lo, self.hi)
+        out = []
+        for d in range(math.floor(self.lo), math.ceil(self.hi) + 1):
+            for f in (1, 2, 5):
+                v = f * 10.0**d
+                if self.lo - 1e-9 <= math.log10(v) <= self.hi + 1e-9:
+                    out.append((v, f"{v:g}"))
+        return out if len(out) >= 3 else _round_steps(10**self.lo, 10**self.hi)
+
+
+def _round_steps(lo: float, hi: float) -> list[tuple[float, str]]:
+    """Ticks at the multiples of a round step (1, 2 or 5 times a power of ten) in
+    ``[lo, hi]``, at most about six."""
+    span = hi - lo
+    step = 10 ** math.floor(math.log10(span / 4)) if span > 0 else 1.0
+    for f in (1, 2, 5, 10):
+        if span / (step * f) <= 6:
+            step *= f
+            break
+    out, v = [], math.ceil(lo / step) * step
+    while v <= hi + 1e-9 * span:
+        out.append((v, f"{round(v, 10):g}"))
+        v += step
+    return out
+
+
+def _ticks(axis: _Axis, which: str) -> str:
+    """The tick marks and labels of ``axis`` in a ``g.xticks`` or ``g.yticks`` group (the
+    script redraws them there)."""
+    parts = [f'<g class="{which}ticks">']
+    for v, t in axis.ticks():
+        p = axis(v)
+        if which == "x":
+            parts.append(f'<line x1="{p:.1f}" x2="{p:.1f}" y1="{_M["t"]}" y2="{_H - _M["b"]}" '
+                         f'stroke="#eee"/><text x="{p:.1f}" y="{_H - _M["b"] + 15}" '
+                         f'class="tick" text-anchor="middle">{_e(t)}</text>')  # fmt: skip
+        else:
+            parts.append(f'<line x1="{_M["l"]}" x2="{_W - _M["r"]}" y1="{p:.1f}" y2="{p:.1f}" '
+                         f'stroke="#eee"/><text x="{_M["l"] - 5}" y="{p + 4:.1f}" class="tick" '
+                         f'text-anchor="end">{_e(t)}</text>')  # fmt: skip
+    return "".join(parts) + "</g>"
 
 
 def _frame(x: _Axis, y: _Axis, xlabel: str, ylabel: str, title: str) -> list[str]:
     parts = [f'<rect x="{_M["l"]}" y="{_M["t"]}" width="{_W - _M["l"] - _M["r"]}" '
-             f'height="{_H - _M["t"] - _M["b"]}" fill="none" stroke="#999"/>']  # fmt: skip
-    for v, t in x.ticks():
-        px = x(v)
-        parts.append(f'<line x1="{px:.1f}" x2="{px:.1f}" y1="{_M["t"]}" y2="{_H - _M["b"]}" '
-                     f'stroke="#eee"/><text x="{px:.1f}" y="{_H - _M["b"] + 15}" '
-                     f'class="tick" text-anchor="middle">{_e(t)}</text>')  # fmt: skip
-    parts.append('<g class="yticks">')
-    for v, t in y.ticks():
-        py = y(v)
-        parts.append(f'<line x1="{_M["l"]}" x2="{_W - _M["r"]}" y1="{py:.1f}" y2="{py:.1f}" '
-                     f'stroke="#eee"/><text x="{_M["l"] - 5}" y="{py + 4:.1f}" class="tick" '
-                     f'text-anchor="end">{_e(t)}</text>')  # fmt: skip
-    parts.append("</g>")
+             f'height="{_H - _M["t"] - _M["b"]}" fill="none" stroke="#999"/>',
+             _ticks(x, "x"), _ticks(y, "y")]  # fmt: skip
     parts.append(f'<text x="{(_M["l"] + _W - _M["r"]) / 2}" y="{_H - 8}" '
                  f'text-anchor="middle">{_e(xlabel)}</text>')  # fmt: skip
     parts.append(f'<text transform="translate(14,{(_M["t"] + _H - _M["b"]) / 2}) rotate(-90)" '
@@ -114,13 +127,30 @@ def _frame(x: _Axis, y: _Axis, xlabel: str, ylabel: str, title: str) -> list[str
     return parts
 
 
-def _svg(parts: list[str], cls: str = "chart") -> str:
-    return (f'<svg class="{cls}" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {_W} {_H}" '
-            f'width="{_W}" height="{_H}">{"".join(parts)}</svg>')  # fmt: skip
+def _domain(axis: _Axis) -> str:
+    lo, hi = (10**axis.lo, 10**axis.hi) if axis.log else (axis.lo, axis.hi)
+    return f"{lo!r} {hi!r}"
+
+
+def _svg(parts: list[str], cls: str = "chart", data: dict | None = None) -> str:
+    """An SVG chart of class ``cls``; ``data`` as its ``data-*`` attributes, beside the plot
+    area's (``data-left`` ... ``data-bottom``, what :mod:`rov_gym.eval.chart_script` reads)."""
+    attrs = {"left": _M["l"], "right": _W - _M["r"], "top": _M["t"], "bottom": _H - _M["b"]}
+    attrs |= data or {}
+    extra = "".join(f' data-{k}="{_e(v)}"' for k, v in attrs.items())
+    return (f'<svg class="{cls}"{extra} xmlns="http://www.w3.org/2000/svg" '
+            f'viewBox="0 0 {_W} {_H}" width="{_W}" height="{_H}">{"".join(parts)}</svg>')  # fmt: skip
+
+
+def _values(*xs: Any) -> str:
+    """Numbers as a ``data-v``-style attribute: ``repr`` of each, space-separated."""
+    return " ".join(repr(float(v)) for v in xs)
 
 
 def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
-    """The task cost of every agent, best first, with its 95 % interval (an SVG)."""
+    """The task cost of every agent, best first, with its 95 % interval (an SVG); unticking
+    an agent removes its bar and rescales the axis to the others
+    (:mod:`rov_gym.eval.chart_script`)."""
     ranked = board.ranked(scenario)
     stats = [_stat(board, s, "cost") for s in ranked]
     values = [v for m, ci in stats for v in ([m] + (list(ci) if ci else [])) if math.isfinite(v)]
@@ -130,17 +160,14 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
     lo = min(values) / 1.5 if log else 0.0
     x = _Axis(lo, max(values) * 1.1, _M["l"] + 110, _W - _M["r"], log=log)
     band = (_H - _M["t"] - _M["b"]) / max(1, len(ranked))
-    parts = []
-    for v, t in x.ticks():
-        parts.append(f'<line x1="{x(v):.1f}" x2="{x(v):.1f}" y1="{_M["t"]}" y2="{_H - _M["b"]}" '
-                     f'stroke="#eee"/><text x="{x(v):.1f}" y="{_H - _M["b"] + 15}" class="tick" '
-                     f'text-anchor="middle">{_e(t)}</text>')  # fmt: skip
+    parts = [_ticks(x, "x")]
     for i, (s, (mean, ci)) in enumerate(zip(ranked, stats)):
         cy = _M["t"] + band * (i + 0.5)
         c = colors[s.agent]
-        parts.append(f'<g data-agent="{_e(s.agent)}"><text x="{_M["l"] + 105}" y="{cy + 4:.1f}" '
-                     f'text-anchor="end" class="tick">{i + 1}. {_e(_short(s.agent))}<title>{_e(s.agent)}'
-                     "</title></text>")  # fmt: skip
+        data = _values(mean, *(ci or ()))
+        parts.append(f'<g class="bar" data-agent="{_e(s.agent)}" data-v="{data}"><text '
+                     f'x="{_M["l"] + 105}" y="{cy + 4:.1f}" text-anchor="end" class="tick">'
+                     f"{i + 1}. {_e(_short(s.agent))}<title>{_e(s.agent)}</title></text>")  # fmt: skip
         if math.isfinite(mean):
             h = min(16.0, band * 0.6)
             parts.append(f'<rect x="{x.a:.1f}" y="{cy - h / 2:.1f}" width="{max(0.5, x(mean) - x.a):.1f}" '
@@ -148,18 +175,21 @@ def cost_chart(board: Leaderboard, scenario: str, colors: dict) -> str:
                          f'{_num(mean)}</title></rect>')  # fmt: skip
         if ci is not None:
             a, b = x(max(ci[0], x.lo if not log else 10**x.lo)), x(ci[1])
-            parts.append(f'<line x1="{a:.1f}" x2="{b:.1f}" y1="{cy:.1f}" y2="{cy:.1f}" '
-                         f'stroke="#000"/><line x1="{a:.1f}" x2="{a:.1f}" y1="{cy - 4:.1f}" '
-                         f'y2="{cy + 4:.1f}" stroke="#000"/><line x1="{b:.1f}" x2="{b:.1f}" '
-                         f'y1="{cy - 4:.1f}" y2="{cy + 4:.1f}" stroke="#000"/>')  # fmt: skip
+            parts.append(f'<line class="ci" x1="{a:.1f}" x2="{b:.1f}" y1="{cy:.1f}" y2="{cy:.1f}" '
+                         f'stroke="#000"/><line class="ci-lo" x1="{a:.1f}" x2="{a:.1f}" '
+                         f'y1="{cy - 4:.1f}" y2="{cy + 4:.1f}" stroke="#000"/><line class="ci-hi" '
+                         f'x1="{b:.1f}" x2="{b:.1f}" y1="{cy - 4:.1f}" y2="{cy + 4:.1f}" '
+                         'stroke="#000"/>')  # fmt: skip
         parts.append("</g>")
     parts.append(f'<text x="{_M["l"]}" y="18" class="title">task cost (95 % interval'
                  f'{", log axis" if log else ", linear axis"}); lower is better</text>')  # fmt: skip
-    return _svg(parts)
+    return _svg(parts, "chart cost", {"log": int(log), "xa": x.a, "domain": _domain(x)})
 
 
 def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
-    """Depth MSE against RMS thrust about the trim (log axes) with task-cost contours."""
+    """Depth MSE against RMS thrust about the trim (log axes) with task-cost contours;
+    unticking an agent removes its point and rescales both axes and the contours to the
+    others (:mod:`rov_gym.eval.chart_script`)."""
     ranked = board.ranked(scenario.name)
     pts = [(s, s.means["rms_trim"], s.means["mse_z"], s.ci95["rms_trim"], s.ci95["mse_z"])
            for s in ranked]  # fmt: skip
@@ -177,7 +207,7 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
                  f'width="{_W - _M["l"] - _M["r"]}" height="{_H - _M["t"] - _M["b"]}"/>'
                  f'</clipPath><g clip-path="url(#clip-{_e(scenario.name)})">')  # fmt: skip
     levels = contour_levels([wz * p[2] + 2 * wt * (p[1] ** 2 + trim**2) for p in pts])
-    for c in levels:
+    for i, c in enumerate(levels):
         path = []
         n = 80
         for k in range(n + 1):
@@ -186,23 +216,25 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
             if yv <= 0:
                 break
             path.append(f"{x(xv):.1f},{y(yv):.1f}")
-        if len(path) > 1:
-            parts.append(f'<polyline class="contour" points="{" ".join(path)}" fill="none" '
-                         f'stroke="#bbb" stroke-dasharray="4 3"/>')  # fmt: skip
-            lx, ly = path[min(len(path) - 1, 8)].split(",")
-            parts.append(
-                f'<text x="{lx}" y="{float(ly) - 3:.1f}" class="contour-label">cost {c:g}</text>'
-            )
+        hidden = "" if len(path) > 1 else " hidden"  # shown when the axes change
+        lx, ly = path[min(len(path) - 1, 8)].split(",") if path else ("0", "3")
+        parts.append(f'<polyline class="contour{hidden}" data-c="{c!r}" data-i="{i}" '
+                     f'points="{" ".join(path)}" fill="none" stroke="#bbb" '
+                     f'stroke-dasharray="4 3"/><text x="{lx}" y="{float(ly) - 3:.1f}" '
+                     f'class="contour-label{hidden}" data-i="{i}">cost {c:g}</text>')  # fmt: skip
     parts.append("</g>")
     for rank, (s, xv, yv, xci, yci) in enumerate(pts, start=1):
         c = colors[s.agent]
-        g = [f'<g data-agent="{_e(s.agent)}">']
-        if xci is not None and xci[0] > 0:
-            g.append(f'<line x1="{x(xci[0]):.1f}" x2="{x(xci[1]):.1f}" y1="{y(yv):.1f}" '
-                     f'y2="{y(yv):.1f}" stroke="{c}"/>')  # fmt: skip
-        if yci is not None and yci[0] > 0:
-            g.append(f'<line x1="{x(xv):.1f}" x2="{x(xv):.1f}" y1="{y(yci[0]):.1f}" '
-                     f'y2="{y(yci[1]):.1f}" stroke="{c}"/>')  # fmt: skip
+        ci_x = _values(*xci) if xci is not None and xci[0] > 0 else ""
+        ci_y = _values(*yci) if yci is not None and yci[0] > 0 else ""
+        g = [f'<g class="point" data-agent="{_e(s.agent)}" data-x="{xv!r}" data-y="{yv!r}" '
+             f'data-xci="{ci_x}" data-yci="{ci_y}">']  # fmt: skip
+        if ci_x:
+            g.append(f'<line class="xci" x1="{x(xci[0]):.1f}" x2="{x(xci[1]):.1f}" '
+                     f'y1="{y(yv):.1f}" y2="{y(yv):.1f}" stroke="{c}"/>')  # fmt: skip
+        if ci_y:
+            g.append(f'<line class="yci" x1="{x(xv):.1f}" x2="{x(xv):.1f}" '
+                     f'y1="{y(yci[0]):.1f}" y2="{y(yci[1]):.1f}" stroke="{c}"/>')  # fmt: skip
         g.append(f'<circle cx="{x(xv):.1f}" cy="{y(yv):.1f}" r="5" fill="{c}" stroke="#000">'
                  f"<title>{rank}. {_e(s.agent)}: MSE z {_num(yv)} m², RMS {_num(xv)} N, "
                  f'cost {_num(s.means["cost"])}</title></circle>')  # fmt: skip
@@ -211,30 +243,37 @@ def error_effort_chart(board: Leaderboard, scenario: Any, colors: dict) -> str:
             f"<title>{rank}. {_e(s.agent)}</title></text></g>"
         )
         parts += g
-    return _svg(parts)
+    return _svg(parts, "chart effort", {"wz": repr(wz), "wt": repr(wt), "trim": repr(trim),
+                                        "domain": _domain(x), "ydomain": _domain(y)})  # fmt: skip
+
+
+#: The trace panels: (title, unit, the series of a trace, the y axis it shares).
+TRACE_PANELS = (
+    ("depth error z - z_ref", "m", lambda tr: [a - b for a, b in zip(tr.depth, tr.depth_ref)], ""),
+    ("pitch", "deg", lambda tr: [math.degrees(p) for p in tr.pitch] if tr.pitch else [], ""),
+    ("thrust T3 (aft)", "N", lambda tr: list(tr.thrust_t3), "thrust"),
+    ("thrust T4 (fore)", "N", lambda tr: list(tr.thrust_t4), "thrust"),
+)
 
 
 def trace_charts(board: Leaderboard, scenario: Any, colors: dict) -> str:
-    """Depth error, pitch and thrust of the first seed against time, one group per agent."""
+    """Depth error, pitch and each thruster's thrust (T3 and T4 in two panels on one y
+    axis) of the first seed against time, one line per agent; the check boxes
+    (:func:`agent_toggles`) hide an agent's lines and the y axes rescale to the others."""
     traces = [(s.agent, board.traces[(s.agent, scenario.name)]) for s in board.ranked(scenario.name)
               if (s.agent, scenario.name) in board.traces]  # fmt: skip
     if not traces:
         return ""
-    panels = (
-        (
-            "depth error z - z_ref",
-            "m",
-            lambda tr: [[a - b for a, b in zip(tr.depth, tr.depth_ref)]],
-        ),
-        ("pitch", "deg", lambda tr: [[math.degrees(p) for p in tr.pitch]] if tr.pitch else []),
-        ("thrust, mean of T3 and T4", "N",
-         lambda tr: [[0.5 * (a + b) for a, b in zip(tr.thrust_t3, tr.thrust_t4)]]),
-    )  # fmt: skip
+    shared: dict[str, list[float]] = {}
+    for _, _, series, share in TRACE_PANELS:
+        if share:
+            got = [v for _, tr in traces for v in series(tr) if math.isfinite(v)]
+            shared[share] = shared.get(share, []) + got
     out = []
-    for title, unit, series in panels:
+    for title, unit, series, share in TRACE_PANELS:
         # the best-ranked agent drawn last, on top
         data = [(agent, tr.time, series(tr)) for agent, tr in reversed(traces)]
-        vals = [v for _, _, ss in data for sv in ss for v in sv if math.isfinite(v)]
+        vals = shared.get(share) or [v for _, _, sv in data for v in sv if math.isfinite(v)]
         times = [t for _, tt, _ in data for t in tt]
         if not vals:
             continue
@@ -243,67 +282,23 @@ def trace_charts(board: Leaderboard, scenario: Any, colors: dict) -> str:
         y = _Axis(min(vals) - pad, max(vals) + pad, _H - _M["b"], _M["t"])
         parts = _frame(x, y, "time (s)", f"{title.split(' (')[0]} ({unit})",
                        f"{title} ({unit}), seed {board.seeds[0]}")  # fmt: skip
-        for agent, tt, ss in data:
-            g = [f'<g data-agent="{_e(agent)}" class="series">']
-            for sv in ss:
-                kept = [(t, v) for t, v in zip(tt, sv) if math.isfinite(v)]
-                pts = " ".join(f"{x(t):.1f},{y(v):.1f}" for t, v in kept)
-                raw = " ".join(f"{round(v, 6):g}" for _, v in kept)
-                g.append(
-                    f'<polyline points="{pts}" data-v="{raw}" fill="none" stroke="{colors[agent]}" '
-                    f'stroke-width="1.3"><title>{_e(agent)}</title></polyline>'
-                )
-            g.append("</g>")
-            parts += g
-        out.append(_svg(parts, "chart trace").replace(
-            "<svg ", f'<svg data-y="{_H - _M["b"]} {_M["t"]}" data-x0="{_M["l"]}" '
-            f'data-x1="{_W - _M["r"]}" ', 1))  # fmt: skip
+        for agent, tt, sv in data:
+            kept = [(t, v) for t, v in zip(tt, sv) if math.isfinite(v)]
+            pts = " ".join(f"{x(t):.1f},{y(v):.1f}" for t, v in kept)
+            raw = " ".join(f"{round(v, 6):g}" for _, v in kept)
+            parts.append(f'<g data-agent="{_e(agent)}" class="series"><polyline points="{pts}" '
+                         f'data-v="{raw}" fill="none" stroke="{colors[agent]}" '
+                         f'stroke-width="1.3"><title>{_e(agent)}</title></polyline></g>')  # fmt: skip
+        out.append(_svg(parts, "chart trace", {"share": share} if share else None))
+    return f'<div class="charts">{"".join(out)}</div>'
+
+
+def agent_toggles(agents: list[str], colors: dict) -> str:
+    """One check box per agent: unticked, the agent leaves every chart of its scenario and
+    the axes rescale to the others (:mod:`rov_gym.eval.chart_script`)."""
     boxes = "".join(
         f'<label><input type="checkbox" class="agent-toggle" data-agent="{_e(a)}" checked>'
         f'<span class="sw" style="background:{colors[a]}"></span>{_e(a)}</label> '
-        for a, _ in traces
+        for a in agents
     )
-    return f'<div class="toggles">{boxes}</div><div class="charts">{"".join(out)}</div>'
-
-
-#: The charts' script: the check boxes and the rescaling of the trace axes.
-CHART_JS = """\
-function niceStep(span){
-  var step=Math.pow(10,Math.floor(Math.log10(span/4)));
-  var fs=[1,2,5,10];for(var i=0;i<fs.length;i++){if(span/(step*fs[i])<=6){return step*fs[i];}}
-  return step*10;
-}
-function rescale(svg){
-  var lines=Array.prototype.slice.call(svg.querySelectorAll('g.series:not(.hidden) polyline'));
-  var lo=Infinity,hi=-Infinity;
-  lines.forEach(function(l){l.dataset.v.split(' ').forEach(function(t){var v=+t;if(v<lo){lo=v;}if(v>hi){hi=v;}});});
-  if(!isFinite(lo)){return;}
-  var pad=0.05*(hi-lo)+1e-9;lo-=pad;hi+=pad;
-  var py=svg.dataset.y.split(' ').map(Number);
-  var f=function(v){return py[0]+(v-lo)/(hi-lo)*(py[1]-py[0]);};
-  lines.forEach(function(l){
-    var vs=l.dataset.v.split(' '), pts=l.getAttribute('points').split(' ');
-    l.setAttribute('points',pts.map(function(p,i){return p.split(',')[0]+','+f(+vs[i]).toFixed(1);}).join(' '));
-  });
-  var g=svg.querySelector('g.yticks');if(!g){return;}
-  var ns=svg.namespaceURI, x0=+svg.dataset.x0, x1=+svg.dataset.x1;
-  while(g.firstChild){g.removeChild(g.firstChild);}
-  var step=niceStep(hi-lo);
-  for(var v=Math.ceil(lo/step)*step;v<=hi;v+=step){
-    var y=f(v), ln=document.createElementNS(ns,'line'), tx=document.createElementNS(ns,'text');
-    ln.setAttribute('x1',x0);ln.setAttribute('x2',x1);ln.setAttribute('y1',y);ln.setAttribute('y2',y);
-    ln.setAttribute('stroke','#eee');tx.setAttribute('x',x0-5);tx.setAttribute('y',y+4);
-    tx.setAttribute('class','tick');tx.setAttribute('text-anchor','end');
-    tx.textContent=String(+v.toPrecision(6));g.appendChild(ln);g.appendChild(tx);
-  }
-}
-document.querySelectorAll('input.agent-toggle').forEach(function(box){
-  box.addEventListener('change',function(){
-    var section=box.closest('section');
-    section.querySelectorAll('g.series').forEach(function(g){
-      if(g.dataset.agent===box.dataset.agent){g.classList.toggle('hidden',!box.checked);}
-    });
-    section.querySelectorAll('svg.trace').forEach(rescale);
-  });
-});
-"""
+    return f'<div class="toggles">Agents in the charts: {boxes}</div>'

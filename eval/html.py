@@ -24,11 +24,12 @@ from typing import Any
 from urllib.parse import quote
 
 from rov_gym.atomic import atomic_write_text
+from rov_gym.eval.chart_script import CHART_JS
 from rov_gym.eval.charts import (
-    CHART_JS,
     _e,
     _num,
     _stat,
+    agent_toggles,
     cost_chart,
     error_effort_chart,
     trace_charts,
@@ -270,6 +271,7 @@ def render_page(board: Leaderboard, out_dir: Path, gifs: dict | None = None) -> 
                f"{len(board.ranked(sc.name))} agents</summary>",
                f"<p>{_e(sc.description)}</p>", _table(board, sc.name, colors)]  # fmt: skip
         charts = [cost_chart(board, sc.name, colors), error_effort_chart(board, sc, colors)]
+        sec.append(agent_toggles([s.agent for s in board.ranked(sc.name)], colors))
         sec.append(f'<div class="charts">{"".join(c for c in charts if c)}</div>')
         traces = trace_charts(board, sc, colors)
         if traces:

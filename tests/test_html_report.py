@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from rov_gym.eval.colors import MIN_DISTANCE, PALETTE, agent_colors, rgb
 from rov_gym.eval.charts import _Axis
+from rov_gym.eval.colors import MIN_DISTANCE, PALETTE, agent_colors, rgb
 from rov_gym.eval.plots import contour_levels
 
 CONTROLLER = """
@@ -174,14 +174,74 @@ def test_page_in_a_headless_browser(report):
         # the toggle hides an agent's traces and the trace axes rescale to what is left
         box = driver.find_element(By.CSS_SELECTOR, "input.agent-toggle[data-agent='pd']")
         series = driver.find_elements(By.CSS_SELECTOR, "g.series[data-agent='pd']")
-        assert len(series) == 3 and all(s.is_displayed() for s in series)
-        # one line per agent in each panel, the thrust's included
+        assert len(series) == 4 and all(s.is_displayed() for s in series)
+        # one line per agent in each panel: depth error, pitch, and each thruster on its own
         assert all(len(s.find_elements(By.TAG_NAME, "polyline")) == 1 for s in series)
+        panels = driver.execute_script(
+            "return Array.from(document.querySelectorAll('svg.trace')).map(s => ["
+            "s.querySelector('text.title').textContent, s.dataset.share || '',"
+            " Array.from(s.querySelectorAll('g.series')).map(g => [g.dataset.agent,"
+            " g.querySelector('polyline').dataset.v])])"
+        )
+        thrust = {title.split(" (")[0]: (share, dict(lines)) for title, share, lines in panels
+                  if title.startswith("thrust")}  # fmt: skip
+        assert set(thrust) == {"thrust T3", "thrust T4"}
+        agents_scored = {r["agent"] for r in doc["rows"]}
+        for share, lines in thrust.values():
+            assert share == "thrust" and set(lines) == agents_scored  # one axis for both
+        # pd steers its pitch with the difference of the two: the lines differ
+        assert thrust["thrust T3"][1]["pd"] != thrust["thrust T4"][1]["pd"]
         ticks = "return Array.from(document.querySelectorAll('svg.trace')[0].querySelectorAll('g.yticks text')).map(t => t.textContent)"
         before = driver.execute_script(ticks)
+        domains = (
+            "return ['svg.cost', 'svg.effort'].map(c => document.querySelector(c)).map("
+            "s => [s.dataset.domain, s.dataset.ydomain || ''].join(' ').trim()"
+            ".split(' ').map(Number))"
+        )
         box.click()
         assert not any(s.is_displayed() for s in series)
         assert driver.execute_script(ticks) != before  # pd's larger error no longer sets it
+        box.click()  # pd ticked again
+        assert all(s.is_displayed() for s in series)
+
+        # unticking an agent drops it from the cost and error-effort charts and their axes
+        # span the agents left: the range the page draws for them from the start
+        def expected(rows: list[dict]) -> tuple[list, list]:
+            costs = [v for r in rows for v in [r["cost"], *r["cost_ci95"]]]
+            xs = [v for r in rows for v in [r["rms_trim"], *r["rms_trim_ci95"]]]
+            ys = [v for r in rows for v in [r["mse_z"], *r["mse_z_ci95"]]]
+            return ([min(costs) / 1.5, max(costs) * 1.1],
+                    [min(xs) / 1.6, max(xs) * 1.6, min(ys) / 2, max(ys) * 2])  # fmt: skip
+
+        cost_all, effort_all = driver.execute_script(domains)
+        assert [*cost_all, *effort_all] == pytest.approx(sum(expected(doc["rows"]), []), rel=1e-6)
+        changed = set()
+        for agent in agents_scored:
+            toggle = driver.find_element(
+                By.CSS_SELECTOR, f"input.agent-toggle[data-agent='{agent}']"
+            )
+            toggle.click()
+            for sel in (f"svg.cost g.bar[data-agent='{agent}']",
+                        f"svg.effort g.point[data-agent='{agent}']"):  # fmt: skip
+                assert not driver.find_element(By.CSS_SELECTOR, sel).is_displayed(), sel
+            cost, effort = driver.execute_script(domains)
+            left = [r for r in doc["rows"] if r["agent"] != agent]
+            assert [*cost, *effort] == pytest.approx(sum(expected(left), []), rel=1e-6), agent
+            changed |= {"cost"} if cost != pytest.approx(cost_all, rel=1e-3) else set()
+            changed |= {"effort"} if effort != pytest.approx(effort_all, rel=1e-3) else set()
+            # the bars left are drawn inside the new axis, and the tick labels follow it
+            bar = driver.execute_script(
+                "var s=document.querySelector('svg.cost'), r=s.querySelector('g.bar:not(.hidden) rect');"
+                "return [+r.getAttribute('x') + +r.getAttribute('width'), +s.dataset.right,"
+                " Array.from(s.querySelectorAll('g.xticks text')).map(t => +t.textContent)]"
+            )
+            assert 0 < bar[0] <= bar[1] and bar[2]
+            assert all(cost[0] * 0.999 <= t <= cost[1] * 1.001 for t in bar[2]), (bar, cost)
+            toggle.click()  # ticked again: the agent is back and so are the axes
+            assert sum(driver.execute_script(domains), []) == pytest.approx(
+                [*cost_all, *effort_all], rel=1e-6
+            )
+        assert changed == {"cost", "effort"}  # some agent's departure rescaled each chart
         # the depth plot of a 12 s episode has no 14-34 s detail panel: one panel
         heights = driver.execute_script("return Array.from(document.images).filter(i => "
                                         "i.getAttribute('src').startsWith('depth_'))"
