@@ -234,18 +234,11 @@ def paired_comparison(
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("paired comparison: the scores must be finite")
     ma, mb = a.mean(axis=1), b.mean(axis=1)
-    va, vb = iqm(ma), iqm(mb)
-    out: dict = {
-        "x": va,
-        "y": vb,
-        "difference": va - vb,
-        "ratio": va / vb if vb != 0 else math.nan,
-        "poi": float(_wins(ma, mb)),
-        "poi_seed_paired": float(_seed_wins(a, b).mean()),
-        "seeds": int(a.shape[1]),
-        "runs_x": int(a.shape[0]),
-        "runs_y": int(b.shape[0]),
-    }
+    va, vb, wins = iqm(ma), iqm(mb), _seed_wins(a, b)
+    out: dict = {"x": va, "y": vb, "difference": va - vb,
+                 "ratio": va / vb if vb != 0 else math.nan, "poi": float(_wins(ma, mb)),
+                 "poi_seed_paired": float(wins.mean()), "seeds": int(a.shape[1]),
+                 "runs_x": int(a.shape[0]), "runs_y": int(b.shape[0])}  # fmt: skip
     if a.shape[0] == b.shape[0] == a.shape[1] == 1:
         keys = ("x", "y", "difference", "ratio", "poi", "poi_seed_paired")
         return out | {f"{k}_ci95": None for k in keys}
@@ -254,9 +247,9 @@ def paired_comparison(
     sx, sy = iqm(rx, axis=1), iqm(ry, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = sx / sy
-    paired = _resampled_seed_wins(_seed_wins(a, b), seeds, picks)
     for key, stats in (("x", sx), ("y", sy), ("difference", sx - sy), ("ratio", ratio),
-                       ("poi", _wins(rx, ry)), ("poi_seed_paired", paired)):  # fmt: skip
+                       ("poi", _wins(rx, ry)),
+                       ("poi_seed_paired", _resampled_seed_wins(wins, seeds, picks))):  # fmt: skip
         out[f"{key}_ci95"] = list(_interval(stats, level))
     return out
 
