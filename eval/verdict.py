@@ -25,14 +25,19 @@ On the reported seeds, best learned X against best classical Y (:func:`head_to_h
   (one run) it is the fraction of the learned runs cheaper than it; between two single
   runs it is 0, 1/2 or 1, the sign of the paired difference, which then carries the
   information (``poi_reduces_to`` says which);
+- the seed-paired probability of improvement ``P(X < Y on a seed)``
+  (:func:`rov_gym.stats.seed_paired_probability_of_improvement`): the chance that, on a
+  random reported seed and for a random pair of runs, X's episode costs less than Y's,
+  ties 1/2; between two deterministic agents the fraction of the seeds on which X is the
+  cheaper. It stays informative where the per-seed costs straddle or approach each other
+  and the run-level figure is stuck at 0 or 1;
 - every figure with its 95 % interval from resamples that draw the reported seeds once for
   both sides (the pairing kept) and each side's runs independently.
 
 Each of your agents gets a head-to-head line against the best classical and the best
 learned agent. Beside it, each learned agent's training distribution
 (:mod:`rov_gym.eval.ranges`) and which evaluation scenarios lie inside it. The family
-figures beside the ranking (mean, IQM and worst run, and the ``final/`` agents' beside
-``best/``) are made here too.
+figures beside the ranking are :mod:`rov_gym.eval.families`.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from rov_gym.eval.families import _f, family_markdown, row_extras  # noqa: F401  (row_extras: importable from here)
 from rov_gym.eval.ranges import scenarios_inside
 from rov_gym.stats import iqm, paired_comparison
 
@@ -58,6 +64,13 @@ DIRECTION = (
     "the reported seeds, ties 1/2; against a deterministic agent (one run) the fraction of "
     "X's runs cheaper than it, between two single runs 0, 1/2 or 1 (the sign of the "
     "difference); above 0.5 X is more often the cheaper"
+)
+SEED_PAIRED = (
+    "P(X < Y on a seed): the probability that, on a random reported seed and for a random "
+    "pair of runs (one of X, one of Y), X's episode has the lower task cost, ties 1/2 (two "
+    "deterministic agents: the fraction of the seeds on which X is cheaper); 0.5 is even, 1 "
+    "means X is cheaper on every seed for every pair of runs; [95 %: the reported seeds "
+    "resampled once for both agents, each agent's runs resampled]"
 )
 RATIO = (
     "best agents picked on the selection seeds, every figure on the other (reported) seeds; "
@@ -207,6 +220,7 @@ def verdict_rows(board: Any) -> list[dict]:
             "ratio": None, "ratio_ci95": None,
             "difference": None, "difference_ci95": None,
             "poi": None, "poi_ci95": None, "poi_reduces_to": None,
+            "poi_seed_paired": None, "poi_seed_paired_ci95": None,
             "classical_excess": None, "classical_excess_ci95": None,
             "learned_excess": None, "learned_excess_ci95": None,
             "excess_ratio": None, "excess_ratio_ci95": None,
@@ -222,7 +236,10 @@ def verdict_rows(board: Any) -> list[dict]:
                     "ratio": h["ratio"], "ratio_ci95": h["ratio_ci95"],
                     "difference": h["difference"], "difference_ci95": h["difference_ci95"],
                     "poi": h["poi"], "poi_ci95": h["poi_ci95"],
-                    "poi_reduces_to": h["poi_reduces_to"], "paired_seeds": h["seeds"]}  # fmt: skip
+                    "poi_reduces_to": h["poi_reduces_to"],
+                    "poi_seed_paired": h["poi_seed_paired"],
+                    "poi_seed_paired_ci95": h["poi_seed_paired_ci95"],
+                    "paired_seeds": h["seeds"]}  # fmt: skip
             if "excess_ratio" in h:
                 row |= {"learned_excess": h["x_excess"], "learned_excess_ci95": h["x_excess_ci95"],
                         "classical_excess": h["y_excess"],
@@ -251,7 +268,8 @@ def _yours(board: Any, scenario: str, c: Any, ln: Any, reported: list[int]) -> l
 
 def _compact(h: dict) -> dict:
     keep = ("y_agent", "x", "x_ci95", "y", "y_ci95", "difference", "difference_ci95", "ratio",
-            "ratio_ci95", "poi", "poi_ci95", "poi_reduces_to", "x_excess", "x_excess_ci95",
+            "ratio_ci95", "poi", "poi_ci95", "poi_reduces_to", "poi_seed_paired",
+            "poi_seed_paired_ci95", "x_excess", "x_excess_ci95",
             "y_excess", "y_excess_ci95", "excess_ratio", "excess_ratio_ci95", "seeds")  # fmt: skip
     return {("against" if k == "y_agent" else k): h[k] for k in keep if k in h}
 
@@ -269,9 +287,11 @@ def training_ranges(board: Any) -> dict[str, dict]:
 
 
 def verdict_document(board: Any) -> dict:
-    """The JSON ``verdict``: ``direction``, ``ratio``, ``rows`` and ``training_ranges``."""
+    """The JSON ``verdict``: ``direction`` (what ``poi`` is), ``seed_paired`` (what
+    ``poi_seed_paired`` is), ``ratio``, ``rows`` and ``training_ranges``."""
     return {
         "direction": DIRECTION,
+        "seed_paired": SEED_PAIRED,
         "ratio": RATIO,
         "rows": verdict_rows(board),
         "training_ranges": training_ranges(board),
@@ -279,8 +299,6 @@ def verdict_document(board: Any) -> dict:
 
 
 # ------------------------------------------------------------------ text and tables
-def _f(x: float | None, digits: int = 3) -> str:
-    return "n/a" if x is None or not np.isfinite(x) else f"{x:.{digits}g}"
 
 
 def value_ci(x: float | None, ci: Any, digits: int = 3, sign: bool = False) -> str:
@@ -323,7 +341,7 @@ def verdict_markdown(board: Any, table: Callable[..., str], terminal: bool = Fal
     """The verdict section: the table (when both sides were scored), your agents' lines
     (when any were scored), the training distributions (when a learned agent was) and the
     family figures (when a family was). ``table(header, rows)`` draws a table
-    (``rov_gym.eval.report.markdown_table``)."""
+    (``rov_gym.eval.tables.markdown_table``)."""
     rows = verdict_rows(board)
     ranges = training_ranges(board)
     out: list[str] = []
@@ -348,6 +366,7 @@ VERDICT_HEADER = ["scenario", "best classical", "best learned", "classical cost"
                   "learned cost", "classical excess", "learned excess",
                   "learned/classical excess [95 %]", "learned/classical cost [95 %]",
                   "learned - classical [95 %]", "P(learned < classical) [95 %]",
+                  "P(learned < classical on a seed) [95 %]",
                   "learned trained on it"]  # fmt: skip
 
 
@@ -371,6 +390,7 @@ def verdict_cells(r: dict, ranges: dict) -> list[str]:
         value_ci(r["ratio"], r["ratio_ci95"]),
         value_ci(r["difference"], r["difference_ci95"], sign=True),
         _poi_text(r),
+        poi_text(r["poi_seed_paired"], r["poi_seed_paired_ci95"]),
         "n/a" if inside is None else "inside" if r["scenario"] in inside else "outside",
     ]  # fmt: skip
 
@@ -396,7 +416,8 @@ def _verdict_table(rows: list[dict], ranges: dict, table: Callable, terminal: bo
     )  # fmt: skip
     reduces = {r["poi_reduces_to"] for r in rows if r["poi_reduces_to"]}
     head = "Verdict:" if terminal else "## Verdict"
-    notes = [seeds_note(rows) + f" Selection costs: {picked}.", RATIO + "; " + DIRECTION + "."]
+    notes = [seeds_note(rows) + f" Selection costs: {picked}.",
+             RATIO + "; " + DIRECTION + "; " + SEED_PAIRED + "."]  # fmt: skip
     if reduces:
         notes.append("Here P(learned < classical) is " + "; ".join(sorted(reduces)) + ".")
     return [head, "", table(VERDICT_HEADER, lines), "", *(n for n in notes)]
@@ -405,7 +426,7 @@ def _verdict_table(rows: list[dict], ranges: dict, table: Callable, terminal: bo
 #: Your agents' table's columns.
 YOURS_HEADER = ["scenario", "your agent", "cost [95 %]", "excess [95 %]", "against",
                 "yours - other [95 %]", "yours/other cost [95 %]",
-                "P(yours < other) [95 %]"]  # fmt: skip
+                "P(yours < other) [95 %]", "P(yours < other on a seed) [95 %]"]  # fmt: skip
 
 
 def yours_lines(rows: list[dict]) -> list[list[str]]:
@@ -423,7 +444,9 @@ def yours_lines(rows: list[dict]) -> list[list[str]]:
                             f"{label}: {h['against']}",
                             value_ci(h["difference"], h["difference_ci95"], sign=True),
                             value_ci(h["ratio"], h["ratio_ci95"]),
-                            poi_text(h["poi"], h["poi_ci95"], "yours", "other")])  # fmt: skip
+                            poi_text(h["poi"], h["poi_ci95"], "yours", "other"),
+                            poi_text(h["poi_seed_paired"], h["poi_seed_paired_ci95"], "yours",
+                                     "other")])  # fmt: skip
     return out
 
 
@@ -451,7 +474,7 @@ CSV_KEYS = ("scenario", "best_classical", "best_learned", "classical_cost_select
             "learned_cost_ci95", "learned_runs", "classical_excess", "classical_excess_ci95",
             "learned_excess", "learned_excess_ci95", "excess_ratio", "excess_ratio_ci95",
             "ratio", "ratio_ci95", "difference", "difference_ci95", "poi", "poi_ci95",
-            "poi_reduces_to", "paired_seeds", "your_cost", "your_cost_ci95", "your_excess",
+            "poi_reduces_to", "poi_seed_paired", "poi_seed_paired_ci95", "paired_seeds", "your_cost", "your_cost_ci95", "your_excess",
             "your_excess_ci95")  # fmt: skip
 
 
@@ -495,87 +518,8 @@ def verdict_csv(board: Any) -> str:
                         "ratio_ci95": h["ratio_ci95"], "difference": h["difference"],
                         "difference_ci95": h["difference_ci95"], "poi": h["poi"],
                         "poi_ci95": h["poi_ci95"], "poi_reduces_to": h["poi_reduces_to"],
+                        "poi_seed_paired": h["poi_seed_paired"],
+                        "poi_seed_paired_ci95": h["poi_seed_paired_ci95"],
                         "paired_seeds": h["seeds"]}  # fmt: skip
                 line(y["agent"], mine)
     return buf.getvalue()
-
-
-# ---------------------------------------------------------------- family figures
-def _fam_cells(fam: dict | None, summary: Any) -> list[str]:
-    if fam is None:  # a single run's final/
-        return [_f(summary.means["cost"], 4), _f(summary.means["cost"], 4), "-"]
-    ci = fam["iqm_ci95"]["cost"]
-    iqm = _f(fam["iqm"]["cost"], 4) + ("" if ci is None else f" [{_f(ci[0])}, {_f(ci[1])}]")
-    w = fam["worst"]
-    return [iqm, _f(summary.means["cost"], 4), f"{_f(w['cost'], 4)} ({_run_name(w['run'])})"]
-
-
-def _run_name(path: str) -> str:
-    from pathlib import Path
-
-    p = Path(path)
-    return f"{p.parent.name}/{p.name}" if p.name in ("best", "final") else p.name
-
-
-def family_markdown(board: Any, table: Callable[..., str]) -> str:
-    """Task cost of every family (and run with a ``final/``) per scenario: IQM [95 %],
-    mean and worst run, for ``best/`` and, where it was scored, ``final/``."""
-    header = ["scenario", "agent", "runs", "IQM [95 %]", "mean", "worst run"]
-    with_final = bool(board.finals)
-    if with_final:
-        header += ["final/ IQM [95 %]", "final/ mean", "final/ worst run"]
-    lines = []
-    for sc in board.scenarios:
-        for s in board.ranked(sc.name):
-            fam, fin = board.family(s.agent, sc.name), board.final(s.agent, sc.name)
-            if fam is None and fin is None:
-                continue
-            line = [sc.name, s.agent, str(fam["runs"] if fam else 1), *_fam_cells(fam, s)]
-            if with_final:
-                line += (_fam_cells(fin.get("family"), fin["summary"]) if fin
-                         else ["not scored"] * 3)  # fmt: skip
-            lines.append(line)
-    return table(header, lines) if lines else ""
-
-
-def _untimed(row: dict) -> dict:
-    """``row`` without its timing figures (only a row's own keys carry those: the rest of
-    the document is the same on a rerun)."""
-    from rov_gym.metrics import TIMING_METRICS
-
-    return {k: v for k, v in row.items() if k not in TIMING_METRICS}
-
-
-def _figures(fam: dict | None, summary: Any) -> dict:
-    from rov_gym.metrics import METRICS, TIMING_METRICS
-
-    out: dict = {"episodes": summary.episodes}
-    for m in (m for m in METRICS if m not in TIMING_METRICS):
-        out[m] = summary.means[m]
-        ci = summary.ci95[m]
-        out[f"{m}_ci95"] = None if ci is None else list(ci)
-    if fam is not None:
-        out["runs"] = fam["runs"]
-        for m in (m for m in METRICS if m not in TIMING_METRICS):
-            out[f"{m}_iqm"] = fam["iqm"][m]
-            ci = fam["iqm_ci95"][m]
-            out[f"{m}_iqm_ci95"] = None if ci is None else list(ci)
-        out["worst_run"] = _untimed(fam["worst"])
-        out["per_run"] = [_untimed(r) for r in fam["per_run"]]
-    return out
-
-
-def row_extras(board: Any, s: Any) -> dict:
-    """What a JSON row gets beside the ranking's figures: a family's ``worst_run`` (its run
-    of highest mean task cost, every metric) and ``cost_mean`` (the mean over runs of the
-    runs' means), and ``final`` (the ``final/`` agents' figures, as a row has them) where
-    they were scored; timing figures (``step_us``) only at the row's own level."""
-    out: dict = {}
-    fam = board.family(s.agent, s.scenario)
-    if fam is not None:
-        out["cost_mean"] = float(np.mean([r["cost"] for r in fam["per_run"]]))
-        out["worst_run"] = _untimed(fam["worst"])
-    fin = board.final(s.agent, s.scenario)
-    if fin is not None:
-        out["final"] = _figures(fin.get("family"), fin["summary"])
-    return out
