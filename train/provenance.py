@@ -59,14 +59,21 @@ def describe_env(env_kwargs: Mapping[str, Any]) -> str:
     parts = []
     dive = env_kwargs.get("random_dive")
     if dive:
-        parts.append(
-            "random dives (start and end depth {}-{} m, start {}-{} s, duration {}-{} s)".format(
-                *dive["start_depth"], *dive["start_time"], *dive["duration"]
-            )
-        )
+        if list(dive["start_depth"]) == list(dive["end_depth"]):
+            depths = "start and end depth {}-{} m".format(*dive["start_depth"])
+        else:
+            depths = "start depth {}-{} m, end depth {}-{} m".format(*dive["start_depth"],
+                                                                   *dive["end_depth"])  # fmt: skip
+        parts.append("random dives ({}, start {}-{} s, duration {}-{} s)".format(
+            depths, *dive["start_time"], *dive["duration"]))  # fmt: skip
     else:
         t = env_kwargs.get("trajectory") or {}
         parts.append(f"one dive ({t.get('start_depth', '?')} to {t.get('end_depth', '?')} m)")
+    vehicle = env_kwargs.get("vehicle") or {}
+    if "mass" in vehicle:
+        parts.append(f"vehicle mass {_num(vehicle['mass'])} kg")
+    if "thrust_weight" in env_kwargs:
+        parts.append(f"task thrust weight {_num(env_kwargs['thrust_weight'])} per N^2")
     box = env_kwargs.get("randomize") or {}
     if box:
         factors = ", ".join(
@@ -135,6 +142,19 @@ def scenarios_inside(env_kwargs: Mapping[str, Any]) -> tuple[list[str], dict[str
     return inside, corners
 
 
+def _mixture_text(meta: Mapping[str, Any]) -> str:
+    """What ``rov-train --mix`` mixed into a run's training, as a sentence ("" if nothing)."""
+    from rov_gym.scenarios import SCENARIOS
+
+    parts = []
+    for c in (meta.get("training") or {}).get("mixture") or []:
+        name = c.get("scenario")
+        label = SCENARIOS[name].label if name in SCENARIOS else (name or "another env")
+        parts.append(f"{_percent(float(c['share']))} of the sub-envs on {label}: "
+                     f"{describe_env(c['env_kwargs'])}")  # fmt: skip
+    return "".join(f". Mixed in, {p}" for p in parts)
+
+
 def _wrappers(hp: Mapping[str, Any]) -> str:
     names = []
     for w in hp.get("env_wrapper") or []:
@@ -175,7 +195,7 @@ def family_rows(root: Path = SHIPPED_DIR) -> list[dict]:
             continue
         metas = [json.loads(p.read_text()) for p in runs]
         first = metas[0]
-        trained_on = {describe_env(m["env_kwargs"]) for m in metas}
+        trained_on = {describe_env(m["env_kwargs"]) + _mixture_text(m) for m in metas}
         training = [m.get("training", {}) for m in metas]
         walls = sorted(t.get("run_wall_time_s", t.get("wall_time_s", 0.0)) / 60 for t in training)
         steps = sorted({t.get("run_timesteps", m["timesteps"]) for t, m in zip(training, metas)})
