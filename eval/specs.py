@@ -296,12 +296,14 @@ def _load_dir_agent(path: str) -> Any:
         from rov_gym.train.agent_io import AgentFormatError, load_agent
     except ImportError as e:
         raise AgentUnavailable(
-            f"learned agents need the rl extra (pip install 'rov-gym[rl]'): {e}"
+            f"learned agents need the eval extra (pip install 'rov-gym[eval]'): {e}"
         ) from e
     try:
         return load_agent(path)
     except AgentFormatError as e:
         raise AgentRefused(str(e)) from e
+    except ImportError as e:  # an agent that acts through torch, where torch is absent
+        raise AgentUnavailable(str(e)) from e
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise AgentRefused(f"{path}: {type(e).__name__}: {e}") from e
 

@@ -21,6 +21,7 @@ from rov_gym.train.inference import (  # noqa: E402
 
 ENV_ID = "PoseiBoT-Depth-v0"
 AGENTS = Path(__file__).resolve().parents[1] / "eval" / "agents"
+FAMILIES = sorted(p.name for p in AGENTS.iterdir() if p.is_dir())
 
 
 def _observations(n: int = 40) -> np.ndarray:
@@ -38,7 +39,7 @@ def _observations(n: int = 40) -> np.ndarray:
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 @pytest.mark.parametrize("activation", ["Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "Softplus"])
-def test_the_float64_path_gives_the_torch_policys_action(algo, activation):
+def test_the_float64_path_gives_the_torch_policys_action(algo, activation, tmp_path):
     import torch.nn as nn
     from stable_baselines3 import PPO, SAC, TD3
 
@@ -53,6 +54,14 @@ def test_the_float64_path_gives_the_torch_policys_action(algo, activation):
     assert got.dtype == np.float64
     assert not np.array_equal(got, want.astype(np.float64))  # not the float32 numbers...
     np.testing.assert_allclose(got, want, rtol=0, atol=2e-6)  # ...but the same action
+    # saved and loaded, the actor built from the file alone (no torch) is the same one
+    from rov_gym.train.agent_io import save_agent
+
+    save_agent(tmp_path, algo=algo, model=model, vec_normalize=None, env_id=ENV_ID,
+               env_kwargs={}, hyperparameters={}, seed=2, timesteps=0)  # fmt: skip
+    loaded = load_agent(tmp_path)._actor
+    for name in ("flat", "dims", "acts", "params", "low", "high", "squash"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(actor, name))
 
 
 def test_a_row_gets_the_same_action_alone_and_in_any_batch():
@@ -104,3 +113,69 @@ def test_shipped_agents_act_the_same_on_one_row_and_on_a_batch(family):
         rows.append(agent.predict(o)[0])
     np.testing.assert_array_equal(batch, np.array(rows))
     assert batch.dtype == np.float32 and batch.shape == (60, 2)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_the_actor_read_from_the_weights_file_is_the_torch_policys(family):
+    # load_agent builds the actor from the tensors alone; the actor read from the torch
+    # policy built from the same file holds the same float64 numbers
+    rng = np.random.default_rng(5)
+    runs = sorted((AGENTS / family).iterdir())
+    assert runs
+    for run in runs:
+        agent = load_agent(run)
+        algo = agent.metadata["algo"]
+        torch_actor = mlp_actor(algo, agent.policy)
+        mine = agent._actor
+        for name in ("flat", "dims", "acts", "params", "low", "high", "squash"):
+            np.testing.assert_array_equal(getattr(mine, name), getattr(torch_actor, name))
+        # and a fresh SB3 policy holding the file's tensors (safetensors.torch) acts alike
+        from safetensors.torch import load_file
+
+        from rov_gym.train.agent_checks import policy_kwargs
+        from rov_gym.train.agent_io import _build_policy
+
+        meta = agent.metadata
+        kwargs = policy_kwargs(run, algo, meta["policy"]["policy_kwargs"],
+                               agent.observation_space.shape[0], agent.action_space.shape[0])  # fmt: skip
+        policy = _build_policy(algo, agent.observation_space, agent.action_space, kwargs)
+        policy.load_state_dict(load_file(run / "model.safetensors"), strict=False)
+        # inputs as the policy sees them (after the agent's transforms and normalization)
+        xn = rng.normal(0.0, 1.5, (30, agent.observation_space.shape[0])).astype(np.float32)
+        np.testing.assert_array_equal(mine(xn), mlp_actor(algo, policy)(xn))
+        np.testing.assert_allclose(
+            mine(xn), policy.predict(xn, deterministic=True)[0], rtol=0, atol=2e-6
+        )
+
+
+def _arch_cases():
+    """Policy settings of each algorithm that name their tensors and shapes differently."""
+    for algo in ("ppo", "sac", "td3"):
+        for net_arch in (None, [], [7], [9, 5, 3], {"pi": [6], "vf": [4, 4], "qf": [5]},
+                         {"pi": [], "vf": [3], "qf": [2]}):  # fmt: skip
+            for activation in (None, "ELU"):
+                kwargs = {} if net_arch is None else {"net_arch": net_arch}
+                if activation:
+                    kwargs["activation_fn"] = activation
+                yield algo, kwargs
+    yield "ppo", {"use_sde": True}
+    yield "ppo", {"use_sde": True, "full_std": False, "net_arch": [5]}
+    yield "ppo", {"net_arch": {"pi": [4]}, "share_features_extractor": False}
+    yield "ppo", {"net_arch": {"vf": [4]}, "ortho_init": False, "log_std_init": -1.0}
+    yield "sac", {"n_critics": 3, "share_features_extractor": True, "clip_mean": 1.5}
+    yield "td3", {"n_critics": 1, "share_features_extractor": False}
+
+
+@pytest.mark.parametrize("algo, kwargs", list(_arch_cases()))
+def test_the_tensors_worked_out_without_torch_are_those_sb3_builds(algo, kwargs):
+    from gymnasium import spaces
+
+    from rov_gym.train.agent_checks import acting_tensor_shapes, acts_through_torch
+    from rov_gym.train.agent_io import _acting_state_dict, _build_policy
+
+    obs_space = spaces.Box(-1.0, 1.0, (11,), np.float32)
+    act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    assert not acts_through_torch(algo, kwargs)
+    policy = _build_policy(algo, obs_space, act_space, kwargs)
+    want = {k: tuple(v.shape) for k, v in _acting_state_dict(algo, policy).items()}
+    assert acting_tensor_shapes(algo, 11, 2, kwargs) == want

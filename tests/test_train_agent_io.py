@@ -392,12 +392,11 @@ def test_hostile_agent_dirs_are_refused_in_one_line_before_any_policy_is_built(
     shutil.copytree(SHIPPED_PPO, path)
     load_agent(path)  # intact before the damage
     damage(path)
-    if case != "float64 weight inf in float32":  # the one check made on the built policy
 
-        def never(*a, **k):
-            raise AssertionError("a policy was built")
+    def never(*a, **k):
+        raise AssertionError("a policy was built")
 
-        monkeypatch.setattr(agent_io, "_build_policy", never)
+    monkeypatch.setattr(agent_io, "_build_policy", never)
     with pytest.raises(AgentFormatError) as exc:
         load_agent(path)
     message = str(exc.value)
@@ -478,3 +477,40 @@ print(json.dumps({"depth": depth, "grew": after - before, "size": len(data)}))
     got = child_json(limited_python(code, tmp_path))
     assert got["depth"] == 1
     assert got["grew"] < got["size"]  # a few MiB of chunk arrays beyond the text itself
+
+
+@pytest.mark.parametrize("dtype", ["float16", "bfloat16", "float64"])
+def test_weights_of_any_float_dtype_act_as_torch_reads_them(tmp_path, dtype):
+    import torch
+
+    from rov_gym.train.agent_checks import policy_kwargs
+    from rov_gym.train.agent_io import _build_policy
+    from rov_gym.train.inference import mlp_actor
+
+    path = tmp_path / "agent"
+    shutil.copytree(SHIPPED_PPO, path)
+    tensors = safetensors_torch.load_file(path / "model.safetensors")
+    stored = {k: v.to(getattr(torch, dtype)) for k, v in tensors.items()}
+    safetensors_torch.save_file(stored, path / "model.safetensors")
+    agent = load_agent(path)  # read with numpy (bfloat16 widened bit by bit)
+    meta = agent.metadata
+    kwargs = policy_kwargs(path, "ppo", meta["policy"]["policy_kwargs"],
+                           agent.observation_space.shape[0], 2)  # fmt: skip
+    policy = _build_policy("ppo", agent.observation_space, agent.action_space, kwargs)
+    policy.load_state_dict({k: v.float() for k, v in stored.items()})  # torch's float32
+    reference = mlp_actor("ppo", policy)
+    np.testing.assert_array_equal(agent._actor.flat, reference.flat)
+    if dtype != "float64":  # a narrower dtype changed the numbers: the test can tell
+        assert not np.array_equal(agent._actor.flat, load_agent(SHIPPED_PPO)._actor.flat)
+
+
+def test_integer_weights_are_refused_as_not_floating_point(tmp_path):
+    import torch
+
+    path = tmp_path / "agent"
+    shutil.copytree(SHIPPED_PPO, path)
+    tensors = safetensors_torch.load_file(path / "model.safetensors")
+    tensors["log_std"] = torch.zeros(2, dtype=torch.int32)
+    safetensors_torch.save_file(tensors, path / "model.safetensors")
+    with pytest.raises(AgentFormatError, match="tensor 'log_std' must be floating point"):
+        load_agent(path)

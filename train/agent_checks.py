@@ -13,7 +13,14 @@ send), so every file is data to be checked, bounded and refused in one line
 - the declared policy: layer sizes and counts bounded and the parameter count of the
   policy it would build (:func:`policy_parameters`) at most
   :data:`MAX_POLICY_PARAMETERS`, before any policy is built;
-- tensors: floating point and finite in float32, the dtype the policy uses.
+- tensors: floating point and finite in float32, the dtype the policy uses, with the
+  names and shapes of the policy the metadata declares (:func:`acting_tensor_shapes`,
+  worked out without building it).
+
+Nothing here needs torch: ``model.safetensors`` is read by the ``safetensors`` package
+into numpy arrays, and only a ``model.pt`` (read with ``torch.load(...,
+weights_only=True)``) or a policy that acts through torch (:func:`acts_through_torch`)
+needs torch installed.
 """
 
 from __future__ import annotations
@@ -325,9 +332,8 @@ def policy_parameters(algo: str, n_obs: int, n_act: int, kwargs: Mapping) -> int
 
 
 def policy_kwargs(path: Path, algo: str, raw: Mapping, n_obs: int, n_act: int) -> dict:
-    """The policy constructor arguments of ``raw``, checked and bounded (module docstring)."""
-    import torch.nn as nn
-
+    """The policy constructor arguments of ``raw``, checked and bounded (module docstring),
+    as JSON values (``activation_fn`` a torch.nn class name)."""
     allowed = POLICY_KWARGS[algo]
     unknown = sorted(set(raw) - set(allowed), key=str)
     if unknown:
@@ -344,12 +350,17 @@ def policy_kwargs(path: Path, algo: str, raw: Mapping, n_obs: int, n_act: int) -
             raise fail(path, f"policy_kwargs.n_critics must lie in [1, {MAX_CRITICS}], got {value}")
         if key == "net_arch":
             check_net_arch(path, value)
-        if key == "activation_fn":
-            if value not in ACTIVATIONS:
+            missing = [k for k in ("pi", "qf") if k not in value]
+            if algo != "ppo" and isinstance(value, dict) and missing:
                 raise fail(
-                    path, f"activation_fn {value!r} is not one of the allowed {list(ACTIVATIONS)}"
+                    path,
+                    f"net_arch of {algo} as a mapping needs both 'pi' (the actor) and 'qf' "
+                    f"(the critics); {missing[0]!r} is missing",
                 )
-            value = getattr(nn, value)
+        if key == "activation_fn" and value not in ACTIVATIONS:
+            raise fail(
+                path, f"activation_fn {value!r} is not one of the allowed {list(ACTIVATIONS)}"
+            )
         kwargs[key] = value
     count = policy_parameters(algo, n_obs, n_act, raw)
     if count > MAX_POLICY_PARAMETERS:
@@ -361,23 +372,107 @@ def policy_kwargs(path: Path, algo: str, raw: Mapping, n_obs: int, n_act: int) -
     return kwargs
 
 
-def read_tensors(directory: Path, model_file: str, torch_file: str) -> tuple[Path, dict]:
-    """The named tensors of ``model_file`` (safetensors) or ``torch_file`` (read with
-    ``weights_only=True``), each file size-capped before it is read."""
-    import torch
+def acts_through_torch(algo: str, kwargs: Mapping) -> bool:
+    """Whether the policy of these (checked) settings acts only through torch: a PPO with
+    a tanh-squashed gSDE, a SAC with gSDE (its mean clipped by a Hardtanh). Every other
+    policy's deterministic action is :mod:`rov_gym.train.inference`'s float64 path."""
+    if algo == "ppo":
+        return bool(kwargs.get("squash_output", False))
+    return algo == "sac" and bool(kwargs.get("use_sde", False))
 
+
+def actor_hidden(algo: str, kwargs: Mapping) -> list[int]:
+    """The actor's hidden layer sizes of these (checked) settings, as SB3 reads
+    ``net_arch``: a list is every network's, a mapping gives the actor ``pi``."""
+    net_arch = kwargs.get("net_arch", _DEFAULT_ARCH[algo])
+    return list(net_arch.get("pi", []) if isinstance(net_arch, dict) else net_arch)
+
+
+def acting_tensor_shapes(
+    algo: str, n_obs: int, n_act: int, kwargs: Mapping
+) -> dict[str, tuple[int, ...]]:
+    """The names and shapes of the tensors a policy of these (checked) settings acts with,
+    as :func:`rov_gym.train.agent_io.save_agent` writes them (PPO: the whole actor-critic
+    policy; SAC and TD3: the actor), worked out without building the policy.
+
+    Only for a policy outside :func:`acts_through_torch`; ``tests/test_inference.py``
+    compares them with the ``state_dict`` of the policies SB3 builds.
+    """
+    from rov_gym.train.inference import DEFAULT_ACTIVATION, actor_layers
+
+    activation = kwargs.get("activation_fn", DEFAULT_ACTIVATION[algo])
+    hidden = actor_hidden(algo, kwargs)
+    shapes: dict[str, tuple[int, ...]] = {}
+    for name, shape, _ in actor_layers(algo, n_obs, n_act, hidden, activation):
+        shapes[f"{name}.weight"], shapes[f"{name}.bias"] = shape, shape[:1]
+    last_pi = hidden[-1] if hidden else n_obs
+    if algo == "ppo":
+        net_arch = kwargs.get("net_arch", _DEFAULT_ARCH[algo])
+        vf = list(net_arch.get("vf", []) if isinstance(net_arch, dict) else net_arch)
+        sizes = [n_obs, *vf]
+        for k in range(len(vf)):
+            shapes[f"mlp_extractor.value_net.{2 * k}.weight"] = (sizes[k + 1], sizes[k])
+            shapes[f"mlp_extractor.value_net.{2 * k}.bias"] = (sizes[k + 1],)
+        shapes["value_net.weight"], shapes["value_net.bias"] = (1, sizes[-1]), (1,)
+        if kwargs.get("use_sde", False):  # gSDE's exploration matrix, per latent unit
+            shapes["log_std"] = (last_pi, n_act if kwargs.get("full_std", True) else 1)
+        else:
+            shapes["log_std"] = (n_act,)
+    elif algo == "sac":
+        shapes["actor.log_std.weight"], shapes["actor.log_std.bias"] = (n_act, last_pi), (n_act,)
+    return shapes
+
+
+#: The safetensors dtypes a weight may have (every float one numpy reads), read as float32.
+FLOAT_DTYPES = {"F16": np.float16, "F32": np.float32, "F64": np.float64, "BF16": None}
+#: The other safetensors dtypes numpy reads (refused as weights by :func:`check_tensors`).
+_OTHER_DTYPES = {"I8": np.int8, "I16": np.int16, "I32": np.int32, "I64": np.int64,
+                 "U8": np.uint8, "U16": np.uint16, "U32": np.uint32, "U64": np.uint64,
+                 "BOOL": np.bool_, "C64": np.complex64}  # fmt: skip
+
+
+def _safetensors_array(path: Path, name: str, dtype: str, shape: list, data: bytes) -> np.ndarray:
+    """One tensor of a safetensors file as a numpy array (little-endian, as the format is)."""
+    if dtype == "BF16":  # the upper half of a float32: widened exactly
+        raw = np.frombuffer(data, dtype="<u2").astype(np.uint32) << np.uint32(16)
+        return raw.view(np.float32).reshape(shape)
+    kind = FLOAT_DTYPES.get(dtype) or _OTHER_DTYPES.get(dtype)
+    if kind is None:
+        raise fail(
+            path,
+            f"tensor {name!r} has dtype {dtype}; weights must be one of {sorted(FLOAT_DTYPES)}",
+        )
+    return np.frombuffer(data, dtype=np.dtype(kind).newbyteorder("<")).reshape(shape)
+
+
+def read_tensors(directory: Path, model_file: str, torch_file: str) -> tuple[Path, dict]:
+    """The named tensors of ``model_file`` (safetensors, read without torch) or
+    ``torch_file`` (read with ``torch.load(..., weights_only=True)``; it needs torch) as
+    numpy arrays, each file size-capped before it is read. A floating tensor of
+    ``torch_file`` comes as float32 (the dtype :func:`check_tensors` makes of it)."""
     st, pt = directory / model_file, directory / torch_file
     if regular_file(st, MAX_MODEL_BYTES, required=False) is not None:
-        from safetensors import SafetensorError
-        from safetensors.torch import load as load_tensors
+        from safetensors import SafetensorError, deserialize
 
         if looks_like_pickle(st):
             raise fail(st, "is a pickle file where safetensors data is expected")
         try:
-            return st, load_tensors(st.read_bytes())
+            entries = deserialize(st.read_bytes())
         except (SafetensorError, ValueError, RuntimeError, OSError) as e:
             raise fail(st, f"is not a valid safetensors file ({e})") from None
+        return st, {
+            name: _safetensors_array(st, name, v["dtype"], v["shape"], v["data"])
+            for name, v in entries
+        }
     if regular_file(pt, MAX_MODEL_BYTES, required=False) is not None:
+        try:
+            import torch
+        except ImportError:
+            raise fail(
+                pt,
+                "is read with torch, which is not installed: pip install 'rov-gym[train]', "
+                f"or re-export the agent with save_agent ({model_file})",
+            ) from None
         try:
             data = torch.load(pt, map_location="cpu", weights_only=True)
         except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
@@ -392,15 +487,22 @@ def read_tensors(directory: Path, model_file: str, torch_file: str) -> tuple[Pat
             isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in data.items()
         ):
             raise fail(pt, "must hold a dict of named tensors")
-        return pt, data
+        out = {}
+        for key, t in data.items():
+            t = t.detach().to("cpu")
+            try:
+                out[key] = (t.to(torch.float32) if t.is_floating_point() else t).numpy()
+            except (TypeError, RuntimeError):  # a dtype numpy lacks (quantized, ...)
+                raise fail(pt, f"tensor {key!r} must be floating point, got {t.dtype}") from None
+        return pt, out
     raise fail(st, f"file is missing (nor is there a {torch_file})")
 
 
-def check_tensors(path: Path, tensors: Mapping, expected: Mapping) -> dict:
-    """``tensors`` as float32, with the names and shapes of ``expected`` and finite *as
-    float32* (a float64 1e300 is finite in float64 and inf once the policy holds it)."""
-    import torch
-
+def check_tensors(
+    path: Path, tensors: Mapping[str, np.ndarray], expected: Mapping[str, tuple[int, ...]]
+) -> dict[str, np.ndarray]:
+    """``tensors`` as float32 arrays, with the names and shapes of ``expected`` and finite
+    *as float32* (a float64 1e300 is finite in float64 and inf once the policy holds it)."""
     missing = sorted(set(expected) - set(tensors))
     extra = sorted(set(tensors) - set(expected))
     if missing or extra:
@@ -408,19 +510,15 @@ def check_tensors(path: Path, tensors: Mapping, expected: Mapping) -> dict:
             path, f"tensor names do not match the policy: missing {missing}, unexpected {extra}"
         )
     out = {}
-    for key, ref in expected.items():
+    for key, shape in expected.items():
         t = tensors[key]
-        if tuple(t.shape) != tuple(ref.shape):
-            raise fail(
-                path, f"tensor {key!r} has shape {tuple(t.shape)}, expected {tuple(ref.shape)}"
-            )
-        if not t.is_floating_point():
+        if tuple(t.shape) != tuple(shape):
+            raise fail(path, f"tensor {key!r} has shape {tuple(t.shape)}, expected {tuple(shape)}")
+        if t.dtype.kind != "f":
             raise fail(path, f"tensor {key!r} must be floating point, got {t.dtype}")
-        used = t.to(ref.dtype)
-        if not bool(torch.isfinite(used).all()):
-            raise fail(
-                path,
-                f"tensor {key!r} has non-finite values in {str(ref.dtype).removeprefix('torch.')}",
-            )
+        with np.errstate(over="ignore"):  # a float64 beyond float32's range becomes inf
+            used = np.ascontiguousarray(t, dtype=np.float32)
+        if not bool(np.isfinite(used).all()):
+            raise fail(path, f"tensor {key!r} has non-finite values in float32")
         out[key] = used
     return out

@@ -22,11 +22,19 @@ An agent directory holds three files, none of which is code:
 :func:`load_agent` checks every file against what the metadata says (keys, tensor
 shapes, finiteness, JSON types) and raises :class:`AgentFormatError` naming the file
 and the problem, because the leaderboard loads agents that other people send.
+
+Loading needs neither torch nor stable-baselines3: the deterministic action of an MLP
+policy is :mod:`rov_gym.train.inference`'s float64 path, built from the tensors alone,
+so ``pip install 'rov-gym[eval]'`` scores learned agents. The torch policy
+(:attr:`LearnedAgent.policy`) is built when it is first needed: a stochastic action, a
+policy state, a policy that acts only through torch, or a ``model.pt`` file; these need
+``pip install 'rov-gym[train]'``.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -40,6 +48,9 @@ from rov_gym.errors import ParameterError
 from rov_gym.train.agent_checks import (
     POLICY_KWARGS,
     AgentFormatError,
+    acting_tensor_shapes,
+    actor_hidden,
+    acts_through_torch,
     check_normalization,
     check_tensors,
     fail,
@@ -49,7 +60,7 @@ from rov_gym.train.agent_checks import (
     read_tensors,
     require,
 )
-from rov_gym.train.inference import mlp_actor
+from rov_gym.train.inference import DEFAULT_ACTIVATION, MLPActor, actor_from_weights, mlp_actor
 
 FORMAT_NAME = "rov-gym-agent"
 FORMAT_VERSION = 1
@@ -61,6 +72,8 @@ WRAPPERS_FILE = "wrappers.json"
 ALGOS = ("ppo", "sac", "td3")
 #: The env ids an agent may have been trained on.
 ENV_IDS = ("PoseiBoT-Depth-v0",)
+#: What installs torch and stable-baselines3, for the errors that need them.
+TRAIN_EXTRA = "pip install 'rov-gym[train]'"
 #: Policy constructor arguments that matter for acting (:mod:`rov_gym.train.agent_checks`).
 _POLICY_KWARGS = POLICY_KWARGS
 _PICKLE_SUFFIXES = (".pkl", ".pickle", ".zip", ".cloudpickle", ".joblib")
@@ -263,7 +276,22 @@ class LearnedAgent:
     normalization, runs the policy and returns an action in the environment's action
     space (float32). A deterministic action of an MLP policy is computed in float64 by
     :mod:`rov_gym.train.inference`, each row alone, so a batch gives every observation
-    the action it gets alone.
+    the action it gets alone; it needs no torch.
+
+    Parameters
+    ----------
+    path, metadata, normalization, pipeline
+        The agent directory, its metadata and statistics, its transforms (or None).
+    policy
+        The SB3 policy (torch), or None to build it with ``build_policy`` when first
+        needed.
+    actor
+        The float64 actor; None: :func:`rov_gym.train.inference.mlp_actor` of ``policy``.
+    spaces
+        ``(observation_space, action_space)`` of the policy; needed without ``policy``.
+    build_policy
+        A callable without arguments returning the torch policy (it may raise
+        ``ImportError`` where torch is not installed).
 
     Attributes
     ----------
@@ -276,15 +304,30 @@ class LearnedAgent:
     """
 
     def __init__(
-        self, path: Path, metadata: dict, normalization: dict, policy: Any, pipeline: Any = None
+        self,
+        path: Path,
+        metadata: dict,
+        normalization: dict,
+        policy: Any = None,
+        pipeline: Any = None,
+        *,
+        actor: MLPActor | None = None,
+        spaces: tuple[Any, Any] | None = None,
+        build_policy: Any = None,
     ) -> None:
         self.path = path
         self.metadata = metadata
         self.normalization = normalization
-        self.policy = policy
+        self._policy = policy
+        self._build_policy = build_policy
         self.pipeline = pipeline
-        self.observation_space = policy.observation_space
-        self.action_space = policy.action_space
+        if policy is not None:
+            self.observation_space = policy.observation_space
+            self.action_space = policy.action_space
+        elif spaces is not None:
+            self.observation_space, self.action_space = spaces
+        else:
+            raise ValueError("a LearnedAgent needs its policy or its spaces")
         self._norm_obs = bool(normalization.get("norm_obs", False))
         if self._norm_obs:
             self._mean = np.asarray(normalization["obs_mean"], dtype=np.float64)
@@ -293,7 +336,21 @@ class LearnedAgent:
             )
             self._clip = float(normalization["clip_obs"])
         # the deterministic action in float64, one row at a time (train/inference.py)
-        self._actor = mlp_actor(str(metadata.get("algo")), policy)
+        if actor is None and policy is not None:
+            actor = mlp_actor(str(metadata.get("algo")), policy)
+        self._actor = actor
+        if actor is None and policy is None and build_policy is None:
+            raise ValueError("a LearnedAgent needs a policy, an actor or a way to build one")
+
+    @property
+    def policy(self) -> Any:
+        """The stable-baselines3 policy (torch), built from the saved tensors when first
+        read; it needs torch and stable-baselines3 (:data:`TRAIN_EXTRA`)."""
+        if self._policy is None:
+            if self._build_policy is None:
+                raise RuntimeError(f"{self.path}: this agent has no torch policy")
+            self._policy = self._build_policy()
+        return self._policy
 
     def normalize_observation(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the policy saw it during training (VecNormalize's formula)."""
@@ -408,8 +465,13 @@ class _BatchedLearnedAgent:
 
 
 def _build_policy(algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> Any:
+    """A fresh SB3 policy of ``algo`` for these checked JSON settings (torch)."""
     import torch
+    import torch.nn as nn
 
+    kwargs = dict(kwargs)
+    if "activation_fn" in kwargs:  # a name of agent_checks.ACTIVATIONS
+        kwargs["activation_fn"] = getattr(nn, kwargs["activation_fn"])
     if algo == "ppo":
         from stable_baselines3.common.policies import ActorCriticPolicy as cls
     elif algo == "sac":
@@ -496,14 +558,63 @@ def load_agent(path: str | os.PathLike) -> LearnedAgent:
             f"env of env_kwargs through its wrappers ({expected_obs}, {config.n_act})",
         )
     model_path, tensors = read_tensors(directory, MODEL_FILE, TORCH_MODEL_FILE)
+    if acts_through_torch(algo, kwargs):  # built now: its tensors are those SB3 makes
+        policy = _torch_policy(meta_path, algo, obs_space, act_space, kwargs)
+        expected = {k: tuple(v.shape) for k, v in _acting_state_dict(algo, policy).items()}
+        weights = check_tensors(model_path, tensors, expected)
+        _load_weights(policy, weights)
+        return LearnedAgent(directory, metadata, normalization, policy, pipeline or None)
+    expected = acting_tensor_shapes(algo, n_obs, n_act, kwargs)
+    weights = check_tensors(model_path, tensors, expected)
+    actor = actor_from_weights(
+        algo,
+        n_obs,
+        actor_hidden(algo, kwargs),
+        kwargs.get("activation_fn", DEFAULT_ACTIVATION[algo]),
+        weights,
+        act_space.low,
+        act_space.high,
+    )
+    build = functools.partial(_built_policy, meta_path, algo, obs_space, act_space, kwargs, weights)
+    return LearnedAgent(directory, metadata, normalization, None, pipeline or None,
+                        actor=actor, spaces=(obs_space, act_space), build_policy=build)  # fmt: skip
+
+
+def _torch_policy(meta_path: Path, algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> Any:
+    """:func:`_build_policy`, its failures as one-line errors (torch missing: ImportError)."""
     try:
-        policy = _build_policy(algo, obs_space, act_space, kwargs)
-    except (TypeError, ValueError, RuntimeError) as e:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as e:
+        if acts_through_torch(algo, kwargs):
+            why = f"this {algo} policy (gSDE with a squashed or clipped mean) acts through torch"
+        else:
+            why = "a stochastic action or a policy state needs the agent's torch policy"
+        raise ImportError(
+            f"{meta_path.parent}: {why}, and {e.name or 'torch'} is not installed: {TRAIN_EXTRA}"
+        ) from None
+    try:
+        return _build_policy(algo, obs_space, act_space, kwargs)
+    except (TypeError, ValueError, RuntimeError, AssertionError) as e:
         raise fail(meta_path, f"policy cannot be built from these settings ({e})") from None
-    weights = check_tensors(model_path, tensors, _acting_state_dict(algo, policy))
-    policy.load_state_dict(weights, strict=False)
+
+
+def _load_weights(policy: Any, weights: Mapping[str, np.ndarray]) -> None:
+    """The checked float32 ``weights`` into ``policy`` (SAC and TD3 critics stay unset)."""
+    import torch
+
+    state = {k: torch.from_numpy(np.array(v, dtype=np.float32)) for k, v in weights.items()}
+    policy.load_state_dict(state, strict=False)
     policy.set_training_mode(False)
-    return LearnedAgent(directory, metadata, normalization, policy, pipeline or None)
+
+
+def _built_policy(
+    meta_path: Path, algo: str, obs_space: Any, act_space: Any, kwargs: dict, weights: Mapping
+) -> Any:
+    """The torch policy of a loaded agent, built when first needed (LearnedAgent.policy)."""
+    policy = _torch_policy(meta_path, algo, obs_space, act_space, kwargs)
+    _load_weights(policy, weights)
+    return policy
 
 
 def _read_pipeline(path: Path, config: Any) -> Any:

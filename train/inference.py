@@ -21,11 +21,18 @@ The action path per algorithm (stable-baselines3's deterministic ``predict``):
 Each layer is ``y = act(W x + b)``; :func:`mlp_actor` returns ``None`` for a policy
 outside this shape (another features extractor, gSDE for SAC, an unknown module), which
 then acts through torch.
+
+:func:`actor_from_weights` builds the same actor from the saved tensors alone, without
+torch or stable-baselines3: :func:`actor_layers` names, layer by layer, the tensors of
+the action path that SB3 would build from the policy's ``net_arch`` and
+``activation_fn``, so the leaderboard scores learned agents with numpy and numba only
+(``tests/test_inference.py`` compares the two actors on the shipped agents).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -229,3 +236,81 @@ def mlp_actor(algo: str, policy: Any) -> MLPActor | None:
     if layers is None:
         return None
     return MLPActor(layers, space.low, space.high, squash)
+
+
+#: stable-baselines3's activation of each algorithm's MlpPolicy when none is saved.
+DEFAULT_ACTIVATION = {"ppo": "Tanh", "sac": "ReLU", "td3": "ReLU"}
+#: The parameters ``(a, b)`` of :func:`_activate` for torch.nn's default instances, which
+#: SB3 builds (``activation_fn()``): LeakyReLU's slope, ELU's alpha, Softplus's beta and
+#: threshold; every other activation has none.
+DEFAULT_ACTIVATION_PARAMS = {"LeakyReLU": (0.01, 0.0), "ELU": (1.0, 0.0), "Softplus": (1.0, 20.0)}
+
+
+def actor_layers(
+    algo: str, n_obs: int, n_act: int, hidden: Sequence[int], activation: str
+) -> list[tuple[str, tuple[int, int], str]]:
+    """The action path of an SB3 MLP policy as ``(name, (n_out, n_in), activation)`` per
+    layer: its weight is the tensor ``name + ".weight"`` and its bias ``name + ".bias"``
+    in the policy's ``state_dict``.
+
+    Parameters
+    ----------
+    algo
+        ``"ppo"``, ``"sac"`` or ``"td3"``.
+    n_obs, n_act
+        Sizes of an observation and of an action.
+    hidden
+        The actor's hidden layer sizes (``net_arch``'s ``pi``).
+    activation
+        A torch.nn class name of :data:`ACTIVATION_CODES` (``activation_fn``).
+    """
+    if algo not in DEFAULT_ACTIVATION:
+        raise ValueError(f"algo must be one of {list(DEFAULT_ACTIVATION)}, got {algo!r}")
+    if activation not in ACTIVATION_CODES:
+        raise ValueError(
+            f"activation must be one of {sorted(ACTIVATION_CODES)}, got {activation!r}"
+        )
+    # create_mlp: Linear, activation, Linear, activation, ...: Linear k at index 2k
+    prefix = {"ppo": "mlp_extractor.policy_net", "sac": "actor.latent_pi", "td3": "actor.mu"}
+    sizes = [int(n_obs), *(int(h) for h in hidden)]
+    out = [(f"{prefix[algo]}.{2 * k}", (sizes[k + 1], sizes[k]), activation)
+           for k in range(len(sizes) - 1)]  # fmt: skip
+    last = (int(n_act), sizes[-1])
+    if algo == "ppo":  # the Gaussian's mean, clipped to the action space
+        out.append(("action_net", last, "Identity"))
+    elif algo == "sac":  # the squashed Gaussian's mode: tanh of the mean
+        out.append(("actor.mu", last, "Tanh"))
+    else:  # create_mlp(..., squash_output=True) ends in Tanh
+        out.append((f"{prefix[algo]}.{2 * (len(sizes) - 1)}", last, "Tanh"))
+    return out
+
+
+def actor_from_weights(
+    algo: str,
+    n_obs: int,
+    hidden: Sequence[int],
+    activation: str,
+    weights: Mapping[str, np.ndarray],
+    low: np.ndarray,
+    high: np.ndarray,
+) -> MLPActor:
+    """The :class:`MLPActor` of a saved policy, from its tensors alone (no torch).
+
+    ``weights`` are the policy's ``state_dict`` tensors as float32 arrays, already
+    checked (names, shapes, finite: :func:`rov_gym.train.agent_checks.check_tensors`);
+    ``n_obs``, ``hidden`` and ``activation`` as for :func:`actor_layers`; ``low`` and
+    ``high`` the action space's bounds. The float32 numbers widen to float64 exactly as
+    :func:`mlp_actor` widens the torch policy's, so both actors give the same actions
+    bit for bit.
+    """
+    n_act = int(np.shape(low)[0])
+    layers = []
+    for name, shape, act in actor_layers(algo, n_obs, n_act, hidden, activation):
+        w = np.asarray(weights[f"{name}.weight"], dtype=np.float32).astype(np.float64)
+        b = np.asarray(weights[f"{name}.bias"], dtype=np.float32).astype(np.float64)
+        if w.shape != shape or b.shape != (shape[0],):
+            raise ValueError(
+                f"tensor {name!r} has shape {w.shape} and bias {b.shape}, expected {shape}"
+            )
+        layers.append((w, b, act, DEFAULT_ACTIVATION_PARAMS.get(act, (0.0, 0.0))))
+    return MLPActor(layers, low, high, squash=algo != "ppo")
