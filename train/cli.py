@@ -46,6 +46,7 @@ from rov_gym.cli_args import (
 )
 from rov_gym.outputs import OutputError, check_output_dir
 from rov_gym.train import hyperparams as hpmod
+from rov_gym.train.errors import require_training_libraries
 from rov_gym.train.hyperparams import HyperparameterError
 from rov_gym.train.training import TrainConfig, TrainingError, check_config
 
@@ -366,6 +367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.train.training import run, run_seeds
 
     try:
+        require_training_libraries()
         check_text_arguments(args)
         if args.seeds is not None and args.resume is not None:
             raise TrainingError("--resume continues one run; resume each seed_<k> folder")

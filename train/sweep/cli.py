@@ -238,11 +238,12 @@ def _template(s: Mapping[str, Any], out: Path) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``rov-sweep``; returns the exit status (2 for bad input)."""
-    from rov_gym.train.errors import TrainingError
+    from rov_gym.train.errors import TrainingError, require_training_libraries
     from rov_gym.train.hyperparams import HyperparameterError
 
     args = build_parser().parse_args(argv)
     try:
+        require_training_libraries()
         sweep = prepare(args)
     except (SweepError, UsageError, OutputError, HyperparameterError, TrainingError) as e:
         return cli_args.exit_usage(PROG, str(e))
