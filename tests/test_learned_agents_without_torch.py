@@ -173,3 +173,49 @@ def test_what_needs_torch_is_refused_without_it_in_one_line(tmp_path):
     )
     assert got["pt"].startswith("AgentRefused: ") and "model.pt" in got["pt"]
     assert "torch, which is not installed: pip install 'rov-gym[train]'" in got["pt"]
+
+
+def _extra(extras: dict, name: str) -> set[str]:
+    """The requirement names of ``extras[name]``, its ``rov-gym[...]`` extras expanded."""
+    out = set()
+    for req in extras[name]:
+        base = req.split(";")[0].strip()
+        if base.startswith("rov-gym["):
+            for inner in base[len("rov-gym[") : -1].split(","):
+                out |= _extra(extras, inner.strip())
+        else:
+            out.add(base.split("[")[0].split(">")[0].split("=")[0].split("<")[0].strip().lower())
+    return out
+
+
+def test_the_leaderboards_extra_pulls_no_torch_and_all_still_has_it():
+    tomllib = pytest.importorskip("tomllib")
+    root = Path(__file__).resolve().parents[1]
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    assert not {"torch", "stable-baselines3"} & _extra(extras, "eval")
+    assert {"torch", "stable-baselines3", "safetensors"} <= _extra(extras, "train")
+    everything = set().union(
+        *(_extra(extras, k) for k in extras if k not in ("all", "dev", "clients", "jax"))
+    )
+    assert _extra(extras, "all") == everything
+
+
+def test_training_without_torch_is_refused_in_one_line_naming_the_extra(tmp_path):
+    got = _child(
+        f"""
+        import contextlib, io, json
+        from rov_gym.train.cli import main
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = main(["--algo", "ppo", "--timesteps", "1000", "--out", {str(tmp_path / "run")!r}])
+        print(json.dumps({{"rc": rc, "err": err.getvalue()}}))
+        """,
+        tmp_path,
+    )
+    assert got["rc"] == 2 and got["err"].count("\n") == 1
+    assert (
+        "torch and stable_baselines3 are not installed: pip install 'rov-gym[train]'" in got["err"]
+    )
+    assert not (tmp_path / "run").exists()
