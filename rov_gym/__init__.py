@@ -35,12 +35,14 @@ __version__ = "0.2.0"
 ENV_ID = "PoseiBoT-Depth-v0"
 
 if ENV_ID not in registry:
-    # The entry point wraps the env in a TimeLimit of its own episode length
-    # (rov_gym.env.make), so env.spec.max_episode_steps matches whatever episode_duration
-    # and control_period are (600 by default); the registry itself cannot know them in
-    # advance, which a class entry point with a fixed max_episode_steps would need. The
-    # function carries the class's metadata, which gym.make reads for render modes
-    # (render_mode="rgb_array_list" adds its RenderCollection).
+    # No max_episode_steps here: the episode length follows episode_duration and
+    # control_period (600 steps by default), which the registry cannot know before the
+    # kwargs are given, and a fixed value would make gym.make add a TimeLimit cutting
+    # every longer episode short. The entry point (rov_gym.env.make) wraps the env in a
+    # TimeLimit of its own length that leaves env.spec.max_episode_steps None, as here;
+    # the length is env.unwrapped.n_steps. The function carries the class's metadata,
+    # which gym.make reads for render modes (render_mode="rgb_array_list" adds its
+    # RenderCollection).
     register(
         id=ENV_ID,
         entry_point="rov_gym.env:make",

@@ -94,9 +94,10 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
 
     ## Episode End
     Truncation when the episode's time (``episode_duration``, default 60 s) has
-    run: after ``round(episode_duration / control_period)`` steps (600 by default).
-    ``gym.make`` wraps the env in a ``TimeLimit`` of the same number of steps, so
-    ``env.spec.max_episode_steps`` always matches (:func:`make`). Termination when
+    run: after ``round(episode_duration / control_period)`` steps (600 by default),
+    ``env.unwrapped.n_steps``. ``gym.make`` wraps the env in a ``TimeLimit`` of the same
+    number of steps (:class:`EpisodeLimit`, for wrappers that look for one) and leaves
+    ``env.spec.max_episode_steps`` ``None``, as the registry's (:func:`make`). Termination when
     the true CG depth leaves ``(0, pool_depth)`` (surfaced or hit the floor) or the
     state becomes non-finite. An episode that terminates on its last step reports both
     flags True, as Gymnasium's ``TimeLimit`` does (truncation means the step limit was
@@ -358,23 +359,43 @@ def _signature() -> inspect.Signature:
 PoseiBoTDepthEnv.__init__.__signature__ = _signature()  # type: ignore[attr-defined]
 
 
+class EpisodeLimit(gym.wrappers.TimeLimit):
+    """A ``TimeLimit`` of the env's own episode length that leaves the spec as it is.
+
+    The env truncates itself after ``n_steps`` steps; this wrapper truncates on the same
+    step, so that wrappers which look for a ``TimeLimit`` (Gymnasium's
+    ``TimeAwareObservation``) find the episode length. Unlike ``TimeLimit`` it does not
+    write that length into ``env.spec.max_episode_steps``: the spec stays the registry's
+    (``None``), which cannot know the length before the keyword arguments are given, so
+    that ``gym.spec(id).max_episode_steps`` and ``gym.make(id, **kwargs).spec
+    .max_episode_steps`` agree, and ``gym.make(env.spec)`` adds no second limit.
+    """
+
+    @property
+    def spec(self) -> gym.envs.registration.EnvSpec | None:
+        """The wrapped env's spec, unchanged."""
+        return self.env.spec
+
+
 def make(scenario: str | None = None, **kwargs: Any) -> gym.Env:
     """The entry point of ``gym.make("PoseiBoT-Depth-v0", **kwargs)``.
 
     ``scenario`` names one of :data:`rov_gym.scenarios.SCENARIOS`; the other keyword
-    arguments are merged over its arguments (mappings key by key). Returns the env in a
-    ``TimeLimit`` of its own episode length
-    (``round(episode_duration / control_period)`` steps), so that ``env.spec.max_episode_steps``
-    agrees with the episode whatever ``episode_duration`` and ``control_period`` are:
-    the env's own truncation and the ``TimeLimit``'s fall on the same step.
-    (``gym.make(..., max_episode_steps=N)`` adds a second, shorter limit on top.)
+    arguments are merged over its arguments (mappings key by key). Returns the env in an
+    :class:`EpisodeLimit` of its own episode length
+    (``round(episode_duration / control_period)`` steps, ``env.unwrapped.n_steps``): the
+    env's own truncation and the wrapper's fall on the same step, whatever
+    ``episode_duration`` and ``control_period`` are, and ``env.spec.max_episode_steps``
+    stays ``None``, as ``gym.spec("PoseiBoT-Depth-v0")`` says.
+    (``gym.make(..., max_episode_steps=N)`` adds a second, shorter limit on top; its
+    ``spec.max_episode_steps`` is then N.)
     """
     if scenario is not None:
         from rov_gym.scenarios import scenario_kwargs
 
         kwargs = scenario_kwargs(scenario, **kwargs)
     env = PoseiBoTDepthEnv(**kwargs)
-    return gym.wrappers.TimeLimit(env, env.config.n_steps)
+    return EpisodeLimit(env, env.config.n_steps)
 
 
 # gym.make reads the render modes from its entry point's metadata (render_mode=

@@ -12,7 +12,7 @@ generator (``env.np_random``, so that a seed fixes them)::
 - ``control_period: [lo, hi]`` (s, ``1e-3 <= lo <= hi <= 10``): the episode's period
   ``dt ~ U(lo, hi)``. The env's own ``control_period`` must be ``lo``: the shortest period
   gives the longest episode, ``round(episode_duration / lo)`` steps, which sizes the
-  episode's arrays and ``env.spec.max_episode_steps``; an episode at ``dt`` runs
+  episode's arrays and ``env.unwrapped.n_steps``; an episode at ``dt`` runs
   ``round(episode_duration / dt)`` steps (truncated after them), and the reference and its
   preview are sampled every ``dt``.
 - ``actuation_delay: [lo, hi]`` (s, ``0 <= lo <= hi < episode_duration``): the episode's

@@ -333,7 +333,7 @@ out = {"imported_first": "rov_gym" in sys.modules}
 import gymnasium as gym
 env = gym.make("rov_gym:PoseiBoT-Depth-v0")  # no `import rov_gym` before
 obs, _ = env.reset(seed=0)
-out["make"] = [type(env.unwrapped).__name__, list(obs.shape), env.spec.max_episode_steps]
+out["make"] = [type(env.unwrapped).__name__, list(obs.shape), env.unwrapped.n_steps]
 names = ("train", "eval", "baselines", "rov_gym.train", "rov_gym.eval", "rov_gym.baselines")
 out["found"] = {n: importlib.util.find_spec(n) is not None for n in names}
 from rov_gym.errors import ParameterError

@@ -1,7 +1,8 @@
 """The parts of the Gymnasium API that RL libraries rely on (docs/clients.md).
 
 What they need: ``TimeAwareObservation`` needs a
-``TimeLimit`` or ``spec.max_episode_steps``; libraries that build tensors or buffers from
+``TimeLimit`` or ``spec.max_episode_steps`` (the made env has the first; its spec, like the
+registry's, leaves the second ``None``); libraries that build tensors or buffers from
 the first info (TorchRL, Tianshou) need every info key at every reset and step with one
 type and shape; vector-env users need ``call``, ``get_attr`` and ``set_attr``.
 The long runs in the libraries themselves are in ``tests/test_clients.py`` (slow).
@@ -69,11 +70,11 @@ def test_time_aware_observation_on_plain_make():
     "duration, period, n_steps",
     [(60.0, 0.1, 600), (5.0, 0.1, 50), (3.0, 0.2, 15), (1.0, 0.05, 20), (2.0, 0.3, 7)],
 )
-def test_spec_max_episode_steps_is_the_episode_length(duration, period, n_steps):
+def test_the_episode_length_is_n_steps_and_both_truncations_fall_on_it(duration, period, n_steps):
     kwargs = {"episode_duration": duration, "control_period": period}
     env = gym.make(ENV_ID, **kwargs)
-    assert env.spec.max_episode_steps == n_steps
-    assert env.unwrapped.n_steps == n_steps
+    assert env.unwrapped.n_steps == n_steps == env.get_wrapper_attr("n_steps")
+    assert gym.wrappers.TimeAwareObservation(env).max_timesteps == n_steps  # finds the limit
     bare = PoseiBoTDepthEnv(**kwargs)  # the env's own truncation, no TimeLimit
     ends = []
     for e in (env, bare):
@@ -94,8 +95,12 @@ def test_spec_max_episode_steps_is_the_episode_length(duration, period, n_steps)
 def test_env_remade_from_its_spec_and_a_shorter_max_episode_steps():
     env = gym.make(ENV_ID, episode_duration=5.0)
     again = gym.make(env.spec)
-    assert again.spec.max_episode_steps == 50
+    assert again.spec == env.spec and again.spec.max_episode_steps is None
     assert again.unwrapped.n_steps == 50
+    o, _ = again.reset(seed=0)
+    for k in range(1, 51):  # its own length, no second limit added from the spec
+        o, _, _, truncated, _ = again.step(hold(o))
+        assert truncated == (k == 50)
     short = gym.make(ENV_ID, episode_duration=5.0, max_episode_steps=20)
     assert short.spec.max_episode_steps == 20
     o, _ = short.reset(seed=0)
@@ -108,7 +113,7 @@ def test_env_remade_from_its_spec_and_a_shorter_max_episode_steps():
 
 def test_named_scenario_through_make_and_make_vec():
     env = gym.make(ENV_ID, scenario="current")
-    assert env.spec.max_episode_steps == env.unwrapped.n_steps
+    assert env.unwrapped.n_steps == 600 and env.spec.kwargs == {"scenario": "current"}
     _, info = env.reset(seed=0)
     assert np.any(info["current"] != 0.0)
     envs = gym.make_vec(ENV_ID, num_envs=2, scenario="current")
@@ -415,12 +420,38 @@ def test_unknown_keywords_other_than_frameskip_are_still_refused():
         gym.make(ENV_ID, frame_skip=1)
 
 
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"episode_duration": 120.0}, {"episode_duration": 5.0, "control_period": 0.2},
+     {"scenario": "randomized-loop"}],
+)  # fmt: skip
+def test_the_registry_and_the_made_env_agree_on_max_episode_steps(kwargs):
+    # the registry cannot know the length before the kwargs: both say None, and the
+    # length itself is the env's n_steps
+    env = gym.make(ENV_ID, **kwargs)
+    assert env.spec.max_episode_steps == gym.spec(ENV_ID).max_episode_steps
+    assert gym.spec(ENV_ID).max_episode_steps is None
+    assert gym.make(env.spec).spec.max_episode_steps == gym.spec(ENV_ID).max_episode_steps
+    duration = kwargs.get("episode_duration", 60.0)
+    assert env.unwrapped.n_steps == round(duration / kwargs.get("control_period", 0.1))
+
+
+def test_a_wrapper_reading_only_the_spec_is_given_the_length_as_docs_say():
+    wrappers = pytest.importorskip("sb3_contrib.common.wrappers")
+    base = gym.make(ENV_ID, episode_duration=3.0)
+    env = wrappers.TimeFeatureWrapper(base, max_steps=base.unwrapped.n_steps)
+    o, _ = env.reset(seed=0)
+    for _ in range(30):
+        o, _, terminated, truncated, _ = env.step(hold(o[:-1]))
+    assert truncated and not terminated and o[-1] == 0.0  # the feature ends at 0 on the end
+
+
 def test_an_episode_longer_than_the_default_runs_to_its_own_end():
     # why the registry leaves max_episode_steps unset: a fixed 600 there would add a
     # TimeLimit of 600 steps over every made env and cut this 1200-step episode short
     assert gym.spec(ENV_ID).max_episode_steps is None
     env = gym.make(ENV_ID, episode_duration=120.0)
-    assert env.spec.max_episode_steps == 1200
+    assert env.unwrapped.n_steps == 1200
     o, _ = env.reset(seed=2)
     for k in range(1, 1201):
         o, _, terminated, truncated, info = env.step(hold(o))

@@ -86,7 +86,7 @@ def test_the_randomized_loop_scenario_adds_the_loop_to_randomized():
     assert loop["random_dive"] and loop["current"]["gauss_markov_std"] > 0
     assert loop["sensor"]["dropout_rate"] > 0
     env = gym.make("PoseiBoT-Depth-v0", scenario="randomized-loop")
-    assert env.spec.max_episode_steps == 600  # the shortest period sizes the episode
+    assert env.unwrapped.n_steps == 600  # the shortest period sizes the episode
     env.reset(seed=0)
 
 

@@ -88,7 +88,7 @@ def test_native_vector_env_equals_sync_vector_env_when_an_episode_terminates_on_
                         vector_kwargs={"autoreset_mode": mode}, **kwargs)  # fmt: skip
     native = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
                           autoreset_mode=mode, **kwargs)  # fmt: skip
-    assert sync.envs[0].spec.max_episode_steps == steps  # the made env's TimeLimit applies
+    assert sync.envs[0].get_wrapper_attr("_max_episode_steps") == steps  # its TimeLimit applies
     _compare_steps(sync.reset(seed=0), native.reset(seed=0), f"{mode} reset")
     rng = np.random.default_rng(1)
     last_step_terminations = 0
@@ -116,8 +116,8 @@ def test_make_reads_the_class_metadata_rgb_array_list_and_max_episode_steps():
 
     pytest.importorskip("rov_gym.render")
     env = gym.make(ENV_ID, render_mode="rgb_array_list", episode_duration=0.3)
-    assert env.spec.max_episode_steps == 3
-    assert gym.make(ENV_ID).spec.max_episode_steps == 600
+    assert env.unwrapped.n_steps == env.get_wrapper_attr("_max_episode_steps") == 3
+    assert env.spec.max_episode_steps is None  # the registry's
     env.reset(seed=0)
     for _ in range(3):
         env.step(np.zeros(2, np.float32))
