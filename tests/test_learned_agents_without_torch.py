@@ -158,21 +158,36 @@ def test_what_needs_torch_is_refused_without_it_in_one_line(tmp_path):
     shutil.copytree(SHIPPED_DIR / "ppo" / "seed_0", pt)
     torch.save(load_file(pt / "model.safetensors"), pt / "model.pt")
     (pt / "model.safetensors").unlink()
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from rov_gym.train.agent_io import save_agent
+
+    sde = tmp_path / "sde"  # gSDE's clipped mean acts only through torch
+    model = SAC("MlpPolicy", gym.make("PoseiBoT-Depth-v0"), use_sde=True,
+                policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")  # fmt: skip
+    save_agent(sde, algo="sac", model=model, vec_normalize=None, env_id="PoseiBoT-Depth-v0",
+               env_kwargs={}, hyperparameters={}, seed=0, timesteps=0)  # fmt: skip
     got = _child(
         f"""
         import json
         from rov_gym.eval.specs import AgentRefused, AgentUnavailable, cached_agent
-        try:
-            cached_agent({str(pt)!r})
-            out = "loaded"
-        except (AgentRefused, AgentUnavailable) as e:
-            out = type(e).__name__ + ": " + str(e)
-        print(json.dumps({{"pt": out}}))
+        out = {{}}
+        for name, path in (("pt", {str(pt)!r}), ("sde", {str(sde)!r})):
+            try:
+                cached_agent(path)
+                out[name] = "loaded"
+            except (AgentRefused, AgentUnavailable) as e:
+                out[name] = type(e).__name__ + ": " + str(e)
+        print(json.dumps(out))
         """,
         tmp_path,
     )
     assert got["pt"].startswith("AgentRefused: ") and "model.pt" in got["pt"]
     assert "torch, which is not installed: pip install 'rov-gym[train]'" in got["pt"]
+    assert got["sde"].startswith("AgentUnavailable: ") and str(sde) in got["sde"]
+    assert "acts through torch" in got["sde"] and "pip install 'rov-gym[train]'" in got["sde"]
+    assert "\n" not in got["pt"] + got["sde"]
 
 
 def _extra(extras: dict, name: str) -> set[str]:

@@ -514,3 +514,17 @@ def test_integer_weights_are_refused_as_not_floating_point(tmp_path):
     safetensors_torch.save_file(tensors, path / "model.safetensors")
     with pytest.raises(AgentFormatError, match="tensor 'log_std' must be floating point"):
         load_agent(path)
+
+
+def test_a_policy_that_acts_only_through_torch_loads_with_its_torch_policy(tmp_path):
+    from stable_baselines3 import SAC
+
+    model = SAC("MlpPolicy", gym.make(ENV_ID), use_sde=True, policy_kwargs={"net_arch": [8]},
+                seed=3, device="cpu")  # fmt: skip
+    path = save_agent(tmp_path / "sde", algo="sac", model=model, vec_normalize=None,
+                      env_id=ENV_ID, env_kwargs={}, hyperparameters={}, seed=3, timesteps=0)  # fmt: skip
+    agent = load_agent(path)
+    assert agent._actor is None  # gSDE's clipped mean: no float64 path
+    obs, _ = gym.make(ENV_ID).reset(seed=4)
+    want = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(agent.predict(obs)[0], want)
