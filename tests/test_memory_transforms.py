@@ -187,3 +187,41 @@ def test_yaml_files_name_the_memory_transforms_as_rl_zoo_does():
     assert names == ["RelativeObservation", "ThrustLagEstimate", "ErrorIntegral", "HistoryWindow"]
     env = Wrapped(gym.make("PoseiBoT-Depth-v0"), hp["env_wrapper"])
     assert env.observation_space.shape == (6 + 2 + 20 + 2 + 1 + 16,)
+
+
+def test_the_task_observation_is_the_scoring_envs_trim_and_thrust_weight():
+    from rov_gym.scenarios import get_scenario
+    from rov_gym.transform import active_trim
+    from rov_gym.wrappers import from_specs
+
+    specs = [{"name": "TaskObservation", "kwargs": {}}]
+    seen = {}
+    for name in ("paper", "heavy-payload"):
+        env = gym.make("PoseiBoT-Depth-v0", **get_scenario(name).env_kwargs)
+        config = env.unwrapped.config
+        obs, _ = env.reset(seed=0)
+        pipeline = from_specs(specs, config)
+        out = pipeline.observation(obs)
+        assert out.shape == (obs.shape[0] + 2,)
+        np.testing.assert_array_equal(out[:-2], obs)
+        seen[name] = out[-2:]
+        trim = float(np.mean(active_trim(config))) / float(config.vehicle.thrust_limit)
+        assert out[-2] == pytest.approx(trim, rel=1e-6)
+        # recorded values are data: rebuilt for another env, the transform takes that env's
+        other = from_specs(pipeline.specs(), gym.make("PoseiBoT-Depth-v0").unwrapped.config)
+        assert other.observation(obs)[-1] == 0.0
+        env.close()
+    assert seen["paper"][1] == 0.0 and seen["heavy-payload"][1] == pytest.approx(-1.0)
+    assert seen["paper"][0] > 0.0 > seen["heavy-payload"][0]  # 2 N down, 71 N up
+
+
+def test_a_task_observation_without_a_config_needs_both_numbers():
+    from rov_gym.memory_transforms import TaskObservation
+
+    with pytest.raises(ValueError, match="trim_fraction and thrust_weight"):
+        TaskObservation(trim_fraction=0.1)
+    with pytest.raises(ValueError, match=r"\[-1, 1\]"):
+        TaskObservation(trim_fraction=1.5, thrust_weight=0.01)
+    batch = TaskObservation(trim_fraction=-0.5, thrust_weight=0.001)
+    out = batch.append(np.zeros((3, 4)), np.zeros((3, 4)))
+    np.testing.assert_allclose(out[:, -2:], [[-0.5, -1.0]] * 3)

@@ -4,8 +4,10 @@
 # thrust its past commands are still producing and the error integral on the episode's own
 # control period, and the loop itself (LoopObservation). The termination charge is
 # discounted on each episode's own length (from_env), the discount stated per second.
-# Trained on randomized-loop (docs/training.md, "Residual RL"); the leaderboard scores it on
-# the unwrapped env like every agent.
+# Trained on randomized-loop with a quarter of the sub-envs on the heavy vehicle
+# (--mix random-heavy:0.25) and what the task asks of the vehicle observed
+# (TaskObservation; docs/training.md, "Residual RL", "Mixtures"); the leaderboard scores it
+# on the unwrapped env like every agent.
 PoseiBoT-Depth-v0:
   n_timesteps: 1250000
   policy: MlpPolicy
@@ -19,6 +21,7 @@ PoseiBoT-Depth-v0:
     - rov_gym.wrappers.ThrustLagEstimate: {from_env: true}
     - rov_gym.wrappers.ErrorIntegral: {from_env: true}
     - rov_gym.wrappers.LoopObservation
+    - rov_gym.wrappers.TaskObservation
   n_steps: 256
   batch_size: 2048
   n_epochs: 5
