@@ -16,11 +16,22 @@ import json
 import os
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rov_gym.eval import names as agent_names
+from rov_gym.eval.agent_parameters import (  # noqa: F401  (kept importable from here)
+    accepted_parameters,
+    check_parameters,
+    effective_parameters,
+)
+from rov_gym.eval.agent_spec import (  # noqa: F401  (kept importable from here)
+    FINAL_SUFFIX,
+    AgentRefused,
+    AgentSpec,
+    AgentUnavailable,
+    UnknownAgentError,
+)
 from rov_gym.eval.names import (  # noqa: F401  (where the leaderboard's names are kept)
     METADATA,
     SHIPPED_AGENTS,
@@ -33,64 +44,6 @@ from rov_gym.eval.names import (  # noqa: F401  (where the leaderboard's names a
     is_run_dir,
     named_classical_agents,
 )
-
-
-class UnknownAgentError(ValueError):
-    """An agent name that is neither built in nor an existing directory."""
-
-
-class AgentUnavailable(RuntimeError):
-    """An agent that cannot be built here (a missing shipped agent or package)."""
-
-
-class AgentRefused(ValueError):
-    """An agent directory that is malformed or tampered with."""
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    """How to build one agent in any process.
-
-    ``kind`` is ``"classical"`` (``rov_gym.baselines.make_agent(name, env, **params)``),
-    ``"dir"`` (``load_agent(path)``), ``"family"`` (the agent directories ``members``, one
-    training run each), ``"user"`` (``target``, a ``module:attr`` or ``file.py:attr`` named
-    on the command line or by an entry point, imported again in every process) or
-    ``"factory"`` (``factory(env, **params)``, a picklable callable: :func:`register_agent`
-    and stand-in agents). ``params`` are the ``?key=value`` parameters, as sorted pairs.
-    """
-
-    name: str
-    kind: str
-    path: str | None = None
-    factory: Callable[..., Any] | None = None
-    members: tuple = ()
-    target: str | None = None
-    params: tuple = ()
-    source: str | None = None
-
-    def runs(self) -> list[AgentSpec]:
-        """The single agents whose episodes this spec's row is made of (one, or a family's)."""
-        if self.kind != "family":
-            return [self]
-        return [AgentSpec(self.name, "dir", m) for m in self.members]
-
-    # (a field, declared here, after the others: the last in the constructor's order)
-    finals: tuple = ()
-    """The ``final/`` agents of a run folder or of a family's run folders, scored beside
-    the row (``best/``) and reported with it, not ranked."""
-
-    def final_spec(self) -> AgentSpec | None:
-        """The spec that scores :attr:`finals` (named ``<name> final/``), or None."""
-        if not self.finals:
-            return None
-        name = f"{self.name} {FINAL_SUFFIX}"
-        if self.kind == "family":
-            return AgentSpec(name, "family", self.path, members=self.finals)
-        return AgentSpec(name, "dir", self.finals[0])
-
-
-#: What the name of a ``final/`` spec ends with (:meth:`AgentSpec.final_spec`).
-FINAL_SUFFIX = "final/"
 
 
 def _label(path: Path, taken: dict) -> str:
@@ -515,126 +468,6 @@ def check_picklable(specs: Sequence[AgentSpec], where: str) -> None:
                 f"({type(e).__name__}); define it at module level, name it as module:Class "
                 "or file.py:Class, or run with workers=1"
             ) from None
-
-
-# ------------------------------------------------- parameters and provenance, up front
-def accepted_parameters(factory: Callable[..., Any]) -> dict[str, Any] | None:
-    """The keyword parameters ``factory(env, **params)`` takes, with their defaults
-    (``inspect.Parameter.empty`` for a required one); ``None`` when it takes ``**kwargs``
-    or has no signature (anything may be accepted)."""
-    import inspect
-
-    try:
-        sig = inspect.signature(factory)
-    except (TypeError, ValueError):
-        return None
-    params = list(sig.parameters.values())
-    if any(p.kind == p.VAR_KEYWORD for p in params):
-        return None
-    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-    if positional and positional[0].kind != inspect.Parameter.KEYWORD_ONLY:
-        params = [p for p in params if p is not positional[0]]  # the env
-    return {p.name: p.default for p in params
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}  # fmt: skip
-
-
-def _accepted_text(accepted: dict[str, Any]) -> str:
-    import inspect
-
-    if not accepted:
-        return "it takes no parameters"
-    return "accepted: " + ", ".join(
-        name if default is inspect.Parameter.empty else f"{name}={default!r}"
-        for name, default in accepted.items()
-    )
-
-
-def check_parameters(specs: Sequence[AgentSpec]) -> None:
-    """Refuse, before any episode and in one line, a ``?key=value`` parameter an agent does
-    not take, listing the ones it does: a classical agent's settings fields (the error of
-    its settings' ``build``), a user controller's or registered factory's keyword
-    parameters with their defaults. Raises :class:`UnknownAgentError`."""
-    for spec in specs:
-        if not spec.params:
-            continue
-        given = dict(spec.params)
-        if spec.kind == "classical":
-            base = spec.target or spec.name
-            if base.startswith("mpc-sysid:"):
-                continue
-            try:
-                from rov_gym.baselines import make_agent
-                from rov_gym.env import PoseiBoTDepthEnv
-            except ImportError:
-                continue  # check_agent reports the missing extra
-            try:
-                make_agent(base, PoseiBoTDepthEnv(), **given)
-            except (TypeError, ValueError) as e:
-                raise UnknownAgentError(f"agent {spec.name!r}: {e}") from None
-        elif spec.kind in ("user", "factory"):
-            from rov_gym.eval.user_agents import AgentTargetError, import_target
-
-            try:
-                factory = import_target(spec.target, spec.name)[0] if spec.kind == "user" else (
-                    spec.factory)  # fmt: skip
-            except AgentTargetError as e:
-                raise UnknownAgentError(str(e)) from None
-            accepted = accepted_parameters(factory)
-            if accepted is None:
-                continue
-            unknown = sorted(set(given) - set(accepted))
-            if unknown:
-                import difflib
-
-                near = {k: difflib.get_close_matches(k, list(accepted), n=1) for k in unknown}
-                hint = "".join(f"; did you mean {v[0]!r} for {k!r}?" for k, v in near.items() if v)
-                raise UnknownAgentError(
-                    f"agent {spec.name!r}: unknown parameter(s) {unknown}{hint}; "
-                    f"{_accepted_text(accepted)}"
-                )
-
-
-def _json_value(value: Any) -> Any:
-    """``value`` as JSON can hold it (tuples as lists, numpy scalars as numbers; anything
-    else by its ``repr``)."""
-    import numpy as np
-
-    if isinstance(value, (str, bool, int, float)) or value is None:
-        return value
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, (list, tuple)):
-        return [_json_value(v) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _json_value(v) for k, v in value.items()}
-    return repr(value)
-
-
-def effective_parameters(spec: AgentSpec, agent: Any = None) -> dict[str, Any] | None:
-    """Every parameter the agent runs with, defaults included: a classical agent's settings
-    (``agent.settings``, a dataclass), a user controller's keyword defaults with the given
-    ``?key=value`` over them; ``None`` where they cannot be known (``**kwargs``)."""
-    import dataclasses
-    import inspect
-
-    given = dict(spec.params)
-    if spec.kind == "classical":
-        settings = getattr(agent, "settings", None)
-        if settings is not None and dataclasses.is_dataclass(settings):
-            return {f.name: _json_value(getattr(settings, f.name))
-                    for f in dataclasses.fields(settings)}  # fmt: skip
-        return None
-    if spec.kind in ("user", "factory"):
-        from rov_gym.eval.user_agents import import_target
-
-        factory = import_target(spec.target, spec.name)[0] if spec.kind == "user" else (
-            spec.factory)  # fmt: skip
-        accepted = accepted_parameters(factory)
-        if accepted is None:
-            return None
-        out = {k: _json_value(v) for k, v in accepted.items() if v is not inspect.Parameter.empty}
-        return out | {k: _json_value(v) for k, v in given.items()}
-    return None
 
 
 def weights_provenance(spec: AgentSpec) -> list[dict[str, str]]:
