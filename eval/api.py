@@ -24,27 +24,18 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.cli_args import UsageError
+from rov_gym.eval.results import check_episode_memory
 from rov_gym.eval.runner import DEFAULT_BATCHED, Leaderboard
+from rov_gym.eval.validate import check_api_arguments
 
 
-def run(
-    agents: Iterable[Any] | None = None,
-    scenarios: Iterable[str] | None = None,
-    seeds: Sequence[int] | None = None,
-    *,
-    episodes: int | None = None,
-    out: str | os.PathLike | None = None,
-    force: bool = False,
-    formats: Sequence[str] | None = None,
-    video: str | os.PathLike | None = None,
-    traces: bool = False,
-    batched: bool = DEFAULT_BATCHED,
-    workers: int = 1,
-    backend: str = "local",
-    address: str | None = None,
-    progress: bool = False,
-    optimal: str = "shipped",
-) -> Leaderboard:
+def run(agents: Iterable[Any] | None = None, scenarios: Iterable[str] | None = None,
+        seeds: Sequence[int] | None = None, *, episodes: int | None = None,
+        out: str | os.PathLike | None = None, force: bool = False,
+        formats: Sequence[str] | None = None, video: str | os.PathLike | None = None,
+        traces: bool = False, batched: bool = DEFAULT_BATCHED, workers: int = 1,
+        backend: str = "local", address: str | None = None, progress: bool = False,
+        optimal: str = "shipped") -> Leaderboard:  # fmt: skip
     """Score agents on scenarios and write the results, as ``rov-leaderboard`` does.
 
     Parameters
@@ -80,51 +71,96 @@ def run(
         (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
         command line's message, before any episode.
     """
-    from rov_gym.eval.report import FORMATS, provenance
-    from rov_gym.eval.results import PROG, check_episode_memory, folders_overlap, write_results
-    from rov_gym.eval.specs import AgentSpec, builtin_agents, resolve_agents
-    from rov_gym.eval.validate import agent_inputs, check_api_arguments, names_of
-    from rov_gym.outputs import check_output_dir
-    from rov_gym.scenarios import SUITES, Scenario, resolve_scenarios
-
     agents, scenarios, seeds, episodes, workers = check_api_arguments(
         agents, scenarios, seeds, episodes, workers, backend,
         force=force, traces=traces, batched=batched, progress=progress,
     )  # fmt: skip
-    given_sc = list(scenarios) if scenarios is not None else ["default"]
+    scs, names = _scenarios(scenarios)
+    specs = _specs(agents)
+    seeds = _seeds(seeds, episodes, names)
+    formats = _formats(formats)
+    out_p, video_p = _folders(out, video, force, specs, traces=traces, backend=backend,
+                              address=address)  # fmt: skip
+    check_episode_memory(specs, scs, seeds, traces=traces)
+    t0 = time.perf_counter()
+    board = run_board(specs, scs, seeds, workers=workers, progress=progress, suite="+".join(names),
+                      video=video_p is not None, batched=batched, keep_records=traces,
+                      backend=backend, address=address)  # fmt: skip
+    _attach_optimal(board, optimal)
+    _write(board, specs, names, seeds, out_p, video_p, formats, traces, time.perf_counter() - t0)
+    return board
+
+
+def _scenarios(given: Sequence[Any] | None) -> tuple[list, list[str]]:
+    """The scenarios of ``given`` (names, suite names or Scenario objects; default: the
+    ``default`` suite), without repeats, and the names as given."""
+    from rov_gym.scenarios import Scenario, resolve_scenarios
+
+    given_sc = list(given) if given is not None else ["default"]
     scs = []
     for item in given_sc:
         for sc in [item] if isinstance(item, Scenario) else resolve_scenarios([item]):
             if sc.name not in {s.name for s in scs}:
                 scs.append(sc)
-    names = [sc if isinstance(sc, str) else sc.name for sc in given_sc]
+    return scs, [sc if isinstance(sc, str) else sc.name for sc in given_sc]
+
+
+def _specs(agents: Sequence[Any] | None) -> list:
+    """The specs of ``agents`` (names or AgentSpec objects; default: every built-in agent),
+    without repeats, their ``?key=`` parameters checked."""
+    from rov_gym.eval.specs import AgentSpec, builtin_agents, check_parameters, resolve_agents
+
     given = list(agents) if agents is not None else list(builtin_agents())
     specs: dict[str, AgentSpec] = {}
     for a in given:
         for spec in [a] if isinstance(a, AgentSpec) else resolve_agents([a]):
             specs.setdefault(spec.name, spec)
-    from rov_gym.eval.specs import check_parameters
-
     check_parameters(list(specs.values()))  # an unknown ?key= is refused before any episode
+    return list(specs.values())
+
+
+def _seeds(seeds: Sequence[int] | None, episodes: int | None, names: list[str]) -> list[int]:
+    """``seeds``, or seeds 0 to ``episodes - 1`` (default: the first suite's count, else 10)."""
+    from rov_gym.scenarios import SUITES
+
     if seeds is not None and episodes is not None:
         raise UsageError("give seeds or episodes, not both")
-    if seeds is None:
-        if episodes is None:
-            episodes = SUITES[names[0]].seeds if names[0] in SUITES else 10
-        if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-            raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
-        seeds = list(range(episodes))
+    if seeds is not None:
+        return seeds
+    if episodes is None:
+        episodes = SUITES[names[0]].seeds if names[0] in SUITES else 10
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
+    return list(range(episodes))
+
+
+def _formats(formats: Sequence[str] | None) -> tuple[str, ...]:
+    """What ``out`` receives, checked against :data:`rov_gym.eval.report.FORMATS`."""
+    from rov_gym.eval.report import FORMATS
+    from rov_gym.eval.validate import names_of
+
     formats = tuple(FORMATS if formats is None else names_of(formats, "formats"))
     bad = sorted(set(formats) - set(FORMATS))
     if bad or not formats:
         raise UsageError(
             f"formats {list(formats)}: unknown {bad}; choose from {', '.join(FORMATS)}"
         )
+    return formats
+
+
+def _folders(out: Any, video: Any, force: bool, specs: list, *, traces: bool, backend: str,
+             address: str | None) -> tuple[Path | None, Path | None]:  # fmt: skip
+    """``out`` and ``video`` checked as ``--out`` and ``--video`` are (and the options that
+    need them): the two folders, or None where not given."""
+    from rov_gym.eval.results import PROG, folders_overlap
+    from rov_gym.eval.validate import agent_inputs
+    from rov_gym.outputs import check_output_dir
+
     if traces and out is None:
         raise UsageError("traces are written into out/traces; give out too")
     if address is not None and backend != "ray":
         raise UsageError("address joins a Ray cluster; give backend='ray' too")
-    inputs = agent_inputs(list(specs.values()))
+    inputs = agent_inputs(specs)
     out_p = video_p = None
     if out is not None:
         out_p = check_output_dir(out, force=force, flag="out", command=PROG, inputs=inputs)
@@ -132,21 +168,23 @@ def run(
         video_p = check_output_dir(video, force=force, flag="video", command=PROG, inputs=inputs)
     if out_p is not None and video_p is not None and folders_overlap(out_p, video_p):
         raise UsageError("video and out must be different folders, neither inside the other")
-    check_episode_memory(list(specs.values()), scs, seeds, traces=traces)
-    t0 = time.perf_counter()
-    board = run_board(list(specs.values()), scs, seeds, workers=workers, progress=progress, suite="+".join(names),
-                      video=video_p is not None, batched=batched, keep_records=traces,
-                      backend=backend, address=address)  # fmt: skip
-    _attach_optimal(board, optimal)
-    wall = time.perf_counter() - t0
-    call = ["rov_gym.eval.run", f"agents={list(specs)}", f"scenarios={names}",
+    return out_p, video_p
+
+
+def _write(board: Leaderboard, specs: list, names: list[str], seeds: Sequence[int],
+           out: Path | None, video: Path | None, formats: tuple, traces: bool,
+           wall: float) -> None:  # fmt: skip
+    """The results written into ``out`` and ``video``, the files listed in ``board.written``."""
+    from rov_gym.eval.report import provenance
+    from rov_gym.eval.results import write_results
+
+    call = ["rov_gym.eval.run", f"agents={[s.name for s in specs]}", f"scenarios={names}",
             f"seeds={list(seeds)}"]  # fmt: skip
     details = provenance(call, wall)
     board.written = [  # type: ignore[attr-defined]
         Path(line.removeprefix("wrote "))
-        for line in write_results(board, out_p, video_p, formats, traces, details)
+        for line in write_results(board, out, video, formats, traces, details)
     ]
-    return board
 
 
 def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
