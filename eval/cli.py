@@ -51,9 +51,6 @@ DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
-    from rov_gym.eval.report import FORMATS
-    from rov_gym.eval.specs import builtin_agents
-
     p = Parser(
         prog=PROG,
         description=(
@@ -61,6 +58,28 @@ def build_parser() -> argparse.ArgumentParser:
             "of named scenarios, ranked by the task cost the reward is built from."
         ),
     )
+    _add_selection_arguments(p)
+    _add_run_arguments(p)
+    _add_output_arguments(p)
+    add_verdict_arguments(p)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="print the traceback of each failed agent's first failed episode (your "
+        "controller's file and line); without it, each failure is one line",
+    )
+    p.add_argument(
+        "--list", action="store_true", help="list the built-in agents, scenarios and suites"
+    )
+    return p
+
+
+def _add_selection_arguments(p: argparse.ArgumentParser) -> None:
+    """What is scored: ``--agents``, ``--scenarios``, ``--seeds`` or ``--episodes``."""
+    from rov_gym.eval.specs import builtin_agents
+
     p.add_argument(
         "--agents",
         nargs="+",
@@ -84,6 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
     seeds.add_argument(
         "--episodes", help="N episodes per agent and scenario: seeds 0 to N-1 (default: 10)"
     )
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """Where and how episodes run: ``--workers``, ``--batched``, ``--backend``, ``--address``."""
     p.add_argument(
         "--workers",
         default=str(DEFAULT_WORKERS),
@@ -113,6 +136,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --backend ray: the cluster to join ('auto', 'ray://HOST:PORT'); default: "
         "a local Ray with --workers CPUs, shut down at the end",
     )
+
+
+def _add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """What is written: ``--out``, ``--format``, ``--video``, ``--traces``, ``--final``, ``--force``."""
+    from rov_gym.eval.report import FORMATS
+
     p.add_argument(
         "--out",
         type=str,
@@ -151,19 +180,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="replace a previous rov-leaderboard run in --out or --video (never another "
         "command's run, such as a rov-train folder, nor a folder rov-gym did not write)",
     )
-    add_verdict_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument(
-        "-v",
-        "--verbose",
-        action="store_true",
-        help="print the traceback of each failed agent's first failed episode (your "
-        "controller's file and line); without it, each failure is one line",
-    )
-    p.add_argument(
-        "--list", action="store_true", help="list the built-in agents, scenarios and suites"
-    )
-    return p
 
 
 def add_verdict_arguments(p: argparse.ArgumentParser) -> None:
@@ -234,73 +250,13 @@ def _main(argv: Sequence[str] | None = None) -> int:
 
         return compare_main(args.compare, args, PROG)
 
-    from rov_gym.eval.report import FORMATS, provenance
     from rov_gym.eval.runner import run_leaderboard
-    from rov_gym.eval.specs import (
-        UnknownAgentError,
-        builtin_agents,
-        check_parameters,
-        resolve_agents,
-    )
-    from rov_gym.eval.validate import agent_inputs
+    from rov_gym.eval.specs import UnknownAgentError
 
     try:
-        # an empty value ("", ",", "default,,") is refused, never read as "the default"
-        names = split_names(args.scenarios, "--scenarios") or ["default"]
-        suite = "+".join(names)
-        scenarios = resolve_scenarios(names)
-        agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
-        check_parameters(agents)  # an unknown ?key= is refused now, the accepted ones listed
-        if args.seeds is not None:
-            seeds = parse_seeds(args.seeds)
-        else:
-            n = (
-                None
-                if args.episodes is None
-                else positive_int(args.episodes, "--episodes", 100_000)
-            )
-            if n is None:
-                n = SUITES[names[0]].seeds if names[0] in SUITES else 10
-            seeds = list(range(n))
-        workers = worker_count(args.workers, "--workers", args.backend)
-        formats = tuple(split_names(args.format, "--format"))
-        nonempty(args.address, "--address")
-        bad = sorted(set(formats) - set(FORMATS))
-        if bad or not formats:
-            raise UsageError(
-                f"--format {args.format!r}: unknown {bad}; choose from {', '.join(FORMATS)}"
-            )
-        if args.format != ",".join(FORMATS) and args.out is None:
-            raise UsageError("--format chooses what --out receives; give --out DIR too")
-        if args.traces and args.out is None:
-            raise UsageError("--traces writes into --out DIR/traces; give --out DIR too")
-        if args.address is not None and args.backend != "ray":
-            raise UsageError("--address joins a Ray cluster; give --backend ray too")
-        if args.backend == "ray":
-            from rov_gym.ray_backend import require_ray
-
-            require_ray()
-        out = video = None
-        if args.out is not None:
-            out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
-                                   inputs=agent_inputs(agents))  # fmt: skip
-        else:
-            out = check_output_dir(default_out(), flag="--out (default)", command=PROG,
-                                   inputs=agent_inputs(agents))  # fmt: skip
-        if args.video is not None:
-            video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
-                                     inputs=agent_inputs(agents))  # fmt: skip
-            if out is not None and folders_overlap(out, video):
-                raise UsageError(
-                    "--video and --out must be different folders, neither inside the other "
-                    "(each is replaced whole)"
-                )
-            try:
-                import rov_gym.eval.video  # noqa: F401
-            except ImportError as e:
-                raise UsageError(
-                    f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
-                ) from None
+        suite, scenarios, agents, seeds = _selection(args)
+        workers, formats = _options(args)
+        out, video = _folders(args, agents)
         if args.final:
             from rov_gym.eval.specs import use_final
 
@@ -330,7 +286,89 @@ def _main(argv: Sequence[str] | None = None) -> int:
     from rov_gym.eval.optimal_ref import attach
 
     attach(board, args.optimal)
-    wall = time.perf_counter() - t0
+    return _write(board, out, video, formats, args, argv, time.perf_counter() - t0)
+
+
+def _selection(args: argparse.Namespace) -> tuple[str, list, list, list[int]]:
+    """``--scenarios``, ``--agents`` (their ``?key=`` parameters checked) and ``--seeds`` or
+    ``--episodes``: the suite's name, the scenarios, the agents' specs and the seeds."""
+    from rov_gym.eval.specs import builtin_agents, check_parameters, resolve_agents
+
+    # an empty value ("", ",", "default,,") is refused, never read as "the default"
+    names = split_names(args.scenarios, "--scenarios") or ["default"]
+    scenarios = resolve_scenarios(names)
+    agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
+    check_parameters(agents)  # an unknown ?key= is refused now, the accepted ones listed
+    if args.seeds is not None:
+        seeds = parse_seeds(args.seeds)
+    else:
+        n = None if args.episodes is None else positive_int(args.episodes, "--episodes", 100_000)
+        if n is None:
+            n = SUITES[names[0]].seeds if names[0] in SUITES else 10
+        seeds = list(range(n))
+    return "+".join(names), scenarios, agents, seeds
+
+
+def _options(args: argparse.Namespace) -> tuple[int, tuple[str, ...]]:
+    """``--workers`` and ``--format`` checked, with the options that need ``--out`` or
+    ``--backend ray``: the worker count and the formats."""
+    from rov_gym.eval.report import FORMATS
+
+    workers = worker_count(args.workers, "--workers", args.backend)
+    formats = tuple(split_names(args.format, "--format"))
+    nonempty(args.address, "--address")
+    bad = sorted(set(formats) - set(FORMATS))
+    if bad or not formats:
+        raise UsageError(
+            f"--format {args.format!r}: unknown {bad}; choose from {', '.join(FORMATS)}"
+        )
+    if args.format != ",".join(FORMATS) and args.out is None:
+        raise UsageError("--format chooses what --out receives; give --out DIR too")
+    if args.traces and args.out is None:
+        raise UsageError("--traces writes into --out DIR/traces; give --out DIR too")
+    if args.address is not None and args.backend != "ray":
+        raise UsageError("--address joins a Ray cluster; give --backend ray too")
+    if args.backend == "ray":
+        from rov_gym.ray_backend import require_ray
+
+        require_ray()
+    return workers, formats
+
+
+def _folders(args: argparse.Namespace, agents: list) -> tuple[Path, Path | None]:
+    """``--out`` (or a new :func:`default_out` folder) and ``--video`` checked: neither may
+    hold an agent the run reads, nor overlap the other; ``--video`` needs the render extra."""
+    from rov_gym.eval.validate import agent_inputs
+
+    if args.out is not None:
+        out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
+                               inputs=agent_inputs(agents))  # fmt: skip
+    else:
+        out = check_output_dir(default_out(), flag="--out (default)", command=PROG,
+                               inputs=agent_inputs(agents))  # fmt: skip
+    if args.video is None:
+        return out, None
+    video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
+                             inputs=agent_inputs(agents))  # fmt: skip
+    if out is not None and folders_overlap(out, video):
+        raise UsageError(
+            "--video and --out must be different folders, neither inside the other "
+            "(each is replaced whole)"
+        )
+    try:
+        import rov_gym.eval.video  # noqa: F401
+    except ImportError as e:
+        raise UsageError(
+            f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
+        ) from None
+    return out, video
+
+
+def _write(board, out: Path, video: Path | None, formats: tuple, args: argparse.Namespace,
+           argv: Sequence[str] | None, wall: float) -> int:  # fmt: skip
+    """The results written and the summary printed: the exit status."""
+    from rov_gym.eval.report import provenance
+
     details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
     try:
         lines = write_results(board, out, video, formats, args.traces, details)
