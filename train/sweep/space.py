@@ -314,9 +314,6 @@ def load_search_space(
         Naming the file, the key and what is allowed.
     """
 
-    from rov_gym.train import hyperparams as hpmod
-    from rov_gym.train.hyperparams import HyperparameterError
-
     path = Path(path) if path is not None else default_search_space_file(algo)
     where = str(path)
     entry = mapping_entry(read_yaml(path, SweepError), env_id, where, SweepError, ENTRY_KEYS)
@@ -325,6 +322,20 @@ def load_search_space(
         raise SweepError(
             f"{where}: unknown key(s) {bad} in {env_id!r}; allowed: {list(ENTRY_KEYS)}"
         )
+    base, fixed, allowed = _base(where, path, algo, env_id, entry)
+    params = _space(where, algo, entry.get("space"), fixed, allowed)
+    result = SearchSpace(where, algo, env_id, base, tuple(params))
+    _check_examples(where, result)
+    start = _start(where, result, entry.get("start") or [])
+    return replace(result, start=tuple(dict(pt) for pt in start))
+
+
+def _base(where: str, path: Path, algo: str, env_id: str, entry: dict) -> tuple[dict, dict, list]:
+    """The entry's ``base`` hyperparameters with its ``fixed`` ones set, checked whole, the
+    ``fixed`` mapping and the keys ``algo`` accepts."""
+    from rov_gym.train import hyperparams as hpmod
+    from rov_gym.train.hyperparams import HyperparameterError
+
     base_file = entry.get("base")
     if base_file is not None and not isinstance(base_file, str):
         raise SweepError(
@@ -347,7 +358,12 @@ def load_search_space(
         hpmod.validate(algo, base)
     except HyperparameterError as e:
         raise SweepError(f"{where}: fixed: the base hyperparameters are refused: {e}") from None
-    space = entry.get("space")
+    return base, fixed, allowed
+
+
+def _space(where: str, algo: str, space: Any, fixed: dict, allowed: Any) -> list[Param]:
+    """The entry's ``space``: its parameters, each hyperparameter set by one of them only
+    and by none of ``fixed``."""
     if not isinstance(space, dict) or not space:
         raise SweepError(
             f"{where}: space must be a non-empty mapping NAME: {{KIND: ARGS}}, KIND one of "
@@ -368,22 +384,38 @@ def load_search_space(
                     f"{where}: space.{p.name}: {t} is also in fixed; leave it in one place"
                 )
             seen[t] = p.name
-    result = SearchSpace(where, algo, env_id, base, tuple(params))
+    return params
+
+
+def _check_examples(where: str, result: SearchSpace) -> None:
+    """Every bound and choice of each parameter, the others at their first example, applied
+    to the base hyperparameters: each must pass :func:`rov_gym.train.hyperparams.validate`."""
+    from rov_gym.train import hyperparams as hpmod
+    from rov_gym.train.hyperparams import HyperparameterError
+
+    params = result.params
     for p in params:
         for value in p.examples():
             sampled = {q.name: q.encode(q.examples()[0]) for q in params}
             sampled[p.name] = p.encode(value)
             try:
-                hpmod.validate(algo, result.hyperparameters(sampled))
+                hpmod.validate(result.algo, result.hyperparameters(sampled))
             except (HyperparameterError, TypeError, ValueError) as e:
                 raise SweepError(
                     f"{where}: space.{p.name}: the value {value!r} is refused: {e}"
                 ) from None
-    start = entry.get("start") or []
+
+
+def _start(where: str, result: SearchSpace, start: Any) -> list[dict]:
+    """The entry's ``start`` points: each gives every parameter once, within its range, and
+    its hyperparameters pass :func:`rov_gym.train.hyperparams.validate`."""
+    from rov_gym.train import hyperparams as hpmod
+    from rov_gym.train.hyperparams import HyperparameterError
+
     if not isinstance(start, list) or not all(isinstance(pt, dict) for pt in start):
         raise SweepError(f"{where}: start must be a list of mappings NAME: value, got {start!r}")
-    names = [p.name for p in params]
-    by_name = {p.name: p for p in params}
+    names = [p.name for p in result.params]
+    by_name = {p.name: p for p in result.params}
     for i, pt in enumerate(start):
         missing = [n for n in names if n not in pt]
         extra = sorted(set(map(str, pt)) - set(names))
@@ -399,11 +431,11 @@ def load_search_space(
                     f"{list(by_name[n].args)}"
                 )
         try:
-            hpmod.validate(algo, result.hyperparameters(
+            hpmod.validate(result.algo, result.hyperparameters(
                 {n: by_name[n].encode(v) for n, v in pt.items()}))  # fmt: skip
         except (HyperparameterError, TypeError, ValueError) as e:
             raise SweepError(f"{where}: start[{i}]: refused: {e}") from None
-    return replace(result, start=tuple(dict(pt) for pt in start))
+    return start
 
 
 # ----------------------------------------------------------------------- Ray
