@@ -172,93 +172,15 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
     for key in ("policy_kwargs", "normalize"):
         if isinstance(hp.get(key), str):
             hp[key] = parse_literal(hp[key])
-    pk = hp.get("policy_kwargs", {})
-    if pk is None:
-        pk = {}
-    if not isinstance(pk, dict):
-        raise HyperparameterError(f"policy_kwargs must be a dict, got {pk!r}")
-    act = pk.get("activation_fn")
-    if act is not None:
-        name = str(act).rpartition(".")[2]
-        if name not in _ACTIVATIONS:
-            raise HyperparameterError(f"activation_fn {act!r} is not one of {list(_ACTIVATIONS)}")
-        pk = {**pk, "activation_fn": name}
-    hp["policy_kwargs"] = pk
-    norm = hp.get("normalize", False)
-    if isinstance(norm, dict):
-        bad = sorted(set(norm) - set(NORMALIZE_KEYS))
-        if bad:
-            raise HyperparameterError(
-                f"normalize has unknown keys {bad}; allowed: {list(NORMALIZE_KEYS)}"
-            )
-    elif not isinstance(norm, bool):
-        raise HyperparameterError(f"normalize must be true, false or a dict, got {norm!r}")
-    hp["normalize"] = norm
+    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs", {}))
+    hp["normalize"] = _normalize(hp.get("normalize", False))
     n_envs = hp.get("n_envs", 1)
     if not isinstance(n_envs, int) or isinstance(n_envs, bool) or not 1 <= n_envs <= MAX_ENVS:
         raise HyperparameterError(f"n_envs must be an integer in [1, {MAX_ENVS}], got {n_envs!r}")
     hp["n_envs"] = n_envs
-    for key, lo, hi, lo_open in (
-        ("gamma", 0.0, 1.0, True),
-        ("gamma_per_second", 0.0, 1.0, True),
-        ("gae_lambda", 0.0, 1.0, False),
-        ("tau", 0.0, 1.0, True),
-        ("clip_range_vf", 0.0, 10.0, True),
-    ):
-        if key in hp and hp[key] is not None:
-            v = hp[key]
-            bad = (
-                not _positive_number(v)
-                if lo_open
-                else not (isinstance(v, (int, float)) and not isinstance(v, bool))
-            )
-            if bad or not (lo < v <= hi if lo_open else lo <= v <= hi):
-                raise HyperparameterError(
-                    f"{key} must be a number in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}"
-                )
-    for key in ("batch_size", "n_steps", "n_epochs", "buffer_size", "learning_starts",
-                "gradient_steps", "policy_delay"):  # fmt: skip
-        if key in hp:
-            v = hp[key]
-            if key == "gradient_steps" and v == -1:
-                continue
-            if (
-                not isinstance(v, int)
-                or isinstance(v, bool)
-                or not (0 if key == "learning_starts" else 1) <= v <= 10**9
-            ):
-                raise HyperparameterError(f"{key} must be an integer in [1, 1e9], got {v!r}")
-    wrappers = hp.get("env_wrapper")
-    if wrappers is not None:
-        from rov_gym.wrappers import TRANSFORMS
-
-        if isinstance(wrappers, (str, dict)):
-            wrappers = [wrappers]
-        if not isinstance(wrappers, list):
-            raise HyperparameterError(f"env_wrapper must be a list of wrappers, got {wrappers!r}")
-        specs = []
-        for w in wrappers:
-            if isinstance(w, str):
-                w = {w: {}}
-            if isinstance(w, dict) and set(w) == {"name", "kwargs"}:
-                w = {w["name"]: w["kwargs"]}  # the normalized form this function writes
-            if not isinstance(w, dict) or len(w) != 1:
-                raise HyperparameterError(
-                    f"each env_wrapper entry is 'rov_gym.wrappers.Name' or {{Name: {{kwargs}}}}, got {w!r}"
-                )
-            ((name, kwargs),) = w.items()
-            # "TrimAction", or RL Zoo's import path "rov_gym.wrappers.TrimActionWrapper"
-            short = str(name).rpartition(".")[2]
-            if short.endswith("Wrapper") and short[: -len("Wrapper")] in TRANSFORMS:
-                short = short[: -len("Wrapper")]
-            if short not in TRANSFORMS:
-                raise HyperparameterError(
-                    f"unknown env_wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
-                )
-            if kwargs is not None and not isinstance(kwargs, dict):
-                raise HyperparameterError(f"env_wrapper {name!r}: kwargs must be a mapping")
-            specs.append({"name": short, "kwargs": dict(kwargs or {})})
-        hp["env_wrapper"] = specs
+    _check_numbers(hp)
+    if hp.get("env_wrapper") is not None:
+        hp["env_wrapper"] = _wrapper_specs(hp["env_wrapper"])
     if hp.get("policy", "MlpPolicy") != "MlpPolicy":
         raise HyperparameterError(f"policy must be 'MlpPolicy', got {hp['policy']!r}")
     noise = hp.get("noise_type")
@@ -272,6 +194,108 @@ def validate(algo: str, hyperparams: Mapping[str, Any]) -> dict:
         if key in hp:
             schedule_value(key, hp[key])  # raises on a bad value
     return hp
+
+
+def _policy_kwargs(pk: Any) -> dict:
+    """``policy_kwargs`` as a dict (``None``: empty), its ``activation_fn`` a known name."""
+    if pk is None:
+        pk = {}
+    if not isinstance(pk, dict):
+        raise HyperparameterError(f"policy_kwargs must be a dict, got {pk!r}")
+    act = pk.get("activation_fn")
+    if act is not None:
+        name = str(act).rpartition(".")[2]
+        if name not in _ACTIVATIONS:
+            raise HyperparameterError(f"activation_fn {act!r} is not one of {list(_ACTIVATIONS)}")
+        pk = {**pk, "activation_fn": name}
+    return pk
+
+
+def _normalize(norm: Any) -> bool | dict:
+    """``normalize``: true, false or a dict of :data:`NORMALIZE_KEYS`."""
+    if isinstance(norm, dict):
+        bad = sorted(set(norm) - set(NORMALIZE_KEYS))
+        if bad:
+            raise HyperparameterError(
+                f"normalize has unknown keys {bad}; allowed: {list(NORMALIZE_KEYS)}"
+            )
+    elif not isinstance(norm, bool):
+        raise HyperparameterError(f"normalize must be true, false or a dict, got {norm!r}")
+    return norm
+
+
+#: The fractions :func:`validate` checks, as (key, low, high, low_open): in ``(low, high]``
+#: where ``low_open``, else in ``[low, high]``; ``None`` leaves SB3's default.
+NUMBER_RANGES = (
+    ("gamma", 0.0, 1.0, True),
+    ("gamma_per_second", 0.0, 1.0, True),
+    ("gae_lambda", 0.0, 1.0, False),
+    ("tau", 0.0, 1.0, True),
+    ("clip_range_vf", 0.0, 10.0, True),
+)
+#: The counts :func:`validate` checks, as (key, lowest): integers up to 1e9
+#: (``gradient_steps`` may also be -1, SB3's "as many as the rollout's steps").
+COUNT_RANGES = (
+    ("batch_size", 1), ("n_steps", 1), ("n_epochs", 1), ("buffer_size", 1),
+    ("learning_starts", 0), ("gradient_steps", 1), ("policy_delay", 1),
+)  # fmt: skip
+
+
+def _check_numbers(hp: Mapping[str, Any]) -> None:
+    """The entries of :data:`NUMBER_RANGES` and :data:`COUNT_RANGES` that ``hp`` gives."""
+    for key, lo, hi, lo_open in NUMBER_RANGES:
+        if key in hp and hp[key] is not None:
+            v = hp[key]
+            bad = (
+                not _positive_number(v)
+                if lo_open
+                else not (isinstance(v, (int, float)) and not isinstance(v, bool))
+            )
+            if bad or not (lo < v <= hi if lo_open else lo <= v <= hi):
+                raise HyperparameterError(
+                    f"{key} must be a number in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}"
+                )
+    for key, lowest in COUNT_RANGES:
+        if key in hp:
+            v = hp[key]
+            if key == "gradient_steps" and v == -1:
+                continue
+            if not isinstance(v, int) or isinstance(v, bool) or not lowest <= v <= 10**9:
+                raise HyperparameterError(f"{key} must be an integer in [1, 1e9], got {v!r}")
+
+
+def _wrapper_specs(wrappers: Any) -> list[dict]:
+    """``env_wrapper`` (one entry or a list; ``Name``, ``{Name: kwargs}``, RL Zoo's
+    ``rov_gym.wrappers.NameWrapper`` or ``{"name", "kwargs"}``) as ``[{"name", "kwargs"}]``."""
+    from rov_gym.wrappers import TRANSFORMS
+
+    if isinstance(wrappers, (str, dict)):
+        wrappers = [wrappers]
+    if not isinstance(wrappers, list):
+        raise HyperparameterError(f"env_wrapper must be a list of wrappers, got {wrappers!r}")
+    specs = []
+    for w in wrappers:
+        if isinstance(w, str):
+            w = {w: {}}
+        if isinstance(w, dict) and set(w) == {"name", "kwargs"}:
+            w = {w["name"]: w["kwargs"]}  # the normalized form this function writes
+        if not isinstance(w, dict) or len(w) != 1:
+            raise HyperparameterError(
+                f"each env_wrapper entry is 'rov_gym.wrappers.Name' or {{Name: {{kwargs}}}}, got {w!r}"
+            )
+        ((name, kwargs),) = w.items()
+        # "TrimAction", or RL Zoo's import path "rov_gym.wrappers.TrimActionWrapper"
+        short = str(name).rpartition(".")[2]
+        if short.endswith("Wrapper") and short[: -len("Wrapper")] in TRANSFORMS:
+            short = short[: -len("Wrapper")]
+        if short not in TRANSFORMS:
+            raise HyperparameterError(
+                f"unknown env_wrapper {name!r}; known: {sorted(TRANSFORMS)} (rov_gym.wrappers)"
+            )
+        if kwargs is not None and not isinstance(kwargs, dict):
+            raise HyperparameterError(f"env_wrapper {name!r}: kwargs must be a mapping")
+        specs.append({"name": short, "kwargs": dict(kwargs or {})})
+    return specs
 
 
 def _check_finite(value: Any, where: str = "") -> None:
