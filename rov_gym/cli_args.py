@@ -30,7 +30,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from rov_gym.errors import one_line
+from rov_gym.errors import check_path_name, one_line
 
 #: Exit statuses of the command lines.
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -201,17 +201,7 @@ def output_path(text: str | os.PathLike | None, option: str = "--out") -> str | 
     raw = os.fspath(text)
     if isinstance(raw, bytes):
         raw = os.fsdecode(raw)
-    if not raw.strip():
-        raise UsageError(f"{option} must not be empty; give a folder")
-    try:
-        raw.encode("utf-8")
-    except UnicodeEncodeError:
-        raise UsageError(
-            f"{option} {ascii(raw)}: the name is not valid UTF-8; choose a name that is"
-        ) from None
-    if "\0" in raw:
-        raise UsageError(f"{option} {ascii(raw)}: a file name cannot hold a NUL byte")
-    return raw
+    return check_path_name(raw, option, UsageError)
 
 
 # ---------------------------------------------------------------------- argparse glue

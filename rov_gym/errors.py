@@ -53,6 +53,23 @@ class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
     """``step()`` was called on an episode that has ended; call ``reset()`` first."""
 
 
+def check_path_name(raw: str, label: str, error: type[Exception], why_utf8: str = "") -> str:
+    """``raw``, the name of a folder a user gives (``label``, the option that gave it), as
+    it is, if it can be written into JSON and a marker file: not blank, valid UTF-8 (the
+    message says ``why_utf8``), no NUL byte; else ``error`` with a one-line message."""
+    if not raw.strip():
+        raise error(f"{label} must not be empty; give a folder")
+    try:
+        raw.encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(
+            f"{label} {ascii(raw)}: the name is not valid UTF-8{why_utf8}; choose a name that is"
+        ) from None
+    if "\0" in raw:
+        raise error(f"{label} {ascii(raw)}: a file name cannot hold a NUL byte")
+    return raw
+
+
 def _is_real(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 

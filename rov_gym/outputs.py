@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from rov_gym.atomic import atomic_write_json
-from rov_gym.errors import one_line
+from rov_gym.errors import check_path_name, one_line
 
 #: The file that marks a folder as a run written by rov-gym (what, when, with which command).
 MARKER = ".rov-gym-run.json"
@@ -153,17 +153,7 @@ def check_output_dir(path: str | os.PathLike, *, force: bool = False, flag: str 
     remembered for the final move of :func:`staged_output`.
     """
     raw = os.fsdecode(os.fspath(path))
-    if not raw.strip():
-        raise OutputError(f"{flag} must not be empty; give a folder")
-    try:
-        raw.encode("utf-8")
-    except UnicodeEncodeError:
-        raise OutputError(
-            f"{flag} {ascii(raw)}: the name is not valid UTF-8 (the results record it in "
-            "JSON); choose a name that is"
-        ) from None
-    if "\0" in raw:
-        raise OutputError(f"{flag} {ascii(raw)}: a file name cannot hold a NUL byte")
+    check_path_name(raw, flag, OutputError, " (the results record it in JSON)")
     p = Path(raw)
     _check_destination(p, flag, inputs)
     if p.exists() and not p.is_dir():
