@@ -96,35 +96,46 @@ def resolve_agents(names: Sequence[str], final: bool = False) -> list[AgentSpec]
         elif name in builtin:
             spec = _folder_spec(name, agent_names.SHIPPED_DIR / name, final)
         elif os.sep in name or "/" in name or Path(name).exists():
-            path = Path(name)
-            if path.suffix.lower() == ".zip":
-                raise UnknownAgentError(
-                    f"{name!r} is a stable-baselines3 .zip, which holds pickled Python objects "
-                    "that the leaderboard never loads; convert it into an agent directory "
-                    "first: python -m rov_gym.train.export_sb3 MODEL.zip OUT_DIR "
-                    "(docs/training.md, 'Agents trained elsewhere')"
-                )
-            if not path.is_dir():
-                raise UnknownAgentError(
-                    f"agent directory {name!r} does not exist (or is not a directory); "
-                    f"built-in agents: {', '.join(builtin)}"
-                )
-            spec = _folder_spec(_label(path, specs), path, final)
+            spec = _folder_spec(_label(_agent_dir(name, builtin), specs), Path(name), final)
         else:
-            from rov_gym.eval.user_agents import suggestions
-
-            known = [*builtin, *registered, *plugins]
-            extra = [*registered, *plugins]
-            raise UnknownAgentError(
-                f"unknown agent {name!r}{suggestions(name, known)} built-in agents: "
-                f"{', '.join(builtin)}"
-                + (f", registered or installed agents: {', '.join(extra)}" if extra else "")
-                + ", the path of an agent directory (or a family folder of them) written by "
-                "rov-train, or your controller as module:Class or file.py:Class "
-                "(docs/controllers.md)"
-            )
+            raise _unknown_agent(name, builtin, [*registered, *plugins])
         specs.setdefault(spec.name, spec)
     return list(specs.values())
+
+
+def _agent_dir(name: str, builtin: Sequence[str]) -> Path:
+    """The path ``name`` if it is a directory; a stable-baselines3 ``.zip`` or a missing
+    path is refused (:class:`UnknownAgentError`)."""
+    path = Path(name)
+    if path.suffix.lower() == ".zip":
+        raise UnknownAgentError(
+            f"{name!r} is a stable-baselines3 .zip, which holds pickled Python objects "
+            "that the leaderboard never loads; convert it into an agent directory "
+            "first: python -m rov_gym.train.export_sb3 MODEL.zip OUT_DIR "
+            "(docs/training.md, 'Agents trained elsewhere')"
+        )
+    if not path.is_dir():
+        raise UnknownAgentError(
+            f"agent directory {name!r} does not exist (or is not a directory); "
+            f"built-in agents: {', '.join(builtin)}"
+        )
+    return path
+
+
+def _unknown_agent(name: str, builtin: Sequence[str], extra: Sequence[str]) -> UnknownAgentError:
+    """The error for a name that is no agent: the near names, and every kind of name allowed
+    (the built-in ones, the registered or installed ``extra`` ones)."""
+    from rov_gym.eval.user_agents import suggestions
+
+    known = [*builtin, *extra]
+    return UnknownAgentError(
+        f"unknown agent {name!r}{suggestions(name, known)} built-in agents: "
+        f"{', '.join(builtin)}"
+        + (f", registered or installed agents: {', '.join(extra)}" if extra else "")
+        + ", the path of an agent directory (or a family folder of them) written by "
+        "rov-train, or your controller as module:Class or file.py:Class "
+        "(docs/controllers.md)"
+    )
 
 
 def _user_spec(raw: str, builtin: Sequence[str], registered: dict, plugins: dict,
