@@ -16,6 +16,7 @@ those that are not shipped when asked to.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import time
@@ -387,32 +388,11 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m rov_gym.baselines.optimal``: solve the bounds of a suite's scenarios
     and seeds into the shipped data file (or ``--out``), keeping the records already
     there for unchanged scenarios (a stopped run goes on where it stopped)."""
-    import argparse
-
     from rov_gym.atomic import atomic_write_json
     from rov_gym.cli_args import parse_seeds
     from rov_gym.scenarios import SUITES, get_scenario
 
-    parser = argparse.ArgumentParser(prog="python -m rov_gym.baselines.optimal",
-                                     description=main.__doc__)  # fmt: skip
-    parser.add_argument(
-        "--suite",
-        default="default",
-        choices=sorted(SUITES),
-        help="the suite whose scenarios are solved (default: default)",
-    )
-    parser.add_argument(
-        "--scenarios", default=None, help="comma-separated scenario names instead of the suite's"
-    )
-    parser.add_argument(
-        "--seeds", default=None, help="seeds, e.g. 0-9 or 0,3 (default: the suite's 0..seeds-1)"
-    )
-    parser.add_argument(
-        "--out",
-        default=str(DATA_PATH),
-        help=f"the data file written, atomically (default: {DATA_PATH})",
-    )
-    args = parser.parse_args(argv)
+    args = _parser().parse_args(argv)
     suite = SUITES[args.suite]
     names = args.scenarios.split(",") if args.scenarios else list(suite.scenarios)
     scenarios = [get_scenario(name.strip()) for name in names]
@@ -446,6 +426,32 @@ def main(argv: list[str] | None = None) -> int:
             cost = "-" if fields["cost"] is None else f"{fields['cost']:.5f}"
             print(f"{sc.name} seed {seed}: {fields['status']} {cost} ({how})", flush=True)
     return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    """The parser of :func:`main`'s command line."""
+    from rov_gym.scenarios import SUITES
+
+    parser = argparse.ArgumentParser(prog="python -m rov_gym.baselines.optimal",
+                                     description=main.__doc__)  # fmt: skip
+    parser.add_argument(
+        "--suite",
+        default="default",
+        choices=sorted(SUITES),
+        help="the suite whose scenarios are solved (default: default)",
+    )
+    parser.add_argument(
+        "--scenarios", default=None, help="comma-separated scenario names instead of the suite's"
+    )
+    parser.add_argument(
+        "--seeds", default=None, help="seeds, e.g. 0-9 or 0,3 (default: the suite's 0..seeds-1)"
+    )
+    parser.add_argument(
+        "--out",
+        default=str(DATA_PATH),
+        help=f"the data file written, atomically (default: {DATA_PATH})",
+    )
+    return parser
 
 
 if __name__ == "__main__":
