@@ -227,6 +227,7 @@ PINNED_VERSIONS = {
     "randomized-loop": (1, "77cc2ea81e82"),
     "random-dive": (1, "750e7f22debf"),
     "randomized-tuning": (1, "31d6acdbc0b2"),
+    "random-heavy": (1, "d7843008e44f"),
 }
 
 

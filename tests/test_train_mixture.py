@@ -176,3 +176,18 @@ def test_a_scenario_inside_a_mixed_in_component_is_inside():
                                                   "env_kwargs": heavy}])  # fmt: skip
     assert "heavy-slow" in alone["outside"]
     assert mixed["inside"] == ["heavy-slow"]
+
+
+def test_a_task_observation_that_is_constant_in_training_is_warned_about(tmp_path):
+    from rov_gym.train.training import constant_task_observation
+
+    mixed = _config(tmp_path)
+    plain = _config(tmp_path, mix=())
+    task = [{"name": "TaskObservation", "kwargs": {}}]
+    for config in (mixed, plain):
+        config.hyperparams = {**config.hyperparams,
+                              "env_wrapper": [*config.hyperparams["env_wrapper"], *task]}  # fmt: skip
+    assert constant_task_observation(mixed) is None
+    assert "same in every env" in constant_task_observation(plain)
+    without = _config(tmp_path, mix=())
+    assert constant_task_observation(without) is None

@@ -1,6 +1,6 @@
-# PPO hyperparameters per environment, in the RL Baselines3 Zoo layout: the `ppo` family
-# (rov-train --scenario random-dive with dives of 7-45 s, docs/training.md, "The shipped
-# families").
+# PPO hyperparameters per environment, in the RL Baselines3 Zoo layout: what
+# `rov-train --algo ppo` trains with (the `ppo` family's settings without TaskObservation,
+# for a run on one vehicle).
 # rov-train steps 64 sub-envs of the batched env (rov_gym.sb3_vec): rollouts of 64 x 256
 # steps, minibatches of 2048, 5 epochs, a learning rate decaying linearly to zero. The
 # learner sees the task through the transforms of rov_gym.wrappers (docs/training.md,
@@ -11,12 +11,11 @@
 # discounts on the episode's own length, and the reward divided by 10 instead of
 # normalized by running return statistics (which the early terminations inflate); then the
 # memory that won the ablation on `current` (docs/training.md, "Memory"): the thrust its
-# past commands are still producing, the error integral and a 4-step history window; last,
-# what the task asks of the vehicle (TaskObservation: its trim and the thrust weight), since
-# the family trains with a quarter of its sub-envs on the heavy vehicle
-# (rov-train --mix random-heavy:0.25, docs/training.md, "Mixtures"). They are named by
-# their import paths, so that RL Zoo wraps its envs the same way. The leaderboard scores
-# the agent on the unwrapped env.
+# past commands are still producing, the error integral and a 4-step history window. They
+# are named by their import paths, so that RL Zoo wraps its envs the same way. The
+# leaderboard scores the agent on the unwrapped env. The shipped `ppo` family trains with
+# train/ppo_mixture.yaml: these settings and TaskObservation, on a mixture with the heavy
+# vehicle (rov-train --mix random-heavy:0.25; docs/training.md, "Mixtures").
 PoseiBoT-Depth-v0:
   n_timesteps: 5000000
   policy: MlpPolicy
@@ -30,7 +29,6 @@ PoseiBoT-Depth-v0:
     - rov_gym.wrappers.ThrustLagEstimateWrapper: {from_env: true}
     - rov_gym.wrappers.ErrorIntegralWrapper: {from_env: true}
     - rov_gym.wrappers.HistoryWindowWrapper: {horizon: 4, size: 8}
-    - rov_gym.wrappers.TaskObservationWrapper
   n_steps: 256
   batch_size: 2048
   n_epochs: 5

@@ -1,8 +1,10 @@
-# TD3 hyperparameters per environment, in the RL Baselines3 Zoo layout: the `td3` family
-# (rov-train --algo td3 --impl sbx --scenario random-dive with dives of 7-45 s and
-# --mix random-heavy:0.25, 1M steps; docs/training.md, "The shipped families"): the
-# transforms, envs and update ratio of train/sac.yaml, with Gaussian exploration noise of
-# 0.1 per unit of action and target policy smoothing (noise 0.1 clipped at 0.3).
+# TD3 hyperparameters per environment, in the RL Baselines3 Zoo layout: what
+# `rov-train --algo td3` trains with, on one vehicle: the transforms, envs and update ratio
+# of train/sac.yaml, with Gaussian exploration noise of 0.1 per unit of action and target
+# policy smoothing (noise 0.1 clipped at 0.3). The shipped `td3` family trains with
+# train/td3_mixture.yaml (these settings and TaskObservation; rov-train --impl sbx
+# --scenario random-dive with dives of 7-45 s --mix random-heavy:0.25, 1M steps;
+# docs/training.md, "The shipped families", "Mixtures").
 PoseiBoT-Depth-v0:
   n_timesteps: 1000000
   policy: MlpPolicy
@@ -16,7 +18,6 @@ PoseiBoT-Depth-v0:
     - rov_gym.wrappers.ThrustLagEstimateWrapper: {from_env: true}
     - rov_gym.wrappers.ErrorIntegralWrapper: {from_env: true}
     - rov_gym.wrappers.HistoryWindowWrapper: {horizon: 4, size: 8}
-    - rov_gym.wrappers.TaskObservationWrapper
   learning_rate: 3.0e-4
   buffer_size: 1000000
   batch_size: 256

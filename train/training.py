@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -59,6 +60,7 @@ from rov_gym.train.checkpoints import (
     save_checkpoint,
     verify_checkpoint,
 )
+from rov_gym.train.envs import constant_task_observation, make_vec_env, seed_subenvs
 from rov_gym.train.errors import TrainingError
 from rov_gym.train.evaluation import EVAL_FIGURES, evaluate, task_config
 from rov_gym.train.mixture import combined_cost
@@ -170,68 +172,7 @@ class TrainConfig:
 
 
 # ----------------------------------------------------------------------- construction
-def _make_vec_env(config: TrainConfig, n_envs: int) -> Any:
-    """The training envs: the batched env for PoseiBoT-Depth-v0, ``DummyVecEnv`` otherwise,
-    sub-env ``i`` seeded by :func:`rov_gym.train.seeding.subenv_seeds`; episode statistics
-    by ``VecMonitor``."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
-
-    import rov_gym  # noqa: F401
-    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
-    from rov_gym.train.seeding import subenv_seeds
-
-    if config.mixture:
-        from rov_gym.train.mixture import MixtureVecEnv, RewardWeight, split_envs
-
-        counts = split_envs(n_envs, [c.share for c in config.mixture])
-        kwargs_list = [kwargs for _, kwargs in config.components()]
-        parts = []
-        for kwargs, count, weight in zip(kwargs_list, counts, config.reward_weights()):
-            part = VecMonitor(PoseiBoTSB3VecEnv(count, full_info=False, **kwargs))
-            if config.wrappers:
-                from rov_gym.wrappers import vec_wrapped
-
-                part = vec_wrapped(part, config.wrappers, task_config(config.env_id, kwargs))
-            parts.append(RewardWeight(part, weight))
-        vec = MixtureVecEnv(parts)
-    else:
-        if config.env_id == rov_gym.ENV_ID:
-            vec = PoseiBoTSB3VecEnv(n_envs, full_info=False, **config.env_kwargs)
-        else:
-            vec = DummyVecEnv([lambda: gym.make(config.env_id, **config.env_kwargs)] * n_envs)
-        vec = VecMonitor(vec)
-        if config.wrappers:
-            from rov_gym.wrappers import vec_wrapped
-
-            vec = vec_wrapped(vec, config.wrappers, config.task_config())
-    seed_subenvs(vec, subenv_seeds(config.seed, n_envs))
-    return vec
-
-
-def seed_subenvs(vec: Any, seeds: Sequence[int]) -> None:
-    """Give the training envs under ``vec`` their seeds for the next reset: one
-    SeedSequence child per sub-env of the batched env (each component of a mixture takes
-    the next ones, in order); ``DummyVecEnv`` takes one seed (sub-env ``i`` gets
-    ``seeds[0] + i``, a 64-bit root unrelated to any other run's).
-
-    :func:`build` calls it again once the model exists: stable-baselines3 seeds the env
-    with ``seed + i`` when it builds a model (``set_random_seed``), which would put the
-    sub-envs of run ``k + 1`` on the streams of run ``k``'s, shifted by one, and on the
-    leaderboard's seeds."""
-    from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
-    from rov_gym.train.mixture import MixtureVecEnv
-
-    while not isinstance(vec, (PoseiBoTSB3VecEnv, MixtureVecEnv)) and hasattr(vec, "venv"):
-        vec = vec.venv
-    if isinstance(vec, MixtureVecEnv):
-        start = 0
-        for part in vec.venvs:
-            seed_subenvs(part, seeds[start:start + part.num_envs])
-            start += part.num_envs
-    elif isinstance(vec, PoseiBoTSB3VecEnv):
-        vec.seed(list(seeds))
-    else:
-        vec.seed(int(seeds[0]))
+_make_vec_env = make_vec_env  # the name the tests and older callers use
 
 
 def _normalize_kwargs(hp: Mapping[str, Any]) -> dict | None:
@@ -364,7 +305,11 @@ def check_config(config: TrainConfig) -> None:
             try:
                 from_specs(config.wrappers, task_config(config.env_id, kwargs))
             except ValueError as e:
-                where = f" (on the mixed-in scenario {scenario})" if kwargs is not config.env_kwargs else ""
+                where = (
+                    f" (on the mixed-in scenario {scenario})"
+                    if kwargs is not config.env_kwargs
+                    else ""
+                )
                 raise TrainingError(f"env_wrapper{where}: {e}") from None
 
 
@@ -478,6 +423,9 @@ def run(
     from rov_gym.wrappers import from_specs
 
     check_config(config)
+    warning = constant_task_observation(config)
+    if warning:
+        print(f"rov-train: warning: {warning}", file=sys.stderr, flush=True)
     prepare_output(config.out, force=force, resume=resume_from is not None)
     atomic_write_json(config.out / "config.json", config.to_json())
     model, env, vec_normalize = build(config)
@@ -515,10 +463,15 @@ def run(
             except Exception:  # a custom env the classical agents cannot drive
                 parts = [{}]
             # a mixture's figures as its score: the geometric mean over the components
-            refs["figures"] = parts[0] if len(parts) == 1 else {
-                name: {key: combined_cost([p[name][key] for p in parts]) for key in figs}
-                for name, figs in parts[0].items() if all(name in p for p in parts)
-            }
+            refs["figures"] = (
+                parts[0]
+                if len(parts) == 1
+                else {
+                    name: {key: combined_cost([p[name][key] for p in parts]) for key in figs}
+                    for name, figs in parts[0].items()
+                    if all(name in p for p in parts)
+                }
+            )
             refs["computed"] = True
         return refs["figures"]
 
