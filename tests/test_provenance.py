@@ -59,13 +59,15 @@ def test_a_document_without_the_markers_is_refused():
 #: from, the changes made on top (``rov-train --env-kwargs``), its runs, the first
 #: transform's name; the settings given on the command line (``--timesteps``).
 FAMILIES = {
-    "ppo": ("ppo.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
+    "ppo": ("ppo_mixture.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
             "TrimAction"),
     "ppo-randomized": ("ppo_randomized.yaml", "randomized-loop", {}, 5, "TrimAction"),
     "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 5, "TrimAction",
                        {"n_timesteps": 3000000}),
     "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
 }  # fmt: skip
+#: What every retrained family mixed into its training (rov-train --mix): scenario, share.
+MIXTURE = [("random-heavy", 0.25)]
 
 
 @pytest.mark.parametrize("family", sorted(FAMILIES))
@@ -75,8 +77,10 @@ def test_a_retrained_family_records_the_settings_of_its_config(family):
     from rov_gym.train import hyperparams as hp
 
     config, scenario, changes, n_runs, first, *given = FAMILIES[family]
+    algo = json.loads(next((ROOT / "eval" / "agents" / family).glob("*/metadata.json"))
+                      .read_text())["algo"]  # fmt: skip
     expected = hp.validate(
-        "ppo", hp.load_defaults("ppo", "PoseiBoT-Depth-v0", ROOT / "train" / config)
+        algo, hp.load_defaults(algo, "PoseiBoT-Depth-v0", ROOT / "train" / config)
     )
     expected |= given[0] if given else {}
     env_kwargs = merge_kwargs(SCENARIOS[scenario].env_kwargs, changes)
@@ -97,7 +101,13 @@ def test_a_retrained_family_records_the_settings_of_its_config(family):
         assert len(chosen_on) >= 30
         assert not set(chosen_on) & (set(range(10)) | set(TUNING_SEEDS))
         assert meta["final_evaluation"]  # the run's final/ agent, scored beside best/
+        mixture = meta["training"]["mixture"]
+        assert [(c["scenario"], c["share"]) for c in mixture] == MIXTURE
+        for c in mixture:  # the scenario's own kwargs, its rewards weighed by PD's cost
+            assert c["env_kwargs"] == json.loads(json.dumps(SCENARIOS[c["scenario"]].env_kwargs))
+            assert 0.0 < c["reward_weight"] < 1.0
         wrappers = json.loads((run / "wrappers.json").read_text())
+        assert wrappers[-1]["name"] == "TaskObservation"  # which vehicle of the mixture
         assert wrappers[0]["name"] == first
         if first == "ResidualAction":
             assert wrappers[0]["kwargs"]["base"] == "pid-ff-kf"
