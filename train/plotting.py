@@ -253,12 +253,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--title", default="")
     args = p.parse_args(argv)
     groups = {f.name: family_curves(f) for f in args.families}
-    env_kwargs = None
+    env_kwargs, mixture = None, []
     if args.scenario is None:
         configs = sorted(args.families[0].glob("seed_*/config.json"))
         if configs:
-            env_kwargs = json.loads(configs[0].read_text()).get("env_kwargs")
+            saved = json.loads(configs[0].read_text())
+            env_kwargs, mixture = saved.get("env_kwargs"), saved.get("mixture") or []
     lines = baseline_costs(args.scenario, env_kwargs=env_kwargs)
+    if mixture:  # a mixture's curve is the geometric mean over its components: so are PD's
+        from rov_gym.train.mixture import combined_cost
+
+        parts = [lines, *(baseline_costs(env_kwargs=c["env_kwargs"]) for c in mixture)]
+        lines = {name: combined_cost([p[name] for p in parts]) for name in lines}
     print(f"wrote {plot_seed_bands(groups, args.out, args.title, lines)}")
     return 0
 
