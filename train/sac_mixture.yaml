@@ -1,11 +1,14 @@
-# SAC hyperparameters of the `sac` family, in the RL Baselines3 Zoo layout (rov-train
-# --algo sac --impl sbx --config train/sac_mixture.yaml --scenario random-dive with dives
-# of 7-45 s --mix random-heavy:0.25, 1M steps; docs/training.md, "The shipped families",
-# "Mixtures"): train/sac.yaml's settings (its comments say why each) and last
-# TaskObservation, what the task asks of the vehicle (its trim and the thrust weight),
-# since a quarter of the sub-envs drive the heavy vehicle. TaskObservation belongs with a
-# mixture: on one vehicle its entries are constant, and the observation normalization
-# makes them meaningless on another.
+# SAC on the mixture with the heavy vehicle, in the RL Baselines3 Zoo layout: the settings
+# of the 1M-step SAC runs in docs/training.md ("SAC and TD3 on the mixture", not shipped:
+# below PD on four scenarios), trained with rov-train --algo sac --impl sbx --config
+# train/sac_mixture.yaml --scenario random-dive --env-kwargs '{"random_dive": {"duration":
+# [7.0, 45.0]}}' --mix random-heavy:0.25. train/sac.yaml's envs, update ratio, buffer and
+# entropy start (its comments say why each), with the transforms the PPO families train
+# through (train/ppo_mixture.yaml): thrust about the hover trim of the env the agent acts
+# on, common (heave) thrust 30 N and differential (pitch) thrust 0.5 N per unit, the
+# termination charge on the episode's own length, the thrust-lag estimate, the error
+# integral, a 4-step history window, and TaskObservation (the vehicle's trim and the
+# thrust weight), which belongs with a mixture.
 PoseiBoT-Depth-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

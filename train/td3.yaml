@@ -1,23 +1,25 @@
-# TD3 hyperparameters per environment, in the RL Baselines3 Zoo layout: what
-# `rov-train --algo td3` trains with, on one vehicle: the transforms, envs and update ratio
-# of train/sac.yaml, with Gaussian exploration noise of 0.1 per unit of action and target
-# policy smoothing (noise 0.1 clipped at 0.3). The shipped `td3` family trains with
-# train/td3_mixture.yaml (these settings and TaskObservation; rov-train --impl sbx
-# --scenario random-dive with dives of 7-45 s --mix random-heavy:0.25, 1M steps;
-# docs/training.md, "The shipped families", "Mixtures").
+# TD3 hyperparameters per environment, in the RL Baselines3 Zoo layout.
+# rov-train steps 16 sub-envs of the batched env (rov_gym.sb3_vec) and makes 4 gradient
+# steps every 16 env steps (update-to-data ratio 1/4): on a 2-core CPU a gradient step
+# costs about 5 ms, the env step about 2 us, so data is cheap and updates are not
+# (docs/training.md). The learner sees the task through the transforms of
+# rov_gym.wrappers (docs/training.md, "Diagnosis"): the two actions are the common
+# (heave) thrust, 10 N per unit about the hover trim, and the differential (pitch)
+# thrust, 0.5 N per unit, since a deterministic actor's errors in the differential
+# otherwise rock the vehicle by several degrees; errors and increments instead of absolute
+# depths; the termination charge discounted as the learner discounts; rewards divided by
+# 10. Observations are normalized, rewards are not (a replay buffer would keep rewards
+# scaled by a running statistic that has since moved).
 PoseiBoT-Depth-v0:
-  n_timesteps: 1000000
+  n_timesteps: 200000
   policy: MlpPolicy
   n_envs: 16
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - rov_gym.wrappers.TrimActionWrapper: {scale: 30.0, pitch_scale: 0.5, from_env: true}
+    - rov_gym.wrappers.TrimActionWrapper: {scale: 10.0, pitch_scale: 0.5}
     - rov_gym.wrappers.RelativeObservationWrapper
-    - rov_gym.wrappers.DiscountedTerminationWrapper: {from_env: true}
+    - rov_gym.wrappers.DiscountedTerminationWrapper
     - rov_gym.wrappers.RewardScaleWrapper: {scale: 10.0}
-    - rov_gym.wrappers.ThrustLagEstimateWrapper: {from_env: true}
-    - rov_gym.wrappers.ErrorIntegralWrapper: {from_env: true}
-    - rov_gym.wrappers.HistoryWindowWrapper: {horizon: 4, size: 8}
   learning_rate: 3.0e-4
   buffer_size: 1000000
   batch_size: 256

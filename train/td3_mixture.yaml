@@ -1,10 +1,10 @@
-# TD3 hyperparameters of the `td3` family, in the RL Baselines3 Zoo layout (rov-train
-# --algo td3 --impl sbx --config train/td3_mixture.yaml --scenario random-dive with dives
-# of 7-45 s --mix random-heavy:0.25, 1M steps; docs/training.md, "The shipped families",
-# "Mixtures"): train/td3.yaml's settings and last TaskObservation, what the task asks of
-# the vehicle (its trim and the thrust weight), since a quarter of the sub-envs drive the
-# heavy vehicle. TaskObservation belongs with a mixture: on one vehicle its entries are
-# constant, and the observation normalization makes them meaningless on another.
+# TD3 on the mixture with the heavy vehicle, in the RL Baselines3 Zoo layout: the settings
+# of the 1M-step TD3 runs in docs/training.md ("SAC and TD3 on the mixture", not shipped),
+# trained with rov-train --algo td3 --impl sbx --config train/td3_mixture.yaml --scenario
+# random-dive --env-kwargs '{"random_dive": {"duration": [7.0, 45.0]}}' --mix
+# random-heavy:0.25: train/sac_mixture.yaml's envs, transforms and update ratio, with
+# Gaussian exploration noise of 0.1 per unit of action and target policy smoothing
+# (noise 0.1 clipped at 0.3).
 PoseiBoT-Depth-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -26,10 +26,6 @@ PoseiBoT-Depth-v0:
         - [{TrimAction: {scale: 20.0}}, RelativeObservation, DiscountedTermination]
         - [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
            {RewardScale: {scale: 10.0}}]
-        - [{TrimAction: {scale: 30.0, pitch_scale: 0.5, from_env: true}}, RelativeObservation,
-           {DiscountedTermination: {from_env: true}}, {RewardScale: {scale: 10.0}},
-           {ThrustLagEstimate: {from_env: true}}, {ErrorIntegral: {from_env: true}},
-           {HistoryWindow: {horizon: 4, size: 8}}]
   start:
     - learning_rate: 3.0e-4
       batch_size: 256
@@ -40,7 +36,5 @@ PoseiBoT-Depth-v0:
       noise_std: 0.1
       policy_kwargs.net_arch: [256, 256]
       normalize: {norm_obs: true, norm_reward: false}
-      env_wrapper: [{TrimAction: {scale: 30.0, pitch_scale: 0.5, from_env: true}}, RelativeObservation,
-                    {DiscountedTermination: {from_env: true}}, {RewardScale: {scale: 10.0}},
-                    {ThrustLagEstimate: {from_env: true}}, {ErrorIntegral: {from_env: true}},
-                    {HistoryWindow: {horizon: 4, size: 8}}]
+      env_wrapper: [{TrimAction: {scale: 10.0, pitch_scale: 0.5}}, RelativeObservation, DiscountedTermination,
+                    {RewardScale: {scale: 10.0}}]
