@@ -253,9 +253,16 @@ class HeldOutEvaluation(Periodic):
                     "device": str(model.device),  # the device used, not the one asked for
                     "n_envs": int(config.hyperparams.get("n_envs", 1)),
                     "vectorized_env": type(model.get_env().unwrapped).__name__,
-                    **({"mixture": [{**c.to_json(), "reward_weight": w} for c, w in
-                                    zip(config.mixture, config.reward_weights()[1:])]}
-                       if config.mixture else {}),  # fmt: skip
+                    **(
+                        {
+                            "mixture": [
+                                {**c.to_json(), "reward_weight": w}
+                                for c, w in zip(config.mixture, config.reward_weights()[1:])
+                            ]
+                        }
+                        if config.mixture
+                        else {}
+                    ),  # fmt: skip
                 },
             },
         )
