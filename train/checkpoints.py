@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from rov_gym.atomic import atomic_write
-from rov_gym.train.agent_io import atomic_write_bytes, atomic_write_json
+from rov_gym.atomic import atomic_write, atomic_write_bytes
+from rov_gym.train.agent_io import atomic_write_json
 from rov_gym.train.errors import TrainingError
 
 
