@@ -66,11 +66,14 @@ class NMPCSettings(AgentSettings):
     about the steady thrust that follows the reference: for short horizons, where the
     task form's linear term trades a standing depth offset for thrust); ``constrained``:
     the thrust limits in the QP (else the plan ignores them and the thrusters clip its
-    first move: the worth of handling the constraints). ``None``: the
-    tuning protocol's value (``baselines/data/tuned.json``).
+    first move: the worth of handling the constraints); ``terminal_cost``: add the
+    cost-to-go of the error the plan leaves at its last step, the Riccati solution of
+    the task cost on the linear heave-pitch model with the thruster lag (a short horizon
+    then plans as a long one would). ``None``: the tuning protocol's value
+    (``baselines/data/tuned.json``).
     """
 
-    _tuned = ("horizon", "force_noise", "disturbance", "disturbance_noise")
+    _tuned = ("horizon", "force_noise", "disturbance", "disturbance_noise", "terminal_cost")
 
     horizon: int | None = None
     move_weight: float = 0.0
@@ -82,6 +85,7 @@ class NMPCSettings(AgentSettings):
     extrapolate: bool = True
     stage_cost: str = "task"
     constrained: bool = True
+    terminal_cost: bool | None = None
 
     def __post_init__(self) -> None:
         if self.horizon is not None:
@@ -94,7 +98,7 @@ class NMPCSettings(AgentSettings):
             raise ParameterError(
                 f"stage_cost must be one of {STAGE_COSTS}, got {self.stage_cost!r}"
             )
-        for name in ("disturbance", "extrapolate", "constrained"):
+        for name in ("disturbance", "extrapolate", "constrained", "terminal_cost"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, bool):
                 raise ParameterError(f"{name} must be true or false, got {value!r}")
@@ -103,7 +107,7 @@ class NMPCSettings(AgentSettings):
         """The settings with every ``None`` taken from ``agent``'s tuned entry."""
         if all(getattr(self, n) is not None for n in self._tuned):
             return self
-        tuned = tuned_defaults(agent)
+        tuned = {"terminal_cost": False, **tuned_defaults(agent)}  # tuned before it existed
         return replace(self, **{n: tuned[n] if getattr(self, n) is None else getattr(self, n)
                                 for n in self._tuned})  # fmt: skip
 
@@ -175,6 +179,7 @@ class NMPCAgent(ThrustAgent):
         self._heave_mass = p.mass - p.added_mass[2]
         self._drag = (p.linear_damping[2], p.quadratic_damping[2])
         self._weights = cfg.cost_weights
+        self._terminal = self._terminal_weight(p, cfg) if st.terminal_cost else None
         # DAQP's active set is the quick one on this dense box QP; Clarabel (interior
         # point) takes over where it fails
         self._solvers = [s for s in ("daqp", "clarabel") if s in qpsolvers.available_solvers]
@@ -182,6 +187,27 @@ class NMPCAgent(ThrustAgent):
         self.stats = AgentStats()
         self.last_info: dict[str, Any] = {}
         self.reset()
+
+    def _terminal_weight(self, p: Any, cfg: Any) -> np.ndarray:
+        """The cost-to-go ``P`` of the task cost past the horizon on the linear heave-pitch
+        model with its thruster lag (state ``[z, theta, w, q, T3, T4]`` about the trim),
+        from the discrete algebraic Riccati equation: the infinite-horizon LQ cost of the
+        error the plan leaves at its last step."""
+        from scipy.linalg import solve_discrete_are
+
+        from rov_gym.baselines.linearize import depth_pitch_model, discretize, with_thruster_lag
+
+        a, b = depth_pitch_model(p, damping=True)
+        a, b = with_thruster_lag(a, b, p.thruster_time_constant)
+        ad, bd = discretize(a, b, cfg.control_period)
+        wz, wth, wt = cfg.cost_weights
+        g = float(p.thrust_gain)
+        q = np.zeros(ad.shape[0])
+        q[:2] = [wz, wth * _DEG * _DEG]
+        if ad.shape[0] > 4:
+            q[4:] = wt * g * g
+        r = np.eye(bd.shape[1]) * max(self.settings.move_weight, 1e-6)
+        return solve_discrete_are(ad, bd, np.diag(q), r)
 
     def reset(self) -> None:
         """Start of an episode: no thrust, an empty delay line, no plan."""
@@ -241,6 +267,15 @@ class NMPCAgent(ThrustAgent):
             jy = scale[:, None] * sens[rows]
             h += jy.T @ (weight[:, None] * jy)
             grad += jy.T @ (weight * y)
+        if self._terminal is not None:  # the cost-to-go of the error left at the last step
+            dt = cfg.control_period
+            ss = self._steady_thrust(ref)[-1]
+            rows_t = [_Z, _THETA, 8, 10, 14, 15][: self._terminal.shape[0]]
+            target = np.array([ref[-1], 0.0, (ref[-1] - ref[-2]) / dt, 0.0, ss[2], ss[3]])
+            e = xs[n, rows_t] - target[: len(rows_t)]
+            je = sens[rows_t]
+            h += je.T @ self._terminal @ je
+            grad += je.T @ (self._terminal @ e)
         # move weight on u_j - u_{j-1} (u_{-1}: the last command)
         if st.move_weight > 0.0:
             dmat = np.eye(n * m) - np.eye(n * m, k=-m)

@@ -92,7 +92,7 @@ START: dict[str, dict[str, Any]] = {
     "mpc-offset-free": {"force_noise": 2.0, "moment_noise": 0.5},
     "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False, "disturbance_noise": 0.05},
     "nmpc-ekf": {"horizon": 60, "force_noise": 1.0, "disturbance": False,
-                 "disturbance_noise": 0.05},
+                 "disturbance_noise": 0.05, "terminal_cost": False},
 }  # fmt: skip
 #: The staged grids: per agent, stages of {setting: candidate values}.
 SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
@@ -128,7 +128,8 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
         {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],
     "nmpc-ekf": [
-        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
+        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0),
+         "terminal_cost": (False, True)},
         {"horizon": (40, 60, 80)},
         {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],

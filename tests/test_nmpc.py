@@ -67,3 +67,17 @@ def test_settings_are_checked_and_the_tuned_ones_are_read():
         make_agent("nmpc-ekf", env, horizon=0)
     with pytest.raises(TypeError, match="allowed"):
         make_agent("nmpc-ekf", env, horizons=20)
+
+
+def test_the_terminal_cost_is_the_riccati_cost_to_go_and_lets_a_short_horizon_plan_further():
+    env = get_scenario("paper").with_overrides(episode_duration=25.0).make_env()
+    with_tail = make_agent("nmpc-ekf", env, terminal_cost=True, horizon=20)
+    p = with_tail._terminal
+    np.testing.assert_allclose(p, p.T, rtol=1e-9, atol=1e-12)
+    assert np.linalg.eigvalsh(0.5 * (p + p.T)).min() > 0.0  # every error left costs
+    without = make_agent("nmpc-ekf", env, terminal_cost=False, horizon=20)
+    assert without._terminal is None
+    costs = [episode_metrics(run_episode(a, env, 0), env.config).cost for a in (with_tail, without)]
+    assert costs[0] < costs[1]  # the dive's blend is longer than the 2 s horizon
+    with pytest.raises(ParameterError, match="terminal_cost"):
+        make_agent("nmpc-ekf", env, terminal_cost="yes")
