@@ -128,8 +128,11 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
         {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],
     "nmpc-ekf": [
-        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0),
-         "terminal_cost": (False, True)},
+        {
+            "disturbance": (False, True),
+            "force_noise": (0.5, 1.0, 2.0),
+            "terminal_cost": (False, True),
+        },
         {"horizon": (40, 60, 80)},
         {"disturbance_noise": (0.01, 0.02, 0.05)},
     ],
