@@ -130,22 +130,15 @@ def reward_weights(env_id: str, kwargs_list: Sequence[Mapping[str, Any]]) -> lis
 
     key = canonical_json({"env_id": env_id, "kwargs": [dict(k) for k in kwargs_list]})
     if key not in _WEIGHTS:
-        import gymnasium as gym
-
-        from rov_gym.baselines import make_agent
-        from rov_gym.metrics import episode_metrics
-        from rov_gym.rollout import run_episode
+        from rov_gym.train.plotting import baseline_figures
 
         costs = []
         for kwargs in kwargs_list:
-            env = gym.make(env_id, **dict(kwargs))
-            try:
-                agent = make_agent("pd", env)
-                costs.append(float(np.mean([
-                    episode_metrics(run_episode(agent, env, s), env.unwrapped.config).cost
-                    for s in WEIGHT_SEEDS])))  # fmt: skip
-            finally:
-                env.close()
+            pd = baseline_figures(env_id, kwargs, WEIGHT_SEEDS, ("pd",)).get("PD")
+            if pd is None:
+                raise MixtureError(f"PD cannot drive {env_id} with {dict(kwargs)}: a mixture's "
+                                   "rewards are weighed by PD's cost on each component")  # fmt: skip
+            costs.append(pd["cost"])
         _WEIGHTS[key] = [costs[0] / c for c in costs]
     return list(_WEIGHTS[key])
 
