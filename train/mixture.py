@@ -184,16 +184,16 @@ class MixtureVecEnv(VecEnv):  # type: ignore[misc, valid-type]
         self._bounds = np.cumsum([0] + [v.num_envs for v in self.venvs])
         super().__init__(int(self._bounds[-1]), first.observation_space, first.action_space)
 
-    def _parts(self, indices: Any = None) -> list[tuple[Any, list[int], list[int]]]:
-        """``(venv, local indices, global positions)`` for each venv ``indices`` touch."""
+    def _parts(self, indices: Any = None) -> list[tuple[Any, list[int]]]:
+        """``(venv, its local indices)`` for each venv that ``indices`` touch."""
         wanted = range(self.num_envs) if indices is None else (
             [indices] if isinstance(indices, (int, np.integer)) else list(indices))  # fmt: skip
         out = []
         for k, v in enumerate(self.venvs):
             lo, hi = int(self._bounds[k]), int(self._bounds[k + 1])
-            glob = [int(i) for i in wanted if lo <= int(i) < hi]
-            if glob:
-                out.append((v, [i - lo for i in glob], glob))
+            local = [int(i) - lo for i in wanted if lo <= int(i) < hi]
+            if local:
+                out.append((v, local))
         return out
 
     def reset(self) -> np.ndarray:
@@ -219,18 +219,18 @@ class MixtureVecEnv(VecEnv):  # type: ignore[misc, valid-type]
         return [s for v in self.venvs for s in (v.seed(seed) or [])]
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list:
-        return [x for v, local, _ in self._parts(indices) for x in v.get_attr(attr_name, local)]
+        return [x for v, local in self._parts(indices) for x in v.get_attr(attr_name, local)]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        for v, local, _ in self._parts(indices):
+        for v, local in self._parts(indices):
             v.set_attr(attr_name, value, local)
 
     def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list:
-        return [x for v, local, _ in self._parts(indices)
+        return [x for v, local in self._parts(indices)
                 for x in v.env_method(method_name, *args, indices=local, **kwargs)]  # fmt: skip
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list:
-        return [x for v, local, _ in self._parts(indices)
+        return [x for v, local in self._parts(indices)
                 for x in v.env_is_wrapped(wrapper_class, local)]  # fmt: skip
 
     def get_images(self) -> list:
