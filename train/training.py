@@ -288,10 +288,11 @@ def check_config(config: TrainConfig) -> None:
         raise TrainingError(str(e)) from None
     check_memory_fits(config)
     if config.mixture:
+        from rov_gym import ENV_ID
         from rov_gym.train.mixture import MixtureError, split_envs
 
-        if config.env_id != _rov_env_id():
-            raise TrainingError(f"a mixture (--mix) trains on {_rov_env_id()} only, "
+        if config.env_id != ENV_ID:
+            raise TrainingError(f"a mixture (--mix) trains on {ENV_ID} only, "
                                 f"not {config.env_id}")  # fmt: skip
         try:
             split_envs(int(config.hyperparams.get("n_envs", 1)),
@@ -311,12 +312,6 @@ def check_config(config: TrainConfig) -> None:
                     else ""
                 )
                 raise TrainingError(f"env_wrapper{where}: {e}") from None
-
-
-def _rov_env_id() -> str:
-    import rov_gym
-
-    return rov_gym.ENV_ID
 
 
 def check_memory_fits(config: TrainConfig) -> None:
