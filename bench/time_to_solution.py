@@ -120,7 +120,7 @@ def baseline_costs(seeds: list[int], names: tuple = CLASSICAL) -> dict:
     """Each classical agent's mean task cost on ``SCENARIO`` over ``seeds`` (the
     leaderboard's agents, tuned settings); one that cannot be built here is left out."""
     from rov_gym.scenarios import get_scenario
-    from rov_gym.train.plotting import baseline_figures
+    from rov_gym.train.evaluation import baseline_figures
 
     kwargs = dict(get_scenario(SCENARIO).env_kwargs)
     figures = baseline_figures(rov_gym.ENV_ID, kwargs, seeds, names)

@@ -113,3 +113,29 @@ def predictor(model: Any, vec_normalize: Any | None, pipeline: Any = None) -> Ca
         return pipeline.action(action) if pipeline else action
 
     return predict
+
+
+def baseline_figures(
+    env_id: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+    names: Sequence[str] = ("pd", "mpc"),
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Each classical agent's mean ``cost`` and ``mse_z`` on ``seeds`` of the env a run
+    trains on: the PD and MPC lines of its learning curve and the PD its best is held to.
+    An agent that cannot be built here (no MPC solver) is left out."""
+    from rov_gym.baselines import make_agent
+    from rov_gym.metrics import episode_metrics
+    from rov_gym.rollout import run_episode
+
+    out = {}
+    for name in names:
+        env = gym.make(env_id, **dict(env_kwargs))
+        try:
+            agent = make_agent(name, env)
+        except (ImportError, ValueError, TypeError):
+            continue
+        figs = [episode_metrics(run_episode(agent, env, int(s)), env.unwrapped.config)
+                for s in seeds]  # fmt: skip
+        out[name.upper()] = {"cost": float(np.mean([f.cost for f in figs])),
+                             "mse_z": float(np.mean([f.mse_z for f in figs]))}  # fmt: skip
+        env.close()
+    return out

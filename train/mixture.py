@@ -130,7 +130,7 @@ def reward_weights(env_id: str, kwargs_list: Sequence[Mapping[str, Any]]) -> lis
 
     key = canonical_json({"env_id": env_id, "kwargs": [dict(k) for k in kwargs_list]})
     if key not in _WEIGHTS:
-        from rov_gym.train.plotting import baseline_figures
+        from rov_gym.train.evaluation import baseline_figures
 
         costs = []
         for kwargs in kwargs_list:

@@ -414,7 +414,7 @@ def run(
     from stable_baselines3.common.callbacks import CallbackList
 
     from rov_gym.train.callbacks import HeldOutEvaluation, PeriodicCheckpoint, RunClock, StepsBar
-    from rov_gym.train.plotting import baseline_figures
+    from rov_gym.train.evaluation import baseline_figures
     from rov_gym.wrappers import from_specs
 
     check_config(config)
