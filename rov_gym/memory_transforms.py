@@ -300,7 +300,34 @@ class ErrorIntegral(MemoryTransform):
         return new, new / self.scale
 
 
-class LoopObservation(MemoryTransform):
+class ConditionObservation(MemoryTransform):
+    """Entries that state the episode's conditions, appended (the loop, the task): they
+    depend on no step of the episode, so there is nothing to remember or forget.
+    Subclasses define :meth:`_entries` (the entries for a batch shape, or one episode of
+    it)."""
+
+    #: conditions of the env a loaded agent acts on: it is rebuilt for each env
+    from_env = True
+
+    def reset(self, mask: Any = None) -> None:
+        """Nothing to forget: the entries are the episode's conditions."""
+
+    def _initial(self, batch: tuple) -> np.ndarray:
+        return np.zeros(batch + (0,))
+
+    def _entries(self, batch: tuple, index: int | None = None) -> np.ndarray:
+        raise NotImplementedError
+
+    def append(self, raw: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        extra = self._entries(np.shape(raw)[:-1])
+        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
+
+    def peek(self, raw: np.ndarray, obs: np.ndarray, index: int) -> np.ndarray:
+        extra = self._entries(np.shape(raw)[:-1], index)
+        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
+
+
+class LoopObservation(ConditionObservation):
     """The episode's control loop, appended: its period ``dt`` (s) and actuation delay
     (s, whole periods), as ``dt / period_scale`` and ``delay / delay_scale``.
 
@@ -321,8 +348,6 @@ class LoopObservation(MemoryTransform):
 
     name = "LoopObservation"
     n_extra = 2
-    #: always the env's loop: a loaded agent is rebuilt for each env it acts on
-    from_env = True
 
     def __init__(self, period_scale: float = 0.1, delay_scale: float = 0.1,
                  control_period: float | None = None, delay: float | None = None,
@@ -349,12 +374,6 @@ class LoopObservation(MemoryTransform):
         delay = np.broadcast_to(np.asarray(delay_steps, dtype=np.float64), dt.shape) * dt
         self._loop = np.stack([dt, delay], axis=-1)
 
-    def reset(self, mask: Any = None) -> None:
-        """Nothing to forget: the loop is the episode's, given by :meth:`set_loop`."""
-
-    def _initial(self, batch: tuple) -> np.ndarray:
-        return np.zeros(batch + (0,))
-
     def _entries(self, batch: tuple, index: int | None = None) -> np.ndarray:
         loop = np.array([self.control_period, self.delay])
         if self._loop is not None:
@@ -364,16 +383,8 @@ class LoopObservation(MemoryTransform):
         loop = np.broadcast_to(loop, batch + (2,))
         return loop / np.array([self.period_scale, self.delay_scale])
 
-    def append(self, raw: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        extra = self._entries(np.shape(raw)[:-1])
-        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
 
-    def peek(self, raw: np.ndarray, obs: np.ndarray, index: int) -> np.ndarray:
-        extra = self._entries(np.shape(raw)[:-1], index)
-        return np.concatenate([np.asarray(obs, np.float32), extra.astype(np.float32)], axis=-1)
-
-
-class TaskObservation(LoopObservation):
+class TaskObservation(ConditionObservation):
     """What the task asks of this vehicle, appended: the hover trim of its active
     thrusters as a fraction of the thrust limit (mean over them; negative upwards, as the
     thrusts) and ``log10(thrust_weight / 0.01)`` (0 for the default weighting, -1 for the
@@ -396,11 +407,10 @@ class TaskObservation(LoopObservation):
 
     name = "TaskObservation"
     n_extra = 2
-    from_env = True
 
     def __init__(self, trim_fraction: float | None = None, thrust_weight: float | None = None,
                  config: Any = None) -> None:  # fmt: skip
-        MemoryTransform.__init__(self)
+        super().__init__()
         if config is not None:
             from rov_gym.transform import active_trim
 
@@ -415,13 +425,9 @@ class TaskObservation(LoopObservation):
         self.trim_fraction = float(trim_fraction)
         self.thrust_weight = _positive("TaskObservation thrust_weight", thrust_weight, 1e6,
                                        "per N^2")  # fmt: skip
-        self._loop = None
 
     def kwargs(self) -> dict:
         return {"trim_fraction": self.trim_fraction, "thrust_weight": self.thrust_weight}
-
-    def set_loop(self, control_period: Any, delay_steps: Any) -> None:
-        """Nothing to take: the task does not change within an env."""
 
     def _entries(self, batch: tuple, index: int | None = None) -> np.ndarray:
         task = np.array([self.trim_fraction, np.log10(self.thrust_weight / 0.01)])
