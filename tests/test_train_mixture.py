@@ -17,6 +17,7 @@ from rov_gym.sb3_vec import PoseiBoTSB3VecEnv
 from rov_gym.scenarios import get_scenario, merge_kwargs
 from rov_gym.train import cli
 from rov_gym.train import hyperparams as hpmod
+from rov_gym.train.envs import make_vec_env
 from rov_gym.train.mixture import (
     MixtureError,
     MixtureVecEnv,
@@ -25,7 +26,7 @@ from rov_gym.train.mixture import (
     split_envs,
 )
 from rov_gym.train.seeding import subenv_seeds
-from rov_gym.train.training import TrainConfig, _make_vec_env, build, run
+from rov_gym.train.training import TrainConfig, build, run
 
 ENV_ID = "PoseiBoT-Depth-v0"
 SHORT = {"episode_duration": 6.0}
@@ -102,7 +103,7 @@ def test_each_component_steps_as_its_own_batched_env(tmp_path):
     """The mixture's sub-envs are its components' batched envs, each with its own
     kwargs, transforms built for it (the heavy vehicle's trim) and its seeds."""
     config = _config(tmp_path)
-    vec = _make_vec_env(config, 4)
+    vec = make_vec_env(config, 4)
     mixture = _inner(vec)
     assert [v.num_envs for v in mixture.venvs] == [3, 1]
     obs = vec.reset()
@@ -113,7 +114,7 @@ def test_each_component_steps_as_its_own_batched_env(tmp_path):
     seeds = subenv_seeds(config.seed, 4)
     for kwargs, lo, hi in ((config.env_kwargs, 0, 3), (config.mixture[0].env_kwargs, 3, 4)):
         own = TrainConfig(**{**config.__dict__, "env_kwargs": kwargs, "mixture": ()})
-        part = _make_vec_env(own, hi - lo)
+        part = make_vec_env(own, hi - lo)
         _inner(part).seed(seeds[lo:hi])
         part.reset()
         for _ in range(5):

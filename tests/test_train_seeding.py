@@ -27,7 +27,8 @@ def test_subenv_seeds_are_seedsequence_children():
 def test_runs_k_and_k_plus_1_draw_different_dives_and_plants():
     pytest.importorskip("stable_baselines3")
     from rov_gym.scenarios import get_scenario, merge_kwargs
-    from rov_gym.train.training import TrainConfig, _make_vec_env
+    from rov_gym.train.envs import make_vec_env
+    from rov_gym.train.training import TrainConfig
 
     kwargs = merge_kwargs(get_scenario("randomized").env_kwargs,
                           get_scenario("random-dive").env_kwargs)  # fmt: skip
@@ -35,7 +36,7 @@ def test_runs_k_and_k_plus_1_draw_different_dives_and_plants():
     def first_episodes(seed: int) -> tuple[np.ndarray, np.ndarray]:
         config = TrainConfig(algo="ppo", env_id="PoseiBoT-Depth-v0", seed=seed, timesteps=1,
                              out=None, env_kwargs=kwargs, hyperparams={"n_envs": 8})  # fmt: skip
-        vec = _make_vec_env(config, 8)
+        vec = make_vec_env(config, 8)
         obs = vec.reset()
         factors = np.array([info["plant_factors"] for info in vec.venv.reset_infos])
         vec.close()

@@ -172,9 +172,6 @@ class TrainConfig:
 
 
 # ----------------------------------------------------------------------- construction
-_make_vec_env = make_vec_env  # the name the tests and older callers use
-
-
 def _normalize_kwargs(hp: Mapping[str, Any]) -> dict | None:
     norm = hp.get("normalize", False)
     if norm is False:
@@ -214,7 +211,7 @@ def build(config: TrainConfig) -> tuple[Any, Any, Any]:
 
     torch.set_num_threads(config.n_threads)
     hp = config.hyperparams
-    env = _make_vec_env(config, hp.get("n_envs", 1))
+    env = make_vec_env(config, hp.get("n_envs", 1))
     vec_normalize = None
     norm = _normalize_kwargs(hp)
     if norm is not None:
