@@ -169,6 +169,19 @@ def plot(paper: dict[str, Any], fair: dict[str, Any], out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     paths = []
+    for name, draw in (("reproduce_tradeoff.png", _plot_tradeoff),
+                       ("reproduce_depth.png", _plot_depth)):  # fmt: skip
+        fig = draw(plt, paper, fair)
+        fig.tight_layout()
+        paths.append(out / name)
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
+    return paths
+
+
+def _plot_tradeoff(plt: Any, paper: dict[str, Any], fair: dict[str, Any]) -> Any:
+    """The effort-error trade-off: each sweep, its tuned point, the paper protocol's row
+    and the paper's own row, RMS thrust (N) against depth MSE (m^2)."""
     fig, ax = plt.subplots(figsize=(9.0, 4.8))
     for name, key, marker in (("PD", "kp", "o"), ("MPC+PD", "depth_weight", "s")):
         sweep = fair["sweeps"][name]
@@ -195,11 +208,12 @@ def plot(paper: dict[str, Any], fair: dict[str, Any], out: Path) -> list[Path]:
     ax.set_title("Effort-error trade-off, PoseiBoT-Depth-v0 (paper-protocol env)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    fig.tight_layout()
-    paths.append(out / "reproduce_tradeoff.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    return fig
 
+
+def _plot_depth(plt: Any, paper: dict[str, Any], fair: dict[str, Any]) -> Any:
+    """Fig. 5 and 6: the reference, PD and MPC+PD depth (m) against time (s) on the first
+    evaluation seed, whole and zoomed on 14-34 s."""
     pd_ep: Episode = paper["episodes"]["PD"][0]
     mpc_ep: Episode = paper["episodes"]["MPC+PD"][0]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -221,11 +235,7 @@ def plot(paper: dict[str, Any], fair: dict[str, Any], out: Path) -> list[Path]:
         else:
             ax.set_title(f"depth, paper protocol, seed {pd_ep.seed} (cf. Fig. 5)")
             ax.legend()
-    fig.tight_layout()
-    paths.append(out / "reproduce_depth.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-    return paths
+    return fig
 
 
 def _json_ready(result: dict[str, Any]) -> dict[str, Any]:
@@ -234,19 +244,9 @@ def _json_ready(result: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``rov-reproduce``; returns the exit status (2 for bad input)."""
-    from rov_gym.cli_args import (
-        EXIT_FAILED,
-        EXIT_INTERRUPTED,
-        MAX_SEED,
-        Parser,
-        UsageError,
-        bounded_int,
-        exit_usage,
-        positive_int,
-    )
-    from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
+def _parser() -> Any:
+    """The command line of ``rov-reproduce``."""
+    from rov_gym.cli_args import Parser
 
     parser = Parser(
         prog="rov-reproduce",
@@ -277,58 +277,58 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="replace a previous rov-reproduce run in --out (nothing else)",
     )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    args = parser.parse_args(argv)
-    try:
-        n = positive_int(args.episodes, "--episodes", MAX_EPISODES)
-        first = bounded_int(args.first_seed, "--first-seed", 0, MAX_SEED - n + 1)
-        n_tune = positive_int(args.tune_seeds, "--tune-seeds", len(TUNING_SEEDS))
-        seeds = list(range(first, first + n))
-        tune = list(TUNING_SEEDS[:n_tune])
-        if set(seeds) & set(tune):
-            raise UsageError(
-                f"evaluation seeds {first}-{first + n - 1} must not meet the tuning seeds {tune}"
-            )
-        import qpsolvers
+    return parser
 
-        if args.solver not in qpsolvers.available_solvers:
-            raise UsageError(
-                f"--solver must be one of {sorted(qpsolvers.available_solvers)}, got {args.solver!r}"
-            )
-        out = (
-            None
-            if args.out is None
-            else check_output_dir(args.out, force=args.force, command="rov-reproduce")
+
+def _checked_args(args: Any) -> tuple[list[int], list[int], Path | None]:
+    """The evaluation seeds, the tuning seeds and the checked ``--out`` folder (or
+    ``None``); raises ``UsageError`` or ``OutputError`` (one line) on bad input."""
+    from rov_gym.cli_args import MAX_SEED, UsageError, bounded_int, positive_int
+    from rov_gym.outputs import check_output_dir
+
+    n = positive_int(args.episodes, "--episodes", MAX_EPISODES)
+    first = bounded_int(args.first_seed, "--first-seed", 0, MAX_SEED - n + 1)
+    n_tune = positive_int(args.tune_seeds, "--tune-seeds", len(TUNING_SEEDS))
+    seeds = list(range(first, first + n))
+    tune = list(TUNING_SEEDS[:n_tune])
+    if set(seeds) & set(tune):
+        raise UsageError(
+            f"evaluation seeds {first}-{first + n - 1} must not meet the tuning seeds {tune}"
         )
-    except (UsageError, OutputError) as e:
-        return exit_usage("rov-reproduce", str(e))
-    t0 = time.perf_counter()
-    try:
-        paper = paper_protocol(seeds, args.solver)
-        fair = fair_protocol(seeds, tune, args.solver)
-    except KeyboardInterrupt:
-        print("rov-reproduce: interrupted; no file was written or changed", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    print(format_tables(paper, fair, len(seeds)))
-    elapsed = time.perf_counter() - t0
-    if out is None:
-        print(f"{elapsed:.1f} s; no --out, no files written")
-        return 0
+    import qpsolvers
+
+    if args.solver not in qpsolvers.available_solvers:
+        raise UsageError(
+            f"--solver must be one of {sorted(qpsolvers.available_solvers)}, got {args.solver!r}"
+        )
+    out = (
+        None
+        if args.out is None
+        else check_output_dir(args.out, force=args.force, command="rov-reproduce")
+    )
+    return seeds, tune, out
+
+
+def _write_results(
+    out: Path,
+    args: Any,
+    paper: dict[str, Any],
+    fair: dict[str, Any],
+    result: dict[str, Any],
+    elapsed: float,
+) -> int:
+    """Write ``reproduce.json`` (``result``, then the figures' names and the wall time
+    ``elapsed`` in s) and the figures into ``out`` as one replacement; returns the exit
+    status (a failure leaves the previous run there untouched)."""
+    from rov_gym.cli_args import EXIT_FAILED, EXIT_INTERRUPTED
+    from rov_gym.outputs import OutputConflict, staged_output
+
     kept = f"{out} still holds the previous run, if any; nothing was changed"
+    stamp = {"episodes": len(result["evaluation_seeds"]), "solver": args.solver}
     try:
-        with staged_output(out, "rov-reproduce", {"episodes": n, "solver": args.solver}) as tmp:
+        with staged_output(out, "rov-reproduce", stamp) as tmp:
             figures = [] if args.no_plots else plot(paper, fair, tmp)
-            result = {
-                "env_kwargs": PAPER_ENV_KWARGS,
-                "paper_tables": PAPER_TABLES,
-                "paper_improvements": PAPER_IMPROVEMENTS,
-                "evaluation_seeds": seeds,
-                "tuning_seeds": tune,
-                "solver": args.solver,
-                "paper_protocol": _json_ready(paper),
-                "fair_protocol": _json_ready(fair),
-                "figures": [p.name for p in figures],
-                "wall_time_s": elapsed,
-            }
+            result = result | {"figures": [p.name for p in figures], "wall_time_s": elapsed}
             write_json_atomic(tmp / "reproduce.json", result)
     except KeyboardInterrupt:
         print(f"rov-reproduce: interrupted while writing; {kept}", file=sys.stderr)
@@ -343,6 +343,41 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     print(f"wrote {out}: reproduce.json{''.join(', ' + p.name for p in figures)}; {elapsed:.1f} s")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``rov-reproduce``; returns the exit status (2 for bad input)."""
+    from rov_gym.cli_args import EXIT_INTERRUPTED, UsageError, exit_usage
+    from rov_gym.outputs import OutputError
+
+    args = _parser().parse_args(argv)
+    try:
+        seeds, tune, out = _checked_args(args)
+    except (UsageError, OutputError) as e:
+        return exit_usage("rov-reproduce", str(e))
+    t0 = time.perf_counter()
+    try:
+        paper = paper_protocol(seeds, args.solver)
+        fair = fair_protocol(seeds, tune, args.solver)
+    except KeyboardInterrupt:
+        print("rov-reproduce: interrupted; no file was written or changed", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(format_tables(paper, fair, len(seeds)))
+    elapsed = time.perf_counter() - t0
+    if out is None:
+        print(f"{elapsed:.1f} s; no --out, no files written")
+        return 0
+    result = {
+        "env_kwargs": PAPER_ENV_KWARGS,
+        "paper_tables": PAPER_TABLES,
+        "paper_improvements": PAPER_IMPROVEMENTS,
+        "evaluation_seeds": seeds,
+        "tuning_seeds": tune,
+        "solver": args.solver,
+        "paper_protocol": _json_ready(paper),
+        "fair_protocol": _json_ready(fair),
+    }
+    return _write_results(out, args, paper, fair, result, elapsed)
 
 
 if __name__ == "__main__":
