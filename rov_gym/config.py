@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -138,6 +138,103 @@ def lspb_from_unit(ranges: Mapping[str, tuple[float, float]], u: Any) -> LSPB:
     )
 
 
+def _check_step_count(episode_duration: Any, checked: Mapping[str, Any]) -> None:
+    """At most :data:`MAX_STEPS` control steps an episode."""
+    episode_duration, control_period = checked["episode_duration"], checked["control_period"]
+    steps = episode_duration / control_period
+    if steps > MAX_STEPS:
+        raise ParameterError(
+            f"episode_duration / control_period must give at most {MAX_STEPS} steps, got "
+            f"{episode_duration} s / {control_period} s = {steps:.6g} steps"
+        )
+
+
+def _check_delay_steps(actuation_delay: Any, checked: Mapping[str, Any]) -> None:
+    """A whole number of control periods, at most :data:`MAX_DELAY_STEPS`."""
+    control_period = checked["control_period"]
+    delay_steps = checked["actuation_delay"] / control_period
+    if abs(delay_steps - round(delay_steps)) > 1e-9 * max(1.0, delay_steps):
+        raise ParameterError(
+            f"actuation_delay must be a multiple of control_period ({control_period} s), "
+            f"got {actuation_delay!r}"
+        )
+    if round(delay_steps) > MAX_DELAY_STEPS:
+        raise ParameterError(
+            f"actuation_delay must be at most {MAX_DELAY_STEPS} control periods, got "
+            f"{actuation_delay!r} s = {round(delay_steps)} periods"
+        )
+
+
+@dataclass(frozen=True)
+class OptionRange:
+    """A numeric env option's check: it must lie in ``[low, high]`` (in ``unit``).
+
+    A bound given as a string is the checked value of that option, checked before this
+    one; ``then(value, checked)`` checks what the option must agree with once it is
+    checked (``value`` as given, ``checked`` every option checked so far, this one
+    included).
+    """
+
+    name: str
+    low: float | str
+    high: float | str
+    unit: str = ""
+    integer: bool = False
+    low_inclusive: bool = True
+    high_inclusive: bool = True
+    then: Callable[[Any, Mapping[str, Any]], None] | None = None
+
+    def check(self, value: Any, checked: Mapping[str, Any]) -> float | int:
+        """``value`` as a float (an int if ``integer``), or a one-line ``ParameterError``."""
+        low = checked[self.low] if isinstance(self.low, str) else self.low
+        high = checked[self.high] if isinstance(self.high, str) else self.high
+        if self.integer:
+            out: float | int = check_int(self.name, value, low=low, high=high, unit=self.unit)
+        else:
+            out = check_range(self.name, value, low=low, high=high, unit=self.unit,
+                              low_inclusive=self.low_inclusive,
+                              high_inclusive=self.high_inclusive)  # fmt: skip
+        if self.then is not None:
+            self.then(value, {**checked, self.name: out})
+        return out
+
+
+@dataclass(frozen=True)
+class OptionChoice:
+    """An env option that is one of the names ``choices``."""
+
+    name: str
+    choices: Mapping[str, Any]
+
+    def check(self, value: Any, checked: Mapping[str, Any]) -> str:
+        """``value``, or a one-line ``ParameterError`` listing the choices."""
+        if not isinstance(value, str) or value not in self.choices:
+            raise ParameterError(
+                f"{self.name} must be one of {sorted(self.choices)}, got {value!r}"
+            )
+        return value
+
+
+#: The env's scalar options as data, in the order :meth:`TaskConfig.from_kwargs` checks
+#: them (their defaults are its signature's; their meaning, the ``## Arguments`` of
+#: :class:`rov_gym.env.PoseiBoTDepthEnv`).
+SCALAR_OPTIONS: tuple[OptionRange | OptionChoice, ...] = (
+    OptionRange("control_period", 1e-3, 10.0, "s"),
+    OptionRange("episode_duration", "control_period", 1e7, "s", then=_check_step_count),
+    OptionRange("substeps", 1, MAX_SUBSTEPS, integer=True),
+    OptionChoice("action_mode", ACTION_MODES),
+    OptionRange("preview_steps", 0, MAX_PREVIEW, integer=True),
+    OptionRange("pool_depth", 0.0, 1e3, "m", low_inclusive=False),
+    OptionRange("depth_weight", 0.0, 1e6),
+    OptionRange("pitch_weight", 0.0, 1e6),
+    OptionRange("thrust_weight", 0.0, 1e6),
+    OptionRange("initial_depth_spread", 0.0, 1.0, "m"),
+    OptionRange("initial_angle_spread", 0.0, 30.0, "deg"),
+    OptionRange("actuation_delay", 0.0, "episode_duration", "s", high_inclusive=False,
+                then=_check_delay_steps),
+)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     """Every argument of PoseiBoT-Depth-v0, validated, and what follows from them.
@@ -215,82 +312,24 @@ class TaskConfig:
         TypeError
             For an unknown field of ``vehicle``, ``sensor`` or ``trajectory``.
         """
+        given = dict(locals())  # the arguments as given, by name
         vehicle = VehicleParams.from_mapping(vehicle)
         sensor = SensorParams.from_mapping(sensor)
         trajectory = LSPB.from_mapping(trajectory)
-        control_period = check_range(
-            "control_period", control_period, low=1e-3, high=10.0, unit="s"
-        )
-        episode_duration = check_range(
-            "episode_duration", episode_duration, low=control_period, high=1e7, unit="s"
-        )
-        steps = episode_duration / control_period
-        if steps > MAX_STEPS:
-            raise ParameterError(
-                f"episode_duration / control_period must give at most {MAX_STEPS} steps, got "
-                f"{episode_duration} s / {control_period} s = {steps:.6g} steps"
-            )
-        substeps = check_int("substeps", substeps, low=1, high=MAX_SUBSTEPS)
-        if not isinstance(action_mode, str) or action_mode not in ACTION_MODES:
-            raise ParameterError(
-                f"action_mode must be one of {sorted(ACTION_MODES)}, got {action_mode!r}"
-            )
-        preview_steps = check_int("preview_steps", preview_steps, low=0, high=MAX_PREVIEW)
-        pool_depth = check_range(
-            "pool_depth", pool_depth, low=0.0, low_inclusive=False, high=1e3, unit="m"
-        )
-        weights = [
-            check_range(name, value, low=0.0, high=1e6)
-            for name, value in (
-                ("depth_weight", depth_weight),
-                ("pitch_weight", pitch_weight),
-                ("thrust_weight", thrust_weight),
-            )
-        ]
-        spread = check_range(
-            "initial_depth_spread", initial_depth_spread, low=0.0, high=1.0, unit="m"
-        )
-        angle = check_range(
-            "initial_angle_spread", initial_angle_spread, low=0.0, high=30.0, unit="deg"
-        )
-        delay = check_range(
-            "actuation_delay", actuation_delay, low=0.0, high=episode_duration,
-            high_inclusive=False, unit="s",
-        )  # fmt: skip
-        delay_steps = delay / control_period
-        if abs(delay_steps - round(delay_steps)) > 1e-9 * max(1.0, delay_steps):
-            raise ParameterError(
-                f"actuation_delay must be a multiple of control_period ({control_period} s), "
-                f"got {actuation_delay!r}"
-            )
-        if round(delay_steps) > MAX_DELAY_STEPS:
-            raise ParameterError(
-                f"actuation_delay must be at most {MAX_DELAY_STEPS} control periods, got "
-                f"{actuation_delay!r} s = {round(delay_steps)} periods"
-            )
+        checked: dict[str, Any] = {}
+        for option in SCALAR_OPTIONS:
+            checked[option.name] = option.check(given[option.name], checked)
+        loop = (checked["control_period"], checked["actuation_delay"], checked["episode_duration"])
         return cls(
             vehicle=vehicle,
             sensor=sensor,
             trajectory=trajectory,
-            episode_duration=episode_duration,
-            control_period=control_period,
-            substeps=substeps,
-            action_mode=action_mode,
-            preview_steps=preview_steps,
-            depth_weight=weights[0],
-            pitch_weight=weights[1],
-            thrust_weight=weights[2],
-            initial_depth_spread=spread,
-            initial_angle_spread=angle,
-            pool_depth=pool_depth,
+            **checked,
             current=_check_current(current),
             mismatch=check_factors("mismatch", mismatch or {}, 0.0, 10.0, False, True),
             randomize=check_factors("randomize", randomize or {}, 0.0, 1.0, True, False),
-            actuation_delay=delay,
             random_dive=_check_random_dive(random_dive, trajectory),
-            randomize_loop=check_randomize_loop(
-                randomize_loop, control_period, delay, episode_duration, MAX_DELAY_STEPS
-            ),
+            randomize_loop=check_randomize_loop(randomize_loop, *loop, MAX_DELAY_STEPS),
         )
 
     def __post_init__(self) -> None:

@@ -262,11 +262,11 @@ OPTION_VALUES = {
 def test_an_env_option_added_as_the_recipe_says_reaches_both_envs_and_the_kernel_row(tmp_path):
     site = package_copy(tmp_path)
     config, layout = site / "rov_gym" / "config.py", site / "rov_gym" / "kernel_layout.py"
-    # step 1: the keyword, its default and its check in TaskConfig.from_kwargs, the field
+    # step 1: the keyword and its default in TaskConfig.from_kwargs, its check a row of
+    # SCALAR_OPTIONS, the field
     edit(config, "    ) -> TaskConfig:\n", "        recipe_gain: float = 1.0,\n", before=True)
-    edit(config, "        return cls(\n", '        recipe_gain = check_range("recipe_gain", '
-         "recipe_gain, low=0.0, high=10.0)\n", before=True)  # fmt: skip
-    edit(config, "        return cls(\n", "            recipe_gain=recipe_gain,\n")
+    edit(config, "    OptionRange(\"actuation_delay\"",
+         '    OptionRange("recipe_gain", 0.0, 10.0),\n', before=True)  # fmt: skip
     edit(config, "    randomize_loop: dict | None = None\n", "    recipe_gain: float = 1.0\n")
     # step 2: nothing in rov_gym/env.py; step 3: a row of TASK, filled in task_constants
     edit(
