@@ -162,10 +162,45 @@ def _load(path: Path) -> dict[str, Any]:
 def read_trace(path: str | os.PathLike) -> Trace:
     """Read and check one episode log (module docstring); raise :class:`SysIdError` naming
     the file and the step for a truncated, non-finite or foreign log."""
-    from rov_gym.config import ACTION_MODES, TaskConfig
+    from rov_gym.config import ACTION_MODES
 
     path = Path(path)
     doc = _load(path)
+    meta = _checked_meta(path, doc)
+    arrays = _checked_arrays(path, doc, meta)
+    thrust0, time0 = _checked_start(path, meta)
+    cfg = _task_config(path, meta)
+    dt = float(meta.get("control_period", cfg.control_period))
+    mode = str(meta.get("action_mode", cfg.action_mode))
+    if mode not in ACTION_MODES:
+        raise SysIdError(f"{path}: unknown action_mode {mode!r}")
+    active = ACTION_MODES[mode]
+    if arrays["actions"].shape[1:] != (len(active),):
+        raise SysIdError(
+            f"{path}: 'actions' must have {len(active)} columns for action_mode {mode!r}"
+        )
+    delay = float(meta.get("actuation_delay", cfg.actuation_delay))
+    return Trace(
+        path=path,
+        meta=meta,
+        states=arrays["states"],
+        thrust=np.vstack([thrust0, arrays["thrust"]]),
+        actions=np.clip(arrays["actions"], -1.0, 1.0),
+        time=np.concatenate([[time0], arrays["time"]]),
+        control_period=dt,
+        substeps=int(meta.get("substeps", cfg.substeps)),
+        delay_steps=int(round(delay / dt)),
+        active=tuple(active),
+        thrust_limit=float(meta.get("thrust_limit", cfg.vehicle.thrust_limit)),
+        time_constant=float(
+            meta.get("thruster_time_constant", cfg.vehicle.thruster_time_constant)
+        ),  # fmt: skip
+        vehicle=cfg.vehicle,
+    )
+
+
+def _checked_meta(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
+    """The log's ``meta``, of this format and version, with every required array present."""
     meta = doc.get("meta")
     if not isinstance(meta, dict) or meta.get("format") != LOG_FORMAT:
         raise SysIdError(f"{path}: not an rov-gym episode log (meta.format must be {LOG_FORMAT!r})")
@@ -179,6 +214,12 @@ def read_trace(path: str | os.PathLike) -> Trace:
             hint = " (write the full record: true states and observations)" if key in (
                 "states", "observations") else ""  # fmt: skip
             raise SysIdError(f"{path}: missing array {key!r}{hint}")
+    return meta
+
+
+def _checked_arrays(path: Path, doc: dict[str, Any], meta: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The log's arrays as floats: numeric, one row a step as ``meta.steps`` says (a
+    shorter one is a truncated log), the columns of the state and the thrust, finite."""
     arrays: dict[str, np.ndarray] = {}
     for key in LOG_ARRAYS:
         if key not in doc:
@@ -211,11 +252,24 @@ def read_trace(path: str | os.PathLike) -> Trace:
                 f"{path}: non-finite value in {key!r} at step {step} (row {row}); the log "
                 "cannot be used"
             )
+    return arrays
+
+
+def _checked_start(path: Path, meta: dict[str, Any]) -> tuple[np.ndarray, float]:
+    """The thrust (N) and the time (s) the log starts from (``meta.start``)."""
     start = meta.get("start", {})
     thrust0 = np.asarray(start.get("thrust", np.zeros(4)), float)
     time0 = float(start.get("time", 0.0))
     if thrust0.shape != (4,) or not np.all(np.isfinite(thrust0)) or not math.isfinite(time0):
         raise SysIdError(f"{path}: meta.start.thrust must be 4 finite numbers")
+    return thrust0, time0
+
+
+def _task_config(path: Path, meta: dict[str, Any]) -> Any:
+    """The ``TaskConfig`` of the env the log was made in (``meta.env_kwargs``, without its
+    plant factors), refused for moving water."""
+    from rov_gym.config import TaskConfig
+
     env_kwargs = meta.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise SysIdError(f"{path}: meta.env_kwargs must be a mapping")
@@ -226,37 +280,10 @@ def read_trace(path: str | os.PathLike) -> Trace:
             "the body velocity, not the velocity relative to the water: log in still water"
         )
     try:
-        cfg = TaskConfig.from_kwargs(**{k: v for k, v in env_kwargs.items()
-                                        if k not in ("mismatch", "randomize")})  # fmt: skip
+        return TaskConfig.from_kwargs(**{k: v for k, v in env_kwargs.items()
+                                         if k not in ("mismatch", "randomize")})  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise SysIdError(f"{path}: meta.env_kwargs do not build an env: {exc}") from None
-    dt = float(meta.get("control_period", cfg.control_period))
-    mode = str(meta.get("action_mode", cfg.action_mode))
-    if mode not in ACTION_MODES:
-        raise SysIdError(f"{path}: unknown action_mode {mode!r}")
-    active = ACTION_MODES[mode]
-    if arrays["actions"].shape[1:] != (len(active),):
-        raise SysIdError(
-            f"{path}: 'actions' must have {len(active)} columns for action_mode {mode!r}"
-        )
-    delay = float(meta.get("actuation_delay", cfg.actuation_delay))
-    return Trace(
-        path=path,
-        meta=meta,
-        states=arrays["states"],
-        thrust=np.vstack([thrust0, arrays["thrust"]]),
-        actions=np.clip(arrays["actions"], -1.0, 1.0),
-        time=np.concatenate([[time0], arrays["time"]]),
-        control_period=dt,
-        substeps=int(meta.get("substeps", cfg.substeps)),
-        delay_steps=int(round(delay / dt)),
-        active=tuple(active),
-        thrust_limit=float(meta.get("thrust_limit", cfg.vehicle.thrust_limit)),
-        time_constant=float(
-            meta.get("thruster_time_constant", cfg.vehicle.thruster_time_constant)
-        ),  # fmt: skip
-        vehicle=cfg.vehicle,
-    )
 
 
 def find_traces(folder: str | os.PathLike, scenario: str | None = None) -> list[Path]:
