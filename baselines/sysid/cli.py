@@ -12,17 +12,20 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rov_gym.atomic import atomic_write_json, atomic_write_text
 from rov_gym.baselines.identified import SysIdError
 from rov_gym.baselines.sysid.excitation import EXCITATIONS, log_episodes
 from rov_gym.baselines.sysid.fit import identify
-from rov_gym.baselines.sysid.logs import find_traces, read_trace
+from rov_gym.baselines.sysid.logs import Trace, find_traces, read_trace
 from rov_gym.baselines.sysid.plant import validate
 from rov_gym.baselines.sysid.report import identified_document, summary
 from rov_gym.cli_args import MAX_SEED, Parser, UsageError, exit_usage, integer, nonempty, number
 from rov_gym.outputs import OutputConflict, OutputError, check_output_dir, staged_output
+
+if TYPE_CHECKING:
+    from rov_gym.scenarios import Scenario
 
 #: The most episodes (fitted plus held out) one identification logs or reads.
 MAX_EPISODES = 1000
@@ -69,6 +72,37 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     except UnknownScenarioError as exc:
         raise SysIdError(str(exc)) from None
     nonempty(args.traces, "--traces")
+    total, asked = _checked_request(args, sc)
+    out = check_output_dir(args.out, force=args.force, command="rov-sysid",
+                           inputs=[args.traces] if args.traces else [])  # fmt: skip
+    if args.excitation == "leaderboard-traces":
+        if not args.traces:
+            raise SysIdError("--excitation leaderboard-traces needs --traces DIR")
+    elif args.traces:
+        raise SysIdError(f"--traces is read only with --excitation leaderboard-traces, "
+                         f"not {args.excitation}")  # fmt: skip
+    details = {"scenario": sc.name, "excitation": args.excitation}
+    with staged_output(out, "rov-sysid", details) as tmp:
+        traces = _episode_traces(args, sc, total, asked, tmp)
+        fit_on, held_out = traces[: args.episodes], traces[args.episodes :]
+        ident = identify(fit_on)
+        validation = validate(ident, held_out)
+        info = {
+            "scenario": sc.name,
+            "excitation": args.excitation,
+            "control_period": asked,
+            "episodes": [str(t.path.name) for t in fit_on],
+            "early_terminations": sum(bool(t.meta.get("terminated")) for t in traces),
+        }
+        doc = identified_document(ident, validation, info)
+        atomic_write_json(tmp / "identified.json", doc)
+        atomic_write_text(tmp / "summary.txt", summary(doc) + "\n")
+    return doc
+
+
+def _checked_request(args: argparse.Namespace, sc: Scenario) -> tuple[int, float]:
+    """The number of episodes (fitted plus held out) and the control period (s) the logs
+    must have, for scenario ``sc``; a one-line ``SysIdError`` for what cannot be done."""
     total = args.episodes + args.validation_episodes
     if total > MAX_EPISODES:
         raise SysIdError(
@@ -88,49 +122,34 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"scenario {sc.name!r} has a water current; the regressor uses the body velocity, "
             "not the velocity relative to the water: identify in still water"
         )
-    out = check_output_dir(args.out, force=args.force, command="rov-sysid",
-                           inputs=[args.traces] if args.traces else [])  # fmt: skip
+    return total, asked
+
+
+def _episode_traces(
+    args: argparse.Namespace, sc: Scenario, total: int, asked: float, tmp: Path
+) -> list[Trace]:
+    """The ``total`` episodes' logs, read from ``--traces`` or logged now into
+    ``tmp/logs``, each checked to have the control period ``asked`` (s)."""
     if args.excitation == "leaderboard-traces":
-        if not args.traces:
-            raise SysIdError("--excitation leaderboard-traces needs --traces DIR")
-    elif args.traces:
-        raise SysIdError(f"--traces is read only with --excitation leaderboard-traces, "
-                         f"not {args.excitation}")  # fmt: skip
-    details = {"scenario": sc.name, "excitation": args.excitation}
-    with staged_output(out, "rov-sysid", details) as tmp:
-        if args.excitation == "leaderboard-traces":
-            paths = find_traces(args.traces, sc.name)
-            if len(paths) < total:
-                raise SysIdError(
-                    f"--traces {args.traces}: {len(paths)} logs of scenario {sc.name!r}, "
-                    f"{args.episodes} + {args.validation_episodes} (validation) needed"
-                )
-            paths = paths[:total]
-        else:
-            overrides = {} if args.control_period is None else {"control_period": asked}
-            paths = log_episodes(sc.name, range(args.seed, args.seed + total), args.excitation,
-                                 tmp / "logs", **overrides)  # fmt: skip
-        traces = [read_trace(p) for p in paths]
-        for tr in traces:
-            if abs(tr.control_period - asked) > 1e-9 * asked:
-                raise SysIdError(
-                    f"{tr.path}: logged with control_period {tr.control_period} s, but "
-                    f"{asked} s was asked (--control-period, default the scenario's)"
-                )
-        fit_on, held_out = traces[: args.episodes], traces[args.episodes :]
-        ident = identify(fit_on)
-        validation = validate(ident, held_out)
-        info = {
-            "scenario": sc.name,
-            "excitation": args.excitation,
-            "control_period": asked,
-            "episodes": [str(t.path.name) for t in fit_on],
-            "early_terminations": sum(bool(t.meta.get("terminated")) for t in traces),
-        }
-        doc = identified_document(ident, validation, info)
-        atomic_write_json(tmp / "identified.json", doc)
-        atomic_write_text(tmp / "summary.txt", summary(doc) + "\n")
-    return doc
+        paths = find_traces(args.traces, sc.name)
+        if len(paths) < total:
+            raise SysIdError(
+                f"--traces {args.traces}: {len(paths)} logs of scenario {sc.name!r}, "
+                f"{args.episodes} + {args.validation_episodes} (validation) needed"
+            )
+        paths = paths[:total]
+    else:
+        overrides = {} if args.control_period is None else {"control_period": asked}
+        paths = log_episodes(sc.name, range(args.seed, args.seed + total), args.excitation,
+                             tmp / "logs", **overrides)  # fmt: skip
+    traces = [read_trace(p) for p in paths]
+    for tr in traces:
+        if abs(tr.control_period - asked) > 1e-9 * asked:
+            raise SysIdError(
+                f"{tr.path}: logged with control_period {tr.control_period} s, but "
+                f"{asked} s was asked (--control-period, default the scenario's)"
+            )
+    return traces
 
 
 def main(argv: Sequence[str] | None = None) -> int:
