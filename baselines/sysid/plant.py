@@ -200,25 +200,7 @@ def synthetic_log(values: Mapping[str, float], steps: int = 600, seed: int = 0,
     full[:, [2, 4, 8, 10]] = np.array(states)
     thrusts = np.array(thrusts)
     time = dt * np.arange(1, steps + 1)
-    meta = {
-        "format": LOG_FORMAT,
-        "format_version": LOG_FORMAT_VERSION,
-        "seed": seed,
-        "n_steps": steps,
-        "steps": steps,
-        "terminated": False,
-        "termination_reason": "",
-        "start": {"time": 0.0, "depth": 2.5, "depth_ref": 2.5, "thrust": thrusts[0].tolist()},
-        "env_kwargs": {"control_period": control_period, "episode_duration": steps * dt},
-        "control_period": control_period,
-        "substeps": 1,
-        "actuation_delay": 0.0,
-        "action_mode": "vertical",
-        "thrust_limit": limit,
-        "thruster_time_constant": v.thruster_time_constant,
-        "agent": "synthetic",
-        "scenario": "synthetic",
-    }
+    meta = _synthetic_meta(v, seed, steps, control_period, thrusts[0])
     return {
         "time": time,
         "depth": full[1:, 2],
@@ -230,6 +212,35 @@ def synthetic_log(values: Mapping[str, float], steps: int = 600, seed: int = 0,
         "observations": np.zeros((steps + 1, 33)),
         "states": full,
         "meta": meta,
+    }
+
+
+def _synthetic_meta(
+    v: VehicleParams, seed: int, steps: int, control_period: float, thrust0: np.ndarray
+) -> dict[str, Any]:
+    """The ``meta`` of :func:`synthetic_log`: ``steps`` periods of ``control_period`` (s)
+    from a hold at 2.5 m with thrust ``thrust0`` (N)."""
+    return {
+        "format": LOG_FORMAT,
+        "format_version": LOG_FORMAT_VERSION,
+        "seed": seed,
+        "n_steps": steps,
+        "steps": steps,
+        "terminated": False,
+        "termination_reason": "",
+        "start": {"time": 0.0, "depth": 2.5, "depth_ref": 2.5, "thrust": thrust0.tolist()},
+        "env_kwargs": {
+            "control_period": control_period,
+            "episode_duration": steps * control_period,
+        },
+        "control_period": control_period,
+        "substeps": 1,
+        "actuation_delay": 0.0,
+        "action_mode": "vertical",
+        "thrust_limit": v.thrust_limit,
+        "thruster_time_constant": v.thruster_time_constant,
+        "agent": "synthetic",
+        "scenario": "synthetic",
     }
 
 
