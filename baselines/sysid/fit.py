@@ -82,73 +82,85 @@ def identify(traces: Sequence[Trace]) -> Identified:
     return Identified(values, se, nominal, identifiable, factors, fits, vehicle, notes)
 
 
+def _factor(value: float | None, err: float | None, seen: str, unseen: str) -> dict:
+    """One mismatch factor's entry: its value and standard error (``None``: not
+    identifiable), the terms it is seen through and those it is not."""
+    return {
+        "value": None if value is None else float(value),
+        "se": None if err is None else float(err),
+        "identifiable": value is not None,
+        "seen_through": seen,
+        "not_seen": unseen,
+    }
+
+
+def _damping_factor(values: dict, fits: dict, nominal: dict, ok: dict) -> dict:
+    """One damping factor for the heave and pitch terms: the best linear unbiased
+    combination of their ratios to nominal (generalized least squares with their
+    covariance)."""
+    names = [k for k in ("Z_w", "Z_w|w|", "M_q", "M_q|q|") if ok[k]]
+    if not names:
+        return _factor(None, None, "no damping term identifiable", "every damping term")
+    ratios = np.array([values[k] / nominal[k] for k in names])
+    cov = np.zeros((len(names), len(names)))
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            fa = "heave" if a.startswith("Z") else "pitch"
+            fb = "heave" if b.startswith("Z") else "pitch"
+            if fa == fb:
+                fit = fits[fa]
+                ia, ib = fit.names.index(a), fit.names.index(b)
+                cov[i, j] = fit.cov[ia, ib] / (nominal[a] * nominal[b])
+    w = np.linalg.solve(cov, np.ones(len(names)))
+    value = float(w @ ratios / w.sum())
+    return _factor(value, float(1.0 / math.sqrt(w.sum())), ", ".join(names),
+        "surge, sway, roll and yaw damping" + (
+            "" if len(names) == 4 else
+            f"; {', '.join(sorted(set(['Z_w', 'Z_w|w|', 'M_q', 'M_q|q|']) - set(names)))} not identifiable"))  # fmt: skip
+
+
 def _factors(values: dict, se: dict, fits: dict, nominal: dict, ok: dict,
              v: VehicleParams) -> dict:  # fmt: skip
     out: dict[str, dict] = {}
-
-    def put(key: str, value: float | None, err: float | None, seen: str, unseen: str) -> None:
-        out[key] = {
-            "value": None if value is None else float(value),
-            "se": None if err is None else float(err),
-            "identifiable": value is not None,
-            "seen_through": seen,
-            "not_seen": unseen,
-        }
-
     # added mass: the heave term (M_qdot is 2.5 % of the pitch inertia: a weak check)
     if ok["Z_wdot"]:
-        put("added_mass", values["Z_wdot"] / nominal["Z_wdot"], se["Z_wdot"] / abs(nominal["Z_wdot"]),
+        out["added_mass"] = _factor(
+            values["Z_wdot"] / nominal["Z_wdot"], se["Z_wdot"] / abs(nominal["Z_wdot"]),
             "Z_wdot (heave)", "X_udot, Y_vdot, K_pdot, N_rdot")  # fmt: skip
     else:
-        put(
-            "added_mass",
+        out["added_mass"] = _factor(
             None,
             None,
             "Z_wdot (heave): not identifiable",
             "X_udot, Y_vdot, K_pdot, N_rdot",
         )
-    # damping: one factor for the heave and pitch terms, the best linear unbiased combination
-    # of their ratios to nominal (generalized least squares with their covariance)
-    names = [k for k in ("Z_w", "Z_w|w|", "M_q", "M_q|q|") if ok[k]]
-    if names:
-        ratios = np.array([values[k] / nominal[k] for k in names])
-        cov = np.zeros((len(names), len(names)))
-        for i, a in enumerate(names):
-            for j, b in enumerate(names):
-                fa = "heave" if a.startswith("Z") else "pitch"
-                fb = "heave" if b.startswith("Z") else "pitch"
-                if fa == fb:
-                    fit = fits[fa]
-                    ia, ib = fit.names.index(a), fit.names.index(b)
-                    cov[i, j] = fit.cov[ia, ib] / (nominal[a] * nominal[b])
-        w = np.linalg.solve(cov, np.ones(len(names)))
-        value = float(w @ ratios / w.sum())
-        put("damping", value, float(1.0 / math.sqrt(w.sum())), ", ".join(names),
-            "surge, sway, roll and yaw damping" + (
-                "" if len(names) == 4 else
-                f"; {', '.join(sorted(set(['Z_w', 'Z_w|w|', 'M_q', 'M_q|q|']) - set(names)))} not identifiable"))  # fmt: skip
-    else:
-        put("damping", None, None, "no damping term identifiable", "every damping term")
+    out["damping"] = _damping_factor(values, fits, nominal, ok)
     # buoyancy from B - W and the known weight
     b = v.weight + values["B_minus_W"]
     if ok["B_minus_W"]:
-        put("buoyancy", b / v.buoyancy, se["B_minus_W"] / v.buoyancy, "B - W (heave)", "-")
+        out["buoyancy"] = _factor(
+            b / v.buoyancy, se["B_minus_W"] / v.buoyancy, "B - W (heave)", "-"
+        )
     else:
-        put("buoyancy", None, None, "B - W (heave): not identifiable", "-")
+        out["buoyancy"] = _factor(None, None, "B - W (heave): not identifiable", "-")
     # centre of buoyancy: K_theta = -z_B B, with B from heave
     bg0 = -v.center_of_buoyancy[2]
     if ok["K_theta"] and ok["B_minus_W"] and bg0 != 0.0:
         f = values["K_theta"] / (b * bg0)
         rel = math.hypot(se["K_theta"] / values["K_theta"], se["B_minus_W"] / b)
-        put("center_of_buoyancy", f, abs(f) * rel, "z_B from K_theta = -z_B B (pitch) and B (heave)",
+        out["center_of_buoyancy"] = _factor(
+            f, abs(f) * rel, "z_B from K_theta = -z_B B (pitch) and B (heave)",
             "x_B, y_B (zero nominally; x_B B is fitted as a moment offset)")  # fmt: skip
     else:
-        put("center_of_buoyancy", None, None, "K_theta (pitch): not identifiable", "x_B, y_B")
+        out["center_of_buoyancy"] = _factor(
+            None, None, "K_theta (pitch): not identifiable", "x_B, y_B"
+        )
     if ok["thrust_gain"]:
-        put("thrust_gain", values["thrust_gain"], se["thrust_gain"],
+        out["thrust_gain"] = _factor(
+            values["thrust_gain"], se["thrust_gain"],
             "produced against commanded thrust (T3, T4)", "T1, T2 (not commanded in vertical mode)")  # fmt: skip
     else:
-        put("thrust_gain", None, None, "not identifiable (no commands)", "-")
+        out["thrust_gain"] = _factor(None, None, "not identifiable (no commands)", "-")
     return out
 
 
