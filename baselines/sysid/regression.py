@@ -79,6 +79,59 @@ class Regression:
     """Nominal magnitude of each coefficient: the excitation test weighs the columns by it."""
 
 
+def _heave_rows(tr: Trace, tint: np.ndarray, added: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """One log's rows of the heave regression (:func:`regressors`): the columns and the
+    heave velocity increments (m/s); ``tint`` is :func:`thrust_integral`, ``added`` the
+    added mass (``-X_udot .. -N_rdot``) of the cross terms."""
+    v, dt, s = tr.vehicle, tr.control_period, tr.states
+    phi, theta = s[:, 3], s[:, 4]
+    u, vv, w, p, q, _ = (s[:, i] for i in range(6, 12))
+    m = v.mass
+    xa0, ya0 = added[0], added[1]
+    cc = np.cos(theta) * np.cos(phi)
+    cross_h = q * (m + xa0) * u - p * (m + ya0) * vv
+    x = np.column_stack([
+        tint @ v.thrust_map[2] + _trapz(cross_h, dt), -_trapz(w, dt), -_trapz(np.abs(w) * w, dt),
+        -_trapz(cc, dt),
+    ])  # fmt: skip
+    return x, np.diff(w)
+
+
+def _pitch_rows(tr: Trace, tint: np.ndarray, added: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """One log's rows of the pitch regression (:func:`regressors`): the columns and the
+    pitch rate increments (rad/s); ``tint`` and ``added`` as :func:`_heave_rows` has them."""
+    v, dt, s = tr.vehicle, tr.control_period, tr.states
+    phi, theta = s[:, 3], s[:, 4]
+    u, _, w, p, q, r = (s[:, i] for i in range(6, 12))
+    xa0, _, za0, ka0, ma0, na0 = added
+    cc = np.cos(theta) * np.cos(phi)
+    jmat = np.asarray(v.inertia, float) + np.diag([ka0, ma0, na0])
+    nu2 = np.column_stack([p, q, r])
+    h1, h3 = nu2 @ jmat[0], nu2 @ jmat[2]
+    cross_p = r * h1 - p * h3 + (xa0 - za0) * w * u
+    moment = (tint @ v.thrust_map[4] - jmat[1, 0] * np.diff(p) - jmat[1, 2] * np.diff(r)
+              - _trapz(cross_p, dt))  # fmt: skip
+    x = np.column_stack([
+        moment, -_trapz(q, dt), -_trapz(np.abs(q) * q, dt), -_trapz(np.sin(theta), dt),
+        _trapz(cc, dt),
+    ])  # fmt: skip
+    return x, np.diff(q)
+
+
+def _thrust_rows(tr: Trace) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One log's rows of the thrust-gain regression, T3 then T4: the lagged commands (N)
+    and the produced thrust's part that follows them (N), the steps with a command."""
+    cmd = tr.commands()
+    tc = tr.time_constant
+    e = math.exp(-tr.control_period / tc) if tc > 0.0 else 0.0
+    out = []
+    for j in (2, 3):
+        keep = np.abs(cmd[:, j]) > 1e-9
+        out.append((((1.0 - e) * cmd[:, j])[keep, None],
+                    (tr.thrust[1:, j] - e * tr.thrust[:-1, j])[keep]))  # fmt: skip
+    return out
+
+
 def regressors(traces: Sequence[Trace], added_factor: float = 1.0) -> dict[str, Regression]:
     """The heave, pitch and thrust regressions of the logs (module docstring).
 
@@ -89,45 +142,15 @@ def regressors(traces: Sequence[Trace], added_factor: float = 1.0) -> dict[str, 
     the thrust moment less the known inertial cross terms. The small Coriolis and Munk
     terms use the nominal added mass times ``added_factor``.
     """
-    heave_x, heave_y, pitch_x, pitch_y, thr_x, thr_y = [], [], [], [], [], []
+    heave, pitch, thrust = [], [], []
     masses = set()
     for tr in traces:
-        v = tr.vehicle
-        dt = tr.control_period
-        s = tr.states
-        phi, theta = s[:, 3], s[:, 4]
-        u, vv, w, p, q, r = (s[:, i] for i in range(6, 12))
-        m = v.mass
-        xa0, ya0, za0, ka0, ma0, na0 = (-a * added_factor for a in v.added_mass)
-        lmap = v.thrust_map
+        masses.add((tr.vehicle.mass, float(tr.vehicle.inertia[1][1])))
         tint = thrust_integral(tr)
-        cc = np.cos(theta) * np.cos(phi)
-        cross_h = q * (m + xa0) * u - p * (m + ya0) * vv
-        heave_y.append(np.diff(w))
-        heave_x.append(np.column_stack([
-            tint @ lmap[2] + _trapz(cross_h, dt), -_trapz(w, dt), -_trapz(np.abs(w) * w, dt),
-            -_trapz(cc, dt),
-        ]))  # fmt: skip
-        jmat = np.asarray(v.inertia, float) + np.diag([ka0, ma0, na0])
-        iy = float(v.inertia[1][1])
-        masses.add((m, iy))
-        nu2 = np.column_stack([p, q, r])
-        h1, h3 = nu2 @ jmat[0], nu2 @ jmat[2]
-        cross_p = r * h1 - p * h3 + (xa0 - za0) * w * u
-        moment = (tint @ lmap[4] - jmat[1, 0] * np.diff(p) - jmat[1, 2] * np.diff(r)
-                  - _trapz(cross_p, dt))  # fmt: skip
-        pitch_y.append(np.diff(q))
-        pitch_x.append(np.column_stack([
-            moment, -_trapz(q, dt), -_trapz(np.abs(q) * q, dt), -_trapz(np.sin(theta), dt),
-            _trapz(cc, dt),
-        ]))  # fmt: skip
-        cmd = tr.commands()
-        tc = tr.time_constant
-        e = math.exp(-dt / tc) if tc > 0.0 else 0.0
-        for j in (2, 3):
-            keep = np.abs(cmd[:, j]) > 1e-9
-            thr_y.append((tr.thrust[1:, j] - e * tr.thrust[:-1, j])[keep])
-            thr_x.append(((1.0 - e) * cmd[:, j])[keep, None])
+        added = tuple(-a * added_factor for a in tr.vehicle.added_mass)
+        heave.append(_heave_rows(tr, tint, added))
+        pitch.append(_pitch_rows(tr, tint, added))
+        thrust.extend(_thrust_rows(tr))
     if len(masses) > 1:
         raise SysIdError("the logs were made with vehicles of different mass or inertia")
     m, iy = masses.pop()
@@ -137,14 +160,20 @@ def regressors(traces: Sequence[Trace], added_factor: float = 1.0) -> dict[str, 
     pitch_typ = np.array([1.0, nom["M_q"], nom["M_q|q|"], nom["K_theta"],
                           0.05 * nom["K_theta"]]) / mp  # fmt: skip
     return {
-        "heave": Regression(tuple(n for n, _, _ in HEAVE_PARAMS), np.vstack(heave_x),
-                            np.concatenate(heave_y), m, heave_typ),
-        "pitch": Regression(tuple(n for n, _, _ in PITCH_PARAMS), np.vstack(pitch_x),
-                            np.concatenate(pitch_y), iy, pitch_typ),
-        "thrust": Regression(("thrust_gain",), np.vstack(thr_x) if thr_x else np.zeros((0, 1)),
-                             np.concatenate(thr_y) if thr_y else np.zeros(0), 0.0,
-                             np.ones(1)),
+        "heave": Regression(tuple(n for n, _, _ in HEAVE_PARAMS), *_stacked(heave, 4), m,
+                            heave_typ),
+        "pitch": Regression(tuple(n for n, _, _ in PITCH_PARAMS), *_stacked(pitch, 5), iy,
+                            pitch_typ),
+        "thrust": Regression(("thrust_gain",), *_stacked(thrust, 1), 0.0, np.ones(1)),
     }  # fmt: skip
+
+
+def _stacked(rows: list[tuple[np.ndarray, np.ndarray]], columns: int) -> tuple[np.ndarray, ...]:
+    """The logs' rows ``(x, y)`` of one regression stacked into ``X`` and ``y`` (empty with
+    ``columns`` columns when there is none)."""
+    if not rows:
+        return np.zeros((0, columns)), np.zeros(0)
+    return np.vstack([x for x, _ in rows]), np.concatenate([y for _, y in rows])
 
 
 #: What each parameter needs to be identifiable (for the rank-deficiency message).
