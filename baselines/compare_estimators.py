@@ -205,6 +205,67 @@ def tracking_trace_figures(folder: Path, agents: Sequence[str] = ("pd", "mpc-off
     return out
 
 
+def _print_ratios(sc: dict[str, dict]) -> None:
+    """The ratios the docs quote, of the scenarios ``sc`` that were run."""
+    if "noisy-sensor" in sc:
+        noisy = sc["noisy-sensor"]
+        for label in ("mpc-kf", "mpc-kf, calibrated", "mpc-offset-free"):
+            r = noisy[label]["mse_z"] / noisy["mpc"]["mse_z"]
+            t = noisy[label]["rms_thrust"] / noisy["mpc"]["rms_thrust"]
+            print(f"noisy-sensor: {label} / mpc: MSE z x{r:.3f}, RMS thrust x{t:.3f}")
+    if "mismatch" in sc and "paper" in sc:
+        r = sc["mismatch"]["mpc-offset-free"]["mse_z"] / sc["paper"]["mpc"]["mse_z"]
+        r0 = sc["mismatch"]["mpc"]["mse_z"] / sc["paper"]["mpc"]["mse_z"]
+        print(f"mismatch mpc-offset-free / paper mpc: MSE z x{r:.3f} (mismatch mpc: x{r0:.2f})")
+    if "mismatch" in sc:
+        r = sc["mismatch"]["pid"]["mse_z"] / sc["mismatch"]["pd"]["mse_z"]
+        print(f"mismatch pid / pd: MSE z x{r:.4f}")
+
+
+def _print_identified(sy: dict[str, Any]) -> None:
+    """The identified factors against the true mismatch, and the validation's depth errors."""
+    print(f"\n{sy['command']} ({sy['wall_s']:.1f} s)")
+    print("| factor | mismatch | identified | se | error |")
+    print("|---|---|---|---|---|")
+    for key, f in sy["factors"].items():
+        if f["identified"] is None:
+            print(f"| {key} | {f['true']} | not identifiable | | |")
+        else:
+            print(f"| {key} | {f['true']} | {f['identified']:.4f} | {f['se']:.2g} | "
+                  f"{f['error_percent']:+.2f} % |")  # fmt: skip
+    val = sy["validation"]
+    for label in ("identified", "nominal"):
+        v = val[label]
+        print(f"validation ({val['episodes']} held-out episodes), {label} model: depth RMS "
+              f"{val['horizon_steps']} steps ahead {v['depth_rms_ahead']:.3g} m, open loop "
+              f"{v['depth_rms_open_loop']:.3g} m")  # fmt: skip
+
+
+def _sysid_section(args: argparse.Namespace, seeds: Sequence[int], sc: dict) -> dict[str, Any]:
+    """Identify on the mismatch scenario and on tracking episodes, print what came out
+    (against mpc-offset-free's row of ``sc`` when it was run); returns the figures."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(args.sysid_out) if args.sysid_out else Path(tmp) / "sysid"
+        sy = sysid_figures(out, seeds)
+    _print_identified(sy)
+    with tempfile.TemporaryDirectory() as tmp:
+        tracking = tracking_trace_figures(Path(tmp))
+    for name, errors in tracking.items():
+        cells = ", ".join(
+            f"{k} {'not identifiable' if e is None else f'{e:+.2f} %'}" for k, e in errors.items()
+        )
+        print(f"rov-sysid on 5 tracking episodes of {name} (leaderboard-traces): {cells}")
+    m = sy["mpc_sysid"]
+    line = (
+        f"mismatch: mpc-sysid MSE z {_cell(m, 'mse_z', '.3g')}, RMS {_cell(m, 'rms_thrust', '.3f')}"
+    )
+    if "mismatch" in sc:
+        of = sc["mismatch"]["mpc-offset-free"]
+        line += f" (mpc-offset-free {_cell(of, 'mse_z', '.3g')}, x{m['mse_z'] / of['mse_z']:.3f})"
+    print(line)
+    return {"sysid": sy, "sysid_from_tracking_episodes": tracking}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print every table (and write ``--json``)."""
     p = argparse.ArgumentParser(prog="python -m rov_gym.baselines.compare_estimators")
@@ -223,57 +284,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             results[label] = evaluate(name, scenario, seeds, **overrides)
         figures["scenarios"][scenario] = results
         print(table(scenario, results), "\n", flush=True)
-    sc = figures["scenarios"]
-    if "noisy-sensor" in sc:
-        noisy = sc["noisy-sensor"]
-        for label in ("mpc-kf", "mpc-kf, calibrated", "mpc-offset-free"):
-            r = noisy[label]["mse_z"] / noisy["mpc"]["mse_z"]
-            t = noisy[label]["rms_thrust"] / noisy["mpc"]["rms_thrust"]
-            print(f"noisy-sensor: {label} / mpc: MSE z x{r:.3f}, RMS thrust x{t:.3f}")
-    if "mismatch" in sc and "paper" in sc:
-        r = sc["mismatch"]["mpc-offset-free"]["mse_z"] / sc["paper"]["mpc"]["mse_z"]
-        r0 = sc["mismatch"]["mpc"]["mse_z"] / sc["paper"]["mpc"]["mse_z"]
-        print(f"mismatch mpc-offset-free / paper mpc: MSE z x{r:.3f} (mismatch mpc: x{r0:.2f})")
-    if "mismatch" in sc:
-        r = sc["mismatch"]["pid"]["mse_z"] / sc["mismatch"]["pd"]["mse_z"]
-        print(f"mismatch pid / pd: MSE z x{r:.4f}")
+    _print_ratios(figures["scenarios"])
     if not args.no_sysid:
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(args.sysid_out) if args.sysid_out else Path(tmp) / "sysid"
-            sy = sysid_figures(out, seeds)
-        figures["sysid"] = sy
-        print(f"\n{sy['command']} ({sy['wall_s']:.1f} s)")
-        print("| factor | mismatch | identified | se | error |")
-        print("|---|---|---|---|---|")
-        for key, f in sy["factors"].items():
-            if f["identified"] is None:
-                print(f"| {key} | {f['true']} | not identifiable | | |")
-            else:
-                print(f"| {key} | {f['true']} | {f['identified']:.4f} | {f['se']:.2g} | "
-                      f"{f['error_percent']:+.2f} % |")  # fmt: skip
-        val = sy["validation"]
-        for label in ("identified", "nominal"):
-            v = val[label]
-            print(f"validation ({val['episodes']} held-out episodes), {label} model: depth RMS "
-                  f"{val['horizon_steps']} steps ahead {v['depth_rms_ahead']:.3g} m, open loop "
-                  f"{v['depth_rms_open_loop']:.3g} m")  # fmt: skip
-        with tempfile.TemporaryDirectory() as tmp:
-            tracking = tracking_trace_figures(Path(tmp))
-        figures["sysid_from_tracking_episodes"] = tracking
-        for name, errors in tracking.items():
-            cells = ", ".join(
-                f"{k} {'not identifiable' if e is None else f'{e:+.2f} %'}"
-                for k, e in errors.items()
-            )
-            print(f"rov-sysid on 5 tracking episodes of {name} (leaderboard-traces): {cells}")
-        m = sy["mpc_sysid"]
-        line = f"mismatch: mpc-sysid MSE z {_cell(m, 'mse_z', '.3g')}, RMS {_cell(m, 'rms_thrust', '.3f')}"
-        if "mismatch" in sc:
-            of = sc["mismatch"]["mpc-offset-free"]
-            line += (
-                f" (mpc-offset-free {_cell(of, 'mse_z', '.3g')}, x{m['mse_z'] / of['mse_z']:.3f})"
-            )
-        print(line)
+        figures |= _sysid_section(args, seeds, figures["scenarios"])
     wall = time.perf_counter() - t_start
     figures["wall_s"] = wall
     print(f"finished in {wall:.0f} s")
