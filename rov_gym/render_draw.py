@@ -7,7 +7,7 @@ What the frame shows is described in :mod:`rov_gym.render`.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +16,9 @@ from gymnasium import error
 
 from rov_gym.render_snapshot import Snapshot, horizon_steps
 from rov_gym.vehicle import PAPER_SPHEROID, THRUSTER_DIRECTIONS
+
+#: Body points (m, x forward, z down) to frame points (px).
+_ToFrame = Callable[[Iterable[tuple[float, float]]], list[tuple[float, float]]]
 
 #: Frame size (width, height) in pixels of ``env.render()``.
 DEFAULT_SIZE = (640, 480)
@@ -275,6 +278,28 @@ def _arrow(
     d.polygon([(x0 + dx, y0 + dy), (bx + px, by + py), (bx - px, by - py)], fill=color)
 
 
+def _visible(lay: Layout, pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The points (px) right of the depth scale and inside the frame."""
+    left = lay.scale_x + lay.unit
+    return [(x, y) for x, y in pts if left <= x <= lay.width]
+
+
+def _draw_reference(d: Any, lay: Layout, s: Snapshot) -> None:
+    """The reference: its past faintly, its preview (what the agent observes) brightly."""
+    u, dt = lay.unit, s.control_period
+    n_past = len(s.reference_past)
+    past = [(lay.x(-(n_past - i) * dt), lay.y(z)) for i, z in enumerate(s.reference_past)]
+    past = _visible(lay, past + [(lay.now_x, lay.y(s.reference[0]))])
+    if len(past) > 1:
+        d.line(past, fill=_REF_PAST, width=u, joint="curve")
+    preview = _visible(lay, [(lay.x(i * dt), lay.y(z)) for i, z in enumerate(s.reference)])
+    if len(preview) > 1:
+        d.line(preview, fill=_REF_PREVIEW, width=2 * u, joint="curve")
+    r = 2.2 * u
+    for x, y in preview[1:]:
+        d.ellipse([x - r, y - r, x + r, y + r], fill=_REF_PREVIEW)
+
+
 def draw_frame(
     snapshot: Snapshot,
     *,
@@ -321,26 +346,9 @@ def draw_frame(
     u = lay.unit
     img = _background(lay).copy()
     d = ImageDraw.Draw(img)
-    dt = s.control_period
-    left = lay.scale_x + u
-
-    def visible(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        return [(x, y) for x, y in pts if left <= x <= lay.width]
-
-    # the reference: its past faintly, its preview (what the agent observes) brightly
-    n_past = len(s.reference_past)
-    past = [(lay.x(-(n_past - i) * dt), lay.y(z)) for i, z in enumerate(s.reference_past)]
-    past = visible(past + [(lay.now_x, lay.y(s.reference[0]))])
-    if len(past) > 1:
-        d.line(past, fill=_REF_PAST, width=u, joint="curve")
-    preview = visible([(lay.x(i * dt), lay.y(z)) for i, z in enumerate(s.reference)])
-    if len(preview) > 1:
-        d.line(preview, fill=_REF_PREVIEW, width=2 * u, joint="curve")
-    r = 2.2 * u
-    for x, y in preview[1:]:
-        d.ellipse([x - r, y - r, x + r, y + r], fill=_REF_PREVIEW)
+    _draw_reference(d, lay, s)
     # the vehicle's own recent depths
-    pts = visible([(lay.x(t - s.time), lay.y(z)) for t, z in trail if t < s.time])
+    pts = _visible(lay, [(lay.x(t - s.time), lay.y(z)) for t, z in trail if t < s.time])
     if pts:
         d.line(pts + [(lay.now_x, lay.y(s.depth))], fill=_TRAIL, width=2 * u, joint="curve")
 
@@ -380,12 +388,16 @@ def _draw_vehicle(d: Any, lay: Layout, s: Snapshot, color: tuple) -> None:
     def world(pts: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
         return [(cx + x * ppm, cy + z * ppm) for x, z in _rotate(pts, th)]
 
-    def box(xb: float, zb: float, hx: float, hz: float) -> list[tuple[float, float]]:
-        return world(
-            [(xb - hx, zb - hz), (xb + hx, zb - hz), (xb + hx, zb + hz), (xb - hx, zb + hz)]
-        )
+    _draw_hull(d, world, s.thruster_positions, color, u)
+    # thrusters: ducts at Table I's positions; produced thrust as arrows, command as ticks
+    for i in range(4):
+        _draw_thruster(d, world, s, i, _ARROW_M * ppm, u)
+    _cg_mark(d, cx, cy, 4.5 * u, th)
 
-    pos = s.thruster_positions
+
+def _draw_hull(d: Any, world: _ToFrame, pos: Sequence, color: tuple, u: int) -> None:
+    """The open frame, the hull and the camera dome; ``world`` maps body points (m, x
+    forward, z down) to the frame (px), ``pos`` holds the thrusters' positions (m)."""
     skid_z = max(pos[2][2], pos[3][2]) + 0.05
     # open frame: a skid under the hull between the vertical thrusters, and their struts
     d.line(world([(pos[2][0], skid_z), (pos[3][0], skid_z)]), fill=_FRAME, width=3 * u)
@@ -407,40 +419,52 @@ def _draw_vehicle(d: Any, lay: Layout, s: Snapshot, color: tuple) -> None:
         fill=_OUTLINE,
         width=2 * u,
     )
-    # thrusters: ducts at Table I's positions; produced thrust as arrows, command as ticks
-    arrow_px = _ARROW_M * ppm
-    lim = s.thrust_limit
-    for i in range(4):
-        xb, zb = pos[i][0], pos[i][2]
-        vertical = i >= 2
-        if vertical:
-            d.polygon(box(xb, zb, 0.065, 0.035), fill=_THRUSTER)
-        else:
-            # T1 (port) and T2 (starboard) sit at the CG's height, one behind the other in
-            # a side view: their ducts are left out, their arrows drawn just above and below
-            zb = -_SURGE_OFFSET if i == 0 else _SURGE_OFFSET
-        ((tx, ty),) = world([(xb, zb)])
-        ((ux, uy),) = _rotate([(THRUSTER_DIRECTIONS[i][0], THRUSTER_DIRECTIONS[i][2])], th)
-        if vertical:  # the arrow's span, faint: ticks at the limit and at a tenth of it
-            g0 = (tx - ux * arrow_px, ty - uy * arrow_px)
-            g1 = (tx + ux * arrow_px, ty + uy * arrow_px)
-            d.line([g0, g1], fill=_THRUST_GUIDE, width=u)
-            for sign in (-1.0, 1.0):
-                for frac, m in ((1.0, 4 * u), (arrow_length(0.1, 1.0), 2 * u)):
-                    gx = tx + sign * ux * frac * arrow_px
-                    gy = ty + sign * uy * frac * arrow_px
-                    d.line(
-                        [gx - uy * m, gy + ux * m, gx + uy * m, gy - ux * m],
-                        fill=_THRUST_GUIDE,
-                        width=u,
-                    )
-        f = arrow_length(s.thrust[i], lim) * arrow_px
-        _arrow(d, tx, ty, ux * f, uy * f, _THRUST, 3 * u, u)
-        if s.command is not None and (s.command[i] != 0.0 or s.thrust[i] != 0.0):
-            c = arrow_length(s.command[i], lim) * arrow_px
-            mx, my, m = tx + ux * c, ty + uy * c, 6 * u
-            d.line([mx - uy * m, my + ux * m, mx + uy * m, my - ux * m], fill=_COMMAND, width=2 * u)
-    _cg_mark(d, cx, cy, 4.5 * u, th)
+
+
+def _draw_thruster(d: Any, world: _ToFrame, s: Snapshot, i: int, arrow_px: float, u: int) -> None:
+    """Thruster ``i``: its duct (vertical ones), its produced thrust as an arrow of at most
+    ``arrow_px`` px, its command as a tick."""
+    pos, lim = s.thruster_positions, s.thrust_limit
+    xb, zb = pos[i][0], pos[i][2]
+    vertical = i >= 2
+    if vertical:
+        hx, hz = 0.065, 0.035
+        d.polygon(world([(xb - hx, zb - hz), (xb + hx, zb - hz), (xb + hx, zb + hz),
+                         (xb - hx, zb + hz)]), fill=_THRUSTER)  # fmt: skip
+    else:
+        # T1 (port) and T2 (starboard) sit at the CG's height, one behind the other in
+        # a side view: their ducts are left out, their arrows drawn just above and below
+        zb = -_SURGE_OFFSET if i == 0 else _SURGE_OFFSET
+    ((tx, ty),) = world([(xb, zb)])
+    ((ux, uy),) = _rotate([(THRUSTER_DIRECTIONS[i][0], THRUSTER_DIRECTIONS[i][2])], s.pitch)
+    if vertical:
+        _draw_thrust_guide(d, (tx, ty), (ux, uy), arrow_px, u)
+    f = arrow_length(s.thrust[i], lim) * arrow_px
+    _arrow(d, tx, ty, ux * f, uy * f, _THRUST, 3 * u, u)
+    if s.command is not None and (s.command[i] != 0.0 or s.thrust[i] != 0.0):
+        c = arrow_length(s.command[i], lim) * arrow_px
+        mx, my, m = tx + ux * c, ty + uy * c, 6 * u
+        d.line([mx - uy * m, my + ux * m, mx + uy * m, my - ux * m], fill=_COMMAND, width=2 * u)
+
+
+def _draw_thrust_guide(
+    d: Any, at: tuple[float, float], direction: tuple[float, float], arrow_px: float, u: int
+) -> None:
+    """A thrust arrow's span, faint: ticks at the limit and at a tenth of it, either way
+    along the unit ``direction`` from ``at`` (px)."""
+    (tx, ty), (ux, uy) = at, direction
+    g0 = (tx - ux * arrow_px, ty - uy * arrow_px)
+    g1 = (tx + ux * arrow_px, ty + uy * arrow_px)
+    d.line([g0, g1], fill=_THRUST_GUIDE, width=u)
+    for sign in (-1.0, 1.0):
+        for frac, m in ((1.0, 4 * u), (arrow_length(0.1, 1.0), 2 * u)):
+            gx = tx + sign * ux * frac * arrow_px
+            gy = ty + sign * uy * frac * arrow_px
+            d.line(
+                [gx - uy * m, gy + ux * m, gx + uy * m, gy - ux * m],
+                fill=_THRUST_GUIDE,
+                width=u,
+            )
 
 
 def _cg_mark(d: Any, cx: float, cy: float, r: float, pitch: float = 0.0) -> None:
