@@ -233,9 +233,7 @@ def run_batch(
     # recorded; its restart draws only from its own generator
     envs = PoseiBoTDepthVectorEnv(n, **env_kwargs)
     try:
-        first = make_agent(base)
-        batch = first.batched(n) if callable(getattr(first, "batched", None)) else None
-        agents = [first] + [make_agent(base) for _ in seeds[1:]] if batch is None else []
+        batch, agents = _batch_agents(make_agent, base, n)
         obs, info = envs.reset(seed=seeds, options=options)
         if batch is not None:
             batch.reset()
@@ -243,50 +241,85 @@ def run_batch(
             for a in agents:
                 a.reset()
         befores = [_stats(a) for a in agents]
-        states: list = [None] * n  # each episode's policy state, carried from step to step
         full = record == "full"
         recs = [
             _Recorder(s, base.config.n_steps, _row(info, i), obs[i], full)
             for i, s in enumerate(seeds)
         ]
-        shape = envs.single_action_space.shape
-        done = np.zeros(n, dtype=bool)
-        start = True
-        clock = time.perf_counter
-        while not done.all():
-            t0 = clock()
-            if batch is not None:
-                actions = np.asarray(batch.predict_batch(obs, np.full(n, start)), np.float32)
-            else:
-                actions = np.zeros((n, *shape), dtype=np.float32)
-                for i in np.flatnonzero(~done).tolist():
-                    a, states[i] = agents[i].predict(obs[i], state=states[i],
-                                                     episode_start=np.array([start]),
-                                                     deterministic=True)  # fmt: skip
-                    actions[i] = np.asarray(a, dtype=np.float32).reshape(shape)
-            actions = actions.reshape(n, *shape)
-            share = (clock() - t0) / max(1, int((~done).sum()))
-            start = False
-            live = ~done
-            actions[done] = 0.0  # (ignored: those sub-envs restart)
-            obs, reward, terminated, truncated, info = envs.step(actions)
-            for i in np.flatnonzero(live).tolist():
-                rec = recs[i]
-                rec.add(actions[i], reward[i], share, _row(info, i), obs[i])
-                if terminated[i] or truncated[i]:
-                    rec.terminated = bool(terminated[i])
-                    rec.reason = TERMINATION_REASONS[int(info["termination_reason"][i])]
-                    done[i] = True
+        _play_batch(envs, batch, agents, recs, obs)
     finally:
         envs.close()
-    out = []
-    for i, rec in enumerate(recs):
-        stats = {}
-        if batch is None:
-            after = _stats(agents[i])
-            stats = {k: after[k] - befores[i].get(k, 0) for k in after}
-        out.append(rec.record(stats))
-    return out
+    if batch is not None:
+        return [rec.record({}) for rec in recs]
+    return [rec.record(_stats_since(a, before))
+            for rec, a, before in zip(recs, agents, befores)]  # fmt: skip
+
+
+def _batch_agents(make_agent: Callable[[Any], Any], base: Any, n: int) -> tuple[Any, list]:
+    """The agent of :func:`run_batch`'s ``n`` episodes: ``(batch, [])`` when the first one
+    built has ``batched(n)``, else ``(None, agents)``, one an episode."""
+    first = make_agent(base)
+    batch = first.batched(n) if callable(getattr(first, "batched", None)) else None
+    agents = [first] + [make_agent(base) for _ in range(n - 1)] if batch is None else []
+    return batch, agents
+
+
+def _play_batch(envs: Any, batch: Any, agents: list, recs: list, obs: np.ndarray) -> None:
+    """Step the batched env from the observations ``obs`` after its reset until every
+    episode has ended, recording each running episode's steps in ``recs`` (a finished
+    one is no longer stepped)."""
+    n = len(recs)
+    states: list = [None] * n  # each episode's policy state, carried from step to step
+    shape = envs.single_action_space.shape
+    done = np.zeros(n, dtype=bool)
+    start = True
+    clock = time.perf_counter
+    while not done.all():
+        t0 = clock()
+        actions = _batch_actions(batch, agents, states, obs, done, start, shape)
+        share = (clock() - t0) / max(1, int((~done).sum()))
+        start = False
+        live = ~done
+        actions[done] = 0.0  # (ignored: those sub-envs restart)
+        obs, reward, terminated, truncated, info = envs.step(actions)
+        for i in np.flatnonzero(live).tolist():
+            rec = recs[i]
+            rec.add(actions[i], reward[i], share, _row(info, i), obs[i])
+            if terminated[i] or truncated[i]:
+                rec.terminated = bool(terminated[i])
+                rec.reason = TERMINATION_REASONS[int(info["termination_reason"][i])]
+                done[i] = True
+
+
+def _batch_actions(
+    batch: Any,
+    agents: list,
+    states: list,
+    obs: np.ndarray,
+    done: np.ndarray,
+    start: bool,
+    shape: tuple,
+) -> np.ndarray:
+    """The ``(n, *shape)`` float32 actions of one batched step: from ``batch`` at once, or
+    from each running episode's agent (its policy state carried in ``states``; finished
+    episodes get zeros)."""
+    n = len(done)
+    if batch is not None:
+        actions = np.asarray(batch.predict_batch(obs, np.full(n, start)), np.float32)
+    else:
+        actions = np.zeros((n, *shape), dtype=np.float32)
+        for i in np.flatnonzero(~done).tolist():
+            a, states[i] = agents[i].predict(obs[i], state=states[i],
+                                             episode_start=np.array([start]),
+                                             deterministic=True)  # fmt: skip
+            actions[i] = np.asarray(a, dtype=np.float32).reshape(shape)
+    return actions.reshape(n, *shape)
+
+
+def _stats_since(agent: Any, before: dict) -> dict:
+    """What the agent's counters (``stats``) grew by since ``before``."""
+    after = _stats(agent)
+    return {k: after[k] - before.get(k, 0) for k in after}
 
 
 def _row(info: dict, i: int) -> dict:
