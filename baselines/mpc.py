@@ -162,74 +162,33 @@ class MPCAgent(ThrustAgent):
         self.solver = st.solver
         self.solver_options = dict(st.solver_options or {})
         self.model_name = model = st.model
-        damping, thruster_lag, thrust_margin = st.damping, st.thruster_lag, st.thrust_margin
-        depth_weight, rate_weight_output = st.depth_weight, st.rate_weight_output
-        pitch_weight, pitch_rate_weight = st.pitch_weight, st.pitch_rate_weight
-        input_weight, move_weight = st.input_weight, st.move_weight
-        horizon, control_horizon = st.horizon, st.control_horizon
-        rate_limit, output_bounds = st.rate_limit, st.output_bounds
-        pd_gains, pd_derivative = st.pd_gains, st.pd_derivative
-        pitch_kp, pitch_ki, pitch_limit = st.pitch_kp, st.pitch_ki, st.pitch_limit
         linearization_speed = st.linearization_speed
         if linearization_speed is None:
             linearization_speed = cfg.cruise_speed
-        self.linearization_speed = float(linearization_speed) if damping else 0.0
-        self.model = build_model(cfg, model, damping, thruster_lag, self.linearization_speed)
+        self.linearization_speed = float(linearization_speed) if st.damping else 0.0
+        self.model = build_model(cfg, model, st.damping, st.thruster_lag,
+                                 self.linearization_speed)  # fmt: skip
         #: The heave mass ``m - Z_wdot`` (kg) that turns the reference's acceleration into r_u.
         self.heave_mass = cfg.vehicle.mass - cfg.vehicle.added_mass[2]
         # the actuation delay (control periods from an action to the thrusters): a property
         # of the controller's own loop, known by design; the plan starts after the queue
         self.delay_steps = cfg.delay_steps
         self.trim = trim_thrust(cfg.vehicle)
-        alloc = self.model.allocation
-        # input box from the thrust limits: T = trim + alloc u within +-(limit - margin)
-        top = cfg.thrust_limit - thrust_margin
-        nu = alloc.shape[1]
-        lower, upper = np.full(nu, -np.inf), np.full(nu, np.inf)
-        for r in range(4):
-            nz = np.flatnonzero(alloc[r])
-            if nz.size == 0:
-                continue
-            j, c = int(nz[0]), alloc[r, nz[0]]
-            lo, hi = sorted(((-top - self.trim[r]) / c, (top - self.trim[r]) / c))
-            lower[j], upper[j] = max(lower[j], lo), min(upper[j], hi)
-        weights = (
-            [depth_weight, rate_weight_output]
-            if model == "heave"
-            else [depth_weight, rate_weight_output, pitch_weight, pitch_rate_weight]
-        )
-        self.qp = CondensedMPC(
-            self.model,
-            horizon,
-            control_horizon,
-            np.asarray(weights, float),
-            input_weight,
-            move_weight,
-            lower,
-            upper,
-            rate_limit,
-            output_bounds,
-        )
+        self.qp = self._condensed_qp(st, cfg.thrust_limit - st.thrust_margin)
         self.tolerance = 1e-5  # constraint check of a solution, relative to the bounds
         self._prepare_solver_data()
         self.pd = (
-            None if pd_gains is None else DepthPD(cfg, pd_gains[0], pd_gains[1], pd_derivative)
+            None
+            if st.pd_gains is None
+            else DepthPD(cfg, st.pd_gains[0], st.pd_gains[1], st.pd_derivative)
         )
-        self.pitch = PitchPI(cfg, pitch_kp, pitch_ki, pitch_limit) if model == "heave" else None
+        self.pitch = (
+            PitchPI(cfg, st.pitch_kp, st.pitch_ki, st.pitch_limit) if model == "heave" else None
+        )
         self._fallback_pd = PDAgent(
-            cfg, pitch_kp=pitch_kp, pitch_ki=pitch_ki, pitch_limit=pitch_limit
+            cfg, pitch_kp=st.pitch_kp, pitch_ki=st.pitch_ki, pitch_limit=st.pitch_limit
         )
-        self._pinv_alloc = np.linalg.pinv(alloc)
-        # thrusts T1..T4 -> the model's input: the heave row of the thrust map for the heave
-        # model (the heave force T3 and T4 make, whatever the pitch loop added to them), the
-        # vertical thrusters themselves for the depth-pitch model
-        self._thrust_to_input = (
-            cfg.vehicle.thrust_map[[2], :].copy() if model == "heave" else self._pinv_alloc
-        )
-        self._heave_split = np.zeros(4)
-        self._heave_split[[2, 3]] = heave_allocation(cfg.vehicle)
-        # the input reference r_u: a heave force as the model's inputs
-        self._input_split = self._pinv_alloc @ self._heave_split
+        self._thrust_maps()
         self._reference_maps()
         self._decay = (
             math.exp(-cfg.control_period / cfg.vehicle.thruster_time_constant)
@@ -241,6 +200,53 @@ class MPCAgent(ThrustAgent):
         self.reset()
 
     # ----------------------------------------------------------------- set-up
+    def _condensed_qp(self, st: MPCSettings, top: float) -> CondensedMPC:
+        """The condensed QP of the settings ``st``, its input box from the thrust limits:
+        ``T = trim + alloc u`` within ``+-top`` (N, the limit less the margin)."""
+        alloc = self.model.allocation
+        nu = alloc.shape[1]
+        lower, upper = np.full(nu, -np.inf), np.full(nu, np.inf)
+        for r in range(4):
+            nz = np.flatnonzero(alloc[r])
+            if nz.size == 0:
+                continue
+            j, c = int(nz[0]), alloc[r, nz[0]]
+            lo, hi = sorted(((-top - self.trim[r]) / c, (top - self.trim[r]) / c))
+            lower[j], upper[j] = max(lower[j], lo), min(upper[j], hi)
+        weights = (
+            [st.depth_weight, st.rate_weight_output]
+            if st.model == "heave"
+            else [st.depth_weight, st.rate_weight_output, st.pitch_weight, st.pitch_rate_weight]
+        )
+        return CondensedMPC(
+            self.model,
+            st.horizon,
+            st.control_horizon,
+            np.asarray(weights, float),
+            st.input_weight,
+            st.move_weight,
+            lower,
+            upper,
+            st.rate_limit,
+            st.output_bounds,
+        )
+
+    def _thrust_maps(self) -> None:
+        """The maps between the thrusts T1..T4 and the model's input, and the input
+        reference's split of a heave force."""
+        vehicle = self.config.vehicle
+        self._pinv_alloc = np.linalg.pinv(self.model.allocation)
+        # thrusts T1..T4 -> the model's input: the heave row of the thrust map for the heave
+        # model (the heave force T3 and T4 make, whatever the pitch loop added to them), the
+        # vertical thrusters themselves for the depth-pitch model
+        self._thrust_to_input = (
+            vehicle.thrust_map[[2], :].copy() if self.model_name == "heave" else self._pinv_alloc
+        )
+        self._heave_split = np.zeros(4)
+        self._heave_split[[2, 3]] = heave_allocation(vehicle)
+        # the input reference r_u: a heave force as the model's inputs
+        self._input_split = self._pinv_alloc @ self._heave_split
+
     def _prepare_solver_data(self) -> None:
         qp = self.qp
         self._sparse = self.solver in qpsolvers.sparse_solvers and self.interface != "direct"
@@ -385,6 +391,41 @@ class MPCAgent(ThrustAgent):
             )
         return s
 
+    def _planned_input(self, plan: np.ndarray | None) -> tuple[np.ndarray | None, str | None]:
+        """This step's input from the step's ``plan`` (``None``: the solve failed) and its
+        fallback: ``None``, ``"shifted"`` (the last plan one step on) or ``"pd"`` (no input:
+        the PD acts)."""
+        qp = self.qp
+        if plan is not None:
+            self._plan, self._plan_age = plan, 0
+            return plan[: qp.nu], None
+        self.stats.failures += 1
+        if self._plan is not None and self._plan_age + 1 < qp.nc:
+            self._plan_age += 1
+            self.stats.fallbacks_shifted += 1
+            return self._plan[self._plan_age * qp.nu : (self._plan_age + 1) * qp.nu], "shifted"
+        self._plan = None
+        self.stats.fallbacks_pd += 1
+        return None, "pd"
+
+    def _command(self, obs: np.ndarray, u: np.ndarray | None, fallback: str | None) -> np.ndarray:
+        """Commanded thrusts T1..T4 (N): the MPC's input ``u`` with the PD and the pitch
+        loop added, or the fallback PD's; the fallback's memory kept current either way."""
+        if fallback == "pd":
+            self._u_last = None
+            return self._fallback_pd.thrust(obs)
+        qp = self.qp
+        # the input as the actuators can apply it (a penalty plan may ask for more)
+        self._u_last = np.clip(u, qp.lb[: qp.nu], qp.ub[: qp.nu])
+        thrust = self.trim + self.model.allocation @ u
+        if self.pd is not None:
+            ref = self.config.reference(obs, 1)
+            thrust = thrust + self._heave_split * self.pd(obs, ref)
+        if self.pitch is not None:
+            thrust = thrust + self.pitch(obs[O.PITCH])
+        self._fallback_pd.thrust(obs)  # keep the fallback's derivative memory current
+        return thrust
+
     def thrust(self, obs: np.ndarray) -> np.ndarray:
         """Commanded thrusts T1..T4 (N) before clipping, for one validated observation."""
         cfg, qp = self.config, self.qp
@@ -413,35 +454,8 @@ class MPCAgent(ThrustAgent):
         elapsed = time.perf_counter() - t0
         self.stats.solves += 1
         self.stats.solve_times.append(elapsed)
-        fallback = None
-        if plan is not None:
-            self._plan, self._plan_age = plan, 0
-            u = plan[: qp.nu]
-        else:
-            self.stats.failures += 1
-            if self._plan is not None and self._plan_age + 1 < qp.nc:
-                self._plan_age += 1
-                u = self._plan[self._plan_age * qp.nu : (self._plan_age + 1) * qp.nu]
-                fallback = "shifted"
-                self.stats.fallbacks_shifted += 1
-            else:
-                self._plan = None
-                fallback = "pd"
-                self.stats.fallbacks_pd += 1
-        if fallback == "pd":
-            self._u_last = None
-            thrust = self._fallback_pd.thrust(obs)
-        else:
-            # the input as the actuators can apply it (a penalty plan may ask for more)
-            self._u_last = np.clip(u, qp.lb[: qp.nu], qp.ub[: qp.nu])
-            thrust = self.trim + self.model.allocation @ u
-            if self.pd is not None:
-                ref = cfg.reference(obs, 1)
-                thrust = thrust + self._heave_split * self.pd(obs, ref)
-            if self.pitch is not None:
-                thrust = thrust + self.pitch(obs[O.PITCH])
-        if fallback != "pd":
-            self._fallback_pd.thrust(obs)  # keep the fallback's derivative memory current
+        u, fallback = self._planned_input(plan)
+        thrust = self._command(obs, u, fallback)
         self.last_info = {
             "status": status,
             "fallback": fallback,
