@@ -62,6 +62,25 @@ def build_model(
     )  # fmt: skip
 
 
+def _prediction(a: np.ndarray, b: np.ndarray, npp: int, nc: int) -> tuple[np.ndarray, ...]:
+    """``Phi`` and ``Gamma`` of the prediction ``S = Phi s0 + Gamma U`` over ``npp`` steps,
+    the inputs held after the ``nc``-th (move blocking)."""
+    ns, nu = b.shape
+    phi = np.zeros((npp * ns, ns))
+    gamma = np.zeros((npp * ns, nc * nu))
+    ap = np.eye(ns)
+    powers = [ap]
+    for _ in range(npp):
+        ap = a @ ap
+        powers.append(ap)
+    for i in range(npp):  # row block i predicts s_{i+1}
+        phi[i * ns : (i + 1) * ns] = powers[i + 1]
+        for j in range(i + 1):
+            col = min(j, nc - 1)
+            gamma[i * ns : (i + 1) * ns, col * nu : (col + 1) * nu] += powers[i - j] @ b
+    return phi, gamma
+
+
 class CondensedMPC:
     """The condensed matrices of eqs. (6)-(10) for one model, horizon and weighting.
 
@@ -93,19 +112,7 @@ class CondensedMPC:
         ny = c.shape[0]
         npp, nc = int(horizon), int(control_horizon)
         self.model, self.np, self.nc, self.nu, self.ny = model, npp, nc, nu, ny
-        # prediction S = Phi s0 + Gamma U, inputs held after N_C (move blocking)
-        phi = np.zeros((npp * ns, ns))
-        gamma = np.zeros((npp * ns, nc * nu))
-        ap = np.eye(ns)
-        powers = [ap]
-        for _ in range(npp):
-            ap = a @ ap
-            powers.append(ap)
-        for i in range(npp):  # row block i predicts s_{i+1}
-            phi[i * ns : (i + 1) * ns] = powers[i + 1]
-            for j in range(i + 1):
-                col = min(j, nc - 1)
-                gamma[i * ns : (i + 1) * ns, col * nu : (col + 1) * nu] += powers[i - j] @ b
+        phi, gamma = _prediction(a, b, npp, nc)
         cbar = np.kron(np.eye(npp), c)
         qbar = np.kron(np.eye(npp), np.diag(output_weights))
         self.phi_y, self.gamma_y = cbar @ phi, cbar @ gamma  # predicted outputs
@@ -124,6 +131,16 @@ class CondensedMPC:
         self.lb = np.tile(np.asarray(input_lower, float), nc)
         self.ub = np.tile(np.asarray(input_upper, float), nc)
         self.diff, self.e_prev, self.rate_limit = diff, e_prev, rate_limit
+        self._constraints(rate_limit, output_bounds)
+        self.n_var = nc * nu
+
+    def _constraints(
+        self, rate_limit: float | None, output_bounds: dict[str, tuple[float, float]] | None
+    ) -> None:
+        """The inequality rows ``G U <= h_const + h_prev u_{-1} + h_state s0`` (eq. 10) of
+        the move limit (N a step) and of the output bounds; ``g`` is ``None`` without them."""
+        model, diff, e_prev = self.model, self.diff, self.e_prev
+        ns, nu, ny, npp, nc = model.a.shape[0], self.nu, self.ny, self.np, self.nc
         self.output_bounds: list[tuple[np.ndarray, np.ndarray, float, float]] = []
         g_rows, self._h_const, self._h_prev, self._h_state = [], [], [], []
         if rate_limit is not None:
@@ -155,7 +172,6 @@ class CondensedMPC:
             self.h_state = np.vstack(self._h_state)
         else:
             self.g = None
-        self.n_var = nc * nu
 
     def linear_term(
         self, s0: np.ndarray, ry: np.ndarray, ru: np.ndarray, u_prev: np.ndarray
