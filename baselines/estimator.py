@@ -145,6 +145,39 @@ def measurement_std(sensor: SensorParams) -> np.ndarray:
     return np.maximum(std, 1e-6)
 
 
+def _channel(
+    vehicle: VehicleParams, channel: str, w0: float, damping: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[list, list, list]]:
+    """The continuous model ``A``, ``B`` of ``channel``, its force columns ``G_c`` and the
+    names of its states, its lag states and its disturbance states."""
+    if channel == "heave":
+        a, b = heave_model(vehicle, w0, damping=damping)
+        force = b.copy()  # the input is the heave force itself
+        return a, b, force, (["z", "w"], ["Z"], ["Z_d"])
+    if channel == "depth-pitch":
+        a, b = depth_pitch_model(vehicle, w0, damping=damping)
+        lmap = vehicle.thrust_map[np.ix_([2, 4], list(VERTICAL_THRUSTERS))]
+        force = b @ np.linalg.inv(lmap)  # columns: heave force Z, pitch moment M
+        return a, b, force, (["z", "theta", "w", "q"], ["T3", "T4"], ["Z_d", "M_d"])
+    raise ValueError(f"channel must be one of {CHANNELS}, got {channel!r}")
+
+
+def _with_disturbance(
+    ad: np.ndarray, bd: np.ndarray, gd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The discrete model ``A``, ``B``, ``G`` augmented with a constant input disturbance
+    entering through ``G``: ``[[A, G], [0, I]]``."""
+    n, nu = bd.shape
+    nf = gd.shape[1]
+    a_aug = np.zeros((n + nf, n + nf))
+    a_aug[:n, :n] = ad
+    a_aug[:n, n:] = gd
+    a_aug[n:, n:] = np.eye(nf)
+    bd = np.vstack([bd, np.zeros((nf, nu))])
+    gd = np.vstack([gd, np.zeros((nf, nf))])
+    return a_aug, bd, gd
+
+
 def linear_model(
     vehicle: VehicleParams,
     control_period: float,
@@ -184,21 +217,7 @@ def linear_model(
     w0:
         Heave speed (m/s) the damping is linearized about (with ``damping`` only).
     """
-    if channel == "heave":
-        a, b = heave_model(vehicle, w0, damping=damping)
-        force = b.copy()  # the input is the heave force itself
-        names = ["z", "w"]
-        lag_names = ["Z"]
-        dist_names = ["Z_d"]
-    elif channel == "depth-pitch":
-        a, b = depth_pitch_model(vehicle, w0, damping=damping)
-        lmap = vehicle.thrust_map[np.ix_([2, 4], list(VERTICAL_THRUSTERS))]
-        force = b @ np.linalg.inv(lmap)  # columns: heave force Z, pitch moment M
-        names = ["z", "theta", "w", "q"]
-        lag_names = ["T3", "T4"]
-        dist_names = ["Z_d", "M_d"]
-    else:
-        raise ValueError(f"channel must be one of {CHANNELS}, got {channel!r}")
+    a, b, force, (names, lag_names, dist_names) = _channel(vehicle, channel, w0, damping)
     n0, nu = b.shape
     tc = vehicle.thruster_time_constant if lag else 0.0
     aa, bb = with_thruster_lag(a, b, tc)
@@ -213,13 +232,7 @@ def linear_model(
     lag_slice = slice(n0, n)
     dist_slice = slice(n, n)
     if disturbance:
-        a_aug = np.zeros((n + nf, n + nf))
-        a_aug[:n, :n] = ad
-        a_aug[:n, n:] = gd
-        a_aug[n:, n:] = np.eye(nf)
-        ad = a_aug
-        bd = np.vstack([bd, np.zeros((nf, nu))])
-        gd = np.vstack([gd, np.zeros((nf, nf))])
+        ad, bd, gd = _with_disturbance(ad, bd, gd)
         names += dist_names
         dist_slice = slice(n, n + nf)
     c = np.zeros((n0, ad.shape[0]))
@@ -363,6 +376,63 @@ def nonlinear_forces(vehicle: VehicleParams, model: LTIModel, damping_in_model: 
     return force
 
 
+def _check_estimator(
+    kind: str,
+    force_noise: float,
+    moment_noise: float,
+    disturbance_noise: tuple[float, float],
+    disturbance_prior: tuple[float, float],
+    depth_gate: float,
+) -> None:
+    """A one-line ``ValueError`` for an unknown kind, a negative or non-finite standard
+    deviation, or a gate that is not above 0."""
+    if kind not in KINDS:
+        raise ValueError(f"estimator must be one of {KINDS}, got {kind!r}")
+    for name, v in (
+        ("force_noise", force_noise),
+        ("moment_noise", moment_noise),
+        ("disturbance_noise[0]", disturbance_noise[0]),
+        ("disturbance_noise[1]", disturbance_noise[1]),
+        ("disturbance_prior[0]", disturbance_prior[0]),
+        ("disturbance_prior[1]", disturbance_prior[1]),
+    ):
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+    if not (depth_gate > 0.0):
+        raise ValueError(f"depth_gate must be > 0 (inf for no gate), got {depth_gate!r}")
+
+
+def _process_noise(
+    m: LTIModel, noise: tuple[float, float], disturbance_noise: tuple[float, float] | None
+) -> np.ndarray:
+    """``Q``: the force (N) and moment (N m) standard deviations ``noise`` held over a
+    step through ``G``, a little on the lag states, the disturbance's random walk (N, N m a
+    step; ``None``: no disturbance states)."""
+    n_mech = m.lag.stop  # mechanical and lag states
+    q = np.zeros((m.n, m.n))
+    g = m.g[:n_mech]
+    q[:n_mech, :n_mech] = g @ np.diag([noise[0] ** 2, noise[1] ** 2]) @ g.T
+    q[m.lag, m.lag] += 1e-6 * np.eye(m.lag.stop - m.lag.start)
+    if disturbance_noise is not None:
+        q[m.disturbance, m.disturbance] = np.diag(np.square(disturbance_noise))
+    q += 1e-12 * np.eye(m.n)
+    return q
+
+
+def _initial_covariance(
+    m: LTIModel, std: np.ndarray, disturbance_prior: tuple[float, float] | None
+) -> np.ndarray:
+    """``P_0``: the measurement variances on the measured states, a little on the lag
+    states, the disturbance's prior (N, N m; ``None``: no disturbance states)."""
+    p0 = np.zeros((m.n, m.n))
+    for row, name in enumerate(("z", "theta", "w", "q")):
+        p0[m.state_names.index(name), m.state_names.index(name)] = std[row] ** 2
+    p0[m.lag, m.lag] = 1e-6 * np.eye(m.lag.stop - m.lag.start)
+    if disturbance_prior is not None:
+        p0[m.disturbance, m.disturbance] = np.diag(np.square(disturbance_prior))
+    return p0
+
+
 class HeavePitchEstimator:
     """The agents' state estimator: KF or EKF on the depth-pitch model with lag (module docstring).
 
@@ -412,20 +482,8 @@ class HeavePitchEstimator:
         depth_gate: float = 4.0,
         calibrated: bool = False,
     ) -> None:
-        if kind not in KINDS:
-            raise ValueError(f"estimator must be one of {KINDS}, got {kind!r}")
-        for name, v in (
-            ("force_noise", force_noise),
-            ("moment_noise", moment_noise),
-            ("disturbance_noise[0]", disturbance_noise[0]),
-            ("disturbance_noise[1]", disturbance_noise[1]),
-            ("disturbance_prior[0]", disturbance_prior[0]),
-            ("disturbance_prior[1]", disturbance_prior[1]),
-        ):
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        if not (depth_gate > 0.0):
-            raise ValueError(f"depth_gate must be > 0 (inf for no gate), got {depth_gate!r}")
+        _check_estimator(kind, force_noise, moment_noise, disturbance_noise, disturbance_prior,
+                         depth_gate)  # fmt: skip
         self.config, self.kind = config, kind
         self.model = m = linear_model(
             config.vehicle, config.control_period, "depth-pitch", damping=damping,
@@ -441,14 +499,9 @@ class HeavePitchEstimator:
         c = np.zeros((4, m.n))
         for row, name in enumerate(("z", "theta", "w", "q")):
             c[row, m.state_names.index(name)] = 1.0
-        n_mech = m.lag.stop  # mechanical and lag states
-        q = np.zeros((m.n, m.n))
-        g = m.g[:n_mech]
-        q[:n_mech, :n_mech] = g @ np.diag([force_noise**2, moment_noise**2]) @ g.T
-        q[m.lag, m.lag] += 1e-6 * np.eye(m.lag.stop - m.lag.start)
-        if disturbance:
-            q[m.disturbance, m.disturbance] = np.diag(np.square(disturbance_noise))
-        q += 1e-12 * np.eye(m.n)
+        q = _process_noise(
+            m, (force_noise, moment_noise), disturbance_noise if disturbance else None
+        )
         gate = np.array([depth_gate, np.inf, np.inf, np.inf])
         args = (m.a, m.b, c, q, self.std**2)
         if kind == "kf":
@@ -457,12 +510,7 @@ class HeavePitchEstimator:
             self.filter = ExtendedKalmanFilter(
                 *args, gate=gate, force=nonlinear_forces(config.vehicle, m, damping), g=m.g
             )
-        self._p0 = np.zeros((m.n, m.n))
-        for row, name in enumerate(("z", "theta", "w", "q")):
-            self._p0[m.state_names.index(name), m.state_names.index(name)] = self.std[row] ** 2
-        self._p0[m.lag, m.lag] = 1e-6 * np.eye(m.lag.stop - m.lag.start)
-        if disturbance:
-            self._p0[m.disturbance, m.disturbance] = np.diag(np.square(disturbance_prior))
+        self._p0 = _initial_covariance(m, self.std, disturbance_prior if disturbance else None)
         self._c = c
         self.rejections = 0
         self.updates = 0
