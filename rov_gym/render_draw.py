@@ -300,6 +300,41 @@ def _draw_reference(d: Any, lay: Layout, s: Snapshot) -> None:
         d.ellipse([x - r, y - r, x + r, y + r], fill=_REF_PREVIEW)
 
 
+def _draw_trail(d: Any, lay: Layout, s: Snapshot, trail: Sequence[tuple[float, float]]) -> None:
+    """The vehicle's own recent depths ``trail`` ((time, depth), s and m), up to now."""
+    pts = _visible(lay, [(lay.x(t - s.time), lay.y(z)) for t, z in trail if t < s.time])
+    if pts:
+        d.line(pts + [(lay.now_x, lay.y(s.depth))], fill=_TRAIL, width=2 * lay.unit,
+               joint="curve")  # fmt: skip
+
+
+def _draw_status(d: Any, lay: Layout, status: str) -> None:
+    """The episode's status (why it ended), large, across the middle of the pool."""
+    cy = (lay.surface_y + lay.floor_y) / 2
+    d.text(
+        (lay.width / 2, cy),
+        status,
+        font=_font(2 * lay.font_size),
+        fill=_WARN,
+        anchor="mm",
+        stroke_width=2 * lay.unit,
+        stroke_fill=_HEADER_BG,
+    )
+
+
+def _checked_frame(snapshot: Any, color: Any) -> tuple[int, int, int]:
+    """``color`` as ints; a ``TypeError`` for a snapshot that is not a :class:`Snapshot`, a
+    ``ValueError`` for a colour that is not an RGB tuple of 0..255."""
+    if not isinstance(snapshot, Snapshot):
+        raise TypeError(
+            f"snapshot must be a rov_gym.render.Snapshot, got {type(snapshot).__name__}"
+        )
+    color = tuple(int(c) for c in color)
+    if len(color) != 3 or not all(0 <= c <= 255 for c in color):
+        raise ValueError(f"color must be an (r, g, b) tuple of 0..255, got {color!r}")
+    return color
+
+
 def draw_frame(
     snapshot: Snapshot,
     *,
@@ -333,13 +368,7 @@ def draw_frame(
     numpy.ndarray
         ``(height, width, 3)`` uint8 RGB image.
     """
-    if not isinstance(snapshot, Snapshot):
-        raise TypeError(
-            f"snapshot must be a rov_gym.render.Snapshot, got {type(snapshot).__name__}"
-        )
-    color = tuple(int(c) for c in color)
-    if len(color) != 3 or not all(0 <= c <= 255 for c in color):
-        raise ValueError(f"color must be an (r, g, b) tuple of 0..255, got {color!r}")
+    color = _checked_frame(snapshot, color)
     Image, ImageDraw, _ = _pil()
     s = snapshot
     lay = _layout(s, size, SUPERSAMPLE)
@@ -347,10 +376,7 @@ def draw_frame(
     img = _background(lay).copy()
     d = ImageDraw.Draw(img)
     _draw_reference(d, lay, s)
-    # the vehicle's own recent depths
-    pts = _visible(lay, [(lay.x(t - s.time), lay.y(z)) for t, z in trail if t < s.time])
-    if pts:
-        d.line(pts + [(lay.now_x, lay.y(s.depth))], fill=_TRAIL, width=2 * u, joint="curve")
+    _draw_trail(d, lay, s, trail)
 
     _draw_vehicle(d, lay, s, color)
 
@@ -363,16 +389,7 @@ def draw_frame(
         img.paste(tile, corner)
     _draw_header(d, lay, s, label, color)
     if s.status:
-        cy = (lay.surface_y + lay.floor_y) / 2
-        d.text(
-            (lay.width / 2, cy),
-            s.status,
-            font=_font(2 * lay.font_size),
-            fill=_WARN,
-            anchor="mm",
-            stroke_width=2 * u,
-            stroke_fill=_HEADER_BG,
-        )
+        _draw_status(d, lay, s.status)
     out = img.reduce(u) if u > 1 else img
     return np.asarray(out, dtype=np.uint8)
 
