@@ -228,13 +228,11 @@ def linear_model(
     force_aug[:n0] = force
     ad, bj = discretize(aa, np.hstack([bb, force_aug]), control_period)
     bd, gd = bj[:, :nu], bj[:, nu:]
-    nf = gd.shape[1]
-    lag_slice = slice(n0, n)
-    dist_slice = slice(n, n)
     if disturbance:
         ad, bd, gd = _with_disturbance(ad, bd, gd)
         names += dist_names
-        dist_slice = slice(n, n + nf)
+    # the lag states follow the mechanical ones, the disturbance states (if any) the lag's
+    lag_slice, dist_slice = slice(n0, n), slice(n, n + gd.shape[1] if disturbance else n)
     c = np.zeros((n0, ad.shape[0]))
     c[np.arange(n0), np.arange(n0)] = 1.0  # outputs: the mechanical states
     return LTIModel(ad, bd, c, float(control_period), tuple(names), tuple(names[:n0]), channel,
