@@ -22,11 +22,15 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rov_gym import kernel
+
+if TYPE_CHECKING:
+    from rov_gym.config import TaskConfig
+    from rov_gym.rollout import EpisodeRecord
 
 #: Where the shipped bounds live, and the command that regenerates them.
 DATA_PATH = Path(__file__).with_name("data") / "optimal.json"
@@ -275,6 +279,31 @@ class Solution:
     seconds: float
 
 
+def _initial_guess(data: EpisodeData, n: int, n_act: int) -> np.ndarray:
+    """IPOPT's starting point over the ``n`` steps: the guiding agent's episode
+    (``data``), held at its start where it ended early."""
+    m = len(data.guess_actions)
+    if data.terminated or m < n:
+        guess_a = np.zeros((n, n_act))
+        guess_x = np.tile(data.x0, (n, 1))
+        guess_t = np.tile(data.thrust0, (n, 1))
+        guess_a[:m], guess_x[:m], guess_t[:m] = data.guess_actions, data.guess_x, data.guess_thrust
+    else:
+        guess_a, guess_x, guess_t = data.guess_actions, data.guess_x, data.guess_thrust
+    return np.concatenate([guess_a.reshape(-1), guess_x.reshape(-1), guess_t.reshape(-1)])
+
+
+def _cost_shares(record: EpisodeRecord, cfg: TaskConfig) -> dict[str, float]:
+    """The task cost per step split into its depth, pitch and thrust terms."""
+    e = record.depth - record.depth_ref
+    th = record.pitch * 180.0 / math.pi
+    return {
+        "depth_share": float(cfg.depth_weight * (e * e).mean()),
+        "pitch_share": float(cfg.pitch_weight * (th * th).mean()),
+        "thrust_share": float(cfg.thrust_weight * (record.thrust**2).sum(axis=1).mean()),
+    }
+
+
 def solve(
     scenario: Any, seed: int, *, data: EpisodeData | None = None, verbose: bool = False
 ) -> Solution:
@@ -296,16 +325,7 @@ def solve(
     if data is None:
         data = episode_data(scenario, seed)
     nlp, lbw, ubw, n, n_act = _problem(data)
-    m = len(data.guess_actions)
-    if data.terminated or m < n:
-        guess_a = np.zeros((n, n_act))
-        guess_x = np.tile(data.x0, (n, 1))
-        guess_t = np.tile(data.thrust0, (n, 1))
-        guess_a[:m], guess_x[:m], guess_t[:m] = data.guess_actions, data.guess_x, data.guess_thrust
-    else:
-        guess_a, guess_x, guess_t = data.guess_actions, data.guess_x, data.guess_thrust
-    w0 = np.concatenate([guess_a.reshape(-1), guess_x.reshape(-1), guess_t.reshape(-1)])
-    w0 = np.clip(w0, lbw, ubw)
+    w0 = np.clip(_initial_guess(data, n, n_act), lbw, ubw)
     options = {
         "ipopt.tol": TOLERANCE,
         "ipopt.constr_viol_tol": CONSTRAINT_TOLERANCE,
@@ -334,14 +354,7 @@ def solve(
         reason = "the plan replayed in the env left the pool"
         return Solution(OptimalRecord(**base, status="failed", reason=reason), actions, objective,
                         iterations, seconds)  # fmt: skip
-    cfg = env.config
-    e = record.depth - record.depth_ref
-    th = record.pitch * 180.0 / math.pi
-    shares = {
-        "depth_share": float(cfg.depth_weight * (e * e).mean()),
-        "pitch_share": float(cfg.pitch_weight * (th * th).mean()),
-        "thrust_share": float(cfg.thrust_weight * (record.thrust**2).sum(axis=1).mean()),
-    }
+    shares = _cost_shares(record, env.config)
     rec = OptimalRecord(**base, status="solved", cost=float(metrics.cost), **shares)
     return Solution(rec, actions, objective, iterations, seconds)
 
