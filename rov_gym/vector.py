@@ -96,6 +96,22 @@ def _masked(values: dict[str, Any], present: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def _autoreset_mode(value: Any) -> AutoresetMode:
+    """``value`` as an ``AutoresetMode`` (the mode, its value, or its name in snake case),
+    or a one-line ``ParameterError`` listing them."""
+    modes = {m.value.lower(): m for m in AutoresetMode}
+    try:
+        mode = AutoresetMode(value)
+    except ValueError:
+        mode = modes.get(str(value).replace("_", "").lower())
+    if mode is None:
+        raise ParameterError(
+            f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
+            f"(or 'next_step', 'same_step', 'disabled'), got {value!r}"
+        )
+    return mode
+
+
 class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
     """N PoseiBoT depth-tracking tasks stepped together by the compiled kernel.
 
@@ -158,16 +174,7 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
     ) -> None:
         check_frameskip(frameskip)
         num_envs = check_int("num_envs", num_envs, low=1, high=MAX_NUM_ENVS)
-        modes = {m.value.lower(): m for m in AutoresetMode}
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            mode = modes.get(str(autoreset_mode).replace("_", "").lower())
-        if mode is None:
-            raise ParameterError(
-                f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
-                f"(or 'next_step', 'same_step', 'disabled'), got {autoreset_mode!r}"
-            )
+        mode = _autoreset_mode(autoreset_mode)
         if max_episode_steps is not None:
             max_episode_steps = check_int(
                 "max_episode_steps", max_episode_steps, low=1, high=MAX_STEPS
@@ -198,6 +205,18 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
             "render_fps": max(1, round(1.0 / config.control_period)),
             "autoreset_mode": mode,
         }
+        self._set_spaces(config, n)
+        self._sim = Simulation(config, n, parallel=parallel)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._seeds: list[int | None] = [None] * n
+        self._done = np.zeros(n, dtype=bool)
+        self._needs_reset = True
+        self._actions = np.zeros((n, config.n_act))
+        self._renderers: dict[int, Any] = {}
+        self._views: dict[int, _SubEnvView] = {}
+
+    def _set_spaces(self, config: TaskConfig, n: int) -> None:
+        """One sub-env's action and observation spaces (float32 boxes) and the batch's."""
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (config.n_act,), np.float32)
         self.single_observation_space = gym.spaces.Box(
             config.observation_low.astype(np.float32),
@@ -207,14 +226,6 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
         )
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        self._sim = Simulation(config, n, parallel=parallel)
-        self._rngs: list[np.random.Generator | None] = [None] * n
-        self._seeds: list[int | None] = [None] * n
-        self._done = np.zeros(n, dtype=bool)
-        self._needs_reset = True
-        self._actions = np.zeros((n, config.n_act))
-        self._renderers: dict[int, Any] = {}
-        self._views: dict[int, _SubEnvView] = {}
 
     # ------------------------------------------------------ configuration, read-only
     @property
@@ -304,26 +315,8 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-env; see the class notes for actions and autoreset."""
-        if self._needs_reset:
-            raise gym.error.ResetNeeded("call reset() before step()")
-        n, n_act = self.num_envs, self.config.n_act
-        a = self._actions
-        a[:] = check_actions("actions", actions, (n, n_act), self.config.action_mode)
-        mode = self.autoreset_mode
-        if mode == AutoresetMode.DISABLED and self._done.any():
-            raise RuntimeError(
-                f"sub-envs {np.flatnonzero(self._done).tolist()} have finished; with "
-                "autoreset_mode='disabled' reset them with reset(options={'reset_mask': mask}) "
-                "before stepping them again"
-            )
-        resetting = self._done.copy() if mode == AutoresetMode.NEXT_STEP else None
-        stepping = ~resetting if resetting is not None else np.ones(n, dtype=bool)
-        finite = np.isfinite(a).all(axis=1)
-        bad = np.flatnonzero(~finite & stepping)
-        if len(bad):
-            raise ValueError(
-                f"actions must be finite, got {a[bad].tolist()} for sub-envs {bad.tolist()}"
-            )
+        a, resetting, stepping = self._checked_step(actions)
+        n, mode = self.num_envs, self.autoreset_mode
         rngs = self._rngs  # every one exists after the first reset
         sim = self._sim
         fresh = None
@@ -355,13 +348,7 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
             values = sim.info_rows()
             done = terminated | truncated
             if done.any():
-                didx = np.flatnonzero(done)
-                final_obs = np.full(n, None, dtype=object)
-                for i in didx.tolist():
-                    final_obs[i] = sim.obs[i].copy()
-                final = final_obs, _masked(_only(values, didx), done), done
-                sim.reset(didx, [rngs[i] for i in didx.tolist()])  # type: ignore[misc]
-                _patch(values, sim.info_rows(didx), didx)  # their first info after the reset
+                final = self._same_step_reset(values, done)
         else:
             self._done = terminated | truncated
             values = sim.info_rows()
@@ -371,6 +358,47 @@ class PoseiBoTDepthVectorEnv(ConfigAttributes, gym.vector.VectorEnv):
             info["final_obs"], info["_final_obs"] = final_obs, done.copy()
             info["final_info"], info["_final_info"] = final_info, done.copy()
         return sim.obs.copy(), reward, terminated, truncated, info
+
+    def _checked_step(self, actions: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """The step's actions, checked into the ``(n, n_act)`` buffer, the sub-envs that
+        start over in this step (next-step autoreset; else ``None``) and those stepped;
+        raises for a step before reset, a finished sub-env with autoreset disabled and
+        non-finite actions of a sub-env that is stepped."""
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        n, n_act = self.num_envs, self.config.n_act
+        a = self._actions
+        a[:] = check_actions("actions", actions, (n, n_act), self.config.action_mode)
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._done.any():
+            raise RuntimeError(
+                f"sub-envs {np.flatnonzero(self._done).tolist()} have finished; with "
+                "autoreset_mode='disabled' reset them with reset(options={'reset_mask': mask}) "
+                "before stepping them again"
+            )
+        resetting = self._done.copy() if mode == AutoresetMode.NEXT_STEP else None
+        stepping = ~resetting if resetting is not None else np.ones(n, dtype=bool)
+        finite = np.isfinite(a).all(axis=1)
+        bad = np.flatnonzero(~finite & stepping)
+        if len(bad):
+            raise ValueError(
+                f"actions must be finite, got {a[bad].tolist()} for sub-envs {bad.tolist()}"
+            )
+        return a, resetting, stepping
+
+    def _same_step_reset(self, values: dict[str, Any], done: np.ndarray) -> tuple:
+        """Same-step autoreset: the finished sub-envs' last observations and infos, kept as
+        ``(final_obs, final_info, done)``, then those sub-envs reset and their entries of
+        ``values`` replaced by their first info after the reset."""
+        sim, rngs = self._sim, self._rngs
+        didx = np.flatnonzero(done)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in didx.tolist():
+            final_obs[i] = sim.obs[i].copy()
+        final = final_obs, _masked(_only(values, didx), done), done
+        sim.reset(didx, [rngs[i] for i in didx.tolist()])  # type: ignore[misc]
+        _patch(values, sim.info_rows(didx), didx)  # their first info after the reset
+        return final
 
     def _info(self, present: np.ndarray | None) -> dict[str, Any]:
         """Every sub-env's info in ``SyncVectorEnv``'s layout; ``present`` marks the sub-envs
