@@ -141,28 +141,55 @@ class Simulation:
             rng = rngs[j]
             u[j] = rng.uniform(-1.0, 1.0, 3)
             if self._rand_keys:
-                draws = rng.uniform(-1.0, 1.0, len(self._rand_keys)).tolist()
-                factors = dict(c.mismatch)
-                for key, d in zip(self._rand_keys, draws, strict=True):
-                    factors[key] = factors.get(key, 1.0) * (1.0 + c.randomize[key] * d)
-                self.factors[i] = [factors.get(key, 1.0) for key in MISMATCH_FIELDS]
-                self.plant_rows[i] = kernel.plant_vector(perturb(c.vehicle, factors))
-            dive = c.trajectory
-            if c.random_dive is not None:
-                dive = lspb_from_unit(c.random_dive, rng.uniform(-1.0, 1.0, len(RANDOM_DIVE_KEYS)))
-            if trajectory is not None:
-                dive = trajectory
-            if dive is not self.trajectories[i]:
-                self.trajectories[i] = dive
-                row = i if self.ref.shape[0] > 1 else 0
-                self.ref[row] = c.reference if dive is c.trajectory else c.reference_of(dive)
+                self._draw_plant(i, rng)
+            dive = self._draw_dive(i, rng, trajectory)
             if gm is not None:
                 gm[j] = rng.standard_normal(3)
             if c.randomize_loop:  # after every other draw: the option moves none of them
                 self._draw_loop(i, rng, dive)
             if rng is not self._generators[i]:
                 self.use_generator(i, rng)
-        # the start pose: at rest at the reference's start depth plus the offsets drawn
+        self._start_pose(idx, u, gm)
+        s = self.sim
+        self.k[idx] = 0
+        self.queue[idx] = 0.0
+        self.out[idx] = 0.0
+        parallel = self.parallel and m >= PARALLEL_RESET_MIN
+        run = kernel.reset_observe_parallel if parallel else kernel.reset_observe
+        run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg_rows,
+            self.obs)  # fmt: skip
+
+    def _draw_plant(self, i: int, rng: np.random.Generator) -> None:
+        """Sub-env ``i``'s plant for its episode: each randomized factor drawn from ``rng``
+        times its mismatch factor."""
+        c = self.config
+        draws = rng.uniform(-1.0, 1.0, len(self._rand_keys)).tolist()
+        factors = dict(c.mismatch)
+        for key, d in zip(self._rand_keys, draws, strict=True):
+            factors[key] = factors.get(key, 1.0) * (1.0 + c.randomize[key] * d)
+        self.factors[i] = [factors.get(key, 1.0) for key in MISMATCH_FIELDS]
+        self.plant_rows[i] = kernel.plant_vector(perturb(c.vehicle, factors))
+
+    def _draw_dive(self, i: int, rng: np.random.Generator, trajectory: LSPB | None) -> LSPB:
+        """Sub-env ``i``'s dive for its episode (a ``random_dive`` draw from ``rng`` is
+        taken even when ``trajectory`` replaces it), its reference rewritten if it changed."""
+        c = self.config
+        dive = c.trajectory
+        if c.random_dive is not None:
+            dive = lspb_from_unit(c.random_dive, rng.uniform(-1.0, 1.0, len(RANDOM_DIVE_KEYS)))
+        if trajectory is not None:
+            dive = trajectory
+        if dive is not self.trajectories[i]:
+            self.trajectories[i] = dive
+            row = i if self.ref.shape[0] > 1 else 0
+            self.ref[row] = c.reference if dive is c.trajectory else c.reference_of(dive)
+        return dive
+
+    def _start_pose(self, idx: np.ndarray, u: np.ndarray, gm: np.ndarray | None) -> None:
+        """The sub-envs ``idx`` at rest at the reference's start depth plus the offsets
+        drawn (``u`` in [-1, 1]: depth, roll, pitch), and the water current: its constant
+        part plus its Gauss-Markov part (``gm``: standard normal draws, or ``None``)."""
+        c = self.config
         ref0 = self.ref[idx, 0] if self.ref.shape[0] > 1 else self.ref[0, 0]
         s = self.sim
         s[idx] = 0.0
@@ -175,13 +202,6 @@ class Simulation:
         if gm is not None:
             s[idx, _GM] = c.current["gauss_markov_std"] * gm
             s[idx, _CURRENT] += s[idx, _GM]
-        self.k[idx] = 0
-        self.queue[idx] = 0.0
-        self.out[idx] = 0.0
-        parallel = self.parallel and m >= PARALLEL_RESET_MIN
-        run = kernel.reset_observe_parallel if parallel else kernel.reset_observe
-        run(idx, s, self.k, self.normals, self.uniforms, self.gens, self.ref, self.cfg_rows,
-            self.obs)  # fmt: skip
 
     def _draw_loop(self, i: int, rng: np.random.Generator, dive: LSPB) -> None:
         """Sub-env ``i``'s control period and delay for its new episode, and what they set:
