@@ -237,10 +237,15 @@ class NMPCAgent(ThrustAgent):
     # ---------------------------------------------------------------- the QP
     def _plan_step(self, xt0: np.ndarray, d: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """One Gauss-Newton step of the horizon's problem about the current plan."""
-        st, cfg = self.settings, self.config
-        n, m = st.horizon, cfg.n_act
+        xs, a_all, b_all = self._linearized(xt0, d)
+        h, grad = self._normal_equations(xs, a_all, b_all, ref)
+        return self._step_from(h, grad)
+
+    def _linearized(self, xt0: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The nominal trajectory (the plan simulated through the plant from ``xt0`` with
+        the disturbance ``d``) and the plant's Jacobians along it, one per step."""
+        n, m = self.settings.horizon, self.config.n_act
         plan = self._plan
-        # the nominal trajectory: the plan simulated through the plant
         xs = np.empty((n + 1, 16))
         xs[0] = xt0
         for j in range(n):
@@ -248,6 +253,15 @@ class NMPCAgent(ThrustAgent):
         _, a_all, b_all = self._step_map(xs[:n].T, plan.T, np.tile(d, (n, 1)).T)
         a_all = np.asarray(a_all).reshape(16, n, 16).transpose(1, 0, 2)
         b_all = np.asarray(b_all).reshape(16, n, m).transpose(1, 0, 2)
+        return xs, a_all, b_all
+
+    def _normal_equations(
+        self, xs: np.ndarray, a_all: np.ndarray, b_all: np.ndarray, ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The Gauss-Newton Hessian and gradient of the cost in the plan's thrusts (N):
+        the stage cost, the terminal cost-to-go and the move weight."""
+        st, cfg = self.settings, self.config
+        n, m = st.horizon, cfg.n_act
         # outputs the cost reads: depth, pitch (deg), produced thrusts
         wz, wth, wt = self._weights
         g = self._gain
@@ -281,11 +295,18 @@ class NMPCAgent(ThrustAgent):
             dmat = np.eye(n * m) - np.eye(n * m, k=-m)
             prev = np.zeros(n * m)
             prev[:m] = self._last
-            r = plan.reshape(-1) @ dmat.T - prev
+            r = self._plan.reshape(-1) @ dmat.T - prev
             h += st.move_weight * dmat.T @ dmat
             grad += st.move_weight * dmat.T @ r
-        h = 2.0 * h + 1e-9 * np.eye(n * m)
-        grad = 2.0 * grad
+        return 2.0 * h + 1e-9 * np.eye(n * m), 2.0 * grad
+
+    def _step_from(self, h: np.ndarray, grad: np.ndarray) -> np.ndarray:
+        """The plan after the step the QP of Hessian ``h`` and gradient ``grad`` gives,
+        within the thrust limits when constrained; the plan unchanged when every solver
+        fails."""
+        st, cfg = self.settings, self.config
+        n, m = st.horizon, cfg.n_act
+        plan = self._plan
         lim = cfg.thrust_limit
         flat = plan.reshape(-1)
         clock = time.perf_counter()
