@@ -47,7 +47,7 @@ import numpy as np
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
 from rov_gym.config import MAX_STEPS, episode_steps
 from rov_gym.errors import ParameterError, check_array, check_int, check_range
-from rov_gym.transform import Transform, active_trim
+from rov_gym.transform import Transform, active_trim, per_episode
 
 #: Bound of every entry of a transformed observation whose layout or scale changed.
 OBSERVATION_BOUND = 1e4
@@ -304,9 +304,9 @@ class DiscountedTermination(Transform):
     def set_loop(self, control_period: Any, delay_steps: Any) -> None:
         if not self.from_env:
             return
-        dt = np.asarray(control_period, dtype=np.float64)
-        steps = [episode_steps(self.episode_duration, float(x)) for x in dt.reshape(-1)]
-        self._episode_steps = np.asarray(steps, dtype=np.int64).reshape(dt.shape)
+        self._episode_steps = per_episode(
+            control_period, lambda dt: episode_steps(self.episode_duration, dt), np.int64
+        )
 
     def reward(self, reward: np.ndarray, terminated: np.ndarray, step: np.ndarray) -> np.ndarray:
         r = np.array(reward, dtype=np.float64, copy=True)

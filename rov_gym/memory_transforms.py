@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rov_gym import obs as O  # noqa: N812  (the observation layout)
-from rov_gym.transform import Transform, active_trim
+from rov_gym.transform import Transform, active_trim, per_episode
 
 
 # What the MPC knows and a one-observation policy does not: the thrust its past commands
@@ -223,9 +223,8 @@ class ThrustLagEstimate(MemoryTransform):
     def set_loop(self, control_period: Any, delay_steps: Any) -> None:
         if not self.from_env:
             return
-        dt = np.asarray(control_period, dtype=np.float64)
-        decays = [_lag_decay(float(x), self.time_constant) for x in dt.reshape(-1)]
-        self._decays = np.asarray(decays).reshape(dt.shape + (1,))
+        decays = per_episode(control_period, lambda dt: _lag_decay(dt, self.time_constant))
+        self._decays = decays.reshape(decays.shape + (1,))
 
     def _initial(self, batch: tuple) -> np.ndarray:
         return np.zeros(batch + (self.trim.size,))

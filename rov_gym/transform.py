@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,15 @@ class Transform:
         built ``from_env``; such a transform then uses the episode's own loop instead of the
         env's nominal one (a transform not built ``from_env`` ignores it). Identity here.
         """
+
+
+def per_episode(
+    control_period: Any, value: Callable[[float], Any], dtype: Any = np.float64
+) -> np.ndarray:
+    """``value(dt)`` of each episode's control period ``dt`` (s) as ``set_loop`` gets it
+    (one number or one per episode of a batch), in an array of its shape."""
+    dt = np.asarray(control_period, dtype=np.float64)
+    return np.asarray([value(float(x)) for x in dt.reshape(-1)], dtype=dtype).reshape(dt.shape)
 
 
 def active_trim(config: Any) -> np.ndarray:
