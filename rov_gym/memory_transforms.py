@@ -221,10 +221,9 @@ class ThrustLagEstimate(MemoryTransform):
         return out
 
     def set_loop(self, control_period: Any, delay_steps: Any) -> None:
-        if not self.from_env:
-            return
-        decays = per_episode(control_period, lambda dt: _lag_decay(dt, self.time_constant))
-        self._decays = decays.reshape(decays.shape + (1,))
+        if self.from_env:
+            decays = per_episode(control_period, lambda dt: _lag_decay(dt, self.time_constant))
+            self._decays = decays.reshape(decays.shape + (1,))
 
     def _initial(self, batch: tuple) -> np.ndarray:
         return np.zeros(batch + (self.trim.size,))
