@@ -97,6 +97,19 @@ def _wrap(a):
     return a if -_PI <= a < _PI else (a + _PI) % _TWO_PI - _PI
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _put4(j, v, r0, r1, r2, r3):
+    """``(r0, r1, r2, r3)`` with entry ``j`` (3 for any other) replaced by ``v``: four
+    values indexed at run time, kept in registers rather than an array."""
+    if j == 0:
+        return v, r1, r2, r3
+    if j == 1:
+        return r0, v, r2, r3
+    if j == 2:
+        return r0, r1, v, r3
+    return r0, r1, r2, v
+
+
 @njit(cache=True, error_model="numpy")
 def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
     """Sub-env ``i``'s observation at its step ``k[i]`` into ``obs[i]``, from the row
@@ -118,13 +131,44 @@ def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
         draw_block(gens[i], normals[i], uniforms[i], cfg[C_FAULTY] == 1.0)
     n = normals[i, row]
     if cfg[C_GM] == 1.0:
-        decay = cfg[C_GM_DECAY]
-        drive = cfg[C_GM_DRIVE]
-        for j in range(3):
-            s[S_GM + j] = decay * s[S_GM + j] + drive * n[13 + j]
-        s[S_CURRENT + 0] = cfg[C_VN] + s[S_GM + 0]
-        s[S_CURRENT + 1] = cfg[C_VE] + s[S_GM + 1]
-        s[S_CURRENT + 2] = cfg[C_VD] + s[S_GM + 2]
+        _advance_current(s, n, cfg)
+    sa = cfg[C_SA]
+    roll = s[S_X + 3] + sa * n[4]
+    pitch = s[S_X + 4] + cfg[C_PB] + sa * n[5]
+    u8 = uniforms[i, row if cfg[C_FAULTY] == 1.0 else 0]
+    o = obs[i]
+    o[0] = _clip(_fused_depth(s, n, u8, cfg, roll, pitch), cfg[C_OBS_Z_LO], cfg[C_OBS_Z_HI])
+    o[1] = _wrap(roll)
+    o[2] = _wrap(pitch)
+    o[3] = _wrap(s[S_X + 5] + sa * n[6])
+    _observe_rates(o, s, n, cfg)
+    n_act = int(cfg[C_NACT])
+    for j in range(n_act):
+        o[10 + j] = s[S_LAST + j]
+    rr = ref[i if ref.shape[0] > 1 else 0]
+    kk = k[i]
+    for j in range(int(cfg[C_PREVIEW]) + 1):
+        o[10 + n_act + j] = rr[kk + j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _advance_current(s, n, cfg):
+    """One control step of the Gauss-Markov current in the state row ``s`` (from the
+    normal draws ``n[13:16]``), and the earth-frame current it makes (m/s)."""
+    decay = cfg[C_GM_DECAY]
+    drive = cfg[C_GM_DRIVE]
+    for j in range(3):
+        s[S_GM + j] = decay * s[S_GM + j] + drive * n[13 + j]
+    s[S_CURRENT + 0] = cfg[C_VN] + s[S_GM + 0]
+    s[S_CURRENT + 1] = cfg[C_VE] + s[S_GM + 1]
+    s[S_CURRENT + 2] = cfg[C_VD] + s[S_GM + 2]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _fused_depth(s, n, u8, cfg, roll, pitch):
+    """The four pressure sensors' readings (kept in ``s``) and their fused depth (m)
+    (:func:`observe`); ``u8`` holds the step's uniform draws of the faults, ``roll`` and
+    ``pitch`` the measured attitude (rad) that compensation uses."""
     z = s[S_X + 2]
     phi = s[S_X + 3]
     theta = s[S_X + 4]
@@ -135,9 +179,6 @@ def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
     a = -st
     b = ct * sf
     cc = ct * cf
-    sa = cfg[C_SA]
-    roll = phi + sa * n[4]
-    pitch = theta + cfg[C_PB] + sa * n[5]
     sd = cfg[C_SD]
     bias = cfg[C_BIAS]
     res = cfg[C_RES]
@@ -146,7 +187,6 @@ def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
     compensate = cfg[C_COMPENSATE] == 1.0
     drop = cfg[C_DROP]
     bad = cfg[C_BAD]
-    u8 = uniforms[i, row if faulty else 0]
     ma = mb = mc = 0.0
     if compensate:  # the offsets [R r_j]_z at the measured attitude
         ma = -math.sin(pitch)
@@ -168,19 +208,14 @@ def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
             v -= ma * px + mb * py + mc * pz
         else:
             v -= pz
-        if j == 0:
-            d0 = v
-        elif j == 1:
-            d1 = v
-        elif j == 2:
-            d2 = v
-        else:
-            d3 = v
-    o = obs[i]
-    o[0] = _clip(median_of_four(d0, d1, d2, d3), cfg[C_OBS_Z_LO], cfg[C_OBS_Z_HI])
-    o[1] = _wrap(roll)
-    o[2] = _wrap(pitch)
-    o[3] = _wrap(s[S_X + 5] + sa * n[6])
+        d0, d1, d2, d3 = _put4(j, v, d0, d1, d2, d3)
+    return median_of_four(d0, d1, d2, d3)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _observe_rates(o, s, n, cfg):
+    """The body velocities (m/s) and rates (rad/s) with their noise, saturated, into
+    ``o[4:10]``."""
     vmax = cfg[C_OBS_V]
     rmax = cfg[C_OBS_R]
     sv = cfg[C_SV]
@@ -191,13 +226,6 @@ def observe(i, sim, k, normals, uniforms, gens, ref, cfg, obs):
     o[7] = _clip(s[S_X + 9] + sr * n[10], -rmax, rmax)
     o[8] = _clip(s[S_X + 10] + sr * n[11], -rmax, rmax)
     o[9] = _clip(s[S_X + 11] + sr * n[12], -rmax, rmax)
-    n_act = int(cfg[C_NACT])
-    for j in range(n_act):
-        o[10 + j] = s[S_LAST + j]
-    rr = ref[i if ref.shape[0] > 1 else 0]
-    kk = k[i]
-    for j in range(int(cfg[C_PREVIEW]) + 1):
-        o[10 + n_act + j] = rr[kk + j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -316,15 +344,7 @@ def thruster_command(a, s, cfg, n_act):
             was_clipped = 1.0
         s[S_LAST + j] = v
         t = v * limit
-        active = int(cfg[C_ACTIVE + j])
-        if active == 0:
-            cmd0 = t
-        elif active == 1:
-            cmd1 = t
-        elif active == 2:
-            cmd2 = t
-        else:
-            cmd3 = t
+        cmd0, cmd1, cmd2, cmd3 = _put4(int(cfg[C_ACTIVE + j]), t, cmd0, cmd1, cmd2, cmd3)
     return (cmd0, cmd1, cmd2, cmd3), was_clipped
 
 
