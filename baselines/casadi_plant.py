@@ -16,8 +16,8 @@ from __future__ import annotations
 import types
 from typing import Any
 
-from rov_gym import kernel
-from rov_gym.kernel_plant import derivative, rk4, rk4_constants
+from rov_gym import kernel, kernel_plant
+from rov_gym.kernel_plant import rk4_constants
 
 #: The 12-state's names, in the kernel's order (earth-frame position and Euler angles,
 #: body velocities and rates).
@@ -37,13 +37,19 @@ def casadi() -> Any:
 
 def symbolic_rk4() -> Any:
     """:func:`rov_gym.kernel_plant.rk4` as a plain Python function on CasADi symbols
-    (same arguments: plant row, 12-tuple state, command force, lag force, cfg, current)."""
+    (same arguments: plant row, 12-tuple state, command force, lag force, cfg, current).
+
+    Every compiled function of :mod:`rov_gym.kernel_plant` is rebuilt from its Python
+    source in one namespace where ``math`` is CasADi's, so that ``rk4``, ``derivative``
+    and the helpers they call all act on the symbols."""
     ca = casadi()
-    cas_math = types.SimpleNamespace(cos=ca.cos, sin=ca.sin)
-    src = derivative.py_func
-    deriv = types.FunctionType(src.__code__, {**src.__globals__, "math": cas_math}, src.__name__)
-    src = rk4.py_func
-    return types.FunctionType(src.__code__, {**src.__globals__, "derivative": deriv}, src.__name__)
+    namespace = dict(vars(kernel_plant))
+    namespace["math"] = types.SimpleNamespace(cos=ca.cos, sin=ca.sin)
+    for name, value in vars(kernel_plant).items():
+        src = getattr(value, "py_func", None)
+        if src is not None and src.__module__ == kernel_plant.__name__:
+            namespace[name] = types.FunctionType(src.__code__, namespace, src.__name__)
+    return namespace["rk4"]
 
 
 def transition(c: Any, cfg: Any, decay: float, x: Any, t: Any, cmd: Any, current=(0.0, 0.0, 0.0),

@@ -59,6 +59,64 @@ def rk4_constants(vehicle: Any, control_period: float, substeps: int = 1):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _rotation(phi, theta, psi):
+    """``cos, sin`` of roll and pitch and the entries of ``R_zyx`` (body to earth, eq. 1)
+    that :func:`derivative` reads: ``a11 a12 a13 a21 a22 a23 a32 a33`` (``a31`` is
+    ``-sin(theta)``)."""
+    cf = math.cos(phi)
+    sf = math.sin(phi)
+    ct = math.cos(theta)
+    st = math.sin(theta)
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    stcf = st * cf
+    stsf = st * sf
+    a11 = cp * ct
+    a12 = cp * stsf - sp * cf
+    a13 = sp * sf + cp * stcf
+    a21 = sp * ct
+    a22 = cp * cf + sp * stsf
+    a23 = sp * stcf - cp * sf
+    a32 = ct * sf
+    a33 = ct * cf
+    return cf, sf, ct, st, a11, a12, a13, a21, a22, a23, a32, a33
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _forces(c, u, v, w, p, q, r, ur, vr, wr, t0, t1, t2, st, a32, a33):
+    """Eq. (3), forces (N): ``tau - omega x k - D(nu_r) nu_r - g(eta)`` with the momentum
+    ``k = M_RB nu_1 + M_A nu_1r``; ``st, a32, a33`` as :func:`_rotation` gives them."""
+    m = c[P_M]
+    k1 = m * u + c[P_XA] * ur
+    k2 = m * v + c[P_YA] * vr
+    k3 = m * w + c[P_ZA] * wr
+    wmb = c[P_WMB]
+    g1 = t0 - q * k3 + r * k2 - (c[P_DL + 0] + c[P_DQ + 0] * abs(ur)) * ur - wmb * st
+    g2 = t1 - r * k1 + p * k3 - (c[P_DL + 1] + c[P_DQ + 1] * abs(vr)) * vr + wmb * a32
+    g3 = t2 - p * k2 + q * k1 - (c[P_DL + 2] + c[P_DQ + 2] * abs(wr)) * wr + wmb * a33
+    return g1, g2, g3
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _moments(c, p, q, r, ur, vr, wr, t3, t4, t5, st, a32, a33):
+    """Eq. (3), moments (N m): ``tau - omega x h - nu_1r x M_A nu_1r - D nu_2 - g(eta)``
+    with ``h = (I_G + M_A,rot) nu_2``; ``st, a32, a33`` as :func:`_rotation` gives them."""
+    h1 = c[P_J + 0] * p + c[P_J + 1] * q + c[P_J + 2] * r
+    h2 = c[P_J + 3] * p + c[P_J + 4] * q + c[P_J + 5] * r
+    h3 = c[P_J + 6] * p + c[P_J + 7] * q + c[P_J + 8] * r
+    xbb = c[P_XBB]
+    ybb = c[P_YBB]
+    zbb = c[P_ZBB]
+    f4 = t3 - q * h3 + r * h2 - c[P_ZY] * vr * wr - (c[P_DL + 3] + c[P_DQ + 3] * abs(p)) * p
+    f5 = t4 - r * h1 + p * h3 - c[P_XZ] * wr * ur - (c[P_DL + 4] + c[P_DQ + 4] * abs(q)) * q
+    f6 = t5 - p * h2 + q * h1 - c[P_YX] * ur * vr - (c[P_DL + 5] + c[P_DQ + 5] * abs(r)) * r
+    f4 += zbb * a32 - ybb * a33
+    f5 += zbb * st + xbb * a33
+    f6 -= xbb * a32 + ybb * st
+    return f4, f5, f6
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def derivative(c, phi, theta, psi, u, v, w, p, q, r, t0, t1, t2, t3, t4, t5, cn, ce, cd):
     """Time derivative of ``[x y z phi theta psi u v w p q r]`` (eqs. 1 and 3).
 
@@ -78,23 +136,7 @@ def derivative(c, phi, theta, psi, u, v, w, p, q, r, t0, t1, t2, t3, t4, t5, cn,
     ``M = M_RB + M_A`` (4) with the body origin at the CG; the Coriolis terms (5) are
     written out from Fossen's skew-symmetric forms, the added mass being diagonal.
     """
-    cf = math.cos(phi)
-    sf = math.sin(phi)
-    ct = math.cos(theta)
-    st = math.sin(theta)
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    # eq. (1): J_1 = R_zyx (body to earth), J_2 = T(Theta)
-    stcf = st * cf
-    stsf = st * sf
-    a11 = cp * ct
-    a12 = cp * stsf - sp * cf
-    a13 = sp * sf + cp * stcf
-    a21 = sp * ct
-    a22 = cp * cf + sp * stsf
-    a23 = sp * stcf - cp * sf
-    a32 = ct * sf
-    a33 = ct * cf
+    cf, sf, ct, st, a11, a12, a13, a21, a22, a23, a32, a33 = _rotation(phi, theta, psi)
     qs = q * sf + r * cf
     ict = 1.0 / ct
     # nu_c1 = R^T v_c (still water: nu_r = nu, the same numbers without the work)
@@ -107,36 +149,12 @@ def derivative(c, phi, theta, psi, u, v, w, p, q, r, t0, t1, t2, t3, t4, t5, cn,
     ur = u - uc
     vr = v - vc
     wr = w - wc
-    xa = c[P_XA]
-    ya = c[P_YA]
-    za = c[P_ZA]
-    # momenta: k = M_RB nu_1 + M_A nu_1r, h = (I_G + M_A,rot) nu_2
-    m = c[P_M]
-    k1 = m * u + xa * ur
-    k2 = m * v + ya * vr
-    k3 = m * w + za * wr
-    h1 = c[P_J + 0] * p + c[P_J + 1] * q + c[P_J + 2] * r
-    h2 = c[P_J + 3] * p + c[P_J + 4] * q + c[P_J + 5] * r
-    h3 = c[P_J + 6] * p + c[P_J + 7] * q + c[P_J + 8] * r
-    # eq. (3), forces: tau - omega x k - D(nu_r) nu_r - g(eta) + M_A nu_c_dot
-    wmb = c[P_WMB]
-    g1 = t0 - q * k3 + r * k2 - (c[P_DL + 0] + c[P_DQ + 0] * abs(ur)) * ur - wmb * st
-    g2 = t1 - r * k1 + p * k3 - (c[P_DL + 1] + c[P_DQ + 1] * abs(vr)) * vr + wmb * a32
-    g3 = t2 - p * k2 + q * k1 - (c[P_DL + 2] + c[P_DQ + 2] * abs(wr)) * wr + wmb * a33
+    g1, g2, g3 = _forces(c, u, v, w, p, q, r, ur, vr, wr, t0, t1, t2, st, a32, a33)
     if not still:  # + M_A nu_c_dot, nu_c_dot = nu_c1 x omega
-        g1 += xa * (vc * r - wc * q)
-        g2 += ya * (wc * p - uc * r)
-        g3 += za * (uc * q - vc * p)
-    # moments: tau - omega x h - nu_1r x M_A nu_1r - D nu_2 - g(eta)
-    xbb = c[P_XBB]
-    ybb = c[P_YBB]
-    zbb = c[P_ZBB]
-    f4 = t3 - q * h3 + r * h2 - c[P_ZY] * vr * wr - (c[P_DL + 3] + c[P_DQ + 3] * abs(p)) * p
-    f5 = t4 - r * h1 + p * h3 - c[P_XZ] * wr * ur - (c[P_DL + 4] + c[P_DQ + 4] * abs(q)) * q
-    f6 = t5 - p * h2 + q * h1 - c[P_YX] * ur * vr - (c[P_DL + 5] + c[P_DQ + 5] * abs(r)) * r
-    f4 += zbb * a32 - ybb * a33
-    f5 += zbb * st + xbb * a33
-    f6 -= xbb * a32 + ybb * st
+        g1 += c[P_XA] * (vc * r - wc * q)
+        g2 += c[P_YA] * (wc * p - uc * r)
+        g3 += c[P_ZA] * (uc * q - vc * p)
+    f4, f5, f6 = _moments(c, p, q, r, ur, vr, wr, t3, t4, t5, st, a32, a33)
     return (
         a11 * u + a12 * v + a13 * w,
         a21 * u + a22 * v + a23 * w,
