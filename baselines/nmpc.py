@@ -168,7 +168,7 @@ class NMPCAgent(ThrustAgent):
         )  # fmt: skip
         self._names = self.estimator.names
         self._gain = float(cfg.vehicle.thrust_gain)
-        from rov_gym.baselines.linearize import heave_allocation, trim_thrust
+        from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
         p = cfg.vehicle
         self._trim = trim_thrust(p)
@@ -176,6 +176,8 @@ class NMPCAgent(ThrustAgent):
         self._decay = float(np.exp(-cfg.control_period / tc)) if tc > 0 else 0.0
         self._alloc = np.zeros(4)
         self._alloc[[2, 3]] = heave_allocation(p)
+        self._pitch_alloc = np.zeros(4)
+        self._pitch_alloc[[2, 3]] = pitch_allocation(p)
         self._heave_mass = p.mass - p.added_mass[2]
         self._drag = (p.linear_damping[2], p.quadratic_damping[2])
         self._weights = cfg.cost_weights
@@ -268,11 +270,8 @@ class NMPCAgent(ThrustAgent):
             h += jy.T @ (weight[:, None] * jy)
             grad += jy.T @ (weight * y)
         if self._terminal is not None:  # the cost-to-go of the error left at the last step
-            dt = cfg.control_period
-            ss = self._steady_thrust(ref)[-1]
             rows_t = [_Z, _THETA, 8, 10, 14, 15][: self._terminal.shape[0]]
-            target = np.array([ref[-1], 0.0, (ref[-1] - ref[-2]) / dt, 0.0, ss[2], ss[3]])
-            e = xs[n, rows_t] - target[: len(rows_t)]
+            e = xs[n, rows_t] - self._terminal_target(ref, d)[: len(rows_t)]
             je = sens[rows_t]
             h += je.T @ self._terminal @ je
             grad += je.T @ (self._terminal @ e)
@@ -314,6 +313,16 @@ class NMPCAgent(ThrustAgent):
         if not st.constrained:
             return (flat + step).reshape(n, m)
         return np.clip(flat + step, -lim, lim).reshape(n, m)
+
+    def _terminal_target(self, ref: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Where the terminal cost wants the plan's last step, ``[z, theta, w, q, T3, T4]``
+        (m, rad, m/s, rad/s, N): on the reference at its last slope, level, with the steady
+        thrust that follows it and cancels the estimated disturbance ``d`` (heave force
+        ``d[2]``, pitch moment ``d[4]``), so that the cost-to-go does not charge the thrust
+        that holds the vehicle against it."""
+        ss = self._steady_thrust(ref)[-1] - d[2] * self._alloc - d[4] * self._pitch_alloc
+        rate = (ref[-1] - ref[-2]) / self.config.control_period
+        return np.array([ref[-1], 0.0, rate, 0.0, ss[2], ss[3]])
 
     def _reference(self, obs: np.ndarray, n: int) -> np.ndarray:
         """The reference now and at the next ``n`` steps (m): the observation's preview,

@@ -81,3 +81,21 @@ def test_the_terminal_cost_is_the_riccati_cost_to_go_and_lets_a_short_horizon_pl
     assert costs[0] < costs[1]  # the dive's blend is longer than the 2 s horizon
     with pytest.raises(ParameterError, match="terminal_cost"):
         make_agent("nmpc-ekf", env, terminal_cost="yes")
+
+
+def test_the_terminal_target_holds_the_vehicle_against_the_estimated_disturbance():
+    """At rest on a constant reference, the target thrust plus the disturbance gives the
+    hover trim's heave force and pitch moment: the cost-to-go charges no thrust that the
+    disturbance needs."""
+    env = get_scenario("paper").make_env()
+    agent = make_agent("nmpc-ekf", env, terminal_cost=True, horizon=20)
+    lmap = env.unwrapped.config.vehicle.thrust_map
+    ref = np.full(21, 2.0)
+    d = np.array([0.0, 0.0, 3.0, 0.0, -0.4, 0.0])
+    target = agent._terminal_target(ref, d)
+    np.testing.assert_allclose(target[:4], [2.0, 0.0, 0.0, 0.0])
+    thrust = agent._trim.copy()
+    thrust[2:4] = target[4:]
+    still = lmap @ agent._trim
+    np.testing.assert_allclose((lmap @ thrust + d)[[2, 4]], still[[2, 4]], atol=1e-9)
+    assert not np.allclose(target[4:], agent._trim[2:4])  # the disturbance moved it
