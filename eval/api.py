@@ -23,10 +23,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rov_gym.cli_args import UsageError
-from rov_gym.eval.results import check_episode_memory
+from rov_gym.eval.request import Request, make_request
+from rov_gym.eval.results import write_results
 from rov_gym.eval.runner import DEFAULT_BATCHED, Leaderboard
-from rov_gym.eval.validate import check_api_arguments
 
 
 def run(agents: Iterable[Any] | None = None, scenarios: Iterable[str] | None = None,
@@ -71,120 +70,41 @@ def run(agents: Iterable[Any] | None = None, scenarios: Iterable[str] | None = N
         (UnknownAgentError, UnknownScenarioError, UsageError, OutputError) with the
         command line's message, before any episode.
     """
-    agents, scenarios, seeds, episodes, workers = check_api_arguments(
-        agents, scenarios, seeds, episodes, workers, backend,
-        force=force, traces=traces, batched=batched, progress=progress,
+    request = make_request(
+        agents, scenarios, seeds, episodes=episodes, out=out, force=force, formats=formats,
+        video=video, traces=traces, batched=batched, workers=workers, backend=backend,
+        address=address, progress=progress, optimal=optimal,
     )  # fmt: skip
-    scs, names = _scenarios(scenarios)
-    specs = _specs(agents)
-    seeds = _seeds(seeds, episodes, names)
-    formats = _formats(formats)
-    out_p, video_p = _folders(out, video, force, specs, traces=traces, backend=backend,
-                              address=address)  # fmt: skip
-    check_episode_memory(specs, scs, seeds, traces=traces)
     t0 = time.perf_counter()
-    board = run_board(specs, scs, seeds, workers=workers, progress=progress, suite="+".join(names),
-                      video=video_p is not None, batched=batched, keep_records=traces,
-                      backend=backend, address=address)  # fmt: skip
-    _attach_optimal(board, optimal)
-    _write(board, specs, names, seeds, out_p, video_p, formats, traces, time.perf_counter() - t0)
+    board = score(request)
+    lines = write(request, board, time.perf_counter() - t0)
+    board.written = [Path(line.removeprefix("wrote ")) for line in lines]  # type: ignore[attr-defined]
     return board
 
 
-def _scenarios(given: Sequence[Any] | None) -> tuple[list, list[str]]:
-    """The scenarios of ``given`` (names, suite names or Scenario objects; default: the
-    ``default`` suite), without repeats, and the names as given."""
-    from rov_gym.scenarios import Scenario, resolve_scenarios
+def score(request: Request) -> Leaderboard:
+    """The request's episodes run (:func:`run_board`) and the oracle bound's reference row
+    attached (:mod:`rov_gym.eval.optimal_ref`): the leaderboard, nothing written."""
+    from rov_gym.eval.optimal_ref import attach
 
-    given_sc = list(given) if given is not None else ["default"]
-    scs = []
-    for item in given_sc:
-        for sc in [item] if isinstance(item, Scenario) else resolve_scenarios([item]):
-            if sc.name not in {s.name for s in scs}:
-                scs.append(sc)
-    return scs, [sc if isinstance(sc, str) else sc.name for sc in given_sc]
-
-
-def _specs(agents: Sequence[Any] | None) -> list:
-    """The specs of ``agents`` (names or AgentSpec objects; default: every built-in agent),
-    without repeats, their ``?key=`` parameters checked."""
-    from rov_gym.eval.specs import AgentSpec, builtin_agents, check_parameters, resolve_agents
-
-    given = list(agents) if agents is not None else list(builtin_agents())
-    specs: dict[str, AgentSpec] = {}
-    for a in given:
-        for spec in [a] if isinstance(a, AgentSpec) else resolve_agents([a]):
-            specs.setdefault(spec.name, spec)
-    check_parameters(list(specs.values()))  # an unknown ?key= is refused before any episode
-    return list(specs.values())
+    board = run_board(list(request.agents), list(request.scenarios), list(request.seeds),
+                      workers=request.workers, progress=request.progress, suite=request.suite,
+                      video=request.video is not None, batched=request.batched,
+                      keep_records=request.traces, backend=request.backend,
+                      address=request.address)  # fmt: skip
+    attach(board, request.optimal)
+    return board
 
 
-def _seeds(seeds: Sequence[int] | None, episodes: int | None, names: list[str]) -> list[int]:
-    """``seeds``, or seeds 0 to ``episodes - 1`` (default: the first suite's count, else 10)."""
-    from rov_gym.scenarios import SUITES
-
-    if seeds is not None and episodes is not None:
-        raise UsageError("give seeds or episodes, not both")
-    if seeds is not None:
-        return seeds
-    if episodes is None:
-        episodes = SUITES[names[0]].seeds if names[0] in SUITES else 10
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise UsageError(f"episodes must be a positive integer, got {episodes!r}")
-    return list(range(episodes))
-
-
-def _formats(formats: Sequence[str] | None) -> tuple[str, ...]:
-    """What ``out`` receives, checked against :data:`rov_gym.eval.report.FORMATS`."""
-    from rov_gym.eval.report import FORMATS
-    from rov_gym.eval.validate import names_of
-
-    formats = tuple(FORMATS if formats is None else names_of(formats, "formats"))
-    bad = sorted(set(formats) - set(FORMATS))
-    if bad or not formats:
-        raise UsageError(
-            f"formats {list(formats)}: unknown {bad}; choose from {', '.join(FORMATS)}"
-        )
-    return formats
-
-
-def _folders(out: Any, video: Any, force: bool, specs: list, *, traces: bool, backend: str,
-             address: str | None) -> tuple[Path | None, Path | None]:  # fmt: skip
-    """``out`` and ``video`` checked as ``--out`` and ``--video`` are (and the options that
-    need them): the two folders, or None where not given."""
-    from rov_gym.eval.results import PROG, folders_overlap
-    from rov_gym.eval.validate import agent_inputs
-    from rov_gym.outputs import check_output_dir
-
-    if traces and out is None:
-        raise UsageError("traces are written into out/traces; give out too")
-    if address is not None and backend != "ray":
-        raise UsageError("address joins a Ray cluster; give backend='ray' too")
-    inputs = agent_inputs(specs)
-    out_p = video_p = None
-    if out is not None:
-        out_p = check_output_dir(out, force=force, flag="out", command=PROG, inputs=inputs)
-    if video is not None:
-        video_p = check_output_dir(video, force=force, flag="video", command=PROG, inputs=inputs)
-    if out_p is not None and video_p is not None and folders_overlap(out_p, video_p):
-        raise UsageError("video and out must be different folders, neither inside the other")
-    return out_p, video_p
-
-
-def _write(board: Leaderboard, specs: list, names: list[str], seeds: Sequence[int],
-           out: Path | None, video: Path | None, formats: tuple, traces: bool,
-           wall: float) -> None:  # fmt: skip
-    """The results written into ``out`` and ``video``, the files listed in ``board.written``."""
+def write(request: Request, board: Leaderboard, wall: float) -> list[str]:
+    """``board`` written into the request's ``out`` and ``video`` as one transaction
+    (:func:`rov_gym.eval.results.write_results`), ``wall`` (s, the run's duration) in the
+    provenance: the lines ``wrote PATH``, ``out``'s first."""
     from rov_gym.eval.report import provenance
-    from rov_gym.eval.results import write_results
 
-    call = ["rov_gym.eval.run", f"agents={[s.name for s in specs]}", f"scenarios={names}",
-            f"seeds={list(seeds)}"]  # fmt: skip
-    details = provenance(call, wall)
-    board.written = [  # type: ignore[attr-defined]
-        Path(line.removeprefix("wrote "))
-        for line in write_results(board, out, video, formats, traces, details)
-    ]
+    details = provenance(list(request.command), wall)
+    return write_results(board, request.out, request.video, request.formats, request.traces,
+                         details)  # fmt: skip
 
 
 def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
@@ -192,14 +112,6 @@ def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
     from rov_gym.eval.runner import run_leaderboard
 
     return run_leaderboard(*args, **kwargs)
-
-
-def _attach_optimal(board: Leaderboard, mode: str) -> None:
-    from rov_gym.eval.optimal_ref import MODES, attach
-
-    if mode not in MODES:
-        raise UsageError(f"optimal {mode!r}: choose from {', '.join(MODES)}")
-    attach(board, mode)
 
 
 def compare(

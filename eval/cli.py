@@ -31,17 +31,12 @@ from rov_gym.cli_args import (
     positive_int,
     worker_count,
 )
-from rov_gym.cli_args import names as split_names
-from rov_gym.eval.results import (  # noqa: F401  (check_episode_memory: kept importable here)
-    PROG,
-    check_episode_memory,
-    folders_overlap,
-    write_results,
-)
-from rov_gym.eval.runner import DEFAULT_BATCHED
+from rov_gym.eval.request import CLI_WORDING, Request, make_request
+from rov_gym.eval.results import PROG
+from rov_gym.eval.runner import DEFAULT_BATCHED, Leaderboard
 from rov_gym.eval.workers import Terminated
-from rov_gym.outputs import OutputConflict, OutputError, check_output_dir
-from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError, resolve_scenarios
+from rov_gym.outputs import OutputConflict, OutputError
+from rov_gym.scenarios import SCENARIOS, SUITES, UnknownScenarioError
 
 #: Where results go without ``--out``: a new ``<date_time>`` folder under it for each run.
 DEFAULT_OUT = Path("results") / "leaderboard"
@@ -250,128 +245,65 @@ def _main(argv: Sequence[str] | None = None) -> int:
 
         return compare_main(args.compare, args, PROG)
 
-    from rov_gym.eval.runner import run_leaderboard
+    from rov_gym.eval.api import score
     from rov_gym.eval.specs import UnknownAgentError
 
     try:
-        suite, scenarios, agents, seeds = _selection(args)
-        workers, formats = _options(args)
-        out, video = _folders(args, agents)
-        if args.final:
-            from rov_gym.eval.specs import use_final
-
-            agents = use_final(agents)
-        check_episode_memory(agents, scenarios, seeds, traces=args.traces)
+        request = request_from_args(args, argv)
     except (UnknownScenarioError, UnknownAgentError, UsageError, OutputError, ValueError) as e:
         return exit_usage(PROG, str(e))
     t0 = time.perf_counter()
     try:
-        board = run_leaderboard(
-            agents,
-            scenarios,
-            seeds,
-            workers=workers,
-            progress=not args.no_progress,
-            suite=suite,
-            video=video is not None,
-            batched=args.batched,
-            keep_records=args.traces,
-            backend=args.backend,
-            address=args.address,
-        )
+        board = score(request)
     except KeyboardInterrupt as e:
         why = "terminated" if isinstance(e, Terminated) else "interrupted"
         print(f"{PROG}: {why}; no file was written or changed", file=sys.stderr)
         return EXIT_INTERRUPTED
-    from rov_gym.eval.optimal_ref import attach
-
-    attach(board, args.optimal)
-    return _write(board, out, video, formats, args, argv, time.perf_counter() - t0)
+    return _write(board, request, args.verbose, time.perf_counter() - t0)
 
 
-def _selection(args: argparse.Namespace) -> tuple[str, list, list, list[int]]:
-    """``--scenarios``, ``--agents`` (their ``?key=`` parameters checked) and ``--seeds`` or
-    ``--episodes``: the suite's name, the scenarios, the agents' specs and the seeds."""
-    from rov_gym.eval.specs import builtin_agents, check_parameters, resolve_agents
-
-    # an empty value ("", ",", "default,,") is refused, never read as "the default"
-    names = split_names(args.scenarios, "--scenarios") or ["default"]
-    scenarios = resolve_scenarios(names)
-    agents = resolve_agents(split_names(args.agents, "--agents") or list(builtin_agents()))
-    check_parameters(agents)  # an unknown ?key= is refused now, the accepted ones listed
-    if args.seeds is not None:
-        seeds = parse_seeds(args.seeds)
-    else:
-        n = None if args.episodes is None else positive_int(args.episodes, "--episodes", 100_000)
-        if n is None:
-            n = SUITES[names[0]].seeds if names[0] in SUITES else 10
-        seeds = list(range(n))
-    return "+".join(names), scenarios, agents, seeds
-
-
-def _options(args: argparse.Namespace) -> tuple[int, tuple[str, ...]]:
-    """``--workers`` and ``--format`` checked, with the options that need ``--out`` or
-    ``--backend ray``: the worker count and the formats."""
+def request_from_args(args: argparse.Namespace, argv: Sequence[str] | None = None) -> Request:
+    """The parsed options as the checked request of :func:`rov_gym.eval.api.score`: the
+    option's text read (seeds, counts, formats), every check that of
+    :func:`rov_gym.eval.request.make_request`, worded as the command line's flags."""
     from rov_gym.eval.report import FORMATS
 
-    workers = worker_count(args.workers, "--workers", args.backend)
-    formats = tuple(split_names(args.format, "--format"))
+    seeds = episodes = None
+    if args.seeds is not None:
+        seeds = parse_seeds(args.seeds)
+    elif args.episodes is not None:
+        episodes = positive_int(args.episodes, "--episodes", 100_000)
     nonempty(args.address, "--address")
-    bad = sorted(set(formats) - set(FORMATS))
-    if bad or not formats:
-        raise UsageError(
-            f"--format {args.format!r}: unknown {bad}; choose from {', '.join(FORMATS)}"
-        )
-    if args.format != ",".join(FORMATS) and args.out is None:
-        raise UsageError("--format chooses what --out receives; give --out DIR too")
-    if args.traces and args.out is None:
-        raise UsageError("--traces writes into --out DIR/traces; give --out DIR too")
-    if args.address is not None and args.backend != "ray":
-        raise UsageError("--address joins a Ray cluster; give --backend ray too")
-    if args.backend == "ray":
-        from rov_gym.ray_backend import require_ray
-
-        require_ray()
-    return workers, formats
-
-
-def _folders(args: argparse.Namespace, agents: list) -> tuple[Path, Path | None]:
-    """``--out`` (or a new :func:`default_out` folder) and ``--video`` checked: neither may
-    hold an agent the run reads, nor overlap the other; ``--video`` needs the render extra."""
-    from rov_gym.eval.validate import agent_inputs
-
-    if args.out is not None:
-        out = check_output_dir(args.out, force=args.force, flag="--out", command=PROG,
-                               inputs=agent_inputs(agents))  # fmt: skip
-    else:
-        out = check_output_dir(default_out(), flag="--out (default)", command=PROG,
-                               inputs=agent_inputs(agents))  # fmt: skip
-    if args.video is None:
-        return out, None
-    video = check_output_dir(args.video, force=args.force, flag="--video", command=PROG,
-                             inputs=agent_inputs(agents))  # fmt: skip
-    if out is not None and folders_overlap(out, video):
-        raise UsageError(
-            "--video and --out must be different folders, neither inside the other "
-            "(each is replaced whole)"
-        )
-    try:
-        import rov_gym.eval.video  # noqa: F401
-    except ImportError as e:
-        raise UsageError(
-            f"--video needs the render extra (pip install 'rov-gym[render]'): {e}"
-        ) from None
-    return out, video
+    return make_request(
+        args.agents,
+        args.scenarios,
+        seeds,
+        episodes=episodes,
+        out=args.out,
+        force=args.force,
+        formats=None if args.format == ",".join(FORMATS) else args.format,
+        video=args.video,
+        traces=args.traces,
+        batched=args.batched,
+        workers=worker_count(args.workers, "--workers", args.backend),
+        backend=args.backend,
+        address=args.address,
+        progress=not args.no_progress,
+        optimal=args.optimal,
+        final=args.final,
+        default_out=default_out() if args.out is None else None,
+        command=[PROG, *(sys.argv[1:] if argv is None else argv)],
+        wording=CLI_WORDING,
+    )
 
 
-def _write(board, out: Path, video: Path | None, formats: tuple, args: argparse.Namespace,
-           argv: Sequence[str] | None, wall: float) -> int:  # fmt: skip
+def _write(board: Leaderboard, request: Request, verbose: bool, wall: float) -> int:
     """The results written and the summary printed: the exit status."""
-    from rov_gym.eval.report import provenance
+    from rov_gym.eval.api import write
 
-    details = provenance([PROG, *(sys.argv[1:] if argv is None else argv)], wall)
+    out, video = request.out, request.video
     try:
-        lines = write_results(board, out, video, formats, args.traces, details)
+        lines = write(request, board, wall)
     except KeyboardInterrupt as e:
         why = "terminated" if isinstance(e, Terminated) else "interrupted"
         print(f"{PROG}: {why} while writing; {_kept(out, video)}", file=sys.stderr)
@@ -389,7 +321,7 @@ def _write(board, out: Path, video: Path | None, formats: tuple, args: argparse.
             print(line, file=sys.stderr)
     print(f"finished in {wall:.1f} s; wrote {_count(lines, out)} files into {out}",
           file=sys.stderr)  # fmt: skip
-    print_tracebacks(board, args.verbose)
+    print_tracebacks(board, verbose)
     print_summary(board, out)
     refused = any(why.startswith("refused") for why in board.not_scored.values())
     return EXIT_FAILED if refused or board.failures or not board.summaries else EXIT_OK

@@ -1,8 +1,7 @@
-"""Checks shared by ``rov-leaderboard`` and :func:`rov_gym.eval.run`: what a run reads.
-
-The command line and the Python API check the same things the same way before any
-episode; this module holds the checks that concern the agents and scenarios as objects
-(the command line's text is parsed by :mod:`rov_gym.cli_args`).
+"""The checks of values that :func:`rov_gym.eval.request.make_request` applies for
+``rov-leaderboard`` and :func:`rov_gym.eval.run` alike: seeds, counts, flags and names
+given as Python values, scenario names, and what a run reads (the command line's text
+is parsed by :mod:`rov_gym.cli_args` first).
 """
 
 from __future__ import annotations
@@ -55,9 +54,7 @@ def check_seeds(seeds: Any, option: str = "seeds") -> list[int]:
     array) of integers (``bool``, floats and strings refused), each in
     ``[0, MAX_SEED]``, distinct, at least one and at most ``MAX_SEEDS``."""
     if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Iterable):
-        raise UsageError(
-            f"{option} must be a list of integers (e.g. [0, 1, 2]), got {_show(seeds)}"
-        )
+        raise UsageError(f"{option} must be a list of integers (e.g. [0, 1, 2]), got {show(seeds)}")
     items = list(seeds)
     if not items:
         raise UsageError(f"{option} must hold at least one seed")
@@ -66,21 +63,21 @@ def check_seeds(seeds: Any, option: str = "seeds") -> list[int]:
     out = []
     for s in items:
         if isinstance(s, (bool, np.bool_)) or not isinstance(s, numbers.Integral):
-            raise UsageError(f"{option} must hold integers only, got {_show(s)} in {_show(items)}")
+            raise UsageError(f"{option} must hold integers only, got {show(s)} in {show(items)}")
         if not 0 <= int(s) <= MAX_SEED:
             raise UsageError(
                 f"{option}: seeds must lie in [0, {MAX_SEED}] (2**32 - 1), got {int(s)}"
             )
         out.append(int(s))
     if len(set(out)) != len(out):
-        raise UsageError(f"{option} must be distinct, got {_show(out)}")
+        raise UsageError(f"{option} must be distinct, got {show(out)}")
     return out
 
 
 def check_count(value: Any, option: str, high: int) -> int:
     """A positive integer in ``[1, high]`` given as a Python value (no bool, float, str)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise UsageError(f"{option} must be an integer in [1, {high}], got {_show(value)}")
+        raise UsageError(f"{option} must be an integer in [1, {high}], got {show(value)}")
     if not 1 <= int(value) <= high:
         raise UsageError(f"{option} must be an integer in [1, {high}], got {int(value)}")
     return int(value)
@@ -89,7 +86,7 @@ def check_count(value: Any, option: str, high: int) -> int:
 def check_workers(workers: Any, backend: str = "local", option: str = "workers") -> int:
     """``workers`` checked as ``--workers`` is (:func:`rov_gym.cli_args.worker_count`)."""
     if backend not in ("local", "ray"):
-        raise UsageError(f"backend must be 'local' or 'ray', got {_show(backend)}")
+        raise UsageError(f"backend must be 'local' or 'ray', got {show(backend)}")
     high = MAX_RAY_WORKERS if backend == "ray" else max_local_workers()
     return check_count(workers, option, high)
 
@@ -97,7 +94,7 @@ def check_workers(workers: Any, backend: str = "local", option: str = "workers")
 def check_flag(value: Any, option: str) -> bool:
     """A ``True``/``False`` argument (``"no"`` or ``0`` would read as something else)."""
     if not isinstance(value, (bool, np.bool_)):
-        raise UsageError(f"{option} must be True or False, got {_show(value)}")
+        raise UsageError(f"{option} must be True or False, got {show(value)}")
     return bool(value)
 
 
@@ -109,7 +106,7 @@ def names_of(values: Any, option: str) -> list | None:
     if isinstance(values, str):
         return cli_names(values, option)
     if isinstance(values, bytes) or not isinstance(values, Iterable):
-        raise UsageError(f"{option} must be a list of names, got {_show(values)}")
+        raise UsageError(f"{option} must be a list of names, got {show(values)}")
     items = list(values)
     if not items:
         raise UsageError(f"{option} needs at least one name")
@@ -119,34 +116,7 @@ def names_of(values: Any, option: str) -> list | None:
     return out
 
 
-def _show(value: Any) -> str:
+def show(value: Any) -> str:
+    """``value``'s repr, cut to 80 characters for a one-line message."""
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
-
-
-def check_api_arguments(agents: Any, scenarios: Any, seeds: Any, episodes: Any, workers: Any,
-                        backend: Any, **flags: Any) -> tuple:  # fmt: skip
-    """The arguments of :func:`rov_gym.eval.run` checked as the command line checks its
-    options, before any work: ``(agents, scenarios, seeds, episodes, workers)``, with
-    names split as ``--agents``/``--scenarios`` split them, seeds as plain ints, and every
-    :class:`~rov_gym.scenarios.Scenario` object's name checked (:func:`check_scenario_name`).
-    Raises :class:`~rov_gym.cli_args.UsageError` (a ``ValueError``) in one line."""
-    from rov_gym.scenarios import Scenario
-
-    for name, value in flags.items():
-        check_flag(value, name)
-    agents = names_of(agents, "agents")
-    scenarios = names_of(scenarios, "scenarios")
-    for sc in scenarios or []:
-        if isinstance(sc, Scenario):
-            check_scenario_name(sc.name)
-        elif not isinstance(sc, str):
-            raise UsageError(f"scenarios must hold names or Scenario objects, got {_show(sc)}")
-    if seeds is not None:
-        if episodes is not None:
-            raise UsageError("give seeds or episodes, not both")
-        seeds = check_seeds(seeds)
-    if episodes is not None:
-        episodes = check_count(episodes, "episodes", MAX_SEEDS)
-    workers = check_workers(workers, backend)
-    return agents, scenarios, seeds, episodes, workers

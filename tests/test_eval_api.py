@@ -139,3 +139,45 @@ def test_the_api_imports_nothing_from_the_command_line():
 
     imports = imports_of(FOLDERS["eval"] / "api.py", type_only=True)
     assert not [m for m in imports if m.startswith("rov_gym.eval.cli")], imports
+
+
+def test_a_request_is_checked_whole_and_frozen(tmp_path):
+    import dataclasses
+
+    from rov_gym.eval.request import Request, make_request
+
+    request = make_request("pd", scenarios="paper", seeds=[3, 1], out=tmp_path / "out")
+    assert isinstance(request, Request)
+    assert [a.name for a in request.agents] == ["pd"]
+    assert [s.name for s in request.scenarios] == ["paper"] and request.suite == "paper"
+    assert request.seeds == (3, 1) and request.out == tmp_path / "out"
+    assert request.command == ("rov_gym.eval.run", "agents=['pd']", "scenarios=['paper']",
+                               "seeds=[3, 1]")  # fmt: skip
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        request.seeds = (0,)  # type: ignore[misc]
+    assert not (tmp_path / "out").exists()  # checked, not yet written
+
+
+def test_an_unknown_optimal_mode_is_refused_before_any_episode(no_episodes):
+    # old: every episode ran, then the mode was refused
+    with pytest.raises(UsageError, match="optimal 'best': choose from shipped, compute, off"):
+        run(["pd"], scenarios=["paper"], episodes=1, optimal="best")
+
+
+def test_the_api_and_the_command_line_ask_the_runner_for_the_same_run(monkeypatch, tmp_path):
+    import rov_gym.eval.runner as runner
+    from rov_gym.eval.cli import main
+
+    asked = []
+
+    def record(agents, scenarios, seeds, **kwargs):
+        asked.append(([a.name for a in agents], [s.name for s in scenarios], seeds, kwargs))
+        raise KeyboardInterrupt  # the arguments seen, no episode run
+
+    monkeypatch.setattr(runner, "run_leaderboard", record)
+    with pytest.raises(KeyboardInterrupt):
+        run(["pd", "pid"], scenarios=["paper"], seeds=[2, 5], out=tmp_path / "a", workers=1)
+    argv = ["--agents", "pd,pid", "--scenarios", "paper", "--seeds", "2,5", "--workers", "1",
+            "--out", str(tmp_path / "b"), "--no-progress"]  # fmt: skip
+    assert main(argv) == 130
+    assert len(asked) == 2 and asked[0] == asked[1], asked
