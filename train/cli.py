@@ -65,6 +65,21 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Train a stable-baselines3 agent (PPO, SAC, TD3) on PoseiBoT-Depth-v0.",
     )
+    _add_run_arguments(p)
+    _add_task_arguments(p)
+    _add_schedule_arguments(p)
+    _add_execution_arguments(p)
+    return p
+
+
+def _add_step_count(p: argparse.ArgumentParser, flag: str, help: str) -> None:
+    """An option counting environment steps, in ``[1, MAX_STEP_COUNT]`` (None if not given)."""
+    p.add_argument(flag, type=_positive_int, default=None, help=help)
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """What is trained and where: ``--algo``, ``--env``, ``--seed(s)``, ``--timesteps``,
+    ``--out``, ``--force``."""
     p.add_argument("--algo", choices=hpmod.ALGOS, help="algorithm (required unless --resume)")
     p.add_argument("--env", default=None, help=f"environment id (default {DEFAULT_ENV})")
     seeds = p.add_mutually_exclusive_group()
@@ -72,11 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     seeds.add_argument(
         "--seeds", default=None, help=f"one run per seed, a family in --out: {SEED_FORMS}"
     )
-    p.add_argument(
+    _add_step_count(
+        p,
         "--timesteps",
-        type=_positive_int,
-        default=None,
-        help="total environment steps of the run (default: n_timesteps of the YAML file)",
+        "total environment steps of the run (default: n_timesteps of the YAML file)",
     )
     p.add_argument("--out", type=str, default=None, help="output folder (required unless --resume)")
     p.add_argument(
@@ -84,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="replace a previous rov-train run in --out (nothing else)",
     )
+
+
+def _add_task_arguments(p: argparse.ArgumentParser) -> None:
+    """The env and the hyperparameters: ``--env-kwargs``, ``--scenario``, ``--mix``,
+    ``--hyperparams``, ``--config``, ``--resume``."""
     p.add_argument(
         "--env-kwargs",
         default=None,
@@ -117,9 +136,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="YAML file instead of train/<algo>.yaml (e.g. the best.yaml of rov-sweep)",
     )
     p.add_argument("--resume", type=str, default=None, help="run folder or checkpoint to continue")
-    p.add_argument(
-        "--eval-freq", type=_positive_int, default=None, help="steps between evaluations (10000)"
-    )
+
+
+def _add_schedule_arguments(p: argparse.ArgumentParser) -> None:
+    """How often the run evaluates and saves: ``--eval-freq``, ``--eval-episodes``,
+    ``--checkpoint-freq``."""
+    _add_step_count(p, "--eval-freq", "steps between evaluations (10000)")
     p.add_argument(
         "--eval-episodes",
         type=integer(1, 100),
@@ -127,12 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="held-out seeds per evaluation, from 900 (5; at most 100: seeds 900-999, apart "
         "from the leaderboard's)",
     )
-    p.add_argument(
-        "--checkpoint-freq",
-        type=_positive_int,
-        default=None,
-        help="steps between checkpoints (50000)",
-    )
+    _add_step_count(p, "--checkpoint-freq", "steps between checkpoints (50000)")
+
+
+def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
+    """Where and how the runs execute, and what they print: ``--workers``, ``--backend``,
+    ``--address``, ``--impl``, ``--threads``, ``--device``, the ``--no-*`` switches, ``-v``."""
     p.add_argument("--workers", default="1",
                    help="with --seeds: runs at a time, in separate processes (default 1; at "
                    "most 4 per CPU), or Ray CPUs with --backend ray")  # fmt: skip
@@ -154,7 +176,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="no learning-curve PNG at the end")
     p.add_argument("-v", "--verbose", type=integer(0, 2), default=0,
                    help="SB3 verbosity (0, 1, 2)")  # fmt: skip
-    return p
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
@@ -244,94 +265,116 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         check_text_arguments(args)
     except UsageError as e:
         raise TrainingError(str(e)) from None
-    from rov_gym.train.mixture import MixtureError, components_from_json, parse_mix
-    from rov_gym.train.training import (
-        find_checkpoint,
-        read_checkpoint_config,
-        verify_checkpoint,
-    )
-
-    seed_arg = None
-    if args.seed is not None:
-        try:
-            seed_arg = parse_seeds(args.seed, "--seed")
-        except UsageError as e:
-            raise TrainingError(str(e)) from None
-        if len(seed_arg) != 1:
-            raise TrainingError(f"--seed takes one seed, got {args.seed!r}; use --seeds for more")
-        seed_arg = seed_arg[0]
-    ckpt = None
-    saved: dict = {}
+    seed = _seed_argument(args)
     if args.resume is not None:
-        ckpt = find_checkpoint(args.resume)
-        verify_checkpoint(ckpt)  # plain data only, refused before any work
-        saved = read_checkpoint_config(ckpt)["config"]
-        for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed_arg),
-                            ("impl", args.impl)):  # fmt: skip
-            if name == "impl" and given is not None and given != saved.get("impl", "sb3"):
-                raise TrainingError(
-                    f"--resume: the checkpoint was trained with --impl {saved.get('impl', 'sb3')}, "
-                    f"not {given}; leave it out or start a new run"
-                )
-            if name == "impl":
-                continue
-            if given is not None and given != saved[name]:
-                raise TrainingError(
-                    f"--resume: the checkpoint was trained with {name}={saved[name]!r}, "
-                    f"not {given!r}; leave it out or start a new run"
-                )
-        if args.hyperparams or args.env_kwargs or args.scenario or args.mix:
-            raise TrainingError(
-                "--resume continues with the checkpoint's own settings; "
-                "--hyperparams, --env-kwargs, --scenario and --mix cannot change them"
-            )
-        mixture = components_from_json(saved.get("mixture") or [])
-        algo, env_id, seed = saved["algo"], saved["env_id"], saved["seed"]
-        env_kwargs, hp = saved["env_kwargs"], hpmod.validate(saved["algo"], saved["hyperparams"])
-        out = (
-            args.out
-            if args.out is not None
-            else Path(args.resume if ckpt != args.resume else ckpt.parent.parent)
-        )
-        timesteps = args.timesteps or saved["timesteps"]
-        hp["n_timesteps"] = timesteps
-        done = read_checkpoint_config(ckpt)["num_timesteps"]
-        if timesteps <= done:
-            raise TrainingError(
-                f"--resume: the checkpoint is at {done} timesteps, which already reaches "
-                f"--timesteps {timesteps}; ask for more"
-            )
+        ckpt, saved, run = _resumed_run(args, seed)
     else:
-        if args.algo is None:
-            raise TrainingError("--algo is required (one of ppo, sac, td3)")
-        if args.out is None:
-            raise TrainingError("--out is required: the folder the run writes into")
-        algo, env_id = args.algo, args.env or DEFAULT_ENV
-        seed = seed_arg if seed_arg is not None else 0
-        env_kwargs = _env_kwargs(args)
-        try:
-            mixture = parse_mix(args.mix)
-        except MixtureError as e:
-            raise TrainingError(str(e)) from None
-        hp = hpmod.load_defaults(algo, env_id, args.config)
-        hp.update(hpmod.parse_overrides(args.hyperparams))
-        hp = hpmod.validate(algo, hp)
-        timesteps = args.timesteps or hp.get("n_timesteps")
-        if not isinstance(timesteps, int) or timesteps <= 0:
-            raise TrainingError(f"timesteps must be a positive integer, got {timesteps!r}")
-        hp["n_timesteps"] = timesteps  # what the run is asked for, recorded with the agent
-        out = args.out
-        _check_env(env_id, env_kwargs, hp.get("env_wrapper"))
-        for component in mixture:
-            _check_env(env_id, dict(component.env_kwargs), hp.get("env_wrapper"))
-    config = TrainConfig(
-        algo=algo,
-        env_id=env_id,
-        seed=seed,
-        timesteps=int(timesteps),
-        out=Path(out),
-        env_kwargs=env_kwargs,
-        hyperparams=hp,
+        ckpt, saved, run = None, {}, _new_run(args, seed)
+    config = TrainConfig(**run, **_run_options(args, saved))
+    check_config(config)  # step counts, seeds, and the buffers' memory, before any work
+    return config, ckpt
+
+
+def _seed_argument(args: argparse.Namespace) -> int | None:
+    """``--seed``, one seed (None when not given)."""
+    if args.seed is None:
+        return None
+    try:
+        seeds = parse_seeds(args.seed, "--seed")
+    except UsageError as e:
+        raise TrainingError(str(e)) from None
+    if len(seeds) != 1:
+        raise TrainingError(f"--seed takes one seed, got {args.seed!r}; use --seeds for more")
+    return seeds[0]
+
+
+def _resumed_run(args: argparse.Namespace, seed: int | None) -> tuple[Path, dict, dict]:
+    """``--resume``: the checkpoint, its saved config, and the run's fields of
+    :class:`TrainConfig` (the checkpoint's, with ``--timesteps`` and ``--out``)."""
+    from rov_gym.train.mixture import components_from_json
+    from rov_gym.train.training import find_checkpoint, read_checkpoint_config, verify_checkpoint
+
+    ckpt = find_checkpoint(args.resume)
+    verify_checkpoint(ckpt)  # plain data only, refused before any work
+    saved = read_checkpoint_config(ckpt)["config"]
+    _check_resume_options(args, saved, seed)
+    mixture = components_from_json(saved.get("mixture") or [])
+    hp = hpmod.validate(saved["algo"], saved["hyperparams"])
+    out = (
+        args.out
+        if args.out is not None
+        else Path(args.resume if ckpt != args.resume else ckpt.parent.parent)
+    )
+    timesteps = args.timesteps or saved["timesteps"]
+    hp["n_timesteps"] = timesteps
+    done = read_checkpoint_config(ckpt)["num_timesteps"]
+    if timesteps <= done:
+        raise TrainingError(
+            f"--resume: the checkpoint is at {done} timesteps, which already reaches "
+            f"--timesteps {timesteps}; ask for more"
+        )
+    run = dict(algo=saved["algo"], env_id=saved["env_id"], seed=saved["seed"],
+               timesteps=int(timesteps), out=Path(out), env_kwargs=saved["env_kwargs"],
+               hyperparams=hp, mixture=tuple(mixture))  # fmt: skip
+    return ckpt, saved, run
+
+
+def _check_resume_options(args: argparse.Namespace, saved: dict, seed: int | None) -> None:
+    """With ``--resume``, the options given must agree with the checkpoint's, and none may
+    change its settings."""
+    for name, given in (("algo", args.algo), ("env_id", args.env), ("seed", seed)):
+        if given is not None and given != saved[name]:
+            raise TrainingError(
+                f"--resume: the checkpoint was trained with {name}={saved[name]!r}, "
+                f"not {given!r}; leave it out or start a new run"
+            )
+    if args.impl is not None and args.impl != saved.get("impl", "sb3"):
+        raise TrainingError(
+            f"--resume: the checkpoint was trained with --impl {saved.get('impl', 'sb3')}, "
+            f"not {args.impl}; leave it out or start a new run"
+        )
+    if args.hyperparams or args.env_kwargs or args.scenario or args.mix:
+        raise TrainingError(
+            "--resume continues with the checkpoint's own settings; "
+            "--hyperparams, --env-kwargs, --scenario and --mix cannot change them"
+        )
+
+
+def _new_run(args: argparse.Namespace, seed: int | None) -> dict:
+    """A new run: its fields of :class:`TrainConfig` from the options, the YAML file and
+    the overrides, its env (and each mixture component's) built once to check them."""
+    from rov_gym.train.mixture import MixtureError, parse_mix
+
+    if args.algo is None:
+        raise TrainingError("--algo is required (one of ppo, sac, td3)")
+    if args.out is None:
+        raise TrainingError("--out is required: the folder the run writes into")
+    algo, env_id = args.algo, args.env or DEFAULT_ENV
+    env_kwargs = _env_kwargs(args)
+    try:
+        mixture = parse_mix(args.mix)
+    except MixtureError as e:
+        raise TrainingError(str(e)) from None
+    hp = hpmod.load_defaults(algo, env_id, args.config)
+    hp.update(hpmod.parse_overrides(args.hyperparams))
+    hp = hpmod.validate(algo, hp)
+    timesteps = args.timesteps or hp.get("n_timesteps")
+    if not isinstance(timesteps, int) or timesteps <= 0:
+        raise TrainingError(f"timesteps must be a positive integer, got {timesteps!r}")
+    hp["n_timesteps"] = timesteps  # what the run is asked for, recorded with the agent
+    _check_env(env_id, env_kwargs, hp.get("env_wrapper"))
+    for component in mixture:
+        _check_env(env_id, dict(component.env_kwargs), hp.get("env_wrapper"))
+    return dict(algo=algo, env_id=env_id, seed=seed if seed is not None else 0,
+                timesteps=int(timesteps), out=Path(args.out), env_kwargs=env_kwargs,
+                hyperparams=hp, mixture=tuple(mixture))  # fmt: skip
+
+
+def _run_options(args: argparse.Namespace, saved: dict) -> dict:
+    """The fields of :class:`TrainConfig` a resumed run may also change: evaluations,
+    checkpoints, output, threads, device (checked), implementation; given, else the
+    checkpoint's (``saved``), else the defaults."""
+    return dict(
         eval_freq=_pick(args.eval_freq, saved.get("eval_freq"), 10_000),
         eval_seeds=tuple(
             range(900, 900 + args.eval_episodes)
@@ -347,10 +390,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path | None
         verbose=args.verbose,
         impl=args.impl or saved.get("impl", "sb3"),
         scenario=args.scenario if args.scenario is not None else saved.get("scenario"),
-        mixture=tuple(mixture),
     )
-    check_config(config)  # step counts, seeds, and the buffers' memory, before any work
-    return config, ckpt
 
 
 def tensorboard_available(stream: TextIO | None = None) -> bool:
