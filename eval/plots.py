@@ -33,13 +33,9 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, LogLocator
-
     from rov_gym.eval.colors import agent_colors
 
     colors = agent_colors(s.agent for sc in board.scenarios for s in board.ranked(sc.name))
-    plain = FuncFormatter(lambda v, _: f"{v:g}")
     out = Path(out_dir)
     written = []
     for sc in board.scenarios:
@@ -50,80 +46,109 @@ def write_plots(board: Leaderboard, out_dir: str | os.PathLike) -> list[Path]:
             if (s.agent, sc.name) in board.traces
         ]
         if traces:
-            end = max(max(tr.time) for _, tr in traces if tr.time)
-            detail = end >= DETAIL[1]  # the paper's Fig. 6 window, only where it fits
-            if detail:
-                fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
-                axes = (full, zoom)
-            else:
-                fig, full = plt.subplots(1, 1, figsize=(8, 4))
-                axes = (full,)
-            for ax in axes:
-                ax.axhline(0.0, color="k", ls="--", lw=1.0, label="reference")
-                for agent, tr in reversed(traces):  # the best drawn last, on top
-                    err = [z - r for z, r in zip(tr.depth, tr.depth_ref)]
-                    ax.plot(tr.time, err, lw=1.0, label=agent, color=colors[agent])
-                ax.set_xlabel("time (s)")
-                ax.set_ylabel("depth error z - z_ref (m, + deeper)")
-                ax.grid(alpha=0.3)
-            if detail:
-                zoom.set_xlim(*DETAIL)
-                _zoom_ylim(zoom, traces, *DETAIL)
-                zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
-            full.set_title(f"{sc.label}: depth error from the reference, seed {board.seeds[0]}")
-            handles, labels = full.get_legend_handles_labels()
-            full.legend(handles[::-1], labels[::-1], fontsize=8, ncol=2)
-            fig.tight_layout()
-            path = out / f"depth_{sc.name}.png"
-            _save_figure(fig, path)
-            plt.close(fig)
-            written.append(path)
+            written.append(_depth_plot(board, sc, traces, colors, out / f"depth_{sc.name}.png"))
         if ranked:
-            fig, ax = plt.subplots(figsize=(7, 5))
-            for i, s in enumerate(ranked):
-                x, y = s.means["rms_trim"], s.means["mse_z"]
-                xe = _err(x, s.ci95["rms_trim"])
-                ye = _err(y, s.ci95["mse_z"])
-                ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3,
-                            label=f"{i + 1}. {s.agent}", color=colors[s.agent])  # fmt: skip
-                # staggered labels: agents with nearly equal figures stay readable
-                ax.annotate(
-                    f"{i + 1}",
-                    (x, y),
-                    textcoords="offset points",
-                    xytext=(6, 4 - 10 * (i % 3)),
-                    fontsize=8,
-                )
-            for agent, fig_vals in (sc.paper_figures or {}).items():
-                px = _paper_rms(fig_vals)
-                if px is not None and "mse_z" in fig_vals:
-                    label = f"paper {PAPER_CONTROLLER_NAMES.get(agent, agent)}"
-                    ax.plot([px], [fig_vals["mse_z"]], "kx", ms=8)
-                    ax.annotate(
-                        label,
-                        (px, fig_vals["mse_z"]),
-                        textcoords="offset points",
-                        xytext=(5, -10),
-                        fontsize=8,
-                    )
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            _cost_contours(ax, sc, ranked)
-            for axis in (ax.xaxis, ax.yaxis):
-                axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-                axis.set_major_formatter(plain)
-                axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
-            ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
-            ax.set_ylabel("depth MSE (m²)")
-            ax.set_title(f"{sc.label}: error against effort (95 % intervals), ranked")
-            ax.legend(fontsize=7, ncol=2, loc="best", title="rank. agent", title_fontsize=7)
-            ax.grid(alpha=0.3, which="both")
-            fig.tight_layout()
             path = out / f"error_effort_{sc.name}.png"
-            _save_figure(fig, path)
-            plt.close(fig)
-            written.append(path)
+            written.append(_error_effort_plot(sc, ranked, colors, path))
     return written
+
+
+def _depth_plot(board: Leaderboard, sc: Any, traces: list, colors: dict, path: Path) -> Path:
+    """The depth error of each agent's first-seed ``traces`` against time, with the paper's
+    Fig. 6 window as a second panel where the episodes reach it; written to ``path``."""
+    import matplotlib.pyplot as plt
+
+    end = max(max(tr.time) for _, tr in traces if tr.time)
+    detail = end >= DETAIL[1]  # the paper's Fig. 6 window, only where it fits
+    if detail:
+        fig, (full, zoom) = plt.subplots(2, 1, figsize=(8, 7))
+        axes = (full, zoom)
+    else:
+        fig, full = plt.subplots(1, 1, figsize=(8, 4))
+        axes = (full,)
+    for ax in axes:
+        ax.axhline(0.0, color="k", ls="--", lw=1.0, label="reference")
+        for agent, tr in reversed(traces):  # the best drawn last, on top
+            err = [z - r for z, r in zip(tr.depth, tr.depth_ref)]
+            ax.plot(tr.time, err, lw=1.0, label=agent, color=colors[agent])
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("depth error z - z_ref (m, + deeper)")
+        ax.grid(alpha=0.3)
+    if detail:
+        zoom.set_xlim(*DETAIL)
+        _zoom_ylim(zoom, traces, *DETAIL)
+        zoom.set_title("detail, 14 s <= t <= 34 s (as the paper's Fig. 6)")
+    full.set_title(f"{sc.label}: depth error from the reference, seed {board.seeds[0]}")
+    handles, labels = full.get_legend_handles_labels()
+    full.legend(handles[::-1], labels[::-1], fontsize=8, ncol=2)
+    fig.tight_layout()
+    _save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def _error_effort_plot(sc: Any, ranked: list, colors: dict, path: Path) -> Path:
+    """The ``ranked`` agents in the plane of depth MSE (m²) against the RMS of T3 and T4
+    about the hover trim (N), log-log, with 95 % intervals, the paper's figures and the
+    task cost's contours; written to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for i, s in enumerate(ranked):
+        x, y = s.means["rms_trim"], s.means["mse_z"]
+        xe = _err(x, s.ci95["rms_trim"])
+        ye = _err(y, s.ci95["mse_z"])
+        ax.errorbar([x], [y], xerr=xe, yerr=ye, fmt="o", capsize=3,
+                    label=f"{i + 1}. {s.agent}", color=colors[s.agent])  # fmt: skip
+        # staggered labels: agents with nearly equal figures stay readable
+        ax.annotate(
+            f"{i + 1}",
+            (x, y),
+            textcoords="offset points",
+            xytext=(6, 4 - 10 * (i % 3)),
+            fontsize=8,
+        )
+    _paper_points(ax, sc)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _cost_contours(ax, sc, ranked)
+    _plain_log_ticks(ax)
+    ax.set_xlabel("RMS of T3 and T4 about the hover trim (N)")
+    ax.set_ylabel("depth MSE (m²)")
+    ax.set_title(f"{sc.label}: error against effort (95 % intervals), ranked")
+    ax.legend(fontsize=7, ncol=2, loc="best", title="rank. agent", title_fontsize=7)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    _save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def _paper_points(ax: Any, sc: Any) -> None:
+    """The paper's figures for the scenario's controllers, as labelled crosses."""
+    for agent, fig_vals in (sc.paper_figures or {}).items():
+        px = _paper_rms(fig_vals)
+        if px is not None and "mse_z" in fig_vals:
+            label = f"paper {PAPER_CONTROLLER_NAMES.get(agent, agent)}"
+            ax.plot([px], [fig_vals["mse_z"]], "kx", ms=8)
+            ax.annotate(
+                label,
+                (px, fig_vals["mse_z"]),
+                textcoords="offset points",
+                xytext=(5, -10),
+                fontsize=8,
+            )
+
+
+def _plain_log_ticks(ax: Any) -> None:
+    """Log axes ticked at 1, 2 and 5 times the powers of ten, labelled as plain numbers."""
+    from matplotlib.ticker import FuncFormatter, LogLocator
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(plain)
+        axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
 
 
 def _cost_contours(ax: Any, sc: Any, ranked: list) -> None:

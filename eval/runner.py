@@ -152,20 +152,11 @@ def family_statistics(runs: dict[str, list[EpisodeMetrics]]) -> dict:
     }
 
 
-def run_leaderboard(
-    agents: Sequence[AgentSpec],
-    scenarios: Sequence[Scenario],
-    seeds: Sequence[int],
-    *,
-    workers: int = 1,
-    progress: bool = True,
-    suite: str = "custom",
-    video: bool = False,
-    batched: bool = DEFAULT_BATCHED,
-    keep_records: bool = False,
-    backend: str = "local",
-    address: str | None = None,
-) -> Leaderboard:
+def run_leaderboard(agents: Sequence[AgentSpec], scenarios: Sequence[Scenario],
+                    seeds: Sequence[int], *, workers: int = 1, progress: bool = True,
+                    suite: str = "custom", video: bool = False, batched: bool = DEFAULT_BATCHED,
+                    keep_records: bool = False, backend: str = "local",
+                    address: str | None = None) -> Leaderboard:  # fmt: skip
     """Score every agent on every scenario over ``seeds``.
 
     Parameters
@@ -201,16 +192,45 @@ def run_leaderboard(
     -------
     Leaderboard
     """
+    workers, seeds = _check_run(agents, scenarios, seeds, workers, backend)
+    t_start = time.perf_counter()
+    board = Leaderboard(suite, list(scenarios), seeds, [a.name for a in agents])
+    usable, finals = _usable_agents(board, agents)
+    tasks = _tasks(usable, scenarios, seeds, batched=batched, video=video,
+                   keep_records=keep_records)  # fmt: skip
+    if backend == "ray":
+        from rov_gym.eval.distributed import execute_on_ray
+
+        outcomes = execute_on_ray(tasks, workers=workers, address=address, progress=progress)
+    else:
+        outcomes = _execute(tasks, workers, progress)
+    _collect(board, usable, outcomes)
+    _set_finals_aside(board, finals)
+    board.wall_s = time.perf_counter() - t_start
+    return board
+
+
+def _check_run(agents: Sequence[AgentSpec], scenarios: Sequence[Scenario], seeds: Any,
+               workers: Any, backend: str) -> tuple[int, list[int]]:  # fmt: skip
+    """The checks of ``--workers`` and ``--seeds``, the scenarios' names, and that the
+    agents can be sent to worker processes or Ray tasks: the workers and the seeds."""
     from rov_gym.eval.validate import check_scenario_name, check_seeds, check_workers
 
-    workers = check_workers(workers, backend)  # the checks of --workers and --seeds
+    workers = check_workers(workers, backend)
     seeds = check_seeds(seeds)
     for sc in scenarios:
         check_scenario_name(sc.name)
     if backend == "ray" or workers > 1:
         check_picklable(agents, "Ray tasks" if backend == "ray" else f"{workers} worker processes")
-    t_start = time.perf_counter()
-    board = Leaderboard(suite, list(scenarios), seeds, [a.name for a in agents])
+    return workers, seeds
+
+
+def _usable_agents(board: Leaderboard,
+                   agents: Sequence[AgentSpec]) -> tuple[list[AgentSpec], dict[str, str]]:  # fmt: skip
+    """The agents :func:`~rov_gym.eval.specs.check_agent` accepts (what it says of each in
+    ``board.agent_info``, why the others are left out in ``board.not_scored``), followed by
+    the ``final/`` agents scored beside ``best/`` rows as hidden rows; and those finals'
+    names mapped to their rows' names."""
     usable = []
     for spec in agents:
         try:
@@ -232,6 +252,14 @@ def run_leaderboard(
             else:
                 finals[extra.name] = spec.name
                 usable.append(extra)
+    return usable, finals
+
+
+def _tasks(usable: Sequence[AgentSpec], scenarios: Sequence[Scenario], seeds: list[int], *,
+           batched: bool, video: bool, keep_records: bool) -> list[Task]:  # fmt: skip
+    """The episodes to run, per scenario, agent and training run: one task with every
+    seed when ``batched``, else one per seed; the first seed of a family's first run
+    records the trace (and the video's snapshots)."""
     tasks = []
     for sc in scenarios:
         for spec in usable:
@@ -246,16 +274,7 @@ def run_leaderboard(
                               video and first and s == seeds[0], keep_records, False)
                         for s in seeds
                     ]  # fmt: skip
-    if backend == "ray":
-        from rov_gym.eval.distributed import execute_on_ray
-
-        outcomes = execute_on_ray(tasks, workers=workers, address=address, progress=progress)
-    else:
-        outcomes = _execute(tasks, workers, progress)
-    _collect(board, usable, outcomes)
-    _set_finals_aside(board, finals)
-    board.wall_s = time.perf_counter() - t_start
-    return board
+    return tasks
 
 
 def _collect(board: Leaderboard, usable: list[AgentSpec], outcomes: list[EpisodeOutcome]) -> None:

@@ -42,7 +42,7 @@ from __future__ import annotations
 import json
 import shutil
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -411,26 +411,12 @@ def run(
     from stable_baselines3.common.callbacks import CallbackList
 
     from rov_gym.train.callbacks import HeldOutEvaluation, PeriodicCheckpoint, RunClock, StepsBar
-    from rov_gym.train.evaluation import baseline_figures
     from rov_gym.wrappers import from_specs
 
-    check_config(config)
-    warning = constant_task_observation(config)
-    if warning:
-        print(f"rov-train: warning: {warning}", file=sys.stderr, flush=True)
-    prepare_output(config.out, force=force, resume=resume_from is not None)
-    atomic_write_json(config.out / "config.json", config.to_json())
+    _start_output(config, force=force, resume=resume_from is not None)
     model, env, vec_normalize = build(config)
-    history: list = []
     clock = RunClock()
-    if resume_from is not None:
-        state = load_checkpoint(resume_from, model, vec_normalize, config.algo)
-        clock.offset = state.get("wall_time", 0.0)
-        evals = config.out / "evaluations.json"
-        if evals.is_file():
-            history = [
-                r for r in json.loads(evals.read_text()) if r["timesteps"] <= model.num_timesteps
-            ]
+    history = _resumed_history(config, model, vec_normalize, resume_from, clock)
     done = int(model.num_timesteps)
     remaining = config.timesteps - done
     if remaining <= 0:
@@ -445,28 +431,7 @@ def run(
         print(f"rov-train: {config.algo.upper()} trains in whole units of "
               f"{rollout_unit(config):,} steps, so this run takes {planned:,} steps for "
               f"--timesteps {config.timesteps:,}")  # fmt: skip
-    refs: dict = {}
-
-    def baselines() -> dict:  # PD and MPC on the evaluation seeds, once
-        if "computed" not in refs:
-            try:
-                parts = [baseline_figures(config.env_id, kwargs, config.eval_seeds, ("pd", "mpc"))
-                         for _, kwargs in config.components()]  # fmt: skip
-            except Exception:  # a custom env the classical agents cannot drive
-                parts = [{}]
-            # a mixture's figures as its score: the geometric mean over the components
-            refs["figures"] = (
-                parts[0]
-                if len(parts) == 1
-                else {
-                    name: {key: combined_cost([p[name][key] for p in parts]) for key in figs}
-                    for name, figs in parts[0].items()
-                    if all(name in p for p in parts)
-                }
-            )
-            refs["computed"] = True
-        return refs["figures"]
-
+    baselines = _baselines_once(config)
     evaluation = HeldOutEvaluation(config, vec_normalize, pipeline, clock, history,
                                    say=bar.write, baselines=baselines)  # fmt: skip
     checkpoint = PeriodicCheckpoint(config, vec_normalize, clock)
@@ -479,6 +444,70 @@ def run(
         )
     finally:
         bar.close()
+    _finish(config, model, env, evaluation, checkpoint, clock, baselines)
+    return model
+
+
+def _start_output(config: TrainConfig, *, force: bool, resume: bool) -> None:
+    """The config checked (with a warning for a task the observation cannot tell apart),
+    ``config.out`` prepared and its ``config.json`` written."""
+    check_config(config)
+    warning = constant_task_observation(config)
+    if warning:
+        print(f"rov-train: warning: {warning}", file=sys.stderr, flush=True)
+    prepare_output(config.out, force=force, resume=resume)
+    atomic_write_json(config.out / "config.json", config.to_json())
+
+
+def _resumed_history(config: TrainConfig, model: Any, vec_normalize: Any,
+                     resume_from: Path | None, clock: Any) -> list:  # fmt: skip
+    """With ``resume_from``: the checkpoint loaded into ``model`` (and ``vec_normalize``),
+    ``clock`` set to its wall time, and the evaluations up to its step; else ``[]``."""
+    if resume_from is None:
+        return []
+    state = load_checkpoint(resume_from, model, vec_normalize, config.algo)
+    clock.offset = state.get("wall_time", 0.0)
+    evals = config.out / "evaluations.json"
+    if not evals.is_file():
+        return []
+    return [r for r in json.loads(evals.read_text()) if r["timesteps"] <= model.num_timesteps]
+
+
+def _baselines_once(config: TrainConfig) -> Callable[[], dict]:
+    """A function giving PD's and MPC's figures on the evaluation seeds, computed on its
+    first call only; a mixture's figures are the geometric mean over its components, a
+    custom env the classical agents cannot drive gives none."""
+    from rov_gym.train.evaluation import baseline_figures
+
+    refs: dict = {}
+
+    def baselines() -> dict:
+        if "computed" not in refs:
+            try:
+                parts = [baseline_figures(config.env_id, kwargs, config.eval_seeds, ("pd", "mpc"))
+                         for _, kwargs in config.components()]  # fmt: skip
+            except Exception:  # a custom env the classical agents cannot drive
+                parts = [{}]
+            refs["figures"] = (
+                parts[0]
+                if len(parts) == 1
+                else {
+                    name: {key: combined_cost([p[name][key] for p in parts]) for key in figs}
+                    for name, figs in parts[0].items()
+                    if all(name in p for p in parts)
+                }
+            )
+            refs["computed"] = True
+        return refs["figures"]
+
+    return baselines
+
+
+def _finish(config: TrainConfig, model: Any, env: Any, evaluation: Any, checkpoint: Any,
+            clock: Any, baselines: Callable[[], dict]) -> None:  # fmt: skip
+    """After learning: ``final/`` saved with its evaluation (the last one if it was at this
+    step), the last checkpoint, the run's totals in ``best/`` and ``final/``, the env
+    closed, the learning curve and notes written, and the summary line printed."""
     history = evaluation.history
     if history and history[-1]["timesteps"] == model.num_timesteps:
         row = history[-1]
@@ -496,7 +525,6 @@ def run(
                        baselines=baselines())  # fmt: skip
     print(summary_line(config, int(model.num_timesteps), total_wall, evaluation.best or {},
                        lines), flush=True)  # fmt: skip
-    return model
 
 
 def _run_one(config: TrainConfig, force: bool) -> dict:

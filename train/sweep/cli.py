@@ -153,46 +153,11 @@ def prepare(args: argparse.Namespace) -> Sweep:
     )
     given = {k: _arg_value(args, k) for k in (*_REQUIRED, *_DEFAULTS)}
     if args.resume is not None:
-        if args.force:
-            raise SweepError("--resume continues a sweep and --force replaces one; choose one")
-        if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
-            raise SweepError("--resume DIR continues the sweep in DIR; leave out --out")
-        out = Path(args.resume)
-        require_tune()
-        check_output_dir(out, resume=True, resumable=True, flag="--resume")
-        if read_marker(out).get("command") != PROG or not (out / SETTINGS_FILE).is_file():
-            raise SweepError(f"--resume {out}: not a folder written by {PROG} (no {SETTINGS_FILE})")
-        try:
-            saved = json.loads((out / SETTINGS_FILE).read_text())
-            settings = saved["settings"]
-        except (OSError, ValueError, KeyError) as e:
-            raise SweepError(f"--resume {out}: cannot read {SETTINGS_FILE} ({e})") from None
-        if given["search_space"] is not None:
-            given["search_space"] = str(Path(given["search_space"]).resolve())
-        for key, value in given.items():
-            if value is not None and value != settings.get(key):
-                raise SweepError(
-                    f"--resume continues the sweep with its own settings ({key}="
-                    f"{settings.get(key)!r}); leave out --{key.replace('_', '-')}"
-                )
-        from ray import tune
-
-        if not tune.Tuner.can_restore(str((out / TUNE_DIR).resolve())):
-            raise SweepError(f"--resume {out}: no Ray Tune state in {out / TUNE_DIR} to restore")
+        out, saved = _resumed_settings(args, given)
+        s = saved["settings"]
     else:
-        for key in ("algo", "trials", "timesteps", "out"):
-            if getattr(args, key) is None:
-                raise SweepError(f"--{key} is required (or --resume DIR to continue a sweep)")
-        out = Path(args.out)
-        settings = {k: (given[k] if given[k] is not None else _DEFAULTS.get(k)) for k in given}
-        require_tune()
-        check_output_dir(out, force=args.force, resumable=True, command=PROG)
-    s = settings
-    if s["grace_period"] is None:
-        quarter = -(-s["timesteps"] // 4)
-        s["grace_period"] = max(s["eval_freq"], -(-quarter // s["eval_freq"]) * s["eval_freq"])
-    if s["startup_trials"] is None:
-        s["startup_trials"] = max(1, min(10, s["trials"] // 3))
+        out, s = _new_settings(args, given)
+    _fill_derived_defaults(s)
     check_settings(s)  # against each other, before Ray starts
     if args.resume is not None:  # the space the trials were drawn from, even if the file changed
         space = SearchSpace.from_json(saved["space"])
@@ -203,18 +168,79 @@ def prepare(args: argparse.Namespace) -> Sweep:
     template = _template(s, out)
     sweep = Sweep(out, s, space, template, args.resume is not None, args.workers, args.address)
     if not sweep.resume:
-        import shutil
-
-        if args.force and is_run(out):
-            shutil.rmtree(out)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / TRIALS_DIR).mkdir(exist_ok=True)
-        except OSError as e:
-            raise SweepError(f"--out {out} is not writable ({e.strerror or e})") from None
-        write_marker(out, PROG, {"algo": s["algo"], "trials": s["trials"]})
-        atomic_write_json(out / SETTINGS_FILE, {"settings": s, "space": space.to_json()})
+        _start_folder(out, s, space, force=args.force)
     return sweep
+
+
+def _resumed_settings(args: argparse.Namespace, given: dict) -> tuple[Path, dict]:
+    """``--resume DIR``: the folder and its ``sweep.json`` (settings and space), checked to
+    be a sweep Tune can restore, with no option given that would change its settings."""
+    if args.force:
+        raise SweepError("--resume continues a sweep and --force replaces one; choose one")
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise SweepError("--resume DIR continues the sweep in DIR; leave out --out")
+    out = Path(args.resume)
+    require_tune()
+    check_output_dir(out, resume=True, resumable=True, flag="--resume")
+    if read_marker(out).get("command") != PROG or not (out / SETTINGS_FILE).is_file():
+        raise SweepError(f"--resume {out}: not a folder written by {PROG} (no {SETTINGS_FILE})")
+    try:
+        saved = json.loads((out / SETTINGS_FILE).read_text())
+        settings = saved["settings"]
+    except (OSError, ValueError, KeyError) as e:
+        raise SweepError(f"--resume {out}: cannot read {SETTINGS_FILE} ({e})") from None
+    if given["search_space"] is not None:
+        given["search_space"] = str(Path(given["search_space"]).resolve())
+    for key, value in given.items():
+        if value is not None and value != settings.get(key):
+            raise SweepError(
+                f"--resume continues the sweep with its own settings ({key}="
+                f"{settings.get(key)!r}); leave out --{key.replace('_', '-')}"
+            )
+    from ray import tune
+
+    if not tune.Tuner.can_restore(str((out / TUNE_DIR).resolve())):
+        raise SweepError(f"--resume {out}: no Ray Tune state in {out / TUNE_DIR} to restore")
+    return out, saved
+
+
+def _new_settings(args: argparse.Namespace, given: dict) -> tuple[Path, dict]:
+    """A new sweep: its folder (checked) and settings (given, else the defaults)."""
+    for key in ("algo", "trials", "timesteps", "out"):
+        if getattr(args, key) is None:
+            raise SweepError(f"--{key} is required (or --resume DIR to continue a sweep)")
+    out = Path(args.out)
+    settings = {k: (given[k] if given[k] is not None else _DEFAULTS.get(k)) for k in given}
+    require_tune()
+    check_output_dir(out, force=args.force, resumable=True, command=PROG)
+    return out, settings
+
+
+def _fill_derived_defaults(s: dict) -> None:
+    """The settings whose defaults follow from others: ``grace_period`` (a quarter of the
+    steps, rounded up to whole evaluations) and ``startup_trials`` (a third of the trials,
+    1 to 10)."""
+    if s["grace_period"] is None:
+        quarter = -(-s["timesteps"] // 4)
+        s["grace_period"] = max(s["eval_freq"], -(-quarter // s["eval_freq"]) * s["eval_freq"])
+    if s["startup_trials"] is None:
+        s["startup_trials"] = max(1, min(10, s["trials"] // 3))
+
+
+def _start_folder(out: Path, s: dict, space: SearchSpace, *, force: bool) -> None:
+    """A new sweep's folder: a previous sweep replaced (``force``), the trials' folder
+    made, the folder marked and ``sweep.json`` written."""
+    import shutil
+
+    if force and is_run(out):
+        shutil.rmtree(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / TRIALS_DIR).mkdir(exist_ok=True)
+    except OSError as e:
+        raise SweepError(f"--out {out} is not writable ({e.strerror or e})") from None
+    write_marker(out, PROG, {"algo": s["algo"], "trials": s["trials"]})
+    atomic_write_json(out / SETTINGS_FILE, {"settings": s, "space": space.to_json()})
 
 
 def _template(s: Mapping[str, Any], out: Path) -> Any:
