@@ -328,26 +328,9 @@ def load_agent(path: str | os.PathLike) -> LearnedAgent:
         (a ``ValueError``) naming the file and the problem, in one line.
     """
     directory = Path(path)
-    if not directory.is_dir():
-        raise AgentFormatError(f"{directory}: agent directory does not exist")
-    for f in sorted(directory.iterdir()):
-        if f.suffix.lower() in _PICKLE_SUFFIXES:
-            raise fail(f, "pickle-type files are not accepted in an agent directory; remove it")
-
+    _check_directory(directory)
     meta_path = directory / METADATA_FILE
-    metadata = read_json(meta_path)
-    if not isinstance(metadata, dict):
-        raise fail(meta_path, f"must hold a JSON object, got {type(metadata).__name__}")
-    if metadata.get("format") != FORMAT_NAME:
-        raise fail(meta_path, f"'format' must be {FORMAT_NAME!r}, got {metadata.get('format')!r}")
-    version = require(meta_path, metadata, "format_version", (int,))
-    if version > FORMAT_VERSION:
-        raise fail(
-            meta_path, f"format_version {version} is newer than this loader's ({FORMAT_VERSION})"
-        )
-    algo = require(meta_path, metadata, "algo", (str,))
-    if algo not in ALGOS:
-        raise fail(meta_path, f"'algo' must be one of {list(ALGOS)}, got {algo!r}")
+    metadata, algo = _read_metadata(meta_path)
     config = _task_config(meta_path, metadata)
     obs_space = parse_space(meta_path, metadata, "observation_space")
     act_space = parse_space(meta_path, metadata, "action_space")
@@ -355,14 +338,7 @@ def load_agent(path: str | os.PathLike) -> LearnedAgent:
     policy_spec = require(meta_path, metadata, "policy", (dict,))
     raw_kwargs = require(meta_path, policy_spec, "policy_kwargs", (dict,))
     kwargs = policy_kwargs(meta_path, algo, raw_kwargs, n_obs, n_act)
-
-    norm_path = directory / NORMALIZATION_FILE
-    normalization = read_json(norm_path)
-    if not isinstance(normalization, dict):
-        raise fail(norm_path, f"must hold a JSON object, got {type(normalization).__name__}")
-    if require(norm_path, normalization, "norm_obs", (bool,)):
-        check_normalization(norm_path, normalization, obs_space)
-
+    normalization = _read_normalization(directory / NORMALIZATION_FILE, obs_space)
     pipeline = _read_pipeline(directory / WRAPPERS_FILE, config)
     expected_obs = pipeline.observation_size(config.n_obs) if pipeline else config.n_obs
     if (n_obs, n_act) != (expected_obs, config.n_act):
@@ -392,6 +368,45 @@ def load_agent(path: str | os.PathLike) -> LearnedAgent:
     build = functools.partial(_built_policy, meta_path, algo, obs_space, act_space, kwargs, weights)
     return LearnedAgent(directory, metadata, normalization, None, pipeline or None,
                         actor=actor, spaces=(obs_space, act_space), build_policy=build)  # fmt: skip
+
+
+def _check_directory(directory: Path) -> None:
+    """``directory`` exists and holds no pickle-type file."""
+    if not directory.is_dir():
+        raise AgentFormatError(f"{directory}: agent directory does not exist")
+    for f in sorted(directory.iterdir()):
+        if f.suffix.lower() in _PICKLE_SUFFIXES:
+            raise fail(f, "pickle-type files are not accepted in an agent directory; remove it")
+
+
+def _read_metadata(meta_path: Path) -> tuple[dict, str]:
+    """``metadata.json``, a JSON object of this format (a version this loader reads), and
+    its algorithm."""
+    metadata = read_json(meta_path)
+    if not isinstance(metadata, dict):
+        raise fail(meta_path, f"must hold a JSON object, got {type(metadata).__name__}")
+    if metadata.get("format") != FORMAT_NAME:
+        raise fail(meta_path, f"'format' must be {FORMAT_NAME!r}, got {metadata.get('format')!r}")
+    version = require(meta_path, metadata, "format_version", (int,))
+    if version > FORMAT_VERSION:
+        raise fail(
+            meta_path, f"format_version {version} is newer than this loader's ({FORMAT_VERSION})"
+        )
+    algo = require(meta_path, metadata, "algo", (str,))
+    if algo not in ALGOS:
+        raise fail(meta_path, f"'algo' must be one of {list(ALGOS)}, got {algo!r}")
+    return metadata, algo
+
+
+def _read_normalization(norm_path: Path, obs_space: Any) -> dict:
+    """``normalization.json``, a JSON object; its statistics checked against the
+    observation space when it normalizes observations."""
+    normalization = read_json(norm_path)
+    if not isinstance(normalization, dict):
+        raise fail(norm_path, f"must hold a JSON object, got {type(normalization).__name__}")
+    if require(norm_path, normalization, "norm_obs", (bool,)):
+        check_normalization(norm_path, normalization, obs_space)
+    return normalization
 
 
 def _torch_policy(meta_path: Path, algo: str, obs_space: Any, act_space: Any, kwargs: dict) -> Any:

@@ -184,21 +184,38 @@ def save_agent(
     Path
         The agent directory.
     """
-    from safetensors.torch import save as save_tensors
-
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
     out = Path(path)
     out.mkdir(parents=True, exist_ok=True)
-    tensors = _acting_state_dict(algo, model.policy)
+    _write_arrays(out, algo, model.policy, vec_normalize, wrappers)
+    metadata = _metadata(algo, model.policy, env_id, env_kwargs, hyperparameters, seed, timesteps)
+    if extra_metadata:
+        metadata.update(_jsonable(dict(extra_metadata)))
+    atomic_write_json(out / METADATA_FILE, metadata)  # last: it vouches for the files above
+    return out
+
+
+def _write_arrays(out: Path, algo: str, policy: Any, vec_normalize: Any | None,
+                  wrappers: list | None) -> None:  # fmt: skip
+    """The files the metadata describes: the acting weights (safetensors), the
+    normalization statistics and the transforms (``wrappers.json``, removed when none)."""
+    from safetensors.torch import save as save_tensors
+
+    tensors = _acting_state_dict(algo, policy)
     atomic_write_bytes(out / MODEL_FILE, save_tensors(tensors))
     atomic_write_json(out / NORMALIZATION_FILE, normalization_to_json(vec_normalize))
     if wrappers:
         atomic_write_json(out / WRAPPERS_FILE, _jsonable(list(wrappers)))
     elif (out / WRAPPERS_FILE).exists():
         (out / WRAPPERS_FILE).unlink()
-    policy = model.policy
-    metadata = {
+
+
+def _metadata(algo: str, policy: Any, env_id: str, env_kwargs: Mapping[str, Any],
+              hyperparameters: Mapping[str, Any], seed: int, timesteps: int) -> dict:  # fmt: skip
+    """The entries of ``metadata.json`` every agent directory has (format, task, policy
+    and spaces, training, library versions)."""
+    return {
         "format": FORMAT_NAME,
         "format_version": FORMAT_VERSION,
         "env_id": env_id,
@@ -215,7 +232,3 @@ def save_agent(
         "timesteps": int(timesteps),
         "versions": library_versions(),
     }
-    if extra_metadata:
-        metadata.update(_jsonable(dict(extra_metadata)))
-    atomic_write_json(out / METADATA_FILE, metadata)
-    return out

@@ -43,52 +43,13 @@ def export(
     algo: str | None = None,
 ) -> Path:
     """Load an SB3 model (this unpickles it: trusted files only) and save it as an agent dir."""
-    import gymnasium as gym
-    from stable_baselines3 import PPO, SAC, TD3
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    import rov_gym  # noqa: F401
     from rov_gym.train.agent_io import save_agent
 
-    classes = {"ppo": PPO, "sac": SAC, "td3": TD3}
-    policies = {"ppo": "ActorCriticPolicy", "sac": "SACPolicy", "td3": "TD3Policy"}
-    model = None
-    for name in [algo] if algo is not None else list(classes):
-        try:
-            candidate = classes[name].load(str(model_path), device="cpu")
-        except Exception as e:  # noqa: BLE001  (not this algorithm's archive)
-            if algo is not None:
-                raise ValueError(
-                    f"{model_path}: cannot be loaded as a {name.upper()} model "
-                    f"({type(e).__name__}: {e})"
-                ) from None
-            continue
-        if type(candidate.policy).__name__ == policies[name]:
-            model, algo = candidate, name
-            break
-    if model is None:
-        raise ValueError(f"{model_path}: not a PPO, SAC or TD3 model saved by stable-baselines3")
-    env = gym.make("PoseiBoT-Depth-v0", **(env_kwargs or {}))
-    try:
-        env_shape = env.observation_space.shape
-    finally:
-        env.close()
-    if not wrappers and tuple(model.observation_space.shape) != tuple(env_shape):
-        raise ValueError(
-            f"{model_path}: the model observes shape {tuple(model.observation_space.shape)}, "
-            f"PoseiBoT-Depth-v0 with these env kwargs gives {tuple(env_shape)}; pass the env "
-            "kwargs it was trained with (--scenario, --env-kwargs) or its --wrappers"
-        )
+    model, algo = _load_model(model_path, algo)
+    _check_observation_shape(model, model_path, env_kwargs, wrappers)
     vec_normalize = None
     if vecnormalize_path is not None:
-        venv = DummyVecEnv([lambda: gym.make("PoseiBoT-Depth-v0", **(env_kwargs or {}))])
-        try:
-            vec_normalize = VecNormalize.load(str(vecnormalize_path), venv)
-        except Exception as e:  # noqa: BLE001  (unpickling or a space mismatch)
-            raise ValueError(
-                f"--vecnormalize {vecnormalize_path}: cannot be loaded for this env "
-                f"({type(e).__name__}: {e})"
-            ) from None
+        vec_normalize = _load_vecnormalize(vecnormalize_path, env_kwargs)
     return save_agent(
         out,
         algo=algo,
@@ -102,6 +63,65 @@ def export(
         wrappers=wrappers,
         extra_metadata={"exported_from": str(model_path)},
     )
+
+
+def _load_model(model_path: str | Path, algo: str | None) -> tuple[Any, str]:
+    """The SB3 model of ``model_path`` and its algorithm: ``algo``'s, or the first of PPO,
+    SAC and TD3 that loads it with its own policy class."""
+    from stable_baselines3 import PPO, SAC, TD3
+
+    classes = {"ppo": PPO, "sac": SAC, "td3": TD3}
+    policies = {"ppo": "ActorCriticPolicy", "sac": "SACPolicy", "td3": "TD3Policy"}
+    for name in [algo] if algo is not None else list(classes):
+        try:
+            candidate = classes[name].load(str(model_path), device="cpu")
+        except Exception as e:  # noqa: BLE001  (not this algorithm's archive)
+            if algo is not None:
+                raise ValueError(
+                    f"{model_path}: cannot be loaded as a {name.upper()} model "
+                    f"({type(e).__name__}: {e})"
+                ) from None
+            continue
+        if type(candidate.policy).__name__ == policies[name]:
+            return candidate, name
+    raise ValueError(f"{model_path}: not a PPO, SAC or TD3 model saved by stable-baselines3")
+
+
+def _check_observation_shape(model: Any, model_path: str | Path, env_kwargs: dict | None,
+                             wrappers: list | None) -> None:  # fmt: skip
+    """Without wrappers, the model must observe what PoseiBoT-Depth-v0 with ``env_kwargs``
+    gives."""
+    import gymnasium as gym
+
+    import rov_gym  # noqa: F401
+
+    env = gym.make("PoseiBoT-Depth-v0", **(env_kwargs or {}))
+    try:
+        env_shape = env.observation_space.shape
+    finally:
+        env.close()
+    if not wrappers and tuple(model.observation_space.shape) != tuple(env_shape):
+        raise ValueError(
+            f"{model_path}: the model observes shape {tuple(model.observation_space.shape)}, "
+            f"PoseiBoT-Depth-v0 with these env kwargs gives {tuple(env_shape)}; pass the env "
+            "kwargs it was trained with (--scenario, --env-kwargs) or its --wrappers"
+        )
+
+
+def _load_vecnormalize(vecnormalize_path: str | Path, env_kwargs: dict | None) -> Any:
+    """The ``VecNormalize`` statistics of ``vecnormalize_path`` (unpickled: trusted files
+    only), loaded for PoseiBoT-Depth-v0 with ``env_kwargs``."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = DummyVecEnv([lambda: gym.make("PoseiBoT-Depth-v0", **(env_kwargs or {}))])
+    try:
+        return VecNormalize.load(str(vecnormalize_path), venv)
+    except Exception as e:  # noqa: BLE001  (unpickling or a space mismatch)
+        raise ValueError(
+            f"--vecnormalize {vecnormalize_path}: cannot be loaded for this env "
+            f"({type(e).__name__}: {e})"
+        ) from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -56,6 +56,18 @@ def _percent(x: float) -> str:
 
 def describe_env(env_kwargs: Mapping[str, Any]) -> str:
     """One sentence per condition of the env the agent trained on (from its env kwargs)."""
+    parts = [
+        *_task_parts(env_kwargs),
+        *_plant_parts(env_kwargs),
+        *_sensor_parts(env_kwargs),
+        _current_part(env_kwargs),
+        *_loop_parts(env_kwargs),
+    ]
+    return "; ".join(parts)
+
+
+def _task_parts(env_kwargs: Mapping[str, Any]) -> list[str]:
+    """The dives (random or the one trajectory), the vehicle's mass, the thrust weight."""
     parts = []
     dive = env_kwargs.get("random_dive")
     if dive:
@@ -74,6 +86,12 @@ def describe_env(env_kwargs: Mapping[str, Any]) -> str:
         parts.append(f"vehicle mass {_num(vehicle['mass'])} kg")
     if "thrust_weight" in env_kwargs:
         parts.append(f"task thrust weight {_num(env_kwargs['thrust_weight'])} per N^2")
+    return parts
+
+
+def _plant_parts(env_kwargs: Mapping[str, Any]) -> list[str]:
+    """The plant factors: drawn per episode (or the nominal plant), and fixed mismatches."""
+    parts = []
     box = env_kwargs.get("randomize") or {}
     if box:
         factors = ", ".join(
@@ -87,6 +105,12 @@ def describe_env(env_kwargs: Mapping[str, Any]) -> str:
         parts.append(
             "plant factors " + ", ".join(f"{k} {v:g}" for k, v in sorted(mismatch.items()))
         )
+    return parts
+
+
+def _sensor_parts(env_kwargs: Mapping[str, Any]) -> list[str]:
+    """The sensors' noise and faults."""
+    parts = []
     sensor = env_kwargs.get("sensor") or {}
     faults = [f"{_SENSOR_NAMES.get(k, (k, ''))[0]} {_num(v)} {_SENSOR_NAMES.get(k, ('', ''))[1]}"
               for k, v in sorted(sensor.items()) if v]  # fmt: skip
@@ -95,16 +119,25 @@ def describe_env(env_kwargs: Mapping[str, Any]) -> str:
     )
     if not any(k in sensor for k in ("dropout_rate", "corrupt_rate", "depth_bias")):
         parts.append("no sensor faults")
+    return parts
+
+
+def _current_part(env_kwargs: Mapping[str, Any]) -> str:
+    """The water current (m/s), with its Gauss-Markov part."""
     current = env_kwargs.get("current")
-    if current:
-        v = current.get("velocity", [0.0, 0.0, 0.0])
-        gm = current.get("gauss_markov_std", 0.0)
-        text = f"current {', '.join(_num(x) for x in v)} m/s (N, E, D)"
-        if gm:
-            text += f" + Gauss-Markov {_num(gm)} m/s, {_num(current.get('gauss_markov_time', 0))} s"
-        parts.append(text)
-    else:
-        parts.append("no current")
+    if not current:
+        return "no current"
+    v = current.get("velocity", [0.0, 0.0, 0.0])
+    gm = current.get("gauss_markov_std", 0.0)
+    text = f"current {', '.join(_num(x) for x in v)} m/s (N, E, D)"
+    if gm:
+        text += f" + Gauss-Markov {_num(gm)} m/s, {_num(current.get('gauss_markov_time', 0))} s"
+    return text
+
+
+def _loop_parts(env_kwargs: Mapping[str, Any]) -> list[str]:
+    """The control period and the actuation delay (s), fixed or drawn per episode."""
+    parts = []
     loop = env_kwargs.get("randomize_loop") or {}
     period = env_kwargs.get("control_period", 0.1)
     delay = env_kwargs.get("actuation_delay", 0.0)
@@ -118,7 +151,7 @@ def describe_env(env_kwargs: Mapping[str, Any]) -> str:
         parts.append(f"actuation delay {_num(lo)}-{_num(hi)} s per episode")
     else:
         parts.append(f"actuation delay {_num(delay)} s" if delay else "no actuation delay")
-    return "; ".join(parts)
+    return parts
 
 
 def scenarios_inside(env_kwargs: Mapping[str, Any]) -> tuple[list[str], dict[str, list[str]]]:
