@@ -55,34 +55,38 @@ class Wording:
     overlap: str
 
 
-API_WORDING = Wording(
-    agents="agents",
-    scenarios="scenarios",
-    formats="formats",
-    out="out",
-    video="video",
-    default_out="out",
-    unknown_formats="formats {parsed}: unknown {bad}; choose from {allowed}",
-    formats_need_out="formats choose what out receives; give out too",
-    traces_need_out="traces are written into out/traces; give out too",
-    address_needs_ray="address joins a Ray cluster; give backend='ray' too",
-    overlap="video and out must be different folders, neither inside the other",
-)
-
-CLI_WORDING = Wording(
-    agents="--agents",
-    scenarios="--scenarios",
-    formats="--format",
-    out="--out",
-    video="--video",
-    default_out="--out (default)",
-    unknown_formats="--format {given!r}: unknown {bad}; choose from {allowed}",
-    formats_need_out="--format chooses what --out receives; give --out DIR too",
-    traces_need_out="--traces writes into --out DIR/traces; give --out DIR too",
-    address_needs_ray="--address joins a Ray cluster; give --backend ray too",
-    overlap="--video and --out must be different folders, neither inside the other "
-    "(each is replaced whole)",
-)
+#: Each field of :class:`Wording`: (the Python API's text, the command line's).
+_TEXTS = {
+    "agents": ("agents", "--agents"),
+    "scenarios": ("scenarios", "--scenarios"),
+    "formats": ("formats", "--format"),
+    "out": ("out", "--out"),
+    "video": ("video", "--video"),
+    "default_out": ("out", "--out (default)"),
+    "unknown_formats": (
+        "formats {parsed}: unknown {bad}; choose from {allowed}",
+        "--format {given!r}: unknown {bad}; choose from {allowed}",
+    ),
+    "formats_need_out": (
+        "formats choose what out receives; give out too",
+        "--format chooses what --out receives; give --out DIR too",
+    ),
+    "traces_need_out": (
+        "traces are written into out/traces; give out too",
+        "--traces writes into --out DIR/traces; give --out DIR too",
+    ),
+    "address_needs_ray": (
+        "address joins a Ray cluster; give backend='ray' too",
+        "--address joins a Ray cluster; give --backend ray too",
+    ),
+    "overlap": (
+        "video and out must be different folders, neither inside the other",
+        "--video and --out must be different folders, neither inside the other "
+        "(each is replaced whole)",
+    ),
+}
+API_WORDING = Wording(**{field: texts[0] for field, texts in _TEXTS.items()})
+CLI_WORDING = Wording(**{field: texts[1] for field, texts in _TEXTS.items()})
 
 
 @dataclass(frozen=True)

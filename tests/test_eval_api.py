@@ -181,3 +181,40 @@ def test_the_api_and_the_command_line_ask_the_runner_for_the_same_run(monkeypatc
             "--out", str(tmp_path / "b"), "--no-progress"]  # fmt: skip
     assert main(argv) == 130
     assert len(asked) == 2 and asked[0] == asked[1], asked
+
+
+@pytest.mark.parametrize(
+    "argv, kwargs, cli_message, api_message",
+    [
+        (["--traces"], {"traces": True},
+         "--traces writes into --out DIR/traces; give --out DIR too",
+         "traces are written into out/traces; give out too"),
+        (["--address", "auto"], {"address": "auto"},
+         "--address joins a Ray cluster; give --backend ray too",
+         "address joins a Ray cluster; give backend='ray' too"),
+        (["--out", "same", "--video", "same"], {"out": "same", "video": "same"},
+         "--video and --out must be different folders, neither inside the other (each is "
+         "replaced whole)",
+         "video and out must be different folders, neither inside the other"),
+        (["--out", "o", "--format", "csv,bogus"], {"out": "o", "formats": "csv,bogus"},
+         "--format 'csv,bogus': unknown ['bogus']; choose from md, csv, json, plots",
+         "formats ['csv', 'bogus']: unknown ['bogus']; choose from md, csv, json, plots"),
+    ],
+)  # fmt: skip
+def test_one_check_is_worded_as_each_surface_names_its_arguments(
+    argv, kwargs, cli_message, api_message, tmp_path, monkeypatch, capsys, no_episodes
+):
+    import rov_gym.eval.runner as runner
+    from rov_gym.eval.cli import main
+
+    def never(*args, **kw):
+        raise AssertionError("episodes ran before the arguments were checked")
+
+    monkeypatch.setattr(runner, "run_leaderboard", never)
+    monkeypatch.chdir(tmp_path)
+    assert main(["--agents", "pd", "--scenarios", "paper", "--no-progress", *argv]) == 2
+    assert capsys.readouterr().err == f"rov-leaderboard: error: {cli_message}\n"
+    with pytest.raises(UsageError) as info:
+        run(["pd"], scenarios=["paper"], episodes=1, **kwargs)
+    assert str(info.value) == api_message
+    assert list(tmp_path.iterdir()) == []
