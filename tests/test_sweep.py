@@ -35,6 +35,8 @@ def no_ray(monkeypatch):
         (["--timesteps", "1000", "--scenario", ""], "--scenario must not be empty"),
         (["--timesteps", "1000", "--eval-freq", "100", "--search-space", "bad.yaml"],
          "bad.yaml line 2 column 2: not valid YAML"),
+        (["--timesteps", "1000", "--eval-freq", "100", "--mix", "random-heavy:1.5"],
+         "--mix 'random-heavy:1.5': the share must lie in (0, 1), got 1.5"),
     ],
 )  # fmt: skip
 def test_settings_that_disagree_exit_2_before_ray_starts(argv, needle, tmp_path, capsys,
@@ -76,3 +78,15 @@ def test_the_trials_template_refuses_as_rov_sweep(tmp_path):
                 "env_kwargs": None}  # fmt: skip
     with pytest.raises(cli.SweepError, match="--eval-episodes must be an integer in"):
         cli._template(settings, tmp_path)
+
+
+def test_every_trial_trains_on_the_sweeps_mixture(tmp_path):
+    settings = {"algo": "ppo", "seed": 0, "timesteps": 1000, "eval_freq": 100,
+                "eval_episodes": 5, "checkpoint_freq": 100, "scenario": "random-dive",
+                "env_kwargs": None, "mix": ["random-heavy:0.25"]}  # fmt: skip
+    (component,) = cli._template(settings, tmp_path).mixture
+    assert (component.scenario, component.share) == ("random-heavy", 0.25)
+    assert component.env_kwargs["vehicle"] == {"mass": 97.0}
+    # a sweep recorded before the option existed trains on its own env alone
+    del settings["mix"]
+    assert cli._template(settings, tmp_path).mixture == ()

@@ -38,3 +38,18 @@ def test_search_spaces_let_discounted_termination_follow_the_sampled_gamma(algo)
                 assert "gamma" not in (w["DiscountedTermination"] or {})
     if algo == "sac":  # log_std_init acts only with gSDE, which the SAC settings leave off
         assert "policy_kwargs.log_std_init" not in space["space"]
+
+
+def test_the_mixture_search_space_trains_through_the_mixture_transforms_at_each_gamma():
+    from rov_gym.train.sweep.space import load_search_space
+
+    space = load_search_space("sac", "PoseiBoT-Depth-v0", TRAIN / "sac_mixture_search.yaml")
+    base = hpmod.load_defaults("sac", "PoseiBoT-Depth-v0", TRAIN / "sac_mixture.yaml")
+    assert space.base["env_wrapper"] == base["env_wrapper"]
+    (gammas,) = [p.args for p in space.params if p.name == "gamma"]
+    for gamma in gammas:
+        hp = hpmod.validate("sac", {**space.base, "gamma": gamma})
+        config = TrainConfig(algo="sac", env_id="PoseiBoT-Depth-v0", seed=0, timesteps=1,
+                             out=None, hyperparams=hp)  # fmt: skip
+        (term,) = [w for w in config.wrappers if w["name"] == "DiscountedTermination"]
+        assert term["kwargs"]["gamma"] == gamma

@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env-kwargs", default=None, help="env keyword arguments as JSON, on top of --scenario"
     )
+    p.add_argument("--mix", nargs="+", default=None, metavar="SCENARIO:SHARE",
+                   help="every trial also trains on these scenarios, each on SHARE of the "
+                   "sub-envs (rov-train --mix; e.g. random-heavy:0.25)")  # fmt: skip
     p.add_argument("--search-space", type=str, default=None,
                    help="search-space YAML file (default train/<algo>_search.yaml)")  # fmt: skip
     p.add_argument("--out", type=str, default=None, help="the sweep's folder (required)")
@@ -91,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
 _DEFAULTS = {
     "scenario": None,
     "env_kwargs": None,
+    "mix": None,
     "search_space": None,
     "eval_freq": 10_000,
     "eval_episodes": 5,
@@ -256,6 +260,8 @@ def _template(s: Mapping[str, Any], out: Path) -> Any:
         argv += ["--scenario", s["scenario"]]
     if s["env_kwargs"] is not None:
         argv += ["--env-kwargs", s["env_kwargs"]]
+    if s.get("mix"):  # a sweep written before --mix existed has no entry
+        argv += ["--mix", *s["mix"]]
     parser = train_cli.build_parser()
     parser.prog, parser.raises = PROG, SweepError  # its refusals are rov-sweep's
     config, _ = train_cli.config_from_args(parser.parse_args(argv))
