@@ -47,6 +47,9 @@ from rov_gym.scenarios import PAPER_ENV_KWARGS, merge_kwargs
 
 #: Seeds of the tuning episodes (disjoint from the leaderboard's 0..N-1).
 TUNING_SEEDS = (1000, 1001)
+#: The most seeds ``--seeds`` takes (1000 and up): more than the protocol's two audit
+#: whether its choices hold on more episodes.
+MAX_TUNING_SEEDS = 10
 #: The tuning scenarios (env keyword arguments), none of them a leaderboard scenario.
 TUNING_SCENARIOS: dict[str, dict[str, Any]] = {
     "tune-dive": merge_kwargs(PAPER_ENV_KWARGS, {
@@ -347,7 +350,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--seeds",
         type=int,
         default=len(TUNING_SEEDS),
-        help=f"how many of the tuning seeds {list(TUNING_SEEDS)} (default: all)",
+        help=f"how many tuning seeds, from 1000 (default {len(TUNING_SEEDS)}: the protocol's "
+        f"{list(TUNING_SEEDS)}; up to {MAX_TUNING_SEEDS}, to audit its choices on more episodes)",
     )
     parser.add_argument(
         "--write-defaults",
@@ -361,14 +365,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [a for a in agents if a not in AGENTS]
     if unknown:
         parser.error(f"--agents: unknown {', '.join(unknown)}; known: {', '.join(AGENTS)}")
-    if not 1 <= args.seeds <= len(TUNING_SEEDS):
-        parser.error(f"--seeds must be in [1, {len(TUNING_SEEDS)}], got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_TUNING_SEEDS:
+        parser.error(f"--seeds must be in [1, {MAX_TUNING_SEEDS}], got {args.seeds}")
     try:
         check_output_dir(args.out, force=args.force, command="python -m rov_gym.baselines.tune")
     except ValueError as exc:
         parser.error(str(exc))
     t0 = time.perf_counter()
-    result = run(agents, TUNING_SEEDS[: args.seeds], log=None if args.quiet else print)
+    seeds = tuple(range(TUNING_SEEDS[0], TUNING_SEEDS[0] + args.seeds))
+    result = run(agents, seeds, log=None if args.quiet else print)
     result["seconds"] = round(time.perf_counter() - t0, 1)
     with staged_output(args.out, "python -m rov_gym.baselines.tune") as tmp:
         atomic_write_json(tmp / "tune.json", result)

@@ -333,8 +333,9 @@ def test_the_commands_refuse_bad_input_with_one_line(capsys, tmp_path):
     assert exc.value.code == 2
     assert "unknown nope" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
-        tune.main(["--out", str(tmp_path / "t"), "--seeds", "9"])
+        tune.main(["--out", str(tmp_path / "t"), "--seeds", "11"])
     assert exc.value.code == 2
+    assert "--seeds must be in [1, 10], got 11" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         constraints.main(["--agents", "nope", "--seeds", "0"])
     assert exc.value.code == 2
