@@ -40,16 +40,17 @@ def test_search_spaces_let_discounted_termination_follow_the_sampled_gamma(algo)
         assert "policy_kwargs.log_std_init" not in space["space"]
 
 
-def test_the_mixture_search_space_trains_through_the_mixture_transforms_at_each_gamma():
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_the_mixture_search_spaces_train_through_the_mixture_transforms_at_each_gamma(algo):
     from rov_gym.train.sweep.space import load_search_space
 
-    space = load_search_space("sac", "PoseiBoT-Depth-v0", TRAIN / "sac_mixture_search.yaml")
-    base = hpmod.load_defaults("sac", "PoseiBoT-Depth-v0", TRAIN / "sac_mixture.yaml")
+    space = load_search_space(algo, "PoseiBoT-Depth-v0", TRAIN / f"{algo}_mixture_search.yaml")
+    base = hpmod.load_defaults(algo, "PoseiBoT-Depth-v0", TRAIN / f"{algo}_mixture.yaml")
     assert space.base["env_wrapper"] == base["env_wrapper"]
     (gammas,) = [p.args for p in space.params if p.name == "gamma"]
     for gamma in gammas:
-        hp = hpmod.validate("sac", {**space.base, "gamma": gamma})
-        config = TrainConfig(algo="sac", env_id="PoseiBoT-Depth-v0", seed=0, timesteps=1,
+        hp = hpmod.validate(algo, {**space.base, "gamma": gamma})
+        config = TrainConfig(algo=algo, env_id="PoseiBoT-Depth-v0", seed=0, timesteps=1,
                              out=None, hyperparams=hp)  # fmt: skip
         (term,) = [w for w in config.wrappers if w["name"] == "DiscountedTermination"]
         assert term["kwargs"]["gamma"] == gamma
