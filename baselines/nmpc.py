@@ -168,7 +168,7 @@ class NMPCAgent(ThrustAgent):
         )  # fmt: skip
         self._names = self.estimator.names
         self._gain = float(cfg.vehicle.thrust_gain)
-        from rov_gym.baselines.linearize import heave_allocation, trim_thrust
+        from rov_gym.baselines.linearize import heave_allocation, pitch_allocation, trim_thrust
 
         p = cfg.vehicle
         self._trim = trim_thrust(p)
@@ -176,6 +176,8 @@ class NMPCAgent(ThrustAgent):
         self._decay = float(np.exp(-cfg.control_period / tc)) if tc > 0 else 0.0
         self._alloc = np.zeros(4)
         self._alloc[[2, 3]] = heave_allocation(p)
+        self._pitch_alloc = np.zeros(4)
+        self._pitch_alloc[[2, 3]] = pitch_allocation(p)
         self._heave_mass = p.mass - p.added_mass[2]
         self._drag = (p.linear_damping[2], p.quadratic_damping[2])
         self._weights = cfg.cost_weights
@@ -238,7 +240,7 @@ class NMPCAgent(ThrustAgent):
     def _plan_step(self, xt0: np.ndarray, d: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """One Gauss-Newton step of the horizon's problem about the current plan."""
         xs, a_all, b_all = self._linearized(xt0, d)
-        h, grad = self._normal_equations(xs, a_all, b_all, ref)
+        h, grad = self._normal_equations(xs, a_all, b_all, ref, d)
         return self._step_from(h, grad)
 
     def _linearized(self, xt0: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -256,10 +258,11 @@ class NMPCAgent(ThrustAgent):
         return xs, a_all, b_all
 
     def _normal_equations(
-        self, xs: np.ndarray, a_all: np.ndarray, b_all: np.ndarray, ref: np.ndarray
+        self, xs: np.ndarray, a_all: np.ndarray, b_all: np.ndarray, ref: np.ndarray, d: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """The Gauss-Newton Hessian and gradient of the cost in the plan's thrusts (N):
-        the stage cost, the terminal cost-to-go and the move weight."""
+        the stage cost, the terminal cost-to-go (its target cancels the estimated
+        disturbance ``d``) and the move weight."""
         st, cfg = self.settings, self.config
         n, m = st.horizon, cfg.n_act
         # outputs the cost reads: depth, pitch (deg), produced thrusts
@@ -282,11 +285,8 @@ class NMPCAgent(ThrustAgent):
             h += jy.T @ (weight[:, None] * jy)
             grad += jy.T @ (weight * y)
         if self._terminal is not None:  # the cost-to-go of the error left at the last step
-            dt = cfg.control_period
-            ss = self._steady_thrust(ref)[-1]
             rows_t = [_Z, _THETA, 8, 10, 14, 15][: self._terminal.shape[0]]
-            target = np.array([ref[-1], 0.0, (ref[-1] - ref[-2]) / dt, 0.0, ss[2], ss[3]])
-            e = xs[n, rows_t] - target[: len(rows_t)]
+            e = xs[n, rows_t] - self._terminal_target(ref, d)[: len(rows_t)]
             je = sens[rows_t]
             h += je.T @ self._terminal @ je
             grad += je.T @ (self._terminal @ e)
@@ -335,6 +335,16 @@ class NMPCAgent(ThrustAgent):
         if not st.constrained:
             return (flat + step).reshape(n, m)
         return np.clip(flat + step, -lim, lim).reshape(n, m)
+
+    def _terminal_target(self, ref: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Where the terminal cost wants the plan's last step, ``[z, theta, w, q, T3, T4]``
+        (m, rad, m/s, rad/s, N): on the reference at its last slope, level, with the steady
+        thrust that follows it and cancels the estimated disturbance ``d`` (heave force
+        ``d[2]``, pitch moment ``d[4]``), so that the cost-to-go does not charge the thrust
+        that holds the vehicle against it."""
+        ss = self._steady_thrust(ref)[-1] - d[2] * self._alloc - d[4] * self._pitch_alloc
+        rate = (ref[-1] - ref[-2]) / self.config.control_period
+        return np.array([ref[-1], 0.0, rate, 0.0, ss[2], ss[3]])
 
     def _reference(self, obs: np.ndarray, n: int) -> np.ndarray:
         """The reference now and at the next ``n`` steps (m): the observation's preview,
