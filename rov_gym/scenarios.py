@@ -164,14 +164,10 @@ RANDOM_HEAVY = {
     "vehicle": {"mass": 97.0},
     "thrust_weight": 0.001,
     "episode_duration": 25.0,
-    "random_dive": {
-        "start_depth": [3.0, 4.0],
-        "end_depth": [0.5, 1.5],
-        "start_time": [2.0, 6.0],
-        "duration": [6.0, 12.0],
-        "blend_fraction": [0.2, 1.0],
-    },
-}
+    # random-dive's blend fractions, on the heavy ascents' depths and times
+    "random_dive": {**RANDOM_DIVE, "start_depth": [3.0, 4.0], "end_depth": [0.5, 1.5],
+                    "start_time": [2.0, 6.0], "duration": [6.0, 12.0]},
+}  # fmt: skip
 #: The dive of ``unseen-dive``: an ascent, the opposite of the standard dive.
 UNSEEN_DIVE = {
     "start_depth": 4.0,
