@@ -108,7 +108,11 @@ def write(request: Request, board: Leaderboard, wall: float) -> list[str]:
 
 
 def run_board(*args: Any, **kwargs: Any) -> Leaderboard:
-    """:func:`rov_gym.eval.runner.run_leaderboard` (a seam for tests)."""
+    """:func:`rov_gym.eval.runner.run_leaderboard` (a seam for tests).
+
+    Why a seam: the tests replace it to see what the API and the command line ask the
+    runner for, without running episodes; the runner is imported when a board runs, so
+    that ``import rov_gym.eval`` stays light."""
     from rov_gym.eval.runner import run_leaderboard
 
     return run_leaderboard(*args, **kwargs)

@@ -435,7 +435,12 @@ ENV_KWARGS: tuple[str, ...] = tuple(inspect.signature(TaskConfig.from_kwargs).pa
 class ConfigAttributes:
     """Mixin of the envs: the task's arguments and derived values (``vehicle``,
     ``control_period``, ``n_steps``, ...) read through from ``self.config`` (a
-    :class:`TaskConfig`), for names the object itself lacks."""
+    :class:`TaskConfig`), for names the object itself lacks.
+
+    Why a forwarded read: ``env.unwrapped.control_period`` and the like are how users and
+    the agents read the task, and the single and the batched env must answer alike; the
+    config is the one place those values live, so neither env copies (and can drift from)
+    its fields."""
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("_") or name == "config":

@@ -342,7 +342,10 @@ class PoseiBoTDepthEnv(ConfigAttributes, gym.Env):
 
 
 def _signature() -> inspect.Signature:
-    # what inspect and the docs show: the keyword arguments TaskConfig.from_kwargs declares
+    # what inspect and the docs show: the keyword arguments TaskConfig.from_kwargs declares.
+    # Why synthesised: __init__ takes **kwargs and hands them to from_kwargs, the options'
+    # one declaration, so that a new option is added there alone; help(), IDEs and
+    # gym.make's argument check still see every option by name.
     keyword = inspect.Parameter.KEYWORD_ONLY
     task = [
         p.replace(kind=keyword)

@@ -55,7 +55,7 @@ from rov_gym.kernel_draws import (  # noqa: E402, F401  (re-exported for the sim
     next_double,
     standard_normal,
 )
-from rov_gym.kernel_layout import *  # noqa: E402, F403
+from rov_gym.kernel_layout import *  # noqa: E402, F403  (every generated offset, by name)
 from rov_gym.kernel_plant import derivative, rk4  # noqa: E402, F401
 from rov_gym.state import TERMINATION_REASONS  # noqa: E402
 

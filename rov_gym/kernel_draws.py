@@ -23,6 +23,9 @@ from numba.np.random import _constants as _zig
 #: The generator row: state pointer, next_uint64 and next_double addresses.
 G_STATE, G_NEXT_UINT64, G_NEXT_DOUBLE = 0, 1, 2
 N_GEN = 3
+# numpy's ziggurat tables, as numba ships them for its own np.random: a private module,
+# taken because the draws must equal numpy's bit for bit (tests/test_kernel.py checks
+# them against numpy's methods, so a numba that moves the tables fails there, loudly)
 _WI = np.asarray(_zig.wi_double, dtype=np.float64)
 _KI = np.asarray(_zig.ki_double, dtype=np.uint64)
 _FI = np.asarray(_zig.fi_double, dtype=np.float64)

@@ -159,6 +159,9 @@ def _generate() -> dict[str, int]:
 
 
 _OFFSETS = _generate()
+# the offsets as module constants: numba compiles a module global as a literal, so the
+# kernel reads ``s[S_X]`` at the speed of ``s[0]``, and a row added to a table moves every
+# offset after it with no hand-kept list of names
 globals().update(_OFFSETS)
 #: The generated names (``P_M``, ``S_X``, ``C_H``, ``N_PLANT`` ...) and the constants above.
 __all__ = [

@@ -246,6 +246,9 @@ def episode_loops(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
+# Why generated: the RL Zoo's YAML names a wrapper by its import path and calls it as
+# ``Wrapper(env, **kwargs)`` (``rov_gym.wrappers.TrimActionWrapper: {scale: 30.0}``); one
+# function per transform gives each such a name without a class per transform.
 def _single(name: str):
     def make(env: gym.Env, **kwargs: Any) -> Wrapped:
         return Wrapped(env, [{"name": name, "kwargs": kwargs}])
@@ -270,6 +273,8 @@ def vec_wrapped(venv: Any, specs: Sequence[Mapping[str, Any]], config: Any) -> A
 
     pipeline = from_specs(specs, config)
 
+    # defined here because its base is stable-baselines3's, which rov_gym imports only
+    # when a learner asks for a VecEnv (the env itself needs no SB3)
     class VecWrapped(VecEnvWrapper):
         """The transforms of ``specs`` on every sub-env at once (terminal observations too)."""
 
