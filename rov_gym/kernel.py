@@ -481,8 +481,18 @@ def step_one(i, actions, sim, k, queue, normals, uniforms, gens, plant, ref, cfg
         code = 3
         r = -cfg[C_NONFINITE]
     else:
-        for j in range(12):
-            s[S_X + j] = new[j]
+        s[S_X + 0] = n0
+        s[S_X + 1] = n1
+        s[S_X + 2] = n2
+        s[S_X + 3] = n3
+        s[S_X + 4] = n4
+        s[S_X + 5] = n5
+        s[S_X + 6] = n6
+        s[S_X + 7] = n7
+        s[S_X + 8] = n8
+        s[S_X + 9] = n9
+        s[S_X + 10] = n10
+        s[S_X + 11] = n11
         r = reward(c, s, cfg, ref[i if ref.shape[0] > 1 else 0, kk])
         code = termination(s, cfg)
     if code != 0:
