@@ -1,7 +1,9 @@
 """The registry of classical agents: a name, a factory ``factory(env, **overrides) -> agent``.
 
 The built-in agents are registered here, lazily (their modules are imported when one is
-built, so that ``import rov_gym.baselines`` needs no QP solver). Other code adds its own::
+built, so that ``import rov_gym.baselines`` needs no QP solver). Other code adds its own,
+here or through ``rov_gym.eval.register_agent``: one table of added names, which
+``make_agent`` builds and the leaderboard scores alike::
 
     from rov_gym.baselines import register, make_agent
 
@@ -120,6 +122,20 @@ def register(name: str, factory: Callable[..., Any], *, replace: bool = False) -
     if (name in table or name in builtin_names()) and not replace:
         raise ValueError(f"agent {name!r} is already registered (pass replace=True to replace it)")
     table[name] = factory
+
+
+def user_agents() -> dict[str, Callable[..., Any]]:
+    """The agents added in this process (by :func:`register` or
+    ``rov_gym.eval.register_agent``, which share this table), by name; families left out."""
+    builtin = builtin_names()
+    return {n: f for n, f in _FACTORIES.items() if n not in builtin}
+
+
+def unregister(name: str) -> None:
+    """Remove an agent added by :func:`register` (no error if there is none); a built-in
+    agent, replaced, gets its own factory back."""
+    _FACTORIES.pop(name, None)
+    _PREFIXES.pop(name, None)
 
 
 def registered_names() -> tuple[str, ...]:

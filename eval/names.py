@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from rov_gym.baselines import registry
 from rov_gym.baselines.registry import builtin_names, check_agent_name, leaderboard_agents
 
 #: Where the shipped learned agents and families live.
@@ -31,8 +32,6 @@ METADATA = "metadata.json"
 
 #: The entry-point group an installed package adds named agents to.
 ENTRY_POINT_GROUP = "rov_gym.agents"
-#: Agents registered in this process by :func:`register_agent`: name -> factory.
-_REGISTERED: dict[str, Callable[..., Any]] = {}
 
 
 class AgentTargetError(ValueError):
@@ -130,21 +129,24 @@ def register_agent(name: str, factory: Callable[..., Any], *, replace: bool = Fa
         raise AgentTargetError(f"register_agent: {name!r} is a built-in agent; choose another name")
     if not callable(factory):
         raise AgentTargetError(f"register_agent({name!r}): the factory {factory!r} is not callable")
-    if name in _REGISTERED and not replace and _REGISTERED[name] is not factory:
+    added = registry.user_agents()
+    if name in added and not replace and added[name] is not factory:
         raise AgentTargetError(
             f"register_agent: {name!r} is registered already; pass replace=True to replace it"
         )
-    _REGISTERED[name] = factory
+    registry.register(name, factory, replace=True)  # the registry's table: make_agent builds it
 
 
 def unregister_agent(name: str) -> None:
     """Remove an agent :func:`register_agent` added (no error if there is none)."""
-    _REGISTERED.pop(name, None)
+    if name not in builtin_names():
+        registry.unregister(name)
 
 
 def registered_agents() -> dict[str, Callable[..., Any]]:
-    """The agents :func:`register_agent` added in this process, by name."""
-    return dict(_REGISTERED)
+    """The agents added in this process, by name: by :func:`register_agent` or by
+    :func:`rov_gym.baselines.register` (one table, :func:`rov_gym.baselines.registry.user_agents`)."""
+    return registry.user_agents()
 
 
 def entry_point_agents() -> dict[str, str]:

@@ -296,3 +296,31 @@ def test_a_file_controller_on_ray_gives_the_local_numbers(ctrl_file):
     on_ray = run_leaderboard(specs, sc, [0, 1], progress=False, backend="ray", workers=2)
     assert not on_ray.failures
     assert local.summaries[0].means["cost"] == on_ray.summaries[0].means["cost"]
+
+
+def test_one_table_of_added_agents_serves_make_agent_and_the_leaderboard(ctrl_file, monkeypatch):
+    from rov_gym.baselines import make_agent, register
+    from rov_gym.baselines.registry import unregister
+    from rov_gym.scenarios import get_scenario
+
+    monkeypatch.syspath_prepend(str(ctrl_file.parent))
+    import my_ctrl
+
+    env = get_scenario("paper").make_env()
+    register_agent("mine-eval", my_ctrl.PDFF)
+    register("mine-classical", my_ctrl.PDFF)
+    try:
+        # an agent the leaderboard registered is built by make_agent, with its parameters
+        assert make_agent("mine-eval", env, kp=5.0).kp == 5.0
+        # one the classical registry added is scored by name on the leaderboard
+        (spec,) = resolve_agents(["mine-classical"])
+        assert spec.kind == "factory" and spec.factory is my_ctrl.PDFF
+        with pytest.raises(AgentTargetError, match="registered already"):
+            register_agent("mine-classical", my_ctrl.NoReset)
+    finally:
+        unregister_agent("mine-eval")
+        unregister("mine-classical")
+    with pytest.raises(ValueError, match="unknown agent 'mine-eval'"):
+        make_agent("mine-eval", env)
+    with pytest.raises(UnknownAgentError):
+        resolve_agents(["mine-classical"])
