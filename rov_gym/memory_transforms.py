@@ -410,8 +410,6 @@ class TaskObservation(ConditionObservation):
                  config: Any = None) -> None:  # fmt: skip
         super().__init__()
         if config is not None:
-            from rov_gym.transform import active_trim
-
             trim_fraction = float(np.mean(active_trim(config))) / float(
                 config.vehicle.thrust_limit)  # fmt: skip
             thrust_weight = float(config.thrust_weight)
