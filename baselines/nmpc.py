@@ -342,7 +342,8 @@ class NMPCAgent(ThrustAgent):
         thrust that follows it and cancels the estimated disturbance ``d`` (heave force
         ``d[2]``, pitch moment ``d[4]``), so that the cost-to-go does not charge the thrust
         that holds the vehicle against it."""
-        ss = self._steady_thrust(ref)[-1] - d[2] * self._alloc - d[4] * self._pitch_alloc
+        # the last point alone (its central differences read only the last two points)
+        ss = self._steady_thrust(ref[-2:])[-1] - d[2] * self._alloc - d[4] * self._pitch_alloc
         rate = (ref[-1] - ref[-2]) / self.config.control_period
         return np.array([ref[-1], 0.0, rate, 0.0, ss[2], ss[3]])
 
