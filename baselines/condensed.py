@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -22,6 +23,7 @@ from rov_gym.baselines.linearize import (
 )
 from rov_gym.baselines.lti import LTIModel
 from rov_gym.baselines.settings import MODELS
+from rov_gym.vehicle import VehicleParams
 
 
 def build_model(
@@ -35,7 +37,15 @@ def build_model(
     With ``damping`` the drag is linearized about the heave speed ``w0`` (m/s): the
     Jacobian's slope ``Z_w + 2 Z_w|w| |w0|`` (without damping ``w0`` changes nothing).
     """
-    p = config.vehicle
+    return _build_model(config.vehicle, float(config.control_period), model, bool(damping),
+                        bool(lag), float(w0))  # fmt: skip
+
+
+# An MPC agent is built once per episode from the same few vehicles; the model is immutable
+# (read-only matrices in a frozen dataclass), so one copy serves them all.
+@lru_cache(maxsize=128)
+def _build_model(p: VehicleParams, control_period: float, model: str, damping: bool, lag: bool,
+                 w0: float) -> LTIModel:  # fmt: skip
     if model == "heave":
         a, b = heave_model(p, w0, damping=damping)  # states z, w; input Z
         alloc = np.zeros((4, 1))
@@ -53,11 +63,11 @@ def build_model(
     n = a.shape[0]
     tc = p.thruster_time_constant if lag else 0.0
     a, b = with_thruster_lag(a, b, tc)
-    ad, bd = discretize(a, b, config.control_period)
+    ad, bd = discretize(a, b, control_period)
     sel = np.zeros((len(out_rows), ad.shape[0]))
     sel[np.arange(len(out_rows)), out_rows] = 1.0
     return LTIModel(
-        ad, bd, sel, float(config.control_period), tuple(states + lag_names if tc > 0 else states),
+        ad, bd, sel, control_period, tuple(states + lag_names if tc > 0 else states),
         names, model, n, slice(n, ad.shape[0]) if tc > 0 else slice(n, n), allocation=alloc,
     )  # fmt: skip
 

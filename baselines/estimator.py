@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -111,8 +112,18 @@ def fused_depth_std(sensor: SensorParams, samples: int = 40000, seed: int = 0) -
     samples, seed:
         Size and seed of the Monte Carlo (deterministic for a given pair).
     """
-    sd, res, top = sensor.depth_noise_std, sensor.depth_resolution, sensor.max_depth
-    if sd == 0.0 and sensor.corrupt_rate == 0.0:
+    return _fused_depth_std(
+        float(sensor.depth_noise_std), float(sensor.depth_resolution), float(sensor.max_depth),
+        float(sensor.corrupt_rate), int(samples), int(seed),
+    )  # fmt: skip
+
+
+# A fixed-seed Monte Carlo gives the same number for the same sensor every time; every
+# filtered agent is built once per episode, so the 40,000 samples are drawn once per sensor.
+@lru_cache(maxsize=256)
+def _fused_depth_std(sd: float, res: float, top: float, corrupt_rate: float, samples: int,
+                     seed: int) -> float:  # fmt: skip
+    if sd == 0.0 and corrupt_rate == 0.0:
         return math.sqrt(res * res / 12.0)
     rng = np.random.default_rng(seed)
     z = rng.uniform(0.3 * top, 0.7 * top, (samples, 1))
@@ -120,7 +131,7 @@ def fused_depth_std(sensor: SensorParams, samples: int = 40000, seed: int = 0) -
     d = np.clip(d, 0.0, top)
     if res > 0.0:
         d = np.floor(d / res + 0.5) * res
-    bad = rng.random((samples, 4)) < sensor.corrupt_rate
+    bad = rng.random((samples, 4)) < corrupt_rate
     d = np.where(bad, rng.uniform(0.0, top, (samples, 4)), d)
     keep = bad.sum(axis=1) <= 1
     d.sort(axis=1)
@@ -178,6 +189,9 @@ def _with_disturbance(
     return a_aug, bd, gd
 
 
+# Every filtered agent is built once per episode from the same few vehicles; the model is
+# immutable (read-only matrices in a frozen dataclass), so one copy serves them all.
+@lru_cache(maxsize=128)
 def linear_model(
     vehicle: VehicleParams,
     control_period: float,

@@ -31,6 +31,26 @@ NOISE_FREE = {
 }
 
 
+def test_every_agent_built_for_one_vehicle_shares_one_read_only_model() -> None:
+    # agents are built once per episode; the models they share are built once and cannot
+    # be changed through any of them
+    cfg = EnvConfig.of(gym.make("PoseiBoT-Depth-v0").unwrapped)
+    a = linear_model(cfg.vehicle, cfg.control_period, "depth-pitch", disturbance=True)
+    b = linear_model(cfg.vehicle, cfg.control_period, "depth-pitch", disturbance=True)
+    assert a is b
+    assert linear_model(VehicleParams(mass=90.0), cfg.control_period, "depth-pitch") is not a
+    mpc = build_model(cfg, "heave", False, True)
+    assert mpc is build_model(cfg, "heave", False, True)
+    for m in (a, mpc):
+        assert not (m.a.flags.writeable or m.b.flags.writeable)
+    # the sensor's fused noise, a Monte Carlo, is drawn once and is the same number again
+    sensor = SensorParams(depth_noise_std=0.03, corrupt_rate=0.02)
+    assert fused_depth_std(sensor) == fused_depth_std(
+        SensorParams(depth_noise_std=0.03, corrupt_rate=0.02)
+    )
+    assert fused_depth_std(sensor) != fused_depth_std(sensor, seed=1)
+
+
 def test_fused_depth_noise_from_the_sensor_model() -> None:
     plain = SensorParams(depth_noise_std=0.05, depth_resolution=0.0)
     assert fused_depth_std(plain) == pytest.approx(MIDDLE_TWO_OF_FOUR_STD * 0.05, rel=0.02)
