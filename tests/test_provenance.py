@@ -65,6 +65,8 @@ FAMILIES = {
     "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 5, "TrimAction",
                        {"n_timesteps": 3000000}),
     "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
+    "td3": ("td3_mixture.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
+            "TrimAction"),
 }  # fmt: skip
 #: What every retrained family mixed into its training (rov-train --mix): scenario, share.
 MIXTURE = [("random-heavy", 0.25)]
