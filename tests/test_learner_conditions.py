@@ -35,6 +35,12 @@ from rov_gym.wrappers import (  # noqa: E402
 
 SHIPPED = Path(__file__).resolve().parents[1] / "eval" / "agents"
 ENV_ID = "PoseiBoT-Depth-v0"
+#: The nominal vehicle's hover trim of T3 and T4 (N), recorded as data: the action range
+#: every family had before it followed the env it acts on (2.14 N +- scale, whatever the payload).
+NOMINAL_TRIM = [2.140138348340412, 2.164221272840239]
+RECORDED_TRIM = [{"name": "TrimAction", "kwargs": {"scale": 20.0, "trim": NOMINAL_TRIM,
+                                                   "limit": 100.0}},
+                 {"name": "RelativeObservation"}]  # fmt: skip
 LOOP_KWARGS = {"control_period": 0.1,
                "randomize_loop": {"control_period": [0.1, 0.25], "actuation_delay": [0.0, 0.3]}}  # fmt: skip
 
@@ -64,7 +70,8 @@ def test_a_learned_agent_reaches_the_hover_thrust_of_every_default_scenario(tmp_
              {"name": "RelativeObservation"}]  # fmt: skip
     agent = load_agent(_agent_dir(tmp_path, specs, {}))
     assert json.loads((agent.path / "wrappers.json").read_text())[0]["kwargs"]["from_env"]
-    shipped = load_agent(SHIPPED / "sac" / "seed_0")  # trained before the physical range
+    # an agent with the nominal trim recorded (as every family was before the physical range)
+    shipped = load_agent(_agent_dir(tmp_path / "recorded", RECORDED_TRIM, {}))
     retrained = load_agent(SHIPPED / "ppo" / "seed_0")
     reached_by_shipped = []
     for name in SUITES["default"].scenarios:
@@ -87,20 +94,19 @@ def test_a_learned_agent_reaches_the_hover_thrust_of_every_default_scenario(tmp_
     assert not reached_by_shipped[SUITES["default"].scenarios.index("heavy-payload")]
 
 
-def test_shipped_agents_act_as_recorded_on_every_env():
-    for family in ("sac", "td3"):  # trained before the physical action range
-        agent = load_agent(SHIPPED / family / "seed_0")
-        env = get_scenario("heavy-payload").make_env()
-        assert agent.for_env(env) is agent  # nothing follows the env: the recorded offset
-        trim = agent.pipeline.transforms[0]
-        assert trim.name == "TrimAction" and not trim.from_env
-        np.testing.assert_allclose(trim.trim, [2.140138348340412, 2.164221272840239])
+def test_an_agent_with_a_recorded_trim_acts_as_recorded_on_every_env(tmp_path):
+    agent = load_agent(_agent_dir(tmp_path, RECORDED_TRIM, {}))
+    env = get_scenario("heavy-payload").make_env()
+    assert agent.for_env(env) is agent  # nothing follows the env: the recorded offset
+    trim = agent.pipeline.transforms[0]
+    assert trim.name == "TrimAction" and not trim.from_env
+    np.testing.assert_allclose(trim.trim, NOMINAL_TRIM)
 
 
 def test_the_retrained_families_take_the_trim_of_the_env_they_act_on():
     env = get_scenario("heavy-payload").make_env()
     hover = hover_trim(env.unwrapped.config.vehicle)[list(env.unwrapped.config.active)]
-    for family in ("ppo", "ppo-randomized", "ppo-generalist"):
+    for family in ("ppo", "ppo-randomized", "ppo-generalist", "td3"):
         agent = load_agent(SHIPPED / family / "seed_0")
         bound = agent.for_env(env)
         assert bound is not agent
