@@ -143,8 +143,10 @@ def test_the_actor_read_from_the_weights_file_is_the_torch_policys(family):
         # inputs as the policy sees them (after the agent's transforms and normalization)
         xn = rng.normal(0.0, 1.5, (30, agent.observation_space.shape[0])).astype(np.float32)
         np.testing.assert_array_equal(mine(xn), mlp_actor(algo, policy)(xn))
+        # torch computes in float32: over two 256-wide layers its rounding reaches a few
+        # 1e-6 of an action in [-1, 1] (the float64 actor above is exact)
         np.testing.assert_allclose(
-            mine(xn), policy.predict(xn, deterministic=True)[0], rtol=0, atol=2e-6
+            mine(xn), policy.predict(xn, deterministic=True)[0], rtol=0, atol=1e-5
         )
 
 

@@ -106,7 +106,7 @@ def test_an_agent_with_a_recorded_trim_acts_as_recorded_on_every_env(tmp_path):
 def test_the_retrained_families_take_the_trim_of_the_env_they_act_on():
     env = get_scenario("heavy-payload").make_env()
     hover = hover_trim(env.unwrapped.config.vehicle)[list(env.unwrapped.config.active)]
-    for family in ("ppo", "ppo-randomized", "ppo-generalist", "td3"):
+    for family in ("ppo", "ppo-randomized", "ppo-generalist", "sac", "td3"):
         agent = load_agent(SHIPPED / family / "seed_0")
         bound = agent.for_env(env)
         assert bound is not agent

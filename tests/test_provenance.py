@@ -65,6 +65,8 @@ FAMILIES = {
     "ppo-generalist": ("ppo_randomized.yaml", "randomized-tuning", {}, 5, "TrimAction",
                        {"n_timesteps": 3000000}),
     "ppo-residual": ("ppo_residual.yaml", "randomized-loop", {}, 3, "ResidualAction"),
+    "sac": ("sac_mixture.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
+            "TrimAction"),
     "td3": ("td3_mixture.yaml", "random-dive", {"random_dive": {"duration": [7.0, 45.0]}}, 5,
             "TrimAction"),
 }  # fmt: skip
