@@ -1,8 +1,9 @@
 # SAC on the mixture with the heavy vehicle, in the RL Baselines3 Zoo layout: the shipped
 # family `sac` (five runs, seeds 0-4), trained with rov-train --algo sac --impl sbx --config
 # train/sac_mixture.yaml --seeds 0-4 --scenario random-dive --env-kwargs '{"random_dive":
-# {"duration": [7.0, 45.0]}}' --mix random-heavy:0.25 --timesteps 1000000 --eval-freq
-# 100000 --eval-episodes 30. train/sac.yaml's envs, update ratio, buffer and entropy start
+# {"duration": [7.0, 45.0]}}' --mix random-heavy:0.25 --timesteps 1500000 --eval-freq
+# 100000 --eval-episodes 30 (the shipped runs: 1M steps, then rov-train --resume RUN
+# --timesteps 1500000). train/sac.yaml's envs, update ratio, buffer and entropy start
 # (its comments say why each), with the transforms the PPO families train through
 # (train/ppo_mixture.yaml): thrust about the hover trim of the env the agent acts on,
 # common (heave) thrust 30 N and differential (pitch) thrust 0.5 N per unit, the
@@ -12,7 +13,7 @@
 # period: with 0.99 (10 s) the same runs cost more than PD on four of the seven default
 # scenarios (docs/training.md, "SAC and TD3 on the mixture").
 PoseiBoT-Depth-v0:
-  n_timesteps: 1000000
+  n_timesteps: 1500000
   policy: MlpPolicy
   n_envs: 16
   normalize: "{'norm_obs': True, 'norm_reward': False}"
