@@ -47,6 +47,9 @@ _DEG = 180.0 / np.pi
 POOL_MARGIN = 0.25
 #: The stage costs the MPC can use (NMPCSettings.stage_cost).
 STAGE_COSTS = ("task", "tracking")
+#: The disturbance prior (N) of the agents tuned before the protocol searched it: the
+#: estimator's default heave-force prior.
+DISTURBANCE_PRIOR = 10.0
 #: Rows of the 12-state (kernel order) the cost reads.
 _Z, _THETA = 2, 4
 
@@ -60,6 +63,9 @@ class NMPCSettings(AgentSettings):
     ``disturbance``: estimate the heave force and pitch moment the model misses
     (offset-free); ``force_noise`` (N), ``moment_noise`` (N m): the filter's process
     noise; ``disturbance_noise``: the disturbance's random walk per step (N);
+    ``disturbance_prior``: the filter's initial standard deviation of the heave-force
+    disturbance (N; the pitch moment's is a fifth of it, in N m): how large a force the
+    model may miss at the start of an episode, before any measurement has told;
     ``extrapolate``: past the observation's preview, continue the reference at its last
     slope (a horizon longer than the preview), else hold its last value; ``stage_cost``:
     ``"task"`` (the task cost, ``sum T_i^2``) or ``"tracking"`` (``sum (T_i - T_ss,i)^2``
@@ -73,7 +79,14 @@ class NMPCSettings(AgentSettings):
     (``baselines/data/tuned.json``).
     """
 
-    _tuned = ("horizon", "force_noise", "disturbance", "disturbance_noise", "terminal_cost")
+    _tuned = (
+        "horizon",
+        "force_noise",
+        "disturbance",
+        "disturbance_noise",
+        "terminal_cost",
+        "disturbance_prior",
+    )
 
     horizon: int | None = None
     move_weight: float = 0.0
@@ -82,6 +95,7 @@ class NMPCSettings(AgentSettings):
     force_noise: float | None = None
     moment_noise: float = 0.5
     disturbance_noise: float | None = None
+    disturbance_prior: float | None = None
     extrapolate: bool = True
     stage_cost: str = "task"
     constrained: bool = True
@@ -91,7 +105,13 @@ class NMPCSettings(AgentSettings):
         if self.horizon is not None:
             check_int("horizon", self.horizon, low=1, high=200)
         check_int("iterations", self.iterations, low=1, high=20)
-        for name in ("move_weight", "force_noise", "moment_noise", "disturbance_noise"):
+        for name in (
+            "move_weight",
+            "force_noise",
+            "moment_noise",
+            "disturbance_noise",
+            "disturbance_prior",
+        ):
             if getattr(self, name) is not None:
                 check_range(name, getattr(self, name), low=0.0)
         if self.stage_cost not in STAGE_COSTS:
@@ -107,7 +127,9 @@ class NMPCSettings(AgentSettings):
         """The settings with every ``None`` taken from ``agent``'s tuned entry."""
         if all(getattr(self, n) is not None for n in self._tuned):
             return self
-        tuned = {"terminal_cost": False, **tuned_defaults(agent)}  # tuned before it existed
+        # the settings tuned before the protocol searched them: their fixed values then
+        tuned = {"terminal_cost": False, "disturbance_prior": DISTURBANCE_PRIOR,
+                 **tuned_defaults(agent)}  # fmt: skip
         return replace(self, **{n: tuned[n] if getattr(self, n) is None else getattr(self, n)
                                 for n in self._tuned})  # fmt: skip
 
@@ -165,6 +187,7 @@ class NMPCAgent(ThrustAgent):
             delay_steps=cfg.delay_steps, force_noise=st.force_noise,
             moment_noise=st.moment_noise,
             disturbance_noise=(st.disturbance_noise, 0.1 * st.disturbance_noise),
+            disturbance_prior=(st.disturbance_prior, 0.2 * st.disturbance_prior),
         )  # fmt: skip
         self._names = self.estimator.names
         self._gain = float(cfg.vehicle.thrust_gain)

@@ -10,13 +10,14 @@ leaderboard's: another dive, an ascent on a mismatched plant behind a slower loo
 delay and sensor faults, a dive with noisy, faulty instruments in a weak current, and a
 heavy vehicle's fast ascent where the thrust limits bind.
 *Score of a setting*: the geometric mean over the tuning scenarios of the mean task cost
-over the tuning seeds (scale-free: a scenario whose cost is 100 weighs as much as one
+over the tuning seeds, and over a scenario's :data:`TUNING_VARIANTS` (``tune-noisy``'s
+calibration drift at both signs) (scale-free: a scenario whose cost is 100 weighs as much as one
 whose cost is 0.2).
 *Search*: a staged grid (:data:`SEARCH`): each stage tries every combination of its
 values with the other settings at the best found so far; the same number of candidates
 order of magnitude for every agent (12 to 50). ``pid-ff-kf`` starts from ``pid-ff``'s
 result, ``mpc-kf`` and ``mpc-offset-free`` from ``mpc``'s weights.
-*Filters*: a stage that sets only a filter's force and moment noise chooses, among the
+*Filters*: a stage that sets only a filter's settings (:data:`FILTER_SETTINGS`) chooses, among the
 settings within 1 % of the stage's lowest score (:data:`FILTER_COST_SLACK`), the one whose
 innovations are whitest (:func:`whiteness`: the heave-rate and pitch-rate innovations'
 Ljung-Box statistic over its 95 % threshold, geometric mean over the tuning episodes):
@@ -83,6 +84,14 @@ TUNING_SCENARIOS: dict[str, dict[str, Any]] = {
         "episode_duration": 25.0,
     }),
 }  # fmt: skip
+#: Variants scored with a tuning scenario, their mean its cost (changes to its kwargs).
+#: ``tune-noisy``'s 1 cm calibration drift at both signs: a drift's sign is unknown to the
+#: designer, and at one sign alone a controller whose own standing depth offset happens to
+#: point the other way is rewarded for the offset (a short-horizon MPC without a
+#: cost-to-go was, by 2 %, and lost 7 % at the other sign).
+TUNING_VARIANTS: dict[str, list[dict[str, Any]]] = {
+    "tune-noisy": [{"sensor": {"depth_bias": -0.01}}],
+}
 #: Where each agent's search starts.
 START: dict[str, dict[str, Any]] = {
     "pid-ff": {"kp": 200.0, "kd": 330.0, "ki": 20.0, "lead": 0.1,
@@ -93,9 +102,10 @@ START: dict[str, dict[str, Any]] = {
     "lqr-preview": {"horizon": 20, "move_weight": 1.0e-3},
     "mpc-kf": {"force_noise": 16.0, "moment_noise": 0.5},
     "mpc-offset-free": {"force_noise": 2.0, "moment_noise": 0.5},
-    "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False, "disturbance_noise": 0.05},
+    "nmpc": {"horizon": 60, "force_noise": 1.0, "disturbance": False, "disturbance_noise": 0.05,
+             "terminal_cost": False, "disturbance_prior": 10.0},
     "nmpc-ekf": {"horizon": 60, "force_noise": 1.0, "disturbance": False,
-                 "disturbance_noise": 0.05, "terminal_cost": False},
+                 "disturbance_noise": 0.05, "terminal_cost": False, "disturbance_prior": 10.0},
 }  # fmt: skip
 #: The staged grids: per agent, stages of {setting: candidate values}.
 SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
@@ -126,9 +136,13 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
     # the nonlinear MPCs: the model options first (with the filter's force noise), then
     # the horizon
     "nmpc": [
-        {"disturbance": (False, True), "force_noise": (0.5, 1.0, 2.0)},
+        {
+            "disturbance": (False, True),
+            "force_noise": (0.5, 1.0, 2.0),
+            "terminal_cost": (False, True),
+        },
         {"horizon": (40, 60, 80)},
-        {"disturbance_noise": (0.01, 0.02, 0.05)},
+        {"disturbance_noise": (0.01, 0.02, 0.05), "disturbance_prior": (1.0, 3.0, 10.0)},
     ],
     "nmpc-ekf": [
         {
@@ -137,13 +151,14 @@ SEARCH: dict[str, list[dict[str, Sequence[Any]]]] = {
             "terminal_cost": (False, True),
         },
         {"horizon": (40, 60, 80)},
-        {"disturbance_noise": (0.01, 0.02, 0.05)},
+        {"disturbance_noise": (0.01, 0.02, 0.05), "disturbance_prior": (1.0, 3.0, 10.0)},
     ],
 }
 #: The filtering agents whose innovation statistics the protocol reports.
-FILTERED = ("pid-ff-kf", "mpc-kf", "mpc-offset-free")
-#: The filters' own settings: a stage of only these is chosen by :func:`whiteness`.
-FILTER_SETTINGS = ("force_noise", "moment_noise")
+FILTERED = ("pid-ff-kf", "mpc-kf", "mpc-offset-free", "nmpc", "nmpc-ekf")
+#: The filters' own settings (noises, the disturbance's random walk and prior): a stage of
+#: only these is chosen by :func:`whiteness`.
+FILTER_SETTINGS = ("force_noise", "moment_noise", "disturbance_noise", "disturbance_prior")
 #: How much higher than the stage's best score a filter setting may cost and still be
 #: chosen for whiter innovations.
 FILTER_COST_SLACK = 0.01
@@ -167,19 +182,27 @@ def episode_costs(
     from rov_gym.rollout import run_episode
 
     out, white = {}, []
-    for scenario, kwargs in TUNING_SCENARIOS.items():
-        env = gym.make("PoseiBoT-Depth-v0", disable_env_checker=True, **kwargs)
-        agent = make_agent(name, env, **settings)
-        config = env.unwrapped.config
+    for scenario in TUNING_SCENARIOS:
         costs = []
-        for s in seeds:
-            costs.append(episode_metrics(run_episode(agent, env, s), config).cost)
-            if name in FILTERED:
-                st = agent.estimator.innovation_statistics()
-                white += [st[c]["ljung_box"] / st[c]["threshold"] for c in WHITENESS_CHANNELS]
+        for kwargs in scenario_variants(scenario):
+            env = gym.make("PoseiBoT-Depth-v0", disable_env_checker=True, **kwargs)
+            agent = make_agent(name, env, **settings)
+            config = env.unwrapped.config
+            for s in seeds:
+                costs.append(episode_metrics(run_episode(agent, env, s), config).cost)
+                if name in FILTERED:
+                    st = agent.estimator.innovation_statistics()
+                    white += [st[c]["ljung_box"] / st[c]["threshold"] for c in WHITENESS_CHANNELS]
+            env.close()
         out[scenario] = float(np.mean(costs))
-        env.close()
     return out, (whiteness(white) if white else None)
+
+
+def scenario_variants(scenario: str) -> list[dict[str, Any]]:
+    """The env kwargs a tuning scenario's cost averages over: the scenario, then each of its
+    :data:`TUNING_VARIANTS`."""
+    base = TUNING_SCENARIOS[scenario]
+    return [merge_kwargs(base, v) for v in [{}, *TUNING_VARIANTS.get(scenario, [])]]
 
 
 def choose(rows: Sequence[dict[str, Any]], filters: bool) -> dict[str, Any]:

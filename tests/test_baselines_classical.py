@@ -283,8 +283,21 @@ def test_the_tuning_episodes_are_disjoint_from_the_leaderboards():
 
     assert min(tune.TUNING_SEEDS) >= 1000
     leaderboard = {canonical_json(s.env_kwargs) for s in SCENARIOS.values()}
-    for kwargs in tune.TUNING_SCENARIOS.values():
-        assert canonical_json(kwargs) not in leaderboard
+    for name in tune.TUNING_SCENARIOS:
+        for kwargs in tune.scenario_variants(name):
+            assert canonical_json(kwargs) not in leaderboard
+
+
+def test_the_noisy_tuning_scenario_scores_its_calibration_drift_at_both_signs():
+    """A drift's sign is unknown to the designer: ``tune-noisy`` is scored at +1 cm and
+    -1 cm, and its two variants differ in nothing else."""
+    from rov_gym.baselines import tune
+
+    plus, minus = tune.scenario_variants("tune-noisy")
+    assert plus["sensor"]["depth_bias"] == -minus["sensor"]["depth_bias"] == 0.01
+    minus["sensor"]["depth_bias"] = plus["sensor"]["depth_bias"]
+    assert minus == plus
+    assert tune.scenario_variants("tune-dive") == [tune.TUNING_SCENARIOS["tune-dive"]]
 
 
 def test_the_protocol_score_is_scale_free_and_the_filters_stages_use_whiteness():

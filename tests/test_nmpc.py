@@ -99,3 +99,39 @@ def test_the_terminal_target_holds_the_vehicle_against_the_estimated_disturbance
     still = lmap @ agent._trim
     np.testing.assert_allclose((lmap @ thrust + d)[[2, 4]], still[[2, 4]], atol=1e-9)
     assert not np.allclose(target[4:], agent._trim[2:4])  # the disturbance moved it
+
+
+def test_the_disturbance_prior_sets_the_filters_first_uncertainty_of_the_missing_force():
+    """``disturbance_prior`` is the initial standard deviation of the heave-force
+    disturbance (the pitch moment's a fifth of it); a smaller one lets the first
+    measurements move the estimate less."""
+    env = get_scenario("paper").make_env()
+    obs, _ = env.reset(seed=3)
+    moves = []
+    for prior in (1.0, 10.0):
+        agent = make_agent("nmpc-ekf", env, disturbance=True, disturbance_prior=prior)
+        agent.reset()
+        est = agent.estimator
+        agent.predict(obs)  # the first step initialises the filter with its prior
+        p0 = est._p0[est.model.disturbance, est.model.disturbance]
+        np.testing.assert_allclose(np.diag(p0), [prior**2, (0.2 * prior) ** 2])
+        o = obs
+        for _ in range(10):
+            action, _ = agent.predict(o)
+            o, *_ = env.step(action)
+        moves.append(abs(est.value("Z_d")))
+        obs, _ = env.reset(seed=3)
+    assert moves[0] < moves[1]
+    with pytest.raises(ParameterError, match="disturbance_prior"):
+        make_agent("nmpc-ekf", env, disturbance_prior=-1.0)
+
+
+def test_settings_tuned_before_the_protocol_searched_them_keep_their_fixed_values(monkeypatch):
+    from rov_gym.baselines import nmpc
+
+    old_entry = {"horizon": 40, "force_noise": 0.5, "disturbance": True,
+                 "disturbance_noise": 0.05}  # fmt: skip
+    monkeypatch.setattr(nmpc, "tuned_defaults", lambda agent: dict(old_entry))
+    st = nmpc.NMPCSettings().resolved("nmpc-ekf")
+    assert st.terminal_cost is False and st.disturbance_prior == nmpc.DISTURBANCE_PRIOR
+    assert st.horizon == 40
