@@ -445,6 +445,10 @@ def _initial_covariance(
     return p0
 
 
+#: The disturbance's default prior: initial standard deviations of ``[Z_d, M_d]`` (N, N m).
+DISTURBANCE_PRIOR = (10.0, 2.0)
+
+
 class HeavePitchEstimator:
     """The agents' state estimator: KF or EKF on the depth-pitch model with lag (module docstring).
 
@@ -490,7 +494,7 @@ class HeavePitchEstimator:
         force_noise: float = 2.0,
         moment_noise: float = 0.5,
         disturbance_noise: tuple[float, float] = (0.3, 0.05),
-        disturbance_prior: tuple[float, float] = (10.0, 2.0),
+        disturbance_prior: tuple[float, float] = DISTURBANCE_PRIOR,
         depth_gate: float = 4.0,
         calibrated: bool = False,
     ) -> None:

@@ -38,6 +38,7 @@ import numpy as np
 
 from rov_gym import obs as obs_layout
 from rov_gym.baselines.base import AgentStats, EnvConfig, ThrustAgent
+from rov_gym.baselines.estimator import DISTURBANCE_PRIOR
 from rov_gym.baselines.settings import AgentSettings
 from rov_gym.baselines.tuned import tuned_defaults
 from rov_gym.errors import ParameterError, check_int, check_range
@@ -47,9 +48,8 @@ _DEG = 180.0 / np.pi
 POOL_MARGIN = 0.25
 #: The stage costs the MPC can use (NMPCSettings.stage_cost).
 STAGE_COSTS = ("task", "tracking")
-#: The disturbance prior (N) of the agents tuned before the protocol searched it: the
-#: estimator's default heave-force prior.
-DISTURBANCE_PRIOR = 10.0
+#: The pitch moment's prior (N m) per N of the heave force's: the estimator's default ratio.
+_MOMENT_PRIOR = DISTURBANCE_PRIOR[1] / DISTURBANCE_PRIOR[0]
 #: Rows of the 12-state (kernel order) the cost reads.
 _Z, _THETA = 2, 4
 
@@ -128,7 +128,7 @@ class NMPCSettings(AgentSettings):
         if all(getattr(self, n) is not None for n in self._tuned):
             return self
         # the settings tuned before the protocol searched them: their fixed values then
-        tuned = {"terminal_cost": False, "disturbance_prior": DISTURBANCE_PRIOR,
+        tuned = {"terminal_cost": False, "disturbance_prior": DISTURBANCE_PRIOR[0],
                  **tuned_defaults(agent)}  # fmt: skip
         return replace(self, **{n: tuned[n] if getattr(self, n) is None else getattr(self, n)
                                 for n in self._tuned})  # fmt: skip
@@ -187,7 +187,7 @@ class NMPCAgent(ThrustAgent):
             delay_steps=cfg.delay_steps, force_noise=st.force_noise,
             moment_noise=st.moment_noise,
             disturbance_noise=(st.disturbance_noise, 0.1 * st.disturbance_noise),
-            disturbance_prior=(st.disturbance_prior, 0.2 * st.disturbance_prior),
+            disturbance_prior=(st.disturbance_prior, _MOMENT_PRIOR * st.disturbance_prior),
         )  # fmt: skip
         self._names = self.estimator.names
         self._gain = float(cfg.vehicle.thrust_gain)

@@ -10,16 +10,16 @@ leaderboard's: another dive, an ascent on a mismatched plant behind a slower loo
 delay and sensor faults, a dive with noisy, faulty instruments in a weak current, and a
 heavy vehicle's fast ascent where the thrust limits bind.
 *Score of a setting*: the geometric mean over the tuning scenarios of the mean task cost
-over the tuning seeds, and over a scenario's :data:`TUNING_VARIANTS` (``tune-noisy``'s
-calibration drift at both signs) (scale-free: a scenario whose cost is 100 weighs as much as one
-whose cost is 0.2).
+over the tuning seeds and a scenario's :data:`TUNING_VARIANTS` (``tune-noisy``'s
+calibration drift at both signs); scale-free: a scenario whose cost is 100 weighs as much
+as one whose cost is 0.2.
 *Search*: a staged grid (:data:`SEARCH`): each stage tries every combination of its
 values with the other settings at the best found so far; the same number of candidates
 order of magnitude for every agent (12 to 50). ``pid-ff-kf`` starts from ``pid-ff``'s
 result, ``mpc-kf`` and ``mpc-offset-free`` from ``mpc``'s weights.
-*Filters*: a stage that sets only a filter's settings (:data:`FILTER_SETTINGS`) chooses, among the
-settings within 1 % of the stage's lowest score (:data:`FILTER_COST_SLACK`), the one whose
-innovations are whitest (:func:`whiteness`: the heave-rate and pitch-rate innovations'
+*Filters*: a stage that sets only a filter's settings (:data:`FILTER_SETTINGS`) chooses,
+among the settings within 1 % of the stage's lowest score (:data:`FILTER_COST_SLACK`), the
+one whose innovations are whitest (:func:`whiteness`: the heave-rate and pitch-rate innovations'
 Ljung-Box statistic over its 95 % threshold, geometric mean over the tuning episodes):
 a consistent filter at the task's cost, not the cheapest filter whatever its innovations. The
 filters are designed from the nominal sensor specification

@@ -133,5 +133,5 @@ def test_settings_tuned_before_the_protocol_searched_them_keep_their_fixed_value
                  "disturbance_noise": 0.05}  # fmt: skip
     monkeypatch.setattr(nmpc, "tuned_defaults", lambda agent: dict(old_entry))
     st = nmpc.NMPCSettings().resolved("nmpc-ekf")
-    assert st.terminal_cost is False and st.disturbance_prior == nmpc.DISTURBANCE_PRIOR
+    assert st.terminal_cost is False and st.disturbance_prior == nmpc.DISTURBANCE_PRIOR[0]
     assert st.horizon == 40
